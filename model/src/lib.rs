@@ -1,0 +1,32 @@
+//! The closed-form musculoskeletal model of the hopping plant.
+//!
+//! A lumped triceps-surae musculotendon unit (a pennated Hill-type muscle with
+//! parallel damping, in series with an elastic tendon) holds up half the body
+//! through the foot lever, with an exoskeleton actuator in parallel. The fibre
+//! velocity is explicit thanks to the paper's linearised force-velocity
+//! relation (its eq. 5), so the whole model is an ODE cheap enough to predict
+//! the tendon force 150 ms ahead inside a 10 ms control period.
+//!
+//! Pure: no I/O beyond parsing a parameter text, no clocks, no allocation per step.
+#![forbid(unsafe_code)]
+
+pub mod curves;
+pub mod equilibrium;
+pub mod excitation;
+pub mod force_form;
+pub mod musculotendon;
+pub mod params;
+pub mod plant;
+
+pub use curves::{ForceVelocity, PassiveCurve, TendonCurve};
+pub use excitation::{HalfSine, HopPeaks};
+pub use force_form::ForceState;
+pub use musculotendon::Model;
+pub use num_dual::{Dual64, DualNum};
+pub use params::{ParamError, Params};
+pub use plant::{PlantOutputs, PlantState};
+
+/// The scalar the model's equations are written in: f64 for simulation, a dual
+/// number for exact Jacobians.
+pub trait Scalar: DualNum<Primitive = f64> + Copy {}
+impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}

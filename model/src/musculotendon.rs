@@ -1,0 +1,226 @@
+//! The musculotendon unit: geometry, fibre velocity (the paper's eq. 5) and
+//! activation dynamics, from parameters turned once into the constants the
+//! equations use.
+
+use crate::Scalar;
+use crate::curves::{ForceVelocity, PassiveCurve, TendonCurve, active_force_length};
+use crate::params::Params;
+
+/// Fibres never shorten past the length at which their pennation would reach
+/// this angle: the constant-width geometry has no solution beyond 90°, and a
+/// slack tendon with an active muscle (the body lifted by the actuator) would
+/// otherwise drive the fibre there in finite time.
+pub const MAX_PENNATION_DEG: f64 = 84.0;
+
+/// Constants of the hopping plant, derived once from `Params`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    /// F0.
+    pub max_isometric_force_n: f64,
+    /// L_opt.
+    pub optimal_fiber_length_m: f64,
+    /// L_ts.
+    pub tendon_slack_length_m: f64,
+    /// w = L_opt sin α0, the constant height of the pennation triangle.
+    pub fiber_width_m: f64,
+    /// Shortest admissible fibre, w / sin(MAX_PENNATION_DEG).
+    pub min_fiber_length_m: f64,
+    /// V_max.
+    pub max_velocity_mps: f64,
+    pub damping: f64,
+    pub force_velocity: ForceVelocity,
+    pub passive: PassiveCurve,
+    pub tendon: TendonCurve,
+    pub tau_activation_s: f64,
+    pub tau_deactivation_s: f64,
+    pub mass_kg: f64,
+    pub gravity_mps2: f64,
+    /// r = l_in / l_out.
+    pub lever_ratio: f64,
+    /// RK4 step of the plant.
+    pub dt_s: f64,
+}
+
+impl Model {
+    /// The model of a parameter set, with the paper's linearised force-velocity relation.
+    pub fn new(params: &Params) -> Self {
+        let m = &params.muscle;
+        let alpha0 = m.pennation_at_optimal_deg.to_radians();
+        let width = m.optimal_fiber_length_m * alpha0.sin();
+        let (tau_activation_s, tau_deactivation_s) = if params.activation.swap_time_constants {
+            (
+                params.activation.tau_deactivation_s,
+                params.activation.tau_activation_s,
+            )
+        } else {
+            (
+                params.activation.tau_activation_s,
+                params.activation.tau_deactivation_s,
+            )
+        };
+        Self {
+            max_isometric_force_n: m.max_isometric_force_n,
+            optimal_fiber_length_m: m.optimal_fiber_length_m,
+            tendon_slack_length_m: m.tendon_slack_length_m,
+            fiber_width_m: width,
+            min_fiber_length_m: width / MAX_PENNATION_DEG.to_radians().sin(),
+            max_velocity_mps: m.max_velocity_lopt_per_s * m.optimal_fiber_length_m,
+            damping: m.damping,
+            force_velocity: ForceVelocity::Linear {
+                slope: m.fv_slope,
+                offset: m.fv_offset,
+            },
+            passive: PassiveCurve::new(m.passive.k_pe, m.passive.e0),
+            tendon: TendonCurve::new(
+                m.tendon.toe_scale,
+                m.tendon.toe_exponent,
+                m.tendon.toe_strain,
+            ),
+            tau_activation_s,
+            tau_deactivation_s,
+            mass_kg: params.body.mass_kg,
+            gravity_mps2: params.body.gravity_mps2,
+            lever_ratio: params.body.lever_ratio,
+            dt_s: params.integration.dt_s,
+        }
+    }
+
+    /// The same model with another body mass (the plant of a weight-belief run).
+    pub fn with_mass(mut self, mass_kg: f64) -> Self {
+        self.mass_kg = mass_kg;
+        self
+    }
+
+    /// The same model with another force-velocity relation (model validation).
+    pub fn with_force_velocity(mut self, force_velocity: ForceVelocity) -> Self {
+        self.force_velocity = force_velocity;
+        self
+    }
+
+    /// The same model with another parallel damping (b = 0: the undamped variant).
+    pub fn with_damping(mut self, damping: f64) -> Self {
+        self.damping = damping;
+        self
+    }
+
+    /// m g / r, the tendon force that holds the body still without the actuator.
+    pub fn body_weight_on_tendon_n(&self) -> f64 {
+        self.mass_kg * self.gravity_mps2 / self.lever_ratio
+    }
+
+    /// x = sqrt(L_M² − w²): fibre length projected on the tendon line.
+    #[inline]
+    pub fn projected_fiber_length<D: Scalar>(&self, fiber_length_m: D) -> D {
+        (fiber_length_m * fiber_length_m - self.fiber_width_m * self.fiber_width_m).sqrt()
+    }
+
+    /// Tendon strain ε = L_T / L_ts − 1 with L_T = L_MT − x.
+    #[inline]
+    pub fn tendon_strain<D: Scalar>(&self, mtu_length_m: D, projected_fiber_m: D) -> D {
+        (mtu_length_m - projected_fiber_m) * (1.0 / self.tendon_slack_length_m) - 1.0
+    }
+
+    /// F_T = F0 f_T(ε).
+    #[inline]
+    pub fn tendon_force_n<D: Scalar>(&self, strain: D) -> D {
+        self.tendon.force(strain) * self.max_isometric_force_n
+    }
+
+    /// L̇_M from the force balance F_T / cos α = F0 (a f_L f_V(ṽ) + f_PE + b ṽ).
+    ///
+    /// With the linear f_V this is the paper's eq. (5) in closed form; with a
+    /// nonlinear f_V it is solved by a safeguarded Newton iteration (f64 only).
+    #[inline]
+    pub fn fiber_velocity_mps<D: Scalar>(
+        &self,
+        activation: D,
+        fiber_length_m: D,
+        cos_pennation: D,
+        tendon_force_n: D,
+    ) -> D {
+        let l = fiber_length_m * (1.0 / self.optimal_fiber_length_m);
+        let f_l = active_force_length(l);
+        let f_pe = self.passive.force(l);
+        let f0 = self.max_isometric_force_n;
+        let velocity = match self.force_velocity {
+            // eq. (5)
+            ForceVelocity::Linear { slope, offset } => {
+                let numerator =
+                    tendon_force_n / cos_pennation - (f_pe + activation * f_l * offset) * f0;
+                let denominator = (activation * f_l * slope + self.damping) * f0;
+                numerator / denominator * self.max_velocity_mps
+            }
+            nonlinear => {
+                let target = (tendon_force_n / cos_pennation).re() / f0;
+                let active = activation.re() * f_l.re();
+                let v = solve_force_balance(nonlinear, active, f_pe.re(), self.damping, target);
+                D::from(v * self.max_velocity_mps)
+            }
+        };
+        // The fibre cannot shorten past its pennation limit.
+        if fiber_length_m.re() <= self.min_fiber_length_m && velocity.re() < 0.0 {
+            D::from(0.0)
+        } else {
+            velocity
+        }
+    }
+
+    /// ȧ = (u − a)/τ with τ = τ_act (0.5 + 1.5a) rising, τ_deact / (0.5 + 1.5a) falling (Thelen 2003).
+    #[inline]
+    pub fn activation_rate(&self, excitation: f64, activation: f64) -> f64 {
+        let tau = if excitation > activation {
+            self.tau_activation_s * (0.5 + 1.5 * activation)
+        } else {
+            self.tau_deactivation_s / (0.5 + 1.5 * activation)
+        };
+        (excitation - activation) / tau
+    }
+
+    /// L̈_MT = −(r²/m)(F_T + F_ac) + g r, the paper's eq. (6b) with W = m g.
+    #[inline]
+    pub fn mtu_acceleration_mps2<D: Scalar>(&self, tendon_force_n: D, actuator_force_n: f64) -> D {
+        let r = self.lever_ratio;
+        (tendon_force_n + actuator_force_n) * (-r * r / self.mass_kg) + self.gravity_mps2 * r
+    }
+}
+
+/// Finds ṽ with a f_L f_V(ṽ) + f_PE + b ṽ = target. The left side is strictly
+/// increasing in ṽ when b > 0, so a bracket and Newton steps that stay inside
+/// it always converge; with b = 0 and no activation there may be no root, and
+/// the bracket's end is returned (the undamped model's divergence).
+fn solve_force_balance(
+    force_velocity: ForceVelocity,
+    active: f64,
+    passive: f64,
+    damping: f64,
+    target: f64,
+) -> f64 {
+    let residual = |v: f64| {
+        let (fv, dfv) = force_velocity.value_and_slope(v);
+        (active * fv + passive + damping * v - target, active * dfv + damping)
+    };
+    // Wide enough for any physical state: 50 V_max either way.
+    let (mut lo, mut hi) = (-50.0, 50.0);
+    let mut v = 0.0;
+    for _ in 0..60 {
+        let (r, dr) = residual(v);
+        if r.abs() < 1e-12 {
+            return v;
+        }
+        if r > 0.0 {
+            hi = v;
+        } else {
+            lo = v;
+        }
+        let newton = if dr > 0.0 { v - r / dr } else { f64::NAN };
+        v = if newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if hi - lo < 1e-13 {
+            break;
+        }
+    }
+    v
+}

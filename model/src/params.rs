@@ -1,0 +1,443 @@
+//! Parameters of the hopping plant and of the paper's validation protocol.
+//!
+//! One source of truth: `Params::default()` equals the reference parameter set
+//! (the numbers of MODEL.md and CONTROL.md); a TOML file of the same shape only
+//! overrides what it names. Field names carry their unit, the TOML keys keep
+//! the reference file's spelling.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Everything that can be wrong with a parameter file.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamError {
+    #[error("cannot read parameter file {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("parameter file {path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("parameter `{key}` = {value}: {rule}")]
+    Invalid {
+        key: &'static str,
+        value: f64,
+        rule: &'static str,
+    },
+}
+
+/// The whole reference parameter set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct Params {
+    pub muscle: MuscleParams,
+    pub activation: ActivationParams,
+    pub body: BodyParams,
+    pub integration: IntegrationParams,
+    pub excitation: ExcitationGrid,
+    pub control: ControlLimits,
+}
+
+/// Lumped triceps surae: a pennated, damped Hill-type muscle in series with an elastic tendon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MuscleParams {
+    /// F0, maximum isometric force.
+    #[serde(rename = "max_isometric_force")]
+    pub max_isometric_force_n: f64,
+    /// L_opt, optimal fibre length.
+    #[serde(rename = "optimal_fiber_length")]
+    pub optimal_fiber_length_m: f64,
+    /// L_ts, tendon slack length.
+    #[serde(rename = "tendon_slack_length")]
+    pub tendon_slack_length_m: f64,
+    /// α0, pennation angle at optimal fibre length.
+    pub pennation_at_optimal_deg: f64,
+    /// V_max in optimal fibre lengths per second.
+    #[serde(rename = "max_velocity_per_lopt")]
+    pub max_velocity_lopt_per_s: f64,
+    /// k1, slope of the linearised force-velocity relation.
+    pub fv_slope: f64,
+    /// k2, offset of the linearised force-velocity relation.
+    pub fv_offset: f64,
+    /// b, normalised parallel damping.
+    pub damping: f64,
+    pub passive: PassiveParams,
+    pub tendon: TendonParams,
+}
+
+/// Passive force-length curve (exponential).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PassiveParams {
+    pub k_pe: f64,
+    pub e0: f64,
+}
+
+/// Tendon force-strain curve (exponential toe, then linear).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TendonParams {
+    /// A_T.
+    pub toe_scale: f64,
+    /// k_T.
+    pub toe_exponent: f64,
+    /// ε_toe.
+    pub toe_strain: f64,
+}
+
+/// First-order activation dynamics (Thelen 2003 form).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActivationParams {
+    #[serde(rename = "tau_activation")]
+    pub tau_activation_s: f64,
+    #[serde(rename = "tau_deactivation")]
+    pub tau_deactivation_s: f64,
+    /// The paper prints activation slower than deactivation, the reverse of the
+    /// usual convention; only the printed order reproduces its force levels, so
+    /// it is the default and this switch swaps them.
+    pub swap_time_constants: bool,
+}
+
+/// The body on the foot lever.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BodyParams {
+    /// m, body mass carried by one leg.
+    #[serde(rename = "mass")]
+    pub mass_kg: f64,
+    #[serde(rename = "gravity")]
+    pub gravity_mps2: f64,
+    /// r = l_in / l_out, inverse mechanical advantage of the foot lever.
+    pub lever_ratio: f64,
+    /// l_in, only used to convert actuator force to ankle torque.
+    #[serde(rename = "achilles_moment_arm")]
+    pub achilles_moment_arm_m: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IntegrationParams {
+    /// Fixed RK4 step.
+    #[serde(rename = "dt")]
+    pub dt_s: f64,
+}
+
+/// An inclusive arithmetic range `start, start + step, …, stop`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridRange {
+    pub start: f64,
+    pub stop: f64,
+    pub step: f64,
+}
+
+impl GridRange {
+    /// The values of the range; rounding keeps 0.05-steps free of 0.30000000000000004.
+    pub fn values(&self) -> Vec<f64> {
+        let count = ((self.stop - self.start) / self.step + 1e-9).floor() as usize + 1;
+        (0..count)
+            .map(|i| ((self.start + i as f64 * self.step) * 1e9).round() / 1e9)
+            .collect()
+    }
+}
+
+/// The paper's grid of hopping conditions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExcitationGrid {
+    /// Only "half-sine" exists: u = A · max(0, sin(2π t / T)).
+    pub shape: String,
+    pub amplitudes: GridRange,
+    /// Periods T [s].
+    pub periods: GridRange,
+    pub hops: u32,
+}
+
+/// The controller's bounds and the PD baseline gains of the protocol.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControlLimits {
+    /// F_th, the tendon force bound.
+    #[serde(rename = "threshold")]
+    pub threshold_n: f64,
+    /// Controller update and hold period.
+    #[serde(rename = "zoh")]
+    pub zoh_s: f64,
+    #[serde(rename = "horizon_max")]
+    pub horizon_max_s: f64,
+    #[serde(rename = "horizon_min")]
+    pub horizon_min_s: f64,
+    #[serde(rename = "actuator_min")]
+    pub actuator_min_n: f64,
+    /// Along the Achilles line of action.
+    #[serde(rename = "actuator_max")]
+    pub actuator_max_n: f64,
+    pub pd_kp: f64,
+    pub pd_kd: f64,
+}
+
+impl Default for MuscleParams {
+    fn default() -> Self {
+        Self {
+            max_isometric_force_n: 4000.0,
+            optimal_fiber_length_m: 0.0546,
+            tendon_slack_length_m: 0.2937,
+            pennation_at_optimal_deg: 20.84,
+            max_velocity_lopt_per_s: 10.0,
+            fv_slope: 2.2,
+            fv_offset: 1.0,
+            damping: 0.1,
+            passive: PassiveParams::default(),
+            tendon: TendonParams::default(),
+        }
+    }
+}
+
+impl Default for PassiveParams {
+    fn default() -> Self {
+        Self { k_pe: 3.4, e0: 0.48 }
+    }
+}
+
+impl Default for TendonParams {
+    fn default() -> Self {
+        Self {
+            toe_scale: 0.05821,
+            toe_exponent: 129.0,
+            toe_strain: 0.0123,
+        }
+    }
+}
+
+impl Default for ActivationParams {
+    fn default() -> Self {
+        Self {
+            tau_activation_s: 0.091,
+            tau_deactivation_s: 0.015,
+            swap_time_constants: false,
+        }
+    }
+}
+
+impl Default for BodyParams {
+    fn default() -> Self {
+        Self {
+            mass_kg: 35.0,
+            gravity_mps2: 9.81,
+            lever_ratio: 1.0 / 3.0,
+            achilles_moment_arm_m: 0.045,
+        }
+    }
+}
+
+impl Default for IntegrationParams {
+    fn default() -> Self {
+        Self { dt_s: 0.00025 }
+    }
+}
+
+impl Default for ExcitationGrid {
+    fn default() -> Self {
+        Self {
+            shape: "half-sine".to_owned(),
+            amplitudes: GridRange {
+                start: 0.05,
+                stop: 1.0,
+                step: 0.05,
+            },
+            periods: GridRange {
+                start: 0.25,
+                stop: 1.0,
+                step: 0.05,
+            },
+            hops: 10,
+        }
+    }
+}
+
+impl Default for ControlLimits {
+    fn default() -> Self {
+        Self {
+            threshold_n: 3000.0,
+            zoh_s: 0.010,
+            horizon_max_s: 0.150,
+            horizon_min_s: 0.100,
+            actuator_min_n: 0.0,
+            actuator_max_n: 1500.0,
+            pd_kp: 0.5,
+            pd_kd: 0.05,
+        }
+    }
+}
+
+fn positive(key: &'static str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid {
+            key,
+            value,
+            rule: "must be a finite number > 0",
+        })
+    }
+}
+
+fn non_negative(key: &'static str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid {
+            key,
+            value,
+            rule: "must be a finite number >= 0",
+        })
+    }
+}
+
+fn check(key: &'static str, value: f64, ok: bool, rule: &'static str) -> Result<(), ParamError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(ParamError::Invalid { key, value, rule })
+    }
+}
+
+impl Params {
+    /// Parses a TOML document of the reference file's shape and validates it.
+    pub fn from_toml_str(text: &str, path: &str) -> Result<Self, ParamError> {
+        let params: Params = toml::from_str(text).map_err(|e| ParamError::Parse {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })?;
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Reads, parses and validates a parameter file.
+    pub fn load(path: &Path) -> Result<Self, ParamError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ParamError::Read {
+            path: shown.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &shown)
+    }
+
+    /// The reference parameter set as TOML.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string_pretty(self).expect("parameters always serialise")
+    }
+
+    /// Checks every number against the range in which the model is defined.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let m = &self.muscle;
+        positive("muscle.max_isometric_force", m.max_isometric_force_n)?;
+        positive("muscle.optimal_fiber_length", m.optimal_fiber_length_m)?;
+        positive("muscle.tendon_slack_length", m.tendon_slack_length_m)?;
+        check(
+            "muscle.pennation_at_optimal_deg",
+            m.pennation_at_optimal_deg,
+            (0.0..60.0).contains(&m.pennation_at_optimal_deg),
+            "must be in [0, 60) degrees",
+        )?;
+        positive("muscle.max_velocity_per_lopt", m.max_velocity_lopt_per_s)?;
+        positive("muscle.fv_slope", m.fv_slope)?;
+        positive("muscle.fv_offset", m.fv_offset)?;
+        // b = 0 is the undamped variant used for model validation.
+        non_negative("muscle.damping", m.damping)?;
+        positive("muscle.passive.k_pe", m.passive.k_pe)?;
+        positive("muscle.passive.e0", m.passive.e0)?;
+        positive("muscle.tendon.toe_scale", m.tendon.toe_scale)?;
+        positive("muscle.tendon.toe_exponent", m.tendon.toe_exponent)?;
+        positive("muscle.tendon.toe_strain", m.tendon.toe_strain)?;
+        check(
+            "muscle.tendon.toe_strain",
+            m.tendon.toe_strain,
+            m.tendon.toe_strain < 0.2,
+            "must be below 0.2 (a tendon strains a few percent)",
+        )?;
+        positive("activation.tau_activation", self.activation.tau_activation_s)?;
+        positive(
+            "activation.tau_deactivation",
+            self.activation.tau_deactivation_s,
+        )?;
+        positive("body.mass", self.body.mass_kg)?;
+        positive("body.gravity", self.body.gravity_mps2)?;
+        check(
+            "body.lever_ratio",
+            self.body.lever_ratio,
+            self.body.lever_ratio > 0.0 && self.body.lever_ratio < 1.0,
+            "must be in (0, 1)",
+        )?;
+        positive("body.achilles_moment_arm", self.body.achilles_moment_arm_m)?;
+        positive("integration.dt", self.integration.dt_s)?;
+        check(
+            "integration.dt",
+            self.integration.dt_s,
+            self.integration.dt_s <= 0.002,
+            "must be at most 0.002 s (the fibre dynamics are stiff near zero activation)",
+        )?;
+        let e = &self.excitation;
+        if e.shape != "half-sine" {
+            return Err(ParamError::Invalid {
+                key: "excitation.shape",
+                value: f64::NAN,
+                rule: "only \"half-sine\" is defined",
+            });
+        }
+        for (key, r) in [
+            ("excitation.amplitudes", e.amplitudes),
+            ("excitation.periods", e.periods),
+        ] {
+            positive(key, r.start)?;
+            positive(key, r.step)?;
+            check(key, r.stop, r.stop >= r.start, "stop must be >= start")?;
+        }
+        check(
+            "excitation.amplitudes",
+            e.amplitudes.stop,
+            e.amplitudes.stop <= 1.0,
+            "excitation is at most 1",
+        )?;
+        check(
+            "excitation.hops",
+            e.hops as f64,
+            e.hops >= 1 && e.hops <= 10_000,
+            "must be in 1..=10000",
+        )?;
+        let c = &self.control;
+        positive("control.threshold", c.threshold_n)?;
+        positive("control.zoh", c.zoh_s)?;
+        check(
+            "control.zoh",
+            c.zoh_s,
+            c.zoh_s >= self.integration.dt_s,
+            "must be at least integration.dt",
+        )?;
+        positive("control.horizon_min", c.horizon_min_s)?;
+        check(
+            "control.horizon_min",
+            c.horizon_min_s,
+            c.horizon_min_s >= c.zoh_s,
+            "must be at least one zoh period",
+        )?;
+        check(
+            "control.horizon_max",
+            c.horizon_max_s,
+            c.horizon_max_s >= c.horizon_min_s && c.horizon_max_s <= 1.0,
+            "must be in [horizon_min, 1] s",
+        )?;
+        non_negative("control.actuator_min", c.actuator_min_n)?;
+        check(
+            "control.actuator_max",
+            c.actuator_max_n,
+            c.actuator_max_n > c.actuator_min_n,
+            "must be greater than actuator_min",
+        )?;
+        non_negative("control.pd_kp", c.pd_kp)?;
+        non_negative("control.pd_kd", c.pd_kd)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,112 @@
+//! The plant's state form s = [a, L_M, L_MT, L̇_MT] and its RK4 integrator.
+//!
+//! Integrating the fibre length rather than the tendon force keeps the model
+//! defined when the tendon goes slack (F_T = 0, where a force state would stick).
+
+use crate::Model;
+
+/// State of the hopping plant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantState {
+    /// a, muscle activation in [0, 1].
+    pub activation: f64,
+    /// L_M.
+    pub fiber_length_m: f64,
+    /// L_MT.
+    pub mtu_length_m: f64,
+    /// L̇_MT, lengthening positive.
+    pub mtu_velocity_mps: f64,
+}
+
+impl PlantState {
+    #[inline]
+    fn axpy(&self, h: f64, d: &PlantState) -> PlantState {
+        PlantState {
+            activation: self.activation + h * d.activation,
+            fiber_length_m: self.fiber_length_m + h * d.fiber_length_m,
+            mtu_length_m: self.mtu_length_m + h * d.mtu_length_m,
+            mtu_velocity_mps: self.mtu_velocity_mps + h * d.mtu_velocity_mps,
+        }
+    }
+
+    /// Whether every component is a finite number.
+    pub fn is_finite(&self) -> bool {
+        self.activation.is_finite()
+            && self.fiber_length_m.is_finite()
+            && self.mtu_length_m.is_finite()
+            && self.mtu_velocity_mps.is_finite()
+    }
+}
+
+/// What the plant reports of a state besides the state itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantOutputs {
+    pub tendon_force_n: f64,
+    pub tendon_strain: f64,
+    pub cos_pennation: f64,
+}
+
+impl Model {
+    /// F_T and the geometry of a plant state.
+    #[inline]
+    pub fn outputs(&self, s: &PlantState) -> PlantOutputs {
+        let x = self.projected_fiber_length(s.fiber_length_m);
+        let strain = self.tendon_strain(s.mtu_length_m, x);
+        PlantOutputs {
+            tendon_force_n: self.tendon_force_n(strain),
+            tendon_strain: strain,
+            cos_pennation: x / s.fiber_length_m,
+        }
+    }
+
+    /// F_T of a plant state.
+    #[inline]
+    pub fn tendon_force_of(&self, s: &PlantState) -> f64 {
+        self.outputs(s).tendon_force_n
+    }
+
+    /// ṡ for excitation u and actuator force F_ac.
+    #[inline]
+    pub fn plant_derivative(
+        &self,
+        s: &PlantState,
+        excitation: f64,
+        actuator_force_n: f64,
+    ) -> PlantState {
+        let out = self.outputs(s);
+        PlantState {
+            activation: self.activation_rate(excitation, s.activation),
+            fiber_length_m: self.fiber_velocity_mps(
+                s.activation,
+                s.fiber_length_m,
+                out.cos_pennation,
+                out.tendon_force_n,
+            ),
+            mtu_length_m: s.mtu_velocity_mps,
+            mtu_velocity_mps: self.mtu_acceleration_mps2(out.tendon_force_n, actuator_force_n),
+        }
+    }
+
+    /// One classic RK4 step of length h with u and F_ac held over the step.
+    #[inline]
+    pub fn rk4_step(
+        &self,
+        s: &PlantState,
+        excitation: f64,
+        actuator_force_n: f64,
+        h: f64,
+    ) -> PlantState {
+        let k1 = self.plant_derivative(s, excitation, actuator_force_n);
+        let k2 = self.plant_derivative(&s.axpy(0.5 * h, &k1), excitation, actuator_force_n);
+        let k3 = self.plant_derivative(&s.axpy(0.5 * h, &k2), excitation, actuator_force_n);
+        let k4 = self.plant_derivative(&s.axpy(h, &k3), excitation, actuator_force_n);
+        let mut next = s.axpy(h / 6.0, &k1);
+        next = next.axpy(h / 3.0, &k2);
+        next = next.axpy(h / 3.0, &k3);
+        next = next.axpy(h / 6.0, &k4);
+        // The floor of fibre_velocity_mps acts on derivatives; a step can still
+        // land a hair below it.
+        next.fiber_length_m = next.fiber_length_m.max(self.min_fiber_length_m);
+        next
+    }
+}
