@@ -194,3 +194,117 @@ impl ForceVelocity {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Params;
+    use crate::musculotendon::Model;
+
+    fn tendon() -> TendonCurve {
+        Model::new(&Params::default()).tendon
+    }
+
+    #[test]
+    fn tendon_toe_constants_match_model_md() {
+        let t = tendon();
+        assert!((t.toe_force - 0.226297).abs() < 1e-6, "{}", t.toe_force);
+        assert!(
+            (t.linear_stiffness - 36.7014).abs() < 1e-4,
+            "{}",
+            t.linear_stiffness
+        );
+    }
+
+    #[test]
+    fn tendon_curve_is_continuous_and_c1_at_the_toe_and_at_zero() {
+        let t = tendon();
+        let h = 1e-9;
+        let e = t.toe_strain;
+        let (below, above) = (t.force(e - h), t.force(e + h));
+        assert!(
+            (above - below).abs() < 1e-6,
+            "jump {} at the toe",
+            above - below
+        );
+        let slope_below = (t.force(e - h) - t.force(e - 2.0 * h)) / h;
+        let slope_above = (t.force(e + 2.0 * h) - t.force(e + h)) / h;
+        assert!((slope_below - slope_above).abs() < 1e-3 * slope_above);
+        assert!((t.stiffness(e - 1e-12) - t.stiffness(e)).abs() < 1e-6 * t.stiffness(e));
+        assert_eq!(t.force(0.0_f64), 0.0);
+        assert!(t.force(1e-12_f64).abs() < 1e-10);
+    }
+
+    #[test]
+    fn tendon_stiffness_is_the_derivative_of_the_force() {
+        let t = tendon();
+        for i in 1..60 {
+            let e = i as f64 * 0.0005;
+            let h = 1e-7;
+            let numeric = (t.force(e + h) - t.force(e - h)) / (2.0 * h);
+            let analytic: f64 = t.stiffness(e);
+            assert!((numeric - analytic).abs() < 1e-5 * analytic, "ε = {e}");
+        }
+    }
+
+    #[test]
+    fn tendon_inverse_round_trips() {
+        let t = tendon();
+        for i in 1..400 {
+            let e = i as f64 * 0.0001;
+            let back: f64 = t.strain(t.force(e));
+            assert!((back - e).abs() < 1e-12, "ε = {e}: back {back}");
+        }
+        for i in 1..200 {
+            let f = i as f64 * 0.01;
+            let back: f64 = t.force(t.strain(f));
+            assert!(
+                (back - f).abs() < 1e-12 * f.max(1.0),
+                "f = {f}: back {back}"
+            );
+        }
+    }
+
+    #[test]
+    fn active_force_length_peaks_near_optimal_length() {
+        let at_optimum: f64 = active_force_length(1.0);
+        assert!((at_optimum - 1.0).abs() < 0.01, "f_L(1) = {at_optimum}");
+        let mut best = (0.0, 0.0);
+        for i in 0..=1000 {
+            let l = 0.5 + i as f64 * 0.001;
+            let f: f64 = active_force_length(l);
+            if f > best.1 {
+                best = (l, f);
+            }
+        }
+        assert!((best.0 - 1.0).abs() < 0.06, "f_L peaks at l = {}", best.0);
+        // The third, wide Gaussian keeps a floor of active force away from the optimum.
+        let far: f64 = active_force_length(1.8);
+        assert!(far > 0.0 && far < 0.2);
+    }
+
+    #[test]
+    fn passive_curve_is_zero_below_optimal_and_one_at_strain_e0() {
+        let p = Model::new(&Params::default()).passive;
+        assert_eq!(p.force(0.9_f64), 0.0);
+        assert_eq!(p.force(1.0_f64), 0.0);
+        let at_e0: f64 = p.force(1.0 + p.e0);
+        assert!((at_e0 - 1.0).abs() < 1e-12, "f_PE(1 + e0) = {at_e0}");
+    }
+
+    #[test]
+    fn force_velocity_curves_pass_through_isometric_and_max_shortening() {
+        for fv in [ForceVelocity::CeinmsPoints, ForceVelocity::DeGroote] {
+            let (f, _) = fv.value_and_slope(0.0);
+            assert!((f - 1.0).abs() < 1e-3, "{fv:?}: f_V(0) = {f}");
+            let (f, _) = fv.value_and_slope(-1.0);
+            assert!(f.abs() < 1e-3, "{fv:?}: f_V(-1) = {f}");
+            let mut previous = f64::MIN;
+            for i in 0..=180 {
+                let (f, slope) = fv.value_and_slope(-1.0 + i as f64 * 0.01);
+                assert!(f >= previous - 1e-12 && slope >= 0.0, "{fv:?} decreases");
+                previous = f;
+            }
+        }
+    }
+}

@@ -15,7 +15,11 @@ pub struct ForceState<D> {
 
 impl<D: Scalar> ForceState<D> {
     pub fn to_array(&self) -> [D; 3] {
-        [self.tendon_force_n, self.mtu_length_m, self.mtu_velocity_mps]
+        [
+            self.tendon_force_n,
+            self.mtu_length_m,
+            self.mtu_velocity_mps,
+        ]
     }
 
     pub fn from_array(x: [D; 3]) -> Self {
@@ -57,7 +61,8 @@ impl Model {
         let strain = self.tendon.strain(x.tendon_force_n * (1.0 / f0));
         let stiffness_n_per_m = self.tendon.stiffness(strain) * (f0 / self.tendon_slack_length_m);
         ForceState {
-            tendon_force_n: stiffness_n_per_m * (x.mtu_velocity_mps - fiber_velocity / cos_pennation),
+            tendon_force_n: stiffness_n_per_m
+                * (x.mtu_velocity_mps - fiber_velocity / cos_pennation),
             mtu_length_m: x.mtu_velocity_mps,
             mtu_velocity_mps: self.mtu_acceleration_mps2(x.tendon_force_n, actuator_force_n),
         }

@@ -197,7 +197,10 @@ fn solve_force_balance(
 ) -> f64 {
     let residual = |v: f64| {
         let (fv, dfv) = force_velocity.value_and_slope(v);
-        (active * fv + passive + damping * v - target, active * dfv + damping)
+        (
+            active * fv + passive + damping * v - target,
+            active * dfv + damping,
+        )
     };
     // Wide enough for any physical state: 50 V_max either way.
     let (mut lo, mut hi) = (-50.0, 50.0);

@@ -197,7 +197,10 @@ impl Default for MuscleParams {
 
 impl Default for PassiveParams {
     fn default() -> Self {
-        Self { k_pe: 3.4, e0: 0.48 }
+        Self {
+            k_pe: 3.4,
+            e0: 0.48,
+        }
     }
 }
 
@@ -358,7 +361,10 @@ impl Params {
             m.tendon.toe_strain < 0.2,
             "must be below 0.2 (a tendon strains a few percent)",
         )?;
-        positive("activation.tau_activation", self.activation.tau_activation_s)?;
+        positive(
+            "activation.tau_activation",
+            self.activation.tau_activation_s,
+        )?;
         positive(
             "activation.tau_deactivation",
             self.activation.tau_deactivation_s,

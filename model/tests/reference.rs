@@ -40,7 +40,11 @@ fn hop_peaks_match_model_md_at_a1_t04() {
     ];
     let peaks = hop_peaks(&model, 1.0, 0.4, 10);
     for (k, (p, e)) in peaks.iter().zip(expected).enumerate() {
-        assert!(close(*p, e, 1e-3), "hop {}: {p:.1} N, MODEL.md {e} N", k + 1);
+        assert!(
+            close(*p, e, 1e-3),
+            "hop {}: {p:.1} N, MODEL.md {e} N",
+            k + 1
+        );
     }
 }
 
@@ -49,5 +53,8 @@ fn max_peak_matches_model_md_at_a005_t025() {
     let model = Model::new(&Params::default());
     let peaks = hop_peaks(&model, 0.05, 0.25, 10);
     let max = peaks.iter().copied().fold(0.0, f64::max);
-    assert!(close(max, 1136.0, 1e-3), "max {max:.1} N, MODEL.md 1136.0 N");
+    assert!(
+        close(max, 1136.0, 1e-3),
+        "max {max:.1} N, MODEL.md 1136.0 N"
+    );
 }
