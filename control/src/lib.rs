@@ -1,1 +1,31 @@
+//! Predictive control of the Achilles tendon force (the paper's section II.B).
+//!
+//! Every ZOH period: predict the tendon force 150 ms ahead unaided
+//! ([`TendonForcePredictor`]); if it would exceed the threshold, choose the
+//! horizon (eq. 9, [`choose_horizon`]), build the desired force profile
+//! (eq. 10, [`desired_force_profile`]) and find the actuator force by NMPC
+//! ([`Nmpc`]) or by the predictive PD baselines ([`PredictivePd`]). All of it
+//! behind [`Controller::update`], which always answers with a finite force
+//! inside the actuator limits.
+//!
+//! Pure and deterministic: no clocks, no I/O, no allocation in an update
+//! after construction.
 #![forbid(unsafe_code)]
+
+pub mod command;
+pub mod config;
+pub mod controller;
+pub mod desired;
+pub mod horizon;
+pub mod nmpc;
+pub mod pd;
+pub mod predictor;
+
+pub use command::{Command, Counters, Mode, Observation};
+pub use config::{ControllerConfig, CostWeights, DesiredStrategy, NmpcOptions};
+pub use controller::{ConfigError, Controller, ControllerKind};
+pub use desired::desired_force_profile;
+pub use horizon::choose_horizon;
+pub use nmpc::{Nmpc, NmpcError, NmpcSolution};
+pub use pd::PredictivePd;
+pub use predictor::{ExpectedExcitation, Prediction, TendonForcePredictor};

@@ -1,0 +1,95 @@
+//! Every number the controller uses, in one serde struct whose defaults are
+//! CONTROL.md's choices and the reference parameter set's `[control]` table.
+
+use model::params::ControlLimits;
+use serde::{Deserialize, Serialize};
+
+/// How the desired tendon force profile is built from the prediction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DesiredStrategy {
+    /// The paper's eq. (10): the prediction scaled so that its peak meets the threshold.
+    #[default]
+    Scaled,
+    /// F_des = min(F_fut, F_th), the paper's first strategy.
+    Clipped,
+}
+
+/// Weights of the NMPC cost, eq. (8), on forces normalised by F0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CostWeights {
+    /// w1, on (F_ac / F0)².
+    pub actuator: f64,
+    /// w2, on (ΔF_ac / F0)².
+    pub actuator_rate: f64,
+    /// w3, on ((F_T − F_des) / F0)².
+    pub tracking: f64,
+}
+
+impl Default for CostWeights {
+    fn default() -> Self {
+        Self {
+            actuator: 1e-3,
+            actuator_rate: 1e-4,
+            tracking: 1.0,
+        }
+    }
+}
+
+/// Transcription and solver settings of the NMPC.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NmpcOptions {
+    /// Trapezoidal collocation intervals per ZOH period; the tendon-force bound
+    /// holds at every collocation point.
+    pub collocation_per_zoh: usize,
+    /// Sequential-QP iterations per update (real-time iteration: 1 or 2).
+    pub qp_iterations: usize,
+    /// Exact-penalty weight on the slack of the tendon-force bound, per newton of violation.
+    pub slack_penalty_per_n: f64,
+    /// Interior-point iteration cap of one QP solve; hitting it counts as a solver failure.
+    pub max_interior_point_iterations: u32,
+    /// Largest violation of the bound (N) an answer may predict and still count as "assisting" rather than "degraded".
+    pub degraded_violation_n: f64,
+}
+
+impl Default for NmpcOptions {
+    fn default() -> Self {
+        Self {
+            collocation_per_zoh: 5,
+            qp_iterations: 2,
+            slack_penalty_per_n: 1.0,
+            max_interior_point_iterations: 50,
+            degraded_violation_n: 1.0,
+        }
+    }
+}
+
+/// The controller's whole configuration. Its beliefs about the person (mass,
+/// muscle) are a `model::Params` given beside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Threshold, ZOH, horizon bounds, actuator limits, PD gains.
+    pub limits: ControlLimits,
+    pub weights: CostWeights,
+    pub nmpc: NmpcOptions,
+    pub desired: DesiredStrategy,
+    /// d of the paper's eq. (11): the controller expects (1 + d)·u.
+    pub excitation_belief: f64,
+    /// Fastest return to zero assistance when not triggered (N/s); 0 = immediate.
+    pub release_rate_n_per_s: f64,
+    /// RK4 step of the tendon-force predictor; 0 = the plant's own step.
+    pub predictor_dt_s: f64,
+}
+
+impl ControllerConfig {
+    /// The defaults with the `[control]` table of a parameter set.
+    pub fn from_params(params: &model::Params) -> Self {
+        Self {
+            limits: params.control.clone(),
+            ..Self::default()
+        }
+    }
+}

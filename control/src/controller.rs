@@ -1,0 +1,404 @@
+//! One interface for every controller of the comparison, and the fallback
+//! chain that makes its answer always usable.
+
+use crate::nmpc::Nmpc;
+use crate::predictor::{ExpectedExcitation, TendonForcePredictor};
+use crate::{
+    Command, ControllerConfig, Counters, Mode, Observation, PredictivePd, choose_horizon,
+    desired_force_profile,
+};
+use model::{HalfSine, Model, Params};
+
+/// The controllers of the paper's comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// No assistance: F_ac = 0.
+    None,
+    /// The predictive NMPC.
+    Nmpc,
+    /// Predictive PD clipped to the actuator limits.
+    Pd,
+    /// Predictive PD without actuator limits (offline baseline only).
+    PdUnconstrained,
+}
+
+impl ControllerKind {
+    pub const ALL: [ControllerKind; 4] = [
+        ControllerKind::None,
+        ControllerKind::Nmpc,
+        ControllerKind::Pd,
+        ControllerKind::PdUnconstrained,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ControllerKind::None => "none",
+            ControllerKind::Nmpc => "nmpc",
+            ControllerKind::Pd => "pd",
+            ControllerKind::PdUnconstrained => "pd-unconstrained",
+        }
+    }
+
+    /// Whether the controller's output is bounded to the actuator limits.
+    pub fn is_bounded(&self) -> bool {
+        !matches!(self, ControllerKind::PdUnconstrained)
+    }
+}
+
+impl std::str::FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        ControllerKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| format!("unknown controller `{s}` (none, nmpc, pd, pd-unconstrained)"))
+    }
+}
+
+/// A configuration the controller cannot run with.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("invalid model parameters: {0}")]
+    Params(#[from] model::ParamError),
+    #[error("controller setting `{key}` = {value}: {rule}")]
+    Invalid {
+        key: &'static str,
+        value: f64,
+        rule: &'static str,
+    },
+}
+
+/// A tendon-force controller: `update` once per ZOH period.
+#[derive(Debug)]
+pub struct Controller {
+    kind: ControllerKind,
+    config: ControllerConfig,
+    excitation: ExpectedExcitation,
+    predictor: TendonForcePredictor,
+    /// Predictor steps per collocation interval.
+    steps_per_node: usize,
+    pd: PredictivePd,
+    nmpc: Option<Box<Nmpc>>,
+    desired_n: Vec<f64>,
+    predicted_at_nodes_n: Vec<f64>,
+    activation_at_nodes: Vec<f64>,
+    last_force_n: f64,
+    counters: Counters,
+}
+
+fn check(key: &'static str, value: f64, ok: bool, rule: &'static str) -> Result<(), ConfigError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid { key, value, rule })
+    }
+}
+
+impl Controller {
+    /// A controller that believes the person is `params` and expects `excitation`.
+    pub fn new(
+        kind: ControllerKind,
+        config: &ControllerConfig,
+        params: &Params,
+        excitation: HalfSine,
+    ) -> Result<Self, ConfigError> {
+        params.validate()?;
+        let limits = &config.limits;
+        let model = Model::new(params);
+        let predictor_dt_s = if config.predictor_dt_s > 0.0 {
+            config.predictor_dt_s
+        } else {
+            model.dt_s
+        };
+        check(
+            "predictor_dt_s",
+            config.predictor_dt_s,
+            config.predictor_dt_s >= 0.0 && predictor_dt_s <= 0.002,
+            "must be 0 (the plant's step) or in (0, 0.002] s",
+        )?;
+        let steps_per_zoh = (limits.zoh_s / predictor_dt_s).round() as usize;
+        check(
+            "limits.zoh",
+            limits.zoh_s,
+            steps_per_zoh >= 1 && (steps_per_zoh as f64 * predictor_dt_s - limits.zoh_s).abs() < 1e-9,
+            "must be a whole number of predictor steps",
+        )?;
+        let m = config.nmpc.collocation_per_zoh;
+        check(
+            "nmpc.collocation_per_zoh",
+            m as f64,
+            m >= 1 && steps_per_zoh % m == 0,
+            "must divide the predictor steps of one ZOH period",
+        )?;
+        check(
+            "limits.horizon_min",
+            limits.horizon_min_s,
+            limits.horizon_min_s >= limits.zoh_s && limits.horizon_max_s >= limits.horizon_min_s,
+            "need zoh <= horizon_min <= horizon_max",
+        )?;
+        check(
+            "excitation_belief",
+            config.excitation_belief,
+            config.excitation_belief > -1.0 && config.excitation_belief < 1.0,
+            "must be in (-1, 1)",
+        )?;
+        check(
+            "release_rate_n_per_s",
+            config.release_rate_n_per_s,
+            config.release_rate_n_per_s >= 0.0,
+            "must be >= 0",
+        )?;
+        let bounds = Some((limits.actuator_min_n, limits.actuator_max_n));
+        let pd = PredictivePd::new(
+            limits.pd_kp,
+            limits.pd_kd,
+            limits.zoh_s,
+            if kind.is_bounded() { bounds } else { None },
+        );
+        let max_steps = choose_horizon(
+            limits.horizon_max_s,
+            limits.horizon_min_s,
+            limits.horizon_max_s,
+            limits.zoh_s,
+        );
+        let max_nodes = max_steps * m + 1;
+        let nmpc = match kind {
+            ControllerKind::Nmpc => Some(Box::new(Nmpc::new(&model, config, max_steps)?)),
+            _ => None,
+        };
+        Ok(Self {
+            kind,
+            config: config.clone(),
+            excitation: ExpectedExcitation {
+                profile: excitation,
+                scale: 1.0 + config.excitation_belief,
+            },
+            predictor: TendonForcePredictor::new(model, limits.horizon_max_s, predictor_dt_s),
+            steps_per_node: steps_per_zoh / m,
+            pd,
+            nmpc,
+            desired_n: vec![0.0; max_nodes],
+            predicted_at_nodes_n: vec![0.0; max_nodes],
+            activation_at_nodes: vec![0.0; max_nodes],
+            last_force_n: 0.0,
+            counters: Counters::default(),
+        })
+    }
+
+    pub fn kind(&self) -> ControllerKind {
+        self.kind
+    }
+
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// What the controller has done since it was built.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// The controller's model of the person.
+    pub fn model(&self) -> &Model {
+        self.predictor.model()
+    }
+
+    /// The excitation the controller is told to expect from now on.
+    pub fn set_expected_excitation(&mut self, profile: HalfSine) {
+        self.excitation.profile = profile;
+    }
+
+    /// Forgets plans and error histories (a new plant, a restart).
+    pub fn reset(&mut self) {
+        self.pd.reset(0.0);
+        if let Some(n) = self.nmpc.as_mut() {
+            n.forget_plan();
+        }
+        self.last_force_n = 0.0;
+    }
+
+    fn limit(&self, force_n: f64) -> f64 {
+        let l = &self.config.limits;
+        if !force_n.is_finite() {
+            return l.actuator_min_n.max(0.0);
+        }
+        if self.kind.is_bounded() {
+            force_n.clamp(l.actuator_min_n, l.actuator_max_n)
+        } else {
+            force_n
+        }
+    }
+
+    fn finish(&mut self, mut command: Command) -> Command {
+        command.actuator_force_n = self.limit(command.actuator_force_n);
+        match command.mode {
+            Mode::Degraded => self.counters.degraded += 1,
+            Mode::FallbackShiftedPlan => self.counters.fallback_shifted_plan += 1,
+            Mode::FallbackPd => self.counters.fallback_pd += 1,
+            Mode::FallbackZero => self.counters.fallback_zero += 1,
+            Mode::Idle | Mode::Assisting => {}
+        }
+        if command.triggered {
+            self.counters.triggered += 1;
+        }
+        self.last_force_n = command.actuator_force_n;
+        command
+    }
+
+    /// A rejected or unusable observation: the shifted plan while one lasts, else zero.
+    fn fallback_without_state(&mut self) -> Command {
+        let planned = self.nmpc.as_mut().and_then(|n| n.next_planned_force_n());
+        let command = match planned {
+            Some(force_n) => Command {
+                actuator_force_n: force_n,
+                mode: Mode::FallbackShiftedPlan,
+                ..Command::default()
+            },
+            None => Command {
+                actuator_force_n: 0.0,
+                mode: Mode::FallbackZero,
+                ..Command::default()
+            },
+        };
+        self.finish(command)
+    }
+
+    /// One control update: the command to hold over the next ZOH period.
+    pub fn update(&mut self, observation: &Observation) -> Command {
+        self.counters.updates += 1;
+        if self.kind == ControllerKind::None {
+            return self.finish(Command::default());
+        }
+        if !plausible(observation) {
+            self.counters.rejected_observations += 1;
+            return self.fallback_without_state();
+        }
+        let limits = self.config.limits.clone();
+        let prediction = self
+            .predictor
+            .predict_tendon_force(observation, &self.excitation);
+        if !prediction.is_finite() {
+            return self.fallback_without_state();
+        }
+        let peak_n = prediction.peak_n();
+        let peak_after_s = prediction.peak_after_s();
+        if peak_n <= limits.threshold_n {
+            self.pd.reset(0.0);
+            if let Some(n) = self.nmpc.as_mut() {
+                n.forget_plan();
+            }
+            let released = if self.config.release_rate_n_per_s > 0.0 {
+                (self.last_force_n - self.config.release_rate_n_per_s * limits.zoh_s).max(0.0)
+            } else {
+                0.0
+            };
+            return self.finish(Command {
+                actuator_force_n: released,
+                mode: Mode::Idle,
+                predicted_peak_n: peak_n,
+                predicted_peak_after_s: peak_after_s,
+                ..Command::default()
+            });
+        }
+
+        let horizon_steps = choose_horizon(
+            peak_after_s,
+            limits.horizon_min_s,
+            limits.horizon_max_s,
+            limits.zoh_s,
+        );
+        let m = self.config.nmpc.collocation_per_zoh;
+        let nodes = horizon_steps * m + 1;
+        for j in 0..nodes {
+            let k = j * self.steps_per_node;
+            self.predicted_at_nodes_n[j] = prediction.tendon_force_n[k];
+            self.activation_at_nodes[j] = prediction.activation[k];
+        }
+        desired_force_profile(
+            &self.predicted_at_nodes_n[..nodes],
+            limits.threshold_n,
+            self.config.desired,
+            &mut self.desired_n[..nodes],
+        );
+        let base = Command {
+            triggered: true,
+            horizon_steps: horizon_steps as u32,
+            predicted_peak_n: peak_n,
+            predicted_peak_after_s: peak_after_s,
+            ..Command::default()
+        };
+
+        // The PD acts on the error one ZOH period ahead.
+        let next_error_n = self.predicted_at_nodes_n[m] - self.desired_n[m];
+        if matches!(self.kind, ControllerKind::Pd | ControllerKind::PdUnconstrained) {
+            let force_n = self.pd.step(next_error_n);
+            return self.finish(Command {
+                actuator_force_n: force_n,
+                mode: Mode::Assisting,
+                ..base
+            });
+        }
+
+        let nmpc = self.nmpc.as_mut().expect("the NMPC controller owns an NMPC");
+        let x0 = model::ForceState {
+            tendon_force_n: observation.tendon_force_n,
+            mtu_length_m: observation.mtu_length_m,
+            mtu_velocity_mps: observation.mtu_velocity_mps,
+        };
+        match nmpc.solve(
+            &x0,
+            &self.activation_at_nodes[..nodes],
+            &self.desired_n[..nodes],
+            observation.applied_actuator_force_n,
+            horizon_steps,
+        ) {
+            Ok(solution) => {
+                let mode = if solution.max_violation_n > self.config.nmpc.degraded_violation_n {
+                    Mode::Degraded
+                } else {
+                    Mode::Assisting
+                };
+                self.pd.reset(solution.actuator_force_n);
+                self.finish(Command {
+                    actuator_force_n: solution.actuator_force_n,
+                    mode,
+                    qp_iterations: solution.qp_iterations,
+                    interior_point_iterations: solution.interior_point_iterations,
+                    ..base
+                })
+            }
+            Err(_) => {
+                self.counters.solver_failures += 1;
+                if let Some(force_n) = nmpc.next_planned_force_n() {
+                    return self.finish(Command {
+                        actuator_force_n: force_n,
+                        mode: Mode::FallbackShiftedPlan,
+                        ..base
+                    });
+                }
+                let force_n = self.pd.step(next_error_n);
+                let mode = if force_n.is_finite() {
+                    Mode::FallbackPd
+                } else {
+                    Mode::FallbackZero
+                };
+                self.finish(Command {
+                    actuator_force_n: if force_n.is_finite() { force_n } else { 0.0 },
+                    mode,
+                    ..base
+                })
+            }
+        }
+    }
+}
+
+/// Finite, and inside what a person's triceps surae can physically be.
+fn plausible(o: &Observation) -> bool {
+    o.is_finite()
+        && (-0.01..=1.5).contains(&o.activation)
+        && (0.0..=50_000.0).contains(&o.tendon_force_n)
+        && o.mtu_length_m > 0.0
+        && o.mtu_length_m < 2.0
+        && o.mtu_velocity_mps.abs() < 50.0
+}
