@@ -1,1 +1,47 @@
-#![forbid(unsafe_code)]
+//! What `tendond` and `plant-sim` say to each other: the message types, the
+//! service names, how both ends open the services, and how a receiver checks
+//! what arrives. Nothing else lives here.
+//!
+//! Every message is `#[repr(C)]`, fixed size, `ZeroCopySend` with an explicit
+//! type name, and starts with [`PROTOCOL_VERSION`]. Stamps are CLOCK_MONOTONIC
+//! nanoseconds ([`monotonic_ns`]), so each process can measure cross-process
+//! latency against the other's stamps.
+//!
+//! ```no_run
+//! use protocol::*;
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let names = ServiceNames::new("default")?;           // "default/tendon/sensor", ...
+//! let node = create_node("plant-sim", &IpcOptions::from_env())?;
+//! let sensor = open_latest_publisher::<SensorSample>(&node, &names.sensor)?;
+//! let command = open_latest_subscriber::<ActuatorCommand>(&node, &names.command)?;
+//! sensor.publish(SensorSample { version: PROTOCOL_VERSION, sequence: 1,
+//!                               publish_mono_ns: monotonic_ns(), ..Default::default() })?;
+//! // attach `command.listener()` to a WaitSet, then on wake-up:
+//! command.drain_wakeups()?;
+//! if let Some(c) = command.take_newest()? { let _ = c.actuator_force_n; }
+//! # Ok(()) }
+//! ```
+#![deny(unsafe_code)]
+
+pub mod clock;
+pub mod ipc;
+pub mod messages;
+pub mod names;
+pub mod validate;
+
+pub use clock::monotonic_ns;
+pub use ipc::{
+    IpcConfigError, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
+    WaitError, cleanup_dead_nodes, create_node, iceoryx2_config, open_latest_publisher,
+    open_latest_subscriber,
+};
+pub use messages::{
+    ActuatorCommand, ExcitationProfile, PROTOCOL_VERSION, PlantState, SensorSample, ServiceStatus,
+    command_flags,
+};
+pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
+pub use validate::{
+    CommandError, CommandLimits, ProfileError, SampleError, SampleLimits, SequenceEvent,
+    SequenceTracker, StatusError, check_sample_contents, validate_command, validate_profile,
+    validate_sample, validate_status,
+};

@@ -1,0 +1,384 @@
+//! How both processes open the services, so that they open them identically:
+//! publish-subscribe with "latest value" semantics (history 0, subscriber
+//! buffer 1, safe overflow, one publisher), each paired with an event service
+//! of the same name for wake-up.
+//!
+//! Ports of `ipc::Service` cannot move between threads: open them on the
+//! thread that uses them.
+
+use core::fmt::Debug;
+use core::time::Duration;
+
+use iceoryx2::config::Config;
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::port::listener::{Listener, ListenerCreateError, ListenerWaitError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use crate::names::{InstanceNameError, to_service_name};
+
+/// Most subscribers of one service (the peer, `tendond status`, monitors, tests).
+pub const MAX_SUBSCRIBERS: usize = 8;
+/// Most listeners of one event service.
+pub const MAX_LISTENERS: usize = 8;
+/// Most nodes that may open one service.
+pub const MAX_NODES: usize = 16;
+
+/// Environment variable for the iceoryx2 root folder (static service and node files).
+pub const ENV_ROOT_PATH: &str = "TENDON_IOX2_ROOT";
+/// Environment variable for the iceoryx2 file prefix (the `/dev/shm` names).
+pub const ENV_PREFIX: &str = "TENDON_IOX2_PREFIX";
+
+/// Where this process's iceoryx2 resources live. Two processes meet only if
+/// both fields agree; give every parallel test its own pair. Keep prefixes
+/// starting with `iox2_` so leftovers in `/dev/shm` are easy to spot.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct IpcOptions {
+    /// Absolute folder, e.g. `/tmp/iceoryx2-test-42/`; `None` = the iceoryx2 default.
+    pub root_path: Option<String>,
+    /// File prefix, e.g. `iox2_t42_`; `None` = the iceoryx2 default (`iox2_`).
+    pub prefix: Option<String>,
+    /// How the nodes treat SIGINT/SIGTERM (see [`SignalHandlingMode`]).
+    pub signal_handling: SignalHandlingMode,
+}
+
+impl IpcOptions {
+    /// The defaults, overridden by [`ENV_ROOT_PATH`] and [`ENV_PREFIX`] when set.
+    pub fn from_env() -> Self {
+        let non_empty = |k| std::env::var(k).ok().filter(|v: &String| !v.is_empty());
+        Self {
+            root_path: non_empty(ENV_ROOT_PATH),
+            prefix: non_empty(ENV_PREFIX),
+            signal_handling: SignalHandlingMode::default(),
+        }
+    }
+}
+
+/// Why an iceoryx2 configuration could not be built.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IpcConfigError {
+    #[error("iceoryx2 root path `{0}` must be an absolute, valid path")]
+    RootPath(String),
+    #[error("iceoryx2 prefix `{0}` must be a valid file name")]
+    Prefix(String),
+}
+
+/// The iceoryx2 configuration for `options`: iceoryx2's defaults (never a
+/// host config file, so both processes agree) with the root path and prefix
+/// replaced.
+pub fn iceoryx2_config(options: &IpcOptions) -> Result<Config, IpcConfigError> {
+    let mut config = Config::default();
+    if let Some(root) = &options.root_path {
+        let with_slash = if root.ends_with('/') {
+            root.clone()
+        } else {
+            format!("{root}/")
+        };
+        let path = Path::new(with_slash.as_bytes())
+            .ok()
+            .filter(|p| p.is_absolute())
+            .ok_or_else(|| IpcConfigError::RootPath(root.clone()))?;
+        config.global.set_root_path(&path);
+    }
+    if let Some(prefix) = &options.prefix {
+        config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|_| IpcConfigError::Prefix(prefix.clone()))?;
+    }
+    Ok(config)
+}
+
+/// Why a node, a service or a port could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    #[error(transparent)]
+    Config(#[from] IpcConfigError),
+    #[error(transparent)]
+    Name(#[from] InstanceNameError),
+    #[error("`{0}` is not a valid node name")]
+    NodeName(String),
+    #[error("cannot create the iceoryx2 node: {0:?}")]
+    Node(NodeCreationFailure),
+    #[error("cannot open publish-subscribe service `{service}`: {source:?}")]
+    PublishSubscribe {
+        service: String,
+        source: PublishSubscribeOpenOrCreateError,
+    },
+    #[error("cannot open event service `{service}`: {source:?}")]
+    Event {
+        service: String,
+        source: EventOpenOrCreateError,
+    },
+    #[error(
+        "cannot create a publisher on `{service}` (another publisher already running?): {source:?}"
+    )]
+    Publisher {
+        service: String,
+        source: PublisherCreateError,
+    },
+    #[error("cannot create a subscriber on `{service}`: {source:?}")]
+    Subscriber {
+        service: String,
+        source: SubscriberCreateError,
+    },
+    #[error("cannot create a notifier on `{service}`: {source:?}")]
+    Notifier {
+        service: String,
+        source: NotifierCreateError,
+    },
+    #[error("cannot create a listener on `{service}`: {source:?}")]
+    Listener {
+        service: String,
+        source: ListenerCreateError,
+    },
+}
+
+/// A node named `name` (e.g. `tendond`, `plant-sim`) with `options`. Creating
+/// it removes the leftovers of dead nodes with the same root and prefix.
+pub fn create_node(name: &str, options: &IpcOptions) -> Result<Node<ipc::Service>, OpenError> {
+    let config = iceoryx2_config(options)?;
+    let node_name = NodeName::new(name).map_err(|_| OpenError::NodeName(name.to_owned()))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .signal_handling_mode(options.signal_handling)
+        .create::<ipc::Service>()
+        .map_err(OpenError::Node)
+}
+
+/// Removes the stale resources of every dead node this node can see; returns
+/// (cleaned, failed).
+pub fn cleanup_dead_nodes(node: &Node<ipc::Service>) -> (u64, u64) {
+    let state = node.try_cleanup_dead_nodes();
+    (state.cleanups, state.failed_cleanups)
+}
+
+/// Removes the files iceoryx2 leaves in `/dev/shm` by design for a prefix (one
+/// management segment per prefix), once no process uses that prefix any more.
+/// Refuses the shared default prefix `iox2_`, which other programs may use.
+/// For test harnesses; returns how many files were removed.
+pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    if prefix.len() <= "iox2_".len() || prefix.contains('/') {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "refusing to remove the files of the default or an invalid prefix",
+        ));
+    }
+    let mut removed = 0;
+    for entry in std::fs::read_dir("/dev/shm")? {
+        let entry = entry?;
+        if entry.file_name().to_string_lossy().starts_with(prefix)
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// Opens (or creates) the "latest value" publish-subscribe service `name`.
+pub fn open_data_service<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, OpenError> {
+    node.service_builder(&to_service_name(name)?)
+        .publish_subscribe::<T>()
+        .history_size(0)
+        .subscriber_max_buffer_size(1)
+        .subscriber_max_borrowed_samples(1)
+        .enable_safe_overflow(true)
+        .max_publishers(1)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|source| OpenError::PublishSubscribe {
+            service: name.to_owned(),
+            source,
+        })
+}
+
+/// Opens (or creates) the wake-up event service `name` (one notifier).
+pub fn open_wakeup_service(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<event::PortFactory<ipc::Service>, OpenError> {
+    node.service_builder(&to_service_name(name)?)
+        .event()
+        .max_notifiers(1)
+        .max_listeners(MAX_LISTENERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|source| OpenError::Event {
+            service: name.to_owned(),
+            source,
+        })
+}
+
+/// The sending end of one service: publisher plus wake-up notifier.
+pub struct LatestPublisher<T: Debug + ZeroCopySend + 'static> {
+    name: String,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+    _data: publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    _wakeup: event::PortFactory<ipc::Service>,
+}
+
+/// Why a message could not be published.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum PublishError {
+    #[error("cannot loan a sample: {0:?}")]
+    Loan(LoanError),
+    #[error("cannot send the sample: {0:?}")]
+    Send(SendError),
+    #[error("sent, but cannot notify the receivers: {0:?}")]
+    Notify(NotifierNotifyError),
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> LatestPublisher<T> {
+    /// The service name this publishes on.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Writes `value` straight into shared memory, sends it, then wakes the
+    /// listeners. Returns how many subscribers got it. No heap allocation.
+    pub fn publish(&self, value: T) -> Result<usize, PublishError> {
+        let sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
+        let receivers = sample
+            .write_payload(value)
+            .send()
+            .map_err(PublishError::Send)?;
+        self.notifier.notify().map_err(PublishError::Notify)?;
+        Ok(receivers)
+    }
+}
+
+/// Opens the sending end of the service `name` (data + wake-up).
+pub fn open_latest_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<LatestPublisher<T>, OpenError> {
+    let data = open_data_service::<T>(node, name)?;
+    let wakeup = open_wakeup_service(node, name)?;
+    let publisher = data
+        .publisher_builder()
+        .create()
+        .map_err(|source| OpenError::Publisher {
+            service: name.to_owned(),
+            source,
+        })?;
+    let notifier = wakeup
+        .notifier_builder()
+        .create()
+        .map_err(|source| OpenError::Notifier {
+            service: name.to_owned(),
+            source,
+        })?;
+    Ok(LatestPublisher {
+        name: name.to_owned(),
+        publisher,
+        notifier,
+        _data: data,
+        _wakeup: wakeup,
+    })
+}
+
+/// The receiving end of one service: subscriber (buffer 1) plus wake-up listener.
+pub struct LatestSubscriber<T: Debug + ZeroCopySend + 'static> {
+    name: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    _data: publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    _wakeup: event::PortFactory<ipc::Service>,
+}
+
+/// Why [`LatestSubscriber::wait_newest`] failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum WaitError {
+    #[error("waiting for a wake-up failed: {0:?}")]
+    Listener(ListenerWaitError),
+    #[error("receiving failed: {0:?}")]
+    Receive(ReceiveError),
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> LatestSubscriber<T> {
+    /// The service name this subscribes to.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The wake-up listener, to attach to a `WaitSet`.
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    /// Consumes pending wake-ups without blocking (a `WaitSet` does not), so
+    /// the next wait blocks again. Returns how many there were.
+    pub fn drain_wakeups(&self) -> Result<u64, ListenerWaitError> {
+        self.listener.try_wait(|_| {})
+    }
+
+    /// The newest sample, if any arrived since the last call; older ones still
+    /// queued are dropped. Copies it out so no shared-memory sample is held.
+    pub fn take_newest(&self) -> Result<Option<T>, ReceiveError> {
+        let mut newest = None;
+        while let Some(sample) = self.subscriber.receive()? {
+            newest = Some(*sample.payload());
+        }
+        Ok(newest)
+    }
+
+    /// Blocks up to `timeout` for a sample (for non-real-time callers such as
+    /// `tendond status`). Returns `None` on timeout.
+    pub fn wait_newest(&self, timeout: Duration) -> Result<Option<T>, WaitError> {
+        let start = std::time::Instant::now();
+        loop {
+            if let Some(v) = self.take_newest().map_err(WaitError::Receive)? {
+                return Ok(Some(v));
+            }
+            let left = timeout.saturating_sub(start.elapsed());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            self.listener
+                .timed_wait(|_| {}, left)
+                .map_err(WaitError::Listener)?;
+        }
+    }
+}
+
+/// Opens the receiving end of the service `name` (data + wake-up).
+pub fn open_latest_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<LatestSubscriber<T>, OpenError> {
+    let data = open_data_service::<T>(node, name)?;
+    let wakeup = open_wakeup_service(node, name)?;
+    let subscriber = data
+        .subscriber_builder()
+        .buffer_size(1)
+        .create()
+        .map_err(|source| OpenError::Subscriber {
+            service: name.to_owned(),
+            source,
+        })?;
+    let listener = wakeup
+        .listener_builder()
+        .create()
+        .map_err(|source| OpenError::Listener {
+            service: name.to_owned(),
+            source,
+        })?;
+    Ok(LatestSubscriber {
+        name: name.to_owned(),
+        subscriber,
+        listener,
+        _data: data,
+        _wakeup: wakeup,
+    })
+}

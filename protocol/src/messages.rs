@@ -1,0 +1,234 @@
+//! The four payloads. Plain `#[repr(C)]` with explicit padding, so both
+//! processes agree on every byte; the type name carries the version so an
+//! incompatible peer fails at `open`, not at runtime.
+
+use iceoryx2::prelude::*;
+
+/// Bumped on every layout or meaning change; the first field of every message.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// One plant sample, published by `plant-sim` every sample period.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("tendon.SensorSample.v1")]
+pub struct SensorSample {
+    pub version: u32,
+    /// 1 if the controller must answer this sample (the start of ZOH tick `tick`), else 0.
+    pub is_decision_tick: u8,
+    pub _reserved: [u8; 3],
+    /// Counts every published sample of this plant session, starting at 1.
+    pub sequence: u64,
+    /// Identifies one plant run (e.g. its start stamp); a new value means a new plant.
+    pub plant_session: u64,
+    /// Index k of the ZOH tick this sample belongs to.
+    pub tick: u64,
+    /// When tick k was due on CLOCK_MONOTONIC (realtime pacing); the publish stamp in lockstep.
+    pub tick_mono_ns: u64,
+    /// CLOCK_MONOTONIC just before publishing.
+    pub publish_mono_ns: u64,
+    /// Plant time of the state below.
+    pub plant_time_s: f64,
+    pub tendon_force_n: f64,
+    pub mtu_length_m: f64,
+    pub mtu_velocity_mps: f64,
+    /// Muscle activation a (0..1).
+    pub activation: f64,
+    /// Neural excitation u applied over this step (0..1).
+    pub excitation: f64,
+    /// The actuator force the plant applies now (F_ac,−1).
+    pub applied_actuator_force_n: f64,
+}
+
+/// Bits of [`ActuatorCommand::flags`].
+pub mod command_flags {
+    /// The predictor saw the threshold crossed.
+    pub const TRIGGERED: u8 = 1 << 0;
+    /// The answered sample was rejected by validation; the force is the safe fallback.
+    pub const SAMPLE_REJECTED: u8 = 1 << 1;
+    /// The service is shutting down; this is the final zero-assistance command.
+    pub const SHUTDOWN: u8 = 1 << 2;
+    /// The final clamp (actuator limits or NaN guard) changed the controller's answer.
+    pub const CLAMPED: u8 = 1 << 3;
+}
+
+/// The controller's answer to one decision-tick sample, published by `tendond`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("tendon.ActuatorCommand.v1")]
+pub struct ActuatorCommand {
+    pub version: u32,
+    /// `control::Mode as u8` (0 idle, 1 assisting, 2 degraded, 3 shifted plan, 4 PD, 5 zero).
+    pub status: u8,
+    /// [`command_flags`] bits.
+    pub flags: u8,
+    pub _reserved: [u8; 2],
+    /// The `sequence` of the sample this answers.
+    pub answers_sequence: u64,
+    /// The `plant_session` of that sample.
+    pub plant_session: u64,
+    /// The `tick` of that sample.
+    pub tick: u64,
+    /// That sample's `publish_mono_ns`, echoed so the plant measures the whole loop.
+    pub sample_publish_mono_ns: u64,
+    /// When the controller woke and took the sample.
+    pub received_mono_ns: u64,
+    /// CLOCK_MONOTONIC just before publishing this command.
+    pub publish_mono_ns: u64,
+    /// The force to hold over the next ZOH period; finite and inside the actuator limits.
+    pub actuator_force_n: f64,
+    /// Peak of the unassisted prediction over the longest horizon.
+    pub predicted_peak_n: f64,
+    /// Time of that peak after the sample.
+    pub predicted_peak_after_s: f64,
+    /// The controller update time, measured by the service's clock.
+    pub solve_time_ns: u64,
+    /// N of eq. (9); 0 when idle.
+    pub horizon_steps: u32,
+    pub interior_point_iterations: u32,
+}
+
+/// What the controller is told to expect from the person, published by `plant-sim`
+/// (at least once a second, and whenever it changes: history is 0).
+///
+/// The controller expects `u(t) = belief_scale · amplitude · max(0, sin(2π (t − start) / period))`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("tendon.ExcitationProfile.v1")]
+pub struct ExcitationProfile {
+    pub version: u32,
+    pub _reserved: u32,
+    /// Increases with every change; a receiver applies a profile only when it is newer.
+    pub generation: u64,
+    pub publish_mono_ns: u64,
+    pub amplitude: f64,
+    pub period_s: f64,
+    /// Plant time at which the half-sine has phase 0.
+    pub start_plant_time_s: f64,
+    /// (1 + d) of eq. (11); 0 means "keep the controller's configured belief".
+    pub belief_scale: f64,
+}
+
+/// Whether the controller sees a plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(u8)]
+pub enum PlantState {
+    /// No sample since start.
+    #[default]
+    Waiting = 0,
+    /// Samples arrive within the sensor deadline.
+    Connected = 1,
+    /// The sensor deadline fired; nothing is published until samples return.
+    Lost = 2,
+}
+
+impl PlantState {
+    pub fn from_u8(v: u8) -> Option<PlantState> {
+        Some(match v {
+            0 => PlantState::Waiting,
+            1 => PlantState::Connected,
+            2 => PlantState::Lost,
+            _ => return None,
+        })
+    }
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            PlantState::Waiting => "waiting",
+            PlantState::Connected => "connected",
+            PlantState::Lost => "lost",
+        }
+    }
+}
+
+/// The controller's health, published by `tendond` once a second.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("tendon.ServiceStatus.v1")]
+pub struct ServiceStatus {
+    pub version: u32,
+    /// [`PlantState`] as u8.
+    pub plant_state: u8,
+    /// 0 none, 1 nmpc, 2 pd, 3 pd-unconstrained.
+    pub controller_kind: u8,
+    /// `control::Mode as u8` of the last command.
+    pub last_mode: u8,
+    pub _reserved: u8,
+    pub publish_mono_ns: u64,
+    pub started_mono_ns: u64,
+    /// Decision ticks answered.
+    pub cycles: u64,
+    pub samples_received: u64,
+    pub commands_published: u64,
+    /// Commands published later than one ZOH period after their sample.
+    pub deadline_misses: u64,
+    pub rejected_samples: u64,
+    /// Commands that were a fallback (shifted plan, PD, zero).
+    pub fallbacks: u64,
+    pub solver_failures: u64,
+    /// Sensor deadline expiries.
+    pub sensor_timeouts: u64,
+    /// Transitions to [`PlantState::Lost`].
+    pub plant_lost_events: u64,
+    /// Distinct plant sessions seen.
+    pub plant_sessions: u64,
+    pub p99_update_ns: u64,
+    pub max_update_ns: u64,
+    pub p99_wakeup_ns: u64,
+    pub pid: u32,
+    pub _reserved2: u32,
+}
+
+// Fixed sizes: a change here is a protocol change (bump PROTOCOL_VERSION and the type names).
+const _: () = assert!(core::mem::size_of::<SensorSample>() == 104);
+const _: () = assert!(core::mem::size_of::<ActuatorCommand>() == 96);
+const _: () = assert!(core::mem::size_of::<ExcitationProfile>() == 56);
+const _: () = assert!(core::mem::size_of::<ServiceStatus>() == 136);
+
+impl SensorSample {
+    /// Whether the controller must answer this sample.
+    pub fn is_decision_tick(&self) -> bool {
+        self.is_decision_tick != 0
+    }
+}
+
+impl ActuatorCommand {
+    pub fn has_flag(&self, flag: u8) -> bool {
+        self.flags & flag != 0
+    }
+}
+
+impl ServiceStatus {
+    pub fn plant_state(&self) -> Option<PlantState> {
+        PlantState::from_u8(self.plant_state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn type_names_carry_the_version() {
+        // SAFETY-free: `type_name` is only unsafe to implement.
+        #[allow(unsafe_code)]
+        let names = unsafe {
+            [
+                <SensorSample as ZeroCopySend>::type_name(),
+                <ActuatorCommand as ZeroCopySend>::type_name(),
+                <ExcitationProfile as ZeroCopySend>::type_name(),
+                <ServiceStatus as ZeroCopySend>::type_name(),
+            ]
+        };
+        for n in names {
+            assert!(n.starts_with("tendon.") && n.ends_with(".v1"), "{n}");
+        }
+    }
+
+    #[test]
+    fn plant_state_round_trips() {
+        for s in [PlantState::Waiting, PlantState::Connected, PlantState::Lost] {
+            assert_eq!(PlantState::from_u8(s as u8), Some(s));
+        }
+        assert_eq!(PlantState::from_u8(9), None);
+    }
+}

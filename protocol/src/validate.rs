@@ -1,0 +1,705 @@
+//! Checks of what arrives, one error enum per kind of message. A receiver
+//! runs these before anything reaches a solver or an actuator; they never
+//! allocate, so the control loop can call them.
+
+use crate::messages::{
+    ActuatorCommand, ExcitationProfile, PROTOCOL_VERSION, PlantState, SensorSample, ServiceStatus,
+};
+
+/// Physical ranges and freshness of an acceptable [`SensorSample`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleLimits {
+    /// Inclusive range of the tendon force (N); a tendon cannot push.
+    pub tendon_force_n: (f64, f64),
+    /// Exclusive range of the musculotendon length (m).
+    pub mtu_length_m: (f64, f64),
+    /// Largest |MTU velocity| (m/s).
+    pub max_abs_mtu_velocity_mps: f64,
+    /// Inclusive range of activation (a little slack around [0, 1] for integration error).
+    pub activation: (f64, f64),
+    /// Inclusive range of the excitation.
+    pub excitation: (f64, f64),
+    /// Inclusive range of the applied actuator force (N).
+    pub applied_actuator_force_n: (f64, f64),
+    /// Largest plant time (s).
+    pub max_plant_time_s: f64,
+    /// Oldest acceptable sample: now − publish stamp (ns).
+    pub max_age_ns: u64,
+    /// A publish stamp this far after "now" means a broken clock (ns).
+    pub max_future_ns: u64,
+}
+
+impl Default for SampleLimits {
+    fn default() -> Self {
+        Self {
+            tendon_force_n: (-1.0, 50_000.0),
+            mtu_length_m: (0.0, 2.0),
+            max_abs_mtu_velocity_mps: 50.0,
+            activation: (-0.01, 1.01),
+            excitation: (-0.01, 2.0),
+            applied_actuator_force_n: (-20_000.0, 20_000.0),
+            max_plant_time_s: 1.0e7,
+            max_age_ns: 5_000_000,
+            max_future_ns: 1_000_000,
+        }
+    }
+}
+
+/// Why a [`SensorSample`] was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum SampleError {
+    #[error("protocol version {got}, expected {expected}")]
+    WrongVersion { expected: u32, got: u32 },
+    #[error("`{field}` is not finite")]
+    NotFinite { field: &'static str },
+    #[error("`{field}` = {value} is outside [{min}, {max}]")]
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error("sequence 0 is never published")]
+    ZeroSequence,
+    #[error("sequence went back from {previous} to {got}")]
+    SequenceWentBack { previous: u64, got: u64 },
+    #[error("sequence {sequence} arrived twice")]
+    Repeated { sequence: u64 },
+    #[error("stale: published {age_ns} ns ago (at most {max_ns} ns)")]
+    Stale { age_ns: u64, max_ns: u64 },
+    #[error("published {ahead_ns} ns in the future")]
+    FromTheFuture { ahead_ns: u64 },
+}
+
+impl SampleError {
+    /// A short fixed label, e.g. for counters or logs without formatting.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SampleError::WrongVersion { .. } => "wrong-version",
+            SampleError::NotFinite { .. } => "not-finite",
+            SampleError::OutOfRange { .. } => "out-of-range",
+            SampleError::ZeroSequence => "zero-sequence",
+            SampleError::SequenceWentBack { .. } => "sequence-went-back",
+            SampleError::Repeated { .. } => "repeated",
+            SampleError::Stale { .. } => "stale",
+            SampleError::FromTheFuture { .. } => "from-the-future",
+        }
+    }
+}
+
+fn finite(field: &'static str, v: f64) -> Result<f64, SampleError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(SampleError::NotFinite { field })
+    }
+}
+
+fn within(field: &'static str, v: f64, (min, max): (f64, f64)) -> Result<(), SampleError> {
+    if (min..=max).contains(&finite(field, v)?) {
+        Ok(())
+    } else {
+        Err(SampleError::OutOfRange {
+            field,
+            value: v,
+            min,
+            max,
+        })
+    }
+}
+
+/// Checks freshness against the receiver's clock: `now_ns − publish_ns`.
+fn check_age(
+    publish_ns: u64,
+    now_ns: u64,
+    max_age_ns: u64,
+    max_future_ns: u64,
+) -> Result<(), (u64, bool)> {
+    if publish_ns > now_ns {
+        let ahead = publish_ns - now_ns;
+        return if ahead > max_future_ns {
+            Err((ahead, true))
+        } else {
+            Ok(())
+        };
+    }
+    let age = now_ns - publish_ns;
+    if age > max_age_ns {
+        Err((age, false))
+    } else {
+        Ok(())
+    }
+}
+
+/// Version, finiteness, physical ranges and age of one sample; no history.
+pub fn check_sample_contents(
+    s: &SensorSample,
+    limits: &SampleLimits,
+    now_ns: u64,
+) -> Result<(), SampleError> {
+    if s.version != PROTOCOL_VERSION {
+        return Err(SampleError::WrongVersion {
+            expected: PROTOCOL_VERSION,
+            got: s.version,
+        });
+    }
+    if s.sequence == 0 {
+        return Err(SampleError::ZeroSequence);
+    }
+    within(
+        "plant_time_s",
+        s.plant_time_s,
+        (0.0, limits.max_plant_time_s),
+    )?;
+    within("tendon_force_n", s.tendon_force_n, limits.tendon_force_n)?;
+    let (lo, hi) = limits.mtu_length_m;
+    let len = finite("mtu_length_m", s.mtu_length_m)?;
+    if !(len > lo && len < hi) {
+        return Err(SampleError::OutOfRange {
+            field: "mtu_length_m",
+            value: len,
+            min: lo,
+            max: hi,
+        });
+    }
+    let v = limits.max_abs_mtu_velocity_mps;
+    within("mtu_velocity_mps", s.mtu_velocity_mps, (-v, v))?;
+    within("activation", s.activation, limits.activation)?;
+    within("excitation", s.excitation, limits.excitation)?;
+    within(
+        "applied_actuator_force_n",
+        s.applied_actuator_force_n,
+        limits.applied_actuator_force_n,
+    )?;
+    check_age(
+        s.publish_mono_ns,
+        now_ns,
+        limits.max_age_ns,
+        limits.max_future_ns,
+    )
+    .map_err(|(ns, future)| {
+        if future {
+            SampleError::FromTheFuture { ahead_ns: ns }
+        } else {
+            SampleError::Stale {
+                age_ns: ns,
+                max_ns: limits.max_age_ns,
+            }
+        }
+    })
+}
+
+/// How an accepted sample continues the stream.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SequenceEvent {
+    /// The first sample since start or since [`SequenceTracker::reset`] (e.g. after "plant lost").
+    First,
+    /// The next sample of the same plant; `skipped` samples were overwritten unseen.
+    Next { skipped: u64 },
+    /// A sample of a different plant session: a new plant, whatever its sequence.
+    NewSession,
+}
+
+/// Remembers the last accepted sample's session and sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SequenceTracker {
+    last: Option<(u64, u64)>,
+}
+
+impl SequenceTracker {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Forgets the stream: the next sample starts a new one (a plant that restarts
+    /// after loss may begin again at sequence 1).
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+
+    /// The last accepted (session, sequence).
+    pub fn last(&self) -> Option<(u64, u64)> {
+        self.last
+    }
+
+    /// Checks the order of `(session, sequence)` without accepting it.
+    pub fn check(&self, session: u64, sequence: u64) -> Result<SequenceEvent, SampleError> {
+        match self.last {
+            None => Ok(SequenceEvent::First),
+            Some((s, _)) if s != session => Ok(SequenceEvent::NewSession),
+            Some((_, prev)) if sequence == prev => Err(SampleError::Repeated { sequence }),
+            Some((_, prev)) if sequence < prev => Err(SampleError::SequenceWentBack {
+                previous: prev,
+                got: sequence,
+            }),
+            Some((_, prev)) => Ok(SequenceEvent::Next {
+                skipped: sequence - prev - 1,
+            }),
+        }
+    }
+
+    /// Accepts `(session, sequence)` as the newest.
+    pub fn accept(&mut self, session: u64, sequence: u64) {
+        self.last = Some((session, sequence));
+    }
+}
+
+/// Everything about one sample: contents, then order. Only an accepted sample
+/// advances `tracker`, so a corrupt sequence number cannot poison later ones.
+pub fn validate_sample(
+    s: &SensorSample,
+    limits: &SampleLimits,
+    tracker: &mut SequenceTracker,
+    now_ns: u64,
+) -> Result<SequenceEvent, SampleError> {
+    check_sample_contents(s, limits, now_ns)?;
+    let event = tracker.check(s.plant_session, s.sequence)?;
+    tracker.accept(s.plant_session, s.sequence);
+    Ok(event)
+}
+
+/// What the plant accepts from the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandLimits {
+    pub actuator_min_n: f64,
+    pub actuator_max_n: f64,
+    /// Largest known status (`control::Mode` values 0..=5).
+    pub max_status: u8,
+    /// Oldest acceptable command: now − publish stamp (ns).
+    pub max_age_ns: u64,
+    pub max_future_ns: u64,
+}
+
+impl Default for CommandLimits {
+    fn default() -> Self {
+        Self {
+            actuator_min_n: 0.0,
+            actuator_max_n: 1000.0,
+            max_status: 5,
+            max_age_ns: 20_000_000,
+            max_future_ns: 1_000_000,
+        }
+    }
+}
+
+/// Why an [`ActuatorCommand`] was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum CommandError {
+    #[error("protocol version {got}, expected {expected}")]
+    WrongVersion { expected: u32, got: u32 },
+    #[error("`{field}` is not finite")]
+    NotFinite { field: &'static str },
+    #[error("actuator force {force_n} N is outside [{min_n}, {max_n}] N")]
+    ForceOutOfLimits {
+        force_n: f64,
+        min_n: f64,
+        max_n: f64,
+    },
+    #[error("unknown status {0}")]
+    UnknownStatus(u8),
+    #[error("answers plant session {got}, this plant is {expected}")]
+    OtherSession { expected: u64, got: u64 },
+    #[error("answers sequence {got}, but the newest sample sent is {newest_sent}")]
+    AnswersUnsentSample { newest_sent: u64, got: u64 },
+    #[error("stale: published {age_ns} ns ago (at most {max_ns} ns)")]
+    Stale { age_ns: u64, max_ns: u64 },
+    #[error("published {ahead_ns} ns in the future")]
+    FromTheFuture { ahead_ns: u64 },
+}
+
+/// Checks a command against the plant's limits, its own session and the newest
+/// sample it has sent. Whether it answers the *current* tick is the plant's
+/// deadline check, not an error of the message.
+pub fn validate_command(
+    c: &ActuatorCommand,
+    limits: &CommandLimits,
+    plant_session: u64,
+    newest_sent_sequence: u64,
+    now_ns: u64,
+) -> Result<(), CommandError> {
+    if c.version != PROTOCOL_VERSION {
+        return Err(CommandError::WrongVersion {
+            expected: PROTOCOL_VERSION,
+            got: c.version,
+        });
+    }
+    for (field, v) in [
+        ("actuator_force_n", c.actuator_force_n),
+        ("predicted_peak_n", c.predicted_peak_n),
+        ("predicted_peak_after_s", c.predicted_peak_after_s),
+    ] {
+        if !v.is_finite() {
+            return Err(CommandError::NotFinite { field });
+        }
+    }
+    if !(limits.actuator_min_n..=limits.actuator_max_n).contains(&c.actuator_force_n) {
+        return Err(CommandError::ForceOutOfLimits {
+            force_n: c.actuator_force_n,
+            min_n: limits.actuator_min_n,
+            max_n: limits.actuator_max_n,
+        });
+    }
+    if c.status > limits.max_status {
+        return Err(CommandError::UnknownStatus(c.status));
+    }
+    if c.plant_session != plant_session {
+        return Err(CommandError::OtherSession {
+            expected: plant_session,
+            got: c.plant_session,
+        });
+    }
+    if c.answers_sequence > newest_sent_sequence {
+        return Err(CommandError::AnswersUnsentSample {
+            newest_sent: newest_sent_sequence,
+            got: c.answers_sequence,
+        });
+    }
+    check_age(
+        c.publish_mono_ns,
+        now_ns,
+        limits.max_age_ns,
+        limits.max_future_ns,
+    )
+    .map_err(|(ns, future)| {
+        if future {
+            CommandError::FromTheFuture { ahead_ns: ns }
+        } else {
+            CommandError::Stale {
+                age_ns: ns,
+                max_ns: limits.max_age_ns,
+            }
+        }
+    })
+}
+
+/// Why an [`ExcitationProfile`] was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ProfileError {
+    #[error("protocol version {got}, expected {expected}")]
+    WrongVersion { expected: u32, got: u32 },
+    #[error("`{field}` is not finite")]
+    NotFinite { field: &'static str },
+    #[error("`{field}` = {value} is outside [{min}, {max}]")]
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error("generation {got} is not newer than the applied {applied}")]
+    NotNewer { applied: u64, got: u64 },
+}
+
+/// Accepts a profile that is sane and newer than `applied_generation`.
+pub fn validate_profile(
+    p: &ExcitationProfile,
+    applied_generation: Option<u64>,
+) -> Result<(), ProfileError> {
+    if p.version != PROTOCOL_VERSION {
+        return Err(ProfileError::WrongVersion {
+            expected: PROTOCOL_VERSION,
+            got: p.version,
+        });
+    }
+    for (field, v, min, max) in [
+        ("amplitude", p.amplitude, 0.0, 2.0),
+        ("period_s", p.period_s, 0.05, 10.0),
+        ("start_plant_time_s", p.start_plant_time_s, -1.0e7, 1.0e7),
+        ("belief_scale", p.belief_scale, 0.0, 2.0),
+    ] {
+        if !v.is_finite() {
+            return Err(ProfileError::NotFinite { field });
+        }
+        if !(min..=max).contains(&v) {
+            return Err(ProfileError::OutOfRange {
+                field,
+                value: v,
+                min,
+                max,
+            });
+        }
+    }
+    if let Some(applied) = applied_generation
+        && p.generation <= applied
+    {
+        return Err(ProfileError::NotNewer {
+            applied,
+            got: p.generation,
+        });
+    }
+    Ok(())
+}
+
+/// Why a [`ServiceStatus`] was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum StatusError {
+    #[error("protocol version {got}, expected {expected}")]
+    WrongVersion { expected: u32, got: u32 },
+    #[error("unknown plant state {0}")]
+    UnknownPlantState(u8),
+}
+
+pub fn validate_status(s: &ServiceStatus) -> Result<PlantState, StatusError> {
+    if s.version != PROTOCOL_VERSION {
+        return Err(StatusError::WrongVersion {
+            expected: PROTOCOL_VERSION,
+            got: s.version,
+        });
+    }
+    PlantState::from_u8(s.plant_state).ok_or(StatusError::UnknownPlantState(s.plant_state))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const NOW: u64 = 10_000_000_000;
+
+    fn sample(sequence: u64) -> SensorSample {
+        SensorSample {
+            version: PROTOCOL_VERSION,
+            is_decision_tick: 1,
+            sequence,
+            plant_session: 42,
+            publish_mono_ns: NOW - 50_000,
+            plant_time_s: 0.01 * sequence as f64,
+            tendon_force_n: 1200.0,
+            mtu_length_m: 0.35,
+            mtu_velocity_mps: -0.2,
+            activation: 0.4,
+            excitation: 0.5,
+            applied_actuator_force_n: 0.0,
+            ..SensorSample::default()
+        }
+    }
+
+    #[test]
+    fn a_good_sample_passes_and_advances() {
+        let mut t = SequenceTracker::new();
+        let l = SampleLimits::default();
+        assert_eq!(
+            validate_sample(&sample(1), &l, &mut t, NOW),
+            Ok(SequenceEvent::First)
+        );
+        assert_eq!(
+            validate_sample(&sample(4), &l, &mut t, NOW),
+            Ok(SequenceEvent::Next { skipped: 2 })
+        );
+        assert_eq!(t.last(), Some((42, 4)));
+    }
+
+    #[test]
+    fn non_finite_and_out_of_range_fields_are_named() {
+        let l = SampleLimits::default();
+        let mut s = sample(1);
+        s.tendon_force_n = f64::NAN;
+        assert_eq!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::NotFinite {
+                field: "tendon_force_n"
+            })
+        );
+        let mut s = sample(1);
+        s.mtu_velocity_mps = f64::INFINITY;
+        assert_eq!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::NotFinite {
+                field: "mtu_velocity_mps"
+            })
+        );
+        let mut s = sample(1);
+        s.activation = 3.0;
+        assert!(matches!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::OutOfRange {
+                field: "activation",
+                ..
+            })
+        ));
+        let mut s = sample(1);
+        s.mtu_length_m = 0.0;
+        assert!(matches!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::OutOfRange {
+                field: "mtu_length_m",
+                ..
+            })
+        ));
+        let mut s = sample(1);
+        s.version = 99;
+        assert!(matches!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::WrongVersion { got: 99, .. })
+        ));
+    }
+
+    #[test]
+    fn stale_and_future_samples_are_rejected() {
+        let l = SampleLimits::default();
+        let mut s = sample(1);
+        s.publish_mono_ns = NOW - 6_000_000;
+        assert_eq!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::Stale {
+                age_ns: 6_000_000,
+                max_ns: 5_000_000
+            })
+        );
+        s.publish_mono_ns = NOW + 2_000_000;
+        assert_eq!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::FromTheFuture {
+                ahead_ns: 2_000_000
+            })
+        );
+        // A little clock skew between two reads on different cores is fine.
+        s.publish_mono_ns = NOW + 1000;
+        assert!(check_sample_contents(&s, &l, NOW).is_ok());
+    }
+
+    #[test]
+    fn sequence_going_back_or_repeating_is_rejected_and_not_accepted() {
+        let mut t = SequenceTracker::new();
+        let l = SampleLimits::default();
+        validate_sample(&sample(10), &l, &mut t, NOW).unwrap();
+        assert_eq!(
+            validate_sample(&sample(9), &l, &mut t, NOW),
+            Err(SampleError::SequenceWentBack {
+                previous: 10,
+                got: 9
+            })
+        );
+        assert_eq!(
+            validate_sample(&sample(10), &l, &mut t, NOW),
+            Err(SampleError::Repeated { sequence: 10 })
+        );
+        assert_eq!(t.last(), Some((42, 10)));
+    }
+
+    #[test]
+    fn a_restart_after_reset_or_a_new_session_is_a_new_plant() {
+        let mut t = SequenceTracker::new();
+        let l = SampleLimits::default();
+        validate_sample(&sample(500), &l, &mut t, NOW).unwrap();
+        t.reset();
+        assert_eq!(
+            validate_sample(&sample(1), &l, &mut t, NOW),
+            Ok(SequenceEvent::First)
+        );
+        let mut other = sample(1);
+        other.plant_session = 43;
+        validate_sample(&sample(7), &l, &mut t, NOW).unwrap();
+        assert_eq!(
+            validate_sample(&other, &l, &mut t, NOW),
+            Ok(SequenceEvent::NewSession)
+        );
+    }
+
+    #[test]
+    fn a_rejected_sample_does_not_advance_the_tracker() {
+        let mut t = SequenceTracker::new();
+        let l = SampleLimits::default();
+        validate_sample(&sample(3), &l, &mut t, NOW).unwrap();
+        let mut bad = sample(1_000_000);
+        bad.activation = f64::NAN;
+        assert!(validate_sample(&bad, &l, &mut t, NOW).is_err());
+        assert!(validate_sample(&sample(4), &l, &mut t, NOW).is_ok());
+    }
+
+    fn command() -> ActuatorCommand {
+        ActuatorCommand {
+            version: PROTOCOL_VERSION,
+            answers_sequence: 10,
+            plant_session: 42,
+            publish_mono_ns: NOW - 100_000,
+            actuator_force_n: 300.0,
+            ..ActuatorCommand::default()
+        }
+    }
+
+    #[test]
+    fn commands_are_checked() {
+        let l = CommandLimits::default();
+        assert!(validate_command(&command(), &l, 42, 10, NOW).is_ok());
+        let mut c = command();
+        c.actuator_force_n = f64::NAN;
+        assert_eq!(
+            validate_command(&c, &l, 42, 10, NOW),
+            Err(CommandError::NotFinite {
+                field: "actuator_force_n"
+            })
+        );
+        c.actuator_force_n = 1500.0;
+        assert!(matches!(
+            validate_command(&c, &l, 42, 10, NOW),
+            Err(CommandError::ForceOutOfLimits { .. })
+        ));
+        let mut c = command();
+        c.status = 6;
+        assert_eq!(
+            validate_command(&c, &l, 42, 10, NOW),
+            Err(CommandError::UnknownStatus(6))
+        );
+        assert!(matches!(
+            validate_command(&command(), &l, 41, 10, NOW),
+            Err(CommandError::OtherSession { .. })
+        ));
+        assert!(matches!(
+            validate_command(&command(), &l, 42, 9, NOW),
+            Err(CommandError::AnswersUnsentSample { .. })
+        ));
+        let mut c = command();
+        c.publish_mono_ns = NOW - 30_000_000;
+        assert!(matches!(
+            validate_command(&c, &l, 42, 10, NOW),
+            Err(CommandError::Stale { .. })
+        ));
+    }
+
+    #[test]
+    fn profiles_are_checked() {
+        let p = ExcitationProfile {
+            version: PROTOCOL_VERSION,
+            generation: 2,
+            amplitude: 0.5,
+            period_s: 0.5,
+            belief_scale: 1.0,
+            ..ExcitationProfile::default()
+        };
+        assert!(validate_profile(&p, None).is_ok());
+        assert!(validate_profile(&p, Some(1)).is_ok());
+        assert_eq!(
+            validate_profile(&p, Some(2)),
+            Err(ProfileError::NotNewer { applied: 2, got: 2 })
+        );
+        let mut bad = p;
+        bad.period_s = 0.0;
+        assert!(matches!(
+            validate_profile(&bad, None),
+            Err(ProfileError::OutOfRange {
+                field: "period_s",
+                ..
+            })
+        ));
+        bad.period_s = f64::NAN;
+        assert_eq!(
+            validate_profile(&bad, None),
+            Err(ProfileError::NotFinite { field: "period_s" })
+        );
+    }
+
+    #[test]
+    fn status_is_checked() {
+        let s = ServiceStatus {
+            version: PROTOCOL_VERSION,
+            plant_state: 1,
+            ..ServiceStatus::default()
+        };
+        assert_eq!(validate_status(&s), Ok(PlantState::Connected));
+        let s = ServiceStatus {
+            plant_state: 7,
+            ..s
+        };
+        assert_eq!(validate_status(&s), Err(StatusError::UnknownPlantState(7)));
+    }
+}
