@@ -41,8 +41,8 @@ impl Default for CostWeights {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NmpcOptions {
-    /// Trapezoidal collocation intervals per ZOH period; the tendon-force bound
-    /// holds at every collocation point.
+    /// Hermite–Simpson collocation intervals per ZOH period; the tendon-force
+    /// bound holds at every collocation point and midpoint.
     pub collocation_per_zoh: usize,
     /// Sequential-QP iterations per update (real-time iteration: 1 or 2).
     pub qp_iterations: usize,
@@ -50,6 +50,9 @@ pub struct NmpcOptions {
     pub slack_penalty_per_n: f64,
     /// Interior-point iteration cap of one QP solve; hitting it counts as a solver failure.
     pub max_interior_point_iterations: u32,
+    /// Interior-point gap and feasibility tolerance. A real-time iteration
+    /// re-linearises every period, so solving each QP to 1e-8 buys nothing.
+    pub qp_tolerance: f64,
     /// Largest violation of the bound (N) an answer may predict and still count as "assisting" rather than "degraded".
     pub degraded_violation_n: f64,
 }
@@ -57,10 +60,11 @@ pub struct NmpcOptions {
 impl Default for NmpcOptions {
     fn default() -> Self {
         Self {
-            collocation_per_zoh: 5,
-            qp_iterations: 2,
+            collocation_per_zoh: 2,
+            qp_iterations: 1,
             slack_penalty_per_n: 1.0,
             max_interior_point_iterations: 50,
+            qp_tolerance: 1e-6,
             degraded_violation_n: 1.0,
         }
     }
@@ -76,6 +80,8 @@ pub struct ControllerConfig {
     pub weights: CostWeights,
     pub nmpc: NmpcOptions,
     pub desired: DesiredStrategy,
+    /// Law of the predictive PD baselines (and of the NMPC's PD fallback).
+    pub pd_form: crate::pd::PdForm,
     /// d of the paper's eq. (11): the controller expects (1 + d)·u.
     pub excitation_belief: f64,
     /// Fastest return to zero assistance when not triggered (N/s); 0 = immediate.

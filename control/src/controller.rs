@@ -82,7 +82,6 @@ pub struct Controller {
     nmpc: Option<Box<Nmpc>>,
     desired_n: Vec<f64>,
     predicted_at_nodes_n: Vec<f64>,
-    activation_at_nodes: Vec<f64>,
     last_force_n: f64,
     counters: Counters,
 }
@@ -128,8 +127,8 @@ impl Controller {
         check(
             "nmpc.collocation_per_zoh",
             m as f64,
-            m >= 1 && steps_per_zoh % m == 0,
-            "must divide the predictor steps of one ZOH period",
+            m >= 1 && steps_per_zoh % (2 * m) == 0,
+            "must divide the predictor steps of one ZOH period into an even number per interval",
         )?;
         check(
             "limits.horizon_min",
@@ -154,6 +153,7 @@ impl Controller {
             limits.pd_kp,
             limits.pd_kd,
             limits.zoh_s,
+            config.pd_form,
             if kind.is_bounded() { bounds } else { None },
         );
         let max_steps = choose_horizon(
@@ -164,7 +164,12 @@ impl Controller {
         );
         let max_nodes = max_steps * m + 1;
         let nmpc = match kind {
-            ControllerKind::Nmpc => Some(Box::new(Nmpc::new(&model, config, max_steps)?)),
+            ControllerKind::Nmpc => Some(Box::new(Nmpc::new(
+                &model,
+                config,
+                max_steps,
+                predictor_dt_s,
+            )?)),
             _ => None,
         };
         Ok(Self {
@@ -180,7 +185,6 @@ impl Controller {
             nmpc,
             desired_n: vec![0.0; max_nodes],
             predicted_at_nodes_n: vec![0.0; max_nodes],
-            activation_at_nodes: vec![0.0; max_nodes],
             last_force_n: 0.0,
             counters: Counters::default(),
         })
@@ -313,7 +317,6 @@ impl Controller {
         for j in 0..nodes {
             let k = j * self.steps_per_node;
             self.predicted_at_nodes_n[j] = prediction.tendon_force_n[k];
-            self.activation_at_nodes[j] = prediction.activation[k];
         }
         desired_force_profile(
             &self.predicted_at_nodes_n[..nodes],
@@ -348,7 +351,7 @@ impl Controller {
         };
         match nmpc.solve(
             &x0,
-            &self.activation_at_nodes[..nodes],
+            &self.predictor.prediction().activation,
             &self.desired_n[..nodes],
             observation.applied_actuator_force_n,
             horizon_steps,

@@ -27,5 +27,5 @@ pub use controller::{ConfigError, Controller, ControllerKind};
 pub use desired::desired_force_profile;
 pub use horizon::choose_horizon;
 pub use nmpc::{Nmpc, NmpcError, NmpcSolution};
-pub use pd::PredictivePd;
+pub use pd::{PdForm, PredictivePd};
 pub use predictor::{ExpectedExcitation, Prediction, TendonForcePredictor};

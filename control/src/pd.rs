@@ -1,11 +1,24 @@
 //! The predictive PD baseline (the paper's Fig. 2f): a PD on the next-step
-//! error e = F_pred,next − F_des,next, in incremental (velocity) form
+//! error e = F_pred,next − F_des,next. The paper does not say which form; two
+//! are kept:
 //!
-//!     F_ac,k = F_ac,k−1 + Kp e_k + Kd (e_k − e_k−1) / ZOH
+//! - incremental (velocity) form, the default of CONTROL.md:
+//!   F_ac,k = F_ac,k−1 + Kp e_k + Kd (e_k − e_k−1) / ZOH;
+//! - positional form: F_ac,k = Kp e_k + Kd (e_k − e_k−1) / ZOH.
 //!
-//! which is what lets the unconstrained variant build up the paper's
-//! thousands of newtons. The constrained variant clips the output to the
-//! actuator limits; since the state is the clipped output, it cannot wind up.
+//! The constrained variant clips the output to the actuator limits; in the
+//! incremental form the state is the clipped output, so it cannot wind up.
+
+use serde::{Deserialize, Serialize};
+
+/// Which PD law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PdForm {
+    #[default]
+    Incremental,
+    Positional,
+}
 
 /// Incremental PD on the predicted next-step tendon-force error.
 #[derive(Debug, Clone, PartialEq)]
@@ -13,6 +26,7 @@ pub struct PredictivePd {
     kp: f64,
     kd: f64,
     zoh_s: f64,
+    form: PdForm,
     /// `None` for the unconstrained baseline.
     limits_n: Option<(f64, f64)>,
     previous_error_n: Option<f64>,
@@ -20,11 +34,12 @@ pub struct PredictivePd {
 }
 
 impl PredictivePd {
-    pub fn new(kp: f64, kd: f64, zoh_s: f64, limits_n: Option<(f64, f64)>) -> Self {
+    pub fn new(kp: f64, kd: f64, zoh_s: f64, form: PdForm, limits_n: Option<(f64, f64)>) -> Self {
         Self {
             kp,
             kd,
             zoh_s,
+            form,
             limits_n,
             previous_error_n: None,
             output_n: 0.0,
@@ -37,7 +52,11 @@ impl PredictivePd {
         let derivative = self
             .previous_error_n
             .map_or(0.0, |e| (error_n - e) / self.zoh_s);
-        let mut output = self.output_n + self.kp * error_n + self.kd * derivative;
+        let base = match self.form {
+            PdForm::Incremental => self.output_n,
+            PdForm::Positional => 0.0,
+        };
+        let mut output = base + self.kp * error_n + self.kd * derivative;
         if let Some((lo, hi)) = self.limits_n {
             output = output.clamp(lo, hi);
         }

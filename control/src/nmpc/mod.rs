@@ -1,8 +1,8 @@
 //! The NMPC of the paper's section II.B.2: eq. (8) over the adaptive horizon,
-//! dynamics by trapezoidal direct collocation as equality constraints, the
-//! tendon-force bound at every collocation point (softened by one exactly
-//! penalised slack), the actuator force boxed; solved as a sequential-QP
-//! real-time iteration with Clarabel.
+//! dynamics by Hermite–Simpson direct collocation as equality constraints,
+//! the tendon-force bound at every collocation point and midpoint (softened
+//! by one exactly penalised slack), the actuator force boxed; solved as a
+//! sequential-QP real-time iteration with Clarabel.
 //!
 //! Each QP iteration re-simulates the inner model under the current control
 //! guess (so the linearisation point is a dynamically consistent trajectory),
@@ -61,10 +61,12 @@ pub struct Nmpc {
 
 impl Nmpc {
     /// Builds the QPs of every horizon from `horizon_min` to `max_steps` periods.
+    /// `fine_dt_s` is the step of the activation trajectories `solve` is given.
     pub fn new(
         model: &Model,
         config: &ControllerConfig,
         max_steps: usize,
+        fine_dt_s: f64,
     ) -> Result<Self, ConfigError> {
         let limits = &config.limits;
         let m = config.nmpc.collocation_per_zoh;
@@ -113,7 +115,7 @@ impl Nmpc {
             actuator_max_n: limits.actuator_max_n,
             min_steps,
             qps,
-            linearisation: Linearisation::new(model.clone(), max_steps * m, h),
+            linearisation: Linearisation::new(model.clone(), max_steps * m, h, fine_dt_s),
             guess_n: vec![0.0; max_steps],
             plan_n: vec![0.0; max_steps],
             plan_len: 0,
@@ -141,8 +143,9 @@ impl Nmpc {
         &self.plan_n[self.plan_now.min(self.plan_len)..self.plan_len]
     }
 
-    /// Solves eq. (8) from `x0` over `steps` ZOH periods. `activation` and
-    /// `desired_n` are given at the steps·M + 1 collocation points (index 0 = now).
+    /// Solves eq. (8) from `x0` over `steps` ZOH periods. `activation` is
+    /// sampled every `fine_dt_s` from now over the horizon; `desired_n` is
+    /// given at the steps·M + 1 collocation points (index 0 = now).
     pub fn solve(
         &mut self,
         x0: &ForceState<f64>,
@@ -155,8 +158,12 @@ impl Nmpc {
             .checked_sub(self.min_steps)
             .filter(|i| *i < self.qps.len())
             .ok_or(NmpcError::Horizon(steps))?;
-        let nodes = steps * self.collocation_per_zoh + 1;
-        debug_assert!(activation.len() == nodes && desired_n.len() == nodes);
+        let intervals = steps * self.collocation_per_zoh;
+        if desired_n.len() != intervals + 1
+            || activation.len() < intervals * self.linearisation.fine_per_interval() + 1
+        {
+            return Err(NmpcError::Horizon(steps));
+        }
 
         // Warm start: the previous plan shifted by one period, its last move held.
         let shifted_from = if self.plan_len > 0 {
@@ -180,7 +187,7 @@ impl Nmpc {
         for _ in 0..self.qp_iterations {
             self.linearisation
                 .linearise(x0, activation, &self.guess_n[..steps], self.collocation_per_zoh);
-            if !self.linearisation.is_finite(nodes) {
+            if !self.linearisation.is_finite(intervals) {
                 return Err(NmpcError::NonFinite);
             }
             let result = qp.solve(&self.linearisation, x0, desired_n, applied_force_n)?;

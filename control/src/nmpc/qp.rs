@@ -4,11 +4,16 @@
 //! (x_0 is the observed state), u_j = F_ac,j / F0 for j = 0..N−1, and one
 //! slack σ ≥ 0 (in units of F0) shared by the tendon-force bounds. Rows:
 //!
-//! - 3K trapezoidal defects, linearised at the nominal trajectory:
-//!   (I − h/2 A_{i+1}) x_{i+1} − (I + h/2 A_i) x_i − h B F_ac,j
-//!       = h/2 (f̄_i − A_i x̄_i + f̄_{i+1} − A_{i+1} x̄_{i+1}),
-//! - K bounds F_T,i / F0 − σ ≤ F_th / F0,
+//! - 3K Hermite–Simpson defects (compressed form), linearised at the nominal
+//!   trajectory x̄:
+//!   x_{i+1} − x_i − h/6 (f_i + 4 f(x_mid) + f_{i+1}) − h B F_ac,j = 0,
+//!   x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1});
+//! - K bounds at the points and K at the midpoints, F_T / F0 − σ ≤ F_th / F0;
 //! - 2N actuator bounds, and σ ≥ 0.
+//!
+//! Hermite–Simpson is fourth order and A-stable, so 5 ms intervals follow the
+//! stiff fibre as closely as the plant's 0.25 ms RK4 needs, with the bound
+//! checked every 2.5 ms.
 
 use super::NmpcError;
 use super::trajectory::Linearisation;
@@ -29,7 +34,6 @@ pub struct QpResult {
 pub struct HorizonQp {
     steps: usize,
     intervals: usize,
-    collocation_per_zoh: usize,
     h_s: f64,
     /// S = (F0, L_opt, V_max): the state scales.
     scale: [f64; 3],
@@ -44,6 +48,9 @@ pub struct HorizonQp {
     /// nzval index of (defect i−1, ξ_i) and (defect i, ξ_i), row-major 3×3, for i = 1..=K.
     into_point: Vec<[usize; 9]>,
     out_of_point: Vec<[usize; 9]>,
+    /// nzval index of (midpoint bound i−1, ξ_i) and (midpoint bound i, ξ_i) per component.
+    into_midpoint: Vec<[usize; 3]>,
+    out_of_midpoint: Vec<[usize; 3]>,
     forces_n: Vec<f64>,
 }
 
@@ -92,9 +99,10 @@ impl HorizonQp {
         let col_u = |j: usize| 3 * k + j;
         let col_slack = 3 * k + steps;
         let row_bound = |i: usize| 3 * k + (i - 1);
-        let row_u_max = |j: usize| 4 * k + j;
-        let row_u_min = |j: usize| 4 * k + steps + j;
-        let row_slack = 4 * k + 2 * steps;
+        let row_mid_bound = |i: usize| 4 * k + i;
+        let row_u_max = |j: usize| 5 * k + j;
+        let row_u_min = |j: usize| 5 * k + steps + j;
+        let row_slack = 5 * k + 2 * steps;
         let n_rows = row_slack + 1;
 
         // A, column by column with rows ascending.
@@ -102,6 +110,9 @@ impl HorizonQp {
         let mut rowval = Vec::new();
         let mut into_point = vec![[0usize; 9]; k + 1];
         let mut out_of_point = vec![[0usize; 9]; k + 1];
+        let mut into_midpoint = vec![[0usize; 3]; k + 1];
+        let mut out_of_midpoint = vec![[0usize; 3]; k + 1];
+        let mut node_bound_positions = Vec::with_capacity(k);
         colptr.push(0);
         for i in 1..=k {
             for c in 0..3 {
@@ -116,7 +127,14 @@ impl HorizonQp {
                     }
                 }
                 if c == 0 {
+                    node_bound_positions.push(rowval.len());
                     rowval.push(row_bound(i));
+                }
+                into_midpoint[i][c] = rowval.len();
+                rowval.push(row_mid_bound(i - 1));
+                if i < k {
+                    out_of_midpoint[i][c] = rowval.len();
+                    rowval.push(row_mid_bound(i));
                 }
                 colptr.push(rowval.len());
             }
@@ -133,14 +151,17 @@ impl HorizonQp {
         for i in 1..=k {
             rowval.push(row_bound(i));
         }
+        for i in 0..k {
+            rowval.push(row_mid_bound(i));
+        }
         rowval.push(row_slack);
         colptr.push(rowval.len());
         debug_assert_eq!(colptr.len(), n_vars + 1);
 
         // Constant entries: bounds, the actuator's effect, the slack.
         let mut a_values = vec![0.0; rowval.len()];
-        for i in 1..=k {
-            a_values[colptr[3 * (i - 1)] + if i < k { 6 } else { 3 }] = 1.0;
+        for p in node_bound_positions {
+            a_values[p] = 1.0;
         }
         let r = model.lever_ratio;
         // −h S_V⁻¹ B F0 with B = ∂L̈_MT/∂F_ac = −r²/m.
@@ -155,7 +176,7 @@ impl HorizonQp {
             a_values[p + 1] = -1.0;
             p += 2;
         }
-        for _ in 1..=k {
+        for _ in 0..2 * k {
             a_values[p] = -1.0;
             p += 1;
         }
@@ -194,13 +215,14 @@ impl HorizonQp {
         for i in 1..=k {
             b[row_bound(i)] = limits.threshold_n / f0;
         }
+        // The midpoint bounds' right sides depend on the linearisation.
         for j in 0..steps {
             b[row_u_max(j)] = limits.actuator_max_n / f0;
             b[row_u_min(j)] = -limits.actuator_min_n / f0;
         }
         let cones = [
             SupportedConeT::ZeroConeT(3 * k),
-            SupportedConeT::NonnegativeConeT(k + 2 * steps + 1),
+            SupportedConeT::NonnegativeConeT(2 * k + 2 * steps + 1),
         ];
         let settings: DefaultSettings<f64> = DefaultSettingsBuilder::default()
             .verbose(false)
@@ -208,13 +230,16 @@ impl HorizonQp {
             .input_sparse_dropzeros(false)
             .iterative_refinement_enable(false)
             .max_iter(config.nmpc.max_interior_point_iterations)
+            .tol_gap_abs(config.nmpc.qp_tolerance)
+            .tol_gap_rel(config.nmpc.qp_tolerance)
+            .tol_feas(config.nmpc.qp_tolerance)
+            .tol_ktratio(config.nmpc.qp_tolerance.sqrt())
             .build()
             .expect("static solver settings are valid");
         let solver = DefaultSolver::new(&p_matrix, &q, &a, &b, &cones, settings)?;
         Ok(Self {
             steps,
             intervals: k,
-            collocation_per_zoh: m,
             h_s,
             scale,
             f0_n: f0,
@@ -227,6 +252,8 @@ impl HorizonQp {
             b,
             into_point,
             out_of_point,
+            into_midpoint,
+            out_of_midpoint,
             forces_n: vec![0.0; steps],
         })
     }
@@ -246,39 +273,49 @@ impl HorizonQp {
     ) -> Result<QpResult, NmpcError> {
         let k = self.intervals;
         let s = self.scale;
-        let half_h = 0.5 * self.h_s;
-        // Scaled Jacobian Â = S⁻¹ A S.
-        let scaled = |i: usize, r: usize, c: usize| lin.jacobians[i][r][c] * s[c] / s[r];
-        for i in 1..=k {
-            for r in 0..3 {
-                for c in 0..3 {
-                    let id = if r == c { 1.0 } else { 0.0 };
-                    let a = scaled(i, r, c);
-                    self.a_values[self.into_point[i][r * 3 + c]] = id - half_h * a;
-                    if i < k {
-                        self.a_values[self.out_of_point[i][r * 3 + c]] = -(id + half_h * a);
-                    }
-                }
-            }
-        }
-        // Right-hand sides of the defects.
+        let h = self.h_s;
         let x0a = x0.to_array();
-        let affine = |i: usize, r: usize| {
-            let ax: f64 = (0..3).map(|c| lin.jacobians[i][r][c] * lin.states[i][c]).sum();
-            lin.rates[i][r] - ax
-        };
         for i in 0..k {
+            let (left, right, mid) = (&lin.nodes[i], &lin.nodes[i + 1], &lin.midpoints[i]);
+            // ∂x_mid/∂x_i = I/2 + h/8 A_i, ∂x_mid/∂x_{i+1} = I/2 − h/8 A_{i+1}.
+            let dmid_left = block(|r, c| identity(r, c) * 0.5 + h / 8.0 * left.jacobian[r][c]);
+            let dmid_right = block(|r, c| identity(r, c) * 0.5 - h / 8.0 * right.jacobian[r][c]);
+            let a_mid_left = product(&mid.jacobian, &dmid_left);
+            let a_mid_right = product(&mid.jacobian, &dmid_right);
+            // Defect Jacobians J_i and J_{i+1}.
+            let j_left =
+                block(|r, c| -identity(r, c) - h / 6.0 * (left.jacobian[r][c] + 4.0 * a_mid_left[r][c]));
+            let j_right = block(|r, c| {
+                identity(r, c) - h / 6.0 * (right.jacobian[r][c] + 4.0 * a_mid_right[r][c])
+            });
             for r in 0..3 {
-                let mut rhs = half_h * (affine(i, r) + affine(i + 1, r)) / s[r];
-                if i == 0 {
-                    // x_0 is data: (I + h/2 Â_0) ξ_0 moves to the right.
-                    for (c, x0c) in x0a.iter().enumerate() {
-                        let id = if r == c { 1.0 } else { 0.0 };
-                        rhs += (id + half_h * scaled(0, r, c)) * x0c / s[c];
+                // RHS = x̄_i − x̄_{i+1} + h/6 (f̄_i + 4 f̄_mid + f̄_{i+1}) + J_i x̄_i + J_{i+1} x̄_{i+1}
+                let mut rhs = left.state[r] - right.state[r]
+                    + h / 6.0 * (left.rate[r] + 4.0 * mid.rate[r] + right.rate[r]);
+                for c in 0..3 {
+                    rhs += j_left[r][c] * left.state[c] + j_right[r][c] * right.state[c];
+                    // Scaled coefficient S_r⁻¹ J S_c.
+                    self.a_values[self.into_point[i + 1][r * 3 + c]] = j_right[r][c] * s[c] / s[r];
+                    if i == 0 {
+                        rhs -= j_left[r][c] * x0a[c];
+                    } else {
+                        self.a_values[self.out_of_point[i][r * 3 + c]] = j_left[r][c] * s[c] / s[r];
                     }
                 }
-                self.b[3 * i + r] = rhs;
+                self.b[3 * i + r] = rhs / s[r];
             }
+            // Midpoint bound: G_i x_i + G_{i+1} x_{i+1} − σ ≤ F_th − F̄_mid + G_i x̄_i + G_{i+1} x̄_{i+1}.
+            let mut rhs = self.threshold_n - mid.state[0];
+            for c in 0..3 {
+                rhs += dmid_left[0][c] * left.state[c] + dmid_right[0][c] * right.state[c];
+                self.a_values[self.into_midpoint[i + 1][c]] = dmid_right[0][c] * s[c] / self.f0_n;
+                if i == 0 {
+                    rhs -= dmid_left[0][c] * x0a[c];
+                } else {
+                    self.a_values[self.out_of_midpoint[i][c]] = dmid_left[0][c] * s[c] / self.f0_n;
+                }
+            }
+            self.b[4 * k + i] = rhs / self.f0_n;
         }
         for i in 1..=k {
             self.q[3 * (i - 1)] = -2.0 * self.tracking_weight * desired_n[i] / self.f0_n;
@@ -306,10 +343,21 @@ impl HorizonQp {
         if !(slack_n.is_finite() && self.forces_n.iter().all(|f| f.is_finite())) {
             return Err(NmpcError::NonFinite);
         }
-        let _ = (self.collocation_per_zoh, self.threshold_n);
         Ok(QpResult {
             iterations: sol.iterations,
             slack_n: slack_n.max(0.0),
         })
     }
+}
+
+fn identity(r: usize, c: usize) -> f64 {
+    if r == c { 1.0 } else { 0.0 }
+}
+
+fn block(f: impl Fn(usize, usize) -> f64) -> [[f64; 3]; 3] {
+    std::array::from_fn(|r| std::array::from_fn(|c| f(r, c)))
+}
+
+fn product(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    block(|r, c| (0..3).map(|k| a[r][k] * b[k][c]).sum())
 }

@@ -1,8 +1,22 @@
 //! The linearisation point of a QP iteration: the inner model simulated under
-//! the current control guess, with f(x̄_i, a_i, 0) and ∂f/∂x at every
-//! collocation point.
+//! the current control guess, with f(x̄, a, 0) and ∂f/∂x at every collocation
+//! point and at every Hermite–Simpson midpoint.
 
 use model::{Dual64, ForceState, Model};
+
+/// The rollout integrates with RK4 steps no longer than this: the fibre's
+/// time constant near zero activation is about 1.5 ms, and explicit RK4 is
+/// only stable up to about 2.8 time constants.
+pub const MAX_ROLLOUT_STEP_S: f64 = 0.00125;
+
+/// f(x, a, 0) and ∂f/∂x at one point.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PointLinearisation {
+    pub state: [f64; 3],
+    pub rate: [f64; 3],
+    /// Row-major ∂f/∂x.
+    pub jacobian: [[f64; 3]; 3],
+}
 
 /// Nominal trajectory and its Jacobians at the collocation points.
 #[derive(Debug, Clone)]
@@ -10,27 +24,43 @@ pub struct Linearisation {
     pub model: Model,
     /// Collocation interval h.
     pub h_s: f64,
-    /// x̄_i, i = 0..=K.
-    pub states: Vec<[f64; 3]>,
-    /// f(x̄_i, a_i, F_ac = 0).
-    pub rates: Vec<[f64; 3]>,
-    /// ∂f/∂x at x̄_i, row-major.
-    pub jacobians: Vec<[[f64; 3]; 3]>,
+    /// Predictor steps per collocation interval, and per rollout step.
+    fine_per_interval: usize,
+    fine_per_rollout_step: usize,
+    fine_dt_s: f64,
+    /// Points i = 0..=K.
+    pub nodes: Vec<PointLinearisation>,
+    /// Hermite–Simpson midpoints i + ½, i = 0..K−1.
+    pub midpoints: Vec<PointLinearisation>,
 }
 
 impl Linearisation {
-    pub fn new(model: Model, max_intervals: usize, h_s: f64) -> Self {
+    /// `fine_dt_s` is the step of the activation trajectory given to `linearise`.
+    pub fn new(model: Model, max_intervals: usize, h_s: f64, fine_dt_s: f64) -> Self {
+        let fine_per_interval = (h_s / fine_dt_s).round() as usize;
+        let fine_per_rollout_step = (1..=fine_per_interval)
+            .rev()
+            .find(|d| fine_per_interval % d == 0 && *d as f64 * fine_dt_s <= MAX_ROLLOUT_STEP_S + 1e-12)
+            .unwrap_or(1);
         Self {
             model,
             h_s,
-            states: vec![[0.0; 3]; max_intervals + 1],
-            rates: vec![[0.0; 3]; max_intervals + 1],
-            jacobians: vec![[[0.0; 3]; 3]; max_intervals + 1],
+            fine_per_interval,
+            fine_per_rollout_step,
+            fine_dt_s,
+            nodes: vec![PointLinearisation::default(); max_intervals + 1],
+            midpoints: vec![PointLinearisation::default(); max_intervals],
         }
     }
 
-    /// Simulates from x0 with the ZOH forces `controls_n` (M intervals each) by
-    /// RK4 at the collocation step, and linearises at every point.
+    /// Predictor steps per collocation interval.
+    pub fn fine_per_interval(&self) -> usize {
+        self.fine_per_interval
+    }
+
+    /// Simulates from x0 with the ZOH forces `controls_n` (M intervals each)
+    /// by RK4, and linearises at every collocation point and midpoint.
+    /// `activation` is sampled every `fine_dt_s` from now.
     pub fn linearise(
         &mut self,
         x0: &ForceState<f64>,
@@ -40,51 +70,36 @@ impl Linearisation {
     ) {
         let intervals = controls_n.len() * collocation_per_zoh;
         let m = &self.model;
-        let h = self.h_s;
+        let step = self.fine_per_rollout_step;
+        let dt = step as f64 * self.fine_dt_s;
         let mut x = *x0;
         for i in 0..=intervals {
-            self.states[i] = x.to_array();
-            let (rate, jacobian) = rate_and_jacobian(m, &x, activation[i]);
-            self.rates[i] = rate;
-            self.jacobians[i] = jacobian;
+            let fine = i * self.fine_per_interval;
+            self.nodes[i] = linearise_at(m, &x, activation[fine]);
             if i == intervals {
                 break;
             }
             let force = controls_n[i / collocation_per_zoh];
-            let (a0, a1) = (activation[i], activation[i + 1]);
-            let a_mid = 0.5 * (a0 + a1);
-            let k1 = m.force_derivative(&x, a0, force);
-            let k2 = m.force_derivative(&axpy(&x, 0.5 * h, &k1), a_mid, force);
-            let k3 = m.force_derivative(&axpy(&x, 0.5 * h, &k2), a_mid, force);
-            let k4 = m.force_derivative(&axpy(&x, h, &k3), a1, force);
-            x = ForceState {
-                tendon_force_n: x.tendon_force_n
-                    + h / 6.0
-                        * (k1.tendon_force_n
-                            + 2.0 * k2.tendon_force_n
-                            + 2.0 * k3.tendon_force_n
-                            + k4.tendon_force_n),
-                mtu_length_m: x.mtu_length_m
-                    + h / 6.0
-                        * (k1.mtu_length_m + 2.0 * k2.mtu_length_m + 2.0 * k3.mtu_length_m + k4.mtu_length_m),
-                mtu_velocity_mps: x.mtu_velocity_mps
-                    + h / 6.0
-                        * (k1.mtu_velocity_mps
-                            + 2.0 * k2.mtu_velocity_mps
-                            + 2.0 * k3.mtu_velocity_mps
-                            + k4.mtu_velocity_mps),
-            };
+            for k in (fine..fine + self.fine_per_interval).step_by(step) {
+                x = rk4(m, &x, activation[k], activation[k + step], force, dt);
+            }
+        }
+        // Hermite–Simpson midpoints: x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1}).
+        let h = self.h_s;
+        for i in 0..intervals {
+            let (a, b) = (&self.nodes[i], &self.nodes[i + 1]);
+            let mid: [f64; 3] =
+                std::array::from_fn(|r| 0.5 * (a.state[r] + b.state[r]) + h / 8.0 * (a.rate[r] - b.rate[r]));
+            let fine = i * self.fine_per_interval + self.fine_per_interval / 2;
+            self.midpoints[i] = linearise_at(m, &ForceState::from_array(mid), activation[fine]);
         }
     }
 
-    pub fn is_finite(&self, nodes: usize) -> bool {
-        self.states[..nodes]
-            .iter()
-            .chain(&self.rates[..nodes])
-            .all(|v| v.iter().all(|x| x.is_finite()))
-            && self.jacobians[..nodes]
-                .iter()
-                .all(|j| j.iter().flatten().all(|x| x.is_finite()))
+    pub fn is_finite(&self, intervals: usize) -> bool {
+        let ok = |p: &PointLinearisation| {
+            p.state.iter().chain(&p.rate).chain(p.jacobian.iter().flatten()).all(|v| v.is_finite())
+        };
+        self.nodes[..=intervals].iter().all(ok) && self.midpoints[..intervals].iter().all(ok)
     }
 }
 
@@ -96,20 +111,34 @@ fn axpy(x: &ForceState<f64>, h: f64, d: &ForceState<f64>) -> ForceState<f64> {
     }
 }
 
+/// One RK4 step of the force form, activation interpolated linearly over it.
+fn rk4(m: &Model, x: &ForceState<f64>, a0: f64, a1: f64, force_n: f64, h: f64) -> ForceState<f64> {
+    let a_mid = 0.5 * (a0 + a1);
+    let k1 = m.force_derivative(x, a0, force_n);
+    let k2 = m.force_derivative(&axpy(x, 0.5 * h, &k1), a_mid, force_n);
+    let k3 = m.force_derivative(&axpy(x, 0.5 * h, &k2), a_mid, force_n);
+    let k4 = m.force_derivative(&axpy(x, h, &k3), a1, force_n);
+    let mut next = axpy(x, h / 6.0, &k1);
+    next = axpy(&next, h / 3.0, &k2);
+    next = axpy(&next, h / 3.0, &k3);
+    axpy(&next, h / 6.0, &k4)
+}
+
 /// f(x, a, 0) and ∂f/∂x, one forward-mode dual pass per state component.
-fn rate_and_jacobian(m: &Model, x: &ForceState<f64>, activation: f64) -> ([f64; 3], [[f64; 3]; 3]) {
+fn linearise_at(m: &Model, x: &ForceState<f64>, activation: f64) -> PointLinearisation {
     let xa = x.to_array();
-    let mut jacobian = [[0.0; 3]; 3];
-    let mut rate = [0.0; 3];
+    let mut p = PointLinearisation {
+        state: xa,
+        ..PointLinearisation::default()
+    };
     for c in 0..3 {
         let seeded: [Dual64; 3] =
             std::array::from_fn(|k| Dual64::new(xa[k], if k == c { 1.0 } else { 0.0 }));
         let d = m.force_derivative(&ForceState::from_array(seeded), activation, 0.0);
-        let out = d.to_array();
-        for r in 0..3 {
-            jacobian[r][c] = out[r].eps;
-            rate[r] = out[r].re;
+        for (r, out) in d.to_array().iter().enumerate() {
+            p.jacobian[r][c] = out.eps;
+            p.rate[r] = out.re;
         }
     }
-    (rate, jacobian)
+    p
 }
