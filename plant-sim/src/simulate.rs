@@ -1,0 +1,374 @@
+//! One hopping condition, integrated from the plant's own static equilibrium.
+//!
+//! The loop is the lockstep closed loop with the controller left open: every
+//! ZOH period (10 ms) a command hook is asked for the actuator force, from the
+//! state at t_k, and that force is held over [t_k, t_k + ZOH). Open loop is the
+//! hook that always answers 0 N.
+
+use model::{HalfSine, HopPeaks, Model, PlantOutputs, PlantState};
+use serde::Serialize;
+
+/// A hopping condition of the paper's protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Condition {
+    /// A, excitation amplitude in [0, 1].
+    pub amplitude: f64,
+    /// T, hop period.
+    pub period_s: f64,
+    /// Number of hops simulated.
+    pub hops: usize,
+    /// Excitation is switched off after this many hops (a release after
+    /// activity); `None` keeps hopping to the end.
+    pub active_hops: Option<usize>,
+}
+
+/// What is wrong with a condition or with the integration settings.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConditionError {
+    #[error("amplitude = {0}: must be a number in [0, 1]")]
+    Amplitude(f64),
+    #[error("period = {0} s: must be a finite number > 0")]
+    Period(f64),
+    #[error("hops = {0}: must be in 1..=10000")]
+    Hops(usize),
+    #[error("dt = {0} s: must be a finite number in (0, 0.002] s")]
+    Step(f64),
+    #[error("period = {period_s} s is shorter than ten integration steps of {dt_s} s")]
+    PeriodTooShort { period_s: f64, dt_s: f64 },
+    #[error("zoh = {zoh_s} s must be a whole number of integration steps of {dt_s} s")]
+    Zoh { zoh_s: f64, dt_s: f64 },
+}
+
+impl Condition {
+    /// A condition that hops to the end.
+    pub fn new(amplitude: f64, period_s: f64, hops: usize) -> Self {
+        Self {
+            amplitude,
+            period_s,
+            hops,
+            active_hops: None,
+        }
+    }
+
+    /// Checks the numbers that come from outside.
+    pub fn validate(&self) -> Result<(), ConditionError> {
+        if !(0.0..=1.0).contains(&self.amplitude) {
+            return Err(ConditionError::Amplitude(self.amplitude));
+        }
+        if !(self.period_s.is_finite() && self.period_s > 0.0) {
+            return Err(ConditionError::Period(self.period_s));
+        }
+        if !(1..=10_000).contains(&self.hops) {
+            return Err(ConditionError::Hops(self.hops));
+        }
+        Ok(())
+    }
+
+    /// The excitation half-sine of the condition.
+    pub fn half_sine(&self) -> HalfSine {
+        HalfSine::new(self.amplitude, self.period_s)
+    }
+
+    /// u(t): the half-sine, or zero after the active hops.
+    #[inline]
+    pub fn excitation_at(&self, t_s: f64) -> f64 {
+        match self.active_hops {
+            Some(n) if t_s >= n as f64 * self.period_s => 0.0,
+            _ => self.half_sine().at(t_s),
+        }
+    }
+}
+
+/// Integration settings of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timing {
+    /// RK4 step.
+    pub dt_s: f64,
+    /// Command hold period; the hook is called at every multiple of it.
+    pub zoh_s: f64,
+}
+
+impl Timing {
+    /// Steps per ZOH period, or why the two do not fit.
+    pub fn steps_per_zoh(&self) -> Result<usize, ConditionError> {
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.002) {
+            return Err(ConditionError::Step(self.dt_s));
+        }
+        let ratio = self.zoh_s / self.dt_s;
+        let steps = ratio.round();
+        if !(steps >= 1.0 && (ratio - steps).abs() <= 1e-6 * ratio) {
+            return Err(ConditionError::Zoh {
+                zoh_s: self.zoh_s,
+                dt_s: self.dt_s,
+            });
+        }
+        Ok(steps as usize)
+    }
+}
+
+/// The plant at one integration step, with the inputs held over the step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub t_s: f64,
+    pub excitation: f64,
+    pub state: PlantState,
+    pub outputs: PlantOutputs,
+    /// F_ac applied over [t, t + dt).
+    pub actuator_force_n: f64,
+}
+
+/// How a run ended when the state stopped being a number.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Failure {
+    /// Time of the first non-finite state.
+    pub first_non_finite_s: f64,
+}
+
+/// The result of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    pub condition: Condition,
+    pub timing: Timing,
+    /// Peak F_T of every hop, in order.
+    pub hop_peaks_n: Vec<f64>,
+    /// Largest peak over all hops.
+    pub max_peak_n: f64,
+    /// Largest peak over hops 2..N (the first hop starts from rest), the
+    /// statistic MODEL.md uses over a condition; equals `max_peak_n` for one hop.
+    pub max_peak_after_first_hop_n: f64,
+    pub actuator_peak_n: f64,
+    /// Mean F_ac over the run (time average).
+    pub actuator_mean_n: f64,
+    /// Commands that were not a finite number and were replaced by 0 N.
+    pub rejected_commands: u64,
+    pub steps: u64,
+    pub failure: Option<Failure>,
+}
+
+/// One condition on one plant model, ready to run.
+#[derive(Debug, Clone)]
+pub struct Simulation<'m> {
+    model: &'m Model,
+    condition: Condition,
+    timing: Timing,
+    steps_per_zoh: usize,
+    steps_per_hop: usize,
+    /// Where the run starts: (step index, state); `None` is t = 0 at rest.
+    start: Option<(usize, PlantState)>,
+}
+
+impl<'m> Simulation<'m> {
+    /// Checks the condition and the timing against each other.
+    pub fn new(
+        model: &'m Model,
+        condition: Condition,
+        timing: Timing,
+    ) -> Result<Self, ConditionError> {
+        condition.validate()?;
+        let steps_per_zoh = timing.steps_per_zoh()?;
+        let steps_per_hop = (condition.period_s / timing.dt_s).round() as usize;
+        if steps_per_hop < 10 {
+            return Err(ConditionError::PeriodTooShort {
+                period_s: condition.period_s,
+                dt_s: timing.dt_s,
+            });
+        }
+        Ok(Self {
+            model,
+            condition,
+            timing,
+            steps_per_zoh,
+            steps_per_hop,
+            start: None,
+        })
+    }
+
+    /// Starts the run at the integration step nearest `t_s` from `state`
+    /// instead of at t = 0 from rest (e.g. to hand a mid-hop state of one
+    /// model to another). The command hook is also called at that first step.
+    pub fn starting_at(mut self, t_s: f64, state: PlantState) -> Self {
+        let step = (t_s.max(0.0) / self.timing.dt_s).round() as usize;
+        self.start = Some((step, state));
+        self
+    }
+
+    /// Runs open loop: no actuator force.
+    pub fn run_open_loop(&self, observe: impl FnMut(&Sample)) -> RunSummary {
+        self.run(|_, _, _| 0.0, observe)
+    }
+
+    /// Runs the condition from the plant's static equilibrium.
+    ///
+    /// `command(t_k, state, outputs)` is called at every t_k = k·ZOH with the
+    /// state at t_k and returns F_ac for [t_k, t_k + ZOH) (lockstep). `observe`
+    /// sees every step's state before it is integrated. The run stops at the
+    /// first non-finite state.
+    pub fn run(
+        &self,
+        mut command: impl FnMut(f64, &PlantState, &PlantOutputs) -> f64,
+        mut observe: impl FnMut(&Sample),
+    ) -> RunSummary {
+        let model = self.model;
+        let dt = self.timing.dt_s;
+        let total_steps = self.condition.hops * self.steps_per_hop;
+        let mut peaks = HopPeaks::new(self.condition.hops);
+        let (first_step, mut state) = self
+            .start
+            .unwrap_or_else(|| (0, model.static_equilibrium()));
+        let mut actuator_force_n = 0.0;
+        let (mut actuator_peak_n, mut actuator_sum_n) = (0.0f64, 0.0);
+        let mut rejected_commands = 0;
+        let mut failure = None;
+        let mut steps = 0u64;
+        for k in first_step..total_steps {
+            // Time from the step count, not accumulated, so that long runs do
+            // not drift against the excitation.
+            let t_s = k as f64 * dt;
+            let outputs = model.outputs(&state);
+            if k.is_multiple_of(self.steps_per_zoh) || k == first_step {
+                let f = command(t_s, &state, &outputs);
+                actuator_force_n = if f.is_finite() {
+                    f
+                } else {
+                    rejected_commands += 1;
+                    0.0
+                };
+            }
+            let excitation = self.condition.excitation_at(t_s);
+            peaks.record(k / self.steps_per_hop, outputs.tendon_force_n);
+            observe(&Sample {
+                t_s,
+                excitation,
+                state,
+                outputs,
+                actuator_force_n,
+            });
+            actuator_peak_n = actuator_peak_n.max(actuator_force_n);
+            actuator_sum_n += actuator_force_n;
+            state = model.rk4_step(&state, excitation, actuator_force_n, dt);
+            steps += 1;
+            if !state.is_finite() {
+                failure = Some(Failure {
+                    first_non_finite_s: (k + 1) as f64 * dt,
+                });
+                break;
+            }
+        }
+        let hop_peaks_n = peaks.peaks_n().to_vec();
+        let max_peak_after_first_hop_n = hop_peaks_n
+            .get(1..)
+            .filter(|rest| !rest.is_empty())
+            .unwrap_or(&hop_peaks_n)
+            .iter()
+            .copied()
+            .fold(0.0, f64::max);
+        RunSummary {
+            condition: self.condition,
+            timing: self.timing,
+            max_peak_n: peaks.max_n(),
+            max_peak_after_first_hop_n,
+            hop_peaks_n,
+            actuator_peak_n,
+            actuator_mean_n: actuator_sum_n / steps.max(1) as f64,
+            rejected_commands,
+            steps,
+            failure,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use model::Params;
+
+    fn timing() -> Timing {
+        Timing {
+            dt_s: 0.00025,
+            zoh_s: 0.010,
+        }
+    }
+
+    #[test]
+    fn open_loop_reproduces_the_reference_peaks() {
+        let model = Model::new(&Params::default());
+        let sim = Simulation::new(&model, Condition::new(1.0, 0.4, 10), timing()).unwrap();
+        let run = sim.run_open_loop(|_| {});
+        let expected = [
+            1902.7, 3094.2, 3356.5, 3395.5, 3394.9, 3391.4, 3389.8, 3389.3, 3389.2, 3389.2,
+        ];
+        for (p, e) in run.hop_peaks_n.iter().zip(expected) {
+            assert!((p - e).abs() < 1e-3 * e, "{p} vs {e}");
+        }
+        assert_eq!(run.steps, 16_000);
+        assert!(run.failure.is_none());
+        assert_eq!(run.max_peak_after_first_hop_n, run.max_peak_n);
+    }
+
+    #[test]
+    fn the_hook_is_called_every_zoh_with_the_state_at_that_tick() {
+        let model = Model::new(&Params::default());
+        let sim = Simulation::new(&model, Condition::new(0.5, 0.3, 2), timing()).unwrap();
+        let mut ticks = Vec::new();
+        let mut applied = Vec::new();
+        let run = sim.run(
+            |t, s, _| {
+                ticks.push((t, *s));
+                100.0 * ticks.len() as f64
+            },
+            |sample| applied.push((sample.t_s, sample.state, sample.actuator_force_n)),
+        );
+        assert_eq!(ticks.len(), 60);
+        for (j, (t, s)) in ticks.iter().enumerate() {
+            assert!((t - j as f64 * 0.010).abs() < 1e-12);
+            let (t_step, s_step, f) = applied[j * 40];
+            assert_eq!((*t, *s), (t_step, s_step));
+            // The command of tick j holds over the whole [t_j, t_j + 10 ms).
+            for (_, _, held) in &applied[j * 40..(j + 1) * 40] {
+                assert_eq!(*held, f);
+                assert_eq!(f, 100.0 * (j + 1) as f64);
+            }
+        }
+        assert_eq!(run.actuator_peak_n, 6000.0);
+    }
+
+    #[test]
+    fn a_non_finite_command_is_replaced_by_zero_and_counted() {
+        let model = Model::new(&Params::default());
+        let sim = Simulation::new(&model, Condition::new(0.5, 0.3, 1), timing()).unwrap();
+        let run = sim.run(|_, _, _| f64::NAN, |_| {});
+        assert_eq!(run.rejected_commands, 30);
+        assert_eq!(run.actuator_peak_n, 0.0);
+    }
+
+    #[test]
+    fn bad_conditions_are_refused() {
+        let model = Model::new(&Params::default());
+        let bad = [
+            Condition::new(1.5, 0.4, 1),
+            Condition::new(f64::NAN, 0.4, 1),
+            Condition::new(0.5, -0.4, 1),
+            Condition::new(0.5, 0.0, 1),
+            Condition::new(0.5, 0.4, 0),
+            Condition::new(0.5, 0.001, 1),
+        ];
+        for c in bad {
+            assert!(Simulation::new(&model, c, timing()).is_err(), "{c:?}");
+        }
+        let odd = Timing {
+            dt_s: 0.0003,
+            zoh_s: 0.010,
+        };
+        assert!(Simulation::new(&model, Condition::new(0.5, 0.4, 1), odd).is_err());
+    }
+
+    #[test]
+    fn released_excitation_is_zero_after_the_active_hops() {
+        let c = Condition {
+            active_hops: Some(1),
+            ..Condition::new(1.0, 0.4, 3)
+        };
+        assert!(c.excitation_at(0.1) > 0.9);
+        assert_eq!(c.excitation_at(0.5), 0.0);
+    }
+}
