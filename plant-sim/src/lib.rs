@@ -6,8 +6,10 @@
 //! `plant-sim` binary.
 
 pub mod cli;
+pub mod closed_loop;
 pub mod font;
 pub mod plot;
+pub mod reproduce;
 pub mod simulate;
 pub mod sweep;
 pub mod trace;

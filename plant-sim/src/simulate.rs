@@ -137,6 +137,8 @@ pub struct RunSummary {
     /// statistic MODEL.md uses over a condition; equals `max_peak_n` for one hop.
     pub max_peak_after_first_hop_n: f64,
     pub actuator_peak_n: f64,
+    /// Smallest F_ac over the run (negative only for an unbounded controller).
+    pub actuator_min_n: f64,
     /// Mean F_ac over the run (time average).
     pub actuator_mean_n: f64,
     /// Commands that were not a finite number and were replaced by 0 N.
@@ -217,6 +219,7 @@ impl<'m> Simulation<'m> {
             .unwrap_or_else(|| (0, model.static_equilibrium()));
         let mut actuator_force_n = 0.0;
         let (mut actuator_peak_n, mut actuator_sum_n) = (0.0f64, 0.0);
+        let mut actuator_min_n = f64::INFINITY;
         let mut rejected_commands = 0;
         let mut failure = None;
         let mut steps = 0u64;
@@ -244,6 +247,7 @@ impl<'m> Simulation<'m> {
                 actuator_force_n,
             });
             actuator_peak_n = actuator_peak_n.max(actuator_force_n);
+            actuator_min_n = actuator_min_n.min(actuator_force_n);
             actuator_sum_n += actuator_force_n;
             state = model.rk4_step(&state, excitation, actuator_force_n, dt);
             steps += 1;
@@ -269,6 +273,7 @@ impl<'m> Simulation<'m> {
             max_peak_after_first_hop_n,
             hop_peaks_n,
             actuator_peak_n,
+            actuator_min_n: if steps > 0 { actuator_min_n } else { 0.0 },
             actuator_mean_n: actuator_sum_n / steps.max(1) as f64,
             rejected_commands,
             steps,

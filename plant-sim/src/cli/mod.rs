@@ -2,6 +2,7 @@
 //! code 2 with a one-line message, never a panic on outside input.
 
 mod plant;
+mod reproduce;
 mod simulate;
 mod sweep;
 mod validate;
@@ -32,6 +33,8 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Compare the linearised force-velocity model with nonlinear ones and show why damping is needed.
     ValidateModel(validate::ValidateArgs),
+    /// Run the paper's whole validation protocol (all controllers, excitation and weight beliefs); write CSVs, report.md and figures.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// Everything a command can fail with; all are the caller's to fix.
@@ -53,6 +56,7 @@ pub enum CliError {
     },
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
+    #[error(transparent)]
     #[error("--{option} = {value}: {rule}")]
     Argument {
         option: &'static str,
@@ -76,6 +80,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Simulate(args) => simulate::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::ValidateModel(args) => validate::run(&args),
+        Command::Reproduce(args) => reproduce::run(&args),
     }
 }
 

@@ -1,0 +1,144 @@
+//! `plant-sim reproduce`: the paper's whole validation protocol, its tables
+//! and figures, on all cores.
+
+use super::CliError;
+use crate::closed_loop::ClosedLoopError;
+use crate::reproduce::{self, Experiment, figures, report};
+use crate::sweep::Grid;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use model::Params;
+use std::io::{BufWriter, IsTerminal};
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Args)]
+pub struct ReproduceArgs {
+    /// Folder for the CSVs, report.md and the figures (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Take every K-th amplitude and period of the grid (1 = the paper's 20 × 16).
+    #[arg(long, value_name = "K", default_value_t = 1)]
+    pub grid_stride: usize,
+    /// Worker threads (defaults to one per core).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+}
+
+fn stride(values: &[f64], k: usize) -> Vec<f64> {
+    // Keep the last value (the hardest amplitude, the longest period) in any stride.
+    let mut kept: Vec<f64> = values.iter().rev().step_by(k).copied().collect();
+    kept.reverse();
+    kept
+}
+
+pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
+    if args.grid_stride == 0 {
+        return Err(CliError::Argument {
+            option: "grid-stride",
+            value: "0".into(),
+            rule: "must be at least 1",
+        });
+    }
+    let params = Params::default();
+    let mut grid = Grid::from_params(&params.excitation);
+    grid.amplitudes = stride(&grid.amplitudes, args.grid_stride);
+    grid.periods_s = stride(&grid.periods_s, args.grid_stride);
+    std::fs::create_dir_all(&args.out).map_err(CliError::io(&args.out))?;
+
+    let experiments = Experiment::protocol();
+    let jobs = reproduce::job_count(&grid, &experiments);
+    let progress = ProgressBar::with_draw_target(
+        Some(jobs as u64),
+        if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} closed-loop runs, {elapsed} (eta {eta})")
+    {
+        progress.set_style(style);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .map_err(|_| CliError::Argument {
+            option: "jobs",
+            value: format!("{:?}", args.jobs),
+            rule: "could not start that many threads",
+        })?;
+    let reproduction = pool
+        .install(|| reproduce::run_protocol(&grid, &experiments, || progress.inc(1)))
+        .map_err(closed_loop_error)?;
+    progress.finish_and_clear();
+
+    for runs in &reproduction.experiments {
+        let path = args.out.join(format!("{}.csv", runs.experiment.name()));
+        let file = std::fs::File::create(&path).map_err(CliError::io(&path))?;
+        reproduce::write_csv(BufWriter::new(file), runs).map_err(CliError::io(&path))?;
+    }
+    figures::contour_panels(&reproduction, &args.out)?;
+    figures::time_series(&args.out, reproduction.threshold_n).map_err(|e| match e {
+        figures::FigureError::Plot(p) => CliError::Plot(p),
+        figures::FigureError::Run(r) => closed_loop_error(r),
+    })?;
+    figures::sensitivity(&reproduction, &args.out)?;
+
+    let facts = report::RunFacts {
+        command: if args.grid_stride == 1 {
+            "plant-sim reproduce --out DIR".to_owned()
+        } else {
+            format!("plant-sim reproduce --out DIR --grid-stride {}", args.grid_stride)
+        },
+        machine: machine_description(),
+    };
+    let md = report::markdown(&reproduction, &facts);
+    let path = args.out.join("report.md");
+    std::fs::write(&path, &md).map_err(CliError::io(&path))?;
+
+    let nmpc = report::table_stats(&reproduction, Experiment::Grid(control::ControllerKind::Nmpc));
+    println!(
+        "{} closed-loop runs in {:.0} s; NMPC over the conditions above the threshold: {}",
+        jobs,
+        reproduction.wall_time_s,
+        nmpc.map_or("no condition above the threshold".to_owned(), |s| format!(
+            "max {:.1} N, median {:.1} N, STD {:.1} N, NRMSE {:.2} %",
+            s.max_n,
+            s.median_n,
+            s.std_n,
+            s.nrmse * 100.0
+        ))
+    );
+    println!("report: {}", path.display());
+    Ok(())
+}
+
+fn closed_loop_error(e: ClosedLoopError) -> CliError {
+    match e {
+        ClosedLoopError::Condition(c) => CliError::Condition(c),
+        ClosedLoopError::Controller(c) => CliError::Argument {
+            option: "controller",
+            value: c.to_string(),
+            rule: "the reference controller configuration was refused",
+        },
+    }
+}
+
+/// Cores and kernel, for the report's header.
+fn machine_description() -> String {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
+        .map(|s| s.trim().to_owned())
+        .unwrap_or_else(|_| "unknown kernel".to_owned());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_owned())
+        })
+        .unwrap_or_else(|| "unknown CPU".to_owned());
+    format!("{cores} cores ({cpu}), Linux {kernel}")
+}
