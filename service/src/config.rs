@@ -1,0 +1,439 @@
+//! tendond's configuration file: every key optional, defaults equal to the
+//! spec, and any mistake reported with the file, the key and the line.
+
+use std::path::{Path, PathBuf};
+
+use control::{ControllerConfig, ControllerKind};
+use serde::{Deserialize, Serialize};
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct TendondConfig {
+    pub service: ServiceConfig,
+    /// What the controller expects until the plant publishes a profile.
+    pub expected_excitation: ExpectedExcitation,
+    /// The controller (`control::ControllerConfig`; its `limits` are the actuator bounds).
+    pub controller: ControllerConfig,
+}
+
+/// The daemon's own settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ServiceConfig {
+    /// Service-name prefix: `{instance}/tendon/...`.
+    pub instance: String,
+    /// nmpc, pd or none (pd-unconstrained has no actuator bound and is refused).
+    pub controller: ControllerKind,
+    /// Core of the control thread; -1 = do not pin.
+    pub cpu: i32,
+    /// SCHED_FIFO priority of the control thread (1..=99); 0 = normal scheduling.
+    pub realtime_priority: i32,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts.
+    pub lock_memory: bool,
+    /// Timer slack of the control thread (ns); 0 = leave the default (50 µs).
+    pub timer_slack_ns: u64,
+    /// Stack of the control thread, and how much of it to touch before the loop.
+    pub stack_bytes: usize,
+    pub prefault_stack_bytes: usize,
+    /// No sample for this long: "plant lost".
+    pub sensor_deadline_ms: f64,
+    /// Older samples are stale and rejected.
+    pub max_sample_age_ms: f64,
+    /// Status publication and histogram hand-off period.
+    pub status_period_ms: f64,
+    /// Largest latency the histograms resolve; larger values saturate.
+    pub histogram_max_ms: f64,
+    /// Cycles kept by `--record` (oldest dropped).
+    pub record_capacity: usize,
+    /// The controller's belief of the person: a model parameter file; empty =
+    /// the reference parameters (spec/params.toml). Its [control] table is not
+    /// used: the bounds come from [controller.limits].
+    pub model_params: String,
+    /// iceoryx2 root folder and file prefix; empty = TENDON_IOX2_ROOT /
+    /// TENDON_IOX2_PREFIX if set, else the iceoryx2 defaults.
+    pub iox2_root: String,
+    pub iox2_prefix: String,
+}
+
+impl Default for ServiceConfig {
+    fn default() -> Self {
+        Self {
+            instance: protocol::DEFAULT_INSTANCE.to_owned(),
+            controller: ControllerKind::Nmpc,
+            cpu: 1,
+            realtime_priority: 80,
+            lock_memory: true,
+            timer_slack_ns: 1,
+            stack_bytes: 1 << 20,
+            prefault_stack_bytes: 256 << 10,
+            sensor_deadline_ms: 100.0,
+            max_sample_age_ms: 5.0,
+            status_period_ms: 1000.0,
+            histogram_max_ms: 10_000.0,
+            record_capacity: 60_000,
+            model_params: String::new(),
+            iox2_root: String::new(),
+            iox2_prefix: String::new(),
+        }
+    }
+}
+
+/// The half-sine excitation the controller expects: u = A · max(0, sin(2π t / T)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExpectedExcitation {
+    pub amplitude: f64,
+    pub period_s: f64,
+}
+
+impl Default for ExpectedExcitation {
+    fn default() -> Self {
+        // The validation protocol's reference condition (A = 1.0, T = 0.4 s).
+        Self {
+            amplitude: 1.0,
+            period_s: 0.4,
+        }
+    }
+}
+
+/// A configuration that cannot be used; always names the file and, when it
+/// can, the key and the line.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}:{line}: `{key}`: {message}")]
+    Parse {
+        file: String,
+        key: String,
+        line: usize,
+        message: String,
+    },
+    #[error("{file}{}: `{key}` = {value}: {rule}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Invalid {
+        file: String,
+        key: String,
+        line: Option<usize>,
+        value: String,
+        rule: String,
+    },
+    #[error("{file}: model parameters: {message}")]
+    Model { file: String, message: String },
+}
+
+/// The header of `--print-default-config` and of deploy/tendond.toml.
+pub const HEADER: &str = "\
+# tendond configuration: every key is optional and these are the defaults
+# (`tendond --print-default-config`). Units are in the key names.
+";
+
+impl TendondConfig {
+    /// The defaults as a TOML file.
+    pub fn default_toml() -> String {
+        let body = toml::to_string(&TendondConfig::default())
+            .unwrap_or_else(|e| format!("# cannot serialise the defaults: {e}\n"));
+        format!("{HEADER}\n{body}")
+    }
+
+    /// Parses `text` (read from `file`) and checks every value.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let config: TendondConfig = toml::from_str(text).map_err(|e| {
+            let start = e.span().map(|s| s.start).unwrap_or(0);
+            let (line, key) = locate(text, start);
+            ConfigError::Parse {
+                file: file.to_owned(),
+                key,
+                line,
+                message: e.message().to_owned(),
+            }
+        })?;
+        config.check(text, file)?;
+        Ok(config)
+    }
+
+    /// Reads and checks `path`.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &file)
+    }
+
+    /// The reference parameters, or those of `service.model_params` (relative to `base`).
+    pub fn model_params(&self, base: Option<&Path>, file: &str) -> Result<model::Params, ConfigError> {
+        if self.service.model_params.is_empty() {
+            return Ok(model::Params::default());
+        }
+        let mut path = PathBuf::from(&self.service.model_params);
+        if path.is_relative()
+            && let Some(dir) = base.and_then(Path::parent)
+        {
+            path = dir.join(path);
+        }
+        model::Params::load(&path).map_err(|e| ConfigError::Model {
+            file: file.to_owned(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Range checks of the service's own keys (the controller checks its own at construction).
+    pub fn check(&self, text: &str, file: &str) -> Result<(), ConfigError> {
+        let s = &self.service;
+        let invalid = |key: &str, value: String, rule: &str| ConfigError::Invalid {
+            file: file.to_owned(),
+            key: key.to_owned(),
+            line: find_key_line(text, key),
+            value,
+            rule: rule.to_owned(),
+        };
+        if let Err(e) = protocol::validate_instance(&s.instance) {
+            return Err(invalid("service.instance", format!("{:?}", s.instance), &e.to_string()));
+        }
+        if !s.controller.is_bounded() {
+            return Err(invalid(
+                "service.controller",
+                format!("{:?}", s.controller.as_str()),
+                "has no actuator bound; use nmpc, pd or none",
+            ));
+        }
+        // A core this host lacks is not a configuration error: pinning reports
+        // it and the daemon runs unpinned (the same file serves several hosts).
+        if s.cpu < -1 {
+            return Err(invalid(
+                "service.cpu",
+                s.cpu.to_string(),
+                "must be -1 (no pinning) or a core number",
+            ));
+        }
+        if !(0..=99).contains(&s.realtime_priority) {
+            return Err(invalid(
+                "service.realtime_priority",
+                s.realtime_priority.to_string(),
+                "must be 0 (normal scheduling) or 1..=99",
+            ));
+        }
+        if s.stack_bytes < (64 << 10) || s.prefault_stack_bytes + (32 << 10) > s.stack_bytes {
+            return Err(invalid(
+                "service.prefault_stack_bytes",
+                s.prefault_stack_bytes.to_string(),
+                "stack_bytes must be >= 64 KiB and prefault_stack_bytes at least 32 KiB below it",
+            ));
+        }
+        for (key, v, lo, hi) in [
+            ("service.sensor_deadline_ms", s.sensor_deadline_ms, 1.0, 60_000.0),
+            ("service.max_sample_age_ms", s.max_sample_age_ms, 0.1, 10_000.0),
+            ("service.status_period_ms", s.status_period_ms, 10.0, 60_000.0),
+            ("service.histogram_max_ms", s.histogram_max_ms, 1.0, 3_600_000.0),
+            ("expected_excitation.amplitude", self.expected_excitation.amplitude, 0.0, 2.0),
+            ("expected_excitation.period_s", self.expected_excitation.period_s, 0.05, 10.0),
+        ] {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err(invalid(key, v.to_string(), &format!("must be in [{lo}, {hi}]")));
+            }
+        }
+        if s.record_capacity == 0 || s.record_capacity > 10_000_000 {
+            return Err(invalid(
+                "service.record_capacity",
+                s.record_capacity.to_string(),
+                "must be in 1..=10000000",
+            ));
+        }
+        Ok(())
+    }
+
+    /// A controller configuration error, placed in this file.
+    pub fn controller_error(text: &str, file: &str, e: &control::ConfigError) -> ConfigError {
+        match e {
+            control::ConfigError::Invalid { key, value, rule } => {
+                let key = format!("controller.{key}");
+                ConfigError::Invalid {
+                    file: file.to_owned(),
+                    line: find_key_line(text, &key),
+                    key,
+                    value: value.to_string(),
+                    rule: (*rule).to_owned(),
+                }
+            }
+            other => ConfigError::Model {
+                file: file.to_owned(),
+                message: other.to_string(),
+            },
+        }
+    }
+}
+
+/// The 1-based line of byte `offset` and the dotted key written there
+/// (`table.key`), or the table alone when the line is a header.
+fn locate(text: &str, offset: usize) -> (usize, String) {
+    let offset = offset.min(text.len());
+    let line_no = text[..offset].matches('\n').count();
+    let mut table = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if let Some(h) = header(t) {
+            table = h;
+        }
+        if i == line_no {
+            if header(t).is_some() {
+                return (i + 1, table);
+            }
+            let key = t.split('=').next().unwrap_or("").trim().trim_matches('"');
+            let key = if table.is_empty() {
+                key.to_owned()
+            } else if key.is_empty() {
+                table.clone()
+            } else {
+                format!("{table}.{key}")
+            };
+            return (i + 1, key);
+        }
+    }
+    (line_no + 1, table)
+}
+
+/// `[a.b]` → `a.b`; anything else → None.
+fn header(line: &str) -> Option<String> {
+    let l = line.split('#').next()?.trim();
+    (l.starts_with('[') && l.ends_with(']'))
+        .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
+}
+
+/// The 1-based line where the dotted key `a.b.c` is set, if it is.
+pub fn find_key_line(text: &str, dotted: &str) -> Option<usize> {
+    let (table, key) = dotted.rsplit_once('.').unwrap_or(("", dotted));
+    let mut current = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if let Some(h) = header(t) {
+            current = h;
+            continue;
+        }
+        let Some((k, _)) = t.split_once('=') else { continue };
+        let k = k.trim().trim_matches('"');
+        let full = if current.is_empty() {
+            k.to_owned()
+        } else {
+            format!("{current}.{k}")
+        };
+        if full == dotted || (current == table && k == key) {
+            return Some(i + 1);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_round_trip() {
+        let text = TendondConfig::default_toml();
+        let parsed = TendondConfig::from_toml_str(&text, "default.toml").unwrap();
+        assert_eq!(parsed, TendondConfig::default());
+    }
+
+    #[test]
+    fn an_empty_file_is_the_defaults() {
+        assert_eq!(
+            TendondConfig::from_toml_str("", "e.toml").unwrap(),
+            TendondConfig::default()
+        );
+    }
+
+    #[test]
+    fn an_unknown_key_is_named_with_its_line() {
+        let text = "[service]\ninstance = \"x\"\ncpus = 3\n";
+        let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
+        match &e {
+            ConfigError::Parse { file, key, line, .. } => {
+                assert_eq!(file, "t.toml");
+                assert_eq!(key, "service.cpus");
+                assert_eq!(*line, 3);
+            }
+            other => panic!("{other:?}"),
+        }
+        let msg = e.to_string();
+        assert!(msg.starts_with("t.toml:3: `service.cpus`"), "{msg}");
+    }
+
+    #[test]
+    fn a_wrong_type_is_named_with_its_line() {
+        let text = "# c\n[service]\n\nsensor_deadline_ms = \"soon\"\n";
+        match TendondConfig::from_toml_str(text, "t.toml").unwrap_err() {
+            ConfigError::Parse { key, line, .. } => {
+                assert_eq!(key, "service.sensor_deadline_ms");
+                assert_eq!(line, 4);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_nested_controller_key_is_named() {
+        let text = "[controller.limits]\nzoh = 0.01\nthreshold = \"high\"\n";
+        match TendondConfig::from_toml_str(text, "t.toml").unwrap_err() {
+            ConfigError::Parse { key, line, .. } => {
+                assert_eq!(key, "controller.limits.threshold");
+                assert_eq!(line, 3);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn out_of_range_values_are_named_with_their_line() {
+        let text = "[service]\nrealtime_priority = 120\n";
+        match TendondConfig::from_toml_str(text, "t.toml").unwrap_err() {
+            ConfigError::Invalid { key, line, .. } => {
+                assert_eq!(key, "service.realtime_priority");
+                assert_eq!(line, Some(2));
+            }
+            other => panic!("{other:?}"),
+        }
+        let text = "[service]\ncontroller = \"pd-unconstrained\"\n";
+        let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
+        assert!(e.to_string().contains("t.toml:2: `service.controller`"), "{e}");
+        let text = "[expected_excitation]\nperiod_s = 0.0\n";
+        let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
+        assert!(e.to_string().contains("`expected_excitation.period_s`"), "{e}");
+    }
+
+    #[test]
+    fn a_syntax_error_has_a_line() {
+        let text = "[service]\ninstance = \n";
+        match TendondConfig::from_toml_str(text, "t.toml").unwrap_err() {
+            ConfigError::Parse { line, .. } => assert_eq!(line, 2),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn controller_errors_are_placed_in_the_file() {
+        let text = "[controller]\nexcitation_belief = 3.0\n";
+        let cfg = TendondConfig::from_toml_str(text, "t.toml").unwrap();
+        let e = control::Controller::new(
+            cfg.service.controller,
+            &cfg.controller,
+            &model::Params::default(),
+            model::HalfSine::new(1.0, 0.4),
+        )
+        .unwrap_err();
+        let e = TendondConfig::controller_error(text, "t.toml", &e);
+        assert!(e.to_string().starts_with("t.toml:2: `controller.excitation_belief`"), "{e}");
+    }
+
+    #[test]
+    fn keys_are_found_in_nested_tables() {
+        let text = "[service]\ncpu = 0\n[controller.limits]\nzoh = 0.01\n";
+        assert_eq!(find_key_line(text, "controller.limits.zoh"), Some(4));
+        assert_eq!(find_key_line(text, "service.cpu"), Some(2));
+        assert_eq!(find_key_line(text, "service.instance"), None);
+    }
+}

@@ -1,0 +1,546 @@
+//! The control thread: wait (WaitSet: sensor event with a deadline, profile
+//! event, hand-off interval) → read the newest sample → validate → update →
+//! write, on every decision tick. Nothing in the loop allocates, locks, or
+//! logs; counts go out through atomics and histograms through a channel of
+//! preallocated sets.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender};
+use std::time::Duration;
+
+use control::{Command, Controller, Mode, Observation};
+use iceoryx2::prelude::*;
+use model::HalfSine;
+use protocol::{
+    ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
+    PROTOCOL_VERSION, PlantState, SampleLimits, SensorSample, SequenceEvent, SequenceTracker,
+    ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
+    open_latest_subscriber, validate_profile, validate_sample,
+};
+
+use crate::histograms::{Stage, StageHistograms};
+use crate::record::{CycleRecord, Recorder, reject_code};
+use crate::rt::{self, Outcome, RtReport};
+use crate::signals;
+use crate::status::SharedCounters;
+
+/// Everything the control thread needs, decided before it starts.
+pub struct LoopSettings {
+    pub names: ServiceNames,
+    pub ipc: IpcOptions,
+    pub controller: Controller,
+    pub expected: HalfSine,
+    pub excitation_belief: f64,
+    pub actuator_min_n: f64,
+    pub actuator_max_n: f64,
+    pub zoh_ns: u64,
+    pub cpu: Option<usize>,
+    pub fifo_priority: i32,
+    pub timer_slack_ns: u64,
+    pub prefault_stack_bytes: usize,
+    pub sensor_deadline: Duration,
+    pub handoff_period: Duration,
+    pub sample_limits: SampleLimits,
+    pub record_capacity: Option<usize>,
+    /// Stop after this long (monotonic ns from the loop's start).
+    pub run_for_ns: Option<u64>,
+}
+
+/// The histogram hand-off: full sets go out, emptied ones come back.
+pub struct HistogramChannel {
+    pub full: SyncSender<Box<StageHistograms>>,
+    pub empty: Receiver<Box<StageHistograms>>,
+}
+
+/// What the thread hands back when it ends.
+pub struct LoopOutcome {
+    pub recorder: Option<Recorder>,
+    /// The set being recorded at the end (not yet handed off).
+    pub last: Option<Box<StageHistograms>>,
+    pub error: Option<String>,
+}
+
+/// The force actually published: inside the actuator limits and never NaN.
+#[inline]
+pub fn final_clamp(force_n: f64, min_n: f64, max_n: f64) -> (f64, bool) {
+    let safe = 0.0f64.clamp(min_n, max_n);
+    if !force_n.is_finite() {
+        return (safe, true);
+    }
+    let clamped = force_n.clamp(min_n, max_n);
+    (clamped, clamped != force_n)
+}
+
+/// The expected excitation handed to the controller for a received profile:
+/// the controller applies its own (1 + d), so a profile's belief scale is
+/// divided by it.
+pub fn expected_from_profile(p: &ExcitationProfile, excitation_belief: f64) -> HalfSine {
+    let amplitude = if p.belief_scale > 0.0 {
+        p.amplitude * p.belief_scale / (1.0 + excitation_belief)
+    } else {
+        p.amplitude
+    };
+    HalfSine::new(amplitude, p.period_s)
+}
+
+/// A rejected sample's stand-in: non-finite, so `Controller::update` answers
+/// with its fallback (shifted plan, else zero) and never runs a solver on it.
+const REJECTED: Observation = Observation {
+    t_s: f64::NAN,
+    tendon_force_n: f64::NAN,
+    mtu_length_m: f64::NAN,
+    mtu_velocity_mps: f64::NAN,
+    activation: f64::NAN,
+    applied_actuator_force_n: f64::NAN,
+};
+
+/// Consecutive wake-ups with nothing to do before the loop brakes (never spin under FIFO).
+const EMPTY_WAKEUPS_BEFORE_BRAKE: u32 = 64;
+const BRAKE_NS: u64 = 1_000_000;
+
+struct Ports {
+    sensor: LatestSubscriber<SensorSample>,
+    profile: LatestSubscriber<ExcitationProfile>,
+    command: LatestPublisher<ActuatorCommand>,
+    _node: Node<ipc::Service>,
+}
+
+fn open_ports(names: &ServiceNames, ipc: &IpcOptions) -> Result<Ports, protocol::OpenError> {
+    let node = create_node("tendond", ipc)?;
+    // Leftovers of a crashed predecessor or peer (node creation does this too).
+    protocol::cleanup_dead_nodes(&node);
+    Ok(Ports {
+        sensor: open_latest_subscriber(&node, &names.sensor)?,
+        profile: open_latest_subscriber(&node, &names.profile)?,
+        command: open_latest_publisher(&node, &names.command)?,
+        _node: node,
+    })
+}
+
+/// State of the loop between cycles.
+struct Cycle<'a> {
+    s: LoopSettings,
+    counters: &'a SharedCounters,
+    hist: Box<StageHistograms>,
+    recorder: Option<Recorder>,
+    tracker: SequenceTracker,
+    plant: PlantState,
+    profile_generation: Option<u64>,
+    profile_start_s: f64,
+    /// The last answered sample (for the final zero command).
+    last_answered: Option<SensorSample>,
+}
+
+impl Cycle<'_> {
+    fn set_plant(&mut self, p: PlantState) {
+        self.plant = p;
+        self.counters
+            .plant_state
+            .store(p as u8, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The plant is gone or new: forget plans and the sequence.
+    fn forget_plant(&mut self) {
+        self.s.controller.reset();
+        self.tracker.reset();
+    }
+
+    fn on_sensor_deadline(&mut self) {
+        if self.plant == PlantState::Waiting {
+            return;
+        }
+        SharedCounters::bump(&self.counters.sensor_timeouts);
+        if self.plant == PlantState::Connected {
+            SharedCounters::bump(&self.counters.plant_lost_events);
+            self.set_plant(PlantState::Lost);
+            self.forget_plant();
+        }
+    }
+
+    fn on_profile(&mut self, ports: &Ports) {
+        let _ = ports.profile.drain_wakeups();
+        let Ok(Some(p)) = ports.profile.take_newest() else {
+            return;
+        };
+        match validate_profile(&p, self.profile_generation) {
+            Ok(()) => {
+                self.s
+                    .controller
+                    .set_expected_excitation(expected_from_profile(&p, self.s.excitation_belief));
+                self.s.expected = expected_from_profile(&p, self.s.excitation_belief);
+                self.profile_start_s = p.start_plant_time_s;
+                self.profile_generation = Some(p.generation);
+                SharedCounters::bump(&self.counters.profiles_applied);
+            }
+            // The same profile again is the normal periodic republication.
+            Err(protocol::ProfileError::NotNewer { .. }) => {}
+            Err(_) => SharedCounters::bump(&self.counters.profiles_rejected),
+        }
+    }
+
+    /// Returns whether the wake-up had work (a sample).
+    fn on_sensor(&mut self, ports: &Ports, woke_ns: u64) -> bool {
+        let _ = ports.sensor.drain_wakeups();
+        let sample = match ports.sensor.take_newest() {
+            Ok(Some(s)) => s,
+            _ => return false,
+        };
+        let c = self.counters;
+        SharedCounters::bump(&c.samples_received);
+        if self.plant != PlantState::Connected {
+            // Samples are back (or first): whatever came before is another plant.
+            self.forget_plant();
+            self.set_plant(PlantState::Connected);
+        }
+        let verdict = validate_sample(&sample, &self.s.sample_limits, &mut self.tracker, woke_ns);
+        match verdict {
+            Ok(SequenceEvent::First) | Ok(SequenceEvent::NewSession) => {
+                if verdict == Ok(SequenceEvent::NewSession) {
+                    self.s.controller.reset();
+                }
+                SharedCounters::bump(&c.plant_sessions);
+            }
+            Ok(SequenceEvent::Next { .. }) => {}
+            Err(e) => {
+                SharedCounters::bump(&c.rejected_samples);
+                c.last_reject
+                    .store(reject_code(&e), std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+        if !sample.is_decision_tick() {
+            return true;
+        }
+        self.answer(ports, &sample, verdict.err().map(|e| reject_code(&e)), woke_ns);
+        true
+    }
+
+    /// Runs the controller for one decision-tick sample and publishes its command.
+    fn answer(&mut self, ports: &Ports, sample: &SensorSample, rejected: Option<u8>, woke_ns: u64) {
+        let c = self.counters;
+        SharedCounters::bump(&c.cycles);
+        self.hist
+            .record(Stage::Wakeup, woke_ns.saturating_sub(sample.publish_mono_ns));
+
+        let observation = match rejected {
+            None => Observation {
+                t_s: sample.plant_time_s - self.profile_start_s,
+                tendon_force_n: sample.tendon_force_n,
+                mtu_length_m: sample.mtu_length_m,
+                mtu_velocity_mps: sample.mtu_velocity_mps,
+                activation: sample.activation,
+                applied_actuator_force_n: sample.applied_actuator_force_n,
+            },
+            Some(_) => REJECTED,
+        };
+        let before = self.s.controller.counters().solver_failures;
+        let t0 = monotonic_ns();
+        let command: Command = self.s.controller.update(&observation);
+        let t1 = monotonic_ns();
+        let update_ns = t1.saturating_sub(t0);
+        self.hist.record(Stage::Update, update_ns);
+        if self.s.controller.counters().solver_failures > before {
+            SharedCounters::bump(&c.solver_failures);
+        }
+        if matches!(
+            command.mode,
+            Mode::FallbackShiftedPlan | Mode::FallbackPd | Mode::FallbackZero
+        ) {
+            SharedCounters::bump(&c.fallbacks);
+        }
+
+        let (force_n, clamped) =
+            final_clamp(command.actuator_force_n, self.s.actuator_min_n, self.s.actuator_max_n);
+        let mut flags = 0;
+        if command.triggered {
+            flags |= command_flags::TRIGGERED;
+        }
+        if rejected.is_some() {
+            flags |= command_flags::SAMPLE_REJECTED;
+        }
+        if clamped {
+            flags |= command_flags::CLAMPED;
+        }
+        let mut out = ActuatorCommand {
+            version: PROTOCOL_VERSION,
+            status: command.mode as u8,
+            flags,
+            answers_sequence: sample.sequence,
+            plant_session: sample.plant_session,
+            tick: sample.tick,
+            sample_publish_mono_ns: sample.publish_mono_ns,
+            received_mono_ns: woke_ns,
+            actuator_force_n: force_n,
+            predicted_peak_n: finite_or_zero(command.predicted_peak_n),
+            predicted_peak_after_s: finite_or_zero(command.predicted_peak_after_s),
+            solve_time_ns: update_ns,
+            horizon_steps: command.horizon_steps,
+            interior_point_iterations: command.interior_point_iterations,
+            ..ActuatorCommand::default()
+        };
+        out.publish_mono_ns = monotonic_ns();
+        match ports.command.publish(out) {
+            Ok(_) => SharedCounters::bump(&c.commands_published),
+            Err(_) => SharedCounters::bump(&c.publish_errors),
+        }
+        c.last_mode
+            .store(command.mode as u8, std::sync::atomic::Ordering::Relaxed);
+        let published = out.publish_mono_ns;
+        self.hist.record(
+            Stage::SampleToCommand,
+            published.saturating_sub(sample.publish_mono_ns),
+        );
+        let tick_ns = if sample.tick_mono_ns > 0 {
+            sample.tick_mono_ns
+        } else {
+            sample.publish_mono_ns
+        };
+        let since_tick = published.saturating_sub(tick_ns);
+        self.hist.record(Stage::TickToCommand, since_tick);
+        if since_tick > self.s.zoh_ns {
+            SharedCounters::bump(&c.deadline_misses);
+        }
+        self.last_answered = Some(*sample);
+        if let Some(r) = self.recorder.as_mut() {
+            r.push(&CycleRecord {
+                wake_mono_ns: woke_ns,
+                sample: *sample,
+                rejected: rejected.unwrap_or(0),
+                expected_amplitude: self.s.expected.amplitude,
+                expected_period_s: self.s.expected.period_s,
+                expected_start_s: self.profile_start_s,
+                controller_force_n: command.actuator_force_n,
+                command: out,
+            });
+        }
+    }
+
+    /// Hands the current histograms off and continues in an emptied set, if one is back.
+    fn hand_off(&mut self, ch: &HistogramChannel) {
+        if let Ok(empty) = ch.empty.try_recv() {
+            let full = std::mem::replace(&mut self.hist, empty);
+            // Capacity equals the pool, so this never fails while the reader lives.
+            let _ = ch.full.try_send(full);
+        }
+    }
+
+    /// The last word: zero assistance (clamped into the limits), answering the last sample.
+    fn publish_zero(&mut self, ports: &Ports) {
+        let (force_n, _) = final_clamp(0.0, self.s.actuator_min_n, self.s.actuator_max_n);
+        let last = self.last_answered.unwrap_or_default();
+        let out = ActuatorCommand {
+            version: PROTOCOL_VERSION,
+            status: Mode::FallbackZero as u8,
+            flags: command_flags::SHUTDOWN,
+            answers_sequence: last.sequence,
+            plant_session: last.plant_session,
+            tick: last.tick,
+            sample_publish_mono_ns: last.publish_mono_ns,
+            actuator_force_n: force_n,
+            publish_mono_ns: monotonic_ns(),
+            ..ActuatorCommand::default()
+        };
+        if ports.command.publish(out).is_ok() {
+            SharedCounters::bump(&self.counters.commands_published);
+        }
+    }
+}
+
+fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
+}
+
+/// The real-time part of the thread's setup, in order; nothing here fails.
+fn prepare_thread(s: &LoopSettings) -> RtReport {
+    let _ = rt::block_process_signals();
+    let pinned = match s.cpu {
+        Some(cpu) => rt::pin_current_thread(cpu),
+        None => Outcome::Skipped,
+    };
+    let fifo = rt::set_fifo(s.fifo_priority);
+    let timer_slack = rt::set_timer_slack(s.timer_slack_ns);
+    let prefaulted_stack_bytes = rt::prefault_stack(s.prefault_stack_bytes);
+    RtReport {
+        cpu: s.cpu,
+        pinned,
+        fifo_priority: s.fifo_priority,
+        fifo,
+        timer_slack,
+        prefaulted_stack_bytes,
+    }
+}
+
+/// Runs the control thread to its end. `ready` gets the real-time report
+/// once the ports are open (or the reason they are not).
+pub fn run(
+    settings: LoopSettings,
+    counters: Arc<SharedCounters>,
+    first: Box<StageHistograms>,
+    channel: HistogramChannel,
+    ready: SyncSender<Result<RtReport, String>>,
+) -> LoopOutcome {
+    let report = prepare_thread(&settings);
+    let ports = match open_ports(&settings.names, &settings.ipc) {
+        Ok(p) => p,
+        Err(e) => {
+            let msg = e.to_string();
+            let _ = ready.send(Err(msg.clone()));
+            return LoopOutcome {
+                recorder: None,
+                last: Some(first),
+                error: Some(msg),
+            };
+        }
+    };
+    let waitset = match WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+    {
+        Ok(w) => w,
+        Err(e) => return fail(&ready, first, format!("cannot create the WaitSet: {e}")),
+    };
+    let guards = waitset
+        .attach_deadline(ports.sensor.listener(), settings.sensor_deadline)
+        .and_then(|sensor| {
+            let profile = waitset.attach_notification(ports.profile.listener())?;
+            let tick = waitset.attach_interval(settings.handoff_period)?;
+            Ok((sensor, profile, tick))
+        });
+    let (sensor_guard, profile_guard, tick_guard) = match guards {
+        Ok(g) => g,
+        Err(e) => return fail(&ready, first, format!("cannot attach to the WaitSet: {e}")),
+    };
+
+    let record_capacity = settings.record_capacity;
+    let run_for_ns = settings.run_for_ns;
+    let mut cycle = Cycle {
+        s: settings,
+        counters: &counters,
+        hist: first,
+        recorder: record_capacity.map(Recorder::with_capacity),
+        tracker: SequenceTracker::new(),
+        plant: PlantState::Waiting,
+        profile_generation: None,
+        profile_start_s: 0.0,
+        last_answered: None,
+    };
+    let _ = ready.send(Ok(report));
+
+    let started = monotonic_ns();
+    let mut empty_wakeups = 0u32;
+    loop {
+        let (mut sensor, mut deadline, mut profile, mut tick) = (false, false, false, false);
+        let result = waitset.wait_and_process_once(|id| {
+            if id.has_event_from(&sensor_guard) {
+                sensor = true;
+            } else if id.has_missed_deadline(&sensor_guard) {
+                deadline = true;
+            } else if id.has_event_from(&profile_guard) {
+                profile = true;
+            } else if id.has_event_from(&tick_guard) {
+                tick = true;
+            }
+            CallbackProgression::Continue
+        });
+        let woke = monotonic_ns();
+        if result.is_err() {
+            SharedCounters::bump(&counters.wait_errors);
+        }
+
+        let mut worked = false;
+        if sensor {
+            worked |= cycle.on_sensor(&ports, woke);
+        }
+        if deadline {
+            cycle.on_sensor_deadline();
+            worked = true;
+        }
+        if profile {
+            cycle.on_profile(&ports);
+            worked = true;
+        }
+        if tick {
+            cycle.hand_off(&channel);
+            worked = true;
+        }
+        // A wake-up with nothing to consume would wake again at once: brake
+        // rather than spin (a spinning FIFO thread gets throttled for ~50 ms).
+        empty_wakeups = if worked { 0 } else { empty_wakeups + 1 };
+        if empty_wakeups >= EMPTY_WAKEUPS_BEFORE_BRAKE {
+            SharedCounters::bump(&counters.anti_spin_sleeps);
+            rt::sleep_ns(BRAKE_NS);
+            empty_wakeups = 0;
+        }
+
+        if signals::stop_requested() || run_for_ns.is_some_and(|d| woke.saturating_sub(started) >= d) {
+            break;
+        }
+    }
+    cycle.publish_zero(&ports);
+    drop((sensor_guard, profile_guard, tick_guard));
+    LoopOutcome {
+        recorder: cycle.recorder.take(),
+        last: Some(cycle.hist),
+        error: None,
+    }
+}
+
+fn fail(
+    ready: &SyncSender<Result<RtReport, String>>,
+    first: Box<StageHistograms>,
+    msg: String,
+) -> LoopOutcome {
+    let _ = ready.send(Err(msg.clone()));
+    LoopOutcome {
+        recorder: None,
+        last: Some(first),
+        error: Some(msg),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_final_clamp_bounds_and_guards_nan() {
+        assert_eq!(final_clamp(500.0, 0.0, 1500.0), (500.0, false));
+        assert_eq!(final_clamp(2000.0, 0.0, 1500.0), (1500.0, true));
+        assert_eq!(final_clamp(-3.0, 0.0, 1500.0), (0.0, true));
+        assert_eq!(final_clamp(f64::NAN, 0.0, 1500.0), (0.0, true));
+        assert_eq!(final_clamp(f64::INFINITY, 0.0, 1500.0), (0.0, true));
+        // Zero assistance when zero is outside the limits is the nearest limit.
+        assert_eq!(final_clamp(f64::NAN, 10.0, 1500.0), (10.0, true));
+    }
+
+    #[test]
+    fn a_profile_belief_replaces_the_configured_one() {
+        let p = ExcitationProfile {
+            amplitude: 0.8,
+            period_s: 0.5,
+            belief_scale: 1.1,
+            ..ExcitationProfile::default()
+        };
+        let h = expected_from_profile(&p, 0.0);
+        assert!((h.amplitude - 0.88).abs() < 1e-12);
+        let h = expected_from_profile(&p, 0.1);
+        assert!((h.amplitude - 0.8).abs() < 1e-12);
+        let p = ExcitationProfile { belief_scale: 0.0, ..p };
+        assert_eq!(expected_from_profile(&p, 0.2).amplitude, 0.8);
+    }
+
+    #[test]
+    fn a_rejected_observation_never_reaches_a_solver() {
+        let mut c = Controller::new(
+            control::ControllerKind::Nmpc,
+            &control::ControllerConfig::default(),
+            &model::Params::default(),
+            HalfSine::new(1.0, 0.4),
+        )
+        .unwrap();
+        let cmd = c.update(&REJECTED);
+        assert_eq!(cmd.mode, Mode::FallbackZero);
+        assert_eq!(cmd.actuator_force_n, 0.0);
+        assert_eq!(c.counters().rejected_observations, 1);
+        assert_eq!(c.counters().solver_failures, 0);
+    }
+}
