@@ -10,6 +10,7 @@ pub mod closed_loop;
 pub mod font;
 pub mod plot;
 pub mod reproduce;
+pub mod run;
 pub mod simulate;
 pub mod sweep;
 pub mod trace;

@@ -35,6 +35,8 @@ pub enum Command {
     ValidateModel(validate::ValidateArgs),
     /// Run the paper's whole validation protocol (all controllers, excitation and weight beliefs); write CSVs, report.md and figures.
     Reproduce(reproduce::ReproduceArgs),
+    /// The plant as a process: publish samples over iceoryx2, hold tendond's commands, keep every decision tick's deadline, report latencies.
+    Run(Box<crate::run::RunArgs>),
 }
 
 /// Everything a command can fail with; all are the caller's to fix.
@@ -57,6 +59,7 @@ pub enum CliError {
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
     #[error(transparent)]
+    Run(#[from] Box<crate::run::RunError>),
     #[error("--{option} = {value}: {rule}")]
     Argument {
         option: &'static str,
@@ -81,6 +84,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(args) => sweep::run(&args),
         Command::ValidateModel(args) => validate::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
+        Command::Run(args) => crate::run::run(&args).map_err(|e| CliError::Run(Box::new(e))),
     }
 }
 

@@ -1,0 +1,235 @@
+//! `plant-sim run`: the plant as a process, talking to `tendond` over
+//! iceoryx2 shared memory.
+//!
+//! Three threads: the plant loop ([`plant_loop`], owns the ports), the stall
+//! monitor ([`monitor`]), and the main thread, which prints the loop's rare
+//! events as they happen and writes the summary at the end.
+//!
+//! | file | what |
+//! |---|---|
+//! | [`args`] | options and their checks |
+//! | [`pacing`] | clocks, absolute sleeps, CPU pinning, SCHED_FIFO |
+//! | [`plant`] | the person, advanced one sample at a time |
+//! | [`plant_loop`] | publish, hold, integrate, keep the deadlines |
+//! | [`deadline`] | the deadline of a tick, controller lost and back |
+//! | [`monitor`] | wake-up lateness: the host's stalls |
+//! | [`faults`] | corrupted samples and plant stalls for tests |
+//! | [`latency`] | HDR histograms per stage |
+//! | [`summary`] | the JSON and text report |
+
+pub mod args;
+pub mod deadline;
+pub mod events;
+pub mod faults;
+pub mod latency;
+pub mod monitor;
+pub mod pacing;
+pub mod plant;
+pub mod plant_loop;
+pub mod ports;
+pub mod signals;
+pub mod summary;
+
+pub use args::RunArgs;
+pub use summary::RunSummary;
+
+use crate::trace::TraceWriter;
+use events::EventLog;
+use latency::{Percentiles, Stage};
+use monitor::{MonitorConfig, StallLog};
+use plant_loop::{LoopOutput, REJECT_REASONS};
+use std::io::BufWriter;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Why `plant-sim run` could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Args(#[from] args::ArgError),
+    #[error(transparent)]
+    Loop(#[from] plant_loop::LoopError),
+    #[error("cannot start the {what} thread: {source}")]
+    Thread {
+        what: &'static str,
+        source: std::io::Error,
+    },
+    #[error("cannot install the SIGINT/SIGTERM handler: {0}")]
+    Signals(std::io::Error),
+    #[error("the plant thread panicked")]
+    Panicked,
+    #[error("{path}: {source}")]
+    Write {
+        path: String,
+        source: std::io::Error,
+    },
+}
+
+fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Write {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Runs the plant process until the duration has passed or SIGINT/SIGTERM.
+pub fn run(args: &RunArgs) -> Result<(), RunError> {
+    let checked = args.check()?;
+    signals::install().map_err(RunError::Signals)?;
+
+    let stall_log = StallLog::new(1024);
+    let monitor = monitor::spawn(
+        stall_log.clone(),
+        MonitorConfig {
+            period_ns: checked.plan.monitor_period_ns,
+            stall_threshold_ns: checked.plan.late_threshold_ns,
+            cpu: checked.monitor_cpu,
+            fifo_priority: checked.plan.fifo_priority.map(|p| p + 1),
+        },
+    )
+    .map_err(|source| RunError::Thread {
+        what: "monitor",
+        source,
+    })?;
+
+    let log = Arc::new(EventLog::new(1024));
+    let plan = checked.plan.clone();
+    let model = checked.model.clone();
+    let (loop_log, loop_stalls) = (log.clone(), stall_log.clone());
+    let plant = std::thread::Builder::new()
+        .name("plant".into())
+        .spawn(move || plant_loop::run(&plan, &model, loop_stalls, loop_log))
+        .map_err(|source| RunError::Thread {
+            what: "plant",
+            source,
+        })?;
+
+    // Live report of the loop's rare events, off the loop's thread.
+    let mut next = 0;
+    while !plant.is_finished() {
+        std::thread::sleep(Duration::from_millis(20));
+        next = log.read_from(next, |e| eprintln!("plant-sim: {e}"));
+    }
+    let output = plant.join().map_err(|_| RunError::Panicked);
+    log.read_from(next, |e| eprintln!("plant-sim: {e}"));
+    stall_log.request_stop();
+    let report = monitor.join().map_err(|_| RunError::Panicked)?;
+    let output = output??;
+
+    let summary = summarize(args, &checked, &output, &report);
+    if let Some(path) = &args.trace {
+        write_trace(path, &output, args.trace_every)?;
+    }
+    if let Some(dir) = &args.hgrm_dir {
+        for stage in Stage::ALL {
+            latency::write_hgrm_file(dir, stage.key(), output.stages.get(stage))
+                .map_err(write_error(dir))?;
+        }
+        latency::write_hgrm_file(dir, "monitor_lateness", &report.lateness)
+            .map_err(write_error(dir))?;
+    }
+    let json = serde_json::to_string_pretty(&summary).expect("plain data serializes");
+    if let Some(path) = &args.summary {
+        std::fs::write(path, format!("{json}\n")).map_err(write_error(path))?;
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{}", summary.to_text());
+    }
+    Ok(())
+}
+
+fn write_trace(path: &Path, output: &LoopOutput, every: usize) -> Result<(), RunError> {
+    let file = std::fs::File::create(path).map_err(write_error(path))?;
+    let mut trace = TraceWriter::new(BufWriter::new(file), every).map_err(write_error(path))?;
+    for s in &output.trace {
+        trace.record(s);
+    }
+    trace.finish().map_err(write_error(path))
+}
+
+fn summarize(
+    args: &RunArgs,
+    checked: &args::Checked,
+    out: &LoopOutput,
+    report: &monitor::MonitorReport,
+) -> RunSummary {
+    let c = &out.counters;
+    let plan = &checked.plan;
+    let mut latency_us: std::collections::BTreeMap<String, Percentiles> = Stage::ALL
+        .iter()
+        .map(|s| (s.key().to_owned(), Percentiles::of(out.stages.get(*s))))
+        .collect();
+    latency_us.insert(
+        "monitor_lateness".to_owned(),
+        Percentiles::of(&report.lateness),
+    );
+    let commands_rejected_by_reason = REJECT_REASONS
+        .iter()
+        .zip(c.rejected_by_reason)
+        .filter(|(_, n)| *n > 0)
+        .map(|(k, n)| ((*k).to_owned(), n))
+        .collect();
+    let peaks = &out.hop_peaks_n;
+    let max_after_first = peaks
+        .get(1..)
+        .filter(|r| !r.is_empty())
+        .unwrap_or(peaks)
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    let mut warnings = report.warnings.clone();
+    warnings.extend(out.warnings.iter().cloned());
+    if c.receive_errors > 0 {
+        warnings.push(format!("{} command receive errors", c.receive_errors));
+    }
+    RunSummary {
+        pacing: plan.pacing,
+        instance: plan.instance.clone(),
+        plant_session: out.plant_session,
+        amplitude: args.amplitude,
+        period_s: args.period,
+        duration_s: args.duration_s,
+        sample_hz: args.sample_hz,
+        plant_time_s: out.plant_time_s,
+        stop_reason: out.stop_reason.clone(),
+        samples_published: c.samples_published,
+        publish_failures: c.publish_failures,
+        decision_ticks: c.decision_ticks,
+        ticks_on_time: c.ticks_on_time,
+        ticks_before_controller: c.ticks_before_controller,
+        ticks_unresolved: c.ticks_unresolved,
+        deadline_misses: c.misses,
+        deadline_misses_service: c.misses_service,
+        deadline_misses_host_stall: c.misses_host_stall,
+        deadline_misses_plant: c.misses_plant,
+        late_commands: c.late_commands,
+        commands_received: c.commands_received,
+        commands_rejected: c.commands_rejected,
+        commands_rejected_by_reason,
+        commands_out_of_order: c.commands_out_of_order,
+        command_force_min_n: c.command_force_min_n,
+        command_force_max_n: c.command_force_max_n,
+        controller_seen: out.controller_seen,
+        controller_lost_events: c.controller_lost_events,
+        controller_episodes: out.episodes.clone(),
+        host_stalls: report.stalls,
+        longest_host_stall_ms: report.longest_stall_ns as f64 / 1e6,
+        host_stalled_ms: report.stalled_ns as f64 / 1e6,
+        hop_peaks_n: peaks.clone(),
+        max_peak_n: peaks.iter().copied().fold(0.0, f64::max),
+        max_peak_after_first_hop_n: max_after_first,
+        hops_with_host_stall_misses: out.hops_with_host_stall_misses.clone(),
+        max_actuator_force_n: out.actuator_peak_n,
+        mean_actuator_force_n: out.actuator_mean_n,
+        latency_us,
+        faults: plan.faults.clone(),
+        faults_injected: out.faults_injected,
+        stall: plan.stall,
+        trace: args.trace.as_ref().map(|p| p.display().to_string()),
+        hgrm_dir: args.hgrm_dir.as_ref().map(|p| p.display().to_string()),
+        warnings,
+    }
+}

@@ -1,0 +1,211 @@
+//! A cyclictest-style monitor: a thread that sleeps to absolute 1 kHz
+//! deadlines and records how late it wakes. This VM's host pauses the whole
+//! guest for 20–250 ms now and then, invisibly from inside; a wake-up later
+//! than the stall threshold is such a pause (or a core taken away), and every
+//! deadline miss of the plant is classified against the stalls logged here.
+//!
+//! The monitor only writes atomics; the plant thread reads them without locks.
+
+use super::latency::{Histogram, new_histogram};
+use super::pacing::{self, now_ns};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+
+/// How the monitor runs.
+#[derive(Debug, Clone, Copy)]
+pub struct MonitorConfig {
+    pub period_ns: u64,
+    /// A wake-up later than this is a stall.
+    pub stall_threshold_ns: u64,
+    pub cpu: Option<usize>,
+    pub fifo_priority: Option<i32>,
+}
+
+/// The stalls seen so far: a ring the monitor writes and the plant reads.
+#[derive(Debug)]
+pub struct StallLog {
+    starts_ns: Box<[AtomicU64]>,
+    ends_ns: Box<[AtomicU64]>,
+    written: AtomicU64,
+    /// Every stall that ended before this time has been logged.
+    watched_until_ns: AtomicU64,
+    stop: AtomicBool,
+}
+
+impl StallLog {
+    /// Room for the last `capacity` stalls.
+    pub fn new(capacity: usize) -> Arc<Self> {
+        let capacity = capacity.max(1);
+        Arc::new(Self {
+            starts_ns: (0..capacity).map(|_| AtomicU64::new(0)).collect(),
+            ends_ns: (0..capacity).map(|_| AtomicU64::new(0)).collect(),
+            written: AtomicU64::new(0),
+            watched_until_ns: AtomicU64::new(now_ns()),
+            stop: AtomicBool::new(false),
+        })
+    }
+
+    fn push(&self, start_ns: u64, end_ns: u64) {
+        let n = self.written.load(Ordering::Relaxed);
+        let i = (n % self.starts_ns.len() as u64) as usize;
+        self.starts_ns[i].store(start_ns, Ordering::Relaxed);
+        self.ends_ns[i].store(end_ns, Ordering::Relaxed);
+        self.written.store(n + 1, Ordering::Release);
+    }
+
+    fn set_watched_until(&self, t_ns: u64) {
+        self.watched_until_ns.store(t_ns, Ordering::Release);
+    }
+
+    /// Up to when the monitor has looked: a window that ends before this can
+    /// be classified now.
+    pub fn watched_until_ns(&self) -> u64 {
+        self.watched_until_ns.load(Ordering::Acquire)
+    }
+
+    /// Whether a logged stall overlaps [from_ns, to_ns].
+    pub fn overlaps(&self, from_ns: u64, to_ns: u64) -> bool {
+        let written = self.written.load(Ordering::Acquire);
+        let capacity = self.starts_ns.len() as u64;
+        let first = written.saturating_sub(capacity);
+        (first..written).rev().any(|n| {
+            let i = (n % capacity) as usize;
+            let start = self.starts_ns[i].load(Ordering::Relaxed);
+            let end = self.ends_ns[i].load(Ordering::Relaxed);
+            start <= to_ns && end >= from_ns
+        })
+    }
+
+    /// Asks the monitor thread to finish.
+    pub fn request_stop(&self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}
+
+/// What the monitor saw over the run.
+#[derive(Debug)]
+pub struct MonitorReport {
+    /// Wake-up lateness, ns.
+    pub lateness: Histogram,
+    pub stalls: u64,
+    pub longest_stall_ns: u64,
+    pub stalled_ns: u64,
+    /// Setup steps that did not work (pinning, FIFO), for the summary.
+    pub warnings: Vec<String>,
+}
+
+/// Starts the monitor thread; it runs until [`StallLog::request_stop`].
+pub fn spawn(
+    log: Arc<StallLog>,
+    config: MonitorConfig,
+) -> std::io::Result<JoinHandle<MonitorReport>> {
+    std::thread::Builder::new()
+        .name("stall-monitor".into())
+        .spawn(move || run(&log, config))
+}
+
+fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
+    let mut warnings = Vec::new();
+    if let Err(e) = pacing::set_timer_slack_ns(1) {
+        warnings.push(format!("monitor: timer slack not set: {e}"));
+    }
+    if let Some(cpu) = config.cpu
+        && let Err(e) = pacing::pin_to_cpu(cpu)
+    {
+        warnings.push(format!("monitor: not pinned to cpu {cpu}: {e}"));
+    }
+    if let Some(priority) = config.fifo_priority
+        && let Err(e) = pacing::set_fifo(priority)
+    {
+        warnings.push(format!("monitor: SCHED_FIFO {priority} refused: {e}"));
+    }
+    let period = config.period_ns.max(1);
+    let mut lateness = new_histogram();
+    let (mut stalls, mut longest, mut stalled) = (0u64, 0u64, 0u64);
+    let mut run_start: Option<u64> = None;
+    let mut last_wake = now_ns();
+    log.set_watched_until(last_wake);
+    let mut next = last_wake + period;
+    while !log.stop_requested() {
+        pacing::sleep_until_ns(next);
+        let now = now_ns();
+        let late = now.saturating_sub(next);
+        lateness.saturating_record(late.max(1));
+        if late > config.stall_threshold_ns {
+            // The pause began some time after the previous wake-up: log the
+            // whole gap, so that no overlap is missed.
+            log.push(last_wake, now);
+            // Pauses come in bursts with the guest running for microseconds
+            // in between: back-to-back late wake-ups are one stall.
+            let start = *run_start.get_or_insert_with(|| {
+                stalls += 1;
+                next
+            });
+            longest = longest.max(now - start);
+            stalled += late;
+        } else {
+            run_start = None;
+        }
+        log.set_watched_until(now);
+        last_wake = now;
+        // After a stall, skip the periods that passed (one overrun, not a burst).
+        next += period * (now.saturating_sub(next) / period + 1);
+    }
+    MonitorReport {
+        lateness,
+        stalls,
+        longest_stall_ns: longest,
+        stalled_ns: stalled,
+        warnings,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlaps_finds_a_logged_stall_and_nothing_else() {
+        let log = StallLog::new(4);
+        log.push(1_000, 2_000);
+        log.push(10_000, 30_000);
+        assert!(log.overlaps(1_500, 1_600));
+        assert!(log.overlaps(0, 1_000));
+        assert!(log.overlaps(29_000, 40_000));
+        assert!(!log.overlaps(2_001, 9_999));
+        assert!(!log.overlaps(30_001, 50_000));
+    }
+
+    #[test]
+    fn the_ring_keeps_the_newest_stalls() {
+        let log = StallLog::new(2);
+        log.push(100, 200);
+        log.push(300, 400);
+        log.push(500, 600);
+        assert!(!log.overlaps(100, 200));
+        assert!(log.overlaps(300, 400) && log.overlaps(500, 600));
+    }
+
+    #[test]
+    fn the_monitor_runs_and_stops() {
+        let log = StallLog::new(16);
+        let config = MonitorConfig {
+            period_ns: 1_000_000,
+            stall_threshold_ns: 1_000_000,
+            cpu: None,
+            fifo_priority: None,
+        };
+        let before = log.watched_until_ns();
+        let handle = spawn(log.clone(), config).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        log.request_stop();
+        let report = handle.join().unwrap();
+        assert!(report.lateness.len() >= 10, "{}", report.lateness.len());
+        assert!(log.watched_until_ns() > before);
+    }
+}
