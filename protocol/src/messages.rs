@@ -16,7 +16,8 @@ pub struct SensorSample {
     /// 1 if the controller must answer this sample (the start of ZOH tick `tick`), else 0.
     pub is_decision_tick: u8,
     pub _reserved: [u8; 3],
-    /// Counts every published sample of this plant session, starting at 1.
+    /// Counts every published sample of this plant session, starting at 1
+    /// (a 1 after anything else means a restarted plant).
     pub sequence: u64,
     /// Identifies one plant run (e.g. its start stamp); a new value means a new plant.
     pub plant_session: u64,
@@ -97,7 +98,8 @@ pub struct ActuatorCommand {
 pub struct ExcitationProfile {
     pub version: u32,
     pub _reserved: u32,
-    /// Increases with every change; a receiver applies a profile only when it is newer.
+    /// Changes with every new profile (counting from 1); a receiver applies a
+    /// profile whose generation differs from the one it applied last.
     pub generation: u64,
     pub publish_mono_ns: u64,
     pub amplitude: f64,

@@ -227,6 +227,8 @@ impl SequenceTracker {
         match self.last {
             None => Ok(SequenceEvent::First),
             Some((s, _)) if s != session => Ok(SequenceEvent::NewSession),
+            // Sequences start at 1: a 1 after anything else is a restarted plant.
+            Some((_, prev)) if sequence == 1 && prev > 1 => Ok(SequenceEvent::NewSession),
             Some((_, prev)) if sequence == prev => Err(SampleError::Repeated { sequence }),
             Some((_, prev)) if sequence < prev => Err(SampleError::SequenceWentBack {
                 previous: prev,
@@ -386,11 +388,12 @@ pub enum ProfileError {
         min: f64,
         max: f64,
     },
-    #[error("generation {got} is not newer than the applied {applied}")]
-    NotNewer { applied: u64, got: u64 },
+    #[error("generation {generation} is already applied")]
+    Unchanged { generation: u64 },
 }
 
-/// Accepts a profile that is sane and newer than `applied_generation`.
+/// Accepts a profile that is sane and of another generation than the applied
+/// one (a restarted plant counts from 1 again, so "other", not "newer").
 pub fn validate_profile(
     p: &ExcitationProfile,
     applied_generation: Option<u64>,
@@ -419,12 +422,9 @@ pub fn validate_profile(
             });
         }
     }
-    if let Some(applied) = applied_generation
-        && p.generation <= applied
-    {
-        return Err(ProfileError::NotNewer {
-            applied,
-            got: p.generation,
+    if applied_generation == Some(p.generation) {
+        return Err(ProfileError::Unchanged {
+            generation: p.generation,
         });
     }
     Ok(())
@@ -593,6 +593,14 @@ mod tests {
             validate_sample(&other, &l, &mut t, NOW),
             Ok(SequenceEvent::NewSession)
         );
+        // Same session value but sequence 1 again: a restart, not "went back".
+        validate_sample(&sample(9), &l, &mut t, NOW).unwrap();
+        let mut again = sample(1);
+        again.plant_session = 43;
+        assert_eq!(
+            validate_sample(&again, &l, &mut t, NOW),
+            Ok(SequenceEvent::NewSession)
+        );
     }
 
     #[test]
@@ -668,9 +676,10 @@ mod tests {
         };
         assert!(validate_profile(&p, None).is_ok());
         assert!(validate_profile(&p, Some(1)).is_ok());
+        assert!(validate_profile(&p, Some(7)).is_ok());
         assert_eq!(
             validate_profile(&p, Some(2)),
-            Err(ProfileError::NotNewer { applied: 2, got: 2 })
+            Err(ProfileError::Unchanged { generation: 2 })
         );
         let mut bad = p;
         bad.period_s = 0.0;

@@ -166,7 +166,11 @@ impl TendondConfig {
     }
 
     /// The reference parameters, or those of `service.model_params` (relative to `base`).
-    pub fn model_params(&self, base: Option<&Path>, file: &str) -> Result<model::Params, ConfigError> {
+    pub fn model_params(
+        &self,
+        base: Option<&Path>,
+        file: &str,
+    ) -> Result<model::Params, ConfigError> {
         if self.service.model_params.is_empty() {
             return Ok(model::Params::default());
         }
@@ -193,7 +197,11 @@ impl TendondConfig {
             rule: rule.to_owned(),
         };
         if let Err(e) = protocol::validate_instance(&s.instance) {
-            return Err(invalid("service.instance", format!("{:?}", s.instance), &e.to_string()));
+            return Err(invalid(
+                "service.instance",
+                format!("{:?}", s.instance),
+                &e.to_string(),
+            ));
         }
         if !s.controller.is_bounded() {
             return Err(invalid(
@@ -226,15 +234,49 @@ impl TendondConfig {
             ));
         }
         for (key, v, lo, hi) in [
-            ("service.sensor_deadline_ms", s.sensor_deadline_ms, 1.0, 60_000.0),
-            ("service.max_sample_age_ms", s.max_sample_age_ms, 0.1, 10_000.0),
-            ("service.status_period_ms", s.status_period_ms, 10.0, 60_000.0),
-            ("service.histogram_max_ms", s.histogram_max_ms, 1.0, 3_600_000.0),
-            ("expected_excitation.amplitude", self.expected_excitation.amplitude, 0.0, 2.0),
-            ("expected_excitation.period_s", self.expected_excitation.period_s, 0.05, 10.0),
+            (
+                "service.sensor_deadline_ms",
+                s.sensor_deadline_ms,
+                1.0,
+                60_000.0,
+            ),
+            (
+                "service.max_sample_age_ms",
+                s.max_sample_age_ms,
+                0.1,
+                10_000.0,
+            ),
+            (
+                "service.status_period_ms",
+                s.status_period_ms,
+                10.0,
+                60_000.0,
+            ),
+            (
+                "service.histogram_max_ms",
+                s.histogram_max_ms,
+                1.0,
+                3_600_000.0,
+            ),
+            (
+                "expected_excitation.amplitude",
+                self.expected_excitation.amplitude,
+                0.0,
+                2.0,
+            ),
+            (
+                "expected_excitation.period_s",
+                self.expected_excitation.period_s,
+                0.05,
+                10.0,
+            ),
         ] {
             if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                return Err(invalid(key, v.to_string(), &format!("must be in [{lo}, {hi}]")));
+                return Err(invalid(
+                    key,
+                    v.to_string(),
+                    &format!("must be in [{lo}, {hi}]"),
+                ));
             }
         }
         if s.record_capacity == 0 || s.record_capacity > 10_000_000 {
@@ -314,7 +356,9 @@ pub fn find_key_line(text: &str, dotted: &str) -> Option<usize> {
             current = h;
             continue;
         }
-        let Some((k, _)) = t.split_once('=') else { continue };
+        let Some((k, _)) = t.split_once('=') else {
+            continue;
+        };
         let k = k.trim().trim_matches('"');
         let full = if current.is_empty() {
             k.to_owned()
@@ -352,7 +396,9 @@ mod tests {
         let text = "[service]\ninstance = \"x\"\ncpus = 3\n";
         let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
         match &e {
-            ConfigError::Parse { file, key, line, .. } => {
+            ConfigError::Parse {
+                file, key, line, ..
+            } => {
                 assert_eq!(file, "t.toml");
                 assert_eq!(key, "service.cpus");
                 assert_eq!(*line, 3);
@@ -399,10 +445,16 @@ mod tests {
         }
         let text = "[service]\ncontroller = \"pd-unconstrained\"\n";
         let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
-        assert!(e.to_string().contains("t.toml:2: `service.controller`"), "{e}");
+        assert!(
+            e.to_string().contains("t.toml:2: `service.controller`"),
+            "{e}"
+        );
         let text = "[expected_excitation]\nperiod_s = 0.0\n";
         let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
-        assert!(e.to_string().contains("`expected_excitation.period_s`"), "{e}");
+        assert!(
+            e.to_string().contains("`expected_excitation.period_s`"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -426,7 +478,11 @@ mod tests {
         )
         .unwrap_err();
         let e = TendondConfig::controller_error(text, "t.toml", &e);
-        assert!(e.to_string().starts_with("t.toml:2: `controller.excitation_belief`"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("t.toml:2: `controller.excitation_belief`"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -129,6 +129,8 @@ struct Cycle<'a> {
     profile_start_s: f64,
     /// The last answered sample (for the final zero command).
     last_answered: Option<SensorSample>,
+    /// The plant session of the last accepted sample.
+    last_session: Option<u64>,
 }
 
 impl Cycle<'_> {
@@ -139,10 +141,12 @@ impl Cycle<'_> {
             .store(p as u8, std::sync::atomic::Ordering::Relaxed);
     }
 
-    /// The plant is gone or new: forget plans and the sequence.
+    /// The plant is gone or new: forget plans, the sequence and the profile
+    /// generation (a new plant counts from 1 again).
     fn forget_plant(&mut self) {
         self.s.controller.reset();
         self.tracker.reset();
+        self.profile_generation = None;
     }
 
     fn on_sensor_deadline(&mut self) {
@@ -173,7 +177,7 @@ impl Cycle<'_> {
                 SharedCounters::bump(&self.counters.profiles_applied);
             }
             // The same profile again is the normal periodic republication.
-            Err(protocol::ProfileError::NotNewer { .. }) => {}
+            Err(protocol::ProfileError::Unchanged { .. }) => {}
             Err(_) => SharedCounters::bump(&self.counters.profiles_rejected),
         }
     }
@@ -194,13 +198,18 @@ impl Cycle<'_> {
         }
         let verdict = validate_sample(&sample, &self.s.sample_limits, &mut self.tracker, woke_ns);
         match verdict {
-            Ok(SequenceEvent::First) | Ok(SequenceEvent::NewSession) => {
-                if verdict == Ok(SequenceEvent::NewSession) {
+            Ok(event) => {
+                if event == SequenceEvent::NewSession {
                     self.s.controller.reset();
                 }
-                SharedCounters::bump(&c.plant_sessions);
+                // A plant that was only silent (a host stall) keeps its session.
+                if self.last_session != Some(sample.plant_session)
+                    || event == SequenceEvent::NewSession
+                {
+                    self.last_session = Some(sample.plant_session);
+                    SharedCounters::bump(&c.plant_sessions);
+                }
             }
-            Ok(SequenceEvent::Next { .. }) => {}
             Err(e) => {
                 SharedCounters::bump(&c.rejected_samples);
                 c.last_reject
@@ -210,7 +219,12 @@ impl Cycle<'_> {
         if !sample.is_decision_tick() {
             return true;
         }
-        self.answer(ports, &sample, verdict.err().map(|e| reject_code(&e)), woke_ns);
+        self.answer(
+            ports,
+            &sample,
+            verdict.err().map(|e| reject_code(&e)),
+            woke_ns,
+        );
         true
     }
 
@@ -218,8 +232,10 @@ impl Cycle<'_> {
     fn answer(&mut self, ports: &Ports, sample: &SensorSample, rejected: Option<u8>, woke_ns: u64) {
         let c = self.counters;
         SharedCounters::bump(&c.cycles);
-        self.hist
-            .record(Stage::Wakeup, woke_ns.saturating_sub(sample.publish_mono_ns));
+        self.hist.record(
+            Stage::Wakeup,
+            woke_ns.saturating_sub(sample.publish_mono_ns),
+        );
 
         let observation = match rejected {
             None => Observation {
@@ -248,8 +264,11 @@ impl Cycle<'_> {
             SharedCounters::bump(&c.fallbacks);
         }
 
-        let (force_n, clamped) =
-            final_clamp(command.actuator_force_n, self.s.actuator_min_n, self.s.actuator_max_n);
+        let (force_n, clamped) = final_clamp(
+            command.actuator_force_n,
+            self.s.actuator_min_n,
+            self.s.actuator_max_n,
+        );
         let mut flags = 0;
         if command.triggered {
             flags |= command_flags::TRIGGERED;
@@ -422,6 +441,7 @@ pub fn run(
         profile_generation: None,
         profile_start_s: 0.0,
         last_answered: None,
+        last_session: None,
     };
     let _ = ready.send(Ok(report));
 
@@ -450,7 +470,8 @@ pub fn run(
         if sensor {
             worked |= cycle.on_sensor(&ports, woke);
         }
-        if deadline {
+        // A sample taken in this wake-up outranks a deadline reported with it.
+        if deadline && !worked {
             cycle.on_sensor_deadline();
             worked = true;
         }
@@ -471,7 +492,9 @@ pub fn run(
             empty_wakeups = 0;
         }
 
-        if signals::stop_requested() || run_for_ns.is_some_and(|d| woke.saturating_sub(started) >= d) {
+        if signals::stop_requested()
+            || run_for_ns.is_some_and(|d| woke.saturating_sub(started) >= d)
+        {
             break;
         }
     }
@@ -524,7 +547,10 @@ mod tests {
         assert!((h.amplitude - 0.88).abs() < 1e-12);
         let h = expected_from_profile(&p, 0.1);
         assert!((h.amplitude - 0.8).abs() < 1e-12);
-        let p = ExcitationProfile { belief_scale: 0.0, ..p };
+        let p = ExcitationProfile {
+            belief_scale: 0.0,
+            ..p
+        };
         assert_eq!(expected_from_profile(&p, 0.2).amplitude, 0.8);
     }
 

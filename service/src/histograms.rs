@@ -113,7 +113,11 @@ impl StageSummary {
             p99_us: us(0.99),
             p99_9_us: us(0.999),
             p99_99_us: us(0.9999),
-            max_us: if h.is_empty() { 0.0 } else { h.max() as f64 / 1000.0 },
+            max_us: if h.is_empty() {
+                0.0
+            } else {
+                h.max() as f64 / 1000.0
+            },
         }
     }
 }
@@ -156,7 +160,11 @@ pub fn write_hgrm(h: &Histogram<u64>, out: &mut impl Write) -> std::io::Result<(
             let value = h.highest_equivalent(v.value_iterated_to()) as f64 / SCALE;
             let q = v.quantile_iterated_to();
             if q < 1.0 {
-                writeln!(out, "{value:12.3} {q:2.12} {total:10} {:14.2}", 1.0 / (1.0 - q))?;
+                writeln!(
+                    out,
+                    "{value:12.3} {q:2.12} {total:10} {:14.2}",
+                    1.0 / (1.0 - q)
+                )?;
             } else {
                 writeln!(out, "{value:12.3} {q:2.12} {total:10}")?;
             }
@@ -169,9 +177,20 @@ pub fn write_hgrm(h: &Histogram<u64>, out: &mut impl Write) -> std::io::Result<(
     };
     // 3 significant figures → 2048 sub-buckets.
     let sub_buckets = 1u64 << (2.0 * 10f64.powi(i32::from(h.sigfig()))).log2().ceil() as u32;
-    writeln!(out, "#[Mean    = {mean:12.3}, StdDeviation   = {stdev:12.3}]")?;
-    writeln!(out, "#[Max     = {max:12.3}, Total count    = {:12}]", h.len())?;
-    writeln!(out, "#[Buckets = {:12}, SubBuckets     = {sub_buckets:12}]", h.buckets())?;
+    writeln!(
+        out,
+        "#[Mean    = {mean:12.3}, StdDeviation   = {stdev:12.3}]"
+    )?;
+    writeln!(
+        out,
+        "#[Max     = {max:12.3}, Total count    = {:12}]",
+        h.len()
+    )?;
+    writeln!(
+        out,
+        "#[Buckets = {:12}, SubBuckets     = {sub_buckets:12}]",
+        h.buckets()
+    )?;
     Ok(())
 }
 
@@ -220,7 +239,11 @@ mod tests {
         // First row: the smallest value at percentile 0.
         let first: Vec<&str> = lines[2].split_whitespace().collect();
         assert_eq!(first.len(), 4);
-        assert!((first[0].parse::<f64>().unwrap() - 1.0).abs() < 0.01, "{}", lines[2]);
+        assert!(
+            (first[0].parse::<f64>().unwrap() - 1.0).abs() < 0.01,
+            "{}",
+            lines[2]
+        );
         assert_eq!(first[1], "0.000000000000");
         // Last data row: percentile 1, the whole count, no 1/(1-p) column.
         let last_row = lines.iter().rev().find(|l| !l.starts_with('#')).unwrap();
@@ -237,10 +260,17 @@ mod tests {
             .filter(|l| !l.starts_with('#'))
             .map(|l| {
                 let f: Vec<&str> = l.split_whitespace().collect();
-                (f[0].parse().unwrap(), f[1].parse().unwrap(), f[2].parse().unwrap())
+                (
+                    f[0].parse().unwrap(),
+                    f[1].parse().unwrap(),
+                    f[2].parse().unwrap(),
+                )
             })
             .collect();
-        assert!(rows.windows(2).all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1 && w[0].2 <= w[1].2));
+        assert!(
+            rows.windows(2)
+                .all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1 && w[0].2 <= w[1].2)
+        );
     }
 
     #[test]

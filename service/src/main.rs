@@ -33,7 +33,11 @@ const EXIT_CONFIG: u8 = 2;
 const HISTOGRAM_POOL: usize = 3;
 
 #[derive(Debug, Parser)]
-#[command(name = "tendond", version, about = "Real-time tendon-force control daemon")]
+#[command(
+    name = "tendond",
+    version,
+    about = "Real-time tendon-force control daemon"
+)]
 struct Cli {
     /// Configuration file (TOML); every key optional.
     #[arg(long, global = true, value_name = "FILE")]
@@ -139,7 +143,11 @@ fn load_config(cli: &Cli) -> Result<(TendondConfig, String, String), ConfigError
             let text = std::fs::read_to_string(path).unwrap_or_default();
             (cfg, text, path.display().to_string())
         }
-        None => (TendondConfig::default(), String::new(), "(defaults)".to_owned()),
+        None => (
+            TendondConfig::default(),
+            String::new(),
+            "(defaults)".to_owned(),
+        ),
     };
     let s = &mut cfg.service;
     if let Some(v) = &cli.instance {
@@ -246,7 +254,10 @@ fn run_daemon(
             return ExitCode::from(EXIT_CONFIG);
         }
     };
-    let expected = HalfSine::new(cfg.expected_excitation.amplitude, cfg.expected_excitation.period_s);
+    let expected = HalfSine::new(
+        cfg.expected_excitation.amplitude,
+        cfg.expected_excitation.period_s,
+    );
     let controller = match Controller::new(s.controller, &cfg.controller, &params, expected) {
         Ok(c) => c,
         Err(e) => {
@@ -377,13 +388,28 @@ fn run_daemon(
     }
     let snapshot = counters.snapshot();
     if let Some(p) = &status_publisher {
-        let _ = p.0.publish(status_message(&snapshot, s.controller, started_mono, latencies(&cumulative)));
+        let _ = p.0.publish(status_message(
+            &snapshot,
+            s.controller,
+            started_mono,
+            latencies(&cumulative),
+        ));
     }
     drop(status_publisher);
     if let Some(e) = &outcome.error {
         error!("control loop ended with an error: {e}");
     }
-    finish(cli, &names, s.controller, &cumulative, &outcome, &snapshot, &rt_report, &mlock, started)
+    finish(
+        cli,
+        &names,
+        s.controller,
+        &cumulative,
+        &outcome,
+        &snapshot,
+        &rt_report,
+        &mlock,
+        started,
+    )
 }
 
 fn log_rt_report(r: &RtReport) {
@@ -403,7 +429,13 @@ fn log_rt_report(r: &RtReport) {
 fn latencies(h: &StageHistograms) -> StatusLatencies {
     let u = h.get(Stage::Update);
     let w = h.get(Stage::Wakeup);
-    let q = |h: &hdrhistogram::Histogram<u64>, q| if h.is_empty() { 0 } else { h.value_at_quantile(q) };
+    let q = |h: &hdrhistogram::Histogram<u64>, q| {
+        if h.is_empty() {
+            0
+        } else {
+            h.value_at_quantile(q)
+        }
+    };
     StatusLatencies {
         p99_update_ns: q(u, 0.99),
         max_update_ns: if u.is_empty() { 0 } else { u.max() },
@@ -431,7 +463,10 @@ impl Housekeeper<'_> {
         cumulative: &mut StageHistograms,
         duration_s: Option<f64>,
         handle: &std::thread::JoinHandle<LoopOutcome>,
-    ) -> Option<(protocol::LatestPublisher<ServiceStatus>, iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>)> {
+    ) -> Option<(
+        protocol::LatestPublisher<ServiceStatus>,
+        iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    )> {
         let publisher = protocol::create_node("tendond-status", self.ipc).and_then(|node| {
             let p = protocol::open_latest_publisher::<ServiceStatus>(&node, &self.names.status)?;
             Ok((p, node))
@@ -467,7 +502,12 @@ impl Housekeeper<'_> {
                 log_changes(&last, &now);
                 last = now;
                 if let Some((p, _)) = &publisher {
-                    let _ = p.publish(status_message(&now, self.kind, self.started_mono, latencies(cumulative)));
+                    let _ = p.publish(status_message(
+                        &now,
+                        self.kind,
+                        self.started_mono,
+                        latencies(cumulative),
+                    ));
                 }
             }
             std::thread::sleep(Duration::from_millis(20));
@@ -514,13 +554,22 @@ fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
         );
     }
     if d(a.deadline_misses, b.deadline_misses) > 0 {
-        warn!(misses = d(a.deadline_misses, b.deadline_misses), "commands later than one ZOH period");
+        warn!(
+            misses = d(a.deadline_misses, b.deadline_misses),
+            "commands later than one ZOH period"
+        );
     }
     if d(a.solver_failures, b.solver_failures) > 0 {
-        warn!(failures = d(a.solver_failures, b.solver_failures), "solver failures (fallback used)");
+        warn!(
+            failures = d(a.solver_failures, b.solver_failures),
+            "solver failures (fallback used)"
+        );
     }
     if d(a.publish_errors, b.publish_errors) > 0 {
-        warn!(errors = d(a.publish_errors, b.publish_errors), "command publish errors");
+        warn!(
+            errors = d(a.publish_errors, b.publish_errors),
+            "command publish errors"
+        );
     }
     if d(a.profiles_applied, b.profiles_applied) > 0 {
         info!("new excitation profile applied");
@@ -601,14 +650,19 @@ fn finish(
         controller: kind.as_str(),
         duration_s: started.elapsed().as_secs_f64(),
         counters,
-        stages: h.summaries().into_iter().map(|(s, v)| (s.name(), v)).collect(),
+        stages: h
+            .summaries()
+            .into_iter()
+            .map(|(s, v)| (s.name(), v))
+            .collect(),
         rt: rt_report,
         mlock,
         record_file: cli.record.as_ref().map(|p| p.display().to_string()),
         recorded_cycles: recorded,
         hgrm_files,
     };
-    let json = serde_json::to_string_pretty(&summary).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
+    let json =
+        serde_json::to_string_pretty(&summary).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
     match &cli.json_summary {
         Some(path) => {
             if let Err(e) = std::fs::write(path, json + "\n") {
@@ -618,5 +672,9 @@ fn finish(
         }
         None => println!("{json}"),
     }
-    if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS }
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
 }

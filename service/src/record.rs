@@ -175,7 +175,10 @@ mod tests {
         let mut r = Recorder::with_capacity(4);
         r.push(&rec(1));
         let mut bad = rec(2);
-        bad.rejected = reject_code(&SampleError::Stale { age_ns: 1, max_ns: 0 });
+        bad.rejected = reject_code(&SampleError::Stale {
+            age_ns: 1,
+            max_ns: 0,
+        });
         r.push(&bad);
         let mut out = Vec::new();
         r.write_csv(&mut out).unwrap();

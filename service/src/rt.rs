@@ -130,7 +130,10 @@ pub fn block_process_signals() -> Outcome {
         if rc == 0 {
             Outcome::Done
         } else {
-            Outcome::Refused(format!("pthread_sigmask: {}", std::io::Error::from_raw_os_error(rc)))
+            Outcome::Refused(format!(
+                "pthread_sigmask: {}",
+                std::io::Error::from_raw_os_error(rc)
+            ))
         }
     }
 }
