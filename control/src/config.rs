@@ -15,6 +15,19 @@ pub enum DesiredStrategy {
     Clipped,
 }
 
+/// Where the activation the predictor starts from comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ActivationSource {
+    /// The sample's activation (e.g. from EMG through an online model).
+    #[default]
+    Observed,
+    /// The controller's own activation, integrated from the excitation it
+    /// expects since its first sample: the paper's sensitivity protocol
+    /// (eq. 11), where the controller never sees the true activation.
+    Believed,
+}
+
 /// Weights of the NMPC cost, eq. (8), on forces normalised by F0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -64,7 +77,7 @@ impl Default for NmpcOptions {
             qp_iterations: 1,
             slack_penalty_per_n: 1.0,
             max_interior_point_iterations: 50,
-            qp_tolerance: 1e-6,
+            qp_tolerance: 1e-5,
             degraded_violation_n: 1.0,
         }
     }
@@ -72,7 +85,7 @@ impl Default for NmpcOptions {
 
 /// The controller's whole configuration. Its beliefs about the person (mass,
 /// muscle) are a `model::Params` given beside it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ControllerConfig {
     /// Threshold, ZOH, horizon bounds, actuator limits, PD gains.
@@ -84,10 +97,30 @@ pub struct ControllerConfig {
     pub pd_form: crate::pd::PdForm,
     /// d of the paper's eq. (11): the controller expects (1 + d)·u.
     pub excitation_belief: f64,
+    pub activation_source: ActivationSource,
     /// Fastest return to zero assistance when not triggered (N/s); 0 = immediate.
     pub release_rate_n_per_s: f64,
     /// RK4 step of the tendon-force predictor; 0 = the plant's own step.
+    /// 0.5 ms is stable for the fibre's 1.5 ms time constant near zero
+    /// activation and stays within a fraction of a newton of the plant's
+    /// 0.25 ms over 150 ms (tested), at half the cost.
     pub predictor_dt_s: f64,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            limits: ControlLimits::default(),
+            weights: CostWeights::default(),
+            nmpc: NmpcOptions::default(),
+            desired: DesiredStrategy::default(),
+            pd_form: crate::pd::PdForm::default(),
+            excitation_belief: 0.0,
+            activation_source: ActivationSource::default(),
+            release_rate_n_per_s: 0.0,
+            predictor_dt_s: 0.0005,
+        }
+    }
 }
 
 impl ControllerConfig {

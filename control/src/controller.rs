@@ -83,6 +83,8 @@ pub struct Controller {
     desired_n: Vec<f64>,
     predicted_at_nodes_n: Vec<f64>,
     last_force_n: f64,
+    /// (time, activation) of the controller's own activation, when it keeps one.
+    believed_activation: Option<(f64, f64)>,
     counters: Counters,
 }
 
@@ -120,14 +122,15 @@ impl Controller {
         check(
             "limits.zoh",
             limits.zoh_s,
-            steps_per_zoh >= 1 && (steps_per_zoh as f64 * predictor_dt_s - limits.zoh_s).abs() < 1e-9,
+            steps_per_zoh >= 1
+                && (steps_per_zoh as f64 * predictor_dt_s - limits.zoh_s).abs() < 1e-9,
             "must be a whole number of predictor steps",
         )?;
         let m = config.nmpc.collocation_per_zoh;
         check(
             "nmpc.collocation_per_zoh",
             m as f64,
-            m >= 1 && steps_per_zoh % (2 * m) == 0,
+            m >= 1 && steps_per_zoh.is_multiple_of(2 * m),
             "must divide the predictor steps of one ZOH period into an even number per interval",
         )?;
         check(
@@ -186,6 +189,7 @@ impl Controller {
             desired_n: vec![0.0; max_nodes],
             predicted_at_nodes_n: vec![0.0; max_nodes],
             last_force_n: 0.0,
+            believed_activation: None,
             counters: Counters::default(),
         })
     }
@@ -220,6 +224,30 @@ impl Controller {
             n.forget_plan();
         }
         self.last_force_n = 0.0;
+        self.believed_activation = None;
+    }
+
+    /// Advances the controller's own activation to the observation's time with
+    /// the excitation it expects (RK4 at the predictor's step, as the plant does).
+    fn believed_activation_at(&mut self, observation: &Observation) -> f64 {
+        let dt = self.predictor.prediction().dt_s;
+        let (t_last, mut a) = match self.believed_activation {
+            // A time going back or a gap of over a second is a new run: start from the sample.
+            Some((t, a)) if observation.t_s >= t - 1e-9 && observation.t_s - t <= 1.0 => (t, a),
+            _ => (observation.t_s, observation.activation.clamp(0.0, 1.0)),
+        };
+        let steps = ((observation.t_s - t_last) / dt).round() as usize;
+        let model = self.predictor.model();
+        for k in 0..steps {
+            let u = self.excitation.at(t_last + k as f64 * dt);
+            let k1 = model.activation_rate(u, a);
+            let k2 = model.activation_rate(u, a + 0.5 * dt * k1);
+            let k3 = model.activation_rate(u, a + 0.5 * dt * k2);
+            let k4 = model.activation_rate(u, a + dt * k3);
+            a = a + dt / 6.0 * k1 + dt / 3.0 * k2 + dt / 3.0 * k3 + dt / 6.0 * k4;
+        }
+        self.believed_activation = Some((t_last + steps as f64 * dt, a));
+        a
     }
 
     fn limit(&self, force_n: f64) -> f64 {
@@ -279,6 +307,13 @@ impl Controller {
             return self.fallback_without_state();
         }
         let limits = self.config.limits.clone();
+        let observation = &match self.config.activation_source {
+            crate::ActivationSource::Observed => *observation,
+            crate::ActivationSource::Believed => Observation {
+                activation: self.believed_activation_at(observation),
+                ..*observation
+            },
+        };
         let prediction = self
             .predictor
             .predict_tendon_force(observation, &self.excitation);
@@ -334,7 +369,10 @@ impl Controller {
 
         // The PD acts on the error one ZOH period ahead.
         let next_error_n = self.predicted_at_nodes_n[m] - self.desired_n[m];
-        if matches!(self.kind, ControllerKind::Pd | ControllerKind::PdUnconstrained) {
+        if matches!(
+            self.kind,
+            ControllerKind::Pd | ControllerKind::PdUnconstrained
+        ) {
             let force_n = self.pd.step(next_error_n);
             return self.finish(Command {
                 actuator_force_n: force_n,
@@ -343,7 +381,10 @@ impl Controller {
             });
         }
 
-        let nmpc = self.nmpc.as_mut().expect("the NMPC controller owns an NMPC");
+        let nmpc = self
+            .nmpc
+            .as_mut()
+            .expect("the NMPC controller owns an NMPC");
         let x0 = model::ForceState {
             tendon_force_n: observation.tendon_force_n,
             mtu_length_m: observation.mtu_length_m,

@@ -28,7 +28,9 @@ pub fn desired_force_profile(
                 .iter()
                 .copied()
                 .enumerate()
-                .fold((0, f64::NEG_INFINITY), |best, (j, f)| if f > best.1 { (j, f) } else { best });
+                .fold((0, f64::NEG_INFINITY), |best, (j, f)| {
+                    if f > best.1 { (j, f) } else { best }
+                });
             let rise = peak - current;
             for (j, (d, p)) in desired.iter_mut().zip(predicted).enumerate() {
                 *d = if j > peak_index || rise <= 1e-9 {

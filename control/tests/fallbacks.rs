@@ -45,7 +45,11 @@ fn a_failing_solver_falls_back_to_the_predictive_pd_then_to_the_shifted_plan() {
     let obs = rising_observation();
     let command = controller.update(&obs);
     assert!(command.triggered);
-    assert_eq!(command.mode, Mode::FallbackPd, "no plan yet: the PD answers");
+    assert_eq!(
+        command.mode,
+        Mode::FallbackPd,
+        "no plan yet: the PD answers"
+    );
     assert!(command.actuator_force_n.is_finite());
     assert!((0.0..=1500.0).contains(&command.actuator_force_n));
     assert_eq!(controller.counters().solver_failures, 1);
@@ -107,10 +111,19 @@ fn constrained_pd_exceeds_the_bound_where_the_nmpc_with_the_same_limit_does_not(
         max(&nmpc.hop_peaks_n),
         nmpc.max_actuator_n
     );
-    assert!(max(&pd.hop_peaks_n) > 3000.0 * 1.01, "constrained PD should exceed");
+    assert!(
+        max(&pd.hop_peaks_n) > 3000.0 * 1.01,
+        "constrained PD should exceed"
+    );
     assert!(pd.max_actuator_n <= 700.0 && pd.min_actuator_n >= 0.0);
-    assert!(max(&free.hop_peaks_n) <= 3000.0 * 1.005, "unconstrained PD holds the bound");
-    assert!(free.max_actuator_n > 700.0, "by exceeding the actuator limit");
+    assert!(
+        max(&free.hop_peaks_n) <= 3000.0 * 1.005,
+        "unconstrained PD holds the bound"
+    );
+    assert!(
+        free.max_actuator_n > 700.0,
+        "by exceeding the actuator limit"
+    );
     assert!(max(&nmpc.hop_peaks_n) <= 3000.0 * 1.002);
     assert!(nmpc.max_actuator_n <= 700.0 && nmpc.min_actuator_n >= 0.0);
 }

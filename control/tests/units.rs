@@ -93,3 +93,51 @@ fn the_predictor_equals_an_open_loop_plant_run() {
         );
     }
 }
+
+#[test]
+fn the_default_predictor_step_agrees_with_the_plant_at_the_peak() {
+    let params = Params::default();
+    let plant = Model::new(&params);
+    let config = control::ControllerConfig::default();
+    assert!(
+        config.predictor_dt_s > plant.dt_s,
+        "the default is the coarser step"
+    );
+    for (amplitude, period_s, t0) in [(1.0, 0.4, 0.5), (1.0, 0.75, 0.8), (0.3, 0.25, 0.3)] {
+        let excitation = HalfSine::new(amplitude, period_s);
+        let dt = plant.dt_s;
+        let mut state = plant.static_equilibrium();
+        let start = (t0 / dt).round() as usize;
+        for k in 0..start {
+            state = plant.rk4_step(&state, excitation.at(k as f64 * dt), 0.0, dt);
+        }
+        let observation = Observation {
+            t_s: start as f64 * dt,
+            tendon_force_n: plant.tendon_force_of(&state),
+            mtu_length_m: state.mtu_length_m,
+            mtu_velocity_mps: state.mtu_velocity_mps,
+            activation: state.activation,
+            applied_actuator_force_n: 0.0,
+        };
+        let mut predictor = TendonForcePredictor::new(plant.clone(), 0.15, config.predictor_dt_s);
+        let expected = ExpectedExcitation {
+            profile: excitation,
+            scale: 1.0,
+        };
+        let coarse = predictor
+            .predict_tendon_force(&observation, &expected)
+            .clone();
+        let mut fine = TendonForcePredictor::new(plant.clone(), 0.15, dt);
+        let fine = fine.predict_tendon_force(&observation, &expected);
+        let ratio = (config.predictor_dt_s / dt).round() as usize;
+        let mut worst = 0.0f64;
+        for (j, f) in coarse.tendon_force_n.iter().enumerate() {
+            let reference = fine.tendon_force_n[j * ratio];
+            worst = worst.max((f - reference).abs() / reference.max(100.0));
+        }
+        // Largest differences are in fast low-force transients; the peak, which
+        // decides the trigger and the horizon, agrees to a tenth of a newton.
+        assert!(worst < 0.01, "A={amplitude} T={period_s}: relative {worst}");
+        assert!((coarse.peak_n() - fine.peak_n()).abs() < 0.1);
+    }
+}

@@ -185,8 +185,12 @@ impl Nmpc {
         let mut interior_point_iterations = 0;
         let mut max_violation_n = 0.0;
         for _ in 0..self.qp_iterations {
-            self.linearisation
-                .linearise(x0, activation, &self.guess_n[..steps], self.collocation_per_zoh);
+            self.linearisation.linearise(
+                x0,
+                activation,
+                &self.guess_n[..steps],
+                self.collocation_per_zoh,
+            );
             if !self.linearisation.is_finite(intervals) {
                 return Err(NmpcError::NonFinite);
             }

@@ -20,8 +20,7 @@ use super::trajectory::Linearisation;
 use crate::ControllerConfig;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus,
-    SupportedConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use model::{ForceState, Model};
 
@@ -283,8 +282,9 @@ impl HorizonQp {
             let a_mid_left = product(&mid.jacobian, &dmid_left);
             let a_mid_right = product(&mid.jacobian, &dmid_right);
             // Defect Jacobians J_i and J_{i+1}.
-            let j_left =
-                block(|r, c| -identity(r, c) - h / 6.0 * (left.jacobian[r][c] + 4.0 * a_mid_left[r][c]));
+            let j_left = block(|r, c| {
+                -identity(r, c) - h / 6.0 * (left.jacobian[r][c] + 4.0 * a_mid_left[r][c])
+            });
             let j_right = block(|r, c| {
                 identity(r, c) - h / 6.0 * (right.jacobian[r][c] + 4.0 * a_mid_right[r][c])
             });
@@ -317,8 +317,8 @@ impl HorizonQp {
             }
             self.b[4 * k + i] = rhs / self.f0_n;
         }
-        for i in 1..=k {
-            self.q[3 * (i - 1)] = -2.0 * self.tracking_weight * desired_n[i] / self.f0_n;
+        for (i, d) in desired_n.iter().enumerate().skip(1) {
+            self.q[3 * (i - 1)] = -2.0 * self.tracking_weight * d / self.f0_n;
         }
         self.q[3 * k] = -2.0 * self.rate_weight * applied_force_n / self.f0_n;
 

@@ -40,7 +40,10 @@ impl Linearisation {
         let fine_per_interval = (h_s / fine_dt_s).round() as usize;
         let fine_per_rollout_step = (1..=fine_per_interval)
             .rev()
-            .find(|d| fine_per_interval % d == 0 && *d as f64 * fine_dt_s <= MAX_ROLLOUT_STEP_S + 1e-12)
+            .find(|d| {
+                fine_per_interval.is_multiple_of(*d)
+                    && *d as f64 * fine_dt_s <= MAX_ROLLOUT_STEP_S + 1e-12
+            })
             .unwrap_or(1);
         Self {
             model,
@@ -88,8 +91,9 @@ impl Linearisation {
         let h = self.h_s;
         for i in 0..intervals {
             let (a, b) = (&self.nodes[i], &self.nodes[i + 1]);
-            let mid: [f64; 3] =
-                std::array::from_fn(|r| 0.5 * (a.state[r] + b.state[r]) + h / 8.0 * (a.rate[r] - b.rate[r]));
+            let mid: [f64; 3] = std::array::from_fn(|r| {
+                0.5 * (a.state[r] + b.state[r]) + h / 8.0 * (a.rate[r] - b.rate[r])
+            });
             let fine = i * self.fine_per_interval + self.fine_per_interval / 2;
             self.midpoints[i] = linearise_at(m, &ForceState::from_array(mid), activation[fine]);
         }
@@ -97,7 +101,11 @@ impl Linearisation {
 
     pub fn is_finite(&self, intervals: usize) -> bool {
         let ok = |p: &PointLinearisation| {
-            p.state.iter().chain(&p.rate).chain(p.jacobian.iter().flatten()).all(|v| v.is_finite())
+            p.state
+                .iter()
+                .chain(&p.rate)
+                .chain(p.jacobian.iter().flatten())
+                .all(|v| v.is_finite())
         };
         self.nodes[..=intervals].iter().all(ok) && self.midpoints[..intervals].iter().all(ok)
     }

@@ -17,6 +17,8 @@ use std::io::{self, Write};
 
 /// Excitation beliefs d of eq. (11), as in the paper's Table II.
 pub const EXCITATION_BELIEFS: [f64; 4] = [0.1, 0.2, -0.1, -0.2];
+/// Excitation beliefs also run with the observed activation (the extremes).
+pub const OBSERVED_ACTIVATION_BELIEFS: [f64; 2] = [0.2, -0.2];
 /// Weight beliefs d_w of eq. (12) besides 0 (the grid itself).
 pub const WEIGHT_BELIEFS: [f64; 4] = [-0.4, -0.2, 0.2, 0.4];
 
@@ -25,8 +27,12 @@ pub const WEIGHT_BELIEFS: [f64; 4] = [-0.4, -0.2, 0.2, 0.4];
 pub enum Experiment {
     /// The reference controller, plant and controller agree.
     Grid(ControllerKind),
-    /// The NMPC expects (1 + d)·u.
+    /// The NMPC expects (1 + d)·u and integrates its own activation from it
+    /// (the paper's protocol: it never sees the true activation).
     ExcitationBelief(f64),
+    /// The NMPC expects (1 + d)·u but starts every prediction from the
+    /// observed activation.
+    ExcitationBeliefObservedActivation(f64),
     /// The plant's mass is (1 + d_w)·m, the controller keeps m.
     WeightBelief { d_w: f64, kind: ControllerKind },
 }
@@ -37,6 +43,9 @@ impl Experiment {
         match self {
             Experiment::Grid(kind) => format!("grid-{}", kind.as_str()),
             Experiment::ExcitationBelief(d) => format!("excitation-belief-{:+.0}pct", d * 100.0),
+            Experiment::ExcitationBeliefObservedActivation(d) => {
+                format!("excitation-belief-{:+.0}pct-observed-activation", d * 100.0)
+            }
             Experiment::WeightBelief { d_w, kind } => {
                 format!("weight-belief-{:+.0}pct-{}", d_w * 100.0, kind.as_str())
             }
@@ -46,7 +55,9 @@ impl Experiment {
     fn kind(&self) -> ControllerKind {
         match self {
             Experiment::Grid(kind) | Experiment::WeightBelief { kind, .. } => *kind,
-            Experiment::ExcitationBelief(_) => ControllerKind::Nmpc,
+            Experiment::ExcitationBelief(_) | Experiment::ExcitationBeliefObservedActivation(_) => {
+                ControllerKind::Nmpc
+            }
         }
     }
 
@@ -59,8 +70,15 @@ impl Experiment {
 
     fn setup(&self) -> ControllerSetup {
         let mut setup = ControllerSetup::reference(self.kind());
-        if let Experiment::ExcitationBelief(d) = self {
-            setup.config.excitation_belief = *d;
+        match self {
+            Experiment::ExcitationBelief(d) => {
+                setup.config.excitation_belief = *d;
+                setup.config.activation_source = control::ActivationSource::Believed;
+            }
+            Experiment::ExcitationBeliefObservedActivation(d) => {
+                setup.config.excitation_belief = *d;
+            }
+            _ => {}
         }
         setup
     }
@@ -69,6 +87,7 @@ impl Experiment {
     pub fn protocol() -> Vec<Experiment> {
         let mut all = vec![Experiment::Grid(ControllerKind::Nmpc)];
         all.extend(EXCITATION_BELIEFS.map(Experiment::ExcitationBelief));
+        all.extend(OBSERVED_ACTIVATION_BELIEFS.map(Experiment::ExcitationBeliefObservedActivation));
         all.extend(WEIGHT_BELIEFS.map(|d_w| Experiment::WeightBelief {
             d_w,
             kind: ControllerKind::Nmpc,

@@ -196,6 +196,21 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
         );
     }
 
+    let _ = writeln!(
+        md,
+        "\nIn the rows above the controller integrates its own activation from the excitation it expects, as in the paper's protocol. Starting every prediction from the *observed* activation instead (what `tendond` does with the sample's activation) removes most of the sensitivity:\n"
+    );
+    let _ = writeln!(md, "| d, observed activation | max [N] | median [N] | STD [N] | NRMSE |");
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for d in super::OBSERVED_ACTIVATION_BELIEFS {
+        let _ = writeln!(
+            md,
+            "| {:+.0} % | {} |",
+            d * 100.0,
+            stats_cells(table_stats(r, Experiment::ExcitationBeliefObservedActivation(d)))
+        );
+    }
+
     // Weight belief.
     let _ = writeln!(md, "\n## Body-weight belief (eq. 12): the plant's mass is (1 + d_w)·35 kg, the NMPC keeps 35 kg\n");
     let _ = writeln!(
@@ -263,9 +278,10 @@ fn discussion(r: &Reproduction) -> String {
     if let Some(s) = nmpc {
         let _ = writeln!(
             md,
-            "- **NMPC.** The pooled maximum is {:.1} N against the paper's 3002.4 N, the median {:.1} N against 2993.7 N. The peaks sit on the bound rather than just under it because the bound is a constraint at every Hermite–Simpson point and midpoint (every 2.5 ms) of a fourth-order transcription whose model is the plant's own; what exceeds 3000 N is the discrepancy between the 5 ms collocation and the plant's 0.25 ms RK4, a fraction of a newton. The paper's median below the threshold and its larger spread come from its two-iteration interior-point solve and its own parameter set. The actuator force stays within {:.0} N, well inside the 1500 N limit.",
+            "- **NMPC.** The pooled maximum is {:.1} N against the paper's 3002.4 N, the median {:.1} N against 2993.7 N. The peaks sit on the bound rather than just under it because the bound is a constraint at every Hermite–Simpson point and midpoint (every 2.5 ms) of a fourth-order transcription whose model is the plant's own; what exceeds 3000 N ({:.1} N at most) is the discrepancy between the 5 ms collocation and the plant's 0.25 ms RK4. The paper's median below the threshold and its larger spread come from its two-iteration interior-point solve and its own parameter set. The actuator force stays within {:.0} N, well inside the 1500 N limit.",
             s.max_n,
             s.median_n,
+            (s.max_n - th).max(0.0),
             max_actuator_n(r, Experiment::Grid(ControllerKind::Nmpc))
         );
     }
@@ -284,9 +300,32 @@ fn discussion(r: &Reproduction) -> String {
             );
         }
     }
+    let stats = |e: Experiment| table_stats(r, e);
+    let belief = |d: f64| stats(Experiment::ExcitationBelief(d));
+    if let (Some(plus), Some(minus)) = (belief(0.2), belief(-0.2)) {
+        let _ = writeln!(
+            md,
+            "- **Excitation belief.** Our NMPC is far less sensitive to a wrong excitation amplitude than the paper's: at +20 % the median is {:.1} N (the paper: 2609 N), at −20 % {:.1} N with a maximum of {:.1} N (the paper: median 3471 N). The direction is the paper's (a controller that expects less excitation lets the force through, one that expects more over-assists), but the size is not. The reason is the feedback: every 10 ms the prediction restarts from the measured tendon force, MTU length and velocity, so only the activation carries the error, and the last re-plans before a peak, a few tens of milliseconds ahead, track the threshold from an almost exact state (the tracking term w3 pulls the predicted peak onto F_th, which cancels a bias in either direction). The paper's MATLAB NMPC stops after two interior-point iterations and its details are not published, so we cannot say which of its choices makes it more sensitive.",
+            plus.median_n, minus.median_n, minus.max_n
+        );
+    }
+    let weight = |d_w: f64| {
+        r.runs(Experiment::WeightBelief {
+            d_w,
+            kind: ControllerKind::Nmpc,
+        })
+        .map_or(f64::NAN, max_at_highest_amplitude)
+    };
     let _ = writeln!(
         md,
-        "- **Excitation belief.** The signs agree with the paper: a controller expecting more excitation than the person produces triggers early and keeps the tendon below the bound; one expecting less triggers late and lets it through. The magnitudes depend on how far each condition is above the threshold, i.e. on the plant's parameter set, which is not the paper's (its unassisted maximum is 4320 N at A = 1, ours about 4560 N).\n- **Weight belief.** A plant lighter than the controller believes is over-assisted (peaks well below the bound), a heavier one under-assisted, with feedback limiting the excess, as in the paper.\n- **What we would change in the spec.** The paper's constrained-PD failure needs an actuator limit that binds; on this plant it does not at 1500 N. The protocol would discriminate the controllers better with a lower limit (e.g. 700–900 N) or a heavier plant."
+        "- **Weight belief.** This is where our numbers are closest to the paper's. A plant 20 % or 40 % heavier than the controller believes peaks at {:.0} N and {:.0} N at A = 1 (the paper: 3163 N and 3247 N): the predictor sees the force rise too late, and feedback limits the excess. A plant 40 % lighter is over-assisted down to {:.0} N (the paper: 2345 N); on our plant that condition would not even reach the threshold unassisted.",
+        weight(0.2),
+        weight(0.4),
+        weight(-0.4)
+    );
+    let _ = writeln!(
+        md,
+        "- **What we would change in the spec.** (1) The paper's constrained-PD failure needs an actuator limit that binds; on this plant it does not at 1500 N, so the protocol would discriminate the controllers better with a lower limit (700–900 N) or a plant that needs more assistance. (2) Say whether the controller sees the true activation: the excitation-belief results depend on it. (3) The statistics of Table I pool hops whose unassisted peak is below the threshold when the condition's maximum is above it; pooling only the hops that would have exceeded it would make the median a sharper measure of tracking."
     );
     md
 }
