@@ -1,0 +1,107 @@
+//! One control update on a triggered state: the NMPC at the grid's hardest
+//! kind of state and at a typical one, and the predictive PD (predictor and
+//! eq. 10 included in both). Targets: NMPC median ≤ 300 µs, p99 ≤ 1 ms.
+//!
+//! `cargo bench -p bench --bench control`
+
+use control::{Command, Controller, ControllerConfig, ControllerKind, Observation};
+use criterion::{Criterion, criterion_group, criterion_main};
+use model::{HalfSine, Model, Params};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// A closed-loop run's decisions: the observation each update saw, and its answer.
+fn recorded_run(kind: ControllerKind, excitation: HalfSine, hops: usize) -> Vec<(Observation, Command)> {
+    let params = Params::default();
+    let plant = Model::new(&params);
+    let mut controller =
+        Controller::new(kind, &ControllerConfig::default(), &params, excitation).unwrap();
+    let mut s = plant.static_equilibrium();
+    let dt = plant.dt_s;
+    let per_zoh = 40;
+    let mut force_n = 0.0;
+    let mut out = Vec::new();
+    for k in 0..(hops as f64 * excitation.period_s / dt).round() as usize {
+        let t = k as f64 * dt;
+        if k % per_zoh == 0 {
+            let o = Observation {
+                t_s: t,
+                tendon_force_n: plant.tendon_force_of(&s),
+                mtu_length_m: s.mtu_length_m,
+                mtu_velocity_mps: s.mtu_velocity_mps,
+                activation: s.activation,
+                applied_actuator_force_n: force_n,
+            };
+            let c = controller.update(&o);
+            force_n = c.actuator_force_n;
+            out.push((o, c));
+        }
+        s = plant.rk4_step(&s, excitation.at(t), force_n, dt);
+    }
+    out
+}
+
+/// A controller brought to the update before `index` of the run.
+fn primed(kind: ControllerKind, excitation: HalfSine, run: &[(Observation, Command)], index: usize) -> Controller {
+    let mut c = Controller::new(kind, &ControllerConfig::default(), &Params::default(), excitation)
+        .unwrap();
+    for (o, _) in &run[..index] {
+        c.update(o);
+    }
+    c
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn bench_control(c: &mut Criterion) {
+    // A = 1, T = 0.75 s: the grid's highest unassisted peaks and largest assistance.
+    let excitation = HalfSine::new(1.0, 0.75);
+    let run = recorded_run(ControllerKind::Nmpc, excitation, 4);
+    let mut triggered: Vec<usize> = (0..run.len()).filter(|&i| run[i].1.triggered).collect();
+    // Hardest: the most interior-point iterations; typical: the median of them.
+    triggered.sort_by_key(|&i| run[i].1.interior_point_iterations);
+    let worst = *triggered.last().unwrap();
+    let typical = triggered[triggered.len() / 2];
+
+    for (name, index) in [("nmpc_update_worst", worst), ("nmpc_update_typical", typical)] {
+        let mut controller = primed(ControllerKind::Nmpc, excitation, &run, index);
+        let observation = run[index].0;
+        c.bench_function(name, |b| b.iter(|| controller.update(black_box(&observation))));
+    }
+    let mut pd = primed(ControllerKind::Pd, excitation, &run, typical);
+    let observation = run[typical].0;
+    c.bench_function("pd_update", |b| b.iter(|| pd.update(black_box(&observation))));
+
+    // The distribution over every triggered update of a whole closed loop, the
+    // figure the targets are stated in.
+    let params = Params::default();
+    let mut controller =
+        Controller::new(ControllerKind::Nmpc, &ControllerConfig::default(), &params, excitation)
+            .unwrap();
+    let mut times_us = Vec::new();
+    for round in 0..5 {
+        controller.reset();
+        for (o, _) in &run {
+            let started = Instant::now();
+            let command = controller.update(black_box(o));
+            let us = started.elapsed().as_secs_f64() * 1e6;
+            if command.triggered && round > 0 {
+                times_us.push(us);
+            }
+        }
+    }
+    times_us.sort_by(f64::total_cmp);
+    println!(
+        "NMPC update over {} triggered updates of a closed loop (A = 1, T = 0.75 s): p50 {:.0} us, p90 {:.0} us, p99 {:.0} us, max {:.0} us",
+        times_us.len(),
+        percentile(&times_us, 0.5),
+        percentile(&times_us, 0.9),
+        percentile(&times_us, 0.99),
+        times_us[times_us.len() - 1]
+    );
+}
+
+criterion_group!(benches, bench_control);
+criterion_main!(benches);
