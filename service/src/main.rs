@@ -512,6 +512,10 @@ impl Housekeeper<'_> {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
+        // Hand-offs sent just before the thread ended.
+        while let Ok(set) = self.full.try_recv() {
+            cumulative.add(&set);
+        }
         if signals::stop_requested()
             && let Some(sig) = signals::stop_signal()
         {

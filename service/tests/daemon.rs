@@ -1,0 +1,368 @@
+//! tendond as a process against a plant played by the test: it answers
+//! decision ticks, rejects bad samples without ever publishing a bad force,
+//! notices a lost plant and takes a new one, and stops cleanly on SIGTERM.
+//! Every test has its own iceoryx2 root and prefix.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use protocol::{
+    ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, PROTOCOL_VERSION, SensorSample,
+    ServiceNames, ServiceStatus, command_flags, create_node, monotonic_ns, open_latest_publisher,
+    open_latest_subscriber,
+};
+
+const TENDOND: &str = env!("CARGO_BIN_EXE_tendond");
+
+/// Generous limits: the machine is shared and the build may be unoptimised.
+const CONFIG: &str =
+    "[service]\nmax_sample_age_ms = 2000.0\nstatus_period_ms = 100.0\nsensor_deadline_ms = 150.0\n";
+
+fn options(tag: &str) -> IpcOptions {
+    let pid = std::process::id();
+    IpcOptions {
+        root_path: Some(format!("/tmp/tendond-test-{tag}-{pid}/")),
+        prefix: Some(format!("iox2_td{tag}{pid}_")),
+        ..IpcOptions::default()
+    }
+}
+
+struct Daemon {
+    child: Option<Child>,
+    dir: PathBuf,
+    opts: IpcOptions,
+}
+
+impl Daemon {
+    fn start(tag: &str, controller: &str, config: &str) -> Self {
+        let opts = options(tag);
+        let dir =
+            std::env::temp_dir().join(format!("tendond-test-files-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("tendond.toml"), config).unwrap();
+        let child = Command::new(TENDOND)
+            .args(["--config", dir.join("tendond.toml").to_str().unwrap()])
+            .args([
+                "--instance",
+                tag,
+                "--controller",
+                controller,
+                "--cpu",
+                "-1",
+                "--no-realtime",
+            ])
+            .args(["--iox2-root", opts.root_path.as_deref().unwrap()])
+            .args(["--iox2-prefix", opts.prefix.as_deref().unwrap()])
+            .args(["--json-summary", dir.join("summary.json").to_str().unwrap()])
+            .args(["--hgrm-dir", dir.join("hgrm").to_str().unwrap()])
+            .args(["--record", dir.join("record.csv").to_str().unwrap()])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("tendond starts");
+        Self {
+            child: Some(child),
+            dir,
+            opts,
+        }
+    }
+
+    fn terminate(&mut self) -> ExitStatus {
+        let mut child = self.child.take().unwrap();
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                return status;
+            }
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("tendond did not stop on SIGTERM");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn summary(&self) -> serde_json::Value {
+        let text = std::fs::read_to_string(self.dir.join("summary.json")).unwrap();
+        serde_json::from_str(&text).unwrap()
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+        let _ = std::fs::remove_dir_all(self.opts.root_path.as_ref().unwrap());
+        let _ = protocol::ipc::remove_prefix_leftovers(self.opts.prefix.as_ref().unwrap());
+    }
+}
+
+/// The plant side, played by the test.
+struct Plant {
+    sensor: LatestPublisher<SensorSample>,
+    command: LatestSubscriber<ActuatorCommand>,
+    session: u64,
+    sequence: u64,
+    _node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+}
+
+impl Plant {
+    fn new(opts: &IpcOptions, instance: &str) -> Self {
+        let names = ServiceNames::new(instance).unwrap();
+        let node = create_node("test-plant", opts).unwrap();
+        Self {
+            sensor: open_latest_publisher(&node, &names.sensor).unwrap(),
+            command: open_latest_subscriber(&node, &names.command).unwrap(),
+            session: monotonic_ns(),
+            sequence: 0,
+            _node: node,
+        }
+    }
+
+    fn sample(&mut self, decision: bool) -> SensorSample {
+        self.sequence += 1;
+        let now = monotonic_ns();
+        SensorSample {
+            version: PROTOCOL_VERSION,
+            is_decision_tick: decision as u8,
+            sequence: self.sequence,
+            plant_session: self.session,
+            tick: self.sequence,
+            tick_mono_ns: now,
+            publish_mono_ns: now,
+            plant_time_s: self.sequence as f64 * 1e-3,
+            tendon_force_n: 1100.0,
+            mtu_length_m: 0.366,
+            mtu_velocity_mps: 0.0,
+            activation: 0.05,
+            excitation: 0.0,
+            applied_actuator_force_n: 0.0,
+            ..SensorSample::default()
+        }
+    }
+
+    /// Publishes `s` and waits for the command that answers it.
+    fn ask(&self, s: SensorSample, timeout: Duration) -> Option<ActuatorCommand> {
+        self.sensor.publish(s).unwrap();
+        let end = Instant::now() + timeout;
+        while Instant::now() < end {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.command.wait_newest(left).unwrap() {
+                Some(c)
+                    if c.answers_sequence == s.sequence && c.plant_session == s.plant_session =>
+                {
+                    return Some(c);
+                }
+                _ => {}
+            }
+        }
+        None
+    }
+
+    /// Keeps asking until the daemon answers (it may still be starting).
+    fn until_connected(&mut self) -> ActuatorCommand {
+        let end = Instant::now() + Duration::from_secs(60);
+        while Instant::now() < end {
+            let s = self.sample(true);
+            if let Some(c) = self.ask(s, Duration::from_millis(200)) {
+                return c;
+            }
+        }
+        panic!("tendond never answered");
+    }
+}
+
+fn assert_safe(c: &ActuatorCommand) {
+    assert!(c.actuator_force_n.is_finite(), "{c:?}");
+    assert!((0.0..=1500.0).contains(&c.actuator_force_n), "{c:?}");
+    assert_eq!(c.version, PROTOCOL_VERSION);
+}
+
+#[test]
+fn answers_ticks_rejects_bad_samples_and_stops_on_sigterm() {
+    let mut d = Daemon::start("main", "pd", CONFIG);
+    let mut plant = Plant::new(&d.opts, "main");
+    assert_safe(&plant.until_connected());
+
+    // Ordinary ticks, with non-decision samples between them.
+    for _ in 0..20 {
+        for _ in 0..3 {
+            let s = plant.sample(false);
+            plant.sensor.publish(s).unwrap();
+        }
+        let s = plant.sample(true);
+        let c = plant.ask(s, Duration::from_secs(5)).expect("an answer");
+        assert_safe(&c);
+        assert!(!c.has_flag(command_flags::SAMPLE_REJECTED));
+    }
+
+    // NaN, infinity, out of range: rejected, answered with a safe force.
+    let mut bad = Vec::new();
+    let mut s = plant.sample(true);
+    s.tendon_force_n = f64::NAN;
+    bad.push(s);
+    let mut s = plant.sample(true);
+    s.mtu_velocity_mps = f64::INFINITY;
+    bad.push(s);
+    let mut s = plant.sample(true);
+    s.activation = 7.0;
+    bad.push(s);
+    for s in bad {
+        let c = plant
+            .ask(s, Duration::from_secs(5))
+            .expect("an answer to a bad sample");
+        assert_safe(&c);
+        assert!(c.has_flag(command_flags::SAMPLE_REJECTED), "{c:?}");
+    }
+    // Sequence going back.
+    let mut s = plant.sample(true);
+    s.sequence -= 10;
+    let c = plant.ask(s, Duration::from_secs(5)).expect("an answer");
+    assert!(c.has_flag(command_flags::SAMPLE_REJECTED), "{c:?}");
+    // And it recovers.
+    let s = plant.sample(true);
+    let c = plant.ask(s, Duration::from_secs(5)).expect("an answer");
+    assert!(!c.has_flag(command_flags::SAMPLE_REJECTED), "{c:?}");
+
+    let status = d.terminate();
+    assert!(status.success(), "{status:?}");
+    // The last word is zero assistance.
+    let last = plant
+        .command
+        .take_newest()
+        .unwrap()
+        .expect("a final command");
+    assert!(last.has_flag(command_flags::SHUTDOWN));
+    assert_eq!(last.actuator_force_n, 0.0);
+
+    let summary = d.summary();
+    assert!(
+        summary["counters"]["rejected_samples"].as_u64().unwrap() >= 4,
+        "{summary}"
+    );
+    assert!(
+        summary["counters"]["cycles"].as_u64().unwrap() >= 26,
+        "{summary}"
+    );
+    assert!(
+        summary["stages"]["wakeup"]["count"].as_u64().unwrap() >= 26,
+        "{summary}"
+    );
+    let hgrm = std::fs::read_to_string(d.dir.join("hgrm/tendond-update.hgrm")).unwrap();
+    assert!(hgrm.contains("Percentile"));
+    let record = std::fs::read_to_string(d.dir.join("record.csv")).unwrap();
+    assert!(record.lines().count() >= 27);
+    assert!(record.contains(",not-finite,"));
+}
+
+#[test]
+fn a_lost_plant_is_reported_and_a_new_one_taken_over() {
+    let mut d = Daemon::start("lost", "nmpc", CONFIG);
+    let names = ServiceNames::new("lost").unwrap();
+    {
+        let mut plant = Plant::new(&d.opts, "lost");
+        plant.until_connected();
+        for _ in 0..5 {
+            let s = plant.sample(true);
+            plant.ask(s, Duration::from_secs(5)).expect("an answer");
+        }
+    } // the plant goes away
+
+    let node = create_node("test-status", &d.opts).unwrap();
+    let status = open_latest_subscriber::<ServiceStatus>(&node, &names.status).unwrap();
+    let end = Instant::now() + Duration::from_secs(20);
+    let mut lost = false;
+    while !lost && Instant::now() < end {
+        if let Some(s) = status.wait_newest(Duration::from_millis(500)).unwrap() {
+            lost = s.plant_state == protocol::PlantState::Lost as u8 && s.plant_lost_events >= 1;
+        }
+    }
+    assert!(lost, "the status never said plant lost");
+
+    // A new plant starts again at sequence 1 and plant time 0.
+    let mut plant = Plant::new(&d.opts, "lost");
+    let c = plant.until_connected();
+    assert_safe(&c);
+    assert!(!c.has_flag(command_flags::SAMPLE_REJECTED), "{c:?}");
+    drop(plant);
+    drop((status, node));
+    assert!(d.terminate().success());
+    let summary = d.summary();
+    assert!(
+        summary["counters"]["plant_sessions"].as_u64().unwrap() >= 2,
+        "{summary}"
+    );
+}
+
+#[test]
+fn the_status_subcommand_reads_a_running_daemon() {
+    let mut d = Daemon::start("stat", "none", CONFIG);
+    let mut plant = Plant::new(&d.opts, "stat");
+    plant.until_connected();
+    let out = Command::new(TENDOND)
+        .args(["status", "--instance", "stat", "--timeout-s", "5"])
+        .args(["--iox2-root", d.opts.root_path.as_deref().unwrap()])
+        .args(["--iox2-prefix", d.opts.prefix.as_deref().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("controller none"), "{text}");
+    assert!(text.contains("plant connected"), "{text}");
+    drop(plant);
+    assert!(d.terminate().success());
+}
+
+#[test]
+fn status_without_a_daemon_fails_within_the_timeout() {
+    let opts = options("none");
+    let start = Instant::now();
+    let out = Command::new(TENDOND)
+        .args(["status", "--instance", "nobody", "--timeout-s", "0.5"])
+        .args(["--iox2-root", opts.root_path.as_deref().unwrap()])
+        .args(["--iox2-prefix", opts.prefix.as_deref().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(start.elapsed() < Duration::from_secs(10));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is tendond running?"));
+    let _ = std::fs::remove_dir_all(opts.root_path.as_ref().unwrap());
+    let _ = protocol::ipc::remove_prefix_leftovers(opts.prefix.as_ref().unwrap());
+}
+
+#[test]
+fn a_bad_configuration_exits_2_naming_file_key_and_line_and_starts_nothing() {
+    let opts = options("badcfg");
+    let dir =
+        std::env::temp_dir().join(format!("tendond-test-files-badcfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bad.toml");
+    std::fs::write(
+        &file,
+        "[service]\ninstance = \"x\"\n\n[controller.limits]\nactuator_maxx = 3.0\n",
+    )
+    .unwrap();
+    let out = Command::new(TENDOND)
+        .args(["--config", file.to_str().unwrap()])
+        .args(["--iox2-root", opts.root_path.as_deref().unwrap()])
+        .args(["--iox2-prefix", opts.prefix.as_deref().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("{}:5:", file.display())), "{err}");
+    assert!(err.contains("controller.limits.actuator_maxx"), "{err}");
+    assert!(!std::path::Path::new(opts.root_path.as_ref().unwrap()).exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
