@@ -23,15 +23,48 @@ pub const ACTIVE_FORCE_LENGTH_TERMS: [(f64, f64, f64, f64); 3] = [
 ];
 
 /// f_L(l): active force-length, l = L_M / L_opt.
+///
+/// Written for speed on the control path: the third Gaussian has a constant
+/// width (b4 = 0), so its exponent needs no division, and the other two share
+/// one division. Same values as the plain sum to a few ulp.
 #[inline]
 pub fn active_force_length<D: Scalar>(l: D) -> D {
-    let mut sum = D::from(0.0);
-    for (b1, b2, b3, b4) in ACTIVE_FORCE_LENGTH_TERMS {
-        let width = l * b4 + b3;
-        let offset = l - b2;
-        sum += (offset * offset / (width * width) * -0.5).exp() * b1;
+    let [
+        (b1_1, b2_1, b3_1, b4_1),
+        (b1_2, b2_2, b3_2, b4_2),
+        (b1_3, b2_3, _, _),
+    ] = ACTIVE_FORCE_LENGTH_TERMS;
+    let (o1, o2, o3) = (l - b2_1, l - b2_2, l - b2_3);
+    let (w1, w2) = (l * b4_1 + b3_1, l * b4_2 + b3_2);
+    let (w1_sq, w2_sq) = (w1 * w1, w2 * w2);
+    let product = w1_sq * w2_sq;
+    let (q1, q2) = if product.re() > 1e-30 {
+        let inverse = product.recip();
+        (o1 * o1 * w2_sq * inverse, o2 * o2 * w1_sq * inverse)
+    } else {
+        // A width near zero (l ≈ 0.15, far below any reachable fibre
+        // length): separate divisions keep exp(−∞) = 0 instead of 0·∞.
+        (o1 * o1 / w1_sq, o2 * o2 / w2_sq)
+    };
+    (q1 * -0.5).exp() * b1_1
+        + (q2 * -0.5).exp() * b1_2
+        + (o3 * o3 * THIRD_TERM_EXPONENT).exp() * b1_3
+}
+
+/// −½ / b3² of the constant-width third Gaussian.
+const THIRD_TERM_EXPONENT: f64 =
+    -0.5 / (ACTIVE_FORCE_LENGTH_TERMS[2].2 * ACTIVE_FORCE_LENGTH_TERMS[2].2);
+
+/// exp(x) − 1. `exp_m1` is several times slower than `exp` in glibc, and
+/// only needed where x is small enough for exp(x) − 1 to lose digits.
+#[inline]
+fn exp_minus_one<D: Scalar>(x: D) -> D {
+    if x.re().abs() > 1e-2 {
+        // Relative error of the subtraction stays below 1e-13 here.
+        x.exp() - 1.0
+    } else {
+        x.exp_m1()
     }
-    sum
 }
 
 /// Passive force-length curve: f_PE(l) = (exp(kPE (l − 1)/e0) − 1)/(exp(kPE) − 1) above l = 1.
@@ -41,14 +74,20 @@ pub struct PassiveCurve {
     pub e0: f64,
     /// exp(kPE) − 1, the normaliser.
     pub scale: f64,
+    /// kPE / e0 and 1 / scale, so that an evaluation needs no division.
+    pub exponent_per_length: f64,
+    pub per_scale: f64,
 }
 
 impl PassiveCurve {
     pub fn new(k_pe: f64, e0: f64) -> Self {
+        let scale = k_pe.exp_m1();
         Self {
             k_pe,
             e0,
-            scale: k_pe.exp_m1(),
+            scale,
+            exponent_per_length: k_pe / e0,
+            per_scale: 1.0 / scale,
         }
     }
 
@@ -56,7 +95,7 @@ impl PassiveCurve {
     #[inline]
     pub fn force<D: Scalar>(&self, l: D) -> D {
         if l.re() > 1.0 {
-            ((l - 1.0) * (self.k_pe / self.e0)).exp_m1() * (1.0 / self.scale)
+            exp_minus_one((l - 1.0) * self.exponent_per_length) * self.per_scale
         } else {
             D::from(0.0)
         }
@@ -96,7 +135,7 @@ impl TendonCurve {
         if e <= 0.0 {
             D::from(0.0)
         } else if e < self.toe_strain {
-            (strain * self.toe_exponent).exp_m1() * self.toe_scale
+            exp_minus_one(strain * self.toe_exponent) * self.toe_scale
         } else {
             (strain - self.toe_strain) * self.linear_stiffness + self.toe_force
         }

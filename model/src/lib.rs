@@ -13,6 +13,7 @@
 pub mod curves;
 pub mod equilibrium;
 pub mod excitation;
+mod expansion;
 pub mod force_form;
 pub mod musculotendon;
 pub mod params;

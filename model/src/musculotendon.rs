@@ -39,6 +39,42 @@ pub struct Model {
     pub lever_ratio: f64,
     /// RK4 step of the plant.
     pub dt_s: f64,
+    /// Constants the equations use at every evaluation; kept in step with the
+    /// fields above by `new` and the `with_*` builders (change the model
+    /// through those, not by writing a field).
+    pub(crate) derived: Derived,
+}
+
+/// Reciprocals and products of parameters, computed once. A division costs
+/// about ten multiplications, and divisions of constants would queue on the
+/// same divider as the step's own divisions, which lie on its critical path.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Derived {
+    /// 1 / L_opt.
+    pub(crate) per_optimal_fiber_length: f64,
+    /// 1 / L_ts.
+    per_tendon_slack_length: f64,
+    /// V_max / F0.
+    velocity_per_force: f64,
+    /// −r² / m.
+    acceleration_per_force: f64,
+    /// g r.
+    gravity_on_lever: f64,
+    /// 1 / τ_deact.
+    per_tau_deactivation: f64,
+}
+
+impl Derived {
+    fn of(m: &Model) -> Self {
+        Self {
+            per_optimal_fiber_length: 1.0 / m.optimal_fiber_length_m,
+            per_tendon_slack_length: 1.0 / m.tendon_slack_length_m,
+            velocity_per_force: m.max_velocity_mps / m.max_isometric_force_n,
+            acceleration_per_force: -m.lever_ratio * m.lever_ratio / m.mass_kg,
+            gravity_on_lever: m.gravity_mps2 * m.lever_ratio,
+            per_tau_deactivation: 1.0 / m.tau_deactivation_s,
+        }
+    }
 }
 
 impl Model {
@@ -58,7 +94,7 @@ impl Model {
                 params.activation.tau_deactivation_s,
             )
         };
-        Self {
+        let model = Self {
             max_isometric_force_n: m.max_isometric_force_n,
             optimal_fiber_length_m: m.optimal_fiber_length_m,
             tendon_slack_length_m: m.tendon_slack_length_m,
@@ -82,25 +118,33 @@ impl Model {
             gravity_mps2: params.body.gravity_mps2,
             lever_ratio: params.body.lever_ratio,
             dt_s: params.integration.dt_s,
-        }
+            derived: Derived::default(),
+        };
+        model.refreshed()
+    }
+
+    /// The model with its derived constants recomputed from the fields.
+    fn refreshed(mut self) -> Self {
+        self.derived = Derived::of(&self);
+        self
     }
 
     /// The same model with another body mass (the plant of a weight-belief run).
     pub fn with_mass(mut self, mass_kg: f64) -> Self {
         self.mass_kg = mass_kg;
-        self
+        self.refreshed()
     }
 
     /// The same model with another force-velocity relation (model validation).
     pub fn with_force_velocity(mut self, force_velocity: ForceVelocity) -> Self {
         self.force_velocity = force_velocity;
-        self
+        self.refreshed()
     }
 
     /// The same model with another parallel damping (b = 0: the undamped variant).
     pub fn with_damping(mut self, damping: f64) -> Self {
         self.damping = damping;
-        self
+        self.refreshed()
     }
 
     /// m g / r, the tendon force that holds the body still without the actuator.
@@ -117,7 +161,7 @@ impl Model {
     /// Tendon strain ε = L_T / L_ts − 1 with L_T = L_MT − x.
     #[inline]
     pub fn tendon_strain<D: Scalar>(&self, mtu_length_m: D, projected_fiber_m: D) -> D {
-        (mtu_length_m - projected_fiber_m) * (1.0 / self.tendon_slack_length_m) - 1.0
+        (mtu_length_m - projected_fiber_m) * self.derived.per_tendon_slack_length - 1.0
     }
 
     /// F_T = F0 f_T(ε).
@@ -138,20 +182,59 @@ impl Model {
         cos_pennation: D,
         tendon_force_n: D,
     ) -> D {
-        let l = fiber_length_m * (1.0 / self.optimal_fiber_length_m);
-        let f_l = active_force_length(l);
-        let f_pe = self.passive.force(l);
+        self.fiber_velocity_of_geometry(
+            activation,
+            fiber_length_m,
+            cos_pennation * fiber_length_m,
+            tendon_force_n,
+        )
+    }
+
+    /// The same, from the projected fibre length x = L_M cos α: F_T / cos α =
+    /// F_T L_M / x, so that eq. (5) costs one division on the step's critical
+    /// path instead of three.
+    #[inline]
+    pub(crate) fn fiber_velocity_of_geometry<D: Scalar>(
+        &self,
+        activation: D,
+        fiber_length_m: D,
+        projected_fiber_m: D,
+        tendon_force_n: D,
+    ) -> D {
+        let l = fiber_length_m * self.derived.per_optimal_fiber_length;
+        self.fiber_velocity_from_curves(
+            activation,
+            fiber_length_m,
+            projected_fiber_m,
+            tendon_force_n,
+            active_force_length(l),
+            self.passive.force(l),
+        )
+    }
+
+    /// The same, with f_L and f_PE at the fibre length already known.
+    #[inline(always)]
+    pub(crate) fn fiber_velocity_from_curves<D: Scalar>(
+        &self,
+        activation: D,
+        fiber_length_m: D,
+        projected_fiber_m: D,
+        tendon_force_n: D,
+        f_l: D,
+        f_pe: D,
+    ) -> D {
         let f0 = self.max_isometric_force_n;
         let velocity = match self.force_velocity {
-            // eq. (5)
+            // eq. (5), numerator and denominator both multiplied by x.
             ForceVelocity::Linear { slope, offset } => {
-                let numerator =
-                    tendon_force_n / cos_pennation - (f_pe + activation * f_l * offset) * f0;
-                let denominator = (activation * f_l * slope + self.damping) * f0;
-                numerator / denominator * self.max_velocity_mps
+                let numerator = tendon_force_n * fiber_length_m
+                    - projected_fiber_m * (f_pe + activation * f_l * offset) * f0;
+                let denominator = projected_fiber_m * (activation * f_l * slope + self.damping);
+                // The reciprocal can start before the numerator is ready.
+                numerator * (denominator.recip() * self.derived.velocity_per_force)
             }
             nonlinear => {
-                let target = (tendon_force_n / cos_pennation).re() / f0;
+                let target = (tendon_force_n * fiber_length_m / projected_fiber_m).re() / f0;
                 let active = activation.re() * f_l.re();
                 let v = solve_force_balance(nonlinear, active, f_pe.re(), self.damping, target);
                 D::from(v * self.max_velocity_mps)
@@ -168,19 +251,20 @@ impl Model {
     /// ȧ = (u − a)/τ with τ = τ_act (0.5 + 1.5a) rising, τ_deact / (0.5 + 1.5a) falling (Thelen 2003).
     #[inline]
     pub fn activation_rate(&self, excitation: f64, activation: f64) -> f64 {
-        let tau = if excitation > activation {
-            self.tau_activation_s * (0.5 + 1.5 * activation)
+        let difference = excitation - activation;
+        // Deactivating needs no division that depends on the state.
+        if excitation > activation {
+            difference / (self.tau_activation_s * (0.5 + 1.5 * activation))
         } else {
-            self.tau_deactivation_s / (0.5 + 1.5 * activation)
-        };
-        (excitation - activation) / tau
+            difference * (0.5 + 1.5 * activation) * self.derived.per_tau_deactivation
+        }
     }
 
     /// L̈_MT = −(r²/m)(F_T + F_ac) + g r, the paper's eq. (6b) with W = m g.
     #[inline]
     pub fn mtu_acceleration_mps2<D: Scalar>(&self, tendon_force_n: D, actuator_force_n: f64) -> D {
-        let r = self.lever_ratio;
-        (tendon_force_n + actuator_force_n) * (-r * r / self.mass_kg) + self.gravity_mps2 * r
+        (tendon_force_n + actuator_force_n) * self.derived.acceleration_per_force
+            + self.derived.gravity_on_lever
     }
 }
 

@@ -4,6 +4,8 @@
 //! defined when the tendon goes slack (F_T = 0, where a force state would stick).
 
 use crate::Model;
+use crate::curves::active_force_length;
+use crate::expansion::FiberCurves;
 
 /// State of the hopping plant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -73,17 +75,37 @@ impl Model {
         excitation: f64,
         actuator_force_n: f64,
     ) -> PlantState {
-        let out = self.outputs(s);
+        let l = s.fiber_length_m * self.derived.per_optimal_fiber_length;
+        let curves = (active_force_length(l), self.passive.force(l));
+        self.derivative_with_curves(s, excitation, actuator_force_n, curves)
+    }
+
+    /// ṡ with f_L and f_PE at the state's fibre length given.
+    // Always inlined: RK4 chains four of these, and a call returns the
+    // derivative through memory, which adds to every stage's latency.
+    #[inline(always)]
+    fn derivative_with_curves(
+        &self,
+        s: &PlantState,
+        excitation: f64,
+        actuator_force_n: f64,
+        (f_l, f_pe): (f64, f64),
+    ) -> PlantState {
+        // `outputs` without cos α: the fibre velocity uses x directly.
+        let x = self.projected_fiber_length(s.fiber_length_m);
+        let tendon_force_n = self.tendon_force_n(self.tendon_strain(s.mtu_length_m, x));
         PlantState {
             activation: self.activation_rate(excitation, s.activation),
-            fiber_length_m: self.fiber_velocity_mps(
+            fiber_length_m: self.fiber_velocity_from_curves(
                 s.activation,
                 s.fiber_length_m,
-                out.cos_pennation,
-                out.tendon_force_n,
+                x,
+                tendon_force_n,
+                f_l,
+                f_pe,
             ),
             mtu_length_m: s.mtu_velocity_mps,
-            mtu_velocity_mps: self.mtu_acceleration_mps2(out.tendon_force_n, actuator_force_n),
+            mtu_velocity_mps: self.mtu_acceleration_mps2(tendon_force_n, actuator_force_n),
         }
     }
 
@@ -96,10 +118,23 @@ impl Model {
         actuator_force_n: f64,
         h: f64,
     ) -> PlantState {
-        let k1 = self.plant_derivative(s, excitation, actuator_force_n);
-        let k2 = self.plant_derivative(&s.axpy(0.5 * h, &k1), excitation, actuator_force_n);
-        let k3 = self.plant_derivative(&s.axpy(0.5 * h, &k2), excitation, actuator_force_n);
-        let k4 = self.plant_derivative(&s.axpy(h, &k3), excitation, actuator_force_n);
+        // The fibre curves of stages 2 to 4 come from their expansion at the
+        // step's start (see `expansion`): the same values to 1e-10, at a
+        // fraction of the cost.
+        let per_l_opt = self.derived.per_optimal_fiber_length;
+        let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive);
+        let stage = |state: &PlantState, curves_at_state: (f64, f64)| {
+            self.derivative_with_curves(state, excitation, actuator_force_n, curves_at_state)
+        };
+        let near =
+            |state: &PlantState| curves.near(state.fiber_length_m * per_l_opt, &self.passive);
+        let k1 = stage(s, curves.at_origin());
+        let s2 = s.axpy(0.5 * h, &k1);
+        let k2 = stage(&s2, near(&s2));
+        let s3 = s.axpy(0.5 * h, &k2);
+        let k3 = stage(&s3, near(&s3));
+        let s4 = s.axpy(h, &k3);
+        let k4 = stage(&s4, near(&s4));
         let mut next = s.axpy(h / 6.0, &k1);
         next = next.axpy(h / 3.0, &k2);
         next = next.axpy(h / 3.0, &k3);
