@@ -94,6 +94,9 @@ const REJECTED: Observation = Observation {
     applied_actuator_force_n: f64::NAN,
 };
 
+/// A deadline wake-up this late means the whole guest was paused, not only the plant.
+const OWN_STALL_NS: u64 = 10_000_000;
+
 /// Consecutive wake-ups with nothing to do before the loop brakes (never spin under FIFO).
 const EMPTY_WAKEUPS_BEFORE_BRAKE: u32 = 64;
 const BRAKE_NS: u64 = 1_000_000;
@@ -131,6 +134,10 @@ struct Cycle<'a> {
     last_answered: Option<SensorSample>,
     /// The plant session of the last accepted sample.
     last_session: Option<u64>,
+    /// When the last sample was taken, and whether the current silence has
+    /// already had its one grace period for a late wake-up of our own.
+    last_sample_ns: u64,
+    grace_used: bool,
 }
 
 impl Cycle<'_> {
@@ -149,8 +156,20 @@ impl Cycle<'_> {
         self.profile_generation = None;
     }
 
-    fn on_sensor_deadline(&mut self) {
+    fn on_sensor_deadline(&mut self, woke_ns: u64) {
         if self.plant == PlantState::Waiting {
+            return;
+        }
+        // Woken well after the deadline was due: this thread was frozen too
+        // (the VM's host stalls it, 20–250 ms), so the plant has not had its
+        // chance to publish yet. Give it one more deadline before calling it lost.
+        let due = self.last_sample_ns + self.s.sensor_deadline.as_nanos() as u64;
+        if self.plant == PlantState::Connected
+            && !self.grace_used
+            && woke_ns.saturating_sub(due) > OWN_STALL_NS
+        {
+            self.grace_used = true;
+            SharedCounters::bump(&self.counters.deadline_graces);
             return;
         }
         SharedCounters::bump(&self.counters.sensor_timeouts);
@@ -191,6 +210,8 @@ impl Cycle<'_> {
         };
         let c = self.counters;
         SharedCounters::bump(&c.samples_received);
+        self.last_sample_ns = woke_ns;
+        self.grace_used = false;
         if self.plant != PlantState::Connected {
             // Samples are back (or first): whatever came before is another plant.
             self.forget_plant();
@@ -442,6 +463,8 @@ pub fn run(
         profile_start_s: 0.0,
         last_answered: None,
         last_session: None,
+        last_sample_ns: 0,
+        grace_used: false,
     };
     let _ = ready.send(Ok(report));
 
@@ -472,7 +495,7 @@ pub fn run(
         }
         // A sample taken in this wake-up outranks a deadline reported with it.
         if deadline && !worked {
-            cycle.on_sensor_deadline();
+            cycle.on_sensor_deadline(woke);
             worked = true;
         }
         if profile {

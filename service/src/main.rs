@@ -537,14 +537,17 @@ impl Housekeeper<'_> {
 
 /// Logs what changed since the last status period (never from the control thread).
 fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
-    if a.plant_state != b.plant_state || b.plant_lost_events > a.plant_lost_events {
-        match PlantState::from_u8(b.plant_state) {
-            Some(PlantState::Lost) => warn!(
-                "plant lost: no sample within the sensor deadline; publishing nothing until samples return"
-            ),
-            Some(PlantState::Connected) => info!("plant connected"),
-            _ => {}
-        }
+    let lost = b.plant_lost_events.saturating_sub(a.plant_lost_events);
+    if lost > 0 {
+        warn!(
+            times = lost,
+            "plant lost: no sample within the sensor deadline; published nothing until samples returned"
+        );
+    }
+    if (a.plant_state != b.plant_state || lost > 0)
+        && PlantState::from_u8(b.plant_state) == Some(PlantState::Connected)
+    {
+        info!("plant connected");
     }
     if b.plant_sessions > a.plant_sessions {
         info!(sessions = b.plant_sessions, "new plant session");
@@ -560,7 +563,7 @@ fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
     if d(a.deadline_misses, b.deadline_misses) > 0 {
         warn!(
             misses = d(a.deadline_misses, b.deadline_misses),
-            "commands later than one ZOH period"
+            "commands later than one ZOH period after their tick (host stalls included; plant-sim attributes them)"
         );
     }
     if d(a.solver_failures, b.solver_failures) > 0 {
