@@ -148,7 +148,9 @@ pub fn run_closed_loop(
         triggered: counters.triggered > 0,
         triggered_updates: counters.triggered,
         degraded_updates: counters.degraded,
-        fallback_updates: counters.fallback_shifted_plan + counters.fallback_pd + counters.fallback_zero,
+        fallback_updates: counters.fallback_shifted_plan
+            + counters.fallback_pd
+            + counters.fallback_zero,
         solver_failures: counters.solver_failures,
         update_time_us: UpdateTimes::from_samples(&mut all_us),
         triggered_update_time_us: UpdateTimes::from_samples(&mut triggered_us),

@@ -89,7 +89,10 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         command: if args.grid_stride == 1 {
             "plant-sim reproduce --out DIR".to_owned()
         } else {
-            format!("plant-sim reproduce --out DIR --grid-stride {}", args.grid_stride)
+            format!(
+                "plant-sim reproduce --out DIR --grid-stride {}",
+                args.grid_stride
+            )
         },
         machine: machine_description(),
     };
@@ -97,7 +100,10 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     let path = args.out.join("report.md");
     std::fs::write(&path, &md).map_err(CliError::io(&path))?;
 
-    let nmpc = report::table_stats(&reproduction, Experiment::Grid(control::ControllerKind::Nmpc));
+    let nmpc = report::table_stats(
+        &reproduction,
+        Experiment::Grid(control::ControllerKind::Nmpc),
+    );
     println!(
         "{} closed-loop runs in {:.0} s; NMPC over the conditions above the threshold: {}",
         jobs,

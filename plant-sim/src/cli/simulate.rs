@@ -1,9 +1,14 @@
-//! `plant-sim simulate`: one condition, open loop, from the plant's own rest state.
+//! `plant-sim simulate`: one condition from the plant's own rest state, open
+//! loop or with a controller in the lockstep loop.
 
 use super::{CliError, PlantArgs};
-use crate::simulate::{Condition, RunSummary, Simulation};
+use crate::closed_loop::{
+    ClosedLoopError, ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop,
+};
+use crate::simulate::{Condition, RunSummary, Sample};
 use crate::trace::TraceWriter;
 use clap::Args;
+use control::{ActivationSource, ControllerKind};
 use serde::Serialize;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -30,6 +35,30 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of the readable summary.
     #[arg(long)]
     pub json: bool,
+    /// Controller in the loop: none, nmpc, pd (bounded) or pd-unconstrained.
+    #[arg(long, value_name = "KIND", default_value = "none")]
+    pub controller: ControllerKind,
+    /// d of the paper's eq. (11): the controller expects (1 + d)·u.
+    #[arg(
+        long,
+        value_name = "D",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub excitation_belief: f64,
+    /// Where the controller's activation comes from: observed (the plant's) or believed (integrated from the excitation it expects).
+    #[arg(long, value_name = "SOURCE", default_value = "observed")]
+    pub activation_source: ActivationArg,
+    /// Body mass the controller believes [kg] (defaults to body.mass of the parameters, whatever --mass gives the plant).
+    #[arg(long, value_name = "KG", allow_negative_numbers = true)]
+    pub controller_mass: Option<f64>,
+}
+
+/// `--activation-source`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ActivationArg {
+    Observed,
+    Believed,
 }
 
 /// What `--json` prints.
@@ -52,6 +81,19 @@ struct Report<'a> {
     steps: u64,
     first_non_finite_s: Option<f64>,
     trace: Option<String>,
+    max_actuator_force_n: f64,
+    mean_actuator_force_n: f64,
+    min_actuator_force_n: f64,
+    controller_mass_kg: f64,
+    excitation_belief: f64,
+    triggered: bool,
+    triggered_updates: u64,
+    degraded_updates: u64,
+    fallback_updates: u64,
+    solver_failures: u64,
+    /// Every update's time and the triggered ones', measured around `update`.
+    update_time_us: UpdateTimes,
+    triggered_update_time_us: UpdateTimes,
 }
 
 pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
@@ -64,14 +106,43 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         });
     }
     let condition = Condition::new(args.amplitude, args.period, args.hops);
-    let sim = Simulation::new(&plant.model, condition, plant.timing)?;
+    // The controller believes the parameters as configured, with its own mass.
+    let mut beliefs = plant.params.clone();
+    if let Some(mass_kg) = args.controller_mass {
+        beliefs.body.mass_kg = mass_kg;
+        beliefs.validate().map_err(|source| CliError::Override {
+            option: "--controller-mass",
+            source,
+        })?;
+    }
+    let mut setup = ControllerSetup {
+        kind: args.controller,
+        config: control::ControllerConfig::from_params(&beliefs),
+        beliefs,
+    };
+    setup.config.excitation_belief = args.excitation_belief;
+    setup.config.activation_source = match args.activation_source {
+        ActivationArg::Observed => ActivationSource::Observed,
+        ActivationArg::Believed => ActivationSource::Believed,
+    };
+    let closed = |observe: &mut dyn FnMut(&Sample)| {
+        run_closed_loop(
+            &plant.model,
+            condition,
+            plant.timing,
+            &setup,
+            observe,
+            |_| {},
+        )
+        .map_err(closed_loop_error)
+    };
     let run = match &args.trace {
-        None => sim.run_open_loop(|_| {}),
+        None => closed(&mut |_| {})?,
         Some(path) => {
             let file = std::fs::File::create(path).map_err(CliError::io(path))?;
             let mut trace = TraceWriter::new(BufWriter::new(file), args.trace_every)
                 .map_err(CliError::io(path))?;
-            let run = sim.run_open_loop(|s| trace.record(s));
+            let run = closed(&mut |s| trace.record(s))?;
             trace.finish().map_err(CliError::io(path))?;
             run
         }
@@ -85,22 +156,37 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             mass_kg: plant.model.mass_kg,
             dt_s: plant.timing.dt_s,
             zoh_s: plant.timing.zoh_s,
-            controller: "none",
-            hop_peaks_n: &run.hop_peaks_n,
-            max_peak_n: run.max_peak_n,
-            max_peak_after_first_hop_n: run.max_peak_after_first_hop_n,
+            controller: run.controller,
+            hop_peaks_n: &run.summary.hop_peaks_n,
+            max_peak_n: run.summary.max_peak_n,
+            max_peak_after_first_hop_n: run.summary.max_peak_after_first_hop_n,
             threshold_n,
-            above_threshold: run.max_peak_n > threshold_n,
-            actuator_peak_n: run.actuator_peak_n,
-            actuator_mean_n: run.actuator_mean_n,
-            steps: run.steps,
-            first_non_finite_s: run.failure.map(|f| f.first_non_finite_s),
+            above_threshold: run.summary.max_peak_n > threshold_n,
+            actuator_peak_n: run.summary.actuator_peak_n,
+            actuator_mean_n: run.summary.actuator_mean_n,
+            steps: run.summary.steps,
+            first_non_finite_s: run.summary.failure.map(|f| f.first_non_finite_s),
             trace: args.trace.as_ref().map(|p| p.display().to_string()),
+            max_actuator_force_n: run.summary.actuator_peak_n,
+            mean_actuator_force_n: run.summary.actuator_mean_n,
+            min_actuator_force_n: run.summary.actuator_min_n,
+            controller_mass_kg: setup.beliefs.body.mass_kg,
+            excitation_belief: args.excitation_belief,
+            triggered: run.triggered,
+            triggered_updates: run.triggered_updates,
+            degraded_updates: run.degraded_updates,
+            fallback_updates: run.fallback_updates,
+            solver_failures: run.solver_failures,
+            update_time_us: run.update_time_us,
+            triggered_update_time_us: run.triggered_update_time_us,
         };
         // A plain struct of numbers and strings always serialises.
         println!("{}", serde_json::to_string(&report).unwrap_or_default());
     } else {
-        print!("{}", summary(&run, plant.model.mass_kg, threshold_n));
+        print!(
+            "{}",
+            summary(&run.summary, plant.model.mass_kg, threshold_n, &run)
+        );
         if let Some(path) = &args.trace {
             println!("trace: {}", path.display());
         }
@@ -109,10 +195,15 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
 }
 
 /// The readable report of a run.
-fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64) -> String {
+fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64, closed: &ClosedLoopRun) -> String {
     let c = &run.condition;
+    let mode = if closed.controller == "none" {
+        "open loop".to_owned()
+    } else {
+        format!("controller {}", closed.controller)
+    };
     let mut text = format!(
-        "open loop, A = {}, T = {} s, {} hops, body mass {} kg, dt = {} ms\n hop  peak tendon force [N]\n",
+        "{mode}, A = {}, T = {} s, {} hops, body mass {} kg, dt = {} ms\n hop  peak tendon force [N]\n",
         c.amplitude,
         c.period_s,
         c.hops,
@@ -139,6 +230,21 @@ fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64) -> String {
         )
     };
     text += &format!("max peak {:.1} N: {verdict}\n", run.max_peak_n);
+    if closed.controller != "none" {
+        let t = &closed.triggered_update_time_us;
+        text += &format!(
+            "actuator force {:.1} N max, {:.1} N mean; triggered in {} of {} updates ({} degraded, {} fallbacks)\nupdate time when triggered: p50 {:.0} us, p99 {:.0} us, max {:.0} us\n",
+            run.actuator_peak_n,
+            run.actuator_mean_n,
+            closed.triggered_updates,
+            closed.update_time_us.count,
+            closed.degraded_updates,
+            closed.fallback_updates,
+            t.p50_us,
+            t.p99_us,
+            t.max_us
+        );
+    }
     if let Some(f) = run.failure {
         text += &format!(
             "the state stopped being finite at t = {} s\n",
@@ -146,4 +252,15 @@ fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64) -> String {
         );
     }
     text
+}
+
+fn closed_loop_error(e: ClosedLoopError) -> CliError {
+    match e {
+        ClosedLoopError::Condition(c) => CliError::Condition(c),
+        ClosedLoopError::Controller(c) => CliError::Argument {
+            option: "controller",
+            value: c.to_string(),
+            rule: "the controller refused its configuration",
+        },
+    }
 }

@@ -17,7 +17,10 @@ pub fn contour_panels(r: &Reproduction, out: &Path) -> Result<(), PlotError> {
     for (kind, title) in [
         (ControllerKind::None, "(a) no assistance"),
         (ControllerKind::Nmpc, "(b) NMPC"),
-        (ControllerKind::PdUnconstrained, "(c) unconstrained predictive PD"),
+        (
+            ControllerKind::PdUnconstrained,
+            "(c) unconstrained predictive PD",
+        ),
         (ControllerKind::Pd, "(d) constrained predictive PD"),
     ] {
         let Some(runs) = r.runs(Experiment::Grid(kind)) else {
@@ -138,13 +141,55 @@ pub fn time_series(out: &Path, threshold_n: f64) -> Result<(), FigureError> {
         let none = trace(ControllerKind::None, c)?;
         let nmpc = trace(ControllerKind::Nmpc, c)?;
         let pd = trace(ControllerKind::Pd, c)?;
-        panels[0].series.push(series(format!("u, A = {a}"), &none.t_s, &none.excitation, i, Style::Dashed));
-        panels[0].series.push(series(format!("a, A = {a}"), &none.t_s, &none.activation, i, Style::Line));
-        panels[1].series.push(series(format!("none, A = {a}"), &none.t_s, &none.tendon_force_n, i, Style::Dashed));
-        panels[1].series.push(series(format!("NMPC, A = {a}"), &nmpc.t_s, &nmpc.tendon_force_n, i, Style::Line));
-        panels[2].series.push(series(format!("PD, A = {a}"), &pd.t_s, &pd.tendon_force_n, i, Style::Line));
-        panels[3].series.push(series(format!("NMPC, A = {a}"), &nmpc.t_s, &nmpc.actuator_force_n, i, Style::Line));
-        panels[3].series.push(series(format!("PD, A = {a}"), &pd.t_s, &pd.actuator_force_n, i, Style::Dashed));
+        panels[0].series.push(series(
+            format!("u, A = {a}"),
+            &none.t_s,
+            &none.excitation,
+            i,
+            Style::Dashed,
+        ));
+        panels[0].series.push(series(
+            format!("a, A = {a}"),
+            &none.t_s,
+            &none.activation,
+            i,
+            Style::Line,
+        ));
+        panels[1].series.push(series(
+            format!("none, A = {a}"),
+            &none.t_s,
+            &none.tendon_force_n,
+            i,
+            Style::Dashed,
+        ));
+        panels[1].series.push(series(
+            format!("NMPC, A = {a}"),
+            &nmpc.t_s,
+            &nmpc.tendon_force_n,
+            i,
+            Style::Line,
+        ));
+        panels[2].series.push(series(
+            format!("PD, A = {a}"),
+            &pd.t_s,
+            &pd.tendon_force_n,
+            i,
+            Style::Line,
+        ));
+        panels[3].series.push(series(
+            format!("NMPC, A = {a}"),
+            &nmpc.t_s,
+            &nmpc.actuator_force_n,
+            i,
+            Style::Line,
+        ));
+        panels[3].series.push(series(
+            format!("PD, A = {a}"),
+            &pd.t_s,
+            &pd.actuator_force_n,
+            i,
+            Style::Dashed,
+        ));
     }
     plot::panels(&out.join("fig6-time-series.png"), &panels, 1100, 330)?;
     Ok(())
@@ -209,7 +254,12 @@ pub fn sensitivity(r: &Reproduction, out: &Path) -> Result<(), PlotError> {
             style: Style::Points,
         });
     }
-    plot::panels(&out.join("fig7-sensitivity.png"), &[excitation, weight], 1000, 480)
+    plot::panels(
+        &out.join("fig7-sensitivity.png"),
+        &[excitation, weight],
+        1000,
+        480,
+    )
 }
 
 /// A figure that needed its own runs.

@@ -92,12 +92,14 @@ impl Experiment {
             d_w,
             kind: ControllerKind::Nmpc,
         }));
-        all.extend([
-            ControllerKind::Pd,
-            ControllerKind::PdUnconstrained,
-            ControllerKind::None,
-        ]
-        .map(Experiment::Grid));
+        all.extend(
+            [
+                ControllerKind::Pd,
+                ControllerKind::PdUnconstrained,
+                ControllerKind::None,
+            ]
+            .map(Experiment::Grid),
+        );
         all.extend(WEIGHT_BELIEFS.map(|d_w| Experiment::WeightBelief {
             d_w,
             kind: ControllerKind::None,
@@ -167,12 +169,23 @@ pub fn run_protocol(
     let setups: Vec<ControllerSetup> = experiments.iter().map(|e| e.setup()).collect();
     let plants: Vec<Model> = experiments
         .iter()
-        .map(|e| reference.clone().with_mass(e.plant_mass_kg(reference.mass_kg)))
+        .map(|e| {
+            reference
+                .clone()
+                .with_mass(e.plant_mass_kg(reference.mass_kg))
+        })
         .collect();
     let results = jobs
         .par_iter()
         .map(|&(e, c)| {
-            let run = run_closed_loop(&plants[e], conditions[c], timing, &setups[e], |_| {}, |_| {});
+            let run = run_closed_loop(
+                &plants[e],
+                conditions[c],
+                timing,
+                &setups[e],
+                |_| {},
+                |_| {},
+            );
             done();
             run
         })

@@ -52,9 +52,12 @@ pub fn table_stats(reproduction: &Reproduction, experiment: Experiment) -> Optio
 
 /// Largest actuator force over the conditions above the threshold.
 fn max_actuator_n(reproduction: &Reproduction, experiment: Experiment) -> f64 {
-    reproduction
-        .runs(experiment)
-        .map_or(f64::NAN, |r| r.runs.iter().map(|r| r.summary.actuator_peak_n).fold(0.0, f64::max))
+    reproduction.runs(experiment).map_or(f64::NAN, |r| {
+        r.runs
+            .iter()
+            .map(|r| r.summary.actuator_peak_n)
+            .fold(0.0, f64::max)
+    })
 }
 
 fn min_actuator_n(reproduction: &Reproduction, experiment: Experiment) -> f64 {
@@ -118,7 +121,10 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
     let mut md = String::new();
     let th = r.threshold_n;
     let grid = &r.grid;
-    let _ = writeln!(md, "# Reproduction of the paper's section III.B on the reference plant\n");
+    let _ = writeln!(
+        md,
+        "# Reproduction of the paper's section III.B on the reference plant\n"
+    );
     let _ = writeln!(
         md,
         "Produced by `{}` on {} in {:.0} s with {} worker threads. Grid: {} amplitudes × {} periods, {} hops, lockstep ZOH {} ms. Every number below is computed by that command; the paper's values are beside ours.\n",
@@ -133,7 +139,12 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
     );
     let above = r
         .runs(Experiment::Grid(ControllerKind::None))
-        .map_or(0, |u| u.runs.iter().filter(|x| x.summary.max_peak_after_first_hop_n > th).count());
+        .map_or(0, |u| {
+            u.runs
+                .iter()
+                .filter(|x| x.summary.max_peak_after_first_hop_n > th)
+                .count()
+        });
     let _ = writeln!(
         md,
         "Statistics pool the per-hop peaks of hops 2..{} over the {} conditions whose unassisted run exceeds {:.0} N (the paper's \"values at which the MTU force would have exceeded the threshold if assistance had not been provided\"); NRMSE = sqrt(mean((peak − F_th)²)) / F_th.\n",
@@ -156,7 +167,13 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
         let e = Experiment::Grid(kind);
         let paper = PAPER_TABLE_I.iter().find(|p| p.0 == kind);
         let paper_cells = paper.map_or("– | – | – | –".to_owned(), |p| {
-            format!("{:.1} | {:.1} | {:.1} | {:.1} %", p.1, p.2, p.3, p.4 * 100.0)
+            format!(
+                "{:.1} | {:.1} | {:.1} | {:.1} %",
+                p.1,
+                p.2,
+                p.3,
+                p.4 * 100.0
+            )
         });
         let _ = writeln!(
             md,
@@ -200,19 +217,28 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
         md,
         "\nIn the rows above the controller integrates its own activation from the excitation it expects, as in the paper's protocol. Starting every prediction from the *observed* activation instead (what `tendond` does with the sample's activation) removes most of the sensitivity:\n"
     );
-    let _ = writeln!(md, "| d, observed activation | max [N] | median [N] | STD [N] | NRMSE |");
+    let _ = writeln!(
+        md,
+        "| d, observed activation | max [N] | median [N] | STD [N] | NRMSE |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|");
     for d in super::OBSERVED_ACTIVATION_BELIEFS {
         let _ = writeln!(
             md,
             "| {:+.0} % | {} |",
             d * 100.0,
-            stats_cells(table_stats(r, Experiment::ExcitationBeliefObservedActivation(d)))
+            stats_cells(table_stats(
+                r,
+                Experiment::ExcitationBeliefObservedActivation(d)
+            ))
         );
     }
 
     // Weight belief.
-    let _ = writeln!(md, "\n## Body-weight belief (eq. 12): the plant's mass is (1 + d_w)·35 kg, the NMPC keeps 35 kg\n");
+    let _ = writeln!(
+        md,
+        "\n## Body-weight belief (eq. 12): the plant's mass is (1 + d_w)·35 kg, the NMPC keeps 35 kg\n"
+    );
     let _ = writeln!(
         md,
         "| d_w | unassisted max, A = 1 [N] | NMPC max, A = 1 [N] | NMPC over the conditions above the threshold: max / median / STD / NRMSE | paper unassisted | paper assisted |"
@@ -255,12 +281,24 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
 
     let _ = writeln!(md, "\n## Figures\n");
     for (file, what) in [
-        ("fig5-none.png", "Fig. 5a: max peak without assistance over (period, amplitude), 3000 N contour"),
+        (
+            "fig5-none.png",
+            "Fig. 5a: max peak without assistance over (period, amplitude), 3000 N contour",
+        ),
         ("fig5-nmpc.png", "Fig. 5b: NMPC"),
-        ("fig5-pd-unconstrained.png", "Fig. 5c: unconstrained predictive PD"),
+        (
+            "fig5-pd-unconstrained.png",
+            "Fig. 5c: unconstrained predictive PD",
+        ),
         ("fig5-pd.png", "Fig. 5d: constrained predictive PD"),
-        ("fig6-time-series.png", "Fig. 6: T = 0.4 s, excitation and activation, F_T with and without assistance, F_ac"),
-        ("fig7-sensitivity.png", "Fig. 7: per-hop peaks under excitation and weight beliefs against the unassisted peak"),
+        (
+            "fig6-time-series.png",
+            "Fig. 6: T = 0.4 s, excitation and activation, F_T with and without assistance, F_ac",
+        ),
+        (
+            "fig7-sensitivity.png",
+            "Fig. 7: per-hop peaks under excitation and weight beliefs against the unassisted peak",
+        ),
     ] {
         let _ = writeln!(md, "- {what}: ![{file}]({file})");
     }

@@ -29,7 +29,12 @@ impl PeakStats {
         };
         let mean = sorted.iter().sum::<f64>() / n as f64;
         let std_n = (sorted.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let rms = (sorted.iter().map(|p| (p - threshold_n).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let rms = (sorted
+            .iter()
+            .map(|p| (p - threshold_n).powi(2))
+            .sum::<f64>()
+            / n as f64)
+            .sqrt();
         Some(Self {
             hops: n,
             max_n: sorted[n - 1],
