@@ -50,6 +50,9 @@ pub mod command_flags {
     pub const SHUTDOWN: u8 = 1 << 2;
     /// The final clamp (actuator limits or NaN guard) changed the controller's answer.
     pub const CLAMPED: u8 = 1 << 3;
+    /// The tick's decision sample was overwritten unseen (the receiver woke
+    /// late); this answers a later sample of the same tick instead.
+    pub const CATCH_UP: u8 = 1 << 4;
 }
 
 /// The controller's answer to one decision-tick sample, published by `tendond`.

@@ -237,20 +237,34 @@ impl Cycle<'_> {
                     .store(reject_code(&e), std::sync::atomic::Ordering::Relaxed);
             }
         }
-        if !sample.is_decision_tick() {
+        // Latest-value semantics: after a late wake-up the tick's decision
+        // sample may have been overwritten by a later one of the same tick.
+        // Answer that one rather than leave the tick unanswered.
+        let catch_up = !sample.is_decision_tick()
+            && verdict.is_ok()
+            && self
+                .last_answered
+                .is_some_and(|l| l.plant_session == sample.plant_session && sample.tick > l.tick);
+        if !sample.is_decision_tick() && !catch_up {
             return true;
         }
-        self.answer(
-            ports,
-            &sample,
-            verdict.err().map(|e| reject_code(&e)),
-            woke_ns,
-        );
+        if catch_up {
+            SharedCounters::bump(&c.catch_up_answers);
+        }
+        let rejected = verdict.err().map(|e| reject_code(&e));
+        self.answer(ports, &sample, rejected, catch_up, woke_ns);
         true
     }
 
     /// Runs the controller for one decision-tick sample and publishes its command.
-    fn answer(&mut self, ports: &Ports, sample: &SensorSample, rejected: Option<u8>, woke_ns: u64) {
+    fn answer(
+        &mut self,
+        ports: &Ports,
+        sample: &SensorSample,
+        rejected: Option<u8>,
+        catch_up: bool,
+        woke_ns: u64,
+    ) {
         let c = self.counters;
         SharedCounters::bump(&c.cycles);
         self.hist.record(
@@ -299,6 +313,9 @@ impl Cycle<'_> {
         }
         if clamped {
             flags |= command_flags::CLAMPED;
+        }
+        if catch_up {
+            flags |= command_flags::CATCH_UP;
         }
         let mut out = ActuatorCommand {
             version: PROTOCOL_VERSION,

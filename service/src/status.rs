@@ -24,6 +24,8 @@ pub struct SharedCounters {
     pub sensor_timeouts: AtomicU64,
     /// Sensor deadlines forgiven once because this thread woke late itself.
     pub deadline_graces: AtomicU64,
+    /// Ticks answered from a later sample because their decision sample was overwritten.
+    pub catch_up_answers: AtomicU64,
     pub plant_lost_events: AtomicU64,
     pub plant_sessions: AtomicU64,
     pub profiles_applied: AtomicU64,
@@ -49,6 +51,7 @@ pub struct CounterSnapshot {
     pub solver_failures: u64,
     pub sensor_timeouts: u64,
     pub deadline_graces: u64,
+    pub catch_up_answers: u64,
     pub plant_lost_events: u64,
     pub plant_sessions: u64,
     pub profiles_applied: u64,
@@ -81,6 +84,7 @@ impl SharedCounters {
             solver_failures: self.solver_failures.load(Relaxed),
             sensor_timeouts: self.sensor_timeouts.load(Relaxed),
             deadline_graces: self.deadline_graces.load(Relaxed),
+            catch_up_answers: self.catch_up_answers.load(Relaxed),
             plant_lost_events: self.plant_lost_events.load(Relaxed),
             plant_sessions: self.plant_sessions.load(Relaxed),
             profiles_applied: self.profiles_applied.load(Relaxed),

@@ -110,6 +110,7 @@ struct Plant {
     command: LatestSubscriber<ActuatorCommand>,
     session: u64,
     sequence: u64,
+    tick: u64,
     _node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
 }
 
@@ -122,19 +123,24 @@ impl Plant {
             command: open_latest_subscriber(&node, &names.command).unwrap(),
             session: monotonic_ns(),
             sequence: 0,
+            tick: 0,
             _node: node,
         }
     }
 
+    /// The next sample; a decision sample starts the next tick.
     fn sample(&mut self, decision: bool) -> SensorSample {
         self.sequence += 1;
+        if decision {
+            self.tick += 1;
+        }
         let now = monotonic_ns();
         SensorSample {
             version: PROTOCOL_VERSION,
             is_decision_tick: decision as u8,
             sequence: self.sequence,
             plant_session: self.session,
-            tick: self.sequence,
+            tick: self.tick,
             tick_mono_ns: now,
             publish_mono_ns: now,
             plant_time_s: self.sequence as f64 * 1e-3,
@@ -221,6 +227,13 @@ fn answers_ticks_rejects_bad_samples_and_stops_on_sigterm() {
         assert_safe(&c);
         assert!(c.has_flag(command_flags::SAMPLE_REJECTED), "{c:?}");
     }
+    // A tick whose decision sample was overwritten unseen is answered from
+    // a later sample of that tick.
+    plant.tick += 1;
+    let s = plant.sample(false);
+    let c = plant.ask(s, Duration::from_secs(5)).expect("a catch-up answer");
+    assert!(c.has_flag(command_flags::CATCH_UP), "{c:?}");
+    assert_eq!(c.tick, plant.tick);
     // Sequence going back.
     let mut s = plant.sample(true);
     s.sequence -= 10;
