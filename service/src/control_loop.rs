@@ -138,6 +138,8 @@ struct Cycle<'a> {
     /// already had its one grace period for a late wake-up of our own.
     last_sample_ns: u64,
     grace_used: bool,
+    /// The controller was reset since the last recorded cycle.
+    reset_pending: bool,
 }
 
 impl Cycle<'_> {
@@ -148,10 +150,16 @@ impl Cycle<'_> {
             .store(p as u8, std::sync::atomic::Ordering::Relaxed);
     }
 
+    /// `Controller::reset`, noted for the record so a replay resets too.
+    fn reset_controller(&mut self) {
+        self.s.controller.reset();
+        self.reset_pending = true;
+    }
+
     /// The plant is gone or new: forget plans, the sequence and the profile
     /// generation (a new plant counts from 1 again).
     fn forget_plant(&mut self) {
-        self.s.controller.reset();
+        self.reset_controller();
         self.tracker.reset();
         self.profile_generation = None;
     }
@@ -221,7 +229,7 @@ impl Cycle<'_> {
         match verdict {
             Ok(event) => {
                 if event == SequenceEvent::NewSession {
-                    self.s.controller.reset();
+                    self.reset_controller();
                 }
                 // A plant that was only silent (a host stall) keeps its session.
                 if self.last_session != Some(sample.plant_session)
@@ -357,11 +365,13 @@ impl Cycle<'_> {
             SharedCounters::bump(&c.deadline_misses);
         }
         self.last_answered = Some(*sample);
+        let reset_before = std::mem::take(&mut self.reset_pending);
         if let Some(r) = self.recorder.as_mut() {
             r.push(&CycleRecord {
                 wake_mono_ns: woke_ns,
                 sample: *sample,
                 rejected: rejected.unwrap_or(0),
+                reset_before,
                 expected_amplitude: self.s.expected.amplitude,
                 expected_period_s: self.s.expected.period_s,
                 expected_start_s: self.profile_start_s,
@@ -482,6 +492,7 @@ pub fn run(
         last_session: None,
         last_sample_ns: 0,
         grace_used: false,
+        reset_pending: false,
     };
     let _ = ready.send(Ok(report));
 

@@ -14,6 +14,8 @@ pub struct CycleRecord {
     pub sample: SensorSample,
     /// 0 = accepted, else [`reject_code`] of the validation error.
     pub rejected: u8,
+    /// `Controller::reset` ran before this cycle (plant lost or new).
+    pub reset_before: bool,
     /// The excitation the controller expected (amplitude as handed to it).
     pub expected_amplitude: f64,
     pub expected_period_s: f64,
@@ -98,7 +100,7 @@ impl Recorder {
 
     pub const CSV_HEADER: &'static str = "wake_mono_ns,sequence,plant_session,tick,tick_mono_ns,\
 sample_publish_mono_ns,plant_time_s,tendon_force_n,mtu_length_m,mtu_velocity_mps,activation,\
-excitation,applied_actuator_force_n,rejected,expected_amplitude,expected_period_s,\
+excitation,applied_actuator_force_n,rejected,reset_before,expected_amplitude,expected_period_s,\
 expected_start_s,controller_force_n,actuator_force_n,mode,flags,horizon_steps,\
 predicted_peak_n,predicted_peak_after_s,solve_time_ns,command_publish_mono_ns";
 
@@ -110,7 +112,7 @@ predicted_peak_n,predicted_peak_after_s,solve_time_ns,command_publish_mono_ns";
             let c = &r.command;
             writeln!(
                 out,
-                "{},{},{},{},{},{},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{},{:?},{:?},{:?},{:?},{:?},{},{},{},{:?},{:?},{},{}",
+                "{},{},{},{},{},{},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{},{},{:?},{:?},{:?},{:?},{:?},{},{},{},{:?},{:?},{},{}",
                 r.wake_mono_ns,
                 s.sequence,
                 s.plant_session,
@@ -125,6 +127,7 @@ predicted_peak_n,predicted_peak_after_s,solve_time_ns,command_publish_mono_ns";
                 s.excitation,
                 s.applied_actuator_force_n,
                 reject_name(r.rejected),
+                u8::from(r.reset_before),
                 r.expected_amplitude,
                 r.expected_period_s,
                 r.expected_start_s,

@@ -231,7 +231,9 @@ fn answers_ticks_rejects_bad_samples_and_stops_on_sigterm() {
     // a later sample of that tick.
     plant.tick += 1;
     let s = plant.sample(false);
-    let c = plant.ask(s, Duration::from_secs(5)).expect("a catch-up answer");
+    let c = plant
+        .ask(s, Duration::from_secs(5))
+        .expect("a catch-up answer");
     assert!(c.has_flag(command_flags::CATCH_UP), "{c:?}");
     assert_eq!(c.tick, plant.tick);
     // Sequence going back.
@@ -378,4 +380,122 @@ fn a_bad_configuration_exits_2_naming_file_key_and_line_and_starts_nothing() {
     assert!(err.contains("controller.limits.actuator_maxx"), "{err}");
     assert!(!std::path::Path::new(opts.root_path.as_ref().unwrap()).exists());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Reads the recorded cycles as (header index, rows).
+fn read_record(
+    path: &std::path::Path,
+) -> (std::collections::HashMap<String, usize>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .enumerate()
+        .map(|(i, h)| (h.to_owned(), i))
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn a_recorded_run_replays_bit_for_bit_through_control() {
+    use control::{Controller, ControllerConfig, ControllerKind, Observation};
+    use model::{HalfSine, Model, Params};
+
+    let mut d = Daemon::start("replay", "nmpc", CONFIG);
+    let mut plant = Plant::new(&d.opts, "replay");
+    plant.until_connected();
+
+    // A closed loop, one tick at a time: hopping at A = 1, T = 0.4 s triggers the NMPC.
+    let model = Model::new(&Params::default());
+    let u = HalfSine::new(1.0, 0.4);
+    let mut state = model.static_equilibrium();
+    let mut force_n = 0.0;
+    let session = plant.session + 1;
+    plant.session = session;
+    plant.sequence = 0;
+    plant.tick = 0;
+    let mut t_s = 0.0;
+    let mut triggered = 0;
+    for k in 0..120 {
+        let mut s = plant.sample(true);
+        let out = model.outputs(&state);
+        s.plant_time_s = t_s;
+        s.tendon_force_n = out.tendon_force_n;
+        s.mtu_length_m = state.mtu_length_m;
+        s.mtu_velocity_mps = state.mtu_velocity_mps;
+        s.activation = state.activation;
+        s.excitation = u.at(t_s);
+        s.applied_actuator_force_n = force_n;
+        if k == 60 {
+            s.activation = f64::NAN; // one rejected cycle in the record
+        }
+        let c = plant.ask(s, Duration::from_secs(10)).expect("an answer");
+        assert_safe(&c);
+        triggered += c.has_flag(command_flags::TRIGGERED) as u32;
+        force_n = c.actuator_force_n;
+        for _ in 0..40 {
+            state = model.rk4_step(&state, u.at(t_s), force_n, 0.25e-3);
+            t_s += 0.25e-3;
+        }
+    }
+    drop(plant);
+    assert!(d.terminate().success());
+    assert!(triggered > 0, "the run never triggered the NMPC");
+
+    let (h, rows) = read_record(&d.dir.join("record.csv"));
+    let col = |r: &Vec<String>, name: &str| r[h[name]].clone();
+    let f = |r: &Vec<String>, name: &str| col(r, name).parse::<f64>().unwrap();
+    let mut ctrl = Controller::new(
+        ControllerKind::Nmpc,
+        &ControllerConfig::default(),
+        &Params::default(),
+        HalfSine::new(1.0, 0.4),
+    )
+    .unwrap();
+    let mut replayed = 0;
+    for r in &rows {
+        if col(r, "reset_before") == "1" {
+            ctrl.reset();
+        }
+        ctrl.set_expected_excitation(HalfSine::new(
+            f(r, "expected_amplitude"),
+            f(r, "expected_period_s"),
+        ));
+        let observation = if col(r, "rejected").is_empty() {
+            Observation {
+                t_s: f(r, "plant_time_s") - f(r, "expected_start_s"),
+                tendon_force_n: f(r, "tendon_force_n"),
+                mtu_length_m: f(r, "mtu_length_m"),
+                mtu_velocity_mps: f(r, "mtu_velocity_mps"),
+                activation: f(r, "activation"),
+                applied_actuator_force_n: f(r, "applied_actuator_force_n"),
+            }
+        } else {
+            Observation {
+                t_s: f64::NAN,
+                tendon_force_n: f64::NAN,
+                mtu_length_m: f64::NAN,
+                mtu_velocity_mps: f64::NAN,
+                activation: f64::NAN,
+                applied_actuator_force_n: f64::NAN,
+            }
+        };
+        let cmd = ctrl.update(&observation);
+        assert_eq!(
+            cmd.actuator_force_n.to_bits(),
+            f(r, "controller_force_n").to_bits(),
+            "cycle {} (sequence {})",
+            replayed,
+            col(r, "sequence")
+        );
+        assert_eq!(cmd.mode as u8, col(r, "mode").parse::<u8>().unwrap());
+        replayed += 1;
+    }
+    assert!(replayed >= 120, "{replayed}");
+    assert!(rows.iter().any(|r| col(r, "rejected") == "not-finite"));
 }
