@@ -130,8 +130,9 @@ struct Cycle<'a> {
     plant: PlantState,
     profile_generation: Option<u64>,
     profile_start_s: f64,
-    /// The last answered sample (for the final zero command).
+    /// The last answered sample, and the newest accepted one (for the final zero command).
     last_answered: Option<SensorSample>,
+    last_accepted: Option<SensorSample>,
     /// The plant session of the last accepted sample.
     last_session: Option<u64>,
     /// When the last sample was taken, and whether the current silence has
@@ -228,6 +229,7 @@ impl Cycle<'_> {
         let verdict = validate_sample(&sample, &self.s.sample_limits, &mut self.tracker, woke_ns);
         match verdict {
             Ok(event) => {
+                self.last_accepted = Some(sample);
                 if event == SequenceEvent::NewSession {
                     self.reset_controller();
                 }
@@ -393,7 +395,15 @@ impl Cycle<'_> {
     /// The last word: zero assistance (clamped into the limits), answering the last sample.
     fn publish_zero(&mut self, ports: &Ports) {
         let (force_n, _) = final_clamp(0.0, self.s.actuator_min_n, self.s.actuator_max_n);
-        let last = self.last_answered.unwrap_or_default();
+        // The plant holds only commands newer than the last it took, so answer
+        // the newest accepted sample when it is newer than the last answered.
+        let last = match (self.last_accepted, self.last_answered) {
+            (Some(a), Some(b)) if a.plant_session == b.plant_session && a.sequence > b.sequence => {
+                a
+            }
+            (_, Some(b)) => b,
+            (a, None) => a.unwrap_or_default(),
+        };
         let out = ActuatorCommand {
             version: PROTOCOL_VERSION,
             status: Mode::FallbackZero as u8,
@@ -489,6 +499,7 @@ pub fn run(
         profile_generation: None,
         profile_start_s: 0.0,
         last_answered: None,
+        last_accepted: None,
         last_session: None,
         last_sample_ns: 0,
         grace_used: false,

@@ -246,6 +246,13 @@ fn answers_ticks_rejects_bad_samples_and_stops_on_sigterm() {
     let c = plant.ask(s, Duration::from_secs(5)).expect("an answer");
     assert!(!c.has_flag(command_flags::SAMPLE_REJECTED), "{c:?}");
 
+    // Samples between ticks; the final command must answer the newest, since
+    // the plant takes only commands newer than the last one it took.
+    for _ in 0..2 {
+        let s = plant.sample(false);
+        plant.sensor.publish(s).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
     let status = d.terminate();
     assert!(status.success(), "{status:?}");
     // The last word is zero assistance.
@@ -255,6 +262,7 @@ fn answers_ticks_rejects_bad_samples_and_stops_on_sigterm() {
         .unwrap()
         .expect("a final command");
     assert!(last.has_flag(command_flags::SHUTDOWN));
+    assert_eq!(last.answers_sequence, plant.sequence, "{last:?}");
     assert_eq!(last.actuator_force_n, 0.0);
 
     let summary = d.summary();
