@@ -4,15 +4,17 @@
 mod config;
 mod control_loop;
 mod histograms;
+mod housekeeping;
 mod record;
 mod rt;
 mod signals;
 mod status;
+mod summary;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::sync_channel;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
@@ -23,9 +25,9 @@ use tracing::{error, info, warn};
 
 use crate::config::{ConfigError, TendondConfig};
 use crate::control_loop::{HistogramChannel, LoopOutcome, LoopSettings};
-use crate::histograms::{Stage, StageHistograms, StageSummary, export_hgrm_files, summary_table};
+use crate::histograms::StageHistograms;
 use crate::rt::{Outcome, RtReport};
-use crate::status::{SharedCounters, StatusLatencies, status_message};
+use crate::status::{SharedCounters, status_message};
 
 /// Exit code of a bad configuration or command line (nothing was started).
 const EXIT_CONFIG: u8 = 2;
@@ -363,7 +365,7 @@ fn run_daemon(
 
     let started = Instant::now();
     let started_mono = protocol::monotonic_ns();
-    let housekeeper = Housekeeper {
+    let housekeeper = housekeeping::Housekeeper {
         names: &names,
         ipc: &ipc,
         kind: s.controller,
@@ -392,15 +394,20 @@ fn run_daemon(
             &snapshot,
             s.controller,
             started_mono,
-            latencies(&cumulative),
+            housekeeping::latencies(&cumulative),
         ));
     }
     drop(status_publisher);
     if let Some(e) = &outcome.error {
         error!("control loop ended with an error: {e}");
     }
-    finish(
-        cli,
+    let outputs = summary::Outputs {
+        hgrm_dir: cli.hgrm_dir.clone(),
+        record: cli.record.clone(),
+        json_summary: cli.json_summary.clone(),
+    };
+    summary::finish(
+        &outputs,
         &names,
         s.controller,
         &cumulative,
@@ -423,265 +430,5 @@ fn log_rt_report(r: &RtReport) {
             Outcome::Skipped => info!("{what}: not asked for"),
             Outcome::Refused(why) => warn!("{what} refused, running without it: {why}"),
         }
-    }
-}
-
-fn latencies(h: &StageHistograms) -> StatusLatencies {
-    let u = h.get(Stage::Update);
-    let w = h.get(Stage::Wakeup);
-    let q = |h: &hdrhistogram::Histogram<u64>, q| {
-        if h.is_empty() {
-            0
-        } else {
-            h.value_at_quantile(q)
-        }
-    };
-    StatusLatencies {
-        p99_update_ns: q(u, 0.99),
-        max_update_ns: if u.is_empty() { 0 } else { u.max() },
-        p99_wakeup_ns: q(w, 0.99),
-    }
-}
-
-/// The non-real-time side while the loop runs: status at 1 Hz, logs of what
-/// changed, histogram hand-offs, export on SIGUSR1.
-struct Housekeeper<'a> {
-    names: &'a ServiceNames,
-    ipc: &'a IpcOptions,
-    kind: ControllerKind,
-    status_period: Duration,
-    hgrm_dir: Option<PathBuf>,
-    started_mono: u64,
-    counters: &'a SharedCounters,
-    full: Receiver<Box<StageHistograms>>,
-    empty: SyncSender<Box<StageHistograms>>,
-}
-
-impl Housekeeper<'_> {
-    fn run(
-        &self,
-        cumulative: &mut StageHistograms,
-        duration_s: Option<f64>,
-        handle: &std::thread::JoinHandle<LoopOutcome>,
-    ) -> Option<(
-        protocol::LatestPublisher<ServiceStatus>,
-        iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
-    )> {
-        let publisher = protocol::create_node("tendond-status", self.ipc).and_then(|node| {
-            let p = protocol::open_latest_publisher::<ServiceStatus>(&node, &self.names.status)?;
-            Ok((p, node))
-        });
-        let publisher = match publisher {
-            Ok(p) => Some(p),
-            Err(e) => {
-                warn!("no status service: {e}");
-                None
-            }
-        };
-        let start = Instant::now();
-        let mut next_status = start;
-        let mut last = self.counters.snapshot();
-        while !handle.is_finished() {
-            while let Ok(mut set) = self.full.try_recv() {
-                cumulative.add(&set);
-                set.reset();
-                let _ = self.empty.send(set);
-            }
-            if signals::take_export_request() {
-                self.export(cumulative);
-            }
-            if let Some(d) = duration_s
-                && start.elapsed().as_secs_f64() >= d + 1.0
-            {
-                // The loop stops itself at d; this is the backstop.
-                signals::request_stop();
-            }
-            if Instant::now() >= next_status {
-                next_status += self.status_period;
-                let now = self.counters.snapshot();
-                log_changes(&last, &now);
-                last = now;
-                if let Some((p, _)) = &publisher {
-                    let _ = p.publish(status_message(
-                        &now,
-                        self.kind,
-                        self.started_mono,
-                        latencies(cumulative),
-                    ));
-                }
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        // Hand-offs sent just before the thread ended.
-        while let Ok(set) = self.full.try_recv() {
-            cumulative.add(&set);
-        }
-        if signals::stop_requested()
-            && let Some(sig) = signals::stop_signal()
-        {
-            info!("signal {sig}: stopped after the current cycle, zero assistance published");
-        }
-        publisher
-    }
-
-    fn export(&self, h: &StageHistograms) {
-        info!("latency so far:\n{}", summary_table(h));
-        if let Some(dir) = &self.hgrm_dir {
-            match export_hgrm_files(h, dir, "tendond-") {
-                Ok(paths) => info!("wrote {} .hgrm files to {}", paths.len(), dir.display()),
-                Err(e) => warn!("cannot write .hgrm files to {}: {e}", dir.display()),
-            }
-        }
-    }
-}
-
-/// Logs what changed since the last status period (never from the control thread).
-fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
-    let lost = b.plant_lost_events.saturating_sub(a.plant_lost_events);
-    if lost > 0 {
-        warn!(
-            times = lost,
-            "plant lost: no sample within the sensor deadline; published nothing until samples returned"
-        );
-    }
-    if (a.plant_state != b.plant_state || lost > 0)
-        && PlantState::from_u8(b.plant_state) == Some(PlantState::Connected)
-    {
-        info!("plant connected");
-    }
-    if b.plant_sessions > a.plant_sessions {
-        info!(sessions = b.plant_sessions, "new plant session");
-    }
-    let d = |x: u64, y: u64| y.saturating_sub(x);
-    if d(a.rejected_samples, b.rejected_samples) > 0 {
-        warn!(
-            rejected = d(a.rejected_samples, b.rejected_samples),
-            last_reason = record::reject_name(b.last_reject),
-            "samples rejected (never fed to the solver)"
-        );
-    }
-    if d(a.deadline_misses, b.deadline_misses) > 0 {
-        warn!(
-            misses = d(a.deadline_misses, b.deadline_misses),
-            "commands later than one ZOH period after their tick (host stalls included; plant-sim attributes them)"
-        );
-    }
-    if d(a.solver_failures, b.solver_failures) > 0 {
-        warn!(
-            failures = d(a.solver_failures, b.solver_failures),
-            "solver failures (fallback used)"
-        );
-    }
-    if d(a.publish_errors, b.publish_errors) > 0 {
-        warn!(
-            errors = d(a.publish_errors, b.publish_errors),
-            "command publish errors"
-        );
-    }
-    if d(a.profiles_applied, b.profiles_applied) > 0 {
-        info!("new excitation profile applied");
-    }
-    if d(a.profiles_rejected, b.profiles_rejected) > 0 {
-        warn!("excitation profile rejected");
-    }
-    if d(a.anti_spin_sleeps, b.anti_spin_sleeps) > 0 || d(a.wait_errors, b.wait_errors) > 0 {
-        warn!(
-            brakes = d(a.anti_spin_sleeps, b.anti_spin_sleeps),
-            wait_errors = d(a.wait_errors, b.wait_errors),
-            "the WaitSet woke with nothing to do"
-        );
-    }
-}
-
-#[derive(serde::Serialize)]
-struct Summary<'a> {
-    instance: &'a str,
-    controller: &'a str,
-    duration_s: f64,
-    counters: &'a status::CounterSnapshot,
-    stages: std::collections::BTreeMap<&'static str, StageSummary>,
-    rt: &'a RtReport,
-    mlock: &'a Outcome,
-    record_file: Option<String>,
-    recorded_cycles: usize,
-    hgrm_files: Vec<String>,
-}
-
-#[allow(clippy::too_many_arguments)]
-fn finish(
-    cli: &Cli,
-    names: &ServiceNames,
-    kind: ControllerKind,
-    h: &StageHistograms,
-    outcome: &LoopOutcome,
-    counters: &status::CounterSnapshot,
-    rt_report: &RtReport,
-    mlock: &Outcome,
-    started: Instant,
-) -> ExitCode {
-    let mut failed = outcome.error.is_some();
-    info!("latency:\n{}", summary_table(h));
-    let mut hgrm_files = Vec::new();
-    if let Some(dir) = &cli.hgrm_dir {
-        match export_hgrm_files(h, dir, "tendond-") {
-            Ok(paths) => hgrm_files = paths.iter().map(|p| p.display().to_string()).collect(),
-            Err(e) => {
-                error!("cannot write .hgrm files to {}: {e}", dir.display());
-                failed = true;
-            }
-        }
-    }
-    let mut recorded = 0;
-    if let (Some(path), Some(rec)) = (&cli.record, &outcome.recorder) {
-        recorded = rec.len();
-        let written = std::fs::File::create(path).and_then(|f| {
-            let mut w = std::io::BufWriter::new(f);
-            rec.write_csv(&mut w)?;
-            std::io::Write::flush(&mut w)
-        });
-        match written {
-            Ok(()) => info!(
-                cycles = rec.len(),
-                dropped = rec.dropped(),
-                "recorded cycles written to {}",
-                path.display()
-            ),
-            Err(e) => {
-                error!("cannot write the record {}: {e}", path.display());
-                failed = true;
-            }
-        }
-    }
-    let summary = Summary {
-        instance: &names.instance,
-        controller: kind.as_str(),
-        duration_s: started.elapsed().as_secs_f64(),
-        counters,
-        stages: h
-            .summaries()
-            .into_iter()
-            .map(|(s, v)| (s.name(), v))
-            .collect(),
-        rt: rt_report,
-        mlock,
-        record_file: cli.record.as_ref().map(|p| p.display().to_string()),
-        recorded_cycles: recorded,
-        hgrm_files,
-    };
-    let json =
-        serde_json::to_string_pretty(&summary).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
-    match &cli.json_summary {
-        Some(path) => {
-            if let Err(e) = std::fs::write(path, json + "\n") {
-                error!("cannot write the JSON summary {}: {e}", path.display());
-                failed = true;
-            }
-        }
-        None => println!("{json}"),
-    }
-    if failed {
-        ExitCode::FAILURE
-    } else {
-        ExitCode::SUCCESS
     }
 }
