@@ -11,7 +11,11 @@ use std::hint::black_box;
 use std::time::Instant;
 
 /// A closed-loop run's decisions: the observation each update saw, and its answer.
-fn recorded_run(kind: ControllerKind, excitation: HalfSine, hops: usize) -> Vec<(Observation, Command)> {
+fn recorded_run(
+    kind: ControllerKind,
+    excitation: HalfSine,
+    hops: usize,
+) -> Vec<(Observation, Command)> {
     let params = Params::default();
     let plant = Model::new(&params);
     let mut controller =
@@ -42,9 +46,19 @@ fn recorded_run(kind: ControllerKind, excitation: HalfSine, hops: usize) -> Vec<
 }
 
 /// A controller brought to the update before `index` of the run.
-fn primed(kind: ControllerKind, excitation: HalfSine, run: &[(Observation, Command)], index: usize) -> Controller {
-    let mut c = Controller::new(kind, &ControllerConfig::default(), &Params::default(), excitation)
-        .unwrap();
+fn primed(
+    kind: ControllerKind,
+    excitation: HalfSine,
+    run: &[(Observation, Command)],
+    index: usize,
+) -> Controller {
+    let mut c = Controller::new(
+        kind,
+        &ControllerConfig::default(),
+        &Params::default(),
+        excitation,
+    )
+    .unwrap();
     for (o, _) in &run[..index] {
         c.update(o);
     }
@@ -65,21 +79,32 @@ fn bench_control(c: &mut Criterion) {
     let worst = *triggered.last().unwrap();
     let typical = triggered[triggered.len() / 2];
 
-    for (name, index) in [("nmpc_update_worst", worst), ("nmpc_update_typical", typical)] {
+    for (name, index) in [
+        ("nmpc_update_worst", worst),
+        ("nmpc_update_typical", typical),
+    ] {
         let mut controller = primed(ControllerKind::Nmpc, excitation, &run, index);
         let observation = run[index].0;
-        c.bench_function(name, |b| b.iter(|| controller.update(black_box(&observation))));
+        c.bench_function(name, |b| {
+            b.iter(|| controller.update(black_box(&observation)))
+        });
     }
     let mut pd = primed(ControllerKind::Pd, excitation, &run, typical);
     let observation = run[typical].0;
-    c.bench_function("pd_update", |b| b.iter(|| pd.update(black_box(&observation))));
+    c.bench_function("pd_update", |b| {
+        b.iter(|| pd.update(black_box(&observation)))
+    });
 
     // The distribution over every triggered update of a whole closed loop, the
     // figure the targets are stated in.
     let params = Params::default();
-    let mut controller =
-        Controller::new(ControllerKind::Nmpc, &ControllerConfig::default(), &params, excitation)
-            .unwrap();
+    let mut controller = Controller::new(
+        ControllerKind::Nmpc,
+        &ControllerConfig::default(),
+        &params,
+        excitation,
+    )
+    .unwrap();
     let mut times_us = Vec::new();
     for round in 0..5 {
         controller.reset();

@@ -1,0 +1,458 @@
+//! Closed loops with the NMPC that record its triggered problems, and replays
+//! of the same loops that time `Nmpc::solve` on each of them.
+//!
+//! The loop is the plant of MODEL.md (RK4, 0.25 ms) under `Controller::update`
+//! every ZOH period. Beside the controller runs a replica of its NMPC path
+//! built from the public pieces (predictor, eq. 9, eq. 10, `Nmpc`), so that the
+//! inputs of every solve can be written down; the replica's answer is checked
+//! against the controller's on every update. A second `Nmpc` with two QP
+//! iterations shadows the first on the same states (with its own plan as warm
+//! start, as it would have in a loop of its own).
+
+use super::problem::{
+    FORMAT_VERSION, Instance, ModelCheck, ModelConstants, OcpSettings, OurResults, OurSolution,
+    ProblemSet,
+};
+use super::rollout::{rollout_at_nodes, states_at};
+use control::{
+    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Observation,
+    TendonForcePredictor, choose_horizon, desired_force_profile,
+};
+use model::{ForceState, HalfSine, Model, Params};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// Which closed loops to record.
+#[derive(Debug, Clone)]
+pub struct CapturePlan {
+    pub amplitudes: Vec<f64>,
+    pub periods_s: Vec<f64>,
+    pub hops: usize,
+    /// Timed replays of every loop (the first, recording run is not timed).
+    pub replays: usize,
+}
+
+/// The problem inputs of one triggered update, before they become an [`Instance`].
+struct Triggered {
+    t_s: f64,
+    steps: usize,
+    x0: ForceState<f64>,
+    activation: Vec<f64>,
+    desired_n: Vec<f64>,
+    applied_force_n: f64,
+    warm_start_n: Vec<f64>,
+}
+
+/// What the NMPCs answered in one pass over a loop.
+#[derive(Default)]
+struct Answers {
+    qp1: Vec<Answer>,
+    qp2: Vec<Answer>,
+}
+
+/// The replica of the controller's NMPC path, with a shadow 2-iteration NMPC.
+struct Replica {
+    predictor: TendonForcePredictor,
+    excitation: ExpectedExcitation,
+    nmpc1: Nmpc,
+    nmpc2: Nmpc,
+    config: ControllerConfig,
+    steps_per_node: usize,
+}
+
+impl Replica {
+    fn new(model: &Model, config: &ControllerConfig, excitation: HalfSine) -> Self {
+        let limits = &config.limits;
+        let dt = config.predictor_dt_s;
+        let max_steps = choose_horizon(
+            limits.horizon_max_s,
+            limits.horizon_min_s,
+            limits.horizon_max_s,
+            limits.zoh_s,
+        );
+        let mut config2 = config.clone();
+        config2.nmpc.qp_iterations = 2;
+        let m = config.nmpc.collocation_per_zoh;
+        Self {
+            predictor: TendonForcePredictor::new(model.clone(), limits.horizon_max_s, dt),
+            excitation: ExpectedExcitation {
+                profile: excitation,
+                scale: 1.0 + config.excitation_belief,
+            },
+            nmpc1: Nmpc::new(model, config, max_steps, dt).expect("default NMPC"),
+            nmpc2: Nmpc::new(model, &config2, max_steps, dt).expect("2-iteration NMPC"),
+            config: config.clone(),
+            steps_per_node: ((limits.zoh_s / dt).round() as usize) / m,
+        }
+    }
+
+    /// The inputs of the NMPC for `o`, or None when the predictor does not trigger.
+    fn problem(&mut self, o: &Observation) -> Option<Triggered> {
+        let limits = &self.config.limits;
+        let p = self.predictor.predict_tendon_force(o, &self.excitation);
+        if p.peak_n() <= limits.threshold_n {
+            return None;
+        }
+        let steps = choose_horizon(
+            p.peak_after_s(),
+            limits.horizon_min_s,
+            limits.horizon_max_s,
+            limits.zoh_s,
+        );
+        let nodes = steps * self.config.nmpc.collocation_per_zoh + 1;
+        let predicted: Vec<f64> = (0..nodes)
+            .map(|j| p.tendon_force_n[j * self.steps_per_node])
+            .collect();
+        let mut desired_n = vec![0.0; nodes];
+        desired_force_profile(
+            &predicted,
+            limits.threshold_n,
+            self.config.desired,
+            &mut desired_n,
+        );
+        // The RTI's warm start, as `Nmpc::solve` builds it: the plan shifted by
+        // one period, its last move held; zero without a plan.
+        let plan = self.nmpc1.plan_n();
+        let warm_start_n = (0..steps)
+            .map(|j| {
+                if plan.is_empty() {
+                    0.0
+                } else {
+                    plan[(1 + j).min(plan.len() - 1)]
+                }
+            })
+            .collect();
+        Some(Triggered {
+            t_s: o.t_s,
+            steps,
+            x0: ForceState {
+                tendon_force_n: o.tendon_force_n,
+                mtu_length_m: o.mtu_length_m,
+                mtu_velocity_mps: o.mtu_velocity_mps,
+            },
+            activation: p.activation.clone(),
+            desired_n,
+            applied_force_n: o.applied_actuator_force_n,
+            warm_start_n,
+        })
+    }
+
+    fn forget(&mut self) {
+        self.nmpc1.forget_plan();
+        self.nmpc2.forget_plan();
+    }
+}
+
+/// One NMPC's answer: solved, its plan, interior-point iterations, slack (N), solve time (µs).
+type Answer = (bool, Vec<f64>, u32, f64, f64);
+
+/// Solves with one of the NMPCs and times it; on failure the plan is shifted
+/// as the controller's fallback does, and the shifted move is the answer's plan.
+fn timed_solve(nmpc: &mut Nmpc, t: &Triggered) -> Answer {
+    let started = Instant::now();
+    let result = nmpc.solve(
+        black_box(&t.x0),
+        &t.activation,
+        &t.desired_n,
+        t.applied_force_n,
+        t.steps,
+    );
+    let us = started.elapsed().as_secs_f64() * 1e6;
+    match result {
+        Ok(s) => (
+            true,
+            nmpc.plan_n().to_vec(),
+            s.interior_point_iterations,
+            s.max_violation_n,
+            us,
+        ),
+        Err(_) => {
+            let fallback = nmpc.next_planned_force_n();
+            (false, fallback.into_iter().collect(), 0, 0.0, us)
+        }
+    }
+}
+
+/// One closed loop: the plant's parameters, the controller's configuration, the hopping condition.
+struct LoopSpec<'a> {
+    params: &'a Params,
+    config: &'a ControllerConfig,
+    excitation: HalfSine,
+    hops: usize,
+}
+
+/// One closed loop of `spec`. With `commands` given, the plant is driven by
+/// them (a replay); else by `Controller::update`, whose commands are returned
+/// with the count of replica mismatches.
+fn run_loop(
+    spec: &LoopSpec,
+    commands: Option<&[f64]>,
+    swap_order: bool,
+    mut on_problem: impl FnMut(&Triggered),
+    answers: &mut Answers,
+) -> (Vec<f64>, usize) {
+    let LoopSpec {
+        params,
+        config,
+        excitation,
+        hops,
+    } = *spec;
+    let plant = Model::new(params);
+    let mut controller = match commands {
+        None => Some(Controller::new(ControllerKind::Nmpc, config, params, excitation).unwrap()),
+        Some(_) => None,
+    };
+    let mut replica = Replica::new(&plant, config, excitation);
+    let dt = plant.dt_s;
+    let per_zoh = (config.limits.zoh_s / dt).round() as usize;
+    let total = (hops as f64 * excitation.period_s / dt).round() as usize;
+    let mut s = plant.static_equilibrium();
+    let mut force_n = 0.0;
+    let mut applied = Vec::new();
+    let mut mismatches = 0;
+    for k in 0..total {
+        let t = k as f64 * dt;
+        if k % per_zoh == 0 {
+            let o = Observation {
+                t_s: t,
+                tendon_force_n: plant.tendon_force_of(&s),
+                mtu_length_m: s.mtu_length_m,
+                mtu_velocity_mps: s.mtu_velocity_mps,
+                activation: s.activation,
+                applied_actuator_force_n: force_n,
+            };
+            let replica_force = match replica.problem(&o) {
+                None => {
+                    replica.forget();
+                    Some(0.0)
+                }
+                Some(problem) => {
+                    on_problem(&problem);
+                    let (a1, a2) = if swap_order {
+                        let a2 = timed_solve(&mut replica.nmpc2, &problem);
+                        (timed_solve(&mut replica.nmpc1, &problem), a2)
+                    } else {
+                        let a1 = timed_solve(&mut replica.nmpc1, &problem);
+                        (a1, timed_solve(&mut replica.nmpc2, &problem))
+                    };
+                    // On a failure the controller takes the shifted plan
+                    // while one lasts, else its PD (not replicated here).
+                    let force = a1.1.first().copied();
+                    answers.qp1.push(a1);
+                    answers.qp2.push(a2);
+                    force
+                }
+            };
+            force_n = match (&mut controller, commands) {
+                (Some(c), _) => {
+                    let command = c.update(&o).actuator_force_n;
+                    if replica_force.is_some_and(|f| f != command) {
+                        mismatches += 1;
+                    }
+                    command
+                }
+                (None, Some(recorded)) => recorded[applied.len()],
+                (None, None) => unreachable!(),
+            };
+            applied.push(force_n);
+        }
+        s = plant.rk4_step(&s, excitation.at(t), force_n, dt);
+    }
+    (applied, mismatches)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// Reads /proc/loadavg (the machine is shared: the figure belongs beside every timing).
+pub fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.trim().to_owned())
+        .unwrap_or_default()
+}
+
+/// Records the problems of every loop of `plan`, then times both NMPCs on
+/// each of them over `plan.replays` replays.
+pub fn capture(plan: &CapturePlan) -> (ProblemSet, OurResults) {
+    let params = Params::default();
+    let config = ControllerConfig::default();
+    let model = Model::new(&params);
+    let m = config.nmpc.collocation_per_zoh;
+    let h = config.limits.zoh_s / m as f64;
+    let fine_dt = config.predictor_dt_s;
+    let fine_per_interval = (h / fine_dt).round() as usize;
+
+    let mut instances = Vec::new();
+    let mut our = OurResults {
+        qp1: Vec::new(),
+        qp2: Vec::new(),
+        replica_mismatches: 0,
+        nondeterministic_replays: 0,
+        solver_failures_qp1: 0,
+        solver_failures_qp2: 0,
+        load_average: load_average(),
+    };
+    for &amplitude in &plan.amplitudes {
+        for &period_s in &plan.periods_s {
+            let excitation = HalfSine::new(amplitude, period_s);
+            let mut recorded = Vec::new();
+            let mut first = Answers::default();
+            let spec = LoopSpec {
+                params: &params,
+                config: &config,
+                excitation,
+                hops: plan.hops,
+            };
+            let (commands, mismatches) = run_loop(
+                &spec,
+                None,
+                false,
+                |p| {
+                    recorded.push(Instance {
+                        id: 0,
+                        amplitude,
+                        period_s,
+                        t_s: p.t_s,
+                        steps: p.steps,
+                        x0: p.x0.to_array(),
+                        activation_fine: p.activation.clone(),
+                        activation_nodes: (0..=p.steps * m)
+                            .map(|i| p.activation[i * fine_per_interval])
+                            .collect(),
+                        activation_midpoints: (0..p.steps * m)
+                            .map(|i| p.activation[i * fine_per_interval + fine_per_interval / 2])
+                            .collect(),
+                        desired_n: p.desired_n.clone(),
+                        applied_force_n: p.applied_force_n,
+                        warm_start_n: p.warm_start_n.clone(),
+                        warm_start_states: rollout_at_nodes(
+                            &model,
+                            &p.x0,
+                            &p.activation,
+                            fine_dt,
+                            &p.warm_start_n,
+                            m,
+                            fine_per_interval,
+                        ),
+                        unassisted_states: rollout_at_nodes(
+                            &model,
+                            &p.x0,
+                            &p.activation,
+                            fine_dt,
+                            &vec![0.0; p.steps],
+                            m,
+                            fine_per_interval,
+                        ),
+                        model_check: model_checks(&model, p, m, fine_per_interval, fine_dt),
+                    });
+                },
+                &mut first,
+            );
+            our.replica_mismatches += mismatches;
+            let mut times1 = vec![Vec::new(); recorded.len()];
+            let mut times2 = vec![Vec::new(); recorded.len()];
+            for replay in 0..plan.replays {
+                let mut again = Answers::default();
+                run_loop(&spec, Some(&commands), replay % 2 == 1, |_| {}, &mut again);
+                let same = again.qp1.len() == first.qp1.len()
+                    && again
+                        .qp1
+                        .iter()
+                        .zip(&first.qp1)
+                        .chain(again.qp2.iter().zip(&first.qp2))
+                        .all(|(a, b)| a.1 == b.1);
+                if !same {
+                    our.nondeterministic_replays += 1;
+                    continue;
+                }
+                for (i, (a, b)) in again.qp1.iter().zip(&again.qp2).enumerate() {
+                    times1[i].push(a.4);
+                    times2[i].push(b.4);
+                }
+            }
+            let solution = |a: &Answer, times: &Vec<f64>| OurSolution {
+                ok: a.0,
+                controls_n: a.1.clone(),
+                interior_point_iterations: a.2,
+                slack_n: a.3,
+                solve_us_median: median(times.clone()),
+                solve_us_min: times.iter().copied().fold(f64::INFINITY, f64::min),
+                replays: times.len(),
+            };
+            for (i, instance) in recorded.into_iter().enumerate() {
+                let (a1, a2) = (&first.qp1[i], &first.qp2[i]);
+                our.solver_failures_qp1 += usize::from(!a1.0);
+                our.solver_failures_qp2 += usize::from(!a2.0);
+                // Only problems our default NMPC answered are compared.
+                if !a1.0 {
+                    continue;
+                }
+                our.qp1.push(solution(a1, &times1[i]));
+                our.qp2.push(solution(a2, &times2[i]));
+                instances.push(Instance {
+                    id: instances.len(),
+                    ..instance
+                });
+            }
+        }
+    }
+    let limits = &config.limits;
+    let set = ProblemSet {
+        format_version: FORMAT_VERSION,
+        model: ModelConstants::of(&model),
+        ocp: OcpSettings {
+            zoh_s: limits.zoh_s,
+            collocation_per_zoh: m,
+            interval_s: h,
+            fine_dt_s: fine_dt,
+            threshold_n: limits.threshold_n,
+            actuator_min_n: limits.actuator_min_n,
+            actuator_max_n: limits.actuator_max_n,
+            w_actuator: config.weights.actuator,
+            w_actuator_rate: config.weights.actuator_rate,
+            w_tracking: config.weights.tracking,
+            slack_penalty_per_n: config.nmpc.slack_penalty_per_n,
+        },
+        instances,
+    };
+    (set, our)
+}
+
+/// f of the Rust model at x0 and along the warm start's rollout, with and
+/// without actuator force, for the script's check of its symbolic model.
+fn model_checks(
+    model: &Model,
+    p: &Triggered,
+    m: usize,
+    fine_per_interval: usize,
+    fine_dt: f64,
+) -> Vec<ModelCheck> {
+    let states = states_at(
+        model,
+        &p.x0,
+        &p.activation,
+        fine_dt,
+        &p.warm_start_n,
+        m,
+        fine_per_interval,
+    );
+    states
+        .iter()
+        .step_by(5)
+        .enumerate()
+        .flat_map(|(n, (x, a))| {
+            [0.0, 300.0 + 100.0 * n as f64].map(|force| ModelCheck {
+                x: x.to_array(),
+                activation: *a,
+                actuator_force_n: force,
+                rate: model.force_derivative(x, *a, force).to_array(),
+            })
+        })
+        .collect()
+}
