@@ -1,1 +1,280 @@
-//! Multi-process integration tests: see the files in this folder.
+//! Multi-process integration tests: the real `tendond` and `plant-sim run`
+//! talking over iceoryx2, one test per behaviour of the system (tests/*.rs).
+//!
+//! Every test gets a [`Rig`]: its own instance name, its own iceoryx2 root
+//! folder and prefix (so tests never meet, in parallel or not), a folder for
+//! the children's logs and summaries, and children that are killed and
+//! reaped whatever happens ([`Supervised`]). [`Rig::finish`] checks that
+//! nothing of the test is left in /dev/shm or the iceoryx2 root folder.
+//!
+//! The binaries are not built by `cargo test` (they belong to other
+//! packages): build them first, in release, for the timing tests to mean
+//! anything:
+//!
+//! ```text
+//! cargo build --release -p plant-sim -p service
+//! cargo test -p integration-tests
+//! ```
+//!
+//! They are looked up in `$TENDON_BIN_DIR`, then `target/release/`, then the
+//! test's own profile folder.
+
+pub use plant_sim::run::RunSummary;
+pub use plant_sim::supervise::{IpcSandbox, Supervised};
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+/// The two binaries under test.
+#[derive(Debug, Clone)]
+pub struct Bins {
+    pub plant: PathBuf,
+    pub tendond: PathBuf,
+}
+
+fn target_dirs() -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    if let Some(d) = std::env::var_os("TENDON_BIN_DIR") {
+        dirs.push(PathBuf::from(d));
+    }
+    // tests run from target/<profile>/deps/<test>-<hash>.
+    if let Ok(exe) = std::env::current_exe()
+        && let Some(profile_dir) = exe.parent().and_then(Path::parent)
+    {
+        if let Some(target) = profile_dir.parent() {
+            dirs.push(target.join("release"));
+        }
+        dirs.push(profile_dir.to_path_buf());
+    }
+    dirs
+}
+
+/// Where `plant-sim` and `tendond` are; panics with how to build them.
+pub fn bins() -> Bins {
+    for dir in target_dirs() {
+        let (plant, tendond) = (dir.join("plant-sim"), dir.join("tendond"));
+        if plant.is_file() && tendond.is_file() {
+            return Bins { plant, tendond };
+        }
+    }
+    panic!(
+        "plant-sim and tendond not found in {:?}: run `cargo build --release -p plant-sim -p service` first",
+        target_dirs()
+    );
+}
+
+static EXCLUSIVE: Mutex<()> = Mutex::new(());
+
+/// Timing tests of one test binary take turns (they pin to the same cores).
+pub fn exclusive() -> MutexGuard<'static, ()> {
+    EXCLUSIVE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+static SERIAL: AtomicUsize = AtomicUsize::new(0);
+
+/// One test's world.
+pub struct Rig {
+    pub bins: Bins,
+    pub sandbox: IpcSandbox,
+    pub instance: String,
+    pub dir: PathBuf,
+    children: AtomicUsize,
+}
+
+impl Rig {
+    /// `tag`: letters and digits, names the test in folders and prefixes.
+    pub fn new(tag: &str) -> Self {
+        let n = SERIAL.fetch_add(1, Ordering::Relaxed);
+        let pid = std::process::id();
+        let dir = std::env::temp_dir().join(format!("tendon-it-{tag}-{pid}-{n}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp folder");
+        Self {
+            bins: bins(),
+            sandbox: IpcSandbox::new(&format!("it{tag}{n}")),
+            instance: format!("it-{tag}-{pid}-{n}"),
+            dir,
+            children: AtomicUsize::new(0),
+        }
+    }
+
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    fn spawn(&self, name: &str, bin: &Path, args: &[&str], extra: &[String]) -> Supervised {
+        let n = self.children.fetch_add(1, Ordering::Relaxed);
+        let log = self.path(&format!("{name}-{n}.log"));
+        let out = File::create(&log).expect("log file");
+        let err = out.try_clone().expect("log file");
+        let mut cmd = Command::new(bin);
+        cmd.args(args).args(extra).stdout(out).stderr(err);
+        self.sandbox.apply(&mut cmd);
+        eprintln!(
+            "[{}] {} {} > {}",
+            self.instance,
+            bin.display(),
+            args.join(" "),
+            log.display()
+        );
+        Supervised::spawn(name, &mut cmd).expect("spawn")
+    }
+
+    /// `tendond` on this rig's instance; its JSON summary goes to `tendond-<tag>.json`.
+    pub fn tendond(&self, tag: &str, args: &[&str]) -> Supervised {
+        let extra = vec![
+            "--instance".to_owned(),
+            self.instance.clone(),
+            "--json-summary".to_owned(),
+            self.path(&format!("tendond-{tag}.json"))
+                .display()
+                .to_string(),
+        ];
+        self.spawn(&format!("tendond-{tag}"), &self.bins.tendond, args, &extra)
+    }
+
+    /// `plant-sim run` on this rig's instance; its summary goes to `plant-<tag>.json`.
+    pub fn plant(&self, tag: &str, args: &[&str]) -> Supervised {
+        let extra = vec![
+            "--instance".to_owned(),
+            self.instance.clone(),
+            "--summary".to_owned(),
+            self.path(&format!("plant-{tag}.json"))
+                .display()
+                .to_string(),
+            "--wait-controller-s".to_owned(),
+            "30".to_owned(),
+        ];
+        let mut all = vec!["run"];
+        all.extend_from_slice(args);
+        self.spawn(&format!("plant-{tag}"), &self.bins.plant, &all, &extra)
+    }
+
+    /// The plant's summary.
+    pub fn plant_summary(&self, tag: &str) -> RunSummary {
+        let path = self.path(&format!("plant-{tag}.json"));
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("{}: {e}\n{}", path.display(), self.logs()));
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
+    /// tendond's JSON summary.
+    pub fn tendond_summary(&self, tag: &str) -> serde_json::Value {
+        let path = self.path(&format!("tendond-{tag}.json"));
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("{}: {e}\n{}", path.display(), self.logs()));
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
+    /// Every child's log, for failure messages.
+    pub fn logs(&self) -> String {
+        let mut names: Vec<PathBuf> = std::fs::read_dir(&self.dir)
+            .map(|d| d.filter_map(Result::ok).map(|e| e.path()).collect())
+            .unwrap_or_default();
+        names.sort();
+        names
+            .iter()
+            .filter(|p| p.extension().is_some_and(|e| e == "log"))
+            .map(|p| {
+                let text = std::fs::read_to_string(p).unwrap_or_default();
+                let tail: Vec<&str> = text.lines().rev().take(40).collect();
+                let tail: Vec<&str> = tail.into_iter().rev().collect();
+                format!("--- {} ---\n{}\n", p.display(), tail.join("\n"))
+            })
+            .collect()
+    }
+
+    /// Waits for a child to exit and checks it succeeded.
+    pub fn expect_success(&self, child: &mut Supervised, timeout: Duration) {
+        match child.wait_timeout(timeout) {
+            Some(s) if s.success() => {}
+            Some(s) => panic!("{} exited with {s}\n{}", child.name(), self.logs()),
+            None => {
+                child.kill();
+                panic!(
+                    "{} did not finish within {timeout:?}\n{}",
+                    child.name(),
+                    self.logs()
+                )
+            }
+        }
+    }
+
+    /// SIGINT, and the child must exit cleanly within 5 s.
+    pub fn stop_ok(&self, child: &mut Supervised) {
+        match child.stop(Duration::from_secs(5)) {
+            Some(s) if s.success() => {}
+            other => panic!(
+                "{} did not stop cleanly: {other:?}\n{}",
+                child.name(),
+                self.logs()
+            ),
+        }
+    }
+
+    /// Once every child is reaped: cleans the sandbox and checks that
+    /// nothing of this test is left in /dev/shm or the iceoryx2 root folder.
+    pub fn finish(self) {
+        let before_clean = self.sandbox.shm_files();
+        self.sandbox.clean();
+        let shm = self.sandbox.shm_files();
+        assert!(
+            shm.is_empty(),
+            "left in /dev/shm: {shm:?} (before cleaning: {before_clean:?})"
+        );
+        assert!(
+            !self.sandbox.root.exists(),
+            "iceoryx2 root folder {} still exists: {:?}",
+            self.sandbox.root.display(),
+            self.sandbox.root_files()
+        );
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Polls `f` every 10 ms until it returns Some, or gives up after `timeout`.
+pub fn eventually<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    let give_up = Instant::now() + timeout;
+    loop {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        if Instant::now() >= give_up {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// The hops (after the first, which starts from rest) whose peak is above
+/// `bound_n` and that no host stall explains.
+pub fn hops_over(s: &RunSummary, bound_n: f64) -> Vec<(usize, f64)> {
+    s.hop_peaks_n
+        .iter()
+        .copied()
+        .enumerate()
+        .skip(1)
+        .filter(|(h, p)| *p > bound_n && !s.hops_with_host_stall_misses.contains(h))
+        .collect()
+}
+
+/// One line of what a run measured, for the test log.
+pub fn describe(s: &RunSummary) -> String {
+    format!(
+        "ticks {} (on time {}), misses {} (service {}, host stall {}, plant {}), host stalls {} (longest {:.1} ms), lost {}, peaks {:?}",
+        s.decision_ticks,
+        s.ticks_on_time,
+        s.deadline_misses,
+        s.deadline_misses_service,
+        s.deadline_misses_host_stall,
+        s.deadline_misses_plant,
+        s.host_stalls,
+        s.longest_host_stall_ms,
+        s.controller_lost_events,
+        s.hop_peaks_n.iter().map(|p| p.round()).collect::<Vec<_>>()
+    )
+}

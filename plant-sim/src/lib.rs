@@ -12,6 +12,7 @@ pub mod plot;
 pub mod reproduce;
 pub mod run;
 pub mod simulate;
+pub mod supervise;
 pub mod sweep;
 pub mod trace;
 pub mod validate;

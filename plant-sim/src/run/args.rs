@@ -32,7 +32,7 @@ pub struct RunArgs {
         allow_negative_numbers = true
     )]
     pub period: f64,
-    /// Plant time to simulate [s] (rounded up to whole decision ticks).
+    /// Plant time to simulate [s] (rounded up to whole decision ticks); per-hop peaks are kept for the first 10000 hops.
     #[arg(
         long,
         value_name = "S",
@@ -147,6 +147,9 @@ pub enum ArgError {
     Ipc(#[from] protocol::IpcConfigError),
 }
 
+/// Longest run whose trace is preallocated (4 steps per ms: about 1 GB/h).
+const MAX_TRACE_S: f64 = 3600.0;
+
 fn invalid(option: &'static str, value: impl ToString, rule: &'static str) -> ArgError {
     ArgError::Invalid {
         option,
@@ -196,11 +199,18 @@ impl RunArgs {
                 "the ZOH period must be a whole number of sample periods",
             )
         })?;
-        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 1.0e9) {
             return Err(invalid(
                 "duration-s",
                 self.duration_s,
-                "must be in (0, 3600] s",
+                "must be in (0, 1e9] s",
+            ));
+        }
+        if self.trace.is_some() && self.duration_s > MAX_TRACE_S {
+            return Err(invalid(
+                "duration-s",
+                self.duration_s,
+                "a --trace is kept in memory: at most 3600 s with --trace",
             ));
         }
         let ticks = (self.duration_s / zoh_s - 1e-9).ceil().max(1.0) as u64;

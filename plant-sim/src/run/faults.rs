@@ -67,7 +67,7 @@ impl fmt::Display for FaultKind {
 pub enum FaultParseError {
     #[error("`{0}`: expected KIND@SEQ, e.g. nan@120")]
     Shape(String),
-    #[error("`{0}`: unknown fault kind (nan, inf, out-of-range, sequence-jump, stale)")]
+    #[error("`{0}`: unknown fault kind (use nan, inf, out-of-range, sequence-jump or stale)")]
     Kind(String),
     #[error("`{0}`: the sequence number must be an integer >= 1")]
     Sequence(String),
@@ -104,7 +104,9 @@ impl FromStr for Fault {
             .filter(|n| *n >= 1)
             .ok_or_else(|| FaultParseError::Sequence(s.to_owned()))?;
         Ok(Fault {
-            kind: kind.parse()?,
+            kind: kind
+                .parse()
+                .map_err(|_| FaultParseError::Kind(s.to_owned()))?,
             sequence,
         })
     }

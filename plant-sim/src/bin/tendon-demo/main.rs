@@ -1,0 +1,255 @@
+//! `tendon-demo`: the whole system in one command.
+//!
+//! Starts `tendond` pinned to core 1 and `plant-sim run --pacing realtime`
+//! pinned to core 0 as two processes talking over iceoryx2, hops a condition
+//! above the 3000 N threshold, stops both cleanly, runs the same condition
+//! unassisted in-process for comparison, and reports per-hop peaks with and
+//! without assistance, deadline misses (service / host stall), the latency
+//! of every stage, a PNG of the run and the .hgrm files.
+//!
+//! `cargo build --release` builds all three binaries into target/release/;
+//! the demo finds its siblings next to its own executable
+//! (`cargo run --release -p plant-sim --bin tendon-demo` builds plant-sim
+//! and this demo, `cargo build --release -p service` builds tendond).
+
+mod report;
+
+use clap::Parser;
+use plant_sim::run::RunSummary;
+use plant_sim::simulate::{Condition, Simulation, Timing};
+use plant_sim::supervise::{IpcSandbox, Supervised, sibling_binary};
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::time::Duration;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "tendon-demo",
+    version,
+    about = "Run tendond and the simulated hopping person as two real-time processes, and report"
+)]
+struct Args {
+    /// Seconds of hopping.
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    duration_s: f64,
+    /// Excitation amplitude A in [0, 1].
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    amplitude: f64,
+    /// Hop period T [s].
+    #[arg(long, default_value_t = 0.4, allow_negative_numbers = true)]
+    period: f64,
+    /// Folder for the PNG, the trace, the summaries, the logs and the .hgrm files.
+    #[arg(long, default_value = "out/tendon-demo")]
+    out: PathBuf,
+    /// Print one JSON object on stdout instead of the report.
+    #[arg(long)]
+    json: bool,
+    /// Core of the plant process.
+    #[arg(long, default_value_t = 0)]
+    plant_cpu: usize,
+    /// Core of tendond's control thread.
+    #[arg(long, default_value_t = 1)]
+    tendond_cpu: usize,
+    /// Neither SCHED_FIFO nor mlockall for either process.
+    #[arg(long)]
+    no_realtime: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+enum DemoError {
+    #[error("{0} not found next to {1}: build all three with `cargo build --release`")]
+    Missing(&'static str, String),
+    #[error("--{0}: {1}")]
+    Argument(&'static str, String),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Failed(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DemoError + '_ {
+    move |source| DemoError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e @ (DemoError::Argument(..) | DemoError::Missing(..))) => {
+            eprintln!("tendon-demo: {e}");
+            ExitCode::from(2)
+        }
+        Err(e) => {
+            eprintln!("tendon-demo: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn binary(name: &'static str) -> Result<PathBuf, DemoError> {
+    sibling_binary(name).ok_or_else(|| {
+        let here = std::env::current_exe()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        DemoError::Missing(name, here)
+    })
+}
+
+fn run(args: &Args) -> Result<(), DemoError> {
+    if !(args.duration_s.is_finite() && args.duration_s > 0.0 && args.duration_s <= 600.0) {
+        return Err(DemoError::Argument(
+            "duration-s",
+            "must be in (0, 600] s".into(),
+        ));
+    }
+    let condition = Condition::new(
+        args.amplitude,
+        args.period,
+        (args.duration_s / args.period - 1e-9).ceil().max(1.0) as usize,
+    );
+    condition
+        .validate()
+        .map_err(|e| DemoError::Argument("amplitude/--period", e.to_string()))?;
+    let (plant_bin, tendond_bin) = (binary("plant-sim")?, binary("tendond")?);
+    std::fs::create_dir_all(&args.out).map_err(io(&args.out))?;
+    let out = |name: &str| args.out.join(name);
+    let hgrm_dir = out("hgrm");
+    let instance = format!("demo-{}", std::process::id());
+    let sandbox = IpcSandbox::new("demo");
+
+    // The controller first; the plant waits until it is there.
+    let mut tendond_cmd = Command::new(&tendond_bin);
+    tendond_cmd
+        .args(["--instance", &instance])
+        .args(["--cpu", &args.tendond_cpu.to_string()])
+        .arg("--json-summary")
+        .arg(out("tendond.json"))
+        .arg("--hgrm-dir")
+        .arg(&hgrm_dir)
+        .stdout(File::create(out("tendond.log")).map_err(io(&args.out))?)
+        .stderr(File::create(out("tendond.log")).map_err(io(&args.out))?);
+    if args.no_realtime {
+        tendond_cmd.arg("--no-realtime");
+    }
+    sandbox.apply(&mut tendond_cmd);
+    let mut tendond = Supervised::spawn("tendond", &mut tendond_cmd).map_err(io(&tendond_bin))?;
+
+    let mut plant_cmd = Command::new(&plant_bin);
+    plant_cmd
+        .args(["run", "--pacing", "realtime", "--instance", &instance])
+        .args(["--cpu", &args.plant_cpu.to_string()])
+        .args(["--amplitude", &args.amplitude.to_string()])
+        .args(["--period", &args.period.to_string()])
+        .args(["--duration-s", &args.duration_s.to_string()])
+        .args(["--wait-controller-s", "30", "--trace-every", "4", "--json"])
+        .arg("--summary")
+        .arg(out("plant.json"))
+        .arg("--trace")
+        .arg(out("trace.csv"))
+        .arg("--hgrm-dir")
+        .arg(&hgrm_dir)
+        .stdout(File::create(out("plant.out")).map_err(io(&args.out))?)
+        .stderr(File::create(out("plant.log")).map_err(io(&args.out))?);
+    if !args.no_realtime {
+        plant_cmd.args(["--rt-priority", "70"]);
+    }
+    sandbox.apply(&mut plant_cmd);
+    let mut plant = Supervised::spawn("plant-sim", &mut plant_cmd).map_err(io(&plant_bin))?;
+    if !args.json {
+        eprintln!(
+            "tendon-demo: tendond (core {}) and plant-sim (core {}) on instance {instance}, {} s of hopping at A = {}, T = {} s ...",
+            args.tendond_cpu, args.plant_cpu, args.duration_s, args.amplitude, args.period
+        );
+    }
+
+    // Meanwhile, the same condition without assistance (offline, in-process).
+    let model = model::Model::new(&model::Params::default());
+    let timing = Timing {
+        dt_s: model.dt_s,
+        zoh_s: model::Params::default().control.zoh_s,
+    };
+    let mut unassisted_trace = Vec::new();
+    let unassisted = Simulation::new(&model, condition, timing)
+        .map_err(|e| DemoError::Argument("amplitude/--period", e.to_string()))?
+        .run_open_loop(|s| {
+            if ((s.t_s / timing.dt_s).round() as u64).is_multiple_of(4) {
+                unassisted_trace.push((s.t_s, s.outputs.tendon_force_n));
+            }
+        });
+
+    let plant_status = plant.wait_timeout(Duration::from_secs_f64(args.duration_s + 60.0));
+    if plant_status.is_none() {
+        plant.stop(Duration::from_secs(5));
+    }
+    let tendond_status = tendond.stop(Duration::from_secs(5));
+    drop((plant, tendond));
+    sandbox.clean();
+    let log_hint = format!("see {}", args.out.display());
+    match plant_status {
+        Some(s) if s.success() => {}
+        Some(s) => {
+            return Err(DemoError::Failed(format!(
+                "plant-sim exited with {s}; {log_hint}"
+            )));
+        }
+        None => {
+            return Err(DemoError::Failed(format!(
+                "plant-sim hung and was killed; {log_hint}"
+            )));
+        }
+    }
+    if !tendond_status.is_some_and(|s| s.success()) {
+        eprintln!(
+            "tendon-demo: warning: tendond did not exit cleanly ({tendond_status:?}); {log_hint}"
+        );
+    }
+
+    let plant_summary: RunSummary = read_json(&out("plant.json"))?;
+    let tendond_summary: serde_json::Value = read_json(&out("tendond.json")).unwrap_or_default();
+    let trace = report::read_trace(&out("trace.csv")).map_err(io(&out("trace.csv")))?;
+    let png = out("tendon-demo.png");
+    let plotted = report::plot(&png, &trace, &unassisted_trace, 3000.0);
+    if let Err(e) = &plotted {
+        eprintln!("tendon-demo: warning: no figure: {e}");
+    }
+    let files = report::Files {
+        png: plotted.is_ok().then(|| png.clone()),
+        hgrm_dir,
+        out_dir: args.out.clone(),
+    };
+    if args.json {
+        let v = report::json(
+            &plant_summary,
+            &unassisted.hop_peaks_n,
+            &tendond_summary,
+            &files,
+        );
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        print!(
+            "{}",
+            report::text(
+                &plant_summary,
+                &unassisted.hop_peaks_n,
+                &tendond_summary,
+                &files
+            )
+        );
+    }
+    Ok(())
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, DemoError> {
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    serde_json::from_str(&text).map_err(|e| DemoError::Io {
+        path: path.display().to_string(),
+        source: std::io::Error::other(e),
+    })
+}

@@ -1,0 +1,206 @@
+//! Faults: a controller killed mid-run, a plant killed mid-run, bad samples.
+
+use integration_tests::{Rig, describe, eventually, exclusive};
+use protocol::{
+    ActuatorCommand, PlantState, ServiceNames, ServiceStatus, create_node, monotonic_ns,
+    open_latest_subscriber,
+};
+use std::time::Duration;
+
+#[test]
+fn a_killed_tendond_is_detected_the_actuator_ramps_to_zero_and_a_new_one_takes_over() {
+    let _turn = exclusive();
+    let rig = Rig::new("killc");
+    let names = ServiceNames::new(&rig.instance).unwrap();
+    let mut tendond = rig.tendond("c1", &["--cpu", "1"]);
+    let mut plant = rig.plant(
+        "p",
+        &[
+            "--pacing",
+            "realtime",
+            "--cpu",
+            "0",
+            "--rt-priority",
+            "70",
+            "--duration-s",
+            "5",
+        ],
+    );
+
+    // Watch the commands too, and kill tendond while it is assisting.
+    let kill_ns = {
+        let node = create_node("test-watcher", &rig.sandbox.options()).unwrap();
+        let commands = open_latest_subscriber::<ActuatorCommand>(&node, &names.command).unwrap();
+        let assisting = eventually(Duration::from_secs(20), || {
+            commands
+                .take_newest()
+                .ok()
+                .flatten()
+                .filter(|c| c.actuator_force_n > 50.0)
+        });
+        assert!(
+            assisting.is_some(),
+            "tendond never assisted\n{}",
+            rig.logs()
+        );
+        tendond.signal(libc::SIGKILL).unwrap();
+        monotonic_ns()
+    };
+    tendond.kill(); // reap, so that its node is seen as dead
+    std::thread::sleep(Duration::from_millis(400));
+    let mut tendond2 = rig.tendond("c2", &["--cpu", "1"]);
+    rig.expect_success(&mut plant, Duration::from_secs(60));
+    rig.stop_ok(&mut tendond2);
+
+    let s = rig.plant_summary("p");
+    eprintln!("killed controller: {}", describe(&s));
+    eprintln!("episodes: {:#?}", s.controller_episodes);
+    assert!(s.controller_lost_events >= 1, "{}", rig.logs());
+    let e = s
+        .controller_episodes
+        .iter()
+        .find(|e| e.detected_mono_ns > kill_ns)
+        .expect("an episode after the kill");
+    // Within 3 decision ticks of the first unanswered one, on the plant's clock.
+    assert!(e.detected_after_first_missed_ms <= 30.0 + 1e-6, "{e:?}");
+    let zero_ms = e
+        .zero_after_first_missed_ms
+        .expect("the actuator reached zero");
+    assert!(zero_ms <= 100.0, "{e:?}");
+    let wall_ms = (e.detected_mono_ns - kill_ns) as f64 / 1e6;
+    eprintln!("detected {wall_ms:.1} ms after the kill (wall clock), zero after {zero_ms:.1} ms");
+    if s.host_stalls == 0 {
+        // The first unanswered tick is at most one period after the kill.
+        assert!(wall_ms <= 45.0, "{e:?}");
+    }
+    assert!(
+        e.regained_mono_ns.is_some(),
+        "the restarted tendond took over: {e:?}"
+    );
+    let tendond2_cycles = rig.tendond_summary("c2")["counters"]["cycles"]
+        .as_u64()
+        .unwrap();
+    assert!(
+        tendond2_cycles > 50,
+        "the new tendond answered: {tendond2_cycles}"
+    );
+    assert_eq!(s.stop_reason, "duration", "the plant ran through");
+    rig.finish();
+}
+
+fn status(
+    rig: &Rig,
+    timeout: Duration,
+    pred: impl Fn(&ServiceStatus) -> bool,
+) -> Option<ServiceStatus> {
+    let names = ServiceNames::new(&rig.instance).unwrap();
+    let node = create_node("test-status", &rig.sandbox.options()).unwrap();
+    let sub = open_latest_subscriber::<ServiceStatus>(&node, &names.status).unwrap();
+    eventually(timeout, || {
+        sub.take_newest().ok().flatten().filter(|s| pred(s))
+    })
+}
+
+#[test]
+fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
+    let _turn = exclusive();
+    let rig = Rig::new("killp");
+    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
+    let rt = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
+    let mut args = rt.to_vec();
+    args.extend(["--duration-s", "20"]);
+    let mut plant1 = rig.plant("p1", &args);
+    let connected = status(&rig, Duration::from_secs(20), |s| {
+        s.plant_state == PlantState::Connected as u8 && s.cycles > 50
+    });
+    assert!(
+        connected.is_some(),
+        "tendond never served plant 1\n{}",
+        rig.logs()
+    );
+    plant1.kill(); // SIGKILL and reap
+
+    let lost = status(&rig, Duration::from_secs(5), |s| {
+        s.plant_state == PlantState::Lost as u8 && s.plant_lost_events >= 1
+    });
+    assert!(
+        lost.is_some(),
+        "tendond did not report the plant lost\n{}",
+        rig.logs()
+    );
+    assert!(tendond.try_status().is_none(), "tendond must stay up");
+
+    let mut args = rt.to_vec();
+    args.extend(["--duration-s", "2"]);
+    let mut plant2 = rig.plant("p2", &args);
+    rig.expect_success(&mut plant2, Duration::from_secs(60));
+    let back = status(&rig, Duration::from_secs(3), |s| s.plant_sessions >= 2);
+    assert!(
+        back.is_some(),
+        "tendond never saw the second plant\n{}",
+        rig.logs()
+    );
+    rig.stop_ok(&mut tendond);
+
+    let s = rig.plant_summary("p2");
+    eprintln!("second plant: {}", describe(&s));
+    assert!(s.controller_seen);
+    assert!(
+        s.ticks_on_time + s.deadline_misses_host_stall >= s.decision_ticks - 2,
+        "tendond answered the new plant"
+    );
+    let t = rig.tendond_summary("c");
+    eprintln!("tendond: {}", t["counters"]);
+    assert!(t["counters"]["plant_lost_events"].as_u64().unwrap() >= 1);
+    assert!(t["counters"]["plant_sessions"].as_u64().unwrap() >= 2);
+    rig.finish();
+}
+
+#[test]
+fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
+    // Lockstep is CPU-bound: keep it off the cores of a timing test.
+    let _turn = exclusive();
+    let rig = Rig::new("bad");
+    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
+    // All at decision ticks (sequence 10k + 1), which tendond always sees in lockstep.
+    let mut plant = rig.plant(
+        "p",
+        &[
+            "--pacing",
+            "lockstep",
+            "--duration-s",
+            "2",
+            "--lockstep-timeout-ms",
+            "300",
+            "--inject-nan-at",
+            "101",
+            "--inject-inf-at",
+            "201",
+            "--inject",
+            "out-of-range@301,stale@401,sequence-jump@501",
+        ],
+    );
+    rig.expect_success(&mut plant, Duration::from_secs(60));
+    rig.stop_ok(&mut tendond);
+    let s = rig.plant_summary("p");
+    eprintln!("bad samples: {}", describe(&s));
+    assert_eq!(s.faults_injected, 5);
+    assert_eq!(
+        s.commands_rejected, 0,
+        "{:?}",
+        s.commands_rejected_by_reason
+    );
+    let (lo, hi) = (
+        s.command_force_min_n.unwrap(),
+        s.command_force_max_n.unwrap(),
+    );
+    assert!(
+        lo >= 0.0 && hi <= 1500.0 && lo.is_finite() && hi.is_finite(),
+        "{lo} {hi}"
+    );
+    assert_eq!(s.deadline_misses_service, 0);
+    let t = rig.tendond_summary("c");
+    eprintln!("tendond: {}", t["counters"]);
+    assert_eq!(t["counters"]["rejected_samples"].as_u64(), Some(5));
+    rig.finish();
+}

@@ -1,0 +1,91 @@
+//! A lockstep run through shared memory is the offline closed loop, bit for
+//! bit: same plant steps, same controller, same observations, same commands.
+
+use control::ControllerKind;
+use integration_tests::{Rig, describe};
+use model::{Model, Params};
+use plant_sim::closed_loop::{ControllerSetup, run_closed_loop};
+use plant_sim::simulate::{Condition, Timing};
+use plant_sim::trace::TraceWriter;
+use std::time::Duration;
+
+fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64>) {
+    let params = Params::default();
+    let model = Model::new(&params);
+    let timing = Timing {
+        dt_s: model.dt_s,
+        zoh_s: params.control.zoh_s,
+    };
+    let mut csv = Vec::new();
+    let mut trace = TraceWriter::new(&mut csv, 1).unwrap();
+    let run = run_closed_loop(
+        &model,
+        Condition::new(amplitude, period_s, hops),
+        timing,
+        &ControllerSetup::reference(ControllerKind::Nmpc),
+        |s| trace.record(s),
+        |_| {},
+    )
+    .unwrap();
+    trace.finish().unwrap();
+    (String::from_utf8(csv).unwrap(), run.summary.hop_peaks_n)
+}
+
+fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize) {
+    let rig = Rig::new(tag);
+    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
+    let trace = rig.path("lockstep.csv");
+    let duration = format!("{}", period_s * hops as f64);
+    let mut plant = rig.plant(
+        "p",
+        &[
+            "--pacing",
+            "lockstep",
+            "--amplitude",
+            &amplitude.to_string(),
+            "--period",
+            &period_s.to_string(),
+            "--duration-s",
+            &duration,
+            "--trace",
+            trace.to_str().unwrap(),
+        ],
+    );
+    rig.expect_success(&mut plant, Duration::from_secs(120));
+    let s = rig.plant_summary("p");
+    eprintln!("lockstep A={amplitude} T={period_s}: {}", describe(&s));
+
+    let (offline_csv, offline_peaks) = offline_trace(amplitude, period_s, hops);
+    assert_eq!(
+        s.hop_peaks_n,
+        offline_peaks,
+        "per-hop peaks differ\n{}",
+        rig.logs()
+    );
+    let online_csv = std::fs::read_to_string(&trace).unwrap();
+    let first_difference = online_csv
+        .lines()
+        .zip(offline_csv.lines())
+        .position(|(a, b)| a != b);
+    assert_eq!(
+        first_difference, None,
+        "traces differ from line {first_difference:?}"
+    );
+    assert_eq!(online_csv.lines().count(), offline_csv.lines().count());
+    assert_eq!(s.decision_ticks, s.ticks_on_time, "lockstep never misses");
+    assert!(s.max_actuator_force_n > 0.0, "the controller assisted");
+    rig.stop_ok(&mut tendond);
+    rig.finish();
+}
+
+#[test]
+fn lockstep_through_shared_memory_equals_the_offline_closed_loop() {
+    lockstep_equals_offline("lockref", 1.0, 0.4, 5);
+}
+
+#[test]
+fn lockstep_takes_the_excitation_profile_of_the_plant() {
+    // Not tendond's configured default (A = 1, T = 0.4): only the profile
+    // published by the plant makes the two runs agree.
+    lockstep_equals_offline("lockprof", 0.95, 0.45, 4);
+}

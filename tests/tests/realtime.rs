@@ -1,0 +1,82 @@
+//! Realtime pacing: tendond answers every decision tick within its deadline
+//! (misses are only ever the host's), and a controller that stops answering
+//! shows up as the service's misses.
+//!
+//! Host stalls of this VM are reported, never a reason to fail; no test
+//! asserts a tail latency.
+
+use integration_tests::{Rig, describe, exclusive, hops_over};
+use std::time::Duration;
+
+const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
+
+#[test]
+fn realtime_run_has_no_service_misses_and_keeps_the_bound() {
+    let _turn = exclusive();
+    let rig = Rig::new("rt");
+    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
+    let mut args = PLANT_RT.to_vec();
+    args.extend(["--duration-s", "4", "--amplitude", "1", "--period", "0.4"]);
+    let mut plant = rig.plant("p", &args);
+    rig.expect_success(&mut plant, Duration::from_secs(60));
+    rig.stop_ok(&mut tendond);
+    let s = rig.plant_summary("p");
+    eprintln!("realtime: {}", describe(&s));
+    eprint!("{}", plant_sim::run::summary::latency_table(&s.latency_us));
+
+    assert_eq!(s.decision_ticks, 400);
+    assert!(s.controller_seen, "{}", rig.logs());
+    assert_eq!(
+        s.deadline_misses_service, 0,
+        "misses the host does not explain"
+    );
+    assert_eq!(s.commands_rejected, 0);
+    let over = hops_over(&s, 3005.0);
+    assert!(
+        over.is_empty(),
+        "hops above 3005 N without a host stall: {over:?}"
+    );
+    if !s.hops_with_host_stall_misses.is_empty() {
+        eprintln!(
+            "hops not judged (host stalls): {:?}",
+            s.hops_with_host_stall_misses
+        );
+    }
+    rig.finish();
+}
+
+#[test]
+fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
+    let _turn = exclusive();
+    let rig = Rig::new("slow");
+    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
+    let mut args = PLANT_RT.to_vec();
+    args.extend(["--duration-s", "3"]);
+    let mut plant = rig.plant("p", &args);
+    // Once the loop runs, freeze tendond for 80 ms (8 decision ticks): the
+    // stall monitor in the plant sees nothing of it.
+    std::thread::sleep(Duration::from_millis(1500));
+    tendond.signal(libc::SIGSTOP).unwrap();
+    std::thread::sleep(Duration::from_millis(80));
+    tendond.signal(libc::SIGCONT).unwrap();
+    rig.expect_success(&mut plant, Duration::from_secs(60));
+    rig.stop_ok(&mut tendond);
+    let s = rig.plant_summary("p");
+    eprintln!("stopped controller: {}", describe(&s));
+
+    if s.deadline_misses_service == 0 && s.deadline_misses_host_stall > 0 {
+        eprintln!("a host stall covered the frozen controller: nothing to judge");
+    } else {
+        assert!(
+            s.deadline_misses_service >= 3,
+            "a frozen controller must be the service's misses"
+        );
+        assert!(s.controller_lost_events >= 1);
+        let episode = &s.controller_episodes[0];
+        assert!(
+            episode.regained_mono_ns.is_some(),
+            "taken back: {episode:?}"
+        );
+    }
+    rig.finish();
+}
