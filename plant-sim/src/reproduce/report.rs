@@ -188,7 +188,7 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
     let times = nmpc_update_times(r);
     let _ = writeln!(
         md,
-        "\nNMPC update time over the {} triggered updates of the grid (two runs in parallel on two cores, measured around `update`): p50 {:.0} µs, p90 {:.0} µs, p99 {:.0} µs, max {:.0} µs. The paper: 14 ms per update in MATLAB. The criterion benchmark (`cargo bench -p bench --bench control`) measures it on an otherwise idle core.\n",
+        "\nNMPC update time over the {} triggered updates of the grid: p50 {:.0} µs, p90 {:.0} µs, p99 {:.0} µs, max {:.0} µs (the paper: 14 ms per update in MATLAB). These are wall-clock times around `update` while the grid kept every core busy, so the tail includes preemption and the host's pauses; `cargo bench -p bench --bench control` measures the update itself (see docs/performance.md).\n",
         times.count, times.p50_us, times.p90_us, times.p99_us, times.max_us
     );
 
@@ -215,7 +215,7 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
 
     let _ = writeln!(
         md,
-        "\nIn the rows above the controller integrates its own activation from the excitation it expects, as in the paper's protocol. Starting every prediction from the *observed* activation instead (what `tendond` does with the sample's activation) removes most of the sensitivity:\n"
+        "\nIn the rows above the controller integrates its own activation from the excitation it expects, as in the paper's protocol, and never sees the true one. Starting every prediction from the *observed* activation instead (what `tendond` does with the sample's activation):\n"
     );
     let _ = writeln!(
         md,
