@@ -2,4 +2,5 @@
 //! side-by-side comparison with CasADi + IPOPT (`tendon-peer`) and the
 //! multi-process latency benchmark (`tendon-latency`).
 
+pub mod latency;
 pub mod peer;

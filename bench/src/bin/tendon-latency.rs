@@ -1,0 +1,592 @@
+//! tendon-latency: `plant-sim run --pacing realtime` (core 0) and `tendond`
+//! (core 1) for a minute of hopping that keeps the NMPC busy, with the bare
+//! iceoryx2 transport floor between the same cores measured in the same run
+//! (before and after), and every tail and miss attributed to host stalls or
+//! to the service.
+//!
+//! `cargo build --release -p service -p plant-sim -p bench && target/release/tendon-latency`
+
+use bench::latency::floor::{FloorConfig, FloorResult, measure};
+use bench::latency::plot::{Line, percentile_plot};
+use bench::latency::record::{Cycle, parse};
+use bench::latency::{Stage, histogram, percentile_curve, read_hgrm, write_hgrm};
+use clap::Parser;
+use hdrhistogram::Histogram;
+use plant_sim::run::RunSummary;
+use plant_sim::run::monitor::{self, MonitorConfig, StallLog};
+use plant_sim::run::pacing::now_ns;
+use protocol::IpcOptions;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "tendon-latency",
+    about = "Multi-process latency of tendond against plant-sim, with the transport floor"
+)]
+struct Cli {
+    /// Measured plant time [s] (after the warm-up).
+    #[arg(long, default_value_t = 60.0)]
+    duration_s: f64,
+    /// A plant run before the measured one, discarded: tendond's caches, page
+    /// faults and first solves happen here.
+    #[arg(long, default_value_t = 3.0)]
+    warmup_s: f64,
+    /// Transport floor, split half before and half after the service run [s].
+    #[arg(long, default_value_t = 20.0)]
+    floor_s: f64,
+    /// Hopping condition: excitation amplitude and period [s].
+    #[arg(long, default_value_t = 1.0)]
+    amplitude: f64,
+    #[arg(long, default_value_t = 0.75)]
+    period: f64,
+    #[arg(long, default_value_t = 0)]
+    plant_cpu: usize,
+    #[arg(long, default_value_t = 1)]
+    service_cpu: usize,
+    /// SCHED_FIFO priority of the plant thread (its stall monitor gets one more); 0 = default scheduler.
+    #[arg(long, default_value_t = 70)]
+    plant_rt_priority: i32,
+    /// SCHED_FIFO priority tendond's control thread runs at (its configuration's default) and the floor's service thread gets.
+    #[arg(long, default_value_t = 80)]
+    service_rt_priority: i32,
+    /// Folder for the .hgrm files, the figure, the children's summaries and the cycle record.
+    #[arg(long, default_value = "out/latency")]
+    out: PathBuf,
+    /// Folder of the tendond and plant-sim binaries (default: this binary's).
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+    /// Print one JSON object on stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Stages {
+    sensor_to_wake: Stage,
+    update: Stage,
+    command_to_plant: Stage,
+    end_to_end: Stage,
+    transport_floor: Stage,
+    /// The rest, for the report: the floor's other direction, the service-side
+    /// end to end, and the record-based stages without host-stalled ticks.
+    transport_floor_return: Stage,
+    transport_floor_end_to_end: Stage,
+    tick_to_command: Stage,
+    sensor_to_wake_no_host_stall: Stage,
+    update_no_host_stall: Stage,
+    tick_to_command_no_host_stall: Stage,
+    update_triggered: Stage,
+}
+
+#[derive(Debug, Serialize)]
+struct Count {
+    count: u64,
+    longest_ms: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    deadline_misses: u64,
+    deadline_misses_service: u64,
+    deadline_misses_host_stall: u64,
+    deadline_misses_plant: u64,
+    host_stalls: Count,
+    /// The same monitor code run beside the plant by this process (core of the plant).
+    host_stalls_own_monitor: Count,
+    ticks_with_host_stall: u64,
+    stages: Stages,
+    /// sensor_to_wake / transport_floor at p50 and p99; command_to_plant / its floor at p50.
+    wakeup_overhead_p50: f64,
+    wakeup_overhead_p99: f64,
+    command_overhead_p50: f64,
+    decision_ticks: u64,
+    triggered_updates: u64,
+    sched_fifo_service: String,
+    plant_warnings: Vec<String>,
+    floor_warnings: Vec<String>,
+    floor_unanswered_ticks: u64,
+    machine: String,
+    load_average_start: String,
+    load_average_end: String,
+    command_line: String,
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.trim().to_owned())
+        .unwrap_or_default()
+}
+
+fn machine() -> String {
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    format!(
+        "{} logical CPUs, Linux {}",
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        kernel.trim()
+    )
+}
+
+/// Stops a child with SIGTERM and reaps it (SIGKILL after `grace`).
+fn stop_child(child: &mut Child, grace: Duration) -> Result<std::process::ExitStatus, String> {
+    // SAFETY: kill(2) on our own child's pid, which is not reaped yet.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+    let until = Instant::now() + grace;
+    loop {
+        if let Some(status) = child.try_wait().map_err(|e| e.to_string())? {
+            return Ok(status);
+        }
+        if Instant::now() >= until {
+            let _ = child.kill();
+            return child.wait().map_err(|e| e.to_string());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn floor(cli: &Cli, ipc: &IpcOptions, instance: &str, seconds: f64) -> Result<FloorResult, String> {
+    let fifo = |p: i32| (p > 0).then_some(p);
+    measure(&FloorConfig {
+        ipc: ipc.clone(),
+        instance: instance.to_owned(),
+        plant_cpu: cli.plant_cpu,
+        service_cpu: cli.service_cpu,
+        plant_priority: fifo(cli.plant_rt_priority),
+        service_priority: fifo(cli.service_rt_priority),
+        duration: Duration::from_secs_f64(seconds),
+        sample_period_ns: 1_000_000,
+        samples_per_tick: 10,
+    })
+}
+
+fn run_plant(
+    cli: &Cli,
+    bin: &Path,
+    instance: &str,
+    seconds: f64,
+    summary: &Path,
+    hgrm: Option<&Path>,
+) -> Result<RunSummary, String> {
+    let mut cmd = Command::new(bin.join("plant-sim"));
+    cmd.args(["run", "--pacing", "realtime", "--instance", instance])
+        .args(["--cpu", &cli.plant_cpu.to_string()])
+        .args(["--amplitude", &cli.amplitude.to_string()])
+        .args(["--period", &cli.period.to_string()])
+        .args(["--duration-s", &seconds.to_string()])
+        .arg("--summary")
+        .arg(summary)
+        .stdout(Stdio::null());
+    if cli.plant_rt_priority > 0 {
+        cmd.args(["--rt-priority", &cli.plant_rt_priority.to_string()]);
+    }
+    if let Some(dir) = hgrm {
+        cmd.arg("--hgrm-dir").arg(dir);
+    }
+    let status = cmd.status().map_err(|e| format!("plant-sim: {e}"))?;
+    if !status.success() {
+        return Err(format!("plant-sim run exited with {status}"));
+    }
+    let text =
+        std::fs::read_to_string(summary).map_err(|e| format!("{}: {e}", summary.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))
+}
+
+/// The stages the cycle record gives per tick, split by whether a host stall
+/// overlaps the tick's window (tick due − 1 ms .. command published).
+struct RecordStages {
+    wake: [Histogram<u64>; 2],
+    update: [Histogram<u64>; 2],
+    tick_to_command: [Histogram<u64>; 2],
+    update_triggered: Histogram<u64>,
+    stalled_ticks: u64,
+    triggered: u64,
+}
+
+fn record_stages(cycles: &[Cycle], session: u64, stalls: &StallLog) -> RecordStages {
+    let pair = || [histogram(), histogram()];
+    let mut r = RecordStages {
+        wake: pair(),
+        update: pair(),
+        tick_to_command: pair(),
+        update_triggered: histogram(),
+        stalled_ticks: 0,
+        triggered: 0,
+    };
+    for c in cycles.iter().filter(|c| c.plant_session == session) {
+        let stalled = stalls.overlaps(
+            c.tick_mono_ns.saturating_sub(1_000_000),
+            c.command_publish_mono_ns,
+        );
+        r.stalled_ticks += u64::from(stalled);
+        let record = |h: &mut [Histogram<u64>; 2], v: u64| {
+            h[0].saturating_record(v.max(1));
+            if !stalled {
+                h[1].saturating_record(v.max(1));
+            }
+        };
+        record(
+            &mut r.wake,
+            c.wake_mono_ns.saturating_sub(c.sample_publish_mono_ns),
+        );
+        record(&mut r.update, c.solve_time_ns);
+        record(
+            &mut r.tick_to_command,
+            c.command_publish_mono_ns.saturating_sub(c.tick_mono_ns),
+        );
+        if c.triggered {
+            r.triggered += 1;
+            r.update_triggered.saturating_record(c.solve_time_ns.max(1));
+        }
+    }
+    r
+}
+
+fn write_file(path: &Path, h: &Histogram<u64>) -> Result<(), String> {
+    let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    write_hgrm(h, std::io::BufWriter::new(f)).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn table(report: &Report) -> String {
+    let s = &report.stages;
+    let mut out = format!(
+        "{:<44} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+        "stage [µs]", "count", "p50", "p90", "p99", "p99.9", "p99.99", "max"
+    );
+    for (name, st) in [
+        ("sensor publish → controller awake", &s.sensor_to_wake),
+        (
+            "  same, ticks without host stall",
+            &s.sensor_to_wake_no_host_stall,
+        ),
+        ("control update (every decision tick)", &s.update),
+        ("  same, triggered (NMPC) ticks", &s.update_triggered),
+        ("  same, ticks without host stall", &s.update_no_host_stall),
+        ("command publish → plant has it", &s.command_to_plant),
+        ("end to end: tick due → plant has command", &s.end_to_end),
+        (
+            "service side: tick due → command published",
+            &s.tick_to_command,
+        ),
+        (
+            "  same, ticks without host stall",
+            &s.tick_to_command_no_host_stall,
+        ),
+        (
+            "transport floor: publish → awake (0 → 1)",
+            &s.transport_floor,
+        ),
+        (
+            "transport floor: publish → plant (1 → 0)",
+            &s.transport_floor_return,
+        ),
+        (
+            "transport floor: tick due → reply",
+            &s.transport_floor_end_to_end,
+        ),
+    ] {
+        out.push_str(&format!(
+            "{:<44} {:>7} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1}\n",
+            name, st.count, st.p50, st.p90, st.p99, st.p999, st.p9999, st.max
+        ));
+    }
+    out.push_str(&format!(
+        "deadline misses {} (service {}, host stall {}, plant {}) of {} decision ticks; host stalls {} (longest {:.1} ms), own monitor {} (longest {:.1} ms); ticks touched by a stall {}\n",
+        report.deadline_misses,
+        report.deadline_misses_service,
+        report.deadline_misses_host_stall,
+        report.deadline_misses_plant,
+        report.decision_ticks,
+        report.host_stalls.count,
+        report.host_stalls.longest_ms,
+        report.host_stalls_own_monitor.count,
+        report.host_stalls_own_monitor.longest_ms,
+        report.ticks_with_host_stall
+    ));
+    out.push_str(&format!(
+        "service wake-up over the bare transport: {:.2}× at p50, {:.2}× at p99; command hop over its floor: {:.2}× at p50\n",
+        report.wakeup_overhead_p50, report.wakeup_overhead_p99, report.command_overhead_p50
+    ));
+    out.push_str(&format!(
+        "machine: {}; tendond SCHED_FIFO: {}; load {} → {}\n",
+        report.machine,
+        report.sched_fifo_service,
+        report.load_average_start,
+        report.load_average_end
+    ));
+    out
+}
+
+fn run(cli: &Cli) -> Result<Report, String> {
+    let bin = match &cli.bin_dir {
+        Some(d) => d.clone(),
+        None => std::env::current_exe()
+            .map_err(|e| e.to_string())?
+            .parent()
+            .ok_or("no folder of this binary")?
+            .to_path_buf(),
+    };
+    for name in ["tendond", "plant-sim"] {
+        if !bin.join(name).is_file() {
+            return Err(format!(
+                "{} not found: cargo build --release -p service -p plant-sim first",
+                bin.join(name).display()
+            ));
+        }
+    }
+    let out = &cli.out;
+    for dir in [out.clone(), out.join("plant"), out.join("tendond")] {
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let pid = std::process::id();
+    let instance = format!("latency{pid}");
+    let root = format!("/tmp/tendon-latency-{pid}/");
+    let prefix = format!("iox2_lat{pid}_");
+    let ipc = IpcOptions {
+        root_path: Some(root.clone()),
+        prefix: Some(prefix.clone()),
+        ..IpcOptions::default()
+    };
+    // SAFETY: set before any thread of this process reads the environment.
+    unsafe {
+        std::env::set_var(protocol::ipc::ENV_ROOT_PATH, &root);
+        std::env::set_var(protocol::ipc::ENV_PREFIX, &prefix);
+    }
+    let load_start = load_average();
+
+    let floor_before = floor(cli, &ipc, &format!("{instance}-floor"), cli.floor_s / 2.0)?;
+
+    let stalls = StallLog::new(65_536);
+    let monitor = monitor::spawn(
+        stalls.clone(),
+        MonitorConfig {
+            period_ns: 1_000_000,
+            stall_threshold_ns: 1_000_000,
+            cpu: Some(cli.plant_cpu),
+            fifo_priority: (cli.plant_rt_priority > 0).then_some(cli.plant_rt_priority + 1),
+        },
+    )
+    .map_err(|e| format!("stall monitor: {e}"))?;
+
+    let record = out.join("tendond-cycles.csv");
+    let service_summary = out.join("tendond-summary.json");
+    let mut tendond = Command::new(bin.join("tendond"))
+        .args([
+            "--instance",
+            &instance,
+            "--cpu",
+            &cli.service_cpu.to_string(),
+        ])
+        .arg("--hgrm-dir")
+        .arg(out.join("tendond"))
+        .arg("--json-summary")
+        .arg(&service_summary)
+        .arg("--record")
+        .arg(&record)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(out.join("tendond.log")).map_err(|e| e.to_string())?)
+        .spawn()
+        .map_err(|e| format!("tendond: {e}"))?;
+    let plants = (|| {
+        std::thread::sleep(Duration::from_millis(500));
+        if cli.warmup_s > 0.0 {
+            run_plant(
+                cli,
+                &bin,
+                &instance,
+                cli.warmup_s,
+                &out.join("plant-warmup.json"),
+                None,
+            )?;
+        }
+        run_plant(
+            cli,
+            &bin,
+            &instance,
+            cli.duration_s,
+            &out.join("plant-summary.json"),
+            Some(&out.join("plant")),
+        )
+    })();
+    let service_status = stop_child(&mut tendond, Duration::from_secs(10));
+    stalls.request_stop();
+    let monitor_report = monitor.join().map_err(|_| "the stall monitor panicked")?;
+    let plant = plants?;
+    let status = service_status?;
+    if !status.success() {
+        return Err(format!(
+            "tendond exited with {status} (see {})",
+            out.join("tendond.log").display()
+        ));
+    }
+
+    let floor_after = floor(cli, &ipc, &format!("{instance}-floor"), cli.floor_s / 2.0)?;
+    let _ = protocol::ipc::remove_prefix_leftovers(&prefix);
+    let _ = std::fs::remove_dir_all(&root);
+    let load_end = load_average();
+
+    // The floor of both halves together.
+    let mut floor_wake = floor_before.sensor_to_wake.clone();
+    let mut floor_return = floor_before.command_to_plant.clone();
+    let mut floor_tick = floor_before.tick_to_reply.clone();
+    let _ = floor_wake.add(&floor_after.sensor_to_wake);
+    let _ = floor_return.add(&floor_after.command_to_plant);
+    let _ = floor_tick.add(&floor_after.tick_to_reply);
+
+    let text =
+        std::fs::read_to_string(&record).map_err(|e| format!("{}: {e}", record.display()))?;
+    let (cycles, _) = parse(&text)?;
+    let rs = record_stages(&cycles, plant.plant_session, &stalls);
+    let plant_stage = |key: &str| {
+        plant
+            .latency_us
+            .get(key)
+            .map(Stage::of_plant)
+            .unwrap_or_default()
+    };
+    let stages = Stages {
+        sensor_to_wake: Stage::of(&rs.wake[0]),
+        update: Stage::of(&rs.update[0]),
+        command_to_plant: plant_stage("command_to_plant"),
+        end_to_end: plant_stage("end_to_end"),
+        transport_floor: Stage::of(&floor_wake),
+        transport_floor_return: Stage::of(&floor_return),
+        transport_floor_end_to_end: Stage::of(&floor_tick),
+        tick_to_command: Stage::of(&rs.tick_to_command[0]),
+        sensor_to_wake_no_host_stall: Stage::of(&rs.wake[1]),
+        update_no_host_stall: Stage::of(&rs.update[1]),
+        tick_to_command_no_host_stall: Stage::of(&rs.tick_to_command[1]),
+        update_triggered: Stage::of(&rs.update_triggered),
+    };
+
+    // .hgrm files of what this binary measured (the children wrote theirs).
+    for (name, h) in [
+        ("sensor_to_wake", &rs.wake[0]),
+        ("update", &rs.update[0]),
+        ("update_triggered", &rs.update_triggered),
+        ("tick_to_command", &rs.tick_to_command[0]),
+        ("transport_floor", &floor_wake),
+        ("transport_floor_return", &floor_return),
+        ("transport_floor_end_to_end", &floor_tick),
+    ] {
+        write_file(&out.join(format!("{name}.hgrm")), h)?;
+    }
+    let plant_curve = |key: &str| {
+        std::fs::read_to_string(out.join("plant").join(format!("{key}.hgrm")))
+            .map(|t| read_hgrm(&t))
+            .unwrap_or_default()
+    };
+    let figure = out.join("latency-percentiles.png");
+    percentile_plot(
+        &figure,
+        &format!(
+            "tendond + plant-sim, A = {}, T = {} s, {} s: latency by percentile",
+            cli.amplitude, cli.period, cli.duration_s
+        ),
+        &[
+            Line {
+                label: "sensor publish → controller awake",
+                points: percentile_curve(&rs.wake[0]),
+            },
+            Line {
+                label: "control update",
+                points: percentile_curve(&rs.update[0]),
+            },
+            Line {
+                label: "command publish → plant",
+                points: plant_curve("command_to_plant"),
+            },
+            Line {
+                label: "end to end (tick due → plant has command)",
+                points: plant_curve("end_to_end"),
+            },
+            Line {
+                label: "transport floor 0 → 1 (publish → awake)",
+                points: percentile_curve(&floor_wake),
+            },
+            Line {
+                label: "transport floor 1 → 0",
+                points: percentile_curve(&floor_return),
+            },
+        ],
+    )
+    .map_err(|e| e.to_string())?;
+
+    let service_json: serde_json::Value = std::fs::read_to_string(&service_summary)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
+    let mut floor_warnings = floor_before.warnings;
+    floor_warnings.extend(floor_after.warnings);
+    floor_warnings.dedup();
+    Ok(Report {
+        deadline_misses: plant.deadline_misses,
+        deadline_misses_service: plant.deadline_misses_service,
+        deadline_misses_host_stall: plant.deadline_misses_host_stall,
+        deadline_misses_plant: plant.deadline_misses_plant,
+        host_stalls: Count {
+            count: plant.host_stalls,
+            longest_ms: plant.longest_host_stall_ms,
+        },
+        host_stalls_own_monitor: Count {
+            count: monitor_report.stalls,
+            longest_ms: monitor_report.longest_stall_ns as f64 / 1e6,
+        },
+        ticks_with_host_stall: rs.stalled_ticks,
+        wakeup_overhead_p50: ratio(stages.sensor_to_wake.p50, stages.transport_floor.p50),
+        wakeup_overhead_p99: ratio(stages.sensor_to_wake.p99, stages.transport_floor.p99),
+        command_overhead_p50: ratio(
+            stages.command_to_plant.p50,
+            stages.transport_floor_return.p50,
+        ),
+        stages,
+        decision_ticks: plant.decision_ticks,
+        triggered_updates: rs.triggered,
+        sched_fifo_service: service_json
+            .pointer("/rt/fifo")
+            .map(|v| v.to_string())
+            .unwrap_or_else(|| "unknown".into()),
+        plant_warnings: plant.warnings,
+        floor_warnings,
+        floor_unanswered_ticks: floor_before.unanswered_ticks + floor_after.unanswered_ticks,
+        machine: machine(),
+        load_average_start: load_start,
+        load_average_end: load_end,
+        command_line: std::env::args().collect::<Vec<_>>().join(" "),
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let started = now_ns();
+    match run(&cli) {
+        Ok(report) => {
+            if cli.json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).expect("plain data")
+                );
+            } else {
+                print!("{}", table(&report));
+                println!(
+                    "files in {} ({:.0} s)",
+                    cli.out.display(),
+                    (now_ns() - started) as f64 / 1e9
+                );
+            }
+            let _ = std::fs::write(
+                cli.out.join("latency.json"),
+                serde_json::to_string_pretty(&report).expect("plain data"),
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("tendon-latency: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,93 @@
+//! The multi-process latency benchmark (`tendon-latency`): `plant-sim run`
+//! and `tendond` on their two cores, the bare transport floor between the
+//! same cores, and the host-stall attribution of tails and misses.
+
+pub mod floor;
+pub mod plot;
+pub mod record;
+
+use hdrhistogram::Histogram;
+use serde::Serialize;
+use std::io::{self, Write};
+
+/// One stage's figures in µs, the DESIGN's columns.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Stage {
+    pub count: u64,
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub p999: f64,
+    pub p9999: f64,
+    pub max: f64,
+}
+
+impl Stage {
+    /// Of a histogram recorded in ns.
+    pub fn of(h: &Histogram<u64>) -> Self {
+        if h.is_empty() {
+            return Self::default();
+        }
+        let us = |ns: u64| ns as f64 / 1_000.0;
+        Self {
+            count: h.len(),
+            p50: us(h.value_at_quantile(0.5)),
+            p90: us(h.value_at_quantile(0.9)),
+            p99: us(h.value_at_quantile(0.99)),
+            p999: us(h.value_at_quantile(0.999)),
+            p9999: us(h.value_at_quantile(0.9999)),
+            max: us(h.max()),
+        }
+    }
+
+    /// Of the plant's own summary of a stage.
+    pub fn of_plant(p: &plant_sim::run::latency::Percentiles) -> Self {
+        Self {
+            count: p.count,
+            p50: p.p50,
+            p90: p.p90,
+            p99: p.p99,
+            p999: p.p999,
+            p9999: p.p9999,
+            max: p.max,
+        }
+    }
+}
+
+/// An empty histogram of 1 ns .. 100 s, three significant digits.
+pub fn histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("constant, valid bounds")
+}
+
+/// (percentile in [0, 1), value µs) pairs of a histogram recorded in ns.
+pub fn percentile_curve(h: &Histogram<u64>) -> Vec<(f64, f64)> {
+    if h.is_empty() {
+        return Vec::new();
+    }
+    h.iter_quantiles(5)
+        .map(|v| {
+            (
+                v.quantile_iterated_to(),
+                v.value_iterated_to() as f64 / 1_000.0,
+            )
+        })
+        .filter(|(q, _)| *q < 1.0)
+        .collect()
+}
+
+/// (percentile, value µs) pairs of a .hgrm percentile file (values in µs).
+pub fn read_hgrm(text: &str) -> Vec<(f64, f64)> {
+    text.lines()
+        .filter_map(|line| {
+            let mut fields = line.split_whitespace();
+            let value: f64 = fields.next()?.parse().ok()?;
+            let q: f64 = fields.next()?.parse().ok()?;
+            (q < 1.0).then_some((q, value))
+        })
+        .collect()
+}
+
+/// Writes a histogram recorded in ns as a .hgrm percentile file in µs.
+pub fn write_hgrm(h: &Histogram<u64>, out: impl Write) -> io::Result<()> {
+    plant_sim::run::latency::write_hgrm(h, out)
+}
