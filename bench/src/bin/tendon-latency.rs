@@ -546,10 +546,13 @@ fn run(cli: &Cli) -> Result<Report, String> {
         stages,
         decision_ticks: plant.decision_ticks,
         triggered_updates: rs.triggered,
-        sched_fifo_service: service_json
-            .pointer("/rt/fifo")
-            .map(|v| v.to_string())
-            .unwrap_or_else(|| "unknown".into()),
+        sched_fifo_service: match service_json.pointer("/rt/fifo") {
+            Some(v) if v.pointer("/state").and_then(|s| s.as_str()) == Some("done") => {
+                format!("granted (priority {})", cli.service_rt_priority)
+            }
+            Some(v) => v.to_string(),
+            None => "unknown".into(),
+        },
         plant_warnings: plant.warnings,
         floor_warnings,
         floor_unanswered_ticks: floor_before.unanswered_ticks + floor_after.unanswered_ticks,

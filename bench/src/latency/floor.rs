@@ -216,7 +216,17 @@ pub fn measure(config: &FloorConfig) -> Result<FloorResult, String> {
             _ => "floor service thread did not start".into(),
         });
     }
-    let plant = plant_thread(config, &stop);
+    // The plant side gets a thread of its own too: pinning or raising the
+    // caller's thread would be inherited by the processes it starts later.
+    let plant = {
+        let (config, stop) = (config.clone(), stop.clone());
+        std::thread::Builder::new()
+            .name("floor-plant".into())
+            .spawn(move || plant_thread(&config, &stop))
+            .map_err(|e| e.to_string())?
+            .join()
+            .map_err(|_| "floor plant thread panicked".to_string())?
+    };
     stop.store(true, Ordering::Relaxed);
     let service = service
         .join()
