@@ -9,11 +9,11 @@
 use bench::latency::floor::{FloorConfig, FloorResult, measure};
 use bench::latency::plot::{Line, percentile_plot};
 use bench::latency::record::{Cycle, parse};
+use bench::latency::stalls::{self, Stalls};
 use bench::latency::{Stage, histogram, percentile_curve, read_hgrm, write_hgrm};
 use clap::Parser;
 use hdrhistogram::Histogram;
 use plant_sim::run::RunSummary;
-use plant_sim::run::monitor::{self, MonitorConfig, StallLog};
 use plant_sim::run::pacing::now_ns;
 use protocol::IpcOptions;
 use serde::Serialize;
@@ -106,7 +106,7 @@ struct Report {
     triggered_updates: u64,
     sched_fifo_service: String,
     plant_warnings: Vec<String>,
-    floor_warnings: Vec<String>,
+    warnings: Vec<String>,
     floor_unanswered_ticks: u64,
     machine: String,
     load_average_start: String,
@@ -206,7 +206,7 @@ struct RecordStages {
     triggered: u64,
 }
 
-fn record_stages(cycles: &[Cycle], session: u64, stalls: &StallLog) -> RecordStages {
+fn record_stages(cycles: &[Cycle], session: u64, stalls: &Stalls) -> RecordStages {
     let pair = || [histogram(), histogram()];
     let mut r = RecordStages {
         wake: pair(),
@@ -359,15 +359,12 @@ fn run(cli: &Cli) -> Result<Report, String> {
 
     let floor_before = floor(cli, &ipc, &format!("{instance}-floor"), cli.floor_s / 2.0)?;
 
-    let stalls = StallLog::new(65_536);
-    let monitor = monitor::spawn(
+    let stalls = std::sync::Arc::new(Stalls::default());
+    let monitor = stalls::spawn(
         stalls.clone(),
-        MonitorConfig {
-            period_ns: 1_000_000,
-            stall_threshold_ns: 1_000_000,
-            cpu: Some(cli.plant_cpu),
-            fifo_priority: (cli.plant_rt_priority > 0).then_some(cli.plant_rt_priority + 1),
-        },
+        cli.plant_cpu,
+        (cli.plant_rt_priority > 0).then_some(cli.plant_rt_priority + 1),
+        1_000_000,
     )
     .map_err(|e| format!("stall monitor: {e}"))?;
 
@@ -413,7 +410,7 @@ fn run(cli: &Cli) -> Result<Report, String> {
     })();
     let service_status = stop_child(&mut tendond, Duration::from_secs(10));
     stalls.request_stop();
-    let monitor_report = monitor.join().map_err(|_| "the stall monitor panicked")?;
+    let monitor_warnings = monitor.join().map_err(|_| "the stall monitor panicked")?;
     let plant = plants?;
     let status = service_status?;
     if !status.success() {
@@ -520,9 +517,10 @@ fn run(cli: &Cli) -> Result<Report, String> {
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default();
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
-    let mut floor_warnings = floor_before.warnings;
-    floor_warnings.extend(floor_after.warnings);
-    floor_warnings.dedup();
+    let mut warnings = floor_before.warnings;
+    warnings.extend(monitor_warnings);
+    warnings.extend(floor_after.warnings);
+    warnings.dedup();
     Ok(Report {
         deadline_misses: plant.deadline_misses,
         deadline_misses_service: plant.deadline_misses_service,
@@ -532,9 +530,12 @@ fn run(cli: &Cli) -> Result<Report, String> {
             count: plant.host_stalls,
             longest_ms: plant.longest_host_stall_ms,
         },
-        host_stalls_own_monitor: Count {
-            count: monitor_report.stalls,
-            longest_ms: monitor_report.longest_stall_ns as f64 / 1e6,
+        host_stalls_own_monitor: {
+            let (count, longest_ns) = stalls.summary();
+            Count {
+                count,
+                longest_ms: longest_ns as f64 / 1e6,
+            }
         },
         ticks_with_host_stall: rs.stalled_ticks,
         wakeup_overhead_p50: ratio(stages.sensor_to_wake.p50, stages.transport_floor.p50),
@@ -554,7 +555,7 @@ fn run(cli: &Cli) -> Result<Report, String> {
             None => "unknown".into(),
         },
         plant_warnings: plant.warnings,
-        floor_warnings,
+        warnings,
         floor_unanswered_ticks: floor_before.unanswered_ticks + floor_after.unanswered_ticks,
         machine: machine(),
         load_average_start: load_start,
