@@ -2,7 +2,8 @@
 
 use super::deadline::WatchConfig;
 use super::faults::{self, Fault, FaultKind, Stall};
-use super::pacing::Pacing;
+use super::monitor::MonitorConfig;
+use super::pacing::{self, Pacing};
 use super::plant_loop::LoopPlan;
 use crate::cli::PlantArgs;
 use crate::simulate::Condition;
@@ -43,12 +44,15 @@ pub struct RunArgs {
     /// Instance prefix of the service names (`{instance}/tendon/...`); tendond must use the same.
     #[arg(long, value_name = "NAME", default_value = protocol::DEFAULT_INSTANCE)]
     pub instance: String,
-    /// Pin the plant thread (and the stall monitor, unless --monitor-cpu) to this CPU.
+    /// Pin the plant thread to this CPU.
     #[arg(long, value_name = "N")]
     pub cpu: Option<usize>,
-    /// Pin the stall monitor to this CPU.
-    #[arg(long, value_name = "N")]
-    pub monitor_cpu: Option<usize>,
+    /// CPUs that get a stall monitor, e.g. 0,1 (default: every CPU this process may use, so the controller's core is watched too).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub monitor_cpus: Vec<usize>,
+    /// SCHED_FIFO priority of the stall monitors; it must be above the controller's so that its computing never looks like a stall. 0: one monitor, on the plant's CPU, without FIFO.
+    #[arg(long, value_name = "0-99", default_value_t = 99)]
+    pub monitor_priority: i32,
     /// Samples published per second; every ZOH period (10 ms) one of them is a decision tick.
     #[arg(
         long,
@@ -164,7 +168,8 @@ pub struct Checked {
     pub plan: LoopPlan,
     pub model: Model,
     pub params: Params,
-    pub monitor_cpu: Option<usize>,
+    /// One entry per stall monitor.
+    pub monitors: Vec<MonitorConfig>,
 }
 
 impl RunArgs {
@@ -307,11 +312,45 @@ impl RunArgs {
             fifo_priority: if realtime { self.rt_priority } else { None },
             record_trace: self.trace.is_some(),
         };
+        if !(0..=99).contains(&self.monitor_priority) {
+            return Err(invalid(
+                "monitor-priority",
+                self.monitor_priority,
+                "must be in 0..=99",
+            ));
+        }
+        let monitor = |cpu: Option<usize>, fifo_priority: Option<i32>| MonitorConfig {
+            period_ns: plan.monitor_period_ns,
+            stall_threshold_ns: plan.late_threshold_ns,
+            cpu,
+            fifo_priority,
+            // The plant's own core can do without FIFO (only the plant runs there).
+            fifo_required: fifo_priority.is_some() && (self.cpu.is_none() || cpu != self.cpu),
+        };
+        let monitors = if self.monitor_priority == 0 {
+            vec![monitor(self.cpu, None)]
+        } else {
+            let mut cpus = if self.monitor_cpus.is_empty() {
+                pacing::allowed_cpus()
+            } else {
+                self.monitor_cpus.clone()
+            };
+            cpus.extend(self.cpu);
+            cpus.sort_unstable();
+            cpus.dedup();
+            if cpus.is_empty() {
+                vec![monitor(None, Some(self.monitor_priority))]
+            } else {
+                cpus.into_iter()
+                    .map(|c| monitor(Some(c), Some(self.monitor_priority)))
+                    .collect()
+            }
+        };
         Ok(Checked {
             plan,
             model,
             params: plant.params,
-            monitor_cpu: self.monitor_cpu.or(self.cpu),
+            monitors,
         })
     }
 }

@@ -36,7 +36,7 @@ pub use summary::RunSummary;
 use crate::trace::TraceWriter;
 use events::EventLog;
 use latency::{Percentiles, Stage};
-use monitor::{MonitorConfig, StallLog};
+use monitor::{MonitorReport, StallLog, Stalls};
 use plant_loop::{LoopOutput, REJECT_REASONS};
 use std::io::BufWriter;
 use std::path::Path;
@@ -78,25 +78,24 @@ pub fn run(args: &RunArgs) -> Result<(), RunError> {
     let checked = args.check()?;
     signals::install().map_err(RunError::Signals)?;
 
-    let stall_log = StallLog::new(1024);
-    let monitor = monitor::spawn(
-        stall_log.clone(),
-        MonitorConfig {
-            period_ns: checked.plan.monitor_period_ns,
-            stall_threshold_ns: checked.plan.late_threshold_ns,
-            cpu: checked.monitor_cpu,
-            fifo_priority: checked.plan.fifo_priority.map(|p| p + 1),
-        },
-    )
-    .map_err(|source| RunError::Thread {
-        what: "monitor",
-        source,
-    })?;
+    // One stall monitor per watched CPU, each with its own log.
+    let mut logs = Vec::new();
+    let mut monitors = Vec::new();
+    for config in &checked.monitors {
+        let log = StallLog::new(1024);
+        let handle = monitor::spawn(log.clone(), *config).map_err(|source| RunError::Thread {
+            what: "monitor",
+            source,
+        })?;
+        logs.push(log);
+        monitors.push(handle);
+    }
+    let stalls = Stalls::new(logs);
 
     let log = Arc::new(EventLog::new(1024));
     let plan = checked.plan.clone();
     let model = checked.model.clone();
-    let (loop_log, loop_stalls) = (log.clone(), stall_log.clone());
+    let (loop_log, loop_stalls) = (log.clone(), stalls.clone());
     let plant = std::thread::Builder::new()
         .name("plant".into())
         .spawn(move || plant_loop::run(&plan, &model, loop_stalls, loop_log))
@@ -113,11 +112,16 @@ pub fn run(args: &RunArgs) -> Result<(), RunError> {
     }
     let output = plant.join().map_err(|_| RunError::Panicked);
     log.read_from(next, |e| eprintln!("plant-sim: {e}"));
-    stall_log.request_stop();
-    let report = monitor.join().map_err(|_| RunError::Panicked)?;
+    stalls.request_stop();
+    let reports = monitors
+        .into_iter()
+        .map(|m| m.join().map_err(|_| RunError::Panicked))
+        .collect::<Result<Vec<_>, _>>()?;
     let output = output??;
+    let report = merge_reports(&reports);
 
-    let summary = summarize(args, &checked, &output, &report);
+    let mut summary = summarize(args, &checked, &output, &report);
+    summary.monitors = reports.iter().map(summary::MonitorSummary::of).collect();
     if let Some(path) = &args.trace {
         write_trace(path, &output, args.trace_every)?;
     }
@@ -128,6 +132,12 @@ pub fn run(args: &RunArgs) -> Result<(), RunError> {
         }
         latency::write_hgrm_file(dir, "monitor_lateness", &report.lateness)
             .map_err(write_error(dir))?;
+        for r in reports.iter().filter(|r| r.active) {
+            if let Some(cpu) = r.cpu {
+                let name = format!("monitor_lateness_cpu{cpu}");
+                latency::write_hgrm_file(dir, &name, &r.lateness).map_err(write_error(dir))?;
+            }
+        }
     }
     let json = serde_json::to_string_pretty(&summary).expect("plain data serializes");
     if let Some(path) = &args.summary {
@@ -139,6 +149,28 @@ pub fn run(args: &RunArgs) -> Result<(), RunError> {
         print!("{}", summary.to_text());
     }
     Ok(())
+}
+
+/// All monitors as one: their lateness pooled, a stall counted once (the
+/// monitor that saw most), the longest of any.
+fn merge_reports(reports: &[MonitorReport]) -> MonitorReport {
+    let mut lateness = latency::new_histogram();
+    let active: Vec<&MonitorReport> = reports.iter().filter(|r| r.active).collect();
+    for r in &active {
+        let _ = lateness.add(&r.lateness);
+    }
+    MonitorReport {
+        lateness,
+        stalls: active.iter().map(|r| r.stalls).max().unwrap_or(0),
+        longest_stall_ns: active.iter().map(|r| r.longest_stall_ns).max().unwrap_or(0),
+        stalled_ns: active.iter().map(|r| r.stalled_ns).max().unwrap_or(0),
+        cpu: None,
+        active: !active.is_empty(),
+        warnings: reports
+            .iter()
+            .flat_map(|r| r.warnings.iter().cloned())
+            .collect(),
+    }
 }
 
 fn write_trace(path: &Path, output: &LoopOutput, every: usize) -> Result<(), RunError> {
@@ -215,9 +247,20 @@ fn summarize(
         controller_seen: out.controller_seen,
         controller_lost_events: c.controller_lost_events,
         controller_episodes: out.episodes.clone(),
+        misses: out
+            .misses
+            .iter()
+            .map(|m| summary::MissRecord {
+                tick: m.tick,
+                t_s: m.tick as f64 * plan.watch.zoh_ns as f64 / 1e9,
+                class: m.class.to_owned(),
+                cause: m.cause.to_owned(),
+            })
+            .collect(),
         host_stalls: report.stalls,
         longest_host_stall_ms: report.longest_stall_ns as f64 / 1e6,
         host_stalled_ms: report.stalled_ns as f64 / 1e6,
+        monitors: Vec::new(),
         hop_peaks_n: peaks.clone(),
         max_peak_n: peaks.iter().copied().fold(0.0, f64::max),
         max_peak_after_first_hop_n: max_after_first,

@@ -4,7 +4,11 @@
 //! than the stall threshold is such a pause (or a core taken away), and every
 //! deadline miss of the plant is classified against the stalls logged here.
 //!
-//! The monitor only writes atomics; the plant thread reads them without locks.
+//! One monitor runs on every core the system uses (the plant's and the
+//! controller's), under SCHED_FIFO above the controller: the host may take a
+//! single vCPU away, and a controller that computes for long must not look
+//! like a stall. Each monitor only writes atomics; the plant thread reads
+//! them without locks.
 
 use super::latency::{Histogram, new_histogram};
 use super::pacing::{self, now_ns};
@@ -20,6 +24,10 @@ pub struct MonitorConfig {
     pub stall_threshold_ns: u64,
     pub cpu: Option<usize>,
     pub fifo_priority: Option<i32>,
+    /// Without SCHED_FIFO this monitor would be starved by a busy
+    /// controller on its core and report its computing as stalls: give up
+    /// instead of running.
+    pub fifo_required: bool,
 }
 
 /// The stalls seen so far: a ring the monitor writes and the plant reads.
@@ -95,8 +103,43 @@ pub struct MonitorReport {
     pub stalls: u64,
     pub longest_stall_ns: u64,
     pub stalled_ns: u64,
+    pub cpu: Option<usize>,
+    /// False when it could not run as configured (and logged nothing).
+    pub active: bool,
     /// Setup steps that did not work (pinning, FIFO), for the summary.
     pub warnings: Vec<String>,
+}
+
+/// The stall logs of all monitors, read together.
+#[derive(Debug, Clone, Default)]
+pub struct Stalls {
+    logs: Vec<Arc<StallLog>>,
+}
+
+impl Stalls {
+    pub fn new(logs: Vec<Arc<StallLog>>) -> Self {
+        Self { logs }
+    }
+
+    /// Whether any monitor logged a stall overlapping [from_ns, to_ns].
+    pub fn overlaps(&self, from_ns: u64, to_ns: u64) -> bool {
+        self.logs.iter().any(|l| l.overlaps(from_ns, to_ns))
+    }
+
+    /// Up to when every monitor has looked.
+    pub fn watched_until_ns(&self) -> u64 {
+        self.logs
+            .iter()
+            .map(|l| l.watched_until_ns())
+            .min()
+            .unwrap_or(u64::MAX)
+    }
+
+    pub fn request_stop(&self) {
+        for l in &self.logs {
+            l.request_stop();
+        }
+    }
 }
 
 /// Starts the monitor thread; it runs until [`StallLog::request_stop`].
@@ -105,24 +148,52 @@ pub fn spawn(
     config: MonitorConfig,
 ) -> std::io::Result<JoinHandle<MonitorReport>> {
     std::thread::Builder::new()
-        .name("stall-monitor".into())
+        .name(match config.cpu {
+            Some(cpu) => format!("stall-mon-{cpu}"),
+            None => "stall-monitor".into(),
+        })
         .spawn(move || run(&log, config))
 }
 
 fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
     let mut warnings = Vec::new();
+    let name = match config.cpu {
+        Some(cpu) => format!("monitor on cpu {cpu}"),
+        None => "monitor".to_owned(),
+    };
+    let inactive = |warnings: Vec<String>| {
+        log.set_watched_until(u64::MAX);
+        MonitorReport {
+            lateness: new_histogram(),
+            stalls: 0,
+            longest_stall_ns: 0,
+            stalled_ns: 0,
+            cpu: config.cpu,
+            active: false,
+            warnings,
+        }
+    };
     if let Err(e) = pacing::set_timer_slack_ns(1) {
-        warnings.push(format!("monitor: timer slack not set: {e}"));
+        warnings.push(format!("{name}: timer slack not set: {e}"));
     }
     if let Some(cpu) = config.cpu
         && let Err(e) = pacing::pin_to_cpu(cpu)
     {
-        warnings.push(format!("monitor: not pinned to cpu {cpu}: {e}"));
+        warnings.push(format!("{name}: not pinned: {e}"));
+        if config.fifo_required {
+            return inactive(warnings);
+        }
     }
     if let Some(priority) = config.fifo_priority
         && let Err(e) = pacing::set_fifo(priority)
     {
-        warnings.push(format!("monitor: SCHED_FIFO {priority} refused: {e}"));
+        warnings.push(format!("{name}: SCHED_FIFO {priority} refused: {e}"));
+        if config.fifo_required {
+            warnings.push(format!(
+                "{name}: off (without FIFO a busy controller would look like a stall)"
+            ));
+            return inactive(warnings);
+        }
     }
     let period = config.period_ns.max(1);
     let mut lateness = new_histogram();
@@ -161,6 +232,8 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
         stalls,
         longest_stall_ns: longest,
         stalled_ns: stalled,
+        cpu: config.cpu,
+        active: true,
         warnings,
     }
 }
@@ -199,6 +272,7 @@ mod tests {
             stall_threshold_ns: 1_000_000,
             cpu: None,
             fifo_priority: None,
+            fifo_required: false,
         };
         let before = log.watched_until_ns();
         let handle = spawn(log.clone(), config).unwrap();

@@ -138,6 +138,20 @@ pub fn pin_to_cpu(cpu: usize) -> io::Result<()> {
     }
 }
 
+/// The CPUs this process may run on.
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: a zeroed cpu_set_t is valid; sched_getaffinity fills it; CPU_ISSET stays in bounds.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
 /// Puts the calling thread under SCHED_FIFO at `priority` (1..=99). Only for
 /// threads that block between periods: a spinning FIFO thread is throttled.
 pub fn set_fifo(priority: i32) -> io::Result<()> {
@@ -202,6 +216,11 @@ mod tests {
             libc::close(fds[0]);
             libc::close(fds[1]);
         }
+    }
+
+    #[test]
+    fn this_process_may_use_some_cpu() {
+        assert!(!allowed_cpus().is_empty());
     }
 
     #[test]

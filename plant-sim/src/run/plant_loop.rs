@@ -14,7 +14,7 @@ use super::deadline::{Event, Resolution, Tick, WatchConfig, Watchdog};
 use super::events::EventLog;
 use super::faults::{Fault, FaultPlan, Stall};
 use super::latency::{Stage, StageHistograms};
-use super::monitor::StallLog;
+use super::monitor::Stalls;
 use super::pacing::{self, Pacing, Readiness, now_ns};
 use super::plant::PlantCore;
 use super::ports::Ports;
@@ -37,6 +37,8 @@ const FINAL_APPROACH_NS: u64 = 100_000;
 const LOCKSTEP_POLL_NS: u64 = 20 * MS;
 const PENDING_CAPACITY: usize = 256;
 const EPISODE_CAPACITY: usize = 64;
+/// Misses kept one by one in the summary.
+pub const MISS_LOG_CAPACITY: usize = 64;
 
 /// Everything the loop needs to know, checked beforehand.
 #[derive(Debug, Clone)]
@@ -142,16 +144,31 @@ pub struct LoopOutput {
     pub stop_reason: String,
     pub faults_injected: u64,
     pub controller_seen: bool,
+    pub misses: Vec<MissLog>,
     pub warnings: Vec<String>,
 }
 
 /// A miss waiting for the monitor to have looked at its window.
 #[derive(Debug, Clone, Copy)]
 struct PendingMiss {
+    tick: u64,
     hop: usize,
     from_ns: u64,
     to_ns: u64,
-    plant_caused: bool,
+    /// Why the plant itself is to blame, if it is.
+    plant_cause: Option<&'static str>,
+    answered_late: bool,
+}
+
+/// One classified miss, for the summary (the first [`MISS_LOG_CAPACITY`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissLog {
+    pub tick: u64,
+    /// "service", "host_stall" or "plant".
+    pub class: &'static str,
+    /// "no-answer", "answered-late", "host-stall", "fault-injected",
+    /// "published-late", "received-late", "injected-stall".
+    pub cause: &'static str,
 }
 
 /// The command that answered the outstanding tick.
@@ -232,7 +249,7 @@ struct Plant<'a> {
     c: Counters,
     faults: FaultPlan,
     pending: VecDeque<PendingMiss>,
-    stall_log: Arc<StallLog>,
+    stall_log: Stalls,
     hop_host_stall: Vec<bool>,
     trace: Vec<Sample>,
     session: u64,
@@ -244,6 +261,9 @@ struct Plant<'a> {
     stall_done: bool,
     injected_stall_ns: Option<(u64, u64)>,
     t0_ns: u64,
+    /// Why the plant is to blame for the outstanding tick, if it is.
+    tick_cause: Option<&'static str>,
+    miss_log: Vec<MissLog>,
 }
 
 /// Runs the plant on the calling thread until the duration has passed or a
@@ -251,7 +271,7 @@ struct Plant<'a> {
 pub fn run(
     plan: &LoopPlan,
     model: &Model,
-    stall_log: Arc<StallLog>,
+    stalls: Stalls,
     log: Arc<EventLog>,
 ) -> Result<LoopOutput, LoopError> {
     let mut warnings = Vec::new();
@@ -288,7 +308,7 @@ pub fn run(
         c: Counters::default(),
         faults: FaultPlan::new(plan.faults.clone()),
         pending: VecDeque::with_capacity(PENDING_CAPACITY),
-        stall_log,
+        stall_log: stalls,
         hop_host_stall: vec![false; plan.condition.hops],
         trace: Vec::with_capacity(trace_capacity),
         session,
@@ -298,6 +318,8 @@ pub fn run(
         stall_done: false,
         injected_stall_ns: None,
         t0_ns: 0,
+        tick_cause: None,
+        miss_log: Vec::with_capacity(MISS_LOG_CAPACITY),
     };
 
     if !plant.wait_for_controller() {
@@ -346,6 +368,7 @@ pub fn run(
         stop_reason,
         faults_injected: plant.faults.injected(),
         controller_seen: plant.watchdog.controller_seen(),
+        misses: std::mem::take(&mut plant.miss_log),
         warnings,
     })
 }
@@ -529,12 +552,18 @@ impl Plant<'_> {
             } else {
                 intended
             };
+            self.tick_cause = if fault.is_some() {
+                Some("fault-injected")
+            } else if !self.lockstep && late > self.plan.late_threshold_ns {
+                Some("published-late")
+            } else {
+                None
+            };
             self.watchdog.open_tick(Tick {
                 index: tick,
                 seq: n + 1,
                 intended_ns: intended,
-                plant_late: fault.is_some()
-                    || (!self.lockstep && late > self.plan.late_threshold_ns),
+                plant_late: self.tick_cause.is_some(),
             });
         }
     }
@@ -636,7 +665,11 @@ impl Plant<'_> {
                     hop: self.core.hop_of(tick_s),
                     from_ns: due.saturating_sub(self.plan.monitor_period_ns),
                     to_ns: wall.max(deadline),
-                    plant_caused: miss.tick.plant_late || published_in_time,
+                    tick: miss.tick.index,
+                    plant_cause: self
+                        .tick_cause
+                        .or(published_in_time.then_some("received-late")),
+                    answered_late: miss.answered_ns.is_some(),
                 };
                 if self.pending.len() == self.pending.capacity()
                     && let Some(oldest) = self.pending.pop_front()
@@ -653,15 +686,30 @@ impl Plant<'_> {
         let injected = self
             .injected_stall_ns
             .is_some_and(|(a, b)| a <= m.to_ns && b >= m.from_ns);
-        if self.stall_log.overlaps(m.from_ns, m.to_ns) {
+        let (class, cause) = if self.stall_log.overlaps(m.from_ns, m.to_ns) {
             self.c.misses_host_stall += 1;
             if let Some(h) = self.hop_host_stall.get_mut(m.hop) {
                 *h = true;
             }
-        } else if m.plant_caused || injected {
+            ("host_stall", "host-stall")
+        } else if let Some(cause) = m.plant_cause.or(injected.then_some("injected-stall")) {
             self.c.misses_plant += 1;
+            ("plant", cause)
         } else {
             self.c.misses_service += 1;
+            let cause = if m.answered_late {
+                "answered-late"
+            } else {
+                "no-answer"
+            };
+            ("service", cause)
+        };
+        if self.miss_log.len() < self.miss_log.capacity() {
+            self.miss_log.push(MissLog {
+                tick: m.tick,
+                class,
+                cause,
+            });
         }
     }
 

@@ -32,6 +32,43 @@ pub struct LostEpisode {
     pub regained_after_first_missed_ms: Option<f64>,
 }
 
+/// One deadline miss and what it is put down to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissRecord {
+    pub tick: u64,
+    /// Plant time of the tick [s].
+    pub t_s: f64,
+    /// "service", "host_stall" or "plant".
+    pub class: String,
+    /// "no-answer", "answered-late" (service); "host-stall"; "fault-injected",
+    /// "published-late", "received-late", "injected-stall" (plant).
+    pub cause: String,
+}
+
+/// What one stall monitor saw.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MonitorSummary {
+    pub cpu: Option<usize>,
+    pub active: bool,
+    pub stalls: u64,
+    pub longest_stall_ms: f64,
+    pub stalled_ms: f64,
+    pub lateness_us: Percentiles,
+}
+
+impl MonitorSummary {
+    pub fn of(r: &super::monitor::MonitorReport) -> Self {
+        Self {
+            cpu: r.cpu,
+            active: r.active,
+            stalls: r.stalls,
+            longest_stall_ms: r.longest_stall_ns as f64 / 1e6,
+            stalled_ms: r.stalled_ns as f64 / 1e6,
+            lateness_us: Percentiles::of(&r.lateness),
+        }
+    }
+}
+
 /// Everything a run measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
@@ -76,9 +113,14 @@ pub struct RunSummary {
     pub controller_seen: bool,
     pub controller_lost_events: u64,
     pub controller_episodes: Vec<LostEpisode>,
+    /// The first 64 misses, one by one.
+    pub misses: Vec<MissRecord>,
+    /// Stalls seen, counted once for all monitors (the one that saw most).
     pub host_stalls: u64,
     pub longest_host_stall_ms: f64,
     pub host_stalled_ms: f64,
+    /// Every monitor (one per watched CPU).
+    pub monitors: Vec<MonitorSummary>,
     pub hop_peaks_n: Vec<f64>,
     pub max_peak_n: f64,
     pub max_peak_after_first_hop_n: f64,
