@@ -204,3 +204,53 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
     assert_eq!(t["counters"]["rejected_samples"].as_u64(), Some(5));
     rig.finish();
 }
+
+#[test]
+fn a_frozen_plant_is_lost_to_tendond_and_its_misses_are_the_plants() {
+    let _turn = exclusive();
+    let rig = Rig::new("stall");
+    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
+    let mut plant = rig.plant(
+        "p",
+        &[
+            "--pacing",
+            "realtime",
+            "--cpu",
+            "0",
+            "--rt-priority",
+            "70",
+            "--duration-s",
+            "3",
+            "--stall-at-s",
+            "1.5",
+            "--stall-ms",
+            "300",
+        ],
+    );
+    rig.expect_success(&mut plant, Duration::from_secs(60));
+    rig.stop_ok(&mut tendond);
+    let s = rig.plant_summary("p");
+    eprintln!("frozen plant: {}", describe(&s));
+    assert_eq!(s.deadline_misses_service, 0, "{:?}", s.misses);
+    assert!(s.deadline_misses_plant + s.deadline_misses_host_stall >= 1);
+    assert!(
+        s.misses.iter().any(|m| m.cause == "injected-stall"
+            || m.cause == "published-late"
+            || m.cause == "host-stall"),
+        "{:?}",
+        s.misses
+    );
+    let t = rig.tendond_summary("c");
+    eprintln!("tendond: {}", t["counters"]);
+    assert!(
+        t["counters"]["plant_lost_events"].as_u64().unwrap() >= 1,
+        "sensor deadline 100 ms < 300 ms"
+    );
+    // tendond served the plant again after the freeze.
+    assert!(
+        s.ticks_on_time + s.deadline_misses_host_stall >= 240,
+        "{}",
+        describe(&s)
+    );
+    rig.finish();
+}
