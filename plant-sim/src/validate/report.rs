@@ -8,7 +8,7 @@ use std::fmt::Write;
 pub fn outcome(run: &StabilityRun) -> String {
     match (run.failure, run.blow_up_s) {
         (Some(f), Some(b)) => format!(
-            "fails: |fibre velocity| above {BLOW_UP_VMAX} V_max at t = {:.2} ms (a = {:.2e}), state not finite from t = {:.2} ms",
+            "fails: fibre speed above {BLOW_UP_VMAX} V_max at t = {:.2} ms (a = {:.2e}), state not finite from t = {:.2} ms",
             b * 1e3,
             run.blow_up_activation.unwrap_or(f64::NAN),
             f.first_non_finite_s * 1e3
@@ -18,13 +18,13 @@ pub fn outcome(run: &StabilityRun) -> String {
             f.first_non_finite_s * 1e3
         ),
         (None, Some(b)) => format!(
-            "diverges: |fibre velocity| above {BLOW_UP_VMAX} V_max from t = {:.2} ms (a = {:.2e}; max {:.3e} m/s)",
+            "diverges: fibre speed above {BLOW_UP_VMAX} V_max from t = {:.2} ms (a = {:.2e}; max {:.3e} m/s)",
             b * 1e3,
             run.blow_up_activation.unwrap_or(f64::NAN),
             run.max_abs_fiber_velocity_mps
         ),
         (None, None) => format!(
-            "stays bounded for {:.2} s (max |fibre velocity| {:.3} m/s)",
+            "stays bounded for {:.2} s (max fibre speed {:.3} m/s)",
             run.simulated_s, run.max_abs_fiber_velocity_mps
         ),
     }
@@ -90,7 +90,7 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
          counted as a blow-up; fibre velocity is taken from successive fibre lengths.\n",
         BLOW_UP_VMAX * model.max_velocity_mps
     );
-    md += "| scenario | damping b | outcome | max \\|F_T\\| seen [N] | activation at end |\n";
+    md += "| scenario | damping b | outcome | largest F_T seen [N] | activation at end |\n";
     md += "|---|---|---|---|---|\n";
     for case in &study.stability {
         for run in [&case.damped, &case.undamped] {
