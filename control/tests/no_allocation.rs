@@ -1,0 +1,100 @@
+//! An update allocates nothing once the controller is built: the real-time
+//! loop of tendond calls it between a wake-up and a publish.
+//!
+//! One exception we cannot remove: Clarabel 0.11 keeps its internal timers in
+//! hash maps that it clears and refills on every solve (`timeit!` is not
+//! optional), which costs one or two small allocations per QP solve. The
+//! NMPC is allowed exactly that much; everything of the controller's own
+//! allocates nothing.
+
+use control::{Controller, ControllerConfig, ControllerKind, Observation};
+use model::{HalfSine, Model, Params};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn updates_allocate_nothing_but_the_qp_solvers_timers() {
+    let params = Params::default();
+    let plant = Model::new(&params);
+    let excitation = HalfSine::new(1.0, 0.75);
+    for kind in [
+        ControllerKind::Nmpc,
+        ControllerKind::Pd,
+        ControllerKind::None,
+    ] {
+        let mut controller =
+            Controller::new(kind, &ControllerConfig::default(), &params, excitation).unwrap();
+        let mut s = plant.static_equilibrium();
+        let mut force_n = 0.0;
+        let mut triggered = 0;
+        let mut allocating_updates = 0;
+        let mut most_per_update = 0;
+        for k in 0..(3.0 / plant.dt_s) as usize {
+            let t = k as f64 * plant.dt_s;
+            if k % 40 == 0 {
+                let o = Observation {
+                    t_s: t,
+                    tendon_force_n: plant.tendon_force_of(&s),
+                    mtu_length_m: s.mtu_length_m,
+                    mtu_velocity_mps: s.mtu_velocity_mps,
+                    activation: s.activation,
+                    applied_actuator_force_n: force_n,
+                };
+                ALLOCATIONS.store(0, Ordering::Relaxed);
+                COUNTING.store(true, Ordering::Relaxed);
+                let c = controller.update(&o);
+                COUNTING.store(false, Ordering::Relaxed);
+                let n = ALLOCATIONS.load(Ordering::Relaxed);
+                if n > 0 {
+                    allocating_updates += 1;
+                    most_per_update = most_per_update.max(n);
+                }
+                triggered += usize::from(c.triggered);
+                force_n = c.actuator_force_n;
+            }
+            s = plant.rk4_step(&s, excitation.at(t), force_n, plant.dt_s);
+        }
+        assert!(
+            kind == ControllerKind::None || triggered > 10,
+            "{kind:?} must be exercised"
+        );
+        eprintln!(
+            "{kind:?}: {allocating_updates} updates allocated, at most {most_per_update} times"
+        );
+        if kind == ControllerKind::Nmpc {
+            let qp_solves = ControllerConfig::default().nmpc.qp_iterations;
+            assert!(
+                most_per_update <= 2 * qp_solves,
+                "{kind:?}: {most_per_update} allocations in one update"
+            );
+        } else {
+            assert_eq!(allocating_updates, 0, "{kind:?}: updates that allocated");
+        }
+    }
+}
