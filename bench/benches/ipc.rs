@@ -8,7 +8,7 @@
 //!
 //! `cargo bench -p bench --bench ipc`
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use protocol::ipc::{open_data_service, remove_prefix_leftovers};
 use protocol::{
     IpcOptions, PROTOCOL_VERSION, SensorSample, create_node, monotonic_ns, open_latest_publisher,
@@ -57,12 +57,20 @@ fn bench_ipc(c: &mut Criterion) {
         let sensor = open_latest_publisher::<SensorSample>(&node, "bench/latest/sensor").unwrap();
         let receiver =
             open_latest_subscriber::<SensorSample>(&node, "bench/latest/sensor").unwrap();
+        // The listener is drained before every publish (untimed): with its
+        // socket full, a notification would be dropped cheaply and the
+        // figure would not be the plant's (the service drains every wake-up).
         c.bench_function("ipc_publish_and_notify_sensor_sample", |b| {
-            b.iter(|| {
-                let mut value = sample;
-                value.publish_mono_ns = monotonic_ns();
-                sensor.publish(black_box(value)).unwrap()
-            })
+            b.iter_batched(
+                || {
+                    let _ = receiver.drain_wakeups();
+                    let mut value = sample;
+                    value.publish_mono_ns = monotonic_ns();
+                    value
+                },
+                |value| sensor.publish(black_box(value)).unwrap(),
+                BatchSize::PerIteration,
+            )
         });
         let _ = receiver.drain_wakeups();
         drop((receiver, sensor, node));

@@ -79,6 +79,7 @@ struct Stages {
     update_no_host_stall: Stage,
     tick_to_command_no_host_stall: Stage,
     update_triggered: Stage,
+    update_triggered_no_host_stall: Stage,
 }
 
 #[derive(Debug, Serialize)]
@@ -201,7 +202,7 @@ struct RecordStages {
     wake: [Histogram<u64>; 2],
     update: [Histogram<u64>; 2],
     tick_to_command: [Histogram<u64>; 2],
-    update_triggered: Histogram<u64>,
+    update_triggered: [Histogram<u64>; 2],
     stalled_ticks: u64,
     triggered: u64,
 }
@@ -212,7 +213,7 @@ fn record_stages(cycles: &[Cycle], session: u64, stalls: &Stalls) -> RecordStage
         wake: pair(),
         update: pair(),
         tick_to_command: pair(),
-        update_triggered: histogram(),
+        update_triggered: pair(),
         stalled_ticks: 0,
         triggered: 0,
     };
@@ -239,7 +240,7 @@ fn record_stages(cycles: &[Cycle], session: u64, stalls: &Stalls) -> RecordStage
         );
         if c.triggered {
             r.triggered += 1;
-            r.update_triggered.saturating_record(c.solve_time_ns.max(1));
+            record(&mut r.update_triggered, c.solve_time_ns);
         }
     }
     r
@@ -265,6 +266,10 @@ fn table(report: &Report) -> String {
         ("control update (every decision tick)", &s.update),
         ("  same, triggered (NMPC) ticks", &s.update_triggered),
         ("  same, ticks without host stall", &s.update_no_host_stall),
+        (
+            "  triggered ticks without host stall",
+            &s.update_triggered_no_host_stall,
+        ),
         ("command publish → plant has it", &s.command_to_plant),
         ("end to end: tick due → plant has command", &s.end_to_end),
         (
@@ -456,14 +461,15 @@ fn run(cli: &Cli) -> Result<Report, String> {
         sensor_to_wake_no_host_stall: Stage::of(&rs.wake[1]),
         update_no_host_stall: Stage::of(&rs.update[1]),
         tick_to_command_no_host_stall: Stage::of(&rs.tick_to_command[1]),
-        update_triggered: Stage::of(&rs.update_triggered),
+        update_triggered: Stage::of(&rs.update_triggered[0]),
+        update_triggered_no_host_stall: Stage::of(&rs.update_triggered[1]),
     };
 
     // .hgrm files of what this binary measured (the children wrote theirs).
     for (name, h) in [
         ("sensor_to_wake", &rs.wake[0]),
         ("update", &rs.update[0]),
-        ("update_triggered", &rs.update_triggered),
+        ("update_triggered", &rs.update_triggered[0]),
         ("tick_to_command", &rs.tick_to_command[0]),
         ("transport_floor", &floor_wake),
         ("transport_floor_return", &floor_return),

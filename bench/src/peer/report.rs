@@ -35,6 +35,10 @@ pub struct Row {
     pub ratio1: f64,
     pub ratio2: f64,
     pub ours1_ip_iterations: u32,
+    /// Whether the reference optimum assists at all (some F_ac above 1 N):
+    /// where it does not, the tracking target is out of reach and every
+    /// solver answers zero at the same cost.
+    pub reference_assists: bool,
 }
 
 /// Why a report cannot be made.
@@ -94,6 +98,12 @@ pub fn rows(
             .fold(f64::NAN, f64::min);
         let gap = |c: f64| 100.0 * (c - reference) / reference;
         let ipopt_us = ipopt[i].t_wall_total_s * 1e6;
+        let best = if b.is_some_and(|b| a.is_none_or(|a| b.cost < a.cost)) {
+            &ipopt_ws[i]
+        } else {
+            &ipopt[i]
+        };
+        let reference_assists = best.controls_n.iter().any(|u| *u > 1.0);
         out.push(Row {
             id: inst.id,
             amplitude: inst.amplitude,
@@ -117,6 +127,7 @@ pub fn rows(
             ratio1: ipopt_us / ours.qp1[i].solve_us_median,
             ratio2: ipopt_us / ours.qp2[i].solve_us_median,
             ours1_ip_iterations: ours.qp1[i].interior_point_iterations,
+            reference_assists,
         });
     }
     Ok(out)
@@ -215,6 +226,26 @@ pub fn summary(rows: &[Row]) -> String {
         "%",
         2,
     ));
+    let assisting = |f: fn(&Row) -> f64| {
+        move || {
+            rows.iter()
+                .filter(|r| r.reference_assists)
+                .map(f)
+                .collect::<Vec<f64>>()
+        }
+    };
+    s.push_str(&line(
+        "cost gap ours (1 QP), states where the optimum assists",
+        assisting(|r| r.gap1_pct),
+        "%",
+        2,
+    ));
+    s.push_str(&line(
+        "cost gap ours (2 QPs), states where the optimum assists",
+        assisting(|r| r.gap2_pct),
+        "%",
+        2,
+    ));
     s.push_str(&line(
         "bound excess on the rollout, ours (1 QP)",
         col(|r| r.ours1.violation_n),
@@ -241,9 +272,12 @@ pub fn summary(rows: &[Row]) -> String {
     };
     let _ = writeln!(
         s,
-        "\nStates: {}. Cost gap ≤ 1 %: {} of them with 1 QP iteration, {} with 2. \
+        "\nStates: {} ({} where IPOPT's optimum assists; in the others the tracking target \
+         is out of the actuator's reach and every solver answers zero at the same cost). \
+         Cost gap ≤ 1 %: {} of them with 1 QP iteration, {} with 2. \
          Gap of the summed cost over all states: {:.2} % (1 QP), {:.2} % (2 QPs).",
         rows.len(),
+        rows.iter().filter(|r| r.reference_assists).count(),
         within(|r| r.gap1_pct),
         within(|r| r.gap2_pct),
         total(|r| r.ours1.cost),
@@ -281,7 +315,8 @@ pub fn per_state(rows: &[Row]) -> String {
             r.ours2_us,
             r.ipopt_us,
             r.ratio1,
-            r.ratio2
+            r.ratio2,
+            u8::from(r.reference_assists)
         );
     }
     s
@@ -293,13 +328,13 @@ pub fn csv(rows: &[Row]) -> String {
         "id,amplitude,period_s,t_s,steps,cost_ours_qp1,cost_ours_qp2,cost_ipopt,cost_ipopt_ws,cost_reference,gap_qp1_pct,gap_qp2_pct,\
          excess_ours_qp1_n,excess_ours_qp2_n,excess_ipopt_n,max_force_ours_qp1_n,max_force_ipopt_n,\
          solve_ours_qp1_us,solve_ours_qp2_us,solve_ipopt_us,call_ipopt_us,solve_ipopt_ws_us,\
-         iterations_ipopt,iterations_ipopt_ws,ip_iterations_ours_qp1,ratio_qp1,ratio_qp2\n",
+         iterations_ipopt,iterations_ipopt_ws,ip_iterations_ours_qp1,ratio_qp1,ratio_qp2,reference_assists\n",
     );
     let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.6e}"));
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{:.3},{},{:.6e},{:.6e},{},{},{:.6e},{:.4},{:.4},{:.4},{:.4},{},{:.3},{},{:.1},{:.1},{:.1},{:.1},{:.1},{},{},{},{:.3},{:.3}",
+            "{},{},{},{:.3},{},{:.6e},{:.6e},{},{},{:.6e},{:.4},{:.4},{:.4},{:.4},{},{:.3},{},{:.1},{:.1},{:.1},{:.1},{:.1},{},{},{},{:.3},{:.3},{}",
             r.id,
             r.amplitude,
             r.period_s,
@@ -326,7 +361,8 @@ pub fn csv(rows: &[Row]) -> String {
             r.ipopt_ws_iterations,
             r.ours1_ip_iterations,
             r.ratio1,
-            r.ratio2
+            r.ratio2,
+            u8::from(r.reference_assists)
         );
     }
     s
