@@ -315,8 +315,7 @@ pub fn per_state(rows: &[Row]) -> String {
             r.ours2_us,
             r.ipopt_us,
             r.ratio1,
-            r.ratio2,
-            u8::from(r.reference_assists)
+            r.ratio2
         );
     }
     s
