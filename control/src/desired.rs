@@ -24,13 +24,12 @@ pub fn desired_force_profile(
         }
         DesiredStrategy::Scaled => {
             let current = predicted[0];
-            let (peak_index, peak) = predicted
-                .iter()
-                .copied()
-                .enumerate()
-                .fold((0, f64::NEG_INFINITY), |best, (j, f)| {
+            let (peak_index, peak) = predicted.iter().copied().enumerate().fold(
+                (0, f64::NEG_INFINITY),
+                |best, (j, f)| {
                     if f > best.1 { (j, f) } else { best }
-                });
+                },
+            );
             let rise = peak - current;
             for (j, (d, p)) in desired.iter_mut().zip(predicted).enumerate() {
                 *d = if j > peak_index || rise <= 1e-9 {
