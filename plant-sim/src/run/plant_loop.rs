@@ -35,6 +35,8 @@ const MS: u64 = 1_000_000;
 const FINAL_APPROACH_NS: u64 = 100_000;
 /// Longest single wait in lockstep, so that a signal is noticed.
 const LOCKSTEP_POLL_NS: u64 = 20 * MS;
+/// Lockstep wait for a tick's command while the controller is lost.
+const LOCKSTEP_WAIT_WHILE_LOST_NS: u64 = 2 * MS;
 const PENDING_CAPACITY: usize = 256;
 const EPISODE_CAPACITY: usize = 64;
 /// Misses kept one by one in the summary.
@@ -728,7 +730,14 @@ impl Plant<'_> {
     /// Lockstep: blocks until the outstanding tick has its command, a signal,
     /// or the lockstep timeout.
     fn wait_for_answer(&mut self, plant_ns: u64) {
-        let give_up = now_ns() + self.plan.lockstep_timeout_ns;
+        // A lost controller is not waited for at every tick: the run goes on
+        // unassisted and picks the controller up when it answers again.
+        let timeout = if self.watchdog.is_lost() {
+            LOCKSTEP_WAIT_WHILE_LOST_NS.min(self.plan.lockstep_timeout_ns)
+        } else {
+            self.plan.lockstep_timeout_ns
+        };
+        let give_up = now_ns() + timeout;
         loop {
             self.drain(Some(plant_ns));
             if self.watchdog.outstanding_answered() || signals::stop_requested() {
