@@ -61,7 +61,7 @@ pub struct RunArgs {
         allow_negative_numbers = true
     )]
     pub sample_hz: f64,
-    /// SCHED_FIFO priority of the plant thread (realtime pacing only; the monitor gets one more). Off by default.
+    /// SCHED_FIFO priority of the plant thread (realtime pacing only). Off by default.
     #[arg(long, value_name = "1-98")]
     pub rt_priority: Option<i32>,
     /// A wake-up of the monitor (or a sample of the plant) this late is a stall [µs].
