@@ -98,6 +98,8 @@ struct Report {
     /// The same monitor code run beside the plant by this process (core of the plant).
     host_stalls_own_monitor: Count,
     ticks_with_host_stall: u64,
+    /// The plant's account of each service-caused miss: "tick@t_s: cause".
+    service_misses: Vec<String>,
     stages: Stages,
     /// sensor_to_wake / transport_floor at p50 and p99; command_to_plant / its floor at p50.
     wakeup_overhead_p50: f64,
@@ -311,6 +313,9 @@ fn table(report: &Report) -> String {
         report.host_stalls_own_monitor.longest_ms,
         report.ticks_with_host_stall
     ));
+    for m in &report.service_misses {
+        out.push_str(&format!("service-caused miss: {m}\n"));
+    }
     out.push_str(&format!(
         "service wake-up over the bare transport: {:.2}× at p50, {:.2}× at p99; command hop over its floor: {:.2}× at p50\n",
         report.wakeup_overhead_p50, report.wakeup_overhead_p99, report.command_overhead_p50
@@ -544,6 +549,12 @@ fn run(cli: &Cli) -> Result<Report, String> {
             }
         },
         ticks_with_host_stall: rs.stalled_ticks,
+        service_misses: plant
+            .misses
+            .iter()
+            .filter(|m| m.class == "service")
+            .map(|m| format!("tick {} at {:.2} s: {}", m.tick, m.t_s, m.cause))
+            .collect(),
         wakeup_overhead_p50: ratio(stages.sensor_to_wake.p50, stages.transport_floor.p50),
         wakeup_overhead_p99: ratio(stages.sensor_to_wake.p99, stages.transport_floor.p99),
         command_overhead_p50: ratio(

@@ -28,6 +28,9 @@ pub struct Row {
     /// IPOPT's own wall time (t_wall_total) and the Python call's, µs.
     pub ipopt_us: f64,
     pub ipopt_call_us: f64,
+    /// IPOPT's CPU time (t_proc_total), which leaves out the time the shared
+    /// machine took the core away during its longer solves, µs.
+    pub ipopt_proc_us: f64,
     pub ipopt_ws_us: f64,
     pub ipopt_iterations: u64,
     pub ipopt_ws_iterations: u64,
@@ -121,6 +124,7 @@ pub fn rows(
             ours2_us: ours.qp2[i].solve_us_median,
             ipopt_us,
             ipopt_call_us: ipopt[i].t_call_s * 1e6,
+            ipopt_proc_us: ipopt[i].t_proc_total_s * 1e6,
             ipopt_ws_us: ipopt_ws[i].t_wall_total_s * 1e6,
             ipopt_iterations: ipopt[i].iterations,
             ipopt_ws_iterations: ipopt_ws[i].iterations,
@@ -205,6 +209,12 @@ pub fn summary(rows: &[Row]) -> String {
     s.push_str(&line(
         "speed ratio IPOPT / ours (1 QP)",
         col(|r| r.ratio1),
+        "×",
+        1,
+    ));
+    s.push_str(&line(
+        "speed ratio IPOPT CPU time (t_proc_total) / ours (1 QP)",
+        col(|r| r.ipopt_proc_us / r.ours1_us),
         "×",
         1,
     ));
