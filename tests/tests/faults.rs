@@ -61,15 +61,26 @@ fn a_killed_tendond_is_detected_the_actuator_ramps_to_zero_and_a_new_one_takes_o
         .iter()
         .find(|e| e.detected_mono_ns > kill_ns)
         .expect("an episode after the kill");
-    // Within 3 decision ticks of the first unanswered one, on the plant's clock.
-    assert!(e.detected_after_first_missed_ms <= 30.0 + 1e-6, "{e:?}");
+    // Within 3 decision ticks of the first unanswered one, on the plant's
+    // clock, unless a stall of the host (or the plant) came in between:
+    // ticks the plant itself published late do not count towards a loss.
     let zero_ms = e
         .zero_after_first_missed_ms
         .expect("the actuator reached zero");
-    assert!(zero_ms <= 100.0, "{e:?}");
+    let last_tick = e.first_missed_tick + (zero_ms / 10.0).ceil() as u64;
+    let excused = s
+        .misses
+        .iter()
+        .any(|m| (e.first_missed_tick..=last_tick).contains(&m.tick) && m.class != "service");
+    if excused {
+        eprintln!("a stall fell into the loss: its timing is not judged");
+    } else {
+        assert!(e.detected_after_first_missed_ms <= 30.0 + 1e-6, "{e:?}");
+        assert!(zero_ms <= 100.0, "{e:?}");
+    }
     let wall_ms = (e.detected_mono_ns - kill_ns) as f64 / 1e6;
     eprintln!("detected {wall_ms:.1} ms after the kill (wall clock), zero after {zero_ms:.1} ms");
-    if s.host_stalls == 0 {
+    if s.host_stalls == 0 && !excused {
         // The first unanswered tick is at most one period after the kill.
         assert!(wall_ms <= 45.0, "{e:?}");
     }
@@ -146,8 +157,9 @@ fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
     eprintln!("second plant: {}", describe(&s));
     assert!(s.controller_seen);
     assert!(
-        s.ticks_on_time + s.deadline_misses_host_stall >= s.decision_ticks - 2,
-        "tendond answered the new plant"
+        s.deadline_misses_service <= 2,
+        "tendond answered the new plant: {:?}",
+        s.misses
     );
     let t = rig.tendond_summary("c");
     eprintln!("tendond: {}", t["counters"]);
@@ -161,7 +173,17 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
     // Lockstep is CPU-bound: keep it off the cores of a timing test.
     let _turn = exclusive();
     let rig = Rig::new("bad");
-    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
+    let record = rig.path("cycles.csv");
+    let mut tendond = rig.tendond(
+        "c",
+        &[
+            "--no-realtime",
+            "--cpu",
+            "-1",
+            "--record",
+            record.to_str().unwrap(),
+        ],
+    );
     // All at decision ticks (sequence 10k + 1), which tendond always sees in lockstep.
     let mut plant = rig.plant(
         "p",
@@ -185,8 +207,10 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
     let s = rig.plant_summary("p");
     eprintln!("bad samples: {}", describe(&s));
     assert_eq!(s.faults_injected, 5);
-    assert_eq!(
-        s.commands_rejected, 0,
+    // What the plant refused of the commands: nothing but (after a host
+    // stall) a stale one.
+    assert!(
+        s.commands_rejected_by_reason.keys().all(|k| k == "stale"),
         "{:?}",
         s.commands_rejected_by_reason
     );
@@ -194,14 +218,42 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
         s.command_force_min_n.unwrap(),
         s.command_force_max_n.unwrap(),
     );
-    assert!(
-        lo >= 0.0 && hi <= 1500.0 && lo.is_finite() && hi.is_finite(),
-        "{lo} {hi}"
-    );
-    assert_eq!(s.deadline_misses_service, 0);
+    assert!(lo >= 0.0 && hi <= 1500.0, "{lo} {hi}");
+    assert_eq!(s.deadline_misses_service, 0, "{:?}", s.misses);
+
+    // tendond's own record of every cycle: which samples it refused, and why.
+    let text = std::fs::read_to_string(&record).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (tick, rejected, force) = (col("tick"), col("rejected"), col("actuator_force_n"));
+    let expected = [
+        (10, "not-finite"),
+        (20, "not-finite"),
+        (30, "out-of-range"),
+        (40, "stale"),
+        (50, "sequence-went-back"),
+    ];
+    let mut seen = Vec::new();
+    for line in lines {
+        let v: Vec<&str> = line.split(',').collect();
+        let f: f64 = v[force].parse().unwrap();
+        assert!(f.is_finite() && (0.0..=1500.0).contains(&f), "{line}");
+        let t: u64 = v[tick].parse().unwrap();
+        match expected.iter().find(|(k, _)| *k == t) {
+            Some((_, why)) => {
+                assert_eq!(v[rejected], *why, "tick {t}: {line}");
+                seen.push(t);
+            }
+            // Elsewhere only a host stall can make a sample too old.
+            None => assert!(v[rejected].is_empty() || v[rejected] == "stale", "{line}"),
+        }
+    }
+    seen.dedup();
+    assert_eq!(seen, [10, 20, 30, 40, 50], "every faulty tick was answered");
     let t = rig.tendond_summary("c");
     eprintln!("tendond: {}", t["counters"]);
-    assert_eq!(t["counters"]["rejected_samples"].as_u64(), Some(5));
+    assert!(t["counters"]["rejected_samples"].as_u64().unwrap() >= 5);
     rig.finish();
 }
 

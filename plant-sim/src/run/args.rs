@@ -303,10 +303,20 @@ impl RunArgs {
             profile_every_ticks: 10,
             stall,
             faults: fault_list,
-            command_limits: CommandLimits {
-                actuator_min_n: limits.actuator_min_n,
-                actuator_max_n: limits.actuator_max_n,
-                ..CommandLimits::default()
+            command_limits: {
+                let default = CommandLimits::default();
+                CommandLimits {
+                    actuator_min_n: limits.actuator_min_n,
+                    actuator_max_n: limits.actuator_max_n,
+                    // Lockstep waits for its command; a host stall while it
+                    // waits does not make the answer stale.
+                    max_age_ns: if realtime {
+                        default.max_age_ns
+                    } else {
+                        default.max_age_ns.max(self.lockstep_timeout_ms * 1_000_000)
+                    },
+                    ..default
+                }
             },
             cpu: self.cpu,
             fifo_priority: if realtime { self.rt_priority } else { None },
