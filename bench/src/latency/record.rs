@@ -80,3 +80,31 @@ pub fn parse(csv: &str) -> Result<(Vec<Cycle>, usize), String> {
     }
     Ok((cycles, skipped))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_are_found_by_name_and_bad_rows_are_counted() {
+        let csv = "tick,wake_mono_ns,plant_session,tick_mono_ns,sample_publish_mono_ns,solve_time_ns,flags,command_publish_mono_ns\n\
+                   4,1100,7,1000,1050,300,1,1500\n\
+                   5,oops,7,2000,2050,300,0,2500\n";
+        let (cycles, skipped) = parse(csv).unwrap();
+        assert_eq!(skipped, 1);
+        assert_eq!(
+            cycles,
+            vec![Cycle {
+                plant_session: 7,
+                tick: 4,
+                tick_mono_ns: 1000,
+                sample_publish_mono_ns: 1050,
+                wake_mono_ns: 1100,
+                command_publish_mono_ns: 1500,
+                solve_time_ns: 300,
+                triggered: true,
+            }]
+        );
+        assert!(parse("tick,flags\n1,0\n").is_err());
+    }
+}

@@ -77,3 +77,99 @@ pub fn score(model: &Model, ocp: &OcpSettings, instance: &Instance, controls_n: 
         violation_n: (max_force_n - ocp.threshold_n).max(0.0),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::problem::{Instance, OcpSettings};
+    use super::*;
+    use model::Params;
+
+    /// A hopping instance: rest, then activation rising to 0.6 over 150 ms.
+    fn instance(model: &Model, steps: usize) -> (OcpSettings, Instance) {
+        let x0 = model.force_state_of(&model.static_equilibrium()).to_array();
+        let activation_fine: Vec<f64> = (0..=300).map(|k| 0.6 * k as f64 / 300.0).collect();
+        let ocp = OcpSettings {
+            zoh_s: 0.01,
+            collocation_per_zoh: 2,
+            interval_s: 0.005,
+            fine_dt_s: 0.0005,
+            threshold_n: 3000.0,
+            actuator_min_n: 0.0,
+            actuator_max_n: 1500.0,
+            w_actuator: 1e-3,
+            w_actuator_rate: 1e-4,
+            w_tracking: 1.0,
+            slack_penalty_per_n: 1.0,
+        };
+        let k = steps * 2;
+        let inst = Instance {
+            id: 0,
+            amplitude: 1.0,
+            period_s: 0.75,
+            t_s: 0.0,
+            steps,
+            x0,
+            activation_fine,
+            activation_nodes: Vec::new(),
+            activation_midpoints: Vec::new(),
+            desired_n: vec![x0[0]; k + 1],
+            applied_force_n: 400.0,
+            warm_start_n: Vec::new(),
+            warm_start_states: Vec::new(),
+            unassisted_states: Vec::new(),
+            model_check: Vec::new(),
+        };
+        (ocp, inst)
+    }
+
+    #[test]
+    fn effort_and_rate_terms_are_eq_8() {
+        let model = Model::new(&Params::default());
+        let (ocp, inst) = instance(&model, 10);
+        let s = score(&model, &ocp, &inst, &[400.0; 10]);
+        assert!((s.effort - 10.0 * 1e-3 * 0.01).abs() < 1e-15);
+        assert_eq!(s.rate, 0.0);
+        // Out-of-box controls are clamped before scoring.
+        let clamped = score(&model, &ocp, &inst, &[2000.0; 10]);
+        let at_max = score(&model, &ocp, &inst, &[1500.0; 10]);
+        assert_eq!(clamped, at_max);
+        assert!((s.cost - (s.effort + s.rate + s.tracking)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_scoring_rollout_agrees_with_the_guess_rollout_at_the_nodes() {
+        let model = Model::new(&Params::default());
+        let (ocp, inst) = instance(&model, 15);
+        let controls = [
+            0.0, 100.0, 300.0, 500.0, 500.0, 400.0, 300.0, 200.0, 100.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            0.0,
+        ];
+        let x0 = ForceState::from_array(inst.x0);
+        let fine = fine_tendon_force(
+            &model,
+            &x0,
+            &inst.activation_fine,
+            0.0005,
+            SUBSTEPS,
+            &controls,
+            20,
+        );
+        let coarse = super::super::rollout::states_at(
+            &model,
+            &x0,
+            &inst.activation_fine,
+            0.0005,
+            &controls,
+            2,
+            10,
+        );
+        for (i, (x, _)) in coarse.iter().enumerate() {
+            let f = fine[i * 10 * SUBSTEPS];
+            assert!(
+                (f - x.tendon_force_n).abs() < 1.0,
+                "node {i}: {f} vs {}",
+                x.tendon_force_n
+            );
+        }
+    }
+}
