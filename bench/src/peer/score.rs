@@ -149,7 +149,7 @@ mod tests {
             &model,
             &x0,
             &inst.activation_fine,
-            0.0005,
+            ocp.fine_dt_s,
             SUBSTEPS,
             &controls,
             20,
