@@ -148,9 +148,13 @@ impl Watchdog {
 
     /// A validated command answering the sample `seq` arrived at `plant_ns`.
     /// Returns false for a command older than one already taken (ignored).
+    /// `catch_up_tick` is the tick of a command that answers a later sample
+    /// of that tick because the controller woke after its decision sample
+    /// had been overwritten: it answers the tick all the same.
     pub fn on_command(
         &mut self,
         seq: u64,
+        catch_up_tick: Option<u64>,
         force_n: f64,
         plant_ns: u64,
         wall_ns: u64,
@@ -162,7 +166,7 @@ impl Watchdog {
         self.newest_seq = Some(seq);
         self.held_n = force_n;
         if let Some((tick, answered @ None)) = self.outstanding.as_mut()
-            && tick.seq == seq
+            && (tick.seq == seq || catch_up_tick == Some(tick.index))
         {
             *answered = Some(plant_ns);
         }
@@ -318,6 +322,7 @@ mod tests {
             if answered(k) {
                 w.on_command(
                     10 * k,
+                    None,
                     100.0 + k as f64,
                     10 * MS * k + MS,
                     0,
@@ -345,7 +350,7 @@ mod tests {
         run(&mut w, 1, |_| true, &mut ev);
         w.resolve(10 * MS, 10 * MS, &mut ev.sink());
         w.open_tick(tick(1));
-        w.on_command(10, 500.0, 10 * MS + 10 * MS + 1, 0, &mut ev.sink());
+        w.on_command(10, None, 500.0, 10 * MS + 10 * MS + 1, 0, &mut ev.sink());
         let r = w.resolve(21 * MS, 21 * MS, &mut ev.sink()).unwrap();
         assert!(matches!(
             r,
@@ -400,7 +405,7 @@ mod tests {
         assert!(w.is_lost());
         w.resolve(100 * MS, 0, &mut ev.sink());
         w.open_tick(tick(10));
-        assert!(w.on_command(100, 700.0, 101 * MS, 0, &mut ev.sink()));
+        assert!(w.on_command(100, None, 700.0, 101 * MS, 0, &mut ev.sink()));
         assert!(!w.is_lost());
         assert_eq!(w.applied_force_n(102 * MS, 0, &mut ev.sink()), 700.0);
         assert!(matches!(
@@ -418,8 +423,8 @@ mod tests {
         let mut w = watchdog();
         let mut ev = Events::default();
         run(&mut w, 2, |_| true, &mut ev);
-        assert!(!w.on_command(10, 9999.0, 0, 0, &mut ev.sink()));
-        assert!(!w.on_command(0, 9999.0, 0, 0, &mut ev.sink()));
+        assert!(!w.on_command(10, None, 9999.0, 0, 0, &mut ev.sink()));
+        assert!(!w.on_command(0, None, 9999.0, 0, 0, &mut ev.sink()));
         assert_eq!(w.applied_force_n(15 * MS, 0, &mut ev.sink()), 101.0);
     }
 
@@ -449,5 +454,21 @@ mod tests {
             });
         }
         assert!(!w.is_lost());
+    }
+
+    #[test]
+    fn a_catch_up_answer_of_the_same_tick_answers_it() {
+        let mut w = watchdog();
+        let mut ev = Events::default();
+        w.open_tick(tick(7));
+        // The decision sample 70 was overwritten unseen; the controller
+        // answered sample 73 of the same tick, flagged catch-up.
+        assert!(w.on_command(73, Some(7), 100.0, 72 * MS, 0, &mut ev.sink()));
+        assert!(w.outstanding_answered());
+        // Without the flag a later sample's answer does not answer the tick.
+        let mut w = watchdog();
+        w.open_tick(tick(7));
+        assert!(w.on_command(73, None, 100.0, 72 * MS, 0, &mut ev.sink()));
+        assert!(!w.outstanding_answered());
     }
 }

@@ -598,13 +598,16 @@ impl Plant<'_> {
         let f = cmd.actuator_force_n;
         self.c.command_force_min_n = Some(self.c.command_force_min_n.map_or(f, |m| m.min(f)));
         self.c.command_force_max_n = Some(self.c.command_force_max_n.map_or(f, |m| m.max(f)));
+        let catch_up_tick =
+            (cmd.flags & protocol::command_flags::CATCH_UP != 0).then_some(cmd.tick);
         let answers_outstanding = !self.watchdog.outstanding_answered()
             && self
                 .watchdog
                 .outstanding()
-                .is_some_and(|t| t.seq == cmd.answers_sequence);
+                .is_some_and(|t| t.seq == cmd.answers_sequence || catch_up_tick == Some(t.index));
         let fresh = self.watchdog.on_command(
             cmd.answers_sequence,
+            catch_up_tick,
             f,
             stamp.unwrap_or(wall),
             wall,
