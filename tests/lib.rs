@@ -7,17 +7,12 @@
 //! reaped whatever happens ([`Supervised`]). [`Rig::finish`] checks that
 //! nothing of the test is left in /dev/shm or the iceoryx2 root folder.
 //!
-//! The binaries are not built by `cargo test` (they belong to other
-//! packages): build them first, in release, for the timing tests to mean
-//! anything:
-//!
-//! ```text
-//! cargo build --release -p plant-sim -p service
-//! cargo test -p integration-tests
-//! ```
-//!
-//! They are looked up in `$TENDON_BIN_DIR`, then `target/release/`, then the
-//! test's own profile folder.
+//! `cargo test --workspace` builds both binaries (for the plant-sim and
+//! service packages' own tests) into the test's profile folder before any
+//! test runs, optimised (the dev and test profiles build at opt-level 2), and
+//! that is where they are looked up, after `$TENDON_BIN_DIR` (CI points it at
+//! a release build). `cargo test -p integration-tests` alone does not build
+//! them: then build them first, e.g. `cargo build -p plant-sim -p service`.
 
 pub use plant_sim::run::RunSummary;
 pub use plant_sim::supervise::{IpcSandbox, Supervised};
@@ -41,14 +36,15 @@ fn target_dirs() -> Vec<PathBuf> {
     if let Some(d) = std::env::var_os("TENDON_BIN_DIR") {
         dirs.push(PathBuf::from(d));
     }
-    // tests run from target/<profile>/deps/<test>-<hash>.
+    // Tests run from target/<profile>/deps/<test>-<hash>. The own profile
+    // first: a release build left from earlier may be stale.
     if let Ok(exe) = std::env::current_exe()
         && let Some(profile_dir) = exe.parent().and_then(Path::parent)
     {
+        dirs.push(profile_dir.to_path_buf());
         if let Some(target) = profile_dir.parent() {
             dirs.push(target.join("release"));
         }
-        dirs.push(profile_dir.to_path_buf());
     }
     dirs
 }
@@ -62,7 +58,7 @@ pub fn bins() -> Bins {
         }
     }
     panic!(
-        "plant-sim and tendond not found in {:?}: run `cargo build --release -p plant-sim -p service` first",
+        "plant-sim and tendond not found in {:?}: run `cargo build -p plant-sim -p service` first",
         target_dirs()
     );
 }
