@@ -1,14 +1,13 @@
 //! `plant-sim reproduce`: the paper's whole validation protocol, its tables
 //! and figures, on all cores.
 
-use super::CliError;
+use super::{CliError, parallel};
 use crate::closed_loop::ClosedLoopError;
 use crate::reproduce::{self, Experiment, figures, report};
 use crate::sweep::Grid;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use model::Params;
-use std::io::{BufWriter, IsTerminal};
+use std::io::BufWriter;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]
@@ -47,27 +46,8 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
 
     let experiments = Experiment::protocol();
     let jobs = reproduce::job_count(&grid, &experiments);
-    let progress = ProgressBar::with_draw_target(
-        Some(jobs as u64),
-        if std::io::stderr().is_terminal() {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
-    );
-    if let Ok(style) =
-        ProgressStyle::with_template("{bar:40} {pos}/{len} closed-loop runs, {elapsed} (eta {eta})")
-    {
-        progress.set_style(style);
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
-        .build()
-        .map_err(|_| CliError::Argument {
-            option: "jobs",
-            value: format!("{:?}", args.jobs),
-            rule: "could not start that many threads",
-        })?;
+    let progress = parallel::progress_bar(jobs, "closed-loop runs");
+    let pool = parallel::thread_pool(args.jobs)?;
     let reproduction = pool
         .install(|| reproduce::run_protocol(&grid, &experiments, || progress.inc(1)))
         .map_err(closed_loop_error)?;

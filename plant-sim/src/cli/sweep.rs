@@ -1,11 +1,10 @@
 //! `plant-sim sweep`: the paper's unassisted grid (its Fig. 5a) on all cores.
 
-use super::{CliError, PlantArgs};
+use super::{CliError, PlantArgs, parallel};
 use crate::plot::{self, Contour, HeatMap};
 use crate::sweep::{self, Grid};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::io::{BufWriter, IsTerminal};
+use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -32,28 +31,8 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     }
     std::fs::create_dir_all(&args.out).map_err(CliError::io(&args.out))?;
     let conditions = grid.amplitudes.len() * grid.periods_s.len();
-    let progress = ProgressBar::with_draw_target(
-        Some(conditions as u64),
-        // A bar in a log file is noise: draw only for a person watching.
-        if std::io::stderr().is_terminal() {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
-    );
-    if let Ok(style) =
-        ProgressStyle::with_template("{bar:40} {pos}/{len} conditions, {elapsed} (eta {eta})")
-    {
-        progress.set_style(style);
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
-        .build()
-        .map_err(|_| CliError::Argument {
-            option: "jobs",
-            value: format!("{:?}", args.jobs),
-            rule: "could not start that many threads",
-        })?;
+    let progress = parallel::progress_bar(conditions, "conditions");
+    let pool = parallel::thread_pool(args.jobs)?;
     let started = Instant::now();
     let runs = pool
         .install(|| sweep::run_unassisted(&plant.model, &grid, plant.timing, || progress.inc(1)))?;
