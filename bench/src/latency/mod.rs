@@ -24,21 +24,9 @@ pub struct Stage {
 }
 
 impl Stage {
-    /// Of a histogram recorded in ns.
+    /// Of a histogram recorded in ns (the plant's own percentile reading).
     pub fn of(h: &Histogram<u64>) -> Self {
-        if h.is_empty() {
-            return Self::default();
-        }
-        let us = |ns: u64| ns as f64 / 1_000.0;
-        Self {
-            count: h.len(),
-            p50: us(h.value_at_quantile(0.5)),
-            p90: us(h.value_at_quantile(0.9)),
-            p99: us(h.value_at_quantile(0.99)),
-            p999: us(h.value_at_quantile(0.999)),
-            p9999: us(h.value_at_quantile(0.9999)),
-            max: us(h.max()),
-        }
+        Self::of_plant(&plant_sim::run::latency::Percentiles::of(h))
     }
 
     /// Of the plant's own summary of a stage.
