@@ -30,7 +30,16 @@ fn realtime_run_has_no_service_misses_and_keeps_the_bound() {
         s.deadline_misses_service, 0,
         "misses the host does not explain"
     );
-    assert_eq!(s.commands_rejected, 0);
+    // A command that a host stall held back arrives stale and is refused;
+    // its tick is then a host-stall miss. Nothing else may be refused.
+    assert!(
+        s.commands_rejected_by_reason.keys().all(|k| k == "stale"),
+        "{:?}",
+        s.commands_rejected_by_reason
+    );
+    if s.host_stalls == 0 {
+        assert_eq!(s.commands_rejected, 0, "stale commands without a host stall");
+    }
     let over = hops_over(&s, 3005.0);
     assert!(
         over.is_empty(),
