@@ -6,6 +6,7 @@
 //! asserts a tail latency.
 
 use integration_tests::{Rig, describe, exclusive, hops_over};
+use protocol::monotonic_ns;
 use std::time::Duration;
 
 const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
@@ -38,7 +39,10 @@ fn realtime_run_has_no_service_misses_and_keeps_the_bound() {
         s.commands_rejected_by_reason
     );
     if s.host_stalls == 0 {
-        assert_eq!(s.commands_rejected, 0, "stale commands without a host stall");
+        assert_eq!(
+            s.commands_rejected, 0,
+            "stale commands without a host stall"
+        );
     }
     let over = hops_over(&s, 3005.0);
     assert!(
@@ -65,26 +69,52 @@ fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
     // Once the loop runs, freeze tendond for 80 ms (8 decision ticks): the
     // stall monitor in the plant sees nothing of it.
     std::thread::sleep(Duration::from_millis(1500));
+    let frozen_ns = monotonic_ns();
     tendond.signal(libc::SIGSTOP).unwrap();
     std::thread::sleep(Duration::from_millis(80));
     tendond.signal(libc::SIGCONT).unwrap();
+    let thawed_ns = monotonic_ns();
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
     let s = rig.plant_summary("p");
     eprintln!("stopped controller: {}", describe(&s));
+    eprintln!("episodes: {:#?}", s.controller_episodes);
 
-    if s.deadline_misses_service == 0 && s.deadline_misses_host_stall > 0 {
+    // The loss the freeze caused: its first unanswered tick was due at most
+    // one period before the freeze and before the thaw.
+    let episode = s.controller_episodes.iter().find(|e| {
+        (frozen_ns.saturating_sub(10_000_000)..=thawed_ns).contains(&e.first_missed_tick_mono_ns)
+    });
+    let Some(episode) = episode else {
+        // A pause of the whole VM can swallow the freeze: the plant had no
+        // tick to miss while both were stopped.
+        assert!(
+            s.deadline_misses_host_stall > 0,
+            "a frozen controller was never declared lost: {:?}",
+            s.misses
+        );
         eprintln!("a host stall covered the frozen controller: nothing to judge");
+        rig.finish();
+        return;
+    };
+    assert!(
+        episode.regained_mono_ns.is_some(),
+        "taken back: {episode:?}"
+    );
+    // The freeze spans 8 decision ticks; each of them is the service's miss
+    // unless a host stall fell on it too.
+    let frozen_ticks = episode.first_missed_tick..episode.first_missed_tick + 8;
+    let in_freeze: Vec<_> = s
+        .misses
+        .iter()
+        .filter(|m| frozen_ticks.contains(&m.tick))
+        .collect();
+    if in_freeze.iter().any(|m| m.class != "service") {
+        eprintln!("a host stall fell into the freeze: its classification is not judged");
     } else {
         assert!(
-            s.deadline_misses_service >= 3,
-            "a frozen controller must be the service's misses"
-        );
-        assert!(s.controller_lost_events >= 1);
-        let episode = &s.controller_episodes[0];
-        assert!(
-            episode.regained_mono_ns.is_some(),
-            "taken back: {episode:?}"
+            in_freeze.len() >= 3,
+            "a frozen controller must be the service's misses: {in_freeze:?}"
         );
     }
     rig.finish();

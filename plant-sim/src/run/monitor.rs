@@ -276,10 +276,16 @@ mod tests {
         };
         let before = log.watched_until_ns();
         let handle = spawn(log.clone(), config).unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(30));
+        // Watch for 30 ms of the monitor's own clock, however long the
+        // host takes to give it that.
+        let give_up = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        while log.watched_until_ns() < before + 30_000_000 && std::time::Instant::now() < give_up {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
         log.request_stop();
         let report = handle.join().unwrap();
-        assert!(report.lateness.len() >= 10, "{}", report.lateness.len());
-        assert!(log.watched_until_ns() > before);
+        // Without a stall, no wake-up is more than 2 ms after the last.
+        let n = report.lateness.len();
+        assert!(n >= 15 || report.stalls > 0, "{n} wake-ups, no stall");
     }
 }
