@@ -33,6 +33,11 @@ if [ -z "$govs" ]; then info governor "no cpufreq (typical of a VM: the host dec
 elif echo "$govs" | grep -qv performance; then warn governor "$govs (want performance)";
 else ok governor "$govs"; fi
 
+idle=$(read1 /sys/devices/system/cpu/cpuidle/current_driver)
+info cpuidle "${idle:-none} (tendond holds [service] cpu_latency_limit_us while it runs)"
+if [ -w /dev/cpu_dma_latency ]; then ok cpu-latency-qos "/dev/cpu_dma_latency writable";
+else warn cpu-latency-qos "/dev/cpu_dma_latency not writable by $(id -un) (udev rule in HOST-SETUP.md)"; fi
+
 rtprio=$(ulimit -r 2>/dev/null)
 memlock=$(ulimit -l 2>/dev/null)
 if [ "$rtprio" = unlimited ] || [ "${rtprio:-0}" -ge 80 ] 2>/dev/null; then

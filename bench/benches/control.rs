@@ -8,7 +8,7 @@ use control::{Command, Controller, ControllerConfig, ControllerKind, Observation
 use criterion::{Criterion, criterion_group, criterion_main};
 use model::{HalfSine, Model, Params};
 use std::hint::black_box;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// A closed-loop run's decisions: the observation each update saw, and its answer.
 fn recorded_run(
@@ -105,10 +105,29 @@ fn bench_control(c: &mut Criterion) {
         excitation,
     )
     .unwrap();
+    let back_to_back = closed_loop_times_us(&mut controller, &run, 5, Duration::ZERO);
+    print_distribution("back to back", &back_to_back);
+    // tendond's core idles for the rest of each 10 ms period, and the next
+    // update starts with whatever the idle left of the caches.
+    let paced = closed_loop_times_us(&mut controller, &run, 4, Duration::from_micros(9_500));
+    print_distribution("one per 10 ms period, as in tendond", &paced);
+}
+
+/// Triggered update times over `rounds` replays of the run (the first one
+/// discarded), with `idle` slept before each update.
+fn closed_loop_times_us(
+    controller: &mut Controller,
+    run: &[(Observation, Command)],
+    rounds: usize,
+    idle: Duration,
+) -> Vec<f64> {
     let mut times_us = Vec::new();
-    for round in 0..5 {
+    for round in 0..rounds {
         controller.reset();
-        for (o, _) in &run {
+        for (o, _) in run {
+            if !idle.is_zero() {
+                std::thread::sleep(idle);
+            }
             let started = Instant::now();
             let command = controller.update(black_box(o));
             let us = started.elapsed().as_secs_f64() * 1e6;
@@ -118,12 +137,16 @@ fn bench_control(c: &mut Criterion) {
         }
     }
     times_us.sort_by(f64::total_cmp);
+    times_us
+}
+
+fn print_distribution(how: &str, times_us: &[f64]) {
     println!(
-        "NMPC update over {} triggered updates of a closed loop (A = 1, T = 0.75 s): p50 {:.0} us, p90 {:.0} us, p99 {:.0} us, max {:.0} us",
+        "NMPC update over {} triggered updates of a closed loop (A = 1, T = 0.75 s), {how}: p50 {:.0} us, p90 {:.0} us, p99 {:.0} us, max {:.0} us",
         times_us.len(),
-        percentile(&times_us, 0.5),
-        percentile(&times_us, 0.9),
-        percentile(&times_us, 0.99),
+        percentile(times_us, 0.5),
+        percentile(times_us, 0.9),
+        percentile(times_us, 0.99),
         times_us[times_us.len() - 1]
     );
 }

@@ -31,6 +31,9 @@ pub struct ServiceConfig {
     pub realtime_priority: i32,
     /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts.
     pub lock_memory: bool,
+    /// PM QoS CPU latency limit held while tendond runs (µs): idle cores stay
+    /// in states that wake within it; 0 = idle cores poll; -1 = no request.
+    pub cpu_latency_limit_us: i64,
     /// Timer slack of the control thread (ns); 0 = leave the default (50 µs).
     pub timer_slack_ns: u64,
     /// Stack of the control thread, and how much of it to touch before the loop.
@@ -64,6 +67,7 @@ impl Default for ServiceConfig {
             cpu: 1,
             realtime_priority: 80,
             lock_memory: true,
+            cpu_latency_limit_us: 0,
             timer_slack_ns: 1,
             stack_bytes: 1 << 20,
             prefault_stack_bytes: 256 << 10,
@@ -224,6 +228,13 @@ impl TendondConfig {
                 "service.realtime_priority",
                 s.realtime_priority.to_string(),
                 "must be 0 (normal scheduling) or 1..=99",
+            ));
+        }
+        if !(-1..=1_000_000).contains(&s.cpu_latency_limit_us) {
+            return Err(invalid(
+                "service.cpu_latency_limit_us",
+                s.cpu_latency_limit_us.to_string(),
+                "must be -1 (no request) or 0..=1000000 µs",
             ));
         }
         if s.stack_bytes < (64 << 10) || s.prefault_stack_bytes + (32 << 10) > s.stack_bytes {
@@ -447,6 +458,13 @@ mod tests {
         let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
         assert!(
             e.to_string().contains("t.toml:2: `service.controller`"),
+            "{e}"
+        );
+        let text = "[service]\ncpu = 1\ncpu_latency_limit_us = -5\n";
+        let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("t.toml:3: `service.cpu_latency_limit_us`"),
             "{e}"
         );
         let text = "[expected_excitation]\nperiod_s = 0.0\n";

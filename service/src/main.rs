@@ -74,7 +74,7 @@ struct Cli {
     /// Record every cycle and write them as CSV here at exit.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
-    /// Neither mlockall nor SCHED_FIFO (e.g. in tests on a busy machine).
+    /// No mlockall, SCHED_FIFO or CPU latency request (e.g. in tests on a busy machine).
     #[arg(long)]
     no_realtime: bool,
     #[command(subcommand)]
@@ -170,6 +170,7 @@ fn load_config(cli: &Cli) -> Result<(TendondConfig, String, String), ConfigError
     if cli.no_realtime {
         s.realtime_priority = 0;
         s.lock_memory = false;
+        s.cpu_latency_limit_us = -1;
     }
     if let Some(d) = cli.duration_s
         && !(d.is_finite() && d > 0.0)
@@ -290,6 +291,18 @@ fn run_daemon(
     };
     if let Outcome::Refused(why) = &mlock {
         warn!("memory not locked, page faults may add latency: {why}");
+    }
+    // Held until main returns: the kernel drops the request with the file.
+    let (cpu_latency, _cpu_latency_request) = rt::request_cpu_latency(s.cpu_latency_limit_us);
+    match &cpu_latency {
+        Outcome::Done => info!(
+            limit_us = s.cpu_latency_limit_us,
+            "idle cores held to the CPU latency limit"
+        ),
+        Outcome::Refused(why) => {
+            warn!("CPU latency limit not held, wake-ups may be slower: {why}")
+        }
+        Outcome::Skipped => {}
     }
 
     let limits = &cfg.controller.limits;
@@ -415,6 +428,7 @@ fn run_daemon(
         &snapshot,
         &rt_report,
         &mlock,
+        &cpu_latency,
         started,
     )
 }

@@ -92,6 +92,41 @@ pub fn set_timer_slack(ns: u64) -> Outcome {
     }
 }
 
+/// A held PM QoS CPU latency request: released when dropped (the kernel
+/// drops it when the file closes, also on a crash).
+#[derive(Debug)]
+pub struct CpuLatencyRequest {
+    _file: std::fs::File,
+}
+
+/// Asks the kernel to keep every idle core in states that wake within
+/// `limit_us` (/dev/cpu_dma_latency). 0 keeps idle cores polling: on a KVM
+/// guest a halted vCPU costs a VM exit and entry on each wake-up (~35 µs on
+/// the project's machine) and resumes with cold caches, which showed as a
+/// 15–40 % slower NMPC update after each 10 ms idle. Negative: no request.
+pub fn request_cpu_latency(limit_us: i64) -> (Outcome, Option<CpuLatencyRequest>) {
+    use std::io::Write;
+    let Ok(limit) = i32::try_from(limit_us) else {
+        return (Outcome::Skipped, None);
+    };
+    if limit < 0 {
+        return (Outcome::Skipped, None);
+    }
+    let opened = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .and_then(|mut f| f.write_all(&limit.to_ne_bytes()).map(|()| f));
+    match opened {
+        Ok(file) => (Outcome::Done, Some(CpuLatencyRequest { _file: file })),
+        Err(e) => (
+            Outcome::Refused(format!(
+                "/dev/cpu_dma_latency: {e} (needs root or write access to it; see deploy/HOST-SETUP.md)"
+            )),
+            None,
+        ),
+    }
+}
+
 const PREFAULT_CHUNK: usize = 16 << 10;
 
 #[inline(never)]

@@ -30,6 +30,7 @@ struct Summary<'a> {
     stages: std::collections::BTreeMap<&'static str, StageSummary>,
     rt: &'a RtReport,
     mlock: &'a Outcome,
+    cpu_latency: &'a Outcome,
     record_file: Option<String>,
     recorded_cycles: usize,
     hgrm_files: Vec<String>,
@@ -45,6 +46,7 @@ pub fn finish(
     counters: &status::CounterSnapshot,
     rt_report: &RtReport,
     mlock: &Outcome,
+    cpu_latency: &Outcome,
     started: Instant,
 ) -> ExitCode {
     let mut failed = outcome.error.is_some();
@@ -92,6 +94,7 @@ pub fn finish(
             .collect(),
         rt: rt_report,
         mlock,
+        cpu_latency,
         record_file: cli.record.as_ref().map(|p| p.display().to_string()),
         recorded_cycles: recorded,
         hgrm_files,

@@ -52,6 +52,11 @@ struct Cli {
     /// SCHED_FIFO priority tendond's control thread runs at (its configuration's default) and the floor's service thread gets.
     #[arg(long, default_value_t = 80)]
     service_rt_priority: i32,
+    /// PM QoS CPU latency limit [µs] held over the whole run, floor included,
+    /// and given to tendond (`[service] cpu_latency_limit_us`, default 0:
+    /// idle cores poll); -1 = no request, idle cores may halt.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    cpu_latency_limit_us: i64,
     /// Folder for the .hgrm files, the figure, the children's summaries and the cycle record.
     #[arg(long, default_value = "out/latency")]
     out: PathBuf,
@@ -108,6 +113,8 @@ struct Report {
     decision_ticks: u64,
     triggered_updates: u64,
     sched_fifo_service: String,
+    /// The CPU latency limit held over the run, and whether tendond held it too.
+    cpu_latency_limit: String,
     plant_warnings: Vec<String>,
     warnings: Vec<String>,
     floor_unanswered_ticks: u64,
@@ -115,6 +122,25 @@ struct Report {
     load_average_start: String,
     load_average_end: String,
     command_line: String,
+}
+
+/// A PM QoS CPU latency request, held while the file stays open; `None` for
+/// a negative limit.
+fn hold_cpu_latency_limit(limit_us: i64) -> Result<Option<std::fs::File>, String> {
+    use std::io::Write;
+    let Ok(limit) = i32::try_from(limit_us) else {
+        return Err(format!("--cpu-latency-limit-us {limit_us}: out of range"));
+    };
+    if limit < 0 {
+        return Ok(None);
+    }
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .and_then(|mut f| f.write_all(&limit.to_ne_bytes()).map(|()| Some(f)))
+        .map_err(|e| {
+            format!("/dev/cpu_dma_latency: {e} (run as root, or --cpu-latency-limit-us -1)")
+        })
 }
 
 fn load_average() -> String {
@@ -321,9 +347,10 @@ fn table(report: &Report) -> String {
         report.wakeup_overhead_p50, report.wakeup_overhead_p99, report.command_overhead_p50
     ));
     out.push_str(&format!(
-        "machine: {}; tendond SCHED_FIFO: {}; load {} → {}\n",
+        "machine: {}; tendond SCHED_FIFO: {}; CPU latency limit: {}; load {} → {}\n",
         report.machine,
         report.sched_fifo_service,
+        report.cpu_latency_limit,
         report.load_average_start,
         report.load_average_end
     ));
@@ -366,6 +393,17 @@ fn run(cli: &Cli) -> Result<Report, String> {
         std::env::set_var(protocol::ipc::ENV_PREFIX, &prefix);
     }
     let load_start = load_average();
+    // Held to the end of the run, so the floor idles as the service run does.
+    let cpu_latency = hold_cpu_latency_limit(cli.cpu_latency_limit_us)?;
+    let service_config = out.join("tendond.toml");
+    std::fs::write(
+        &service_config,
+        format!(
+            "[service]\ncpu_latency_limit_us = {}\n",
+            cli.cpu_latency_limit_us
+        ),
+    )
+    .map_err(|e| format!("{}: {e}", service_config.display()))?;
 
     let floor_before = floor(cli, &ipc, &format!("{instance}-floor"), cli.floor_s / 2.0)?;
 
@@ -387,6 +425,8 @@ fn run(cli: &Cli) -> Result<Report, String> {
             "--cpu",
             &cli.service_cpu.to_string(),
         ])
+        .arg("--config")
+        .arg(&service_config)
         .arg("--hgrm-dir")
         .arg(out.join("tendond"))
         .arg("--json-summary")
@@ -570,6 +610,20 @@ fn run(cli: &Cli) -> Result<Report, String> {
             }
             Some(v) => v.to_string(),
             None => "unknown".into(),
+        },
+        cpu_latency_limit: match (&cpu_latency, service_json.pointer("/cpu_latency/state")) {
+            (None, _) => "none requested".into(),
+            (Some(_), Some(state)) if state.as_str() == Some("done") => {
+                format!(
+                    "{} µs, held by this run and tendond",
+                    cli.cpu_latency_limit_us
+                )
+            }
+            (Some(_), other) => format!(
+                "{} µs by this run; tendond: {}",
+                cli.cpu_latency_limit_us,
+                other.map_or("unknown".into(), |v| v.to_string())
+            ),
         },
         plant_warnings: plant.warnings,
         warnings,
