@@ -24,6 +24,41 @@ pub enum ParamError {
         value: f64,
         rule: &'static str,
     },
+    /// An out-of-range value, placed in the file it came from.
+    #[error("parameter file {path}{}: `{key}` = {value}: {rule}", at_line(*.line))]
+    InvalidInFile {
+        path: String,
+        /// Where the key is set; None when the rule failed on a default.
+        line: Option<usize>,
+        key: &'static str,
+        value: f64,
+        rule: &'static str,
+    },
+}
+
+fn at_line(line: Option<usize>) -> String {
+    line.map(|l| format!(", line {l}")).unwrap_or_default()
+}
+
+/// The 1-based line where the dotted key `a.b.c` is set in a TOML document,
+/// from the parser's spans; None if it is not set (or the text does not parse).
+pub fn key_line(text: &str, dotted: &str) -> Option<usize> {
+    use toml::de::{DeTable, DeValue};
+    let document = DeTable::parse(text).ok()?;
+    let mut table = document.get_ref();
+    let mut parts = dotted.split('.').peekable();
+    while let Some(part) = parts.next() {
+        let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part)?;
+        if parts.peek().is_none() {
+            let start = value.span().start.min(text.len());
+            return Some(text[..start].matches('\n').count() + 1);
+        }
+        match value.get_ref() {
+            DeValue::Table(t) => table = t,
+            _ => return None,
+        }
+    }
+    None
 }
 
 /// The whole reference parameter set.
@@ -314,7 +349,16 @@ impl Params {
             path: path.to_owned(),
             message: e.to_string(),
         })?;
-        params.validate()?;
+        params.validate().map_err(|e| match e {
+            ParamError::Invalid { key, value, rule } => ParamError::InvalidInFile {
+                path: path.to_owned(),
+                line: key_line(text, key),
+                key,
+                value,
+                rule,
+            },
+            other => other,
+        })?;
         Ok(params)
     }
 

@@ -99,6 +99,39 @@ fn bad_values_are_rejected_naming_the_key() {
 }
 
 #[test]
+fn an_out_of_range_value_names_the_file_and_the_line() {
+    let text = DEPLOYED.replacen("dt = 0.00025", "dt = 0.01", 1);
+    let line = 1 + DEPLOYED[..DEPLOYED.find("dt = 0.00025").unwrap()]
+        .matches('\n')
+        .count();
+    let message = Params::from_toml_str(&text, "p.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.starts_with(&format!(
+            "parameter file p.toml, line {line}: `integration.dt`"
+        )),
+        "{message}"
+    );
+}
+
+#[test]
+fn key_lines_follow_tables_and_dotted_keys() {
+    let text = "[muscle]\nmax_isometric_force = 1.0\n\n[muscle.tendon]\ntoe_strain = 0.5\n[body]\nmass = 3\n";
+    assert_eq!(
+        model::params::key_line(text, "muscle.tendon.toe_strain"),
+        Some(5)
+    );
+    assert_eq!(model::params::key_line(text, "body.mass"), Some(7));
+    assert_eq!(
+        model::params::key_line(text, "muscle.max_isometric_force"),
+        Some(2)
+    );
+    assert_eq!(model::params::key_line(text, "body.lever_ratio"), None);
+    assert_eq!(model::params::key_line("not toml [", "body.mass"), None);
+}
+
+#[test]
 fn zero_damping_is_allowed_for_the_undamped_variant() {
     let text = DEPLOYED.replacen("damping = 0.1", "damping = 0.0", 1);
     assert_eq!(

@@ -359,28 +359,7 @@ fn header(line: &str) -> Option<String> {
 
 /// The 1-based line where the dotted key `a.b.c` is set, if it is.
 pub fn find_key_line(text: &str, dotted: &str) -> Option<usize> {
-    let (table, key) = dotted.rsplit_once('.').unwrap_or(("", dotted));
-    let mut current = String::new();
-    for (i, line) in text.lines().enumerate() {
-        let t = line.trim();
-        if let Some(h) = header(t) {
-            current = h;
-            continue;
-        }
-        let Some((k, _)) = t.split_once('=') else {
-            continue;
-        };
-        let k = k.trim().trim_matches('"');
-        let full = if current.is_empty() {
-            k.to_owned()
-        } else {
-            format!("{current}.{k}")
-        };
-        if full == dotted || (current == table && k == key) {
-            return Some(i + 1);
-        }
-    }
-    None
+    model::params::key_line(text, dotted)
 }
 
 #[cfg(test)]
