@@ -39,7 +39,9 @@ const LOCKSTEP_POLL_NS: u64 = 20 * MS;
 const LOCKSTEP_WAIT_WHILE_LOST_NS: u64 = 2 * MS;
 const PENDING_CAPACITY: usize = 256;
 const EPISODE_CAPACITY: usize = 64;
-/// Misses kept one by one in the summary.
+/// Misses kept one by one in the summary: the first this many of any class,
+/// and as many again of those that are not host stalls (on this VM host
+/// stalls alone would fill the log within seconds and hide the service's).
 pub const MISS_LOG_CAPACITY: usize = 64;
 
 /// Everything the loop needs to know, checked beforehand.
@@ -162,7 +164,12 @@ struct PendingMiss {
     answered_late: bool,
 }
 
-/// One classified miss, for the summary (the first [`MISS_LOG_CAPACITY`]).
+/// Whether the summary logs a miss of `class` after `logged` others.
+fn keeps_miss(logged: usize, class: &str) -> bool {
+    logged < MISS_LOG_CAPACITY || (class != "host_stall" && logged < 2 * MISS_LOG_CAPACITY)
+}
+
+/// One classified miss, for the summary (see [`MISS_LOG_CAPACITY`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MissLog {
     pub tick: u64,
@@ -321,7 +328,7 @@ pub fn run(
         injected_stall_ns: None,
         t0_ns: 0,
         tick_cause: None,
-        miss_log: Vec::with_capacity(MISS_LOG_CAPACITY),
+        miss_log: Vec::with_capacity(2 * MISS_LOG_CAPACITY),
     };
 
     if !plant.wait_for_controller() {
@@ -709,7 +716,7 @@ impl Plant<'_> {
             };
             ("service", cause)
         };
-        if self.miss_log.len() < self.miss_log.capacity() {
+        if keeps_miss(self.miss_log.len(), class) {
             self.miss_log.push(MissLog {
                 tick: m.tick,
                 class,
@@ -773,5 +780,31 @@ impl Plant<'_> {
             }
         }
         pacing::sleep_until_ns(target);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_miss_log_keeps_room_for_the_misses_host_stalls_do_not_explain() {
+        let mut log = Vec::new();
+        // A run whose host stalls alone would fill the log, with a service
+        // miss and a plant miss late in it.
+        for i in 0..500 {
+            let class = match i {
+                300 => "service",
+                400 => "plant",
+                _ => "host_stall",
+            };
+            if keeps_miss(log.len(), class) {
+                log.push((i, class));
+            }
+        }
+        assert_eq!(log.len(), MISS_LOG_CAPACITY + 2);
+        assert!(log.contains(&(300, "service")) && log.contains(&(400, "plant")));
+        // Past twice the capacity nothing more is kept, whatever its class.
+        assert!(!keeps_miss(2 * MISS_LOG_CAPACITY, "service"));
     }
 }

@@ -113,7 +113,7 @@ pub struct RunSummary {
     pub controller_seen: bool,
     pub controller_lost_events: u64,
     pub controller_episodes: Vec<LostEpisode>,
-    /// The first 64 misses, one by one.
+    /// The first 64 misses one by one, then up to 64 more that are not host stalls.
     pub misses: Vec<MissRecord>,
     /// Stalls seen, counted once for all monitors (the one that saw most).
     pub host_stalls: u64,
