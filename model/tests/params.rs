@@ -6,6 +6,13 @@ use model::{ParamError, Params};
 /// The project's default configuration, a verbatim copy of spec/params.toml.
 const DEPLOYED: &str = include_str!("../../deploy/params.toml");
 
+/// The 1-based line of DEPLOYED on which `needle` is written.
+fn deployed_line_of(needle: &str) -> usize {
+    1 + DEPLOYED[..DEPLOYED.find(needle).unwrap()]
+        .matches('\n')
+        .count()
+}
+
 #[test]
 fn deployed_params_file_is_exactly_the_default() {
     let parsed = Params::from_toml_str(DEPLOYED, "deploy/params.toml").unwrap();
@@ -101,9 +108,7 @@ fn bad_values_are_rejected_naming_the_key() {
 #[test]
 fn an_out_of_range_value_names_the_file_and_the_line() {
     let text = DEPLOYED.replacen("dt = 0.00025", "dt = 0.01", 1);
-    let line = 1 + DEPLOYED[..DEPLOYED.find("dt = 0.00025").unwrap()]
-        .matches('\n')
-        .count();
+    let line = deployed_line_of("dt = 0.00025");
     let message = Params::from_toml_str(&text, "p.toml")
         .unwrap_err()
         .to_string();
@@ -146,9 +151,7 @@ fn zero_damping_is_allowed_for_the_undamped_variant() {
 #[test]
 fn a_parse_error_names_the_file_and_the_line() {
     let text = DEPLOYED.replacen("mass = 35.0", "mass = 35.0.0", 1);
-    let line = 1 + DEPLOYED[..DEPLOYED.find("mass = 35.0").unwrap()]
-        .matches('\n')
-        .count();
+    let line = deployed_line_of("mass = 35.0");
     let err = Params::from_toml_str(&text, "broken.toml").unwrap_err();
     assert!(matches!(err, ParamError::Parse { .. }), "{err:?}");
     let message = err.to_string();
