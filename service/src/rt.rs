@@ -103,7 +103,7 @@ pub struct CpuLatencyRequest {
 /// `limit_us` (/dev/cpu_dma_latency). 0 keeps idle cores polling: on a KVM
 /// guest a halted vCPU costs a VM exit and entry on each wake-up (~35 µs on
 /// the project's machine) and resumes with cold caches, which showed as a
-/// 15–40 % slower NMPC update after each 10 ms idle. Negative: no request.
+/// 14–38 % slower NMPC update after each 10 ms idle. Negative: no request.
 pub fn request_cpu_latency(limit_us: i64) -> (Outcome, Option<CpuLatencyRequest>) {
     use std::io::Write;
     let Ok(limit) = i32::try_from(limit_us) else {
