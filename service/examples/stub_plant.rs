@@ -33,7 +33,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for k in 0..ticks_ms {
         let due = t0 + k * 1_000_000;
         while monotonic_ns() < due {
-            std::thread::sleep(Duration::from_nanos((due - monotonic_ns()).min(1_000_000)));
+            std::thread::sleep(Duration::from_nanos(
+                due.saturating_sub(monotonic_ns()).min(1_000_000),
+            ));
         }
         if k % 1000 == 0 {
             let p = ExcitationProfile {

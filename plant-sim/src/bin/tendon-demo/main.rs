@@ -124,7 +124,10 @@ fn run(args: &Args) -> Result<(), DemoError> {
     let instance = format!("demo-{}", std::process::id());
     let sandbox = IpcSandbox::new("demo");
 
-    // The controller first; the plant waits until it is there.
+    // The controller first; the plant waits until it is there. stdout and
+    // stderr share one file (and its offset).
+    let tendond_log = File::create(out("tendond.log")).map_err(io(&args.out))?;
+    let tendond_err = tendond_log.try_clone().map_err(io(&args.out))?;
     let mut tendond_cmd = Command::new(&tendond_bin);
     tendond_cmd
         .args(["--instance", &instance])
@@ -133,8 +136,8 @@ fn run(args: &Args) -> Result<(), DemoError> {
         .arg(out("tendond.json"))
         .arg("--hgrm-dir")
         .arg(&hgrm_dir)
-        .stdout(File::create(out("tendond.log")).map_err(io(&args.out))?)
-        .stderr(File::create(out("tendond.log")).map_err(io(&args.out))?);
+        .stdout(tendond_log)
+        .stderr(tendond_err);
     if args.no_realtime {
         tendond_cmd.arg("--no-realtime");
     }
