@@ -2,6 +2,12 @@
 //! kind of state and at a typical one, and the predictive PD (predictor and
 //! eq. 10 included in both). Targets: NMPC median ≤ 300 µs, p99 ≤ 1 ms.
 //!
+//! The two criterion NMPC benches repeat the update on one controller, so
+//! from the second iteration on each solve is warm-started from its own
+//! previous plan: a re-solve of a settled problem, not the loop's first
+//! solve of that state. The printed closed-loop distributions are the
+//! figures the targets are stated in.
+//!
 //! `cargo bench -p bench --bench control`
 
 use control::{Command, Controller, ControllerConfig, ControllerKind, Observation};

@@ -1,5 +1,7 @@
 //! The model's cost on the control path: one RK4 step of the plant form, and
-//! the tendon force predictor's 150 ms look-ahead (600 steps of 0.25 ms).
+//! a 150 ms rollout of it at the plant's step (600 steps of 0.25 ms). The
+//! controller's predictor takes 0.5 ms steps (300); its cost is in the
+//! control bench's PD update.
 //! Target: at most 100 ns per RK4 step.
 //!
 //! `cargo bench -p bench --bench model`
@@ -19,10 +21,9 @@ fn mid_hop_state(model: &Model, excitation: &HalfSine) -> PlantState {
     s
 }
 
-/// 150 ms of prediction from `s` with the excitation the controller expects
-/// (sampled once per step beforehand, as a predictor would), returning the
-/// peak tendon force.
-fn predict_150ms(model: &Model, excitation: &[f64], s: &PlantState) -> f64 {
+/// 150 ms of the plant from `s` with the excitation the controller expects
+/// (sampled once per step beforehand), returning the peak tendon force.
+fn rollout_150ms(model: &Model, excitation: &[f64], s: &PlantState) -> f64 {
     let mut s = *s;
     let mut peak_n = 0.0f64;
     for &u in excitation {
@@ -64,8 +65,8 @@ fn bench_model(c: &mut Criterion) {
     c.bench_function("rk4_step", |b| {
         b.iter(|| model.rk4_step(black_box(&state), black_box(u), black_box(0.0), model.dt_s))
     });
-    c.bench_function("predict_150ms_600_steps", |b| {
-        b.iter(|| predict_150ms(&model, black_box(&horizon), black_box(&state)))
+    c.bench_function("plant_rollout_150ms_600_steps", |b| {
+        b.iter(|| rollout_150ms(&model, black_box(&horizon), black_box(&state)))
     });
     let ns = ns_per_step_on_a_trajectory(&model, &excitation);
     println!("ns per RK4 step: {ns:.1} (hopping trajectory A = 1, T = 0.4 s; target <= 100)");

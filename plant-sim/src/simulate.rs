@@ -259,13 +259,7 @@ impl<'m> Simulation<'m> {
             }
         }
         let hop_peaks_n = peaks.peaks_n().to_vec();
-        let max_peak_after_first_hop_n = hop_peaks_n
-            .get(1..)
-            .filter(|rest| !rest.is_empty())
-            .unwrap_or(&hop_peaks_n)
-            .iter()
-            .copied()
-            .fold(0.0, f64::max);
+        let max_peak_after_first_hop_n = max_after_first_hop_n(&hop_peaks_n);
         RunSummary {
             condition: self.condition,
             timing: self.timing,
@@ -280,6 +274,18 @@ impl<'m> Simulation<'m> {
             failure,
         }
     }
+}
+
+/// The highest hop peak from the second hop on (the first starts from rest);
+/// of all hops when there is only one.
+pub fn max_after_first_hop_n(hop_peaks_n: &[f64]) -> f64 {
+    hop_peaks_n
+        .get(1..)
+        .filter(|rest| !rest.is_empty())
+        .unwrap_or(hop_peaks_n)
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]

@@ -101,8 +101,9 @@ pub struct ActuatorCommand {
 pub struct ExcitationProfile {
     pub version: u32,
     pub _reserved: u32,
-    /// Changes with every new profile (counting from 1); a receiver applies a
-    /// profile whose generation differs from the one it applied last.
+    /// Changes with every new profile (any value, e.g. a counter or the
+    /// plant's session stamp); a receiver applies a profile whose generation
+    /// differs from the one it applied last.
     pub generation: u64,
     pub publish_mono_ns: u64,
     pub amplitude: f64,

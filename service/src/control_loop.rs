@@ -133,8 +133,6 @@ struct Cycle<'a> {
     /// The last answered sample, and the newest accepted one (for the final zero command).
     last_answered: Option<SensorSample>,
     last_accepted: Option<SensorSample>,
-    /// The plant session of the last accepted sample.
-    last_session: Option<u64>,
     /// When the last sample was taken, and whether the current silence has
     /// already had its one grace period for a late wake-up of our own.
     last_sample_ns: u64,
@@ -158,7 +156,7 @@ impl Cycle<'_> {
     }
 
     /// The plant is gone or new: forget plans, the sequence and the profile
-    /// generation (a new plant counts from 1 again).
+    /// generation (a new plant's first profile is applied whatever its number).
     fn forget_plant(&mut self) {
         self.reset_controller();
         self.tracker.reset();
@@ -229,15 +227,15 @@ impl Cycle<'_> {
         let verdict = validate_sample(&sample, &self.s.sample_limits, &mut self.tracker, woke_ns);
         match verdict {
             Ok(event) => {
+                let previous_session = self.last_accepted.map(|s| s.plant_session);
                 self.last_accepted = Some(sample);
                 if event == SequenceEvent::NewSession {
                     self.reset_controller();
                 }
                 // A plant that was only silent (a host stall) keeps its session.
-                if self.last_session != Some(sample.plant_session)
+                if previous_session != Some(sample.plant_session)
                     || event == SequenceEvent::NewSession
                 {
-                    self.last_session = Some(sample.plant_session);
                     SharedCounters::bump(&c.plant_sessions);
                 }
             }
@@ -500,7 +498,6 @@ pub fn run(
         profile_start_s: 0.0,
         last_answered: None,
         last_accepted: None,
-        last_session: None,
         last_sample_ns: 0,
         grace_used: false,
         reset_pending: false,

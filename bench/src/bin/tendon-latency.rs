@@ -10,7 +10,7 @@ use bench::latency::floor::{FloorConfig, FloorResult, measure};
 use bench::latency::plot::{Line, percentile_plot};
 use bench::latency::record::{Cycle, parse};
 use bench::latency::stalls::{self, Stalls};
-use bench::latency::{Stage, histogram, percentile_curve, read_hgrm, write_hgrm};
+use bench::latency::{Stage, histogram, percentile_curve, read_hgrm};
 use clap::Parser;
 use hdrhistogram::Histogram;
 use plant_sim::run::RunSummary;
@@ -274,11 +274,6 @@ fn record_stages(cycles: &[Cycle], session: u64, stalls: &Stalls) -> RecordStage
     r
 }
 
-fn write_file(path: &Path, h: &Histogram<u64>) -> Result<(), String> {
-    let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    write_hgrm(h, std::io::BufWriter::new(f)).map_err(|e| format!("{}: {e}", path.display()))
-}
-
 fn table(report: &Report) -> String {
     let s = &report.stages;
     let mut out = format!(
@@ -520,7 +515,8 @@ fn run(cli: &Cli) -> Result<Report, String> {
         ("transport_floor_return", &floor_return),
         ("transport_floor_end_to_end", &floor_tick),
     ] {
-        write_file(&out.join(format!("{name}.hgrm")), h)?;
+        plant_sim::run::latency::write_hgrm_file(out, name, h)
+            .map_err(|e| format!("{}: {e}", out.join(format!("{name}.hgrm")).display()))?;
     }
     let plant_curve = |key: &str| {
         std::fs::read_to_string(out.join("plant").join(format!("{key}.hgrm")))

@@ -10,6 +10,7 @@
 //! ActuatorCommand. Both one-way latencies are recorded from the publish
 //! stamps: sample publish → awake, and command publish → the plant has it.
 
+use super::histogram;
 use hdrhistogram::Histogram;
 use iceoryx2::prelude::*;
 use plant_sim::run::pacing::{self, Readiness, now_ns};
@@ -47,10 +48,6 @@ pub struct FloorResult {
     pub tick_to_reply: Histogram<u64>,
     pub unanswered_ticks: u64,
     pub warnings: Vec<String>,
-}
-
-fn histogram() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("constant, valid bounds")
 }
 
 fn realtime(cpu: usize, priority: Option<i32>, who: &str, warnings: &mut Vec<String>) {

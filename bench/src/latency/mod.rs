@@ -43,10 +43,8 @@ impl Stage {
     }
 }
 
-/// An empty histogram of 1 ns .. 100 s, three significant digits.
-pub fn histogram() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("constant, valid bounds")
-}
+/// An empty histogram of 1 ns .. 100 s, three significant digits: the plant's.
+pub use plant_sim::run::latency::new_histogram as histogram;
 
 /// (percentile in [0, 1), value µs) pairs of a histogram recorded in ns.
 pub fn percentile_curve(h: &Histogram<u64>) -> Vec<(f64, f64)> {

@@ -70,6 +70,21 @@ pub enum CliError {
 }
 
 impl CliError {
+    /// A closed loop that could not start; `rule` says whose controller
+    /// configuration was refused.
+    pub(crate) fn closed_loop(
+        rule: &'static str,
+    ) -> impl Fn(crate::closed_loop::ClosedLoopError) -> CliError {
+        move |e| match e {
+            crate::closed_loop::ClosedLoopError::Condition(c) => CliError::Condition(c),
+            crate::closed_loop::ClosedLoopError::Controller(c) => CliError::Argument {
+                option: "controller",
+                value: c.to_string(),
+                rule,
+            },
+        }
+    }
+
     pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
         move |source| CliError::Io {
             path: path.display().to_string(),

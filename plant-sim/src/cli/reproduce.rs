@@ -2,7 +2,6 @@
 //! and figures, on all cores.
 
 use super::{CliError, parallel};
-use crate::closed_loop::ClosedLoopError;
 use crate::reproduce::{self, Experiment, figures, report};
 use crate::sweep::Grid;
 use clap::Args;
@@ -50,7 +49,9 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     let pool = parallel::thread_pool(args.jobs)?;
     let reproduction = pool
         .install(|| reproduce::run_protocol(&grid, &experiments, || progress.inc(1)))
-        .map_err(closed_loop_error)?;
+        .map_err(CliError::closed_loop(
+            "the reference controller configuration was refused",
+        ))?;
     progress.finish_and_clear();
 
     for runs in &reproduction.experiments {
@@ -61,7 +62,9 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     figures::contour_panels(&reproduction, &args.out)?;
     figures::time_series(&args.out, reproduction.threshold_n).map_err(|e| match e {
         figures::FigureError::Plot(p) => CliError::Plot(p),
-        figures::FigureError::Run(r) => closed_loop_error(r),
+        figures::FigureError::Run(r) => {
+            CliError::closed_loop("the reference controller configuration was refused")(r)
+        }
     })?;
     figures::sensitivity(&reproduction, &args.out)?;
 
@@ -98,17 +101,6 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     );
     println!("report: {}", path.display());
     Ok(())
-}
-
-fn closed_loop_error(e: ClosedLoopError) -> CliError {
-    match e {
-        ClosedLoopError::Condition(c) => CliError::Condition(c),
-        ClosedLoopError::Controller(c) => CliError::Argument {
-            option: "controller",
-            value: c.to_string(),
-            rule: "the reference controller configuration was refused",
-        },
-    }
 }
 
 /// Cores and kernel, for the report's header.

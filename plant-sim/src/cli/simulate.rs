@@ -2,9 +2,7 @@
 //! loop or with a controller in the lockstep loop.
 
 use super::{CliError, PlantArgs};
-use crate::closed_loop::{
-    ClosedLoopError, ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop,
-};
+use crate::closed_loop::{ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop};
 use crate::simulate::{Condition, RunSummary, Sample};
 use crate::trace::TraceWriter;
 use clap::Args;
@@ -134,7 +132,9 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             observe,
             |_| {},
         )
-        .map_err(closed_loop_error)
+        .map_err(CliError::closed_loop(
+            "the controller refused its configuration",
+        ))
     };
     let run = match &args.trace {
         None => closed(&mut |_| {})?,
@@ -252,15 +252,4 @@ fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64, closed: &ClosedLoop
         );
     }
     text
-}
-
-fn closed_loop_error(e: ClosedLoopError) -> CliError {
-    match e {
-        ClosedLoopError::Condition(c) => CliError::Condition(c),
-        ClosedLoopError::Controller(c) => CliError::Argument {
-            option: "controller",
-            value: c.to_string(),
-            rule: "the controller refused its configuration",
-        },
-    }
 }

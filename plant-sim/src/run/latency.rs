@@ -19,6 +19,7 @@ pub fn new_histogram() -> Histogram {
 
 /// The stages of one decision tick, in the order a tick goes through them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
 pub enum Stage {
     /// Intended sample time → the plant published it (the plant's own wake-up).
     SamplePublish,
@@ -79,8 +80,9 @@ impl Default for StageHistograms {
 }
 
 impl StageHistograms {
+    /// The histogram of a stage: the variants are numbered in `Stage::ALL` order.
     fn index(stage: Stage) -> usize {
-        Stage::ALL.iter().position(|s| *s == stage).unwrap_or(0)
+        stage as usize
     }
 
     /// Records a duration; never allocates.
@@ -186,6 +188,13 @@ pub fn write_hgrm_file(dir: &Path, name: &str, h: &Histogram) -> io::Result<()> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_stage_has_its_own_histogram_in_all_order() {
+        for (i, stage) in Stage::ALL.iter().enumerate() {
+            assert_eq!(StageHistograms::index(*stage), i);
+        }
+    }
 
     #[test]
     fn percentiles_are_in_microseconds() {

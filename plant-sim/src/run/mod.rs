@@ -205,13 +205,7 @@ fn summarize(
         .map(|(k, n)| ((*k).to_owned(), n))
         .collect();
     let peaks = &out.hop_peaks_n;
-    let max_after_first = peaks
-        .get(1..)
-        .filter(|r| !r.is_empty())
-        .unwrap_or(peaks)
-        .iter()
-        .copied()
-        .fold(0.0, f64::max);
+    let max_after_first = crate::simulate::max_after_first_hop_n(peaks);
     let mut warnings = report.warnings.clone();
     warnings.extend(out.warnings.iter().cloned());
     if c.receive_errors > 0 {

@@ -364,8 +364,8 @@ pub fn run(
         .collect();
     plant.c.controller_lost_events = plant.sink.lost_events;
     Ok(LoopOutput {
-        counters: plant.c.clone(),
-        stages: plant.stages.clone(),
+        counters: std::mem::take(&mut plant.c),
+        stages: std::mem::take(&mut plant.stages),
         episodes: std::mem::take(&mut plant.sink.episodes),
         hop_peaks_n: plant.core.hop_peaks_n().to_vec(),
         hops_with_host_stall_misses,
@@ -607,11 +607,7 @@ impl Plant<'_> {
         self.c.command_force_max_n = Some(self.c.command_force_max_n.map_or(f, |m| m.max(f)));
         let catch_up_tick =
             (cmd.flags & protocol::command_flags::CATCH_UP != 0).then_some(cmd.tick);
-        let answers_outstanding = !self.watchdog.outstanding_answered()
-            && self
-                .watchdog
-                .outstanding()
-                .is_some_and(|t| t.seq == cmd.answers_sequence || catch_up_tick == Some(t.index));
+        let answered_before = self.watchdog.outstanding_answered();
         let fresh = self.watchdog.on_command(
             cmd.answers_sequence,
             catch_up_tick,
@@ -624,7 +620,8 @@ impl Plant<'_> {
             self.c.commands_out_of_order += 1;
             return;
         }
-        if answers_outstanding {
+        // The watchdog decides which command answers the open tick.
+        if !answered_before && self.watchdog.outstanding_answered() {
             self.answer = Some(Answer {
                 receipt_ns: wall,
                 publish_ns: cmd.publish_mono_ns,
@@ -727,6 +724,9 @@ impl Plant<'_> {
 
     /// Classifies the misses whose windows the monitor has looked past.
     fn classify_due(&mut self, all: bool) {
+        if self.pending.is_empty() {
+            return;
+        }
         let watched = self.stall_log.watched_until_ns();
         while let Some(front) = self.pending.front().copied() {
             if !all && watched < front.to_ns + self.plan.monitor_period_ns {

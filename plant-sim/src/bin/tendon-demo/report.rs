@@ -165,12 +165,7 @@ pub fn text(s: &RunSummary, unassisted_n: &[f64], t: &Value, files: &Files) -> S
         let mark = if stalled(h) { "  (host stall)" } else { "" };
         let _ = writeln!(o, "{:>4} {:>22.1} {:>22.1}{mark}", h + 1, without, with);
     }
-    let max_without = unassisted_n
-        .get(1..)
-        .unwrap_or(unassisted_n)
-        .iter()
-        .copied()
-        .fold(0.0, f64::max);
+    let max_without = plant_sim::simulate::max_after_first_hop_n(unassisted_n);
     let _ = writeln!(
         o,
         "max over hops 2..: {:.1} N without, {:.1} N with; actuator max {:.1} N, mean {:.1} N\n",
