@@ -138,7 +138,10 @@ pub fn write_hgrm(h: &Histogram, mut out: impl Write) -> io::Result<()> {
         "Value", "Percentile", "TotalCount", "1/(1-Percentile)"
     )?;
     if !h.is_empty() {
+        // TotalCount is cumulative, as HdrHistogram's own percentile output.
+        let mut total = 0u64;
         for v in h.iter_quantiles(5) {
+            total += v.count_since_last_iteration();
             let q = v.quantile_iterated_to();
             let inverse = if q < 1.0 {
                 1.0 / (1.0 - q)
@@ -150,7 +153,7 @@ pub fn write_hgrm(h: &Histogram, mut out: impl Write) -> io::Result<()> {
                 "{:>12.3} {:>14.12} {:>10} {:>14.2}",
                 v.value_iterated_to() as f64 / 1_000.0,
                 q,
-                v.count_since_last_iteration(),
+                total,
                 inverse
             )?;
         }
@@ -228,5 +231,23 @@ mod tests {
         assert!(text.starts_with("       Value"));
         assert!(text.contains("Total count"));
         assert!(text.contains("1.000000000000"));
+    }
+
+    #[test]
+    fn hgrm_total_count_is_cumulative() {
+        let mut h = new_histogram();
+        for v in 1..=1000u64 {
+            h.record(v * 1_000).unwrap();
+        }
+        let mut text = Vec::new();
+        write_hgrm(&h, &mut text).unwrap();
+        let totals: Vec<u64> = String::from_utf8(text)
+            .unwrap()
+            .lines()
+            .filter_map(|l| l.split_whitespace().nth(2)?.parse().ok())
+            .collect();
+        assert!(totals.len() > 10);
+        assert!(totals.windows(2).all(|w| w[0] <= w[1]), "{totals:?}");
+        assert_eq!(*totals.last().unwrap(), 1000);
     }
 }
