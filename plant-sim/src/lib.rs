@@ -5,6 +5,7 @@
 //! grid sweep, the model validation, figures); `cli` is the thin shell of the
 //! `plant-sim` binary.
 
+pub mod calibrate;
 pub mod cli;
 pub mod closed_loop;
 pub mod font;

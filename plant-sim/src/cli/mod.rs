@@ -1,6 +1,7 @@
 //! The `plant-sim` command line: one file per command, errors mapped to exit
 //! code 2 with a one-line message, never a panic on outside input.
 
+mod calibrate;
 mod parallel;
 mod plant;
 mod reproduce;
@@ -38,6 +39,8 @@ pub enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// The plant as a process: publish samples over iceoryx2, hold tendond's commands, keep every decision tick's deadline, report latencies.
     Run(Box<crate::run::RunArgs>),
+    /// Fit a subject's body mass, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file.
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 /// Everything a command can fail with; all are the caller's to fix.
@@ -61,6 +64,11 @@ pub enum CliError {
     Plot(#[from] crate::plot::PlotError),
     #[error(transparent)]
     Run(#[from] Box<crate::run::RunError>),
+    #[error("{trace}: {source}")]
+    Calibration {
+        trace: String,
+        source: crate::calibrate::CalibrationError,
+    },
     #[error("--{option} = {value}: {rule}")]
     Argument {
         option: &'static str,
@@ -100,6 +108,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(args) => sweep::run(&args),
         Command::ValidateModel(args) => validate::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Run(args) => crate::run::run(&args).map_err(|e| CliError::Run(Box::new(e))),
     }
 }

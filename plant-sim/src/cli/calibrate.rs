@@ -1,0 +1,136 @@
+//! `plant-sim calibrate`: a subject's parameters from a recorded session.
+
+use super::CliError;
+use crate::calibrate::{Calibration, Estimate, FitSummary, Recording, calibrate};
+use clap::Args;
+use model::Params;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Args)]
+pub struct CalibrateArgs {
+    /// The recorded session, in the trace format of `simulate --trace` (t_s, excitation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n; other columns are ignored).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trace: PathBuf,
+    /// Start values and every parameter the fit holds (TOML, the shape of deploy/params.toml; defaults to the reference set).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Write the calibrated parameter file here (loads with `simulate --params` and tendond's `service.model_params`).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What `--json` prints.
+#[derive(Debug, Serialize)]
+struct Report<'a> {
+    trace: String,
+    #[serde(flatten)]
+    calibration: &'a Calibration,
+    tendon_toe_exponent: f64,
+    tendon_toe_strain: f64,
+    elapsed_s: f64,
+    out: Option<String>,
+}
+
+pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
+    let start = match &args.params {
+        Some(path) => Params::load(path)?,
+        None => Params::default(),
+    };
+    let text = std::fs::read_to_string(&args.trace).map_err(CliError::io(&args.trace))?;
+    let trace = args.trace.display().to_string();
+    let in_trace = |source| CliError::Calibration {
+        trace: trace.clone(),
+        source,
+    };
+    let began = Instant::now();
+    let recording = Recording::parse(&text).map_err(|e| in_trace(e.into()))?;
+    let calibration = calibrate(&recording, &start).map_err(in_trace)?;
+    let elapsed_s = began.elapsed().as_secs_f64();
+    if let Some(path) = &args.out {
+        std::fs::write(path, parameter_file(&calibration, &trace)).map_err(CliError::io(path))?;
+    }
+    let tendon = &calibration.params.muscle.tendon;
+    if args.json {
+        let report = Report {
+            trace,
+            calibration: &calibration,
+            tendon_toe_exponent: tendon.toe_exponent,
+            tendon_toe_strain: tendon.toe_strain,
+            elapsed_s,
+            out: args.out.as_ref().map(|p| p.display().to_string()),
+        };
+        // A plain struct of numbers and strings always serialises.
+        println!("{}", serde_json::to_string(&report).unwrap_or_default());
+    } else {
+        print!("{}", table(&calibration, &trace, elapsed_s));
+        if let Some(path) = &args.out {
+            println!("parameters written to {}", path.display());
+        }
+    }
+    Ok(())
+}
+
+/// The whole parameter set as TOML, the calibrated values in place.
+fn parameter_file(c: &Calibration, trace: &str) -> String {
+    // Params is plain numbers, strings and tables: it always serialises.
+    let body = toml::to_string(&c.params).unwrap_or_default();
+    format!(
+        "# Calibrated by `plant-sim calibrate` from {trace} ({} samples, {} hops).\n\
+         # Fitted: body.mass, muscle.max_isometric_force, muscle.tendon_slack_length,\n\
+         # and the tendon stiffness (muscle.tendon.toe_exponent and toe_strain together).\n\n{body}",
+        c.samples, c.hops
+    )
+}
+
+fn table(c: &Calibration, trace: &str, elapsed_s: f64) -> String {
+    let mut text = format!(
+        "calibration of {trace}: {} samples over {:.3} s, {} hops, {:.2} s\n\n {:<34} {:>12} {:>12} {:>12}  {:<27}\n",
+        c.samples,
+        c.duration_s,
+        c.hops,
+        elapsed_s,
+        "parameter",
+        "start",
+        "estimate",
+        "std error",
+        "95 % interval"
+    );
+    let rows: [(&str, &Estimate); 4] = [
+        ("body mass [kg]", &c.mass_kg),
+        ("F0, max isometric force [N]", &c.max_isometric_force_n),
+        ("tendon slack length [m]", &c.tendon_slack_length_m),
+        (
+            "tendon stiffness [F0/strain]",
+            &c.tendon_normalized_stiffness,
+        ),
+    ];
+    for (name, e) in rows {
+        text += &format!(
+            " {name:<34} {:>12.6} {:>12.6} {:>12.3e}  [{:.6}, {:.6}]\n",
+            e.start, e.estimate, e.std_error, e.ci95_low, e.ci95_high
+        );
+    }
+    text += &format!(
+        " {:<34} {:>12} {:>12.1}\n\n",
+        "tendon stiffness [N/m]", "", c.tendon_stiffness_n_per_m
+    );
+    text += &fit_line("body (eq. 6b)", "m/s^2", &c.body_fit);
+    text += &fit_line("muscle (tendon force)", "N", &c.muscle_fit);
+    text
+}
+
+fn fit_line(name: &str, unit: &str, f: &FitSummary) -> String {
+    format!(
+        " {name:<22} residual RMS {:.3e} {unit} over {} residuals, {} iterations, {} evaluations, {}\n",
+        f.residual_rms,
+        f.residuals,
+        f.iterations,
+        f.evaluations,
+        f.convergence.describe()
+    )
+}
