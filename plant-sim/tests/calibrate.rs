@@ -1,0 +1,333 @@
+//! `plant-sim calibrate` as a user runs it: a session simulated from a known
+//! subject gives that subject back, and a broken trace gets a clear refusal.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn plant_sim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_plant-sim"))
+        .args(args)
+        .output()
+        .expect("the binary starts")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+/// A fresh folder per test, removed at the end.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Self {
+        let dir =
+            std::env::temp_dir().join(format!("plant-sim-calib-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+
+    fn path(&self, name: &str) -> String {
+        self.0.join(name).display().to_string()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A subject as factors on the reference parameters.
+struct Subject {
+    mass: f64,
+    max_isometric_force: f64,
+    tendon_slack_length: f64,
+    /// Of the tendon's linear stiffness (k_T × s, ε_toe / s).
+    tendon_stiffness: f64,
+}
+
+const REFERENCE_MASS_KG: f64 = 35.0;
+const REFERENCE_F0_N: f64 = 4000.0;
+const REFERENCE_SLACK_M: f64 = 0.2937;
+const REFERENCE_TOE_EXPONENT: f64 = 129.0;
+const REFERENCE_TOE_STRAIN: f64 = 0.0123;
+const TOE_SCALE: f64 = 0.05821;
+
+impl Subject {
+    fn toml(&self) -> String {
+        format!(
+            "[muscle]\nmax_isometric_force = {}\ntendon_slack_length = {}\n\n[muscle.tendon]\ntoe_exponent = {}\ntoe_strain = {}\n\n[body]\nmass = {}\n",
+            REFERENCE_F0_N * self.max_isometric_force,
+            REFERENCE_SLACK_M * self.tendon_slack_length,
+            REFERENCE_TOE_EXPONENT * self.tendon_stiffness,
+            REFERENCE_TOE_STRAIN / self.tendon_stiffness,
+            REFERENCE_MASS_KG * self.mass,
+        )
+    }
+
+    /// The true values under the names of the JSON report.
+    fn truth(&self) -> [(&'static str, f64); 4] {
+        let k_t = REFERENCE_TOE_EXPONENT * self.tendon_stiffness;
+        let toe_strain = REFERENCE_TOE_STRAIN / self.tendon_stiffness;
+        [
+            ("mass_kg", REFERENCE_MASS_KG * self.mass),
+            (
+                "max_isometric_force_n",
+                REFERENCE_F0_N * self.max_isometric_force,
+            ),
+            (
+                "tendon_slack_length_m",
+                REFERENCE_SLACK_M * self.tendon_slack_length,
+            ),
+            (
+                "tendon_normalized_stiffness",
+                TOE_SCALE * k_t * (k_t * toe_strain).exp(),
+            ),
+        ]
+    }
+}
+
+fn peaks(o: &Output) -> Vec<f64> {
+    json(o)["hop_peaks_n"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
+    let scratch = Scratch::new("recover");
+    // Mass 20 % off, the muscle 5–15 % off, in both directions; open loop and
+    // with an actuator in the loop (which the mass fit must account for).
+    let cases: [(Subject, [&str; 6]); 4] = [
+        (
+            Subject {
+                mass: 1.2,
+                max_isometric_force: 0.875,
+                tendon_slack_length: 1.055,
+                tendon_stiffness: 1.10,
+            },
+            [
+                "--amplitude",
+                "1",
+                "--period",
+                "0.4",
+                "--controller",
+                "none",
+            ],
+        ),
+        (
+            Subject {
+                mass: 0.8,
+                max_isometric_force: 1.125,
+                tendon_slack_length: 0.92,
+                tendon_stiffness: 0.87,
+            },
+            [
+                "--amplitude",
+                "1",
+                "--period",
+                "0.4",
+                "--controller",
+                "none",
+            ],
+        ),
+        (
+            Subject {
+                mass: 1.2,
+                max_isometric_force: 1.10,
+                tendon_slack_length: 0.93,
+                tendon_stiffness: 1.15,
+            },
+            [
+                "--amplitude",
+                "0.7",
+                "--period",
+                "0.5",
+                "--controller",
+                "pd",
+            ],
+        ),
+        (
+            Subject {
+                mass: 0.8,
+                max_isometric_force: 0.90,
+                tendon_slack_length: 1.08,
+                tendon_stiffness: 0.90,
+            },
+            [
+                "--amplitude",
+                "0.9",
+                "--period",
+                "0.35",
+                "--controller",
+                "nmpc",
+            ],
+        ),
+    ];
+    for (i, (subject, condition)) in cases.iter().enumerate() {
+        let truth_file = scratch.path(&format!("subject-{i}.toml"));
+        let trace = scratch.path(&format!("session-{i}.csv"));
+        let fitted = scratch.path(&format!("fitted-{i}.toml"));
+        std::fs::write(&truth_file, subject.toml()).unwrap();
+        let mut simulate = vec!["simulate", "--params", &truth_file, "--hops", "3", "--json"];
+        simulate.extend_from_slice(condition);
+        let truth_peaks = peaks(&plant_sim(&[&simulate[..], &["--trace", &trace]].concat()));
+
+        let report = json(&plant_sim(&[
+            "calibrate",
+            "--trace",
+            &trace,
+            "--json",
+            "--out",
+            &fitted,
+        ]));
+        for (name, truth) in subject.truth() {
+            let estimate = report[name]["estimate"].as_f64().unwrap();
+            let error = estimate / truth - 1.0;
+            eprintln!(
+                "case {i}: {name} truth {truth:.6} estimate {estimate:.6} ({:+.2e})",
+                error
+            );
+            assert!(
+                error.abs() < 0.02,
+                "case {i}: {name} = {estimate}, truth {truth}"
+            );
+            let (low, high) = (
+                report[name]["ci95_low"].as_f64().unwrap(),
+                report[name]["ci95_high"].as_f64().unwrap(),
+            );
+            assert!(
+                low <= estimate && estimate <= high,
+                "case {i}: {name} interval"
+            );
+        }
+        for fit in ["body_fit", "muscle_fit"] {
+            assert_eq!(
+                report[fit]["converged"], true,
+                "case {i}: {fit}: {}",
+                report[fit]
+            );
+        }
+        // The written file loads in `simulate --params` and is the subject.
+        simulate[2] = &fitted;
+        let fitted_peaks = peaks(&plant_sim(&simulate));
+        assert_eq!(fitted_peaks.len(), truth_peaks.len());
+        for (f, t) in fitted_peaks.iter().zip(&truth_peaks) {
+            assert!(
+                (f - t).abs() < 1.0,
+                "case {i}: peaks {fitted_peaks:?} vs {truth_peaks:?}"
+            );
+        }
+    }
+}
+
+fn refused(scratch: &Scratch, name: &str, text: &str, expected: &str) {
+    let path = scratch.path(name);
+    std::fs::write(&path, text).unwrap();
+    let o = plant_sim(&["calibrate", "--trace", &path, "--json"]);
+    let message = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{name}: {message}");
+    assert!(!message.contains("panicked"), "{name}: {message}");
+    assert!(
+        message.contains(name),
+        "{name}: the file is not named: {message}"
+    );
+    assert!(
+        message.contains(expected),
+        "{name}: `{expected}` not in: {message}"
+    );
+    assert!(o.stdout.is_empty(), "{name}: printed a result");
+}
+
+#[test]
+fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
+    let scratch = Scratch::new("refuse");
+    let session = scratch.path("session.csv");
+    let o = plant_sim(&[
+        "simulate",
+        "--amplitude",
+        "1",
+        "--period",
+        "0.4",
+        "--hops",
+        "2",
+        "--trace",
+        &session,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let good = std::fs::read_to_string(&session).unwrap();
+    let lines: Vec<&str> = good.lines().collect();
+    let with_line = |n: usize, replacement: &str| {
+        let mut copy = lines.clone();
+        copy[n - 1] = replacement;
+        copy.join("\n")
+    };
+    let header = lines[0];
+    let without_force = header.replace("tendon_force_n", "force");
+    refused(
+        &scratch,
+        "no-force.csv",
+        &with_line(1, &without_force),
+        "no column `tendon_force_n`",
+    );
+    let mut fields: Vec<&str> = lines[99].split(',').collect();
+    fields[3] = "12o4.5";
+    refused(
+        &scratch,
+        "not-a-number.csv",
+        &with_line(100, &fields.join(",")),
+        "line 100, column `tendon_force_n`: `12o4.5`",
+    );
+    fields[3] = "NaN";
+    refused(
+        &scratch,
+        "nan.csv",
+        &with_line(100, &fields.join(",")),
+        "line 100, column `tendon_force_n`: NaN",
+    );
+    let mut fields: Vec<&str> = lines[499].split(',').collect();
+    fields[0] = "0.001";
+    refused(
+        &scratch,
+        "time-back.csv",
+        &with_line(500, &fields.join(",")),
+        "line 500: time 0.001 s",
+    );
+    refused(
+        &scratch,
+        "short-row.csv",
+        &with_line(7, "0.1,0.2"),
+        "line 7: 2 fields",
+    );
+    refused(&scratch, "empty.csv", "", "empty");
+    // One hop: the session cut at 0.35 s, before the second burst.
+    let one_hop: Vec<&str> = lines.iter().take(1 + 1400).copied().collect();
+    refused(&scratch, "one-hop.csv", &one_hop.join("\n"), "1 hop(s)");
+    // No tendon force at all: the muscle parameters are not excited.
+    let slack: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return (*l).to_owned();
+            }
+            let mut f: Vec<&str> = l.split(',').collect();
+            f[3] = "0.0";
+            f.join(",")
+        })
+        .collect();
+    refused(&scratch, "slack.csv", &slack.join("\n"), "not excited");
+    let missing = scratch.path("missing.csv");
+    let o = plant_sim(&["calibrate", "--trace", &missing]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.csv"), "{}", stderr(&o));
+}
