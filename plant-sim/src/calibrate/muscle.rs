@@ -115,10 +115,43 @@ impl<'a> MuscleProblem<'a> {
     }
 }
 
-/// Fills `out[k]` with the tendon force at sample `first + 1 + k`, from RK4
-/// steps between samples with the excitation held over each (as the plant
-/// holds it) and L_MT between samples from the cubic Hermite of the
-/// recorded length and velocity.
+/// The recorded MTU length between samples k and k + 1: the cubic Hermite
+/// of the recorded lengths and velocities at both ends.
+#[derive(Debug, Clone, Copy)]
+struct MtuPath {
+    h: f64,
+    l0: f64,
+    l1: f64,
+    v0: f64,
+    v1: f64,
+}
+
+impl MtuPath {
+    fn between(rec: &Recording, k: usize) -> Self {
+        Self {
+            h: rec.t_s[k + 1] - rec.t_s[k],
+            l0: rec.mtu_length_m[k],
+            l1: rec.mtu_length_m[k + 1],
+            v0: rec.mtu_velocity_mps[k],
+            v1: rec.mtu_velocity_mps[k + 1],
+        }
+    }
+
+    /// L_MT at fraction s ∈ [0, 1] of the interval.
+    fn at(&self, s: f64) -> f64 {
+        let (s2, s3) = (s * s, s * s * s);
+        (2.0 * s3 - 3.0 * s2 + 1.0) * self.l0
+            + (s3 - 2.0 * s2 + s) * self.h * self.v0
+            + (3.0 * s2 - 2.0 * s3) * self.l1
+            + (s3 - s2) * self.h * self.v1
+    }
+}
+
+/// Fills `out[k]` with the tendon force at sample `first + 1 + k`. Between
+/// samples, RK4 steps no longer than the plant's own step follow the
+/// recorded MTU length (`MtuPath`) with the excitation held over each step,
+/// as the plant holds it; when samples are further apart than one step, the
+/// excitation of the steps between them is interpolated linearly.
 fn simulate_tendon_force(model: &Model, rec: &Recording, first: usize, out: &mut [f64]) -> bool {
     let Some(mut fiber_m) =
         fiber_length_from_force(model, rec.tendon_force_n[first], rec.mtu_length_m[first])
@@ -137,30 +170,31 @@ fn simulate_tendon_force(model: &Model, rec: &Recording, first: usize, out: &mut
         )
     };
     for (k, slot) in (first..rec.len() - 1).zip(out.iter_mut()) {
-        let h = rec.t_s[k + 1] - rec.t_s[k];
-        let u = rec.excitation[k];
-        let (l0, l1) = (rec.mtu_length_m[k], rec.mtu_length_m[k + 1]);
-        let (v0, v1) = (rec.mtu_velocity_mps[k], rec.mtu_velocity_mps[k + 1]);
-        let l_mid = 0.5 * (l0 + l1) + 0.125 * h * (v0 - v1);
-        let k1 = derivative(activation, fiber_m, l0, u);
-        let k2 = derivative(
-            activation + 0.5 * h * k1.0,
-            fiber_m + 0.5 * h * k1.1,
-            l_mid,
-            u,
-        );
-        let k3 = derivative(
-            activation + 0.5 * h * k2.0,
-            fiber_m + 0.5 * h * k2.1,
-            l_mid,
-            u,
-        );
-        let k4 = derivative(activation + h * k3.0, fiber_m + h * k3.1, l1, u);
-        activation += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-        fiber_m += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
-        fiber_m = fiber_m.max(model.min_fiber_length_m);
+        let path = MtuPath::between(rec, k);
+        // A hair of tolerance so that a trace at the plant's step takes one step.
+        let steps = ((path.h / model.dt_s) * (1.0 - 1e-9)).ceil().max(1.0) as usize;
+        let step_s = path.h / steps as f64;
+        let (u0, u1) = (rec.excitation[k], rec.excitation[k + 1]);
+        for j in 0..steps {
+            let (s0, s1) = (j as f64 / steps as f64, (j + 1) as f64 / steps as f64);
+            let u = u0 + (u1 - u0) * s0;
+            let (l_start, l_mid, l_end) = (path.at(s0), path.at(0.5 * (s0 + s1)), path.at(s1));
+            let half = 0.5 * step_s;
+            let k1 = derivative(activation, fiber_m, l_start, u);
+            let k2 = derivative(activation + half * k1.0, fiber_m + half * k1.1, l_mid, u);
+            let k3 = derivative(activation + half * k2.0, fiber_m + half * k2.1, l_mid, u);
+            let k4 = derivative(
+                activation + step_s * k3.0,
+                fiber_m + step_s * k3.1,
+                l_end,
+                u,
+            );
+            activation += step_s / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            fiber_m += step_s / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+            fiber_m = fiber_m.max(model.min_fiber_length_m);
+        }
         let x = model.projected_fiber_length(fiber_m);
-        *slot = model.tendon_force_n(model.tendon_strain(l1, x)) - rec.tendon_force_n[k + 1];
+        *slot = model.tendon_force_n(model.tendon_strain(path.l1, x)) - rec.tendon_force_n[k + 1];
         if !slot.is_finite() {
             return false;
         }
