@@ -103,6 +103,16 @@ fn peaks(o: &Output) -> Vec<f64> {
 }
 
 #[test]
+fn calibrate_has_help_naming_its_options() {
+    let o = plant_sim(&["calibrate", "--help"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let help = String::from_utf8_lossy(&o.stdout);
+    for option in ["--trace", "--json", "--out", "--params"] {
+        assert!(help.contains(option), "{option} missing from:\n{help}");
+    }
+}
+
+#[test]
 fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
     let scratch = Scratch::new("recover");
     // Mass 20 % off, the muscle 5–15 % off, in both directions; open loop and

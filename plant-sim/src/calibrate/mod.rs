@@ -166,16 +166,15 @@ pub fn calibrate(recording: &Recording, start: &Params) -> Result<Calibration, C
 /// that is nothing beside the recorded force, or columns that are (nearly)
 /// parallel.
 fn check_identifiable(solution: &Solution, measured_n: &[f64]) -> Result<(), CalibrationError> {
-    const KEYS: [&str; 3] = ["F0", "tendon slack length", "tendon stiffness"];
-    const FULL_KEYS: [&str; 3] = [
-        "muscle.max_isometric_force",
-        "muscle.tendon_slack_length",
-        "muscle.tendon stiffness",
+    const NAMES: [&str; 3] = [
+        "max_isometric_force_n",
+        "tendon_slack_length_m",
+        "tendon_normalized_stiffness",
     ];
     let j = &solution.jacobian;
     // A 1 % change of the parameter, against the recorded force.
     let signal = levenberg::rms(measured_n) * (measured_n.len() as f64).sqrt();
-    for (c, key) in FULL_KEYS.iter().enumerate() {
+    for (c, key) in NAMES.iter().enumerate() {
         let effect = 0.01 * solution.parameters[c].abs() * j.col(c).norm_l2();
         if effect < 1e-6 * signal {
             return Err(CalibrationError::NotExcited { key });
@@ -183,9 +182,9 @@ fn check_identifiable(solution: &Solution, measured_n: &[f64]) -> Result<(), Cal
     }
     let singular = solution.scaled_singular_values();
     let ratio = singular.last().copied().unwrap_or(0.0) / singular.first().copied().unwrap_or(1.0);
-    if !(ratio > 1e-6) || solution.covariance().is_none() {
+    if ratio.is_nan() || ratio <= 1e-6 || solution.covariance().is_none() {
         return Err(CalibrationError::NotSeparable {
-            keys: KEYS.join(", "),
+            keys: NAMES.join(", "),
             ratio,
         });
     }
