@@ -15,7 +15,8 @@
 //! them: then build them first, e.g. `cargo build -p plant-sim -p service`.
 
 pub use plant_sim::run::RunSummary;
-pub use plant_sim::supervise::{IpcSandbox, Supervised};
+pub use protocol::IpcSandbox;
+pub use rt::supervise::Supervised;
 
 use std::fs::File;
 use std::path::{Path, PathBuf};

@@ -42,12 +42,7 @@ impl Drop for Scratch {
 
 #[test]
 fn every_command_has_help() {
-    for args in [
-        &["--help"][..],
-        &["simulate", "--help"],
-        &["sweep", "--help"],
-        &["validate-model", "--help"],
-    ] {
+    for args in [&["--help"][..], &["simulate", "--help"], &["run", "--help"]] {
         let o = plant_sim(args);
         assert!(o.status.success(), "{args:?}: {}", stderr(&o));
         assert!(stdout(&o).contains("Usage: plant-sim"), "{args:?}");
@@ -247,40 +242,20 @@ fn bad_input_is_refused_with_exit_code_2_and_no_panic() {
 }
 
 #[test]
-fn sweep_writes_a_row_per_condition_and_the_heat_map() {
-    let dir = Scratch::new("sweep");
-    // A 3 × 2 grid of 2 hops keeps the test fast; the shape is the paper's.
-    let params = dir.path("small.toml");
-    std::fs::write(
-        &params,
-        "[excitation]\namplitudes = { start = 0.5, stop = 1.0, step = 0.25 }\n\
-         periods = { start = 0.3, stop = 0.4, step = 0.1 }\nhops = 2\n",
-    )
-    .unwrap();
-    let out = dir.path("out");
-    let o = plant_sim(&["sweep", "--out", &out, "--params", &params]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let csv = std::fs::read_to_string(dir.0.join("out/unassisted.csv")).unwrap();
-    let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(
-        lines[0],
-        "amplitude,period_s,peak_hop_1_n,peak_hop_2_n,max_peak_n"
-    );
-    assert_eq!(lines.len(), 1 + 6);
-    assert!(lines[6].starts_with("1,0.4,1902."), "{}", lines[6]);
-    let png = std::fs::read(dir.0.join("out/unassisted-max-peak.png")).unwrap();
-    assert_eq!(&png[1..4], b"PNG");
-}
-
-#[test]
-fn validate_model_writes_the_report_and_the_figure() {
-    let dir = Scratch::new("validate");
-    let out = dir.path("out");
-    let o = plant_sim(&["validate-model", "--out", &out, "--hops", "2"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let md = std::fs::read_to_string(dir.0.join("out/validation.md")).unwrap();
-    assert!(md.contains("NRMSE") && md.contains("R²"));
-    assert!(md.contains("| rest"), "{md}");
-    let png = std::fs::read(dir.0.join("out/validation.png")).unwrap();
-    assert_eq!(&png[1..4], b"PNG");
+fn the_studies_name_their_new_command_and_exit_2() {
+    for (command, args) in [
+        ("sweep", &["--out", "x"][..]),
+        ("validate-model", &["--help"]),
+        ("reproduce", &[]),
+    ] {
+        let o = plant_sim(&[&[command][..], args].concat());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            err.contains(&format!("tendon-study {command}")),
+            "{command}: {err}"
+        );
+        assert!(stdout(&o).is_empty());
+    }
 }

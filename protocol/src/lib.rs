@@ -23,13 +23,12 @@
 //! ```
 #![deny(unsafe_code)]
 
-pub mod clock;
 pub mod ipc;
 pub mod messages;
 pub mod names;
+pub mod sandbox;
 pub mod validate;
 
-pub use clock::monotonic_ns;
 pub use ipc::{
     IpcConfigError, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
     WaitError, cleanup_dead_nodes, create_node, iceoryx2_config, open_latest_publisher,
@@ -40,6 +39,9 @@ pub use messages::{
     command_flags,
 };
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
+/// The one clock both processes stamp with (CLOCK_MONOTONIC, ns).
+pub use rt::clock::monotonic_ns;
+pub use sandbox::IpcSandbox;
 pub use validate::{
     CommandError, CommandLimits, ProfileError, SampleError, SampleLimits, SequenceEvent,
     SequenceTracker, StatusError, check_sample_contents, validate_command, validate_profile,

@@ -1,6 +1,5 @@
-//! Time and the OS knobs of the plant's threads: CLOCK_MONOTONIC, absolute
-//! sleeps, waiting on a file descriptor with a deadline, timer slack, CPU
-//! pinning and SCHED_FIFO.
+//! CLOCK_MONOTONIC: now, absolute sleeps, and waiting on a file descriptor
+//! with a deadline.
 //!
 //! Everything that sleeps takes an absolute CLOCK_MONOTONIC deadline in ns, so
 //! that a late wake-up never shifts the next period (no drift, no coordinated
@@ -8,24 +7,30 @@
 
 use std::io;
 
-/// How the plant advances its clock.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum Pacing {
-    /// One sample every sample period of CLOCK_MONOTONIC, absolute deadlines.
-    Realtime,
-    /// As fast as the CPU allows; every decision tick waits for its command.
-    Lockstep,
-}
-
 const NS_PER_S: u64 = 1_000_000_000;
 
-/// Now on CLOCK_MONOTONIC, in ns (the clock every message is stamped with).
+/// Now on CLOCK_MONOTONIC, in ns: the clock every message is stamped with.
+/// Never allocates; vDSO-fast.
+#[inline]
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    if rc != 0 {
+        return 0;
+    }
+    (ts.tv_sec as u64)
+        .saturating_mul(NS_PER_S)
+        .saturating_add(ts.tv_nsec as u64)
+}
+
+/// Now on CLOCK_MONOTONIC, in ns (the name the loops read it by).
 #[inline]
 pub fn now_ns() -> u64 {
-    protocol::monotonic_ns()
+    monotonic_ns()
 }
 
 fn timespec_of(t_ns: u64) -> libc::timespec {
@@ -59,6 +64,15 @@ pub fn sleep_until_ns(deadline_ns: u64) -> Woke {
         Woke::Interrupted
     } else {
         Woke::Deadline
+    }
+}
+
+/// Sleeps `ns` on CLOCK_MONOTONIC without allocating; a signal may end it early.
+pub fn sleep_ns(ns: u64) {
+    let ts = timespec_of(ns);
+    // SAFETY: relative sleep with a valid timespec; an early return on a signal is fine.
+    unsafe {
+        libc::clock_nanosleep(libc::CLOCK_MONOTONIC, 0, &ts, std::ptr::null_mut());
     }
 }
 
@@ -104,84 +118,17 @@ pub fn wait_readable_until(fd: i32, deadline_ns: u64) -> Readiness {
     }
 }
 
-/// Timer slack of the calling thread: 1 ns makes an absolute sleep wake on
-/// time instead of up to 50 µs late (the default slack).
-pub fn set_timer_slack_ns(slack_ns: u64) -> io::Result<()> {
-    // SAFETY: PR_SET_TIMERSLACK takes one unsigned long argument.
-    let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, slack_ns as libc::c_ulong, 0, 0, 0) };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(io::Error::last_os_error())
-    }
-}
-
-/// Pins the calling thread to one CPU.
-pub fn pin_to_cpu(cpu: usize) -> io::Result<()> {
-    if cpu >= libc::CPU_SETSIZE as usize {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            format!("cpu {cpu} is out of range"),
-        ));
-    }
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET stays in bounds
-    // (checked above); pid 0 is the calling thread.
-    let rc = unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut set);
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-    };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(io::Error::last_os_error())
-    }
-}
-
-/// The CPUs this process may run on.
-pub fn allowed_cpus() -> Vec<usize> {
-    // SAFETY: a zeroed cpu_set_t is valid; sched_getaffinity fills it; CPU_ISSET stays in bounds.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
-            return Vec::new();
-        }
-        (0..libc::CPU_SETSIZE as usize)
-            .filter(|&c| libc::CPU_ISSET(c, &set))
-            .collect()
-    }
-}
-
-/// Puts the calling thread under SCHED_FIFO at `priority` (1..=99). Only for
-/// threads that block between periods: a spinning FIFO thread is throttled.
-pub fn set_fifo(priority: i32) -> io::Result<()> {
-    let param = libc::sched_param {
-        sched_priority: priority,
-    };
-    // SAFETY: valid param; pid 0 is the calling thread.
-    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(io::Error::last_os_error())
-    }
-}
-
-/// Locks the pages mapped so far into RAM, so that the loop never takes a
-/// major page fault on its preallocated buffers.
-pub fn lock_current_memory() -> io::Result<()> {
-    // SAFETY: plain syscall with a flag argument.
-    let rc = unsafe { libc::mlockall(libc::MCL_CURRENT) };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(io::Error::last_os_error())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn monotonic_never_goes_back() {
+        let a = monotonic_ns();
+        let b = monotonic_ns();
+        assert!(a > 0);
+        assert!(b >= a);
+    }
 
     #[test]
     fn an_absolute_sleep_does_not_wake_early() {
@@ -194,8 +141,15 @@ mod tests {
     fn a_past_deadline_returns_at_once() {
         let before = now_ns();
         sleep_until_ns(before.saturating_sub(1_000_000));
-        // Generous: this VM's host pauses it for up to 250 ms at a time.
+        // Generous: a virtual machine's host may pause it for a quarter second.
         assert!(now_ns() - before < 1_000_000_000);
+    }
+
+    #[test]
+    fn a_relative_sleep_lasts_at_least_its_length() {
+        let before = now_ns();
+        sleep_ns(1_000_000);
+        assert!(now_ns() - before >= 1_000_000);
     }
 
     #[test]
@@ -217,15 +171,5 @@ mod tests {
             libc::close(fds[0]);
             libc::close(fds[1]);
         }
-    }
-
-    #[test]
-    fn this_process_may_use_some_cpu() {
-        assert!(!allowed_cpus().is_empty());
-    }
-
-    #[test]
-    fn timer_slack_can_be_set() {
-        set_timer_slack_ns(1).unwrap();
     }
 }

@@ -1,17 +1,19 @@
 //! A cyclictest-style monitor: a thread that sleeps to absolute 1 kHz
-//! deadlines and records how late it wakes. This VM's host pauses the whole
-//! guest for 20–250 ms now and then, invisibly from inside; a wake-up later
-//! than the stall threshold is such a pause (or a core taken away), and every
-//! deadline miss of the plant is classified against the stalls logged here.
+//! deadlines and records how late it wakes. A virtual machine's host pauses
+//! the whole guest now and then, invisibly from inside; a wake-up later than
+//! the stall threshold is such a pause (or a core taken away), and every
+//! deadline miss of the plant (and of the latency benchmark) is classified
+//! against the stalls logged here.
 //!
-//! One monitor runs on every core the system uses (the plant's and the
-//! controller's), under SCHED_FIFO above the controller: the host may take a
-//! single vCPU away, and a controller that computes for long must not look
-//! like a stall. Each monitor only writes atomics; the plant thread reads
-//! them without locks.
+//! `plant-sim run` runs one monitor on every core the system uses (the
+//! plant's and the controller's), under SCHED_FIFO above the controller: the
+//! host may take a single vCPU away, and a controller that computes for long
+//! must not look like a stall. Each monitor only writes atomics; the plant
+//! thread reads them without locks.
 
-use super::latency::{Histogram, new_histogram};
-use super::pacing::{self, now_ns};
+use crate::clock::{self, now_ns};
+use crate::histograms::{Histogram, new_histogram};
+use crate::os;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -173,11 +175,11 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
             warnings,
         }
     };
-    if let Err(e) = pacing::set_timer_slack_ns(1) {
+    if let Err(e) = os::set_timer_slack_ns(1) {
         warnings.push(format!("{name}: timer slack not set: {e}"));
     }
     if let Some(cpu) = config.cpu
-        && let Err(e) = pacing::pin_to_cpu(cpu)
+        && let Err(e) = os::pin_to_cpu(cpu)
     {
         warnings.push(format!("{name}: not pinned: {e}"));
         if config.fifo_required {
@@ -185,7 +187,7 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
         }
     }
     if let Some(priority) = config.fifo_priority
-        && let Err(e) = pacing::set_fifo(priority)
+        && let Err(e) = os::set_fifo(priority)
     {
         warnings.push(format!("{name}: SCHED_FIFO {priority} refused: {e}"));
         if config.fifo_required {
@@ -203,7 +205,7 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
     log.set_watched_until(last_wake);
     let mut next = last_wake + period;
     while !log.stop_requested() {
-        pacing::sleep_until_ns(next);
+        clock::sleep_until_ns(next);
         let now = now_ns();
         let late = now.saturating_sub(next);
         lateness.saturating_record(late.max(1));

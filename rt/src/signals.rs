@@ -16,17 +16,38 @@ extern "C" fn on_signal(sig: libc::c_int) {
     }
 }
 
-/// Installs the handlers. Call before any thread starts so all inherit them.
-#[allow(unsafe_code)]
-pub fn install() -> std::io::Result<()> {
-    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGUSR1] {
+/// Which handlers to install, and how an interrupted system call goes on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Handlers {
+    /// SIGUSR1 sets the export flag ([`take_export_request`]) instead of
+    /// ending the process.
+    pub export_on_sigusr1: bool,
+    /// SA_RESTART: blocking calls resume after a handler. Off, a blocking
+    /// wait returns EINTR and the loop notices the stop at once.
+    pub restart_interrupted_calls: bool,
+}
+
+/// Installs the handlers for SIGINT and SIGTERM (and SIGUSR1 if asked).
+/// Call before any thread starts so all inherit them.
+pub fn install(handlers: Handlers) -> std::io::Result<()> {
+    let usr1: &[libc::c_int] = if handlers.export_on_sigusr1 {
+        &[libc::SIGUSR1]
+    } else {
+        &[]
+    };
+    let flags = if handlers.restart_interrupted_calls {
+        libc::SA_RESTART
+    } else {
+        0
+    };
+    for &sig in [libc::SIGINT, libc::SIGTERM].iter().chain(usr1) {
         // SAFETY: `sa` is zero-initialised then filled; the handler only
         // stores to atomics, which is async-signal-safe.
         let rc = unsafe {
             let mut sa: libc::sigaction = std::mem::zeroed();
             sa.sa_sigaction = on_signal as *const () as libc::sighandler_t;
             libc::sigemptyset(&mut sa.sa_mask);
-            sa.sa_flags = libc::SA_RESTART;
+            sa.sa_flags = flags;
             libc::sigaction(sig, &sa, std::ptr::null_mut())
         };
         if rc != 0 {
@@ -37,6 +58,7 @@ pub fn install() -> std::io::Result<()> {
 }
 
 /// Whether a stop was asked for (signal or [`request_stop`]).
+#[inline]
 pub fn stop_requested() -> bool {
     STOP.load(Ordering::Relaxed)
 }
@@ -52,6 +74,15 @@ pub fn stop_signal() -> Option<i32> {
         0 => None,
         s => Some(s),
     }
+}
+
+/// The name of the signal that asked for the stop ("SIGINT", "SIGTERM").
+pub fn stop_signal_name() -> Option<&'static str> {
+    stop_signal().map(|s| match s {
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        _ => "signal",
+    })
 }
 
 /// Takes a pending "export now" request (SIGUSR1).

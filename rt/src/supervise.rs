@@ -1,12 +1,10 @@
-//! Child processes that are always reaped: the demo and the multi-process
-//! tests start `tendond` and `plant-sim run` through [`Supervised`], whose
-//! drop kills and waits for a child that is still running (an unreaped child
-//! keeps its iceoryx2 node from being seen as dead).
-//!
-//! Also: where the sibling binaries are, and a private iceoryx2 root folder
-//! and prefix per run so that parallel runs never meet.
+//! Child processes that are always reaped: the demo, the latency benchmark
+//! and the multi-process tests start `tendond` and `plant-sim run` through
+//! [`Supervised`], whose drop kills and waits for a child that is still
+//! running (an unreaped child keeps its iceoryx2 node from being seen as
+//! dead). Also: where the sibling binaries are.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
@@ -114,109 +112,6 @@ pub fn sibling_binary(name: &str) -> Option<PathBuf> {
         .iter()
         .map(|d| d.join(name))
         .find(|p| p.is_file())
-}
-
-/// A private iceoryx2 root folder and file prefix, removed again by
-/// [`IpcSandbox::clean`] (and on drop).
-#[derive(Debug)]
-pub struct IpcSandbox {
-    pub root: PathBuf,
-    pub prefix: String,
-}
-
-impl IpcSandbox {
-    /// Unique for this process and call; `tag` (its first 8 characters)
-    /// names it. Kept short: iceoryx2 puts unix sockets in the root folder,
-    /// and a socket path has at most 107 bytes.
-    pub fn new(tag: &str) -> Self {
-        static COUNT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-        let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let id = format!("{:x}x{n:x}", std::process::id());
-        let tag: String = tag
-            .chars()
-            .filter(char::is_ascii_alphanumeric)
-            .take(8)
-            .collect();
-        Self {
-            root: PathBuf::from(format!("/tmp/tiox-{tag}-{id}")),
-            prefix: format!("iox2_{id}_"),
-        }
-    }
-
-    /// Puts the children of `command` into the sandbox.
-    pub fn apply<'c>(&self, command: &'c mut Command) -> &'c mut Command {
-        command
-            .env(protocol::ipc::ENV_ROOT_PATH, &self.root)
-            .env(protocol::ipc::ENV_PREFIX, &self.prefix)
-    }
-
-    /// The sandbox's options for a node of this process.
-    pub fn options(&self) -> protocol::IpcOptions {
-        protocol::IpcOptions {
-            root_path: Some(self.root.display().to_string()),
-            prefix: Some(self.prefix.clone()),
-            ..protocol::IpcOptions::default()
-        }
-    }
-
-    /// Files of the sandbox's prefix in /dev/shm.
-    pub fn shm_files(&self) -> Vec<String> {
-        shm_files_with_prefix(&self.prefix)
-    }
-
-    /// Files left in the root folder (services, nodes), recursively.
-    pub fn root_files(&self) -> Vec<PathBuf> {
-        let mut out = Vec::new();
-        collect_files(&self.root, &mut out);
-        out
-    }
-
-    /// Removes what dead nodes left behind (via a fresh node, as iceoryx2
-    /// does on creation), then the prefix's files and the root folder.
-    /// Call it once every child has been reaped.
-    pub fn clean(&self) {
-        if self.root.exists()
-            && let Ok(node) = protocol::create_node("sandbox-cleaner", &self.options())
-        {
-            protocol::cleanup_dead_nodes(&node);
-        }
-        let _ = protocol::ipc::remove_prefix_leftovers(&self.prefix);
-        let _ = std::fs::remove_dir_all(&self.root);
-    }
-}
-
-impl Drop for IpcSandbox {
-    fn drop(&mut self) {
-        let _ = protocol::ipc::remove_prefix_leftovers(&self.prefix);
-        let _ = std::fs::remove_dir_all(&self.root);
-    }
-}
-
-/// Names of the files in /dev/shm that start with `prefix`.
-pub fn shm_files_with_prefix(prefix: &str) -> Vec<String> {
-    std::fs::read_dir("/dev/shm")
-        .map(|entries| {
-            entries
-                .filter_map(Result::ok)
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(prefix))
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
-fn collect_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.filter_map(Result::ok) {
-        let path = entry.path();
-        if path.is_dir() {
-            collect_files(&path, out);
-        } else {
-            out.push(path);
-        }
-    }
 }
 
 #[cfg(test)]

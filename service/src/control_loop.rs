@@ -20,9 +20,8 @@ use protocol::{
 
 use crate::histograms::{Stage, StageHistograms};
 use crate::record::{CycleRecord, Recorder, reject_code};
-use crate::rt::{self, Outcome, RtReport};
-use crate::signals;
 use crate::status::SharedCounters;
+use rt::{Outcome, RtReport, signals};
 
 /// Everything the control thread needs, decided before it starts.
 pub struct LoopSettings {

@@ -13,8 +13,9 @@ use tracing::{info, warn};
 
 use crate::control_loop::LoopOutcome;
 use crate::histograms::{Stage, StageHistograms, export_hgrm_files, summary_table};
+use crate::record;
 use crate::status::{self, SharedCounters, StatusLatencies, status_message};
-use crate::{record, signals};
+use rt::signals;
 
 /// The status publisher and the node that owns it.
 pub type StatusPort = (LatestPublisher<ServiceStatus>, Node<ipc::Service>);

@@ -6,8 +6,6 @@ mod control_loop;
 mod histograms;
 mod housekeeping;
 mod record;
-mod rt;
-mod signals;
 mod status;
 mod summary;
 
@@ -26,8 +24,8 @@ use tracing::{error, info, warn};
 use crate::config::{ConfigError, TendondConfig};
 use crate::control_loop::{HistogramChannel, LoopOutcome, LoopSettings};
 use crate::histograms::StageHistograms;
-use crate::rt::{Outcome, RtReport};
 use crate::status::{SharedCounters, status_message};
+use rt::{Outcome, RtReport, signals};
 
 /// Exit code of a bad configuration or command line (nothing was started).
 const EXIT_CONFIG: u8 = 2;
@@ -280,7 +278,10 @@ fn run_daemon(
             return ExitCode::from(EXIT_CONFIG);
         }
     };
-    if let Err(e) = signals::install() {
+    if let Err(e) = signals::install(signals::Handlers {
+        export_on_sigusr1: true,
+        restart_interrupted_calls: true,
+    }) {
         error!("cannot install signal handlers: {e}");
         return ExitCode::FAILURE;
     }

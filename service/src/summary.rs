@@ -10,9 +10,10 @@ use protocol::ServiceNames;
 use tracing::{error, info};
 
 use crate::control_loop::LoopOutcome;
-use crate::histograms::{StageHistograms, StageSummary, export_hgrm_files, summary_table};
-use crate::rt::{Outcome, RtReport};
+use crate::histograms::{StageHistograms, export_hgrm_files, summary_table};
 use crate::status;
+use rt::histograms::StageSummary;
+use rt::{Outcome, RtReport};
 
 /// Where the exit artefacts go (from the command line).
 pub struct Outputs {

@@ -1,9 +1,9 @@
 //! The paper's grid of hopping conditions (20 amplitudes × 16 periods), run in
 //! parallel, one independent simulation per condition.
 
-use crate::simulate::{Condition, ConditionError, RunSummary, Simulation, Timing};
 use model::Model;
 use model::params::ExcitationGrid;
+use plant_sim::simulate::{Condition, ConditionError, RunSummary, Simulation, Timing};
 use rayon::prelude::*;
 use std::io::{self, Write};
 

@@ -9,17 +9,18 @@
 use bench::latency::floor::{FloorConfig, FloorResult, measure};
 use bench::latency::plot::{Line, percentile_plot};
 use bench::latency::record::{Cycle, parse};
-use bench::latency::stalls::{self, Stalls};
 use bench::latency::{Stage, histogram, percentile_curve, read_hgrm};
 use clap::Parser;
 use hdrhistogram::Histogram;
 use plant_sim::run::RunSummary;
-use plant_sim::run::pacing::now_ns;
 use protocol::IpcOptions;
+use rt::clock::now_ns;
+use rt::monitor::{MonitorConfig, StallLog};
+use rt::supervise::Supervised;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, ExitCode, Stdio};
+use std::time::Duration;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -124,23 +125,19 @@ struct Report {
     command_line: String,
 }
 
-/// A PM QoS CPU latency request, held while the file stays open; `None` for
-/// a negative limit.
-fn hold_cpu_latency_limit(limit_us: i64) -> Result<Option<std::fs::File>, String> {
-    use std::io::Write;
-    let Ok(limit) = i32::try_from(limit_us) else {
+/// A PM QoS CPU latency request, held while it lives; `None` for a negative
+/// limit. This benchmark needs the limit it was asked for: a refusal is an error.
+fn hold_cpu_latency_limit(limit_us: i64) -> Result<Option<rt::CpuLatencyRequest>, String> {
+    if i32::try_from(limit_us).is_err() {
         return Err(format!("--cpu-latency-limit-us {limit_us}: out of range"));
-    };
-    if limit < 0 {
-        return Ok(None);
     }
-    std::fs::OpenOptions::new()
-        .write(true)
-        .open("/dev/cpu_dma_latency")
-        .and_then(|mut f| f.write_all(&limit.to_ne_bytes()).map(|()| Some(f)))
-        .map_err(|e| {
-            format!("/dev/cpu_dma_latency: {e} (run as root, or --cpu-latency-limit-us -1)")
-        })
+    match rt::request_cpu_latency(limit_us) {
+        (_, Some(request)) => Ok(Some(request)),
+        (rt::Outcome::Refused(why), None) => {
+            Err(format!("{why}; or run with --cpu-latency-limit-us -1"))
+        }
+        (_, None) => Ok(None),
+    }
 }
 
 fn load_average() -> String {
@@ -150,31 +147,12 @@ fn load_average() -> String {
 }
 
 fn machine() -> String {
-    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    let m = rt::machine::Machine::read();
     format!(
         "{} logical CPUs, Linux {}",
-        std::thread::available_parallelism().map_or(0, |n| n.get()),
-        kernel.trim()
+        m.logical_cpus,
+        m.kernel.unwrap_or_default()
     )
-}
-
-/// Stops a child with SIGTERM and reaps it (SIGKILL after `grace`).
-fn stop_child(child: &mut Child, grace: Duration) -> Result<std::process::ExitStatus, String> {
-    // SAFETY: kill(2) on our own child's pid, which is not reaped yet.
-    unsafe {
-        libc::kill(child.id() as i32, libc::SIGTERM);
-    }
-    let until = Instant::now() + grace;
-    loop {
-        if let Some(status) = child.try_wait().map_err(|e| e.to_string())? {
-            return Ok(status);
-        }
-        if Instant::now() >= until {
-            let _ = child.kill();
-            return child.wait().map_err(|e| e.to_string());
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 fn floor(cli: &Cli, ipc: &IpcOptions, instance: &str, seconds: f64) -> Result<FloorResult, String> {
@@ -235,7 +213,7 @@ struct RecordStages {
     triggered: u64,
 }
 
-fn record_stages(cycles: &[Cycle], session: u64, stalls: &Stalls) -> RecordStages {
+fn record_stages(cycles: &[Cycle], session: u64, stalls: &StallLog) -> RecordStages {
     let pair = || [histogram(), histogram()];
     let mut r = RecordStages {
         wake: pair(),
@@ -402,18 +380,23 @@ fn run(cli: &Cli) -> Result<Report, String> {
 
     let floor_before = floor(cli, &ipc, &format!("{instance}-floor"), cli.floor_s / 2.0)?;
 
-    let stalls = std::sync::Arc::new(Stalls::default());
-    let monitor = stalls::spawn(
+    let stalls = StallLog::new(4096);
+    let monitor = rt::monitor::spawn(
         stalls.clone(),
-        cli.plant_cpu,
-        (cli.plant_rt_priority > 0).then_some(cli.plant_rt_priority + 1),
-        1_000_000,
+        MonitorConfig {
+            period_ns: 1_000_000,
+            stall_threshold_ns: 1_000_000,
+            cpu: Some(cli.plant_cpu),
+            fifo_priority: (cli.plant_rt_priority > 0).then_some(cli.plant_rt_priority + 1),
+            fifo_required: false,
+        },
     )
     .map_err(|e| format!("stall monitor: {e}"))?;
 
     let record = out.join("tendond-cycles.csv");
     let service_summary = out.join("tendond-summary.json");
-    let mut tendond = Command::new(bin.join("tendond"))
+    let mut tendond_command = Command::new(bin.join("tendond"));
+    tendond_command
         .args([
             "--instance",
             &instance,
@@ -429,9 +412,9 @@ fn run(cli: &Cli) -> Result<Report, String> {
         .arg("--record")
         .arg(&record)
         .stdout(Stdio::null())
-        .stderr(std::fs::File::create(out.join("tendond.log")).map_err(|e| e.to_string())?)
-        .spawn()
-        .map_err(|e| format!("tendond: {e}"))?;
+        .stderr(std::fs::File::create(out.join("tendond.log")).map_err(|e| e.to_string())?);
+    let mut tendond =
+        Supervised::spawn("tendond", &mut tendond_command).map_err(|e| format!("tendond: {e}"))?;
     let plants = (|| {
         std::thread::sleep(Duration::from_millis(500));
         if cli.warmup_s > 0.0 {
@@ -453,11 +436,11 @@ fn run(cli: &Cli) -> Result<Report, String> {
             Some(&out.join("plant")),
         )
     })();
-    let service_status = stop_child(&mut tendond, Duration::from_secs(10));
+    let service_status = tendond.stop(Duration::from_secs(10));
     stalls.request_stop();
-    let monitor_warnings = monitor.join().map_err(|_| "the stall monitor panicked")?;
+    let own_monitor = monitor.join().map_err(|_| "the stall monitor panicked")?;
     let plant = plants?;
-    let status = service_status?;
+    let status = service_status.ok_or("tendond could not be reaped")?;
     if !status.success() {
         return Err(format!(
             "tendond exited with {status} (see {})",
@@ -515,7 +498,7 @@ fn run(cli: &Cli) -> Result<Report, String> {
         ("transport_floor_return", &floor_return),
         ("transport_floor_end_to_end", &floor_tick),
     ] {
-        plant_sim::run::latency::write_hgrm_file(out, name, h)
+        rt::histograms::write_hgrm_file(out, name, h)
             .map_err(|e| format!("{}: {e}", out.join(format!("{name}.hgrm")).display()))?;
     }
     let plant_curve = |key: &str| {
@@ -565,7 +548,7 @@ fn run(cli: &Cli) -> Result<Report, String> {
         .unwrap_or_default();
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
     let mut warnings = floor_before.warnings;
-    warnings.extend(monitor_warnings);
+    warnings.extend(own_monitor.warnings.iter().cloned());
     warnings.extend(floor_after.warnings);
     warnings.dedup();
     Ok(Report {
@@ -577,12 +560,9 @@ fn run(cli: &Cli) -> Result<Report, String> {
             count: plant.host_stalls,
             longest_ms: plant.longest_host_stall_ms,
         },
-        host_stalls_own_monitor: {
-            let (count, longest_ns) = stalls.summary();
-            Count {
-                count,
-                longest_ms: longest_ns as f64 / 1e6,
-            }
+        host_stalls_own_monitor: Count {
+            count: own_monitor.stalls,
+            longest_ms: own_monitor.longest_stall_ns as f64 / 1e6,
         },
         ticks_with_host_stall: rs.stalled_ticks,
         service_misses: plant

@@ -67,20 +67,12 @@ fn write(path: &Path, text: &str) -> Result<(), String> {
 }
 
 fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_owned())
-        })
-        .unwrap_or_default();
-    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    let m = rt::machine::Machine::read();
     format!(
-        "{} logical CPUs ({cpu}), Linux {}",
-        std::thread::available_parallelism().map_or(0, |n| n.get()),
-        kernel.trim()
+        "{} logical CPUs ({}), Linux {}",
+        m.logical_cpus,
+        m.cpu_model.unwrap_or_default(),
+        m.kernel.unwrap_or_default()
     )
 }
 

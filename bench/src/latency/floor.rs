@@ -13,11 +13,12 @@
 use super::histogram;
 use hdrhistogram::Histogram;
 use iceoryx2::prelude::*;
-use plant_sim::run::pacing::{self, Readiness, now_ns};
 use protocol::{
     ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node,
     open_latest_publisher, open_latest_subscriber,
 };
+use rt::clock::{self, Readiness, now_ns};
+use rt::os;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -51,12 +52,12 @@ pub struct FloorResult {
 }
 
 fn realtime(cpu: usize, priority: Option<i32>, who: &str, warnings: &mut Vec<String>) {
-    if let Err(e) = pacing::pin_to_cpu(cpu) {
+    if let Err(e) = os::pin_to_cpu(cpu) {
         warnings.push(format!("{who}: not pinned to cpu {cpu}: {e}"));
     }
-    let _ = pacing::set_timer_slack_ns(1);
+    let _ = os::set_timer_slack_ns(1);
     if let Some(p) = priority
-        && let Err(e) = pacing::set_fifo(p)
+        && let Err(e) = os::set_fifo(p)
     {
         warnings.push(format!("{who}: SCHED_FIFO {p} refused: {e}"));
     }
@@ -160,7 +161,7 @@ fn plant_thread(config: &FloorConfig, stop: &AtomicBool) -> Result<PlantSide, St
             break;
         }
         let intended = t0 + n * period;
-        pacing::sleep_until_ns(intended);
+        clock::sleep_until_ns(intended);
         let is_tick = n % config.samples_per_tick == 0;
         let sample = SensorSample {
             version: PROTOCOL_VERSION,
@@ -178,7 +179,7 @@ fn plant_thread(config: &FloorConfig, stop: &AtomicBool) -> Result<PlantSide, St
         // The reply must come before the next sample is due.
         let give_up = intended + period - period / 10;
         let mut answered = false;
-        while !answered && pacing::wait_readable_until(fd, give_up) == Readiness::Readable {
+        while !answered && clock::wait_readable_until(fd, give_up) == Readiness::Readable {
             let now = now_ns();
             let _ = command.drain_wakeups();
             while let Ok(Some(c)) = command.take_newest() {

@@ -5,11 +5,9 @@
 pub mod floor;
 pub mod plot;
 pub mod record;
-pub mod stalls;
 
 use hdrhistogram::Histogram;
 use serde::Serialize;
-use std::io::{self, Write};
 
 /// One stage's figures in µs, the DESIGN's columns.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -26,11 +24,11 @@ pub struct Stage {
 impl Stage {
     /// Of a histogram recorded in ns (the plant's own percentile reading).
     pub fn of(h: &Histogram<u64>) -> Self {
-        Self::of_plant(&plant_sim::run::latency::Percentiles::of(h))
+        Self::of_plant(&rt::histograms::Percentiles::of(h))
     }
 
     /// Of the plant's own summary of a stage.
-    pub fn of_plant(p: &plant_sim::run::latency::Percentiles) -> Self {
+    pub fn of_plant(p: &rt::histograms::Percentiles) -> Self {
         Self {
             count: p.count,
             p50: p.p50,
@@ -44,7 +42,8 @@ impl Stage {
 }
 
 /// An empty histogram of 1 ns .. 100 s, three significant digits: the plant's.
-pub use plant_sim::run::latency::new_histogram as histogram;
+pub use rt::histograms::new_histogram as histogram;
+pub use rt::histograms::{read_hgrm, write_hgrm};
 
 /// (percentile in [0, 1), value µs) pairs of a histogram recorded in ns.
 pub fn percentile_curve(h: &Histogram<u64>) -> Vec<(f64, f64)> {
@@ -60,23 +59,6 @@ pub fn percentile_curve(h: &Histogram<u64>) -> Vec<(f64, f64)> {
         })
         .filter(|(q, _)| *q < 1.0)
         .collect()
-}
-
-/// (percentile, value µs) pairs of a .hgrm percentile file (values in µs).
-pub fn read_hgrm(text: &str) -> Vec<(f64, f64)> {
-    text.lines()
-        .filter_map(|line| {
-            let mut fields = line.split_whitespace();
-            let value: f64 = fields.next()?.parse().ok()?;
-            let q: f64 = fields.next()?.parse().ok()?;
-            (q < 1.0).then_some((q, value))
-        })
-        .collect()
-}
-
-/// Writes a histogram recorded in ns as a .hgrm percentile file in µs.
-pub fn write_hgrm(h: &Histogram<u64>, out: impl Write) -> io::Result<()> {
-    plant_sim::run::latency::write_hgrm(h, out)
 }
 
 #[cfg(test)]

@@ -2,10 +2,10 @@
 //! log scales (the HdrHistogram convention: x = 1 / (1 − percentile)), one
 //! line per stage, drawn with the project's bundled font.
 
-use plant_sim::font::{self, FAMILY};
-use plant_sim::plot::PlotError;
 use plotters::prelude::*;
 use std::path::Path;
+use studies::font::{self, FAMILY};
+use studies::plot::PlotError;
 
 /// One line of the figure: a label and (percentile in [0, 1), value µs) pairs.
 pub struct Line<'a> {

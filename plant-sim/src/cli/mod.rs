@@ -1,12 +1,8 @@
 //! The `plant-sim` command line: one file per command, errors mapped to exit
 //! code 2 with a one-line message, never a panic on outside input.
 
-mod parallel;
 mod plant;
-mod reproduce;
 mod simulate;
-mod sweep;
-mod validate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -17,7 +13,7 @@ pub use plant::PlantArgs;
 #[command(
     name = "plant-sim",
     version,
-    about = "The hopping person in an ankle exoskeleton: offline simulations, sweeps and model validation",
+    about = "The hopping person in an ankle exoskeleton: the plant process and the one-condition offline simulation",
     long_about = None
 )]
 pub struct Cli {
@@ -30,14 +26,25 @@ pub struct Cli {
 pub enum Command {
     /// Run one hopping condition from the plant's static equilibrium and report every hop's peak tendon force.
     Simulate(simulate::SimulateArgs),
-    /// Run the paper's grid of unassisted conditions on all cores; write a CSV and the max-peak heat map.
-    Sweep(sweep::SweepArgs),
-    /// Compare the linearised force-velocity model with nonlinear ones and show why damping is needed.
-    ValidateModel(validate::ValidateArgs),
-    /// Run the paper's whole validation protocol (all controllers, excitation and weight beliefs); write CSVs, report.md and figures.
-    Reproduce(reproduce::ReproduceArgs),
+    /// Moved to `tendon-study sweep`.
+    #[command(hide = true, disable_help_flag = true)]
+    Sweep(Moved),
+    /// Moved to `tendon-study validate-model`.
+    #[command(hide = true, disable_help_flag = true)]
+    ValidateModel(Moved),
+    /// Moved to `tendon-study reproduce`.
+    #[command(hide = true, disable_help_flag = true)]
+    Reproduce(Moved),
     /// The plant as a process: publish samples over iceoryx2, hold tendond's commands, keep every decision tick's deadline, report latencies.
     Run(Box<crate::run::RunArgs>),
+}
+
+/// The arguments of a command that moved to `tendon-study`, taken as they
+/// come so that the one line naming the new command is all a user sees.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Moved {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+    pub args: Vec<String>,
 }
 
 /// Everything a command can fail with; all are the caller's to fix.
@@ -58,9 +65,11 @@ pub enum CliError {
         source: std::io::Error,
     },
     #[error(transparent)]
-    Plot(#[from] crate::plot::PlotError),
-    #[error(transparent)]
     Run(#[from] Box<crate::run::RunError>),
+    #[error(
+        "`plant-sim {command}` is now `tendon-study {command}` (cargo build --release -p studies)"
+    )]
+    Moved { command: &'static str },
     #[error("--{option} = {value}: {rule}")]
     Argument {
         option: &'static str,
@@ -72,7 +81,7 @@ pub enum CliError {
 impl CliError {
     /// A closed loop that could not start; `rule` says whose controller
     /// configuration was refused.
-    pub(crate) fn closed_loop(
+    pub fn closed_loop(
         rule: &'static str,
     ) -> impl Fn(crate::closed_loop::ClosedLoopError) -> CliError {
         move |e| match e {
@@ -85,7 +94,8 @@ impl CliError {
         }
     }
 
-    pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
+    /// A file or folder that could not be read or written.
+    pub fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
         move |source| CliError::Io {
             path: path.display().to_string(),
             source,
@@ -97,9 +107,13 @@ impl CliError {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Simulate(args) => simulate::run(&args),
-        Command::Sweep(args) => sweep::run(&args),
-        Command::ValidateModel(args) => validate::run(&args),
-        Command::Reproduce(args) => reproduce::run(&args),
+        Command::Sweep(_) => Err(CliError::Moved { command: "sweep" }),
+        Command::ValidateModel(_) => Err(CliError::Moved {
+            command: "validate-model",
+        }),
+        Command::Reproduce(_) => Err(CliError::Moved {
+            command: "reproduce",
+        }),
         Command::Run(args) => crate::run::run(&args).map_err(|e| CliError::Run(Box::new(e))),
     }
 }

@@ -2,7 +2,6 @@
 
 use super::deadline::WatchConfig;
 use super::faults::{self, Fault, FaultKind, Stall};
-use super::monitor::MonitorConfig;
 use super::pacing::{self, Pacing};
 use super::plant_loop::LoopPlan;
 use crate::cli::PlantArgs;
@@ -10,6 +9,7 @@ use crate::simulate::Condition;
 use clap::Args;
 use model::{Model, Params};
 use protocol::{CommandLimits, IpcOptions, validate_instance};
+use rt::monitor::MonitorConfig;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Args)]

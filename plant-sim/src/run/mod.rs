@@ -2,19 +2,18 @@
 //! iceoryx2 shared memory.
 //!
 //! Three threads: the plant loop ([`plant_loop`], owns the ports), the stall
-//! monitor ([`monitor`]), and the main thread, which prints the loop's rare
+//! monitor (`rt::monitor`), and the main thread, which prints the loop's rare
 //! events as they happen and writes the summary at the end.
 //!
 //! | file | what |
 //! |---|---|
 //! | [`args`] | options and their checks |
-//! | [`pacing`] | clocks, absolute sleeps, CPU pinning, SCHED_FIFO |
+//! | [`pacing`] | realtime or lockstep, and the clock and thread knobs from `rt` |
 //! | [`plant`] | the person, advanced one sample at a time |
 //! | [`plant_loop`] | publish, hold, integrate, keep the deadlines |
 //! | [`deadline`] | the deadline of a tick, controller lost and back |
-//! | [`monitor`] | wake-up lateness: the host's stalls |
 //! | [`faults`] | corrupted samples and plant stalls for tests |
-//! | [`latency`] | HDR histograms per stage |
+//! | [`latency`] | the stages of the latency histograms |
 //! | [`summary`] | the JSON and text report |
 
 pub mod args;
@@ -22,12 +21,10 @@ pub mod deadline;
 pub mod events;
 pub mod faults;
 pub mod latency;
-pub mod monitor;
 pub mod pacing;
 pub mod plant;
 pub mod plant_loop;
 pub mod ports;
-pub mod signals;
 pub mod summary;
 
 pub use args::RunArgs;
@@ -35,9 +32,11 @@ pub use summary::RunSummary;
 
 use crate::trace::TraceWriter;
 use events::EventLog;
-use latency::{Percentiles, Stage};
-use monitor::{MonitorReport, StallLog, Stalls};
+use latency::Stage;
 use plant_loop::{LoopOutput, REJECT_REASONS};
+use rt::histograms::{Percentiles, new_histogram, write_hgrm_file};
+use rt::monitor::{self, MonitorReport, StallLog, Stalls};
+use rt::signals;
 use std::io::BufWriter;
 use std::path::Path;
 use std::sync::Arc;
@@ -76,7 +75,12 @@ fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
 /// Runs the plant process until the duration has passed or SIGINT/SIGTERM.
 pub fn run(args: &RunArgs) -> Result<(), RunError> {
     let checked = args.check()?;
-    signals::install().map_err(RunError::Signals)?;
+    // No SA_RESTART: a blocking wait returns EINTR and the loop stops at once.
+    signals::install(signals::Handlers {
+        export_on_sigusr1: false,
+        restart_interrupted_calls: false,
+    })
+    .map_err(RunError::Signals)?;
 
     // One stall monitor per watched CPU, each with its own log.
     let mut logs = Vec::new();
@@ -126,16 +130,12 @@ pub fn run(args: &RunArgs) -> Result<(), RunError> {
         write_trace(path, &output, args.trace_every)?;
     }
     if let Some(dir) = &args.hgrm_dir {
-        for stage in Stage::ALL {
-            latency::write_hgrm_file(dir, stage.key(), output.stages.get(stage))
-                .map_err(write_error(dir))?;
-        }
-        latency::write_hgrm_file(dir, "monitor_lateness", &report.lateness)
-            .map_err(write_error(dir))?;
+        rt::histograms::export_hgrm_files(&output.stages, dir, "").map_err(write_error(dir))?;
+        write_hgrm_file(dir, "monitor_lateness", &report.lateness).map_err(write_error(dir))?;
         for r in reports.iter().filter(|r| r.active) {
             if let Some(cpu) = r.cpu {
                 let name = format!("monitor_lateness_cpu{cpu}");
-                latency::write_hgrm_file(dir, &name, &r.lateness).map_err(write_error(dir))?;
+                write_hgrm_file(dir, &name, &r.lateness).map_err(write_error(dir))?;
             }
         }
     }
@@ -154,7 +154,7 @@ pub fn run(args: &RunArgs) -> Result<(), RunError> {
 /// All monitors as one: their lateness pooled, a stall counted once (the
 /// monitor that saw most), the longest of any.
 fn merge_reports(reports: &[MonitorReport]) -> MonitorReport {
-    let mut lateness = latency::new_histogram();
+    let mut lateness = new_histogram();
     let active: Vec<&MonitorReport> = reports.iter().filter(|r| r.active).collect();
     for r in &active {
         let _ = lateness.add(&r.lateness);

@@ -14,11 +14,9 @@ use super::deadline::{Event, Resolution, Tick, WatchConfig, Watchdog};
 use super::events::EventLog;
 use super::faults::{Fault, FaultPlan, Stall};
 use super::latency::{Stage, StageHistograms};
-use super::monitor::Stalls;
 use super::pacing::{self, Pacing, Readiness, now_ns};
 use super::plant::PlantCore;
 use super::ports::Ports;
-use super::signals;
 use super::summary::LostEpisode;
 use crate::simulate::{Condition, Sample};
 use model::Model;
@@ -26,6 +24,8 @@ use protocol::{
     ActuatorCommand, CommandError, CommandLimits, ExcitationProfile, IpcOptions, OpenError,
     PROTOCOL_VERSION, SensorSample, validate_command,
 };
+use rt::monitor::Stalls;
+use rt::signals;
 use std::collections::VecDeque;
 use std::sync::Arc;
 
@@ -350,7 +350,7 @@ pub fn run(
         {
             warnings.push(format!("plant: SCHED_FIFO {priority} refused: {e}"));
         }
-        if let Err(e) = pacing::lock_current_memory() {
+        if let Err(e) = pacing::lock_memory() {
             warnings.push(format!("plant: memory not locked: {e}"));
         }
     }

@@ -3,8 +3,8 @@
 //! back with [`RunSummary`], so every field is plain data.
 
 use super::faults::{Fault, Stall};
-use super::latency::Percentiles;
 use super::pacing::Pacing;
+use rt::histograms::Percentiles;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -57,7 +57,7 @@ pub struct MonitorSummary {
 }
 
 impl MonitorSummary {
-    pub fn of(r: &super::monitor::MonitorReport) -> Self {
+    pub fn of(r: &rt::monitor::MonitorReport) -> Self {
         Self {
             cpu: r.cpu,
             active: r.active,

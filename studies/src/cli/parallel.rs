@@ -25,9 +25,11 @@ pub fn thread_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.unwrap_or(0))
         .build()
-        .map_err(|_| CliError::Argument {
-            option: "jobs",
-            value: format!("{jobs:?}"),
-            rule: "could not start that many threads",
+        .map_err(|_| {
+            CliError::argument(
+                "jobs",
+                format!("{jobs:?}"),
+                "could not start that many threads",
+            )
         })
 }

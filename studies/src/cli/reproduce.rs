@@ -1,4 +1,4 @@
-//! `plant-sim reproduce`: the paper's whole validation protocol, its tables
+//! `tendon-study reproduce`: the paper's whole validation protocol, its tables
 //! and figures, on all cores.
 
 use super::{CliError, parallel};
@@ -31,11 +31,11 @@ fn stride(values: &[f64], k: usize) -> Vec<f64> {
 
 pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     if args.grid_stride == 0 {
-        return Err(CliError::Argument {
-            option: "grid-stride",
-            value: "0".into(),
-            rule: "must be at least 1",
-        });
+        return Err(CliError::argument(
+            "grid-stride",
+            "0".into(),
+            "must be at least 1",
+        ));
     }
     let params = Params::default();
     let mut grid = Grid::from_params(&params.excitation);
@@ -105,18 +105,11 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
 
 /// Cores and kernel, for the report's header.
 fn machine_description() -> String {
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
-        .map(|s| s.trim().to_owned())
-        .unwrap_or_else(|_| "unknown kernel".to_owned());
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_owned())
-        })
-        .unwrap_or_else(|| "unknown CPU".to_owned());
-    format!("{cores} cores ({cpu}), Linux {kernel}")
+    let m = rt::machine::Machine::read();
+    format!(
+        "{} cores ({}), Linux {}",
+        m.logical_cpus,
+        m.cpu_model.as_deref().unwrap_or("unknown CPU"),
+        m.kernel.as_deref().unwrap_or("unknown kernel")
+    )
 }

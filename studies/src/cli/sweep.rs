@@ -1,4 +1,4 @@
-//! `plant-sim sweep`: the paper's unassisted grid (its Fig. 5a) on all cores.
+//! `tendon-study sweep`: the paper's unassisted grid (its Fig. 5a) on all cores.
 
 use super::{CliError, PlantArgs, parallel};
 use crate::plot::{self, Contour, HeatMap};

@@ -1,4 +1,4 @@
-//! `plant-sim validate-model`: the evidence of the paper's section III.A on this plant.
+//! `tendon-study validate-model`: the evidence of the paper's section III.A on this plant.
 
 use super::{CliError, PlantArgs};
 use crate::validate::{self, figure, report};

@@ -1,11 +1,11 @@
 //! The paper's Fig. 5, 6 and 7 from the protocol's runs.
 
 use super::{EXCITATION_BELIEFS, Experiment, Reproduction, WEIGHT_BELIEFS};
-use crate::closed_loop::{ClosedLoopError, ControllerSetup, run_closed_loop};
 use crate::plot::{self, Contour, HeatMap, PALETTE, Panel, PlotError, Series, Style};
-use crate::simulate::{Condition, Timing};
 use control::ControllerKind;
 use model::{Model, Params};
+use plant_sim::closed_loop::{ClosedLoopError, ControllerSetup, run_closed_loop};
+use plant_sim::simulate::{Condition, Timing};
 use std::path::Path;
 
 /// Fig. 5: the max peak (hops 2..N) over (period, amplitude) per controller.

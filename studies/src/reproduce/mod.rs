@@ -7,11 +7,11 @@ pub mod figures;
 pub mod report;
 pub mod stats;
 
-use crate::closed_loop::{ClosedLoopError, ClosedLoopRun, ControllerSetup, run_closed_loop};
-use crate::simulate::{Condition, Timing};
 use crate::sweep::Grid;
 use control::ControllerKind;
 use model::{Model, Params};
+use plant_sim::closed_loop::{ClosedLoopError, ClosedLoopRun, ControllerSetup, run_closed_loop};
+use plant_sim::simulate::{Condition, Timing};
 use rayon::prelude::*;
 use std::io::{self, Write};
 

@@ -3,8 +3,8 @@
 
 use super::stats::PeakStats;
 use super::{EXCITATION_BELIEFS, Experiment, ExperimentRuns, Reproduction, WEIGHT_BELIEFS};
-use crate::closed_loop::UpdateTimes;
 use control::ControllerKind;
+use plant_sim::closed_loop::UpdateTimes;
 use std::fmt::Write;
 
 /// Paper's Table I: (max, median, STD, NRMSE) per controller.

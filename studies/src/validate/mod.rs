@@ -5,8 +5,8 @@
 pub mod figure;
 pub mod report;
 
-use crate::simulate::{Condition, ConditionError, Failure, RunSummary, Simulation, Timing};
 use model::{ForceVelocity, Model, PlantState};
+use plant_sim::simulate::{Condition, ConditionError, Failure, RunSummary, Simulation, Timing};
 use serde::Serialize;
 
 /// Agreement of a model's tendon force trace with a reference trace.

@@ -1,11 +1,11 @@
 //! What the demo prints and draws.
 
-use plant_sim::plot::{self, PALETTE, Panel, Series, Style};
 use plant_sim::run::RunSummary;
 use plant_sim::run::summary::latency_table;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use studies::plot::{self, PALETTE, Panel, Series, Style};
 
 /// Where the demo wrote its files.
 pub struct Files {

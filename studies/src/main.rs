@@ -1,0 +1,5 @@
+//! `tendon-study`: see `studies::cli`.
+
+fn main() -> std::process::ExitCode {
+    studies::cli::main()
+}
