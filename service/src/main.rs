@@ -193,7 +193,7 @@ fn ipc_options(cfg: &TendondConfig) -> IpcOptions {
     if !cfg.service.iox2_prefix.is_empty() {
         ipc.prefix = Some(cfg.service.iox2_prefix.clone());
     }
-    // tendond owns its signals (signals.rs): iceoryx2 must not install handlers.
+    // tendond owns its signals (rt::signals): iceoryx2 must not install handlers.
     ipc.signal_handling = iceoryx2::prelude::SignalHandlingMode::Disabled;
     ipc
 }

@@ -70,10 +70,10 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
 
     let facts = report::RunFacts {
         command: if args.grid_stride == 1 {
-            "plant-sim reproduce --out DIR".to_owned()
+            "tendon-study reproduce --out DIR".to_owned()
         } else {
             format!(
-                "plant-sim reproduce --out DIR --grid-stride {}",
+                "tendon-study reproduce --out DIR --grid-stride {}",
                 args.grid_stride
             )
         },

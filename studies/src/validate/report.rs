@@ -41,7 +41,7 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
     let _ = writeln!(
         md,
         "# Model validation on hopping trajectories\n\n\
-         Written by `plant-sim validate-model`. The evidence of the paper's section III.A,\n\
+         Written by `tendon-study validate-model`. The evidence of the paper's section III.A,\n\
          on this project's hopping plant (MODEL.md) instead of the paper's walking,\n\
          running and dynamometer data: every run starts from the plant's static\n\
          equilibrium, with no actuator force, RK4 at dt = {dt_ms} ms.\n\n\

@@ -7,10 +7,9 @@
 //! without assistance, deadline misses (service / host stall), the latency
 //! of every stage, a PNG of the run and the .hgrm files.
 //!
-//! `cargo build --release` builds all three binaries into target/release/;
-//! the demo finds its siblings next to its own executable
-//! (`cargo run --release -p plant-sim --bin tendon-demo` builds plant-sim
-//! and this demo, `cargo build --release -p service` builds tendond).
+//! `cargo build --release -p plant-sim -p service -p studies` builds the
+//! three binaries into target/release/; the demo finds its siblings next to
+//! its own executable.
 
 mod report;
 
