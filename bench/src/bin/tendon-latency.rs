@@ -15,11 +15,12 @@ use hdrhistogram::Histogram;
 use plant_sim::run::RunSummary;
 use protocol::IpcOptions;
 use rt::clock::now_ns;
-use rt::monitor::{MonitorConfig, StallLog};
+use rt::monitor::{MonitorConfig, MonitorReport, StallLog};
 use rt::supervise::Supervised;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
+use std::sync::Arc;
 use std::time::Duration;
 
 #[derive(Debug, Parser)]
@@ -330,7 +331,8 @@ fn table(report: &Report) -> String {
     out
 }
 
-fn run(cli: &Cli) -> Result<Report, String> {
+/// The folder of the binaries under test, checked.
+fn binary_dir(cli: &Cli) -> Result<PathBuf, String> {
     let bin = match &cli.bin_dir {
         Some(d) => d.clone(),
         None => std::env::current_exe()
@@ -347,39 +349,108 @@ fn run(cli: &Cli) -> Result<Report, String> {
             ));
         }
     }
-    let out = &cli.out;
-    for dir in [out.clone(), out.join("plant"), out.join("tendond")] {
-        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    }
-    let pid = std::process::id();
-    let instance = format!("latency{pid}");
-    let root = format!("/tmp/tendon-latency-{pid}/");
-    let prefix = format!("iox2_lat{pid}_");
-    let ipc = IpcOptions {
-        root_path: Some(root.clone()),
-        prefix: Some(prefix.clone()),
-        ..IpcOptions::default()
-    };
-    // SAFETY: set before any thread of this process reads the environment.
-    unsafe {
-        std::env::set_var(protocol::ipc::ENV_ROOT_PATH, &root);
-        std::env::set_var(protocol::ipc::ENV_PREFIX, &prefix);
-    }
-    let load_start = load_average();
-    // Held to the end of the run, so the floor idles as the service run does.
-    let cpu_latency = hold_cpu_latency_limit(cli.cpu_latency_limit_us)?;
-    let service_config = out.join("tendond.toml");
-    std::fs::write(
-        &service_config,
-        format!(
-            "[service]\ncpu_latency_limit_us = {}\n",
-            cli.cpu_latency_limit_us
-        ),
-    )
-    .map_err(|e| format!("{}: {e}", service_config.display()))?;
+    Ok(bin)
+}
 
-    let floor_before = floor(cli, &ipc, &format!("{instance}-floor"), cli.floor_s / 2.0)?;
+/// Where one run of the benchmark writes, and its private iceoryx2 world.
+struct Setup {
+    bin: PathBuf,
+    out: PathBuf,
+    instance: String,
+    root: String,
+    prefix: String,
+    ipc: IpcOptions,
+    service_config: PathBuf,
+    record: PathBuf,
+    service_summary: PathBuf,
+}
 
+impl Setup {
+    fn new(cli: &Cli) -> Result<Self, String> {
+        let bin = binary_dir(cli)?;
+        let out = cli.out.clone();
+        for dir in [out.clone(), out.join("plant"), out.join("tendond")] {
+            std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        let pid = std::process::id();
+        let root = format!("/tmp/tendon-latency-{pid}/");
+        let prefix = format!("iox2_lat{pid}_");
+        let ipc = IpcOptions {
+            root_path: Some(root.clone()),
+            prefix: Some(prefix.clone()),
+            ..IpcOptions::default()
+        };
+        // SAFETY: set before any thread of this process reads the environment.
+        unsafe {
+            std::env::set_var(protocol::ipc::ENV_ROOT_PATH, &root);
+            std::env::set_var(protocol::ipc::ENV_PREFIX, &prefix);
+        }
+        let service_config = out.join("tendond.toml");
+        std::fs::write(
+            &service_config,
+            format!(
+                "[service]\ncpu_latency_limit_us = {}\n",
+                cli.cpu_latency_limit_us
+            ),
+        )
+        .map_err(|e| format!("{}: {e}", service_config.display()))?;
+        Ok(Self {
+            bin,
+            instance: format!("latency{pid}"),
+            root,
+            prefix,
+            ipc,
+            service_config,
+            record: out.join("tendond-cycles.csv"),
+            service_summary: out.join("tendond-summary.json"),
+            out,
+        })
+    }
+
+    fn floor(&self, cli: &Cli) -> Result<FloorResult, String> {
+        floor(
+            cli,
+            &self.ipc,
+            &format!("{}-floor", self.instance),
+            cli.floor_s / 2.0,
+        )
+    }
+}
+
+/// What the service run gave: the plant's summary and this process's own
+/// stall monitor.
+struct ServiceRun {
+    plant: RunSummary,
+    stalls: Arc<StallLog>,
+    own_monitor: MonitorReport,
+}
+
+fn start_tendond(cli: &Cli, setup: &Setup) -> Result<Supervised, String> {
+    let out = &setup.out;
+    let mut command = Command::new(setup.bin.join("tendond"));
+    command
+        .args([
+            "--instance",
+            &setup.instance,
+            "--cpu",
+            &cli.service_cpu.to_string(),
+        ])
+        .arg("--config")
+        .arg(&setup.service_config)
+        .arg("--hgrm-dir")
+        .arg(out.join("tendond"))
+        .arg("--json-summary")
+        .arg(&setup.service_summary)
+        .arg("--record")
+        .arg(&setup.record)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(out.join("tendond.log")).map_err(|e| e.to_string())?);
+    Supervised::spawn("tendond", &mut command).map_err(|e| format!("tendond: {e}"))
+}
+
+/// tendond and the plant (warm-up, then the measured run), with this
+/// process's stall monitor on the plant's core throughout.
+fn run_service(cli: &Cli, setup: &Setup) -> Result<ServiceRun, String> {
     let stalls = StallLog::new(4096);
     let monitor = rt::monitor::spawn(
         stalls.clone(),
@@ -392,49 +463,17 @@ fn run(cli: &Cli) -> Result<Report, String> {
         },
     )
     .map_err(|e| format!("stall monitor: {e}"))?;
-
-    let record = out.join("tendond-cycles.csv");
-    let service_summary = out.join("tendond-summary.json");
-    let mut tendond_command = Command::new(bin.join("tendond"));
-    tendond_command
-        .args([
-            "--instance",
-            &instance,
-            "--cpu",
-            &cli.service_cpu.to_string(),
-        ])
-        .arg("--config")
-        .arg(&service_config)
-        .arg("--hgrm-dir")
-        .arg(out.join("tendond"))
-        .arg("--json-summary")
-        .arg(&service_summary)
-        .arg("--record")
-        .arg(&record)
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(out.join("tendond.log")).map_err(|e| e.to_string())?);
-    let mut tendond =
-        Supervised::spawn("tendond", &mut tendond_command).map_err(|e| format!("tendond: {e}"))?;
+    let mut tendond = start_tendond(cli, setup)?;
+    let (bin, instance, out) = (&setup.bin, &setup.instance, &setup.out);
     let plants = (|| {
         std::thread::sleep(Duration::from_millis(500));
         if cli.warmup_s > 0.0 {
-            run_plant(
-                cli,
-                &bin,
-                &instance,
-                cli.warmup_s,
-                &out.join("plant-warmup.json"),
-                None,
-            )?;
+            let warmup = out.join("plant-warmup.json");
+            run_plant(cli, bin, instance, cli.warmup_s, &warmup, None)?;
         }
-        run_plant(
-            cli,
-            &bin,
-            &instance,
-            cli.duration_s,
-            &out.join("plant-summary.json"),
-            Some(&out.join("plant")),
-        )
+        let summary = out.join("plant-summary.json");
+        let hgrm = out.join("plant");
+        run_plant(cli, bin, instance, cli.duration_s, &summary, Some(&hgrm))
     })();
     let service_status = tendond.stop(Duration::from_secs(10));
     stalls.request_stop();
@@ -447,24 +486,35 @@ fn run(cli: &Cli) -> Result<Report, String> {
             out.join("tendond.log").display()
         ));
     }
+    Ok(ServiceRun {
+        plant,
+        stalls,
+        own_monitor,
+    })
+}
 
-    let floor_after = floor(cli, &ipc, &format!("{instance}-floor"), cli.floor_s / 2.0)?;
-    let _ = protocol::ipc::remove_prefix_leftovers(&prefix);
-    let _ = std::fs::remove_dir_all(&root);
-    let load_end = load_average();
+/// The transport floor of both halves (before and after the service run) together.
+struct Floor {
+    wake: Histogram<u64>,
+    back: Histogram<u64>,
+    tick: Histogram<u64>,
+}
 
-    // The floor of both halves together.
-    let mut floor_wake = floor_before.sensor_to_wake.clone();
-    let mut floor_return = floor_before.command_to_plant.clone();
-    let mut floor_tick = floor_before.tick_to_reply.clone();
-    let _ = floor_wake.add(&floor_after.sensor_to_wake);
-    let _ = floor_return.add(&floor_after.command_to_plant);
-    let _ = floor_tick.add(&floor_after.tick_to_reply);
+impl Floor {
+    fn pooled(before: &FloorResult, after: &FloorResult) -> Self {
+        let mut f = Floor {
+            wake: before.sensor_to_wake.clone(),
+            back: before.command_to_plant.clone(),
+            tick: before.tick_to_reply.clone(),
+        };
+        let _ = f.wake.add(&after.sensor_to_wake);
+        let _ = f.back.add(&after.command_to_plant);
+        let _ = f.tick.add(&after.tick_to_reply);
+        f
+    }
+}
 
-    let text =
-        std::fs::read_to_string(&record).map_err(|e| format!("{}: {e}", record.display()))?;
-    let (cycles, _) = parse(&text)?;
-    let rs = record_stages(&cycles, plant.plant_session, &stalls);
+fn stages(rs: &RecordStages, plant: &RunSummary, floor: &Floor) -> Stages {
     let plant_stage = |key: &str| {
         plant
             .latency_us
@@ -472,31 +522,34 @@ fn run(cli: &Cli) -> Result<Report, String> {
             .map(Stage::of_plant)
             .unwrap_or_default()
     };
-    let stages = Stages {
+    Stages {
         sensor_to_wake: Stage::of(&rs.wake[0]),
         update: Stage::of(&rs.update[0]),
         command_to_plant: plant_stage("command_to_plant"),
         end_to_end: plant_stage("end_to_end"),
-        transport_floor: Stage::of(&floor_wake),
-        transport_floor_return: Stage::of(&floor_return),
-        transport_floor_end_to_end: Stage::of(&floor_tick),
+        transport_floor: Stage::of(&floor.wake),
+        transport_floor_return: Stage::of(&floor.back),
+        transport_floor_end_to_end: Stage::of(&floor.tick),
         tick_to_command: Stage::of(&rs.tick_to_command[0]),
         sensor_to_wake_no_host_stall: Stage::of(&rs.wake[1]),
         update_no_host_stall: Stage::of(&rs.update[1]),
         tick_to_command_no_host_stall: Stage::of(&rs.tick_to_command[1]),
         update_triggered: Stage::of(&rs.update_triggered[0]),
         update_triggered_no_host_stall: Stage::of(&rs.update_triggered[1]),
-    };
+    }
+}
 
-    // .hgrm files of what this binary measured (the children wrote theirs).
+/// The .hgrm files of what this binary measured (the children wrote theirs)
+/// and the percentile figure of all stages.
+fn write_outputs(cli: &Cli, out: &Path, rs: &RecordStages, floor: &Floor) -> Result<(), String> {
     for (name, h) in [
         ("sensor_to_wake", &rs.wake[0]),
         ("update", &rs.update[0]),
         ("update_triggered", &rs.update_triggered[0]),
         ("tick_to_command", &rs.tick_to_command[0]),
-        ("transport_floor", &floor_wake),
-        ("transport_floor_return", &floor_return),
-        ("transport_floor_end_to_end", &floor_tick),
+        ("transport_floor", &floor.wake),
+        ("transport_floor_return", &floor.back),
+        ("transport_floor_end_to_end", &floor.tick),
     ] {
         rt::histograms::write_hgrm_file(out, name, h)
             .map_err(|e| format!("{}: {e}", out.join(format!("{name}.hgrm")).display()))?;
@@ -532,23 +585,75 @@ fn run(cli: &Cli) -> Result<Report, String> {
             },
             Line {
                 label: "transport floor 0 → 1 (publish → awake)",
-                points: percentile_curve(&floor_wake),
+                points: percentile_curve(&floor.wake),
             },
             Line {
                 label: "transport floor 1 → 0",
-                points: percentile_curve(&floor_return),
+                points: percentile_curve(&floor.back),
             },
         ],
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| e.to_string())
+}
 
-    let service_json: serde_json::Value = std::fs::read_to_string(&service_summary)
+/// What tendond's summary says of its SCHED_FIFO and CPU latency request.
+fn service_settings(
+    cli: &Cli,
+    service_summary: &Path,
+    cpu_latency: Option<&rt::CpuLatencyRequest>,
+) -> (String, String) {
+    let service_json: serde_json::Value = std::fs::read_to_string(service_summary)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default();
+    let fifo = match service_json.pointer("/rt/fifo") {
+        Some(v) if v.pointer("/state").and_then(|s| s.as_str()) == Some("done") => {
+            format!("granted (priority {})", cli.service_rt_priority)
+        }
+        Some(v) => v.to_string(),
+        None => "unknown".into(),
+    };
+    let limit = cli.cpu_latency_limit_us;
+    let latency = match (cpu_latency, service_json.pointer("/cpu_latency/state")) {
+        (None, _) => "none requested".into(),
+        (Some(_), Some(state)) if state.as_str() == Some("done") => {
+            format!("{limit} µs, held by this run and tendond")
+        }
+        (Some(_), other) => format!(
+            "{limit} µs by this run; tendond: {}",
+            other.map_or("unknown".into(), |v| v.to_string())
+        ),
+    };
+    (fifo, latency)
+}
+
+fn run(cli: &Cli) -> Result<Report, String> {
+    let setup = Setup::new(cli)?;
+    let load_average_start = load_average();
+    // Held to the end of the run, so the floor idles as the service run does.
+    let cpu_latency = hold_cpu_latency_limit(cli.cpu_latency_limit_us)?;
+    let floor_before = setup.floor(cli)?;
+    let service = run_service(cli, &setup)?;
+    let floor_after = setup.floor(cli)?;
+    let _ = protocol::ipc::remove_prefix_leftovers(&setup.prefix);
+    let _ = std::fs::remove_dir_all(&setup.root);
+    let load_average_end = load_average();
+
+    let floor = Floor::pooled(&floor_before, &floor_after);
+    let record = &setup.record;
+    let text = std::fs::read_to_string(record).map_err(|e| format!("{}: {e}", record.display()))?;
+    let (cycles, _) = parse(&text)?;
+    let plant = service.plant;
+    let rs = record_stages(&cycles, plant.plant_session, &service.stalls);
+    let stages = stages(&rs, &plant, &floor);
+    write_outputs(cli, &setup.out, &rs, &floor)?;
+    let (sched_fifo_service, cpu_latency_limit) =
+        service_settings(cli, &setup.service_summary, cpu_latency.as_ref());
+
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
+    let own = &service.own_monitor;
     let mut warnings = floor_before.warnings;
-    warnings.extend(own_monitor.warnings.iter().cloned());
+    warnings.extend(own.warnings.iter().cloned());
     warnings.extend(floor_after.warnings);
     warnings.dedup();
     Ok(Report {
@@ -561,8 +666,8 @@ fn run(cli: &Cli) -> Result<Report, String> {
             longest_ms: plant.longest_host_stall_ms,
         },
         host_stalls_own_monitor: Count {
-            count: own_monitor.stalls,
-            longest_ms: own_monitor.longest_stall_ns as f64 / 1e6,
+            count: own.stalls,
+            longest_ms: own.longest_stall_ns as f64 / 1e6,
         },
         ticks_with_host_stall: rs.stalled_ticks,
         service_misses: plant
@@ -580,33 +685,14 @@ fn run(cli: &Cli) -> Result<Report, String> {
         stages,
         decision_ticks: plant.decision_ticks,
         triggered_updates: rs.triggered,
-        sched_fifo_service: match service_json.pointer("/rt/fifo") {
-            Some(v) if v.pointer("/state").and_then(|s| s.as_str()) == Some("done") => {
-                format!("granted (priority {})", cli.service_rt_priority)
-            }
-            Some(v) => v.to_string(),
-            None => "unknown".into(),
-        },
-        cpu_latency_limit: match (&cpu_latency, service_json.pointer("/cpu_latency/state")) {
-            (None, _) => "none requested".into(),
-            (Some(_), Some(state)) if state.as_str() == Some("done") => {
-                format!(
-                    "{} µs, held by this run and tendond",
-                    cli.cpu_latency_limit_us
-                )
-            }
-            (Some(_), other) => format!(
-                "{} µs by this run; tendond: {}",
-                cli.cpu_latency_limit_us,
-                other.map_or("unknown".into(), |v| v.to_string())
-            ),
-        },
+        sched_fifo_service,
+        cpu_latency_limit,
         plant_warnings: plant.warnings,
         warnings,
         floor_unanswered_ticks: floor_before.unanswered_ticks + floor_after.unanswered_ticks,
         machine: machine(),
-        load_average_start: load_start,
-        load_average_end: load_end,
+        load_average_start,
+        load_average_end,
         command_line: std::env::args().collect::<Vec<_>>().join(" "),
     })
 }

@@ -119,6 +119,17 @@ pub struct RunFacts {
 /// The whole report as markdown.
 pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
     let mut md = String::new();
+    header(&mut md, r, facts);
+    table_i(&mut md, r);
+    table_ii(&mut md, r);
+    weight_belief_table(&mut md, r);
+    figures(&mut md);
+    md.push_str(&discussion(r));
+    md
+}
+
+/// Title, how the report was produced, and what the statistics pool.
+fn header(md: &mut String, r: &Reproduction, facts: &RunFacts) {
     let th = r.threshold_n;
     let grid = &r.grid;
     let _ = writeln!(
@@ -150,8 +161,10 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
         "Statistics pool the per-hop peaks of hops 2..{} over the {} conditions whose unassisted run exceeds {:.0} N (the paper's \"values at which the MTU force would have exceeded the threshold if assistance had not been provided\"); NRMSE = sqrt(mean((peak − F_th)²)) / F_th.\n",
         grid.hops, above, th
     );
+}
 
-    // Table I.
+/// Table I: peak tendon force per hop of each controller, and the NMPC's update time.
+fn table_i(md: &mut String, r: &Reproduction) {
     let _ = writeln!(md, "## Table I: peak tendon force per hop\n");
     let _ = writeln!(
         md,
@@ -191,8 +204,10 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
         "\nNMPC update time over the {} triggered updates of the grid: p50 {:.0} µs, p90 {:.0} µs, p99 {:.0} µs, max {:.0} µs (the paper: 14 ms per update in MATLAB). These are wall-clock times around `update` while the grid kept every core busy, so the tail includes preemption and the host's pauses; `cargo bench -p bench --bench control` measures the update itself (see docs/performance.md).\n",
         times.count, times.p50_us, times.p90_us, times.p99_us, times.max_us
     );
+}
 
-    // Table II.
+/// Table II: the excitation belief, with the predicted and the observed activation.
+fn table_ii(md: &mut String, r: &Reproduction) {
     let _ = writeln!(md, "## Table II: excitation belief (eq. 11), NMPC\n");
     let _ = writeln!(
         md,
@@ -233,8 +248,10 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
             ))
         );
     }
+}
 
-    // Weight belief.
+/// The body-weight belief (eq. 12).
+fn weight_belief_table(md: &mut String, r: &Reproduction) {
     let _ = writeln!(
         md,
         "\n## Body-weight belief (eq. 12): the plant's mass is (1 + d_w)·35 kg, the NMPC keeps 35 kg\n"
@@ -278,7 +295,10 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
             cell(paper.and_then(|p| p.2)),
         );
     }
+}
 
+/// The figures the command wrote beside the report.
+fn figures(md: &mut String) {
     let _ = writeln!(md, "\n## Figures\n");
     for (file, what) in [
         (
@@ -302,8 +322,6 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
     ] {
         let _ = writeln!(md, "- {what}: ![{file}]({file})");
     }
-    md.push_str(&discussion(r));
-    md
 }
 
 /// Where our numbers differ from the paper's, and why.
