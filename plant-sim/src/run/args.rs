@@ -172,6 +172,15 @@ pub struct Checked {
     pub monitors: Vec<MonitorConfig>,
 }
 
+/// The sample clock of a run: how the sample period divides the RK4 step
+/// and the ZOH period, and how many samples the duration takes.
+struct SampleClock {
+    sample_period_s: f64,
+    steps_per_sample: u64,
+    samples_per_tick: u64,
+    total_samples: u64,
+}
+
 impl RunArgs {
     /// Checks every option against the others; nothing is started yet.
     pub fn check(&self) -> Result<Checked, ArgError> {
@@ -182,6 +191,63 @@ impl RunArgs {
             .map_err(|e| ArgError::Plant(Box::new(e)))?;
         let model = plant.model;
         let zoh_s = plant.params.control.zoh_s;
+        let clock = self.sample_clock(model.dt_s, zoh_s)?;
+        let plant_time_s = clock.total_samples as f64 * clock.sample_period_s;
+        let hops = ((plant_time_s / self.period - 1e-9).ceil().max(1.0)) as usize;
+        let condition = Condition::new(self.amplitude, self.period, hops.min(10_000));
+        condition
+            .validate()
+            .map_err(|e| ArgError::Plant(Box::new(e.into())))?;
+        self.check_loop_options()?;
+        let stall = self.stall()?;
+        let faults = self.faults()?;
+        let ipc = IpcOptions::from_env();
+        protocol::iceoryx2_config(&ipc)?;
+        let realtime = self.pacing == Pacing::Realtime;
+        let plan = LoopPlan {
+            pacing: self.pacing,
+            instance: self.instance.clone(),
+            ipc,
+            condition,
+            sample_period_ns: (clock.sample_period_s * 1e9).round() as u64,
+            samples_per_tick: clock.samples_per_tick,
+            steps_per_sample: clock.steps_per_sample,
+            total_samples: clock.total_samples,
+            watch: WatchConfig {
+                zoh_ns: (zoh_s * 1e9).round() as u64,
+                lost_after_misses: self.lost_after_misses,
+                ramp_ns: self.ramp_ms * 1_000_000,
+            },
+            late_threshold_ns: self.stall_threshold_us * 1_000,
+            monitor_period_ns: 1_000_000,
+            lockstep_timeout_ns: self.lockstep_timeout_ms * 1_000_000,
+            wait_controller_ns: (self.wait_controller_s * 1e9) as u64,
+            profile_every_ticks: 10,
+            stall,
+            faults,
+            command_limits: self.command_limits(&plant.params),
+            cpu: self.cpu,
+            fifo_priority: if realtime { self.rt_priority } else { None },
+            record_trace: self.trace.is_some(),
+        };
+        if !(0..=99).contains(&self.monitor_priority) {
+            return Err(invalid(
+                "monitor-priority",
+                self.monitor_priority,
+                "must be in 0..=99",
+            ));
+        }
+        let monitors = self.monitors(&plan);
+        Ok(Checked {
+            plan,
+            model,
+            params: plant.params,
+            monitors,
+        })
+    }
+
+    /// The sample period against the RK4 step and the ZOH period, and the duration.
+    fn sample_clock(&self, dt_s: f64, zoh_s: f64) -> Result<SampleClock, ArgError> {
         if !(self.sample_hz.is_finite() && self.sample_hz > 0.0) {
             return Err(invalid("sample-hz", self.sample_hz, "must be a number > 0"));
         }
@@ -190,7 +256,7 @@ impl RunArgs {
             let r = ratio.round();
             (r >= 1.0 && (ratio - r).abs() < 1e-6 * ratio).then_some(r as u64)
         };
-        let steps_per_sample = whole(sample_period_s / model.dt_s).ok_or_else(|| {
+        let steps_per_sample = whole(sample_period_s / dt_s).ok_or_else(|| {
             invalid(
                 "sample-hz",
                 self.sample_hz,
@@ -219,13 +285,16 @@ impl RunArgs {
             ));
         }
         let ticks = (self.duration_s / zoh_s - 1e-9).ceil().max(1.0) as u64;
-        let total_samples = ticks * samples_per_tick;
-        let plant_time_s = total_samples as f64 * sample_period_s;
-        let hops = ((plant_time_s / self.period - 1e-9).ceil().max(1.0)) as usize;
-        let condition = Condition::new(self.amplitude, self.period, hops.min(10_000));
-        condition
-            .validate()
-            .map_err(|e| ArgError::Plant(Box::new(e.into())))?;
+        Ok(SampleClock {
+            sample_period_s,
+            steps_per_sample,
+            samples_per_tick,
+            total_samples: ticks * samples_per_tick,
+        })
+    }
+
+    /// The loop's waits, counts and priority.
+    fn check_loop_options(&self) -> Result<(), ArgError> {
         if !(self.wait_controller_s.is_finite() && (0.0..=600.0).contains(&self.wait_controller_s))
         {
             return Err(invalid(
@@ -248,18 +317,25 @@ impl RunArgs {
         {
             return Err(invalid("rt-priority", p, "must be in 1..=98"));
         }
-        let stall = match (self.stall_at_s, self.stall_ms) {
-            (Some(at_s), Some(duration_ms)) => {
-                if !(at_s.is_finite() && at_s >= 0.0) {
-                    return Err(invalid("stall-at-s", at_s, "must be a time >= 0"));
-                }
-                if duration_ms > 60_000 {
-                    return Err(invalid("stall-ms", duration_ms, "must be at most 60000"));
-                }
-                Some(Stall { at_s, duration_ms })
-            }
-            _ => None,
+        Ok(())
+    }
+
+    /// The plant stall to inject, if both its time and length are given.
+    fn stall(&self) -> Result<Option<Stall>, ArgError> {
+        let (Some(at_s), Some(duration_ms)) = (self.stall_at_s, self.stall_ms) else {
+            return Ok(None);
         };
+        if !(at_s.is_finite() && at_s >= 0.0) {
+            return Err(invalid("stall-at-s", at_s, "must be a time >= 0"));
+        }
+        if duration_ms > 60_000 {
+            return Err(invalid("stall-ms", duration_ms, "must be at most 60000"));
+        }
+        Ok(Some(Stall { at_s, duration_ms }))
+    }
+
+    /// The corrupted samples to publish, from the per-kind options and `--inject`.
+    fn faults(&self) -> Result<Vec<Fault>, ArgError> {
         let mut fault_list = Vec::new();
         for (kind, seqs) in [
             (FaultKind::Nan, &self.inject_nan_at),
@@ -278,57 +354,30 @@ impl RunArgs {
         for list in &self.inject {
             fault_list.extend(faults::parse_list(list)?);
         }
-        let ipc = IpcOptions::from_env();
-        protocol::iceoryx2_config(&ipc)?;
-        let limits = &plant.params.control;
-        let realtime = self.pacing == Pacing::Realtime;
-        let plan = LoopPlan {
-            pacing: self.pacing,
-            instance: self.instance.clone(),
-            ipc,
-            condition,
-            sample_period_ns: (sample_period_s * 1e9).round() as u64,
-            samples_per_tick,
-            steps_per_sample,
-            total_samples,
-            watch: WatchConfig {
-                zoh_ns: (zoh_s * 1e9).round() as u64,
-                lost_after_misses: self.lost_after_misses,
-                ramp_ns: self.ramp_ms * 1_000_000,
+        Ok(fault_list)
+    }
+
+    /// What the plant accepts from the controller: the actuator's range and a
+    /// command's age.
+    fn command_limits(&self, params: &Params) -> CommandLimits {
+        let limits = &params.control;
+        let default = CommandLimits::default();
+        CommandLimits {
+            actuator_min_n: limits.actuator_min_n,
+            actuator_max_n: limits.actuator_max_n,
+            // Lockstep waits for its command; a host stall while it
+            // waits does not make the answer stale.
+            max_age_ns: if self.pacing == Pacing::Realtime {
+                default.max_age_ns
+            } else {
+                default.max_age_ns.max(self.lockstep_timeout_ms * 1_000_000)
             },
-            late_threshold_ns: self.stall_threshold_us * 1_000,
-            monitor_period_ns: 1_000_000,
-            lockstep_timeout_ns: self.lockstep_timeout_ms * 1_000_000,
-            wait_controller_ns: (self.wait_controller_s * 1e9) as u64,
-            profile_every_ticks: 10,
-            stall,
-            faults: fault_list,
-            command_limits: {
-                let default = CommandLimits::default();
-                CommandLimits {
-                    actuator_min_n: limits.actuator_min_n,
-                    actuator_max_n: limits.actuator_max_n,
-                    // Lockstep waits for its command; a host stall while it
-                    // waits does not make the answer stale.
-                    max_age_ns: if realtime {
-                        default.max_age_ns
-                    } else {
-                        default.max_age_ns.max(self.lockstep_timeout_ms * 1_000_000)
-                    },
-                    ..default
-                }
-            },
-            cpu: self.cpu,
-            fifo_priority: if realtime { self.rt_priority } else { None },
-            record_trace: self.trace.is_some(),
-        };
-        if !(0..=99).contains(&self.monitor_priority) {
-            return Err(invalid(
-                "monitor-priority",
-                self.monitor_priority,
-                "must be in 0..=99",
-            ));
+            ..default
         }
+    }
+
+    /// One stall monitor per watched core (or one beside the plant).
+    fn monitors(&self, plan: &LoopPlan) -> Vec<MonitorConfig> {
         let monitor = |cpu: Option<usize>, fifo_priority: Option<i32>| MonitorConfig {
             period_ns: plan.monitor_period_ns,
             stall_threshold_ns: plan.late_threshold_ns,
@@ -337,30 +386,23 @@ impl RunArgs {
             // The plant's own core can do without FIFO (only the plant runs there).
             fifo_required: fifo_priority.is_some() && (self.cpu.is_none() || cpu != self.cpu),
         };
-        let monitors = if self.monitor_priority == 0 {
-            vec![monitor(self.cpu, None)]
+        if self.monitor_priority == 0 {
+            return vec![monitor(self.cpu, None)];
+        }
+        let mut cpus = if self.monitor_cpus.is_empty() {
+            pacing::allowed_cpus()
         } else {
-            let mut cpus = if self.monitor_cpus.is_empty() {
-                pacing::allowed_cpus()
-            } else {
-                self.monitor_cpus.clone()
-            };
-            cpus.extend(self.cpu);
-            cpus.sort_unstable();
-            cpus.dedup();
-            if cpus.is_empty() {
-                vec![monitor(None, Some(self.monitor_priority))]
-            } else {
-                cpus.into_iter()
-                    .map(|c| monitor(Some(c), Some(self.monitor_priority)))
-                    .collect()
-            }
+            self.monitor_cpus.clone()
         };
-        Ok(Checked {
-            plan,
-            model,
-            params: plant.params,
-            monitors,
-        })
+        cpus.extend(self.cpu);
+        cpus.sort_unstable();
+        cpus.dedup();
+        if cpus.is_empty() {
+            vec![monitor(None, Some(self.monitor_priority))]
+        } else {
+            cpus.into_iter()
+                .map(|c| monitor(Some(c), Some(self.monitor_priority)))
+                .collect()
+        }
     }
 }
