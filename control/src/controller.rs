@@ -198,10 +198,6 @@ impl Controller {
         self.kind
     }
 
-    pub fn config(&self) -> &ControllerConfig {
-        &self.config
-    }
-
     /// What the controller has done since it was built.
     pub fn counters(&self) -> &Counters {
         &self.counters

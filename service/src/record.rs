@@ -25,7 +25,36 @@ pub struct CycleRecord {
     pub command: ActuatorCommand,
 }
 
-/// A small stable code per rejection reason (the CSV keeps the name too).
+/// One sample error of each kind, in the order of their codes (1, 2, ...):
+/// the record keeps the code, its CSV writes the error's own
+/// [`SampleError::kind`].
+const CODED: [SampleError; 8] = [
+    SampleError::WrongVersion {
+        expected: 0,
+        got: 0,
+    },
+    SampleError::NotFinite { field: "" },
+    SampleError::OutOfRange {
+        field: "",
+        value: 0.0,
+        min: 0.0,
+        max: 0.0,
+    },
+    SampleError::ZeroSequence,
+    SampleError::SequenceWentBack {
+        previous: 0,
+        got: 0,
+    },
+    SampleError::Repeated { sequence: 0 },
+    SampleError::Stale {
+        age_ns: 0,
+        max_ns: 0,
+    },
+    SampleError::FromTheFuture { ahead_ns: 0 },
+];
+
+/// The record's code of a rejected sample (0 is kept for "accepted");
+/// exhaustive, so that a new kind of error needs a code.
 pub fn reject_code(e: &SampleError) -> u8 {
     match e {
         SampleError::WrongVersion { .. } => 1,
@@ -39,18 +68,13 @@ pub fn reject_code(e: &SampleError) -> u8 {
     }
 }
 
+/// The kind of error a record's code stands for ("" when accepted).
 pub fn reject_name(code: u8) -> &'static str {
     match code {
         0 => "",
-        1 => "wrong-version",
-        2 => "not-finite",
-        3 => "out-of-range",
-        4 => "zero-sequence",
-        5 => "sequence-went-back",
-        6 => "repeated",
-        7 => "stale",
-        8 => "from-the-future",
-        _ => "unknown",
+        c => CODED
+            .get(usize::from(c) - 1)
+            .map_or("unknown", SampleError::kind),
     }
 }
 
@@ -149,6 +173,16 @@ predicted_peak_n,predicted_peak_after_s,solve_time_ns,command_publish_mono_ns";
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_code_names_the_kind_of_its_error() {
+        for (i, e) in CODED.iter().enumerate() {
+            assert_eq!(usize::from(reject_code(e)), i + 1, "{e:?}");
+            assert_eq!(reject_name(reject_code(e)), e.kind());
+        }
+        assert_eq!(reject_name(0), "");
+        assert_eq!(reject_name(200), "unknown");
+    }
 
     fn rec(seq: u64) -> CycleRecord {
         CycleRecord {
