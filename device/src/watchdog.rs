@@ -6,11 +6,13 @@
 //! controller lost and ramp the actuator to zero (the device's safe state)
 //! over `ramp_ns`; a fresh command takes the controller back.
 //!
-//! Pure bookkeeping on one timeline of plant nanoseconds (CLOCK_MONOTONIC in
-//! realtime pacing, the virtual sample clock in lockstep); wall-clock stamps
-//! are only carried into the events. No allocation: events go to a callback.
+//! Pure bookkeeping on one timeline of device nanoseconds (CLOCK_MONOTONIC on
+//! a real device and in realtime pacing, the virtual sample clock in
+//! lockstep); wall-clock stamps are only carried into the events. No
+//! allocation: events go to a callback.
+#![forbid(unsafe_code)]
 
-/// How strict the plant is with its controller.
+/// How strict the device is with its controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WatchConfig {
     /// The hold period, which is also the deadline after each tick.
@@ -21,7 +23,7 @@ pub struct WatchConfig {
     pub ramp_ns: u64,
 }
 
-/// One decision tick the plant published.
+/// One decision tick the device published.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tick {
     /// k: the tick's number since the start of the run.
@@ -97,7 +99,7 @@ enum State {
     },
 }
 
-/// The plant's watch over its controller.
+/// The device's watch over its controller.
 #[derive(Debug, Clone)]
 pub struct Watchdog {
     config: WatchConfig,
@@ -129,6 +131,11 @@ impl Watchdog {
     /// Whether the controller is currently declared lost.
     pub fn is_lost(&self) -> bool {
         matches!(self.state, State::Lost { .. })
+    }
+
+    /// Whether the ramp after a loss has reached zero.
+    pub fn at_zero(&self) -> bool {
+        matches!(self.state, State::Lost { at_zero: true, .. })
     }
 
     /// Whether a controller has answered at least once.
@@ -188,6 +195,16 @@ impl Watchdog {
             State::Active => {}
         }
         true
+    }
+
+    /// A command was refused (not finite, outside the actuator limits, of an
+    /// unknown version or status): nothing it says can be held, so the
+    /// actuator goes to zero at once, also in the middle of a ramp.
+    pub fn refuse(&mut self) {
+        self.held_n = 0.0;
+        if let State::Lost { ramp_from_n, .. } = &mut self.state {
+            *ramp_from_n = 0.0;
+        }
     }
 
     /// Opens the deadline of a new tick; the previous one must be resolved.

@@ -1,0 +1,183 @@
+//! The iceoryx2 shell around [`DeviceCore`]: it publishes the samples on
+//! `{instance}/tendon/sensor`, takes commands from `{instance}/tendon/command`
+//! and reads CLOCK_MONOTONIC. Ports of `ipc::Service` cannot move between
+//! threads: open the link on the thread that drives the device.
+
+use crate::core::{CommandOutcome, DeviceCore, LinkConfig, LinkCounters, LinkStatus, Measurement};
+use crate::watchdog::{Event, Resolution};
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe;
+use protocol::ipc::open_data_service;
+use protocol::{
+    ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
+    SensorSample, ServiceNames, create_node, monotonic_ns, open_latest_publisher,
+    open_latest_subscriber,
+};
+
+/// Where t_k of a decision tick comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TickStamp {
+    /// The tick was due at this CLOCK_MONOTONIC time (a paced device).
+    DueAt(u64),
+    /// The publish stamp of its decision sample (a lockstep device).
+    Publish,
+}
+
+/// A device's end of the protocol for one instance.
+pub struct DeviceLink {
+    core: DeviceCore,
+    sensor: LatestPublisher<SensorSample>,
+    command: LatestSubscriber<ActuatorCommand>,
+    command_service: publish_subscribe::PortFactory<ipc::Service, ActuatorCommand, ()>,
+    sensor_service: publish_subscribe::PortFactory<ipc::Service, SensorSample, ()>,
+    /// t_k of the open tick on the device timeline.
+    tick_due_ns: u64,
+    node: Node<ipc::Service>,
+}
+
+impl DeviceLink {
+    /// Opens the link of `instance` as node `node_name`. The session is the
+    /// opening time, so a controller sees a restarted device as new.
+    pub fn open(
+        node_name: &str,
+        instance: &str,
+        ipc: &IpcOptions,
+        config: LinkConfig,
+    ) -> Result<Self, OpenError> {
+        let names = ServiceNames::new(instance)?;
+        let node = create_node(node_name, ipc)?;
+        Ok(Self {
+            core: DeviceCore::new(config, monotonic_ns()),
+            sensor: open_latest_publisher(&node, &names.sensor)?,
+            command: open_latest_subscriber(&node, &names.command)?,
+            command_service: open_data_service(&node, &names.command)?,
+            sensor_service: open_data_service(&node, &names.sensor)?,
+            tick_due_ns: 0,
+            node,
+        })
+    }
+
+    /// The node, to open further services (e.g. a simulation's profile) on.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    pub fn core(&self) -> &DeviceCore {
+        &self.core
+    }
+
+    pub fn counters(&self) -> &LinkCounters {
+        self.core.counters()
+    }
+
+    pub fn status(&self) -> LinkStatus {
+        self.core.status()
+    }
+
+    /// The oldest "lost", "at zero", "resumed" or "first command" event not yet collected.
+    pub fn next_event(&mut self) -> Option<Event> {
+        self.core.next_event()
+    }
+
+    /// Whether a controller is there: someone publishes commands and
+    /// subscribes to samples.
+    pub fn controller_present(&self) -> bool {
+        self.command_service.dynamic_config().number_of_publishers() >= 1
+            && self.sensor_service.dynamic_config().number_of_subscribers() >= 1
+    }
+
+    /// The command listener, to wait on (a `WaitSet`, or its descriptor with poll).
+    pub fn command_listener(&self) -> &iceoryx2::port::listener::Listener<ipc::Service> {
+        self.command.listener()
+    }
+
+    /// t_k of the open (or last) decision tick.
+    pub fn tick_due_ns(&self) -> u64 {
+        self.tick_due_ns
+    }
+
+    /// Publishes `m` now, as a device paced by its own clock does: a
+    /// decision sample first ends the previous tick, then opens its own.
+    pub fn publish(&mut self, m: &Measurement) -> Result<SensorSample, PublishError> {
+        let now = monotonic_ns();
+        self.take_commands(now);
+        if self.core.next_is_decision_tick() {
+            self.core.resolve(now, now);
+        }
+        self.publish_with(m, now, TickStamp::DueAt(now), false, |_| {})
+    }
+
+    /// Publishes `m` as the sample due at `intended_ns` on the device
+    /// timeline, after `corrupt` (fault injection in a simulation; a
+    /// driver passes `|_| {}`). The caller has resolved the previous tick.
+    pub fn publish_with(
+        &mut self,
+        m: &Measurement,
+        intended_ns: u64,
+        tick: TickStamp,
+        device_late: bool,
+        corrupt: impl FnOnce(&mut SensorSample),
+    ) -> Result<SensorSample, PublishError> {
+        let published_ns = monotonic_ns();
+        let tick_mono_ns = match tick {
+            TickStamp::DueAt(ns) => ns,
+            TickStamp::Publish => published_ns,
+        };
+        let mut sample = self.core.stamp(m, tick_mono_ns, published_ns);
+        corrupt(&mut sample);
+        let result = self.sensor.publish(sample);
+        self.core
+            .sent(&sample, result.is_ok(), intended_ns, device_late);
+        if sample.is_decision_tick() {
+            self.tick_due_ns = tick_mono_ns;
+        }
+        result.map(|_| sample)
+    }
+
+    /// The force to apply now: takes any new command, ends the open tick if
+    /// its deadline has passed, and answers with the held command, the ramp
+    /// to zero, or zero.
+    pub fn force_now(&mut self) -> f64 {
+        let now = monotonic_ns();
+        self.take_commands(now);
+        self.core.resolve_due(now, now);
+        self.core.force_n(now, now)
+    }
+
+    /// Takes the newest command, if one arrived, as received at
+    /// `device_ns`. Returns it with what the link made of it.
+    pub fn take_commands(&mut self, device_ns: u64) -> Option<(ActuatorCommand, CommandOutcome)> {
+        let _ = self.command.drain_wakeups();
+        match self.command.take_newest() {
+            Ok(Some(cmd)) => {
+                let outcome = self.core.on_command(&cmd, device_ns, monotonic_ns());
+                Some((cmd, outcome))
+            }
+            Ok(None) => None,
+            Err(_) => {
+                self.core.counters_mut().receive_errors += 1;
+                None
+            }
+        }
+    }
+
+    /// Ends the open tick at `device_ns` (a simulation's own timeline).
+    pub fn resolve(&mut self, device_ns: u64) -> Option<Resolution> {
+        self.core.resolve(device_ns, monotonic_ns())
+    }
+
+    /// F_ac at `device_ns` on a simulation's own timeline.
+    pub fn force_at(&mut self, device_ns: u64) -> f64 {
+        self.core.force_n(device_ns, monotonic_ns())
+    }
+
+    /// The newest command's wake-up descriptor, for `poll`.
+    pub fn command_fd(&self) -> i32 {
+        // SAFETY: the descriptor stays owned by the listener, which outlives
+        // every use (both live in `self`); it is only polled, never closed.
+        #[allow(unsafe_code)]
+        unsafe {
+            self.command.listener().file_descriptor().native_handle()
+        }
+    }
+}
