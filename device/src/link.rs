@@ -66,6 +66,11 @@ impl DeviceLink {
         &self.core
     }
 
+    /// The core, for a simulation that counts its own publishes on the link.
+    pub fn core_mut(&mut self) -> &mut DeviceCore {
+        &mut self.core
+    }
+
     pub fn counters(&self) -> &LinkCounters {
         self.core.counters()
     }

@@ -3,7 +3,12 @@
 //! itself never formats, allocates or writes.
 
 use super::deadline::Event;
+use super::summary::LostEpisode;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Episodes of a lost controller kept for the summary.
+const EPISODE_CAPACITY: usize = 64;
 
 const FIELDS: usize = 4;
 
@@ -94,6 +99,72 @@ impl EventLog {
 
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// Turns the device link's events into episodes and live log lines.
+pub struct EventSink {
+    log: Arc<EventLog>,
+    /// The plant time origin of the log lines.
+    pub start_ns: u64,
+    pub episodes: Vec<LostEpisode>,
+}
+
+impl EventSink {
+    pub fn new(log: Arc<EventLog>) -> Self {
+        Self {
+            log,
+            start_ns: 0,
+            episodes: Vec::with_capacity(EPISODE_CAPACITY),
+        }
+    }
+
+    pub fn on(&mut self, e: Event) {
+        self.log.push(&e, self.start_ns);
+        let ms = |a: u64, b: u64| a.saturating_sub(b) as f64 / 1e6;
+        match e {
+            Event::Lost {
+                first_missed,
+                force_n,
+                plant_ns,
+                wall_ns,
+            } => {
+                if self.episodes.len() < self.episodes.capacity() {
+                    self.episodes.push(LostEpisode {
+                        first_missed_tick: first_missed.index,
+                        first_missed_tick_mono_ns: first_missed.intended_ns,
+                        detected_mono_ns: wall_ns,
+                        detected_after_first_missed_ms: ms(plant_ns, first_missed.intended_ns),
+                        force_at_loss_n: force_n,
+                        zero_mono_ns: None,
+                        zero_after_first_missed_ms: None,
+                        regained_mono_ns: None,
+                        regained_after_first_missed_ms: None,
+                    });
+                }
+            }
+            Event::ReachedZero { plant_ns, wall_ns } => {
+                if let Some(ep) = self.episodes.last_mut()
+                    && ep.zero_mono_ns.is_none()
+                {
+                    ep.zero_mono_ns = Some(wall_ns);
+                    ep.zero_after_first_missed_ms =
+                        Some(ms(plant_ns, ep.first_missed_tick_mono_ns));
+                }
+            }
+            Event::Regained {
+                plant_ns, wall_ns, ..
+            } => {
+                if let Some(ep) = self.episodes.last_mut()
+                    && ep.regained_mono_ns.is_none()
+                {
+                    ep.regained_mono_ns = Some(wall_ns);
+                    ep.regained_after_first_missed_ms =
+                        Some(ms(plant_ns, ep.first_missed_tick_mono_ns));
+                }
+            }
+            Event::FirstCommand { .. } => {}
+        }
     }
 }
 

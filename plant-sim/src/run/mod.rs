@@ -10,18 +10,21 @@
 //! | [`args`] | options and their checks |
 //! | [`pacing`] | clocks, absolute sleeps, CPU pinning, SCHED_FIFO |
 //! | [`plant`] | the person, advanced one sample at a time |
-//! | [`plant_loop`] | publish, hold, integrate, keep the deadlines |
-//! | [`deadline`] | the deadline of a tick, controller lost and back |
+//! | [`plant_loop`] | the person behind a device link: publish, integrate, pace |
+//! | [`ports`] | the device link and the oracle profile publisher |
+//! | [`misses`] | each deadline miss classified: service, host stall or plant |
+//! | [`deadline`] | the device crate's watchdog (ticks, controller lost and back) |
 //! | [`monitor`] | wake-up lateness: the host's stalls |
 //! | [`faults`] | corrupted samples and plant stalls for tests |
 //! | [`latency`] | HDR histograms per stage |
 //! | [`summary`] | the JSON and text report |
 
 pub mod args;
-pub mod deadline;
+pub use device::watchdog as deadline;
 pub mod events;
 pub mod faults;
 pub mod latency;
+pub mod misses;
 pub mod monitor;
 pub mod pacing;
 pub mod plant;

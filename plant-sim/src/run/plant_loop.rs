@@ -1,6 +1,7 @@
-//! The plant loop: every sample period publish the plant's state, integrate
-//! four RK4 steps with the newest command held, and keep the deadline of every
-//! decision tick.
+//! The plant loop: the simulated person behind a device link. Every sample
+//! period it publishes the person's state through the link, integrates four
+//! RK4 steps with the force the link answers (the held command, the ramp to
+//! zero, or zero), and classifies every deadline miss the link reports.
 //!
 //! Realtime pacing sleeps to absolute deadlines and, between them, waits on
 //! the command listener so that every command is stamped when it arrives.
@@ -10,10 +11,11 @@
 //! Everything is allocated before the first sample; the loop itself only
 //! reads and writes preallocated memory, atomics and shared memory.
 
-use super::deadline::{Event, Resolution, Tick, WatchConfig, Watchdog};
-use super::events::EventLog;
+use super::deadline::{Resolution, WatchConfig};
+use super::events::{EventLog, EventSink};
 use super::faults::{Fault, FaultPlan, Stall};
 use super::latency::{Stage, StageHistograms};
+use super::misses::{MissClassifier, MissLog, PendingMiss};
 use super::monitor::Stalls;
 use super::pacing::{self, Pacing, Readiness, now_ns};
 use super::plant::PlantCore;
@@ -21,13 +23,14 @@ use super::ports::Ports;
 use super::signals;
 use super::summary::LostEpisode;
 use crate::simulate::{Condition, Sample};
+use device::{CommandOutcome, LinkConfig, LinkCounters, Measurement, TickStamp};
 use model::Model;
 use protocol::{
-    ActuatorCommand, CommandError, CommandLimits, ExcitationProfile, IpcOptions, OpenError,
-    PROTOCOL_VERSION, SensorSample, validate_command,
+    ActuatorCommand, CommandLimits, ExcitationProfile, IpcOptions, OpenError, PROTOCOL_VERSION,
 };
-use std::collections::VecDeque;
 use std::sync::Arc;
+
+pub use device::REJECT_REASONS;
 
 const MS: u64 = 1_000_000;
 /// The realtime wait polls for commands until this close to the next sample,
@@ -37,12 +40,6 @@ const FINAL_APPROACH_NS: u64 = 100_000;
 const LOCKSTEP_POLL_NS: u64 = 20 * MS;
 /// Lockstep wait for a tick's command while the controller is lost.
 const LOCKSTEP_WAIT_WHILE_LOST_NS: u64 = 2 * MS;
-const PENDING_CAPACITY: usize = 256;
-const EPISODE_CAPACITY: usize = 64;
-/// Misses kept one by one in the summary: the first this many of any class,
-/// and as many again of those that are not host stalls (on this VM host
-/// stalls alone would fill the log within seconds and hide the service's).
-pub const MISS_LOG_CAPACITY: usize = 64;
 
 /// Everything the loop needs to know, checked beforehand.
 #[derive(Debug, Clone)]
@@ -70,6 +67,19 @@ pub struct LoopPlan {
     pub cpu: Option<usize>,
     pub fifo_priority: Option<i32>,
     pub record_trace: bool,
+}
+
+impl LoopPlan {
+    /// The device link's configuration: the same as a driver's at these rates.
+    pub fn link_config(&self) -> LinkConfig {
+        LinkConfig {
+            sample_period_ns: self.sample_period_ns,
+            samples_per_tick: self.samples_per_tick,
+            lost_after_misses: self.watch.lost_after_misses,
+            ramp_ns: self.watch.ramp_ns,
+            command_limits: self.command_limits,
+        }
+    }
 }
 
 /// Why the loop could not start.
@@ -107,28 +117,30 @@ pub struct Counters {
     pub controller_lost_events: u64,
 }
 
-/// Labels of [`CommandError`] variants, in the order of [`reject_index`].
-pub const REJECT_REASONS: [&str; 8] = [
-    "wrong-version",
-    "not-finite",
-    "force-out-of-limits",
-    "unknown-status",
-    "other-session",
-    "answers-unsent-sample",
-    "stale",
-    "from-the-future",
-];
-
-fn reject_index(e: &CommandError) -> usize {
-    match e {
-        CommandError::WrongVersion { .. } => 0,
-        CommandError::NotFinite { .. } => 1,
-        CommandError::ForceOutOfLimits { .. } => 2,
-        CommandError::UnknownStatus(_) => 3,
-        CommandError::OtherSession { .. } => 4,
-        CommandError::AnswersUnsentSample { .. } => 5,
-        CommandError::Stale { .. } => 6,
-        CommandError::FromTheFuture { .. } => 7,
+impl Counters {
+    /// The link's counts with the plant's classification of the misses.
+    fn of(link: &LinkCounters, misses: &MissClassifier, ticks_unresolved: u64) -> Self {
+        Self {
+            samples_published: link.samples_published,
+            publish_failures: link.publish_failures,
+            decision_ticks: link.decision_ticks,
+            ticks_on_time: link.ticks_on_time,
+            ticks_before_controller: link.ticks_before_controller,
+            ticks_unresolved,
+            misses: link.misses,
+            misses_service: misses.service,
+            misses_host_stall: misses.host_stall,
+            misses_plant: misses.plant,
+            late_commands: link.late_commands,
+            commands_received: link.commands_received,
+            commands_rejected: link.commands_rejected,
+            rejected_by_reason: link.rejected_by_reason,
+            commands_out_of_order: link.commands_out_of_order + link.commands_wrong_tick,
+            receive_errors: link.receive_errors,
+            command_force_min_n: link.command_force_min_n,
+            command_force_max_n: link.command_force_max_n,
+            controller_lost_events: link.controller_lost_events,
+        }
     }
 }
 
@@ -152,98 +164,11 @@ pub struct LoopOutput {
     pub warnings: Vec<String>,
 }
 
-/// A miss waiting for the monitor to have looked at its window.
-#[derive(Debug, Clone, Copy)]
-struct PendingMiss {
-    tick: u64,
-    hop: usize,
-    from_ns: u64,
-    to_ns: u64,
-    /// Why the plant itself is to blame, if it is.
-    plant_cause: Option<&'static str>,
-    answered_late: bool,
-}
-
-/// Whether the summary logs a miss of `class` after `logged` others.
-fn keeps_miss(logged: usize, class: &str) -> bool {
-    logged < MISS_LOG_CAPACITY || (class != "host_stall" && logged < 2 * MISS_LOG_CAPACITY)
-}
-
-/// One classified miss, for the summary (see [`MISS_LOG_CAPACITY`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MissLog {
-    pub tick: u64,
-    /// "service", "host_stall" or "plant".
-    pub class: &'static str,
-    /// "no-answer", "answered-late", "host-stall", "fault-injected",
-    /// "published-late", "received-late", "injected-stall".
-    pub cause: &'static str,
-}
-
 /// The command that answered the outstanding tick.
 #[derive(Debug, Clone, Copy)]
 struct Answer {
     receipt_ns: u64,
     publish_ns: u64,
-}
-
-/// Turns watchdog events into episodes and live log lines.
-struct EventSink {
-    log: Arc<EventLog>,
-    start_ns: u64,
-    episodes: Vec<LostEpisode>,
-    lost_events: u64,
-}
-
-impl EventSink {
-    fn on(&mut self, e: Event) {
-        self.log.push(&e, self.start_ns);
-        let ms = |a: u64, b: u64| a.saturating_sub(b) as f64 / 1e6;
-        match e {
-            Event::Lost {
-                first_missed,
-                force_n,
-                plant_ns,
-                wall_ns,
-            } => {
-                self.lost_events += 1;
-                if self.episodes.len() < self.episodes.capacity() {
-                    self.episodes.push(LostEpisode {
-                        first_missed_tick: first_missed.index,
-                        first_missed_tick_mono_ns: first_missed.intended_ns,
-                        detected_mono_ns: wall_ns,
-                        detected_after_first_missed_ms: ms(plant_ns, first_missed.intended_ns),
-                        force_at_loss_n: force_n,
-                        zero_mono_ns: None,
-                        zero_after_first_missed_ms: None,
-                        regained_mono_ns: None,
-                        regained_after_first_missed_ms: None,
-                    });
-                }
-            }
-            Event::ReachedZero { plant_ns, wall_ns } => {
-                if let Some(ep) = self.episodes.last_mut()
-                    && ep.zero_mono_ns.is_none()
-                {
-                    ep.zero_mono_ns = Some(wall_ns);
-                    ep.zero_after_first_missed_ms =
-                        Some(ms(plant_ns, ep.first_missed_tick_mono_ns));
-                }
-            }
-            Event::Regained {
-                plant_ns, wall_ns, ..
-            } => {
-                if let Some(ep) = self.episodes.last_mut()
-                    && ep.regained_mono_ns.is_none()
-                {
-                    ep.regained_mono_ns = Some(wall_ns);
-                    ep.regained_after_first_missed_ms =
-                        Some(ms(plant_ns, ep.first_missed_tick_mono_ns));
-                }
-            }
-            Event::FirstCommand { .. } => {}
-        }
-    }
 }
 
 struct Plant<'a> {
@@ -252,27 +177,17 @@ struct Plant<'a> {
     core: PlantCore<'a>,
     ports: Ports,
     command_fd: i32,
-    watchdog: Watchdog,
     sink: EventSink,
     stages: StageHistograms,
-    c: Counters,
     faults: FaultPlan,
-    pending: VecDeque<PendingMiss>,
-    stall_log: Stalls,
-    hop_host_stall: Vec<bool>,
+    misses: MissClassifier,
     trace: Vec<Sample>,
-    session: u64,
-    newest_sent_seq: u64,
-    /// When the outstanding tick was due on the wall clock (realtime: t_k;
-    /// lockstep: its publish stamp).
-    tick_due_ns: u64,
+    ticks_unresolved: u64,
     answer: Option<Answer>,
     stall_done: bool,
-    injected_stall_ns: Option<(u64, u64)>,
     t0_ns: u64,
     /// Why the plant is to blame for the outstanding tick, if it is.
     tick_cause: Option<&'static str>,
-    miss_log: Vec<MissLog>,
 }
 
 /// Runs the plant on the calling thread until the duration has passed or a
@@ -292,101 +207,97 @@ pub fn run(
     if let Err(e) = pacing::set_timer_slack_ns(1) {
         warnings.push(format!("plant: timer slack not set: {e}"));
     }
-    let ports = Ports::open(&plan.instance, &plan.ipc)?;
-    let command_fd = ports.command_fd();
+    let ports = Ports::open(&plan.instance, &plan.ipc, plan.link_config())?;
     let trace_capacity = if plan.record_trace {
         (plan.total_samples * plan.steps_per_sample) as usize
     } else {
         0
     };
-    let session = now_ns().max(1);
     let mut plant = Plant {
         plan,
         lockstep: plan.pacing == Pacing::Lockstep,
         core: PlantCore::new(model, plan.condition, plan.steps_per_sample),
+        command_fd: ports.link.command_fd(),
         ports,
-        command_fd,
-        watchdog: Watchdog::new(plan.watch),
-        sink: EventSink {
-            log,
-            start_ns: 0,
-            episodes: Vec::with_capacity(EPISODE_CAPACITY),
-            lost_events: 0,
-        },
+        sink: EventSink::new(log),
         stages: StageHistograms::default(),
-        c: Counters::default(),
         faults: FaultPlan::new(plan.faults.clone()),
-        pending: VecDeque::with_capacity(PENDING_CAPACITY),
-        stall_log: stalls,
-        hop_host_stall: vec![false; plan.condition.hops],
+        misses: MissClassifier::new(stalls, plan.monitor_period_ns, plan.condition.hops),
         trace: Vec::with_capacity(trace_capacity),
-        session,
-        newest_sent_seq: 0,
-        tick_due_ns: 0,
+        ticks_unresolved: 0,
         answer: None,
         stall_done: false,
-        injected_stall_ns: None,
         t0_ns: 0,
         tick_cause: None,
-        miss_log: Vec::with_capacity(2 * MISS_LOG_CAPACITY),
     };
-
-    if !plant.wait_for_controller() {
-        if plant.lockstep {
-            return Err(LoopError::NoController {
-                instance: plan.instance.clone(),
-                waited_s: plan.wait_controller_ns as f64 / 1e9,
-            });
-        }
-        warnings.push(format!(
-            "no controller on instance `{}` after {:.1} s: running unassisted until one answers",
-            plan.instance,
-            plan.wait_controller_ns as f64 / 1e9
-        ));
-    }
-    if !plant.lockstep {
-        if let Some(priority) = plan.fifo_priority
-            && let Err(e) = pacing::set_fifo(priority)
-        {
-            warnings.push(format!("plant: SCHED_FIFO {priority} refused: {e}"));
-        }
-        if let Err(e) = pacing::lock_current_memory() {
-            warnings.push(format!("plant: memory not locked: {e}"));
-        }
-    }
+    plant.prepare(&mut warnings)?;
     let stop_reason = plant.run_loop();
     plant.finish();
-    let hops_with_host_stall_misses = plant
-        .hop_host_stall
-        .iter()
-        .enumerate()
-        .filter_map(|(i, s)| s.then_some(i))
-        .collect();
-    plant.c.controller_lost_events = plant.sink.lost_events;
-    Ok(LoopOutput {
-        counters: std::mem::take(&mut plant.c),
-        stages: std::mem::take(&mut plant.stages),
-        episodes: std::mem::take(&mut plant.sink.episodes),
-        hop_peaks_n: plant.core.hop_peaks_n().to_vec(),
-        hops_with_host_stall_misses,
-        actuator_peak_n: plant.core.actuator_peak_n(),
-        actuator_mean_n: plant.core.actuator_mean_n(),
-        plant_time_s: plant.core.time_s(),
-        trace: std::mem::take(&mut plant.trace),
-        plant_session: plant.session,
-        stop_reason,
-        faults_injected: plant.faults.injected(),
-        controller_seen: plant.watchdog.controller_seen(),
-        misses: std::mem::take(&mut plant.miss_log),
-        warnings,
-    })
+    Ok(plant.output(stop_reason, warnings))
 }
 
 impl Plant<'_> {
+    /// Waits for a controller, then takes the real-time privileges of realtime pacing.
+    fn prepare(&self, warnings: &mut Vec<String>) -> Result<(), LoopError> {
+        let plan = self.plan;
+        if !self.wait_for_controller() {
+            if self.lockstep {
+                return Err(LoopError::NoController {
+                    instance: plan.instance.clone(),
+                    waited_s: plan.wait_controller_ns as f64 / 1e9,
+                });
+            }
+            warnings.push(format!(
+                "no controller on instance `{}` after {:.1} s: running unassisted until one answers",
+                plan.instance,
+                plan.wait_controller_ns as f64 / 1e9
+            ));
+        }
+        if !self.lockstep {
+            if let Some(priority) = plan.fifo_priority
+                && let Err(e) = pacing::set_fifo(priority)
+            {
+                warnings.push(format!("plant: SCHED_FIFO {priority} refused: {e}"));
+            }
+            if let Err(e) = pacing::lock_current_memory() {
+                warnings.push(format!("plant: memory not locked: {e}"));
+            }
+        }
+        Ok(())
+    }
+
+    fn output(mut self, stop_reason: String, warnings: Vec<String>) -> LoopOutput {
+        let link = &self.ports.link;
+        let hops_with_host_stall_misses = self
+            .misses
+            .hop_host_stall
+            .iter()
+            .enumerate()
+            .filter_map(|(i, s)| s.then_some(i))
+            .collect();
+        LoopOutput {
+            counters: Counters::of(link.counters(), &self.misses, self.ticks_unresolved),
+            stages: std::mem::take(&mut self.stages),
+            episodes: std::mem::take(&mut self.sink.episodes),
+            hop_peaks_n: self.core.hop_peaks_n().to_vec(),
+            hops_with_host_stall_misses,
+            actuator_peak_n: self.core.actuator_peak_n(),
+            actuator_mean_n: self.core.actuator_mean_n(),
+            plant_time_s: self.core.time_s(),
+            trace: std::mem::take(&mut self.trace),
+            plant_session: link.core().session(),
+            stop_reason,
+            faults_injected: self.faults.injected(),
+            controller_seen: link.core().watchdog().controller_seen(),
+            misses: std::mem::take(&mut self.misses.log),
+            warnings,
+        }
+    }
+
     fn wait_for_controller(&self) -> bool {
         let give_up = now_ns() + self.plan.wait_controller_ns;
         loop {
-            if self.ports.controller_present() {
+            if self.ports.link.controller_present() {
                 return true;
             }
             if signals::stop_requested() || now_ns() >= give_up {
@@ -396,10 +307,23 @@ impl Plant<'_> {
         }
     }
 
+    /// Hands the link's new events to the log and the episodes.
+    fn pump_events(&mut self) {
+        while let Some(e) = self.ports.link.next_event() {
+            self.sink.on(e);
+        }
+    }
+
+    /// F_ac at `plant_ns`, as the link answers it.
+    fn force_at(&mut self, plant_ns: u64) -> f64 {
+        let f = self.ports.link.force_at(plant_ns);
+        self.pump_events();
+        f
+    }
+
     fn run_loop(&mut self) -> String {
         let plan = self.plan;
         let period = plan.sample_period_ns;
-        let spt = plan.samples_per_tick;
         // Realtime starts 2 ms from now so that the first sample is on time.
         self.t0_ns = now_ns() + if self.lockstep { 0 } else { 2 * MS };
         self.sink.start_ns = self.t0_ns;
@@ -415,21 +339,17 @@ impl Plant<'_> {
             self.maybe_stall();
             let wall = now_ns();
             self.drain(if self.lockstep { Some(intended) } else { None });
-            let is_tick = n.is_multiple_of(spt);
+            let is_tick = n.is_multiple_of(plan.samples_per_tick);
             if is_tick {
                 // Realtime: t_k + ZOH of the previous tick is now.
                 self.resolve_outstanding(intended, wall);
             }
-            let mut force = self
-                .watchdog
-                .applied_force_n(intended, wall, &mut |e| self.sink.on(e));
-            self.publish_sample(n, intended, is_tick, force);
+            let mut force = self.force_at(intended);
+            self.publish_sample(n, intended, force);
             if is_tick && self.lockstep {
                 self.wait_for_answer(intended);
                 self.resolve_outstanding(intended, now_ns());
-                force = self
-                    .watchdog
-                    .applied_force_n(intended, now_ns(), &mut |e| self.sink.on(e));
+                force = self.force_at(intended);
             }
             let trace = &mut self.trace;
             let finite = self.core.advance(force, |s| {
@@ -440,14 +360,14 @@ impl Plant<'_> {
             if !finite {
                 return "plant-not-finite".to_owned();
             }
-            self.classify_due(false);
+            self.misses.classify_due(false);
             if !self.lockstep {
                 self.wait_until(intended + period);
             }
         }
         // The last tick's deadline is the end of the run.
         let end = self.t0_ns + plan.total_samples * period;
-        if !self.lockstep && self.watchdog.outstanding().is_some() {
+        if !self.lockstep && self.ports.link.core().watchdog().outstanding().is_some() {
             self.drain(None);
             self.resolve_outstanding(end, now_ns());
         }
@@ -456,26 +376,23 @@ impl Plant<'_> {
 
     /// After the loop: settle the open tick and classify every miss.
     fn finish(&mut self) {
-        if self.watchdog.outstanding().is_some() {
-            if self.watchdog.outstanding_answered() {
+        let watchdog = self.ports.link.core().watchdog();
+        if watchdog.outstanding().is_some() {
+            if watchdog.outstanding_answered() {
                 let now = now_ns();
                 self.resolve_outstanding(now, now);
             } else {
-                self.c.ticks_unresolved += 1;
+                self.ticks_unresolved += 1;
             }
         }
         // Give the monitor the time to look past the last window.
-        let needed = self
-            .pending
-            .back()
-            .map(|m| m.to_ns + self.plan.monitor_period_ns);
-        if let Some(needed) = needed {
+        if let Some(needed) = self.misses.needs_watch_until_ns() {
             let give_up = now_ns() + 50 * MS;
-            while self.stall_log.watched_until_ns() < needed && now_ns() < give_up {
+            while self.misses.watched_until_ns() < needed && now_ns() < give_up {
                 pacing::sleep_until_ns(now_ns() + MS);
             }
         }
-        self.classify_due(true);
+        self.misses.classify_due(true);
     }
 
     fn maybe_stall(&mut self) {
@@ -486,7 +403,7 @@ impl Plant<'_> {
         self.stall_done = true;
         let start = now_ns();
         pacing::sleep_until_ns(start + stall.duration_ms * MS);
-        self.injected_stall_ns = Some((start, now_ns()));
+        self.misses.injected_stall_ns = Some((start, now_ns()));
     }
 
     fn publish_profile(&mut self) {
@@ -496,7 +413,7 @@ impl Plant<'_> {
             _reserved: 0,
             // Newer with every plant session, so a controller that saw an
             // earlier plant takes this one's profile.
-            generation: self.session,
+            generation: self.ports.link.core().session(),
             publish_mono_ns: now_ns(),
             amplitude: c.amplitude,
             period_s: c.period_s,
@@ -504,173 +421,125 @@ impl Plant<'_> {
             belief_scale: 0.0,
         };
         if self.ports.profile.publish(profile).is_err() {
-            self.c.publish_failures += 1;
+            self.ports.link.core_mut().counters_mut().publish_failures += 1;
         }
     }
 
-    fn publish_sample(&mut self, n: u64, intended: u64, is_tick: bool, force: f64) {
-        let spt = self.plan.samples_per_tick;
-        let tick = n / spt;
-        if is_tick && (self.lockstep || tick.is_multiple_of(self.plan.profile_every_ticks.max(1))) {
-            self.publish_profile();
-        }
+    /// What the simulated device measures: the person's state and the force applied.
+    fn measurement(&self, force_n: f64) -> Measurement {
         let out = self.core.outputs();
         let state = *self.core.state();
-        let mut sample = SensorSample {
-            version: PROTOCOL_VERSION,
-            is_decision_tick: is_tick as u8,
-            _reserved: [0; 3],
-            sequence: n + 1,
-            plant_session: self.session,
-            tick,
-            tick_mono_ns: 0,
-            publish_mono_ns: 0,
-            plant_time_s: self.core.time_s(),
+        Measurement {
+            time_s: self.core.time_s(),
             tendon_force_n: out.tendon_force_n,
             mtu_length_m: state.mtu_length_m,
             mtu_velocity_mps: state.mtu_velocity_mps,
             activation: state.activation,
             excitation: self.core.excitation(),
-            applied_actuator_force_n: force,
-        };
-        let fault = self.faults.take(sample.sequence);
-        let published_ns = now_ns();
-        sample.publish_mono_ns = published_ns;
-        sample.tick_mono_ns = if self.lockstep {
-            published_ns
+            applied_actuator_force_n: force_n,
+        }
+    }
+
+    fn publish_sample(&mut self, n: u64, intended: u64, force: f64) {
+        let spt = self.plan.samples_per_tick;
+        let tick = n / spt;
+        let is_tick = self.ports.link.core().next_is_decision_tick();
+        if is_tick && (self.lockstep || tick.is_multiple_of(self.plan.profile_every_ticks.max(1))) {
+            self.publish_profile();
+        }
+        let m = self.measurement(force);
+        let fault = self.faults.take(self.ports.link.core().next_sequence());
+        let late = now_ns().saturating_sub(intended);
+        let tick_cause = if fault.is_some() {
+            Some("fault-injected")
+        } else if !self.lockstep && late > self.plan.late_threshold_ns {
+            Some("published-late")
         } else {
-            self.t0_ns + tick * spt * self.plan.sample_period_ns
+            None
         };
-        if let Some(kind) = fault {
-            kind.apply(&mut sample);
-        }
-        match self.ports.sensor.publish(sample) {
-            Ok(_) => self.c.samples_published += 1,
-            Err(_) => self.c.publish_failures += 1,
-        }
-        self.newest_sent_seq = n + 1;
-        let late = published_ns.saturating_sub(intended);
+        let stamp = if self.lockstep {
+            TickStamp::Publish
+        } else {
+            TickStamp::DueAt(self.t0_ns + tick * spt * self.plan.sample_period_ns)
+        };
+        let _ = self
+            .ports
+            .link
+            .publish_with(&m, intended, stamp, tick_cause.is_some(), |s| {
+                if let Some(kind) = fault {
+                    kind.apply(s);
+                }
+            });
         if !self.lockstep {
             self.stages.record(Stage::SamplePublish, late);
         }
         if is_tick {
-            self.c.decision_ticks += 1;
             self.answer = None;
-            self.tick_due_ns = if self.lockstep {
-                published_ns
-            } else {
-                intended
-            };
-            self.tick_cause = if fault.is_some() {
-                Some("fault-injected")
-            } else if !self.lockstep && late > self.plan.late_threshold_ns {
-                Some("published-late")
-            } else {
-                None
-            };
-            self.watchdog.open_tick(Tick {
-                index: tick,
-                seq: n + 1,
-                intended_ns: intended,
-                plant_late: self.tick_cause.is_some(),
-            });
+            self.tick_cause = tick_cause;
         }
     }
 
     /// Takes the newest command, if one arrived. `stamp` is the plant time
     /// of receipt in lockstep; realtime uses the wall clock.
     fn drain(&mut self, stamp: Option<u64>) {
-        let _ = self.ports.command.drain_wakeups();
-        match self.ports.command.take_newest() {
-            Ok(Some(command)) => self.on_command(&command, stamp),
-            Ok(None) => {}
-            Err(_) => self.c.receive_errors += 1,
+        let wall = now_ns();
+        let taken = self.ports.link.take_commands(stamp.unwrap_or(wall));
+        self.pump_events();
+        if let Some((
+            cmd,
+            CommandOutcome::Accepted {
+                answered_tick: true,
+            },
+        )) = taken
+        {
+            self.on_answer(&cmd, wall);
         }
     }
 
-    fn on_command(&mut self, cmd: &ActuatorCommand, stamp: Option<u64>) {
-        let wall = now_ns();
-        self.c.commands_received += 1;
-        if let Err(e) = validate_command(
-            cmd,
-            &self.plan.command_limits,
-            self.session,
-            self.newest_sent_seq,
-            wall,
-        ) {
-            self.c.commands_rejected += 1;
-            self.c.rejected_by_reason[reject_index(&e)] += 1;
-            return;
-        }
-        let f = cmd.actuator_force_n;
-        self.c.command_force_min_n = Some(self.c.command_force_min_n.map_or(f, |m| m.min(f)));
-        self.c.command_force_max_n = Some(self.c.command_force_max_n.map_or(f, |m| m.max(f)));
-        let catch_up_tick =
-            (cmd.flags & protocol::command_flags::CATCH_UP != 0).then_some(cmd.tick);
-        let answered_before = self.watchdog.outstanding_answered();
-        let fresh = self.watchdog.on_command(
-            cmd.answers_sequence,
-            catch_up_tick,
-            f,
-            stamp.unwrap_or(wall),
-            wall,
-            &mut |e| self.sink.on(e),
+    /// The link took `cmd` as the answer of the open tick: the loop's stages.
+    fn on_answer(&mut self, cmd: &ActuatorCommand, wall: u64) {
+        self.answer = Some(Answer {
+            receipt_ns: wall,
+            publish_ns: cmd.publish_mono_ns,
+        });
+        let s = &mut self.stages;
+        s.record(
+            Stage::SensorToController,
+            cmd.received_mono_ns
+                .saturating_sub(cmd.sample_publish_mono_ns),
         );
-        if !fresh {
-            self.c.commands_out_of_order += 1;
-            return;
-        }
-        // The watchdog decides which command answers the open tick.
-        if !answered_before && self.watchdog.outstanding_answered() {
-            self.answer = Some(Answer {
-                receipt_ns: wall,
-                publish_ns: cmd.publish_mono_ns,
-            });
-            let s = &mut self.stages;
-            s.record(
-                Stage::SensorToController,
-                cmd.received_mono_ns
-                    .saturating_sub(cmd.sample_publish_mono_ns),
-            );
-            s.record(
-                Stage::ControlUpdate,
-                cmd.publish_mono_ns.saturating_sub(cmd.received_mono_ns),
-            );
-            s.record(
-                Stage::CommandToPlant,
-                wall.saturating_sub(cmd.publish_mono_ns),
-            );
-        }
+        s.record(
+            Stage::ControlUpdate,
+            cmd.publish_mono_ns.saturating_sub(cmd.received_mono_ns),
+        );
+        s.record(
+            Stage::CommandToPlant,
+            wall.saturating_sub(cmd.publish_mono_ns),
+        );
     }
 
     fn resolve_outstanding(&mut self, plant_ns: u64, wall: u64) {
-        let Some(resolution) = self
-            .watchdog
-            .resolve(plant_ns, wall, &mut |e| self.sink.on(e))
-        else {
+        let Some(resolution) = self.ports.link.resolve(plant_ns) else {
             return;
         };
-        let due = self.tick_due_ns;
+        self.pump_events();
+        let due = self.ports.link.tick_due_ns();
         match resolution {
             Resolution::OnTime { .. } => {
-                self.c.ticks_on_time += 1;
                 let receipt = self.answer.map_or(wall, |a| a.receipt_ns);
                 self.stages
                     .record(Stage::EndToEnd, receipt.saturating_sub(due));
             }
             Resolution::Missed(miss) => {
-                self.c.misses += 1;
                 self.stages
                     .record(Stage::EndToEnd, wall.saturating_sub(due));
-                if miss.answered_ns.is_some() {
-                    self.c.late_commands += 1;
-                }
-                let deadline = due + self.plan.watch.zoh_ns;
+                let zoh_ns = self.ports.link.core().config().zoh_ns();
+                let deadline = due + zoh_ns;
                 // Published in time but taken late: the plant's side of the hop.
                 let published_in_time =
                     !self.lockstep && self.answer.is_some_and(|a| a.publish_ns <= deadline);
-                let tick_s = miss.tick.index as f64 * self.plan.watch.zoh_ns as f64 / 1e9;
-                let pending = PendingMiss {
+                let tick_s = miss.tick.index as f64 * zoh_ns as f64 / 1e9;
+                self.misses.push(PendingMiss {
                     hop: self.core.hop_of(tick_s),
                     from_ns: due.saturating_sub(self.plan.monitor_period_ns),
                     to_ns: wall.max(deadline),
@@ -679,61 +548,9 @@ impl Plant<'_> {
                         .tick_cause
                         .or(published_in_time.then_some("received-late")),
                     answered_late: miss.answered_ns.is_some(),
-                };
-                if self.pending.len() == self.pending.capacity()
-                    && let Some(oldest) = self.pending.pop_front()
-                {
-                    self.classify(oldest);
-                }
-                self.pending.push_back(pending);
+                });
             }
-            Resolution::BeforeController { .. } => self.c.ticks_before_controller += 1,
-        }
-    }
-
-    fn classify(&mut self, m: PendingMiss) {
-        let injected = self
-            .injected_stall_ns
-            .is_some_and(|(a, b)| a <= m.to_ns && b >= m.from_ns);
-        let (class, cause) = if self.stall_log.overlaps(m.from_ns, m.to_ns) {
-            self.c.misses_host_stall += 1;
-            if let Some(h) = self.hop_host_stall.get_mut(m.hop) {
-                *h = true;
-            }
-            ("host_stall", "host-stall")
-        } else if let Some(cause) = m.plant_cause.or(injected.then_some("injected-stall")) {
-            self.c.misses_plant += 1;
-            ("plant", cause)
-        } else {
-            self.c.misses_service += 1;
-            let cause = if m.answered_late {
-                "answered-late"
-            } else {
-                "no-answer"
-            };
-            ("service", cause)
-        };
-        if keeps_miss(self.miss_log.len(), class) {
-            self.miss_log.push(MissLog {
-                tick: m.tick,
-                class,
-                cause,
-            });
-        }
-    }
-
-    /// Classifies the misses whose windows the monitor has looked past.
-    fn classify_due(&mut self, all: bool) {
-        if self.pending.is_empty() {
-            return;
-        }
-        let watched = self.stall_log.watched_until_ns();
-        while let Some(front) = self.pending.front().copied() {
-            if !all && watched < front.to_ns + self.plan.monitor_period_ns {
-                break;
-            }
-            self.pending.pop_front();
-            self.classify(front);
+            Resolution::BeforeController { .. } => {}
         }
     }
 
@@ -742,7 +559,7 @@ impl Plant<'_> {
     fn wait_for_answer(&mut self, plant_ns: u64) {
         // A lost controller is not waited for at every tick: the run goes on
         // unassisted and picks the controller up when it answers again.
-        let timeout = if self.watchdog.is_lost() {
+        let timeout = if self.ports.link.core().watchdog().is_lost() {
             LOCKSTEP_WAIT_WHILE_LOST_NS.min(self.plan.lockstep_timeout_ns)
         } else {
             self.plan.lockstep_timeout_ns
@@ -750,7 +567,8 @@ impl Plant<'_> {
         let give_up = now_ns() + timeout;
         loop {
             self.drain(Some(plant_ns));
-            if self.watchdog.outstanding_answered() || signals::stop_requested() {
+            if self.ports.link.core().watchdog().outstanding_answered() || signals::stop_requested()
+            {
                 return;
             }
             let now = now_ns();
@@ -780,31 +598,5 @@ impl Plant<'_> {
             }
         }
         pacing::sleep_until_ns(target);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_miss_log_keeps_room_for_the_misses_host_stalls_do_not_explain() {
-        let mut log = Vec::new();
-        // A run whose host stalls alone would fill the log, with a service
-        // miss and a plant miss late in it.
-        for i in 0..500 {
-            let class = match i {
-                300 => "service",
-                400 => "plant",
-                _ => "host_stall",
-            };
-            if keeps_miss(log.len(), class) {
-                log.push((i, class));
-            }
-        }
-        assert_eq!(log.len(), MISS_LOG_CAPACITY + 2);
-        assert!(log.contains(&(300, "service")) && log.contains(&(400, "plant")));
-        // Past twice the capacity nothing more is kept, whatever its class.
-        assert!(!keeps_miss(2 * MISS_LOG_CAPACITY, "service"));
     }
 }
