@@ -1,0 +1,131 @@
+//! `tendon-replay --trace FILE.csv --out COMMANDS.csv`: a recorded session
+//! replayed through tendond as a device driver would (through the device
+//! link), writing what tendond commanded at every decision tick. Open loop:
+//! the recorded person does not react to the commands.
+
+#![deny(unsafe_code)]
+
+mod daemon;
+mod recording;
+mod session;
+
+use clap::Parser;
+use device::{DeviceLink, LinkConfig};
+use protocol::IpcOptions;
+use session::Pacing;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// A bad recording or command line.
+const EXIT_INPUT: u8 = 2;
+/// How long to wait for a controller to appear on the instance.
+const WAIT_CONTROLLER: Duration = Duration::from_secs(20);
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "tendon-replay",
+    version,
+    about = "Replay a recorded session through tendond and write what it commanded"
+)]
+struct Cli {
+    /// The recording (CSV; see docs/drivers.md for the columns; `plant-sim simulate --trace` writes one).
+    #[arg(long, value_name = "FILE.csv")]
+    trace: PathBuf,
+    /// Where to write one line per decision tick.
+    #[arg(long, value_name = "COMMANDS.csv")]
+    out: PathBuf,
+    /// lockstep: every decision tick waits for its command (as fast as tendond answers); realtime: one sample per millisecond.
+    #[arg(long, value_enum, default_value_t = Pacing::Lockstep)]
+    pacing: Pacing,
+    /// A running tendond's instance; without it the replay starts its own tendond.
+    #[arg(long, value_name = "NAME")]
+    instance: Option<String>,
+    /// Where the started tendond's log goes (default: discarded).
+    #[arg(long, value_name = "FILE")]
+    tendond_log: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err((code, message)) => {
+            eprintln!("tendon-replay: {message}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+/// The device link at the protocol's rates, with the deployed actuator limits
+/// (the reference parameter set, as tendond's default).
+fn link_config() -> LinkConfig {
+    let control = model::Params::default().control;
+    let default = LinkConfig::default();
+    LinkConfig {
+        command_limits: protocol::CommandLimits {
+            actuator_min_n: control.actuator_min_n,
+            actuator_max_n: control.actuator_max_n,
+            ..default.command_limits
+        },
+        ..default
+    }
+}
+
+fn run(cli: &Cli) -> Result<(), (u8, String)> {
+    let input = |m: String| (EXIT_INPUT, m);
+    let text = std::fs::read_to_string(&cli.trace)
+        .map_err(|e| input(format!("{}: {e}", cli.trace.display())))?;
+    let rows =
+        recording::parse(&text).map_err(|e| input(format!("{}: {e}", cli.trace.display())))?;
+    if let Some(name) = &cli.instance {
+        protocol::validate_instance(name).map_err(|e| input(format!("--instance: {e}")))?;
+    }
+    let instance = cli
+        .instance
+        .clone()
+        .unwrap_or_else(|| format!("replay-{}", std::process::id()));
+    let _daemon = match cli.instance {
+        Some(_) => None,
+        None => {
+            Some(daemon::Daemon::start(&instance, cli.tendond_log.as_deref()).map_err(|e| (1, e))?)
+        }
+    };
+    let mut link = DeviceLink::open(
+        "tendon-replay",
+        &instance,
+        &IpcOptions::from_env(),
+        link_config(),
+    )
+    .map_err(|e| (1, format!("instance `{instance}`: {e}")))?;
+    let give_up = Instant::now() + WAIT_CONTROLLER;
+    while !link.controller_present() {
+        if Instant::now() >= give_up {
+            return Err((
+                1,
+                format!("no tendond on instance `{instance}` after {WAIT_CONTROLLER:?}"),
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let replayed = session::replay(&mut link, &rows, cli.pacing);
+    let file =
+        std::fs::File::create(&cli.out).map_err(|e| (1, format!("{}: {e}", cli.out.display())))?;
+    session::write_commands(&mut std::io::BufWriter::new(file), &replayed.ticks)
+        .map_err(|e| (1, format!("{}: {e}", cli.out.display())))?;
+    let answered = replayed
+        .ticks
+        .iter()
+        .filter(|t| t.command.is_some())
+        .count();
+    let c = link.counters();
+    eprintln!(
+        "tendon-replay: {} samples, {} decision ticks, {} answered in time, {} misses, {} commands refused",
+        replayed.samples,
+        replayed.ticks.len(),
+        answered,
+        c.misses,
+        c.commands_refused
+    );
+    Ok(())
+}

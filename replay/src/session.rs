@@ -1,0 +1,188 @@
+//! One replay: the recording published through a device link, sample by
+//! sample, and what tendond answered at every decision tick.
+
+use crate::recording::{Resampled, Row};
+use device::{CommandOutcome, DeviceLink, Resolution, TickStamp};
+use protocol::{ActuatorCommand, monotonic_ns};
+use std::time::Duration;
+
+/// How samples are paced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Pacing {
+    /// Every decision tick waits for its command, as fast as tendond answers.
+    Lockstep,
+    /// One sample per sample period of CLOCK_MONOTONIC, as the session was recorded.
+    Realtime,
+}
+
+/// Longest wait for one tick's command in lockstep.
+const LOCKSTEP_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// What tendond did at one decision tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickRecord {
+    pub tick: u64,
+    /// Recording time of the tick's decision sample [s from the first row].
+    pub t_s: f64,
+    /// The command that answered it in time, if one did.
+    pub command: Option<ActuatorCommand>,
+    /// Whether the answer came after the deadline (held, but a miss).
+    pub late: bool,
+    /// An answer arrived but the link refused it (not finite, out of the
+    /// actuator limits): zero was applied.
+    pub refused: bool,
+}
+
+/// The outcome of a whole replay.
+pub struct Replayed {
+    pub ticks: Vec<TickRecord>,
+    pub samples: u64,
+}
+
+/// Publishes every sample of `rows` through `link`.
+pub fn replay(link: &mut DeviceLink, rows: &[Row], pacing: Pacing) -> Replayed {
+    let period_ns = link.core().config().sample_period_ns;
+    let mut recording = Resampled::new(rows, period_ns as f64 / 1e9);
+    let total = recording.samples();
+    let spt = link.core().config().samples_per_tick.max(1);
+    let mut ticks = Vec::with_capacity((total / spt + 1) as usize);
+    let mut open: Option<TickRecord> = None;
+    let t0 = monotonic_ns() + 2_000_000;
+    for n in 0..total {
+        let intended = if pacing == Pacing::Realtime {
+            wait_until(link, t0 + n * period_ns, &mut open);
+            t0 + n * period_ns
+        } else {
+            n * period_ns
+        };
+        let m = recording.at(n);
+        let is_tick = link.core().next_is_decision_tick();
+        if is_tick {
+            close(link, intended, &mut open, &mut ticks);
+        }
+        let stamp = match pacing {
+            Pacing::Lockstep => TickStamp::Publish,
+            Pacing::Realtime => TickStamp::DueAt(intended),
+        };
+        let published = link.publish_with(&m, intended, stamp, false, |_| {});
+        if let Ok(s) = published
+            && is_tick
+        {
+            open = Some(TickRecord {
+                tick: s.tick,
+                t_s: m.time_s,
+                command: None,
+                late: false,
+                refused: false,
+            });
+            if pacing == Pacing::Lockstep {
+                wait_for_answer(link, intended, &mut open);
+            }
+        }
+    }
+    let end = if pacing == Pacing::Realtime {
+        wait_until(link, t0 + total * period_ns, &mut open);
+        monotonic_ns()
+    } else {
+        total * period_ns
+    };
+    close(link, end, &mut open, &mut ticks);
+    Replayed {
+        ticks,
+        samples: total,
+    }
+}
+
+/// Takes a new command; keeps it if it answers the open tick.
+fn take(link: &mut DeviceLink, device_ns: u64, open: &mut Option<TickRecord>) {
+    if let Some((
+        cmd,
+        CommandOutcome::Accepted {
+            answered_tick: true,
+        },
+    )) = link.take_commands(device_ns)
+        && let Some(rec) = open.as_mut()
+    {
+        rec.command = Some(cmd);
+    }
+    while link.next_event().is_some() {}
+}
+
+/// Ends the open tick at `device_ns` and records it.
+fn close(
+    link: &mut DeviceLink,
+    device_ns: u64,
+    open: &mut Option<TickRecord>,
+    ticks: &mut Vec<TickRecord>,
+) {
+    let resolution = link.resolve(device_ns);
+    while link.next_event().is_some() {}
+    if let Some(mut rec) = open.take() {
+        if let Some(Resolution::Missed(_)) = resolution {
+            rec.late = rec.command.is_some();
+        }
+        ticks.push(rec);
+    }
+}
+
+fn wait_for_answer(link: &mut DeviceLink, device_ns: u64, open: &mut Option<TickRecord>) {
+    let give_up = std::time::Instant::now() + LOCKSTEP_TIMEOUT;
+    loop {
+        take(link, device_ns, open);
+        if open.is_some_and(|r| r.command.is_some() || r.refused) {
+            return;
+        }
+        let left = give_up.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return;
+        }
+        let _ = link
+            .command_listener()
+            .timed_wait(|_| {}, left.min(Duration::from_millis(10)));
+    }
+}
+
+/// Realtime: takes commands as they arrive until `target_ns`.
+fn wait_until(link: &mut DeviceLink, target_ns: u64, open: &mut Option<TickRecord>) {
+    loop {
+        take(link, monotonic_ns(), open);
+        let now = monotonic_ns();
+        if now >= target_ns {
+            return;
+        }
+        let left = Duration::from_nanos(target_ns - now);
+        if left < Duration::from_micros(200) {
+            std::thread::sleep(left);
+        } else {
+            let _ = link
+                .command_listener()
+                .timed_wait(|_| {}, left - Duration::from_micros(100));
+        }
+    }
+}
+
+/// The CSV of what tendond commanded, one line per decision tick.
+pub fn write_commands(out: &mut impl std::io::Write, ticks: &[TickRecord]) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "t_s,tick,answered,late,refused,actuator_force_n,mode,flags,predicted_peak_n,predicted_peak_after_s"
+    )?;
+    for r in ticks {
+        match r.command {
+            Some(c) => writeln!(
+                out,
+                "{:.6},{},1,{},{:.6},{},{},{:.6},{:.6}",
+                r.t_s,
+                r.tick,
+                r.late as u8,
+                c.actuator_force_n,
+                c.status,
+                c.flags,
+                c.predicted_peak_n,
+                c.predicted_peak_after_s
+            )?,
+            None => writeln!(out, "{:.6},{},0,0,{},,,,,", r.t_s, r.tick, r.refused as u8)?,
+        }
+    }
+    out.flush()
+}
