@@ -219,29 +219,29 @@ mod tests {
     #[test]
     fn malformed_files_name_their_line() {
         let cases = [
-            ("", "line 1:"),
-            ("\n\n", "line 1:"),
+            ("".to_owned(), "line 1:"),
+            ("\n\n".to_owned(), "line 1:"),
             (
-                "t_s,excitation\n0,0\n",
+                "t_s,excitation\n0,0\n".to_owned(),
                 "line 1: no column `tendon_force_n`",
             ),
             (
-                TRACE.replace("1510.0", "abc").as_str(),
+                TRACE.replace("1510.0", "abc"),
                 "line 3: column `tendon_force_n`: `abc`",
             ),
-            (TRACE.replace("1510.0", "NaN").as_str(), "line 3:"),
+            (TRACE.replace("1510.0", "NaN"), "line 3:"),
             (
-                TRACE.replace("0.001000", "0.000100").as_str(),
+                TRACE.replace("0.001000", "0.000100"),
                 "line 4: time 0.0001 s goes back",
             ),
             (
-                TRACE.replace(",5.0", "").as_str(),
+                TRACE.replace(",5.0", ""),
                 "line 4: 6 fields, the header has 7",
             ),
-            (TRACE.lines().next().unwrap(), "line 2: no samples"),
+            (TRACE.lines().next().unwrap().to_owned(), "line 2: no samples"),
         ];
         for (csv, want) in cases {
-            let e = parse(csv).unwrap_err().to_string();
+            let e = parse(&csv).unwrap_err().to_string();
             assert!(e.starts_with(want), "{csv:?}: {e}");
         }
     }

@@ -171,7 +171,7 @@ pub fn write_commands(out: &mut impl std::io::Write, ticks: &[TickRecord]) -> st
         match r.command {
             Some(c) => writeln!(
                 out,
-                "{:.6},{},1,{},{:.6},{},{},{:.6},{:.6}",
+                "{:.6},{},1,{},0,{:.6},{},{},{:.6},{:.6}",
                 r.t_s,
                 r.tick,
                 r.late as u8,

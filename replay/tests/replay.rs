@@ -1,0 +1,242 @@
+//! `tendon-replay` as a lab uses it: a recorded unassisted session (made by
+//! `plant-sim simulate --controller none --trace`) replayed through a real
+//! tendond, and malformed recordings refused. Needs `tendond` and
+//! `plant-sim` built (`cargo build -p plant-sim -p service`), found in
+//! `$TENDON_BIN_DIR` or next to `tendon-replay`.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const REPLAY: &str = env!("CARGO_BIN_EXE_tendon-replay");
+const THRESHOLD_N: f64 = 3000.0;
+/// The deployed actuator limits (the reference parameter set).
+const ACTUATOR_MAX_N: f64 = 1500.0;
+
+fn bin_dirs() -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = std::env::var_os("TENDON_BIN_DIR")
+        .map(PathBuf::from)
+        .into_iter()
+        .collect();
+    dirs.extend(Path::new(REPLAY).parent().map(Path::to_path_buf));
+    dirs
+}
+
+fn plant_sim() -> PathBuf {
+    bin_dirs()
+        .into_iter()
+        .map(|d| d.join("plant-sim"))
+        .find(|p| p.is_file())
+        .unwrap_or_else(|| {
+            panic!(
+                "plant-sim not found in {:?}: cargo build -p plant-sim -p service",
+                bin_dirs()
+            )
+        })
+}
+
+/// A folder and an iceoryx2 sandbox of this test's own.
+struct Scratch {
+    dir: PathBuf,
+    prefix: String,
+}
+
+impl Scratch {
+    fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("tendon-replay-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        Self {
+            dir,
+            prefix: format!("iox2_rp{}{}_", tag.len(), std::process::id()),
+        }
+    }
+
+    fn replay(&self, args: &[&str]) -> Output {
+        Command::new(REPLAY)
+            .args(args)
+            .env("TENDON_IOX2_ROOT", self.dir.join("iox2"))
+            .env("TENDON_IOX2_PREFIX", &self.prefix)
+            .output()
+            .expect("run tendon-replay")
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = protocol::ipc::remove_prefix_leftovers(&self.prefix);
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// A CSV file as one map of column to value per line.
+fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    lines
+        .map(|l| {
+            let fields: Vec<&str> = l.split(',').collect();
+            assert_eq!(fields.len(), header.len(), "{l}");
+            header
+                .iter()
+                .cloned()
+                .zip(fields.into_iter().map(str::to_owned))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(row: &HashMap<String, String>, key: &str) -> f64 {
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key}: {:?}", row[key]))
+}
+
+/// Times of the recorded peaks above the threshold (maxima within ±0.1 s).
+fn peaks_above_threshold(trace: &[HashMap<String, String>]) -> Vec<f64> {
+    let t: Vec<f64> = trace.iter().map(|r| num(r, "t_s")).collect();
+    let f: Vec<f64> = trace.iter().map(|r| num(r, "tendon_force_n")).collect();
+    (0..t.len())
+        .filter(|&i| f[i] > THRESHOLD_N)
+        .filter(|&i| {
+            (0..t.len())
+                .all(|j| (t[j] - t[i]).abs() > 0.1 || f[j] < f[i] || (f[j] == f[i] && j >= i))
+        })
+        .map(|i| t[i])
+        .collect()
+}
+
+#[test]
+fn a_recorded_unassisted_session_is_answered_with_assistance_before_each_peak() {
+    let s = Scratch::new("session");
+    let trace = s.dir.join("unassisted.csv");
+    let status = Command::new(plant_sim())
+        .args([
+            "simulate",
+            "--amplitude",
+            "1",
+            "--period",
+            "0.4",
+            "--controller",
+            "none",
+            "--hops",
+            "10",
+        ])
+        .arg("--trace")
+        .arg(&trace)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let out = s.dir.join("commands.csv");
+    let run = s.replay(&[
+        "--trace",
+        trace.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+
+    let recorded = read_csv(&trace);
+    let end_s = num(recorded.last().unwrap(), "t_s");
+    let peaks = peaks_above_threshold(&recorded);
+    assert!(
+        peaks.len() >= 8,
+        "the session must have peaks above 3000 N: {peaks:?}"
+    );
+    let ticks = read_csv(&out);
+    assert_eq!(ticks.len(), 400, "one line per decision tick of 4 s");
+    let answered: Vec<_> = ticks.iter().filter(|r| r["answered"] == "1").collect();
+    assert!(
+        answered.len() * 100 >= ticks.len() * 99,
+        "{} of {} ticks answered",
+        answered.len(),
+        ticks.len()
+    );
+    for r in &answered {
+        let f = num(r, "actuator_force_n");
+        assert!(
+            f.is_finite() && (0.0..=ACTUATOR_MAX_N).contains(&f),
+            "{r:?}"
+        );
+        assert!(num(r, "predicted_peak_n").is_finite());
+    }
+    let assisting: Vec<f64> = answered
+        .iter()
+        .filter(|r| num(r, "actuator_force_n") > 0.0)
+        .map(|r| num(r, "t_s"))
+        .collect();
+    for p in &peaks {
+        assert!(
+            assisting.iter().any(|t| (p - 0.150..=*p).contains(t)),
+            "no assistance in the 150 ms before the peak at {p} s: {assisting:?}"
+        );
+    }
+    // Far from every peak (more than 200 ms before or 50 ms after it, and
+    // not in the rise to a peak past the end of the recording): no assistance.
+    for t in &assisting {
+        let near = peaks.iter().any(|p| (p - 0.2..=p + 0.05).contains(t)) || *t > end_s - 0.2;
+        assert!(near, "assistance at {t} s, far from the peaks {peaks:?}");
+    }
+}
+
+#[test]
+fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
+    let s = Scratch::new("bad");
+    let header =
+        "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n";
+    let good = "0.001,0.1,0.1,1500,0.36,0.0,0";
+    let cases = [
+        ("empty", String::new(), "line 1"),
+        (
+            "columns",
+            "t_s,emg,force\n0,0.1,1500\n".to_owned(),
+            "line 1: no column",
+        ),
+        (
+            "number",
+            format!("{header}\n{good}\n0.002,0.1,0.1,lots,0.36,0.0,0\n"),
+            "line 3: column `tendon_force_n`",
+        ),
+        (
+            "back",
+            format!("{header}\n{good}\n0.0005,0.1,0.1,1500,0.36,0.0,0\n"),
+            "line 3: time",
+        ),
+        (
+            "fields",
+            format!("{header}\n{good}\n0.002,0.1\n"),
+            "line 3: 2 fields",
+        ),
+    ];
+    for (name, text, want) in cases {
+        let path = s.dir.join(format!("{name}.csv"));
+        std::fs::write(&path, text).unwrap();
+        let out = s.dir.join(format!("{name}-out.csv"));
+        let run = s.replay(&[
+            "--trace",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{name}: {stderr}");
+        assert!(stderr.contains(want), "{name}: {stderr}");
+        assert!(
+            !out.exists(),
+            "{name}: nothing is written for a bad recording"
+        );
+    }
+}
