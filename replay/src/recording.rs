@@ -238,7 +238,10 @@ mod tests {
                 TRACE.replace(",5.0", ""),
                 "line 4: 6 fields, the header has 7",
             ),
-            (TRACE.lines().next().unwrap().to_owned(), "line 2: no samples"),
+            (
+                TRACE.lines().next().unwrap().to_owned(),
+                "line 2: no samples",
+            ),
         ];
         for (csv, want) in cases {
             let e = parse(&csv).unwrap_err().to_string();
