@@ -10,9 +10,9 @@ use iceoryx2::service::port_factory::publish_subscribe;
 use protocol::ipc::open_data_service;
 use protocol::{
     ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
-    SensorSample, ServiceNames, create_node, monotonic_ns, open_latest_publisher,
-    open_latest_subscriber,
+    SensorSample, ServiceNames, create_node, open_latest_publisher, open_latest_subscriber,
 };
+use rt::clock::monotonic_ns;
 
 /// Where t_k of a decision tick comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

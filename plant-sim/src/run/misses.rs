@@ -2,7 +2,7 @@
 //! window: a host stall (the VM was paused), the plant's own fault (published
 //! late, fault injected, received late, injected stall) or the service's.
 
-use super::monitor::Stalls;
+use rt::monitor::Stalls;
 use std::collections::VecDeque;
 
 const PENDING_CAPACITY: usize = 256;

@@ -16,11 +16,9 @@ use super::events::{EventLog, EventSink};
 use super::faults::{Fault, FaultPlan, Stall};
 use super::latency::{Stage, StageHistograms};
 use super::misses::{MissClassifier, MissLog, PendingMiss};
-use super::monitor::Stalls;
 use super::pacing::{self, Pacing, Readiness, now_ns};
 use super::plant::PlantCore;
 use super::ports::Ports;
-use super::signals;
 use super::summary::LostEpisode;
 use crate::simulate::{Condition, Sample};
 use device::{CommandOutcome, LinkConfig, LinkCounters, Measurement, TickStamp};
@@ -28,6 +26,8 @@ use model::Model;
 use protocol::{
     ActuatorCommand, CommandLimits, ExcitationProfile, IpcOptions, OpenError, PROTOCOL_VERSION,
 };
+use rt::monitor::Stalls;
+use rt::signals;
 use std::sync::Arc;
 
 pub use device::REJECT_REASONS;
@@ -259,7 +259,7 @@ impl Plant<'_> {
             {
                 warnings.push(format!("plant: SCHED_FIFO {priority} refused: {e}"));
             }
-            if let Err(e) = pacing::lock_current_memory() {
+            if let Err(e) = pacing::lock_memory() {
                 warnings.push(format!("plant: memory not locked: {e}"));
             }
         }
