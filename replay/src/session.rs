@@ -3,7 +3,8 @@
 
 use crate::recording::{Resampled, Row};
 use device::{CommandOutcome, DeviceLink, Resolution, TickStamp};
-use protocol::{ActuatorCommand, monotonic_ns};
+use protocol::ActuatorCommand;
+use rt::clock::{monotonic_ns, sleep_until_ns, wait_readable_until};
 use std::time::Duration;
 
 /// How samples are paced.
@@ -15,6 +16,9 @@ pub enum Pacing {
     Realtime,
 }
 
+/// Realtime waits for commands until this close to the next sample, then
+/// finishes with an absolute sleep.
+const FINAL_APPROACH_NS: u64 = 100_000;
 /// Longest wait for one tick's command in lockstep.
 const LOCKSTEP_TIMEOUT: Duration = Duration::from_millis(500);
 
@@ -142,23 +146,18 @@ fn wait_for_answer(link: &mut DeviceLink, device_ns: u64, open: &mut Option<Tick
     }
 }
 
-/// Realtime: takes commands as they arrive until `target_ns`.
+/// Realtime: takes commands as they arrive until `target_ns`, then sleeps
+/// to it exactly.
 fn wait_until(link: &mut DeviceLink, target_ns: u64, open: &mut Option<TickRecord>) {
     loop {
         take(link, monotonic_ns(), open);
         let now = monotonic_ns();
-        if now >= target_ns {
-            return;
+        if now + FINAL_APPROACH_NS >= target_ns {
+            break;
         }
-        let left = Duration::from_nanos(target_ns - now);
-        if left < Duration::from_micros(200) {
-            std::thread::sleep(left);
-        } else {
-            let _ = link
-                .command_listener()
-                .timed_wait(|_| {}, left - Duration::from_micros(100));
-        }
+        wait_readable_until(link.command_fd(), target_ns - FINAL_APPROACH_NS);
     }
+    sleep_until_ns(target_ns);
 }
 
 /// The CSV of what tendond commanded, one line per decision tick.
