@@ -246,7 +246,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> LatestPublisher<T> {
     }
 
     /// Writes `value` straight into shared memory, sends it, then wakes the
-    /// listeners. Returns how many subscribers got it. No heap allocation.
+    /// listeners. Returns how many subscribers got it. iceoryx2 0.10's loan
+    /// allocates one small block per sample (freed at send); tendond's
+    /// control thread recycles it (`service` `control_loop::recycling`).
     pub fn publish(&self, value: T) -> Result<usize, PublishError> {
         let sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
         let receivers = sample

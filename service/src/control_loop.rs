@@ -1,5 +1,5 @@
-//! The control thread: wait (WaitSet: sensor event with a deadline, profile
-//! event, hand-off interval) → read the newest sample → validate → update →
+//! The control thread: wait (ppoll on the sensor and profile listeners, with
+//! the sensor deadline and the hand-off interval as its timeout) → read the newest sample → validate → update →
 //! write, on every decision tick. Nothing in the loop allocates, locks, or
 //! logs; counts go out through atomics and histograms through a channel of
 //! preallocated sets.
@@ -23,6 +23,13 @@ use crate::record::{CycleRecord, Recorder, reject_code};
 use crate::rt::{self, Outcome, RtReport};
 use crate::signals;
 use crate::status::SharedCounters;
+
+#[cfg(test)]
+mod no_allocation;
+pub mod recycling;
+mod wait;
+
+use wait::{Waiter, Wakeup};
 
 /// Everything the control thread needs, decided before it starts.
 pub struct LoopSettings {
@@ -141,7 +148,61 @@ struct Cycle<'a> {
     reset_pending: bool,
 }
 
-impl Cycle<'_> {
+impl<'a> Cycle<'a> {
+    fn new(s: LoopSettings, counters: &'a SharedCounters, hist: Box<StageHistograms>) -> Self {
+        let record_capacity = s.record_capacity;
+        Cycle {
+            s,
+            counters,
+            hist,
+            recorder: record_capacity.map(Recorder::with_capacity),
+            tracker: SequenceTracker::new(),
+            plant: PlantState::Waiting,
+            profile_generation: None,
+            profile_start_s: 0.0,
+            last_answered: None,
+            last_accepted: None,
+            last_sample_ns: 0,
+            grace_used: false,
+            reset_pending: false,
+        }
+    }
+
+    /// One whole cycle: wait → read → validate → update → write → record,
+    /// or whichever of those the wake-up calls for. Allocates nothing.
+    fn turn(&mut self, ports: &Ports, waiter: &mut Waiter, channel: &HistogramChannel) -> Turn {
+        SharedCounters::bump(&self.counters.loop_turns);
+        let wakeup = match waiter.wait() {
+            Ok(w) => w,
+            Err(_) => {
+                SharedCounters::bump(&self.counters.wait_errors);
+                Wakeup::default()
+            }
+        };
+        let woke = monotonic_ns();
+        let mut worked = false;
+        if wakeup.sensor {
+            worked |= self.on_sensor(ports, woke);
+        }
+        // A sample taken in this wake-up outranks a deadline reported with it.
+        if wakeup.missed_deadline && !worked {
+            self.on_sensor_deadline(woke);
+            worked = true;
+        }
+        if wakeup.profile {
+            self.on_profile(ports);
+            worked = true;
+        }
+        if wakeup.interval {
+            self.hand_off(channel);
+            worked = true;
+        }
+        Turn {
+            at_ns: woke,
+            worked,
+        }
+    }
+
     fn set_plant(&mut self, p: PlantState) {
         self.plant = p;
         self.counters
@@ -454,6 +515,7 @@ pub fn run(
     ready: SyncSender<Result<RtReport, String>>,
 ) -> LoopOutcome {
     let report = prepare_thread(&settings);
+    recycling::enable_on_this_thread();
     let ports = match open_ports(&settings.names, &settings.ipc) {
         Ok(p) => p,
         Err(e) => {
@@ -466,99 +528,30 @@ pub fn run(
             };
         }
     };
-    let waitset = match WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-    {
-        Ok(w) => w,
-        Err(e) => return fail(&ready, first, format!("cannot create the WaitSet: {e}")),
-    };
-    let guards = waitset
-        .attach_deadline(ports.sensor.listener(), settings.sensor_deadline)
-        .and_then(|sensor| {
-            let profile = waitset.attach_notification(ports.profile.listener())?;
-            let tick = waitset.attach_interval(settings.handoff_period)?;
-            Ok((sensor, profile, tick))
-        });
-    let (sensor_guard, profile_guard, tick_guard) = match guards {
-        Ok(g) => g,
-        Err(e) => return fail(&ready, first, format!("cannot attach to the WaitSet: {e}")),
-    };
-
-    let record_capacity = settings.record_capacity;
+    let mut waiter = Waiter::new(
+        ports.sensor.listener(),
+        ports.profile.listener(),
+        settings.sensor_deadline,
+        settings.handoff_period,
+    );
     let run_for_ns = settings.run_for_ns;
-    let mut cycle = Cycle {
-        s: settings,
-        counters: &counters,
-        hist: first,
-        recorder: record_capacity.map(Recorder::with_capacity),
-        tracker: SequenceTracker::new(),
-        plant: PlantState::Waiting,
-        profile_generation: None,
-        profile_start_s: 0.0,
-        last_answered: None,
-        last_accepted: None,
-        last_sample_ns: 0,
-        grace_used: false,
-        reset_pending: false,
-    };
+    let mut cycle = Cycle::new(settings, &counters, first);
     let _ = ready.send(Ok(report));
 
     let started = monotonic_ns();
-    let mut empty_wakeups = 0u32;
+    let mut brake = Brake::default();
     loop {
-        let (mut sensor, mut deadline, mut profile, mut tick) = (false, false, false, false);
-        let result = waitset.wait_and_process_once(|id| {
-            if id.has_event_from(&sensor_guard) {
-                sensor = true;
-            } else if id.has_missed_deadline(&sensor_guard) {
-                deadline = true;
-            } else if id.has_event_from(&profile_guard) {
-                profile = true;
-            } else if id.has_event_from(&tick_guard) {
-                tick = true;
-            }
-            CallbackProgression::Continue
-        });
-        let woke = monotonic_ns();
-        if result.is_err() {
-            SharedCounters::bump(&counters.wait_errors);
-        }
-
-        let mut worked = false;
-        if sensor {
-            worked |= cycle.on_sensor(&ports, woke);
-        }
-        // A sample taken in this wake-up outranks a deadline reported with it.
-        if deadline && !worked {
-            cycle.on_sensor_deadline(woke);
-            worked = true;
-        }
-        if profile {
-            cycle.on_profile(&ports);
-            worked = true;
-        }
-        if tick {
-            cycle.hand_off(&channel);
-            worked = true;
-        }
-        // A wake-up with nothing to consume would wake again at once: brake
-        // rather than spin (a spinning FIFO thread gets throttled for ~50 ms).
-        empty_wakeups = if worked { 0 } else { empty_wakeups + 1 };
-        if empty_wakeups >= EMPTY_WAKEUPS_BEFORE_BRAKE {
-            SharedCounters::bump(&counters.anti_spin_sleeps);
-            rt::sleep_ns(BRAKE_NS);
-            empty_wakeups = 0;
-        }
-
+        let woke = cycle.turn(&ports, &mut waiter, &channel);
+        brake.after(cycle.counters, woke.worked);
         if signals::stop_requested()
-            || run_for_ns.is_some_and(|d| woke.saturating_sub(started) >= d)
+            || run_for_ns.is_some_and(|d| woke.at_ns.saturating_sub(started) >= d)
         {
             break;
         }
     }
     cycle.publish_zero(&ports);
-    drop((sensor_guard, profile_guard, tick_guard));
+    #[cfg(not(test))]
+    recycling::disable_on_this_thread(&recycling::GLOBAL);
     LoopOutcome {
         recorder: cycle.recorder.take(),
         last: Some(cycle.hist),
@@ -566,16 +559,28 @@ pub fn run(
     }
 }
 
-fn fail(
-    ready: &SyncSender<Result<RtReport, String>>,
-    first: Box<StageHistograms>,
-    msg: String,
-) -> LoopOutcome {
-    let _ = ready.send(Err(msg.clone()));
-    LoopOutcome {
-        recorder: None,
-        last: Some(first),
-        error: Some(msg),
+/// What one turn of the loop did.
+#[derive(Debug, Clone, Copy)]
+struct Turn {
+    at_ns: u64,
+    worked: bool,
+}
+
+/// A wake-up with nothing to consume would wake again at once: brake rather
+/// than spin (a spinning FIFO thread gets throttled for ~50 ms).
+#[derive(Default)]
+struct Brake {
+    empty_wakeups: u32,
+}
+
+impl Brake {
+    fn after(&mut self, counters: &SharedCounters, worked: bool) {
+        self.empty_wakeups = if worked { 0 } else { self.empty_wakeups + 1 };
+        if self.empty_wakeups >= EMPTY_WAKEUPS_BEFORE_BRAKE {
+            SharedCounters::bump(&counters.anti_spin_sleeps);
+            rt::sleep_ns(BRAKE_NS);
+            self.empty_wakeups = 0;
+        }
     }
 }
 

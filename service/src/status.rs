@@ -32,6 +32,9 @@ pub struct SharedCounters {
     pub profiles_rejected: AtomicU64,
     pub wait_errors: AtomicU64,
     pub anti_spin_sleeps: AtomicU64,
+    /// Turns of the control loop (every wake-up): the loop's sign of life,
+    /// which the systemd watchdog is fed from.
+    pub loop_turns: AtomicU64,
     pub plant_state: AtomicU8,
     pub last_mode: AtomicU8,
     /// [`crate::record::reject_code`] of the newest rejection.
