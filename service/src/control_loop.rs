@@ -540,8 +540,12 @@ pub fn run(
 
     let started = monotonic_ns();
     let mut brake = Brake::default();
+    let freeze_after_ns = test_hook_freeze_after_ns();
     loop {
         let woke = cycle.turn(&ports, &mut waiter, &channel);
+        if freeze_after_ns.is_some_and(|d| woke.at_ns.saturating_sub(started) >= d) {
+            freeze_until_stopped();
+        }
         brake.after(cycle.counters, woke.worked);
         if signals::stop_requested()
             || run_for_ns.is_some_and(|d| woke.at_ns.saturating_sub(started) >= d)
@@ -556,6 +560,28 @@ pub fn run(
         recorder: cycle.recorder.take(),
         last: Some(cycle.hist),
         error: None,
+    }
+}
+
+/// Environment variable of the test hook that hangs the control loop (it
+/// stops turning, as if stuck in a solver) this many seconds after it
+/// started: how the watchdog test shows that a hung loop stops the pings.
+pub const ENV_FREEZE_LOOP_AFTER_S: &str = "TENDOND_TEST_FREEZE_LOOP_AFTER_S";
+
+fn test_hook_freeze_after_ns() -> Option<u64> {
+    let s: f64 = std::env::var(ENV_FREEZE_LOOP_AFTER_S)
+        .ok()?
+        .trim()
+        .parse()
+        .ok()?;
+    (s.is_finite() && s >= 0.0).then_some((s * 1e9) as u64)
+}
+
+/// The hung loop of the test hook: no turns, no commands; a stop request
+/// still ends it so the test can stop the daemon.
+fn freeze_until_stopped() {
+    while !signals::stop_requested() {
+        rt::sleep_ns(10_000_000);
     }
 }
 

@@ -1,8 +1,9 @@
 //! The non-real-time side of the daemon while the loop runs: the status
 //! message once a period, logs of what changed, the histogram hand-offs,
-//! export on SIGUSR1.
+//! export on SIGUSR1, and systemd's readiness and watchdog notifications.
 
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::{Duration, Instant};
 
@@ -15,6 +16,8 @@ use crate::control_loop::LoopOutcome;
 use crate::histograms::{Stage, StageHistograms, export_hgrm_files, summary_table};
 use crate::status::{self, SharedCounters, StatusLatencies, status_message};
 use crate::{record, signals};
+
+pub mod sd_notify;
 
 /// The status publisher and the node that owns it.
 pub type StatusPort = (LatestPublisher<ServiceStatus>, Node<ipc::Service>);
@@ -71,7 +74,24 @@ impl Housekeeper<'_> {
         let start = Instant::now();
         let mut next_status = start;
         let mut last = self.counters.snapshot();
+        let systemd = sd_notify::Notifier::from_env();
+        let loop_turns = || self.counters.loop_turns.load(Ordering::Relaxed);
+        let mut watchdog = systemd
+            .as_ref()
+            .and(sd_notify::watchdog_period())
+            .map(|p| sd_notify::Watchdog::new(p, loop_turns()));
+        if let Some(n) = &systemd {
+            // The control thread has its ports and runs: ready as systemd means it.
+            if let Err(e) = n.notify("READY=1\nSTATUS=controlling") {
+                warn!("cannot notify systemd: {e}");
+            }
+        }
         while !handle.is_finished() {
+            if let (Some(n), Some(w)) = (&systemd, watchdog.as_mut())
+                && w.due(Instant::now(), loop_turns())
+            {
+                let _ = n.notify("WATCHDOG=1");
+            }
             while let Ok(mut set) = self.full.try_recv() {
                 cumulative.add(&set);
                 set.reset();
@@ -101,6 +121,9 @@ impl Housekeeper<'_> {
                 }
             }
             std::thread::sleep(Duration::from_millis(20));
+        }
+        if let Some(n) = &systemd {
+            let _ = n.notify("STOPPING=1");
         }
         // Hand-offs sent just before the thread ended.
         while let Ok(set) = self.full.try_recv() {
