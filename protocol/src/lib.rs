@@ -36,8 +36,8 @@ pub use ipc::{
     open_latest_subscriber,
 };
 pub use messages::{
-    ActuatorCommand, ExcitationProfile, PROTOCOL_VERSION, PlantState, SensorSample, ServiceStatus,
-    command_flags,
+    ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantState, ProfileHop,
+    SensorSample, ServiceStatus, command_flags,
 };
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
 pub use validate::{

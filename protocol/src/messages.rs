@@ -5,12 +5,12 @@
 use iceoryx2::prelude::*;
 
 /// Bumped on every layout or meaning change; the first field of every message.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// One plant sample, published by `plant-sim` every sample period.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("tendon.SensorSample.v1")]
+#[type_name("tendon.SensorSample.v2")]
 pub struct SensorSample {
     pub version: u32,
     /// 1 if the controller must answer this sample (the start of ZOH tick `tick`), else 0.
@@ -34,7 +34,8 @@ pub struct SensorSample {
     pub mtu_velocity_mps: f64,
     /// Muscle activation a (0..1).
     pub activation: f64,
-    /// Neural excitation u applied over this step (0..1).
+    /// The measured EMG envelope m(t) (0..1): the true excitation u, late and
+    /// noisy as a device's driver reports it (PERSON.md), not u itself.
     pub excitation: f64,
     /// The actuator force the plant applies now (F_ac,−1).
     pub applied_actuator_force_n: f64,
@@ -58,7 +59,7 @@ pub mod command_flags {
 /// The controller's answer to one decision-tick sample, published by `tendond`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("tendon.ActuatorCommand.v1")]
+#[type_name("tendon.ActuatorCommand.v2")]
 pub struct ActuatorCommand {
     pub version: u32,
     /// `control::Mode as u8` (0 idle, 1 assisting, 2 degraded, 3 shifted plan, 4 PD, 5 zero).
@@ -91,16 +92,40 @@ pub struct ActuatorCommand {
     pub interior_point_iterations: u32,
 }
 
-/// What the controller is told to expect from the person, published by `plant-sim`
-/// (at least once a second, and whenever it changes: history is 0).
-///
-/// The controller expects `u(t) = belief_scale · amplitude · max(0, sin(2π (t − start) / period))`.
+/// Hops an [`ExcitationProfile`] carries: the current one and the next ones,
+/// more than the longest horizon (150 ms) covers at the fastest tempo.
+pub const PROFILE_HOPS: usize = 8;
+
+/// One hop of the person as the plant generates it (PERSON.md): u(t) =
+/// amplitude · sin(2π (t − start) / period) over the first half of the period,
+/// 0 over the second.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("tendon.ExcitationProfile.v1")]
+#[type_name("tendon.ProfileHop.v2")]
+pub struct ProfileHop {
+    /// t_k, plant time.
+    pub start_plant_time_s: f64,
+    /// A_k.
+    pub amplitude: f64,
+    /// T_k.
+    pub period_s: f64,
+}
+
+/// What the controller is told to expect from the person, published by
+/// `plant-sim` only when the controller runs on the oracle (the paper's
+/// protocol; a device has no such message), at every decision tick in
+/// lockstep and at least every 100 ms in realtime (history is 0).
+///
+/// The nominal half sine: `u(t) = belief_scale · amplitude · max(0, sin(2π (t − start) / period))`.
+/// `hops[..hop_count]` are the true hops from the current one on, in order;
+/// a receiver that knows them uses them rather than the half sine.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("tendon.ExcitationProfile.v2")]
 pub struct ExcitationProfile {
     pub version: u32,
-    pub _reserved: u32,
+    /// Entries of `hops` in use (0..=PROFILE_HOPS).
+    pub hop_count: u32,
     /// Changes with every new profile (any value, e.g. a counter or the
     /// plant's session stamp); a receiver applies a profile whose generation
     /// differs from the one it applied last.
@@ -112,6 +137,14 @@ pub struct ExcitationProfile {
     pub start_plant_time_s: f64,
     /// (1 + d) of eq. (11); 0 means "keep the controller's configured belief".
     pub belief_scale: f64,
+    pub hops: [ProfileHop; PROFILE_HOPS],
+}
+
+impl ExcitationProfile {
+    /// The hops in use (never more than the array holds, whatever `hop_count` says).
+    pub fn hops(&self) -> &[ProfileHop] {
+        &self.hops[..(self.hop_count as usize).min(PROFILE_HOPS)]
+    }
 }
 
 /// Whether the controller sees a plant.
@@ -149,7 +182,7 @@ impl PlantState {
 /// The controller's health, published by `tendond` once a second.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("tendon.ServiceStatus.v1")]
+#[type_name("tendon.ServiceStatus.v2")]
 pub struct ServiceStatus {
     pub version: u32,
     /// [`PlantState`] as u8.
@@ -182,13 +215,19 @@ pub struct ServiceStatus {
     pub p99_wakeup_ns: u64,
     pub pid: u32,
     pub _reserved2: u32,
+    /// The controller's newest body-mass estimate (its configured mass when it does not estimate).
+    pub mass_estimate_kg: f64,
+    /// RMS error of the excitation predictions against the measured
+    /// excitation as it arrived (tendond never knows the true u); NaN before
+    /// any prediction could be scored.
+    pub excitation_prediction_rmse: f64,
 }
 
 // Fixed sizes: a change here is a protocol change (bump PROTOCOL_VERSION and the type names).
 const _: () = assert!(core::mem::size_of::<SensorSample>() == 104);
 const _: () = assert!(core::mem::size_of::<ActuatorCommand>() == 96);
-const _: () = assert!(core::mem::size_of::<ExcitationProfile>() == 56);
-const _: () = assert!(core::mem::size_of::<ServiceStatus>() == 136);
+const _: () = assert!(core::mem::size_of::<ExcitationProfile>() == 56 + 24 * PROFILE_HOPS);
+const _: () = assert!(core::mem::size_of::<ServiceStatus>() == 152);
 
 impl SensorSample {
     /// Whether the controller must answer this sample.
@@ -222,11 +261,12 @@ mod tests {
                 <SensorSample as ZeroCopySend>::type_name(),
                 <ActuatorCommand as ZeroCopySend>::type_name(),
                 <ExcitationProfile as ZeroCopySend>::type_name(),
+                <ProfileHop as ZeroCopySend>::type_name(),
                 <ServiceStatus as ZeroCopySend>::type_name(),
             ]
         };
         for n in names {
-            assert!(n.starts_with("tendon.") && n.ends_with(".v1"), "{n}");
+            assert!(n.starts_with("tendon.") && n.ends_with(".v2"), "{n}");
         }
     }
 

@@ -388,8 +388,25 @@ pub enum ProfileError {
         min: f64,
         max: f64,
     },
+    #[error("the hops do not start in order")]
+    HopsOutOfOrder,
     #[error("generation {generation} is already applied")]
     Unchanged { generation: u64 },
+}
+
+fn check_profile_field(field: &'static str, v: f64, min: f64, max: f64) -> Result<(), ProfileError> {
+    if !v.is_finite() {
+        return Err(ProfileError::NotFinite { field });
+    }
+    if !(min..=max).contains(&v) {
+        return Err(ProfileError::OutOfRange {
+            field,
+            value: v,
+            min,
+            max,
+        });
+    }
+    Ok(())
 }
 
 /// Accepts a profile that is sane and of another generation than the applied
@@ -410,17 +427,29 @@ pub fn validate_profile(
         ("start_plant_time_s", p.start_plant_time_s, -1.0e7, 1.0e7),
         ("belief_scale", p.belief_scale, 0.0, 2.0),
     ] {
-        if !v.is_finite() {
-            return Err(ProfileError::NotFinite { field });
+        check_profile_field(field, v, min, max)?;
+    }
+    if p.hop_count as usize > crate::PROFILE_HOPS {
+        return Err(ProfileError::OutOfRange {
+            field: "hop_count",
+            value: p.hop_count as f64,
+            min: 0.0,
+            max: crate::PROFILE_HOPS as f64,
+        });
+    }
+    let mut previous_start_s = f64::NEG_INFINITY;
+    for hop in p.hops() {
+        for (field, v, min, max) in [
+            ("hops.start_plant_time_s", hop.start_plant_time_s, -1.0e7, 1.0e7),
+            ("hops.amplitude", hop.amplitude, 0.0, 1.0),
+            ("hops.period_s", hop.period_s, 0.01, 10.0),
+        ] {
+            check_profile_field(field, v, min, max)?;
         }
-        if !(min..=max).contains(&v) {
-            return Err(ProfileError::OutOfRange {
-                field,
-                value: v,
-                min,
-                max,
-            });
+        if hop.start_plant_time_s < previous_start_s {
+            return Err(ProfileError::HopsOutOfOrder);
         }
+        previous_start_s = hop.start_plant_time_s;
     }
     if applied_generation == Some(p.generation) {
         return Err(ProfileError::Unchanged {
@@ -695,6 +724,48 @@ mod tests {
             validate_profile(&bad, None),
             Err(ProfileError::NotFinite { field: "period_s" })
         );
+    }
+
+    #[test]
+    fn the_hops_of_a_profile_are_checked() {
+        let hop = |start_plant_time_s: f64, amplitude: f64| crate::ProfileHop {
+            start_plant_time_s,
+            amplitude,
+            period_s: 0.4,
+        };
+        let mut p = ExcitationProfile {
+            version: PROTOCOL_VERSION,
+            generation: 2,
+            amplitude: 1.0,
+            period_s: 0.4,
+            hop_count: 2,
+            ..ExcitationProfile::default()
+        };
+        p.hops[0] = hop(1.0, 0.9);
+        p.hops[1] = hop(1.4, 1.0);
+        assert!(validate_profile(&p, None).is_ok());
+        assert_eq!(p.hops().len(), 2);
+        p.hops[1] = hop(0.9, 1.0);
+        assert_eq!(
+            validate_profile(&p, None),
+            Err(ProfileError::HopsOutOfOrder)
+        );
+        p.hops[1] = hop(1.4, f64::NAN);
+        assert!(matches!(
+            validate_profile(&p, None),
+            Err(ProfileError::NotFinite { .. })
+        ));
+        p.hops[1] = hop(1.4, 1.0);
+        p.hop_count = crate::PROFILE_HOPS as u32 + 1;
+        assert!(matches!(
+            validate_profile(&p, None),
+            Err(ProfileError::OutOfRange {
+                field: "hop_count",
+                ..
+            })
+        ));
+        // A count past the array never reads past it.
+        assert_eq!(p.hops().len(), crate::PROFILE_HOPS);
     }
 
     #[test]

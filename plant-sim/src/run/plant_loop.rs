@@ -493,7 +493,6 @@ impl Plant<'_> {
         let c = &self.plan.condition;
         let profile = ExcitationProfile {
             version: PROTOCOL_VERSION,
-            _reserved: 0,
             // Newer with every plant session, so a controller that saw an
             // earlier plant takes this one's profile.
             generation: self.session,
@@ -502,6 +501,7 @@ impl Plant<'_> {
             period_s: c.period_s,
             start_plant_time_s: 0.0,
             belief_scale: 0.0,
+            ..ExcitationProfile::default()
         };
         if self.ports.profile.publish(profile).is_err() {
             self.c.publish_failures += 1;
