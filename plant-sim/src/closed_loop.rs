@@ -2,9 +2,18 @@
 //! controller, lockstep ZOH (the command computed from the state at t_k holds
 //! over [t_k, t_k + ZOH)). The controller has its own beliefs about the
 //! person (mass, excitation scale), separate from the plant's.
+//!
+//! The controller sees every 1 kHz sample (`observe`) and answers at every
+//! decision tick (`update`). With the `oracle` source it is told the
+//! person's true coming hops before each update, read from a twin of the
+//! plant's person (same seed, same hops); the same twin scores the
+//! excitation the controller expected against the truth.
 
-use crate::simulate::{Condition, ConditionError, RunSummary, Sample, Simulation, Timing};
-use control::{Controller, ControllerConfig, ControllerKind, Counters, Mode, Observation};
+use crate::simulate::{Condition, ConditionError, Reading, RunSummary, Sample, Simulation, Timing};
+use control::{
+    Controller, ControllerConfig, ControllerKind, Counters, ExcitationSource, Mode, Observation,
+};
+use model::person::{Hop, MAX_COMING_HOPS, Person};
 use model::{Model, Params};
 use serde::Serialize;
 use std::time::Instant;
@@ -88,6 +97,57 @@ pub struct ClosedLoopRun {
     /// Every triggered update's time, for pooling over many runs.
     #[serde(skip)]
     pub triggered_update_samples_us: Vec<f64>,
+    pub excitation_source: &'static str,
+    pub mass_source: &'static str,
+    /// The controller's body mass at the end of the run.
+    pub mass_estimate_kg: f64,
+    /// RMS error of the expected excitation against the true u over the
+    /// horizon, at the decision ticks where a hop was expected or happened
+    /// (None if there was none, or no controller).
+    pub excitation_prediction_rmse: Option<f64>,
+}
+
+/// u above this counts as "a hop expected or happening" for the score.
+const HOP_EXCITATION: f64 = 0.01;
+
+/// The squared error of the controller's expected excitation against the truth.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PredictionScore {
+    sum_sq: f64,
+    points: u64,
+}
+
+impl PredictionScore {
+    /// Scores one update's expectation `(t0, dt, u)` against the true u of
+    /// `condition`'s person (`truth`, a twin of the plant's person).
+    pub fn score(
+        &mut self,
+        condition: &Condition,
+        truth: &mut Person,
+        (t0_s, dt_s, expected): (f64, f64, &[f64]),
+    ) {
+        let true_at = |truth: &mut Person, i: usize| {
+            let t_s = t0_s + i as f64 * dt_s;
+            let hop = truth.hop_index_at(t_s);
+            condition.excitation_of(truth, hop, t_s)
+        };
+        let mut hop_seen = expected.iter().any(|u| *u > HOP_EXCITATION);
+        let (mut sum_sq, mut points) = (0.0, 0);
+        for (i, u) in expected.iter().enumerate() {
+            let truth_u = true_at(truth, i);
+            hop_seen |= truth_u > HOP_EXCITATION;
+            sum_sq += (u - truth_u).powi(2);
+            points += 1;
+        }
+        if hop_seen {
+            self.sum_sq += sum_sq;
+            self.points += points;
+        }
+    }
+
+    pub fn rmse(&self) -> Option<f64> {
+        (self.points > 0).then(|| (self.sum_sq / self.points as f64).sqrt())
+    }
 }
 
 /// Runs `condition` on `plant` under `setup`; `observe` sees every
@@ -107,25 +167,41 @@ pub fn run_closed_loop(
         &setup.beliefs,
         condition.half_sine(),
     )?;
+    let oracle = setup.config.excitation_source == ExcitationSource::Oracle;
+    let mut twin = Person::new(&condition.person_config()).map_err(ConditionError::from)?;
+    let mut coming = [Hop::default(); MAX_COMING_HOPS];
+    let mut score = PredictionScore::default();
     let mut applied_n = 0.0;
     let mut all_us = Vec::new();
     let mut triggered_us = Vec::new();
     let summary = simulation.run(
-        |t_s, state, outputs| {
+        |r: &Reading| {
             let observation = Observation {
-                t_s,
-                tendon_force_n: outputs.tendon_force_n,
-                mtu_length_m: state.mtu_length_m,
-                mtu_velocity_mps: state.mtu_velocity_mps,
-                activation: state.activation,
+                t_s: r.t_s,
+                tendon_force_n: r.outputs.tendon_force_n,
+                mtu_length_m: r.state.mtu_length_m,
+                mtu_velocity_mps: r.state.mtu_velocity_mps,
+                activation: r.state.activation,
+                measured_excitation: r.measured_excitation,
                 applied_actuator_force_n: applied_n,
             };
+            if !r.decision {
+                controller.observe(&observation);
+                return applied_n;
+            }
+            if oracle {
+                controller.set_oracle_hops(twin.coming_hops(r.t_s, &mut coming));
+            }
+            let t_s = r.t_s;
             let started = Instant::now();
             let command = controller.update(&observation);
             let elapsed_us = started.elapsed().as_secs_f64() * 1e6;
             all_us.push(elapsed_us);
             if command.triggered {
                 triggered_us.push(elapsed_us);
+            }
+            if setup.kind != ControllerKind::None {
+                score.score(&condition, &mut twin, controller.excitation_prediction());
             }
             decide(&Decision {
                 t_s,
@@ -155,6 +231,10 @@ pub fn run_closed_loop(
         update_time_us: UpdateTimes::from_samples(&mut all_us),
         triggered_update_time_us: UpdateTimes::from_samples(&mut triggered_us),
         triggered_update_samples_us: triggered_us,
+        excitation_source: setup.config.excitation_source.as_str(),
+        mass_source: setup.config.mass_source.as_str(),
+        mass_estimate_kg: controller.mass_estimate_kg(),
+        excitation_prediction_rmse: score.rmse(),
     })
 }
 

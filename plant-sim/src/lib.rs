@@ -8,6 +8,7 @@
 pub mod cli;
 pub mod closed_loop;
 pub mod font;
+pub mod person;
 pub mod plot;
 pub mod reproduce;
 pub mod run;

@@ -4,9 +4,19 @@
 //! ZOH period (10 ms) a command hook is asked for the actuator force, from the
 //! state at t_k, and that force is held over [t_k, t_k + ZOH). Open loop is the
 //! hook that always answers 0 N.
+//!
+//! The person is PERSON.md's: hops that vary from the condition's (A, T) as
+//! its [`Variation`] says, and a measured excitation m(t) drawn once per
+//! sensor sample (1 ms) beside the true u(t) that drives the plant.
 
-use model::{HalfSine, HopPeaks, Model, PlantOutputs, PlantState};
+use crate::person::{HopRecord, StandingForce, Variation, end_of_hops_s};
+use model::person::{Person, PersonConfig, PersonError};
+use model::{HalfSine, Model, PlantOutputs, PlantState};
 use serde::Serialize;
+
+/// The sensors' sample period: the plant process publishes at 1 kHz, and the
+/// offline loop shows the controller the same stream.
+pub const SAMPLE_PERIOD_S: f64 = 0.001;
 
 /// A hopping condition of the paper's protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -20,6 +30,8 @@ pub struct Condition {
     /// Excitation is switched off after this many hops (a release after
     /// activity); `None` keeps hopping to the end.
     pub active_hops: Option<usize>,
+    /// How the person's hops depart from (A, T), and what the sensors add.
+    pub variation: Variation,
 }
 
 /// What is wrong with a condition or with the integration settings.
@@ -37,6 +49,8 @@ pub enum ConditionError {
     PeriodTooShort { period_s: f64, dt_s: f64 },
     #[error("zoh = {zoh_s} s must be a whole number of integration steps of {dt_s} s")]
     Zoh { zoh_s: f64, dt_s: f64 },
+    #[error(transparent)]
+    Person(#[from] PersonError),
 }
 
 impl Condition {
@@ -47,7 +61,19 @@ impl Condition {
             period_s,
             hops,
             active_hops: None,
+            variation: Variation::default(),
         }
+    }
+
+    /// The same condition hopped by a varying person.
+    pub fn with_variation(self, variation: Variation) -> Self {
+        Self { variation, ..self }
+    }
+
+    /// The person generator's configuration of this condition.
+    pub fn person_config(&self) -> PersonConfig {
+        self.variation
+            .person_config(self.amplitude, self.period_s)
     }
 
     /// Checks the numbers that come from outside.
@@ -61,6 +87,7 @@ impl Condition {
         if !(1..=10_000).contains(&self.hops) {
             return Err(ConditionError::Hops(self.hops));
         }
+        self.person_config().validate()?;
         Ok(())
     }
 
@@ -69,12 +96,14 @@ impl Condition {
         HalfSine::new(self.amplitude, self.period_s)
     }
 
-    /// u(t): the half-sine, or zero after the active hops.
+    /// u(t) of the person inside hop `hop` (None: standing before the
+    /// start), or zero after the active hops.
     #[inline]
-    pub fn excitation_at(&self, t_s: f64) -> f64 {
-        match self.active_hops {
-            Some(n) if t_s >= n as f64 * self.period_s => 0.0,
-            _ => self.half_sine().at(t_s),
+    pub fn excitation_of(&self, person: &Person, hop: Option<usize>, t_s: f64) -> f64 {
+        match (hop, self.active_hops) {
+            (Some(k), Some(n)) if k >= n => 0.0,
+            (Some(k), _) => person.hop(k).map_or(0.0, |h| h.excitation_at(t_s)),
+            (None, _) => 0.0,
         }
     }
 }
@@ -89,6 +118,17 @@ pub struct Timing {
 }
 
 impl Timing {
+    /// Steps per sensor sample: 1 ms when the step divides it, else every step.
+    pub fn steps_per_sample(&self) -> usize {
+        let ratio = SAMPLE_PERIOD_S / self.dt_s;
+        let steps = ratio.round();
+        if steps >= 1.0 && (ratio - steps).abs() <= 1e-6 * ratio {
+            steps as usize
+        } else {
+            1
+        }
+    }
+
     /// Steps per ZOH period, or why the two do not fit.
     pub fn steps_per_zoh(&self) -> Result<usize, ConditionError> {
         if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.002) {
@@ -110,11 +150,26 @@ impl Timing {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
     pub t_s: f64,
+    /// The true u(t) that drives the plant.
     pub excitation: f64,
+    /// m(t) of the newest sensor sample (held between samples).
+    pub measured_excitation: f64,
     pub state: PlantState,
     pub outputs: PlantOutputs,
     /// F_ac applied over [t, t + dt).
     pub actuator_force_n: f64,
+}
+
+/// What the sensors read at one sample, as the command hook sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct Reading<'a> {
+    pub t_s: f64,
+    pub state: &'a PlantState,
+    pub outputs: &'a PlantOutputs,
+    /// m(t), the measured EMG envelope.
+    pub measured_excitation: f64,
+    /// The start of a ZOH period: the hook's answer is held over it.
+    pub decision: bool,
 }
 
 /// How a run ended when the state stopped being a number.
@@ -129,8 +184,12 @@ pub struct Failure {
 pub struct RunSummary {
     pub condition: Condition,
     pub timing: Timing,
-    /// Peak F_T of every hop, in order.
+    /// Peak F_T of every hop, in order: the largest over [t_k, t_{k+1}).
     pub hop_peaks_n: Vec<f64>,
+    /// t_k of every hop.
+    pub hop_start_s: Vec<f64>,
+    /// Mean F_ac while the person stood before `start_s` (None with no standing).
+    pub mean_actuator_force_before_start_n: Option<f64>,
     /// Largest peak over all hops.
     pub max_peak_n: f64,
     /// Largest peak over hops 2..N (the first hop starts from rest), the
@@ -154,7 +213,11 @@ pub struct Simulation<'m> {
     condition: Condition,
     timing: Timing,
     steps_per_zoh: usize,
-    steps_per_hop: usize,
+    steps_per_sample: usize,
+    /// Integration steps up to the end of the last hop.
+    total_steps: usize,
+    /// The person before the first step.
+    person: Person,
     /// Where the run starts: (step index, state); `None` is t = 0 at rest.
     start: Option<(usize, PlantState)>,
 }
@@ -168,19 +231,28 @@ impl<'m> Simulation<'m> {
     ) -> Result<Self, ConditionError> {
         condition.validate()?;
         let steps_per_zoh = timing.steps_per_zoh()?;
-        let steps_per_hop = (condition.period_s / timing.dt_s).round() as usize;
-        if steps_per_hop < 10 {
+        let shortest_s = condition.variation.shortest_period_s(condition.period_s);
+        if shortest_s < 10.0 * timing.dt_s {
             return Err(ConditionError::PeriodTooShort {
-                period_s: condition.period_s,
+                period_s: shortest_s,
                 dt_s: timing.dt_s,
             });
         }
+        let person = Person::new(&condition.person_config())?;
+        let end_s = end_of_hops_s(&person, condition.hops);
+        let steps_per_sample = timing.steps_per_sample();
         Ok(Self {
             model,
             condition,
             timing,
             steps_per_zoh,
-            steps_per_hop,
+            steps_per_sample: if steps_per_zoh.is_multiple_of(steps_per_sample) {
+                steps_per_sample
+            } else {
+                1
+            },
+            total_steps: (end_s / timing.dt_s).round() as usize,
+            person,
             start: None,
         })
     }
@@ -196,24 +268,27 @@ impl<'m> Simulation<'m> {
 
     /// Runs open loop: no actuator force.
     pub fn run_open_loop(&self, observe: impl FnMut(&Sample)) -> RunSummary {
-        self.run(|_, _, _| 0.0, observe)
+        self.run(|_| 0.0, observe)
     }
 
     /// Runs the condition from the plant's static equilibrium.
     ///
-    /// `command(t_k, state, outputs)` is called at every t_k = k·ZOH with the
-    /// state at t_k and returns F_ac for [t_k, t_k + ZOH) (lockstep). `observe`
-    /// sees every step's state before it is integrated. The run stops at the
-    /// first non-finite state.
+    /// `command(reading)` is called at every sensor sample; at every t_k =
+    /// k·ZOH (`reading.decision`) its answer is F_ac for [t_k, t_k + ZOH)
+    /// (lockstep), otherwise it is ignored. `observe` sees every step's state
+    /// before it is integrated. The run stops at the first non-finite state.
     pub fn run(
         &self,
-        mut command: impl FnMut(f64, &PlantState, &PlantOutputs) -> f64,
+        mut command: impl FnMut(&Reading) -> f64,
         mut observe: impl FnMut(&Sample),
     ) -> RunSummary {
         let model = self.model;
         let dt = self.timing.dt_s;
-        let total_steps = self.condition.hops * self.steps_per_hop;
-        let mut peaks = HopPeaks::new(self.condition.hops);
+        let mut person = self.person.clone();
+        let mut hops = HopRecord::new(self.condition.hops);
+        let mut standing = StandingForce::default();
+        let start_s = self.condition.variation.start_s;
+        let mut measured_excitation = 0.0;
         let (first_step, mut state) = self
             .start
             .unwrap_or_else(|| (0, model.static_equilibrium()));
@@ -223,25 +298,39 @@ impl<'m> Simulation<'m> {
         let mut rejected_commands = 0;
         let mut failure = None;
         let mut steps = 0u64;
-        for k in first_step..total_steps {
+        for k in first_step..self.total_steps {
             // Time from the step count, not accumulated, so that long runs do
             // not drift against the excitation.
             let t_s = k as f64 * dt;
             let outputs = model.outputs(&state);
-            if k.is_multiple_of(self.steps_per_zoh) || k == first_step {
-                let f = command(t_s, &state, &outputs);
-                actuator_force_n = if f.is_finite() {
-                    f
-                } else {
-                    rejected_commands += 1;
-                    0.0
-                };
+            let hop = person.hop_index_at(t_s);
+            let sampled = k.is_multiple_of(self.steps_per_sample) || k == first_step;
+            if sampled {
+                measured_excitation = person.measured_excitation_at(t_s);
+                let decision = k.is_multiple_of(self.steps_per_zoh) || k == first_step;
+                let f = command(&Reading {
+                    t_s,
+                    state: &state,
+                    outputs: &outputs,
+                    measured_excitation,
+                    decision,
+                });
+                if decision {
+                    actuator_force_n = if f.is_finite() {
+                        f
+                    } else {
+                        rejected_commands += 1;
+                        0.0
+                    };
+                }
             }
-            let excitation = self.condition.excitation_at(t_s);
-            peaks.record(k / self.steps_per_hop, outputs.tendon_force_n);
+            let excitation = self.condition.excitation_of(&person, hop, t_s);
+            hops.record(&person, hop, outputs.tendon_force_n);
+            standing.record(t_s < start_s, actuator_force_n);
             observe(&Sample {
                 t_s,
                 excitation,
+                measured_excitation,
                 state,
                 outputs,
                 actuator_force_n,
@@ -258,14 +347,16 @@ impl<'m> Simulation<'m> {
                 break;
             }
         }
-        let hop_peaks_n = peaks.peaks_n().to_vec();
+        let hop_peaks_n = hops.peaks_n().to_vec();
         let max_peak_after_first_hop_n = max_after_first_hop_n(&hop_peaks_n);
         RunSummary {
             condition: self.condition,
             timing: self.timing,
-            max_peak_n: peaks.max_n(),
+            max_peak_n: hops.max_n(),
             max_peak_after_first_hop_n,
             hop_peaks_n,
+            hop_start_s: hops.start_s().to_vec(),
+            mean_actuator_force_before_start_n: standing.mean_n(),
             actuator_peak_n,
             actuator_min_n: if steps > 0 { actuator_min_n } else { 0.0 },
             actuator_mean_n: actuator_sum_n / steps.max(1) as f64,
@@ -323,8 +414,10 @@ mod tests {
         let mut ticks = Vec::new();
         let mut applied = Vec::new();
         let run = sim.run(
-            |t, s, _| {
-                ticks.push((t, *s));
+            |r| {
+                if r.decision {
+                    ticks.push((r.t_s, *r.state));
+                }
                 100.0 * ticks.len() as f64
             },
             |sample| applied.push((sample.t_s, sample.state, sample.actuator_force_n)),
@@ -347,7 +440,7 @@ mod tests {
     fn a_non_finite_command_is_replaced_by_zero_and_counted() {
         let model = Model::new(&Params::default());
         let sim = Simulation::new(&model, Condition::new(0.5, 0.3, 1), timing()).unwrap();
-        let run = sim.run(|_, _, _| f64::NAN, |_| {});
+        let run = sim.run(|_| f64::NAN, |_| {});
         assert_eq!(run.rejected_commands, 30);
         assert_eq!(run.actuator_peak_n, 0.0);
     }
@@ -379,7 +472,49 @@ mod tests {
             active_hops: Some(1),
             ..Condition::new(1.0, 0.4, 3)
         };
-        assert!(c.excitation_at(0.1) > 0.9);
-        assert_eq!(c.excitation_at(0.5), 0.0);
+        let mut person = Person::new(&c.person_config()).unwrap();
+        let at = |person: &mut Person, t_s| {
+            let hop = person.hop_index_at(t_s);
+            c.excitation_of(person, hop, t_s)
+        };
+        assert!(at(&mut person, 0.1) > 0.9);
+        assert_eq!(at(&mut person, 0.5), 0.0);
+    }
+
+    #[test]
+    fn a_person_who_starts_late_stands_at_rest_and_hops_as_many_hops() {
+        let c = Condition::new(1.0, 0.4, 3).with_variation(Variation {
+            start_s: 0.25,
+            amplitude_cv: 0.1,
+            period_cv: 0.05,
+            emg_noise: 0.05,
+            seed: 4,
+            ..Variation::default()
+        });
+        let model = Model::new(&Params::default());
+        let sim = Simulation::new(&model, c, timing()).unwrap();
+        let rest_n = model.outputs(&model.static_equilibrium()).tendon_force_n;
+        let mut measured = Vec::new();
+        let run = sim.run(
+            |r| {
+                measured.push(r.measured_excitation);
+                if r.t_s < 0.25 { 0.0 } else { 100.0 }
+            },
+            |s| {
+                if s.t_s < 0.25 {
+                    assert_eq!(s.excitation, 0.0);
+                    assert!((s.outputs.tendon_force_n - rest_n).abs() < 0.1);
+                }
+            },
+        );
+        assert_eq!(run.hop_peaks_n.len(), 3);
+        assert_eq!(run.hop_start_s[0], 0.25);
+        assert!(run.hop_start_s[1] > 0.25 + 0.2 && run.hop_start_s[2] > run.hop_start_s[1]);
+        assert_eq!(run.mean_actuator_force_before_start_n, Some(0.0));
+        // One measured sample per millisecond, noisy while standing too.
+        assert!((measured.len() as f64 - run.steps as f64 / 4.0).abs() <= 1.0);
+        assert!(measured[..250].iter().any(|m| *m > 0.0));
+        let plain = Simulation::new(&model, Condition::new(1.0, 0.4, 3), timing()).unwrap();
+        assert_eq!(plain.run_open_loop(|_| {}).mean_actuator_force_before_start_n, None);
     }
 }

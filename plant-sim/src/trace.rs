@@ -5,8 +5,9 @@ use crate::simulate::Sample;
 use std::io::{self, Write};
 
 /// The trace's columns, in order.
-pub const HEADER: &str =
-    "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n";
+/// `excitation` is the true u(t) that drives the plant; `measured_excitation`
+/// the EMG envelope m(t) the sensors reported (PERSON.md).
+pub const HEADER: &str = "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n,measured_excitation";
 
 /// Writes every `every`-th sample of a run.
 pub struct TraceWriter<W: Write> {
@@ -39,14 +40,15 @@ impl<W: Write> TraceWriter<W> {
         }
         let written = writeln!(
             self.out,
-            "{:.6},{:.9},{:.9},{:.6},{:.9},{:.9},{:.6}",
+            "{:.6},{:.9},{:.9},{:.6},{:.9},{:.9},{:.6},{:.9}",
             s.t_s,
             s.excitation,
             s.state.activation,
             s.outputs.tendon_force_n,
             s.state.mtu_length_m,
             s.state.mtu_velocity_mps,
-            s.actuator_force_n
+            s.actuator_force_n,
+            s.measured_excitation
         );
         if let Err(e) = written {
             self.error = Some(e);
@@ -86,7 +88,7 @@ mod tests {
         let rows: Vec<&str> = lines.collect();
         assert_eq!(rows.len(), 400);
         assert!(rows[1].starts_with("0.001000,"));
-        assert_eq!(rows[0].split(',').count(), 7);
+        assert_eq!(rows[0].split(',').count(), 8);
         // The same first sample as the reference trace of MODEL.md.
         assert!(rows[0].contains(",1030.050000,"), "{}", rows[0]);
     }

@@ -155,7 +155,7 @@ fn simulate_writes_a_trace_every_k_steps() {
     assert_eq!(
         lines.next(),
         Some(
-            "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n"
+            "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n,measured_excitation"
         )
     );
     // 0.8 s at 1 ms.

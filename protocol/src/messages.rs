@@ -92,9 +92,9 @@ pub struct ActuatorCommand {
     pub interior_point_iterations: u32,
 }
 
-/// Hops an [`ExcitationProfile`] carries: the current one and the next ones,
-/// more than the longest horizon (150 ms) covers at the fastest tempo.
-pub const PROFILE_HOPS: usize = 8;
+/// Hops an [`ExcitationProfile`] carries: the current one and the next three,
+/// more than the longest horizon (150 ms) spans at the fastest tempo.
+pub const PROFILE_HOPS: usize = 4;
 
 /// One hop of the person as the plant generates it (PERSON.md): u(t) =
 /// amplitude · sin(2π (t − start) / period) over the first half of the period,

@@ -8,17 +8,19 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::Duration;
 
-use control::{Command, Controller, Mode, Observation};
+use control::{Command, Controller, ExcitationSource, Mode, Observation};
 use iceoryx2::prelude::*;
 use model::HalfSine;
+use model::person::Hop;
 use protocol::{
     ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
-    PROTOCOL_VERSION, PlantState, SampleLimits, SensorSample, SequenceEvent, SequenceTracker,
+    PROFILE_HOPS, PROTOCOL_VERSION, PlantState, SampleLimits, SensorSample, SequenceEvent, SequenceTracker,
     ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
     open_latest_subscriber, validate_profile, validate_sample,
 };
 
 use crate::histograms::{Stage, StageHistograms};
+use crate::prediction_score::MeasuredPredictionScore;
 use crate::record::{CycleRecord, Recorder, reject_code};
 use crate::rt::{self, Outcome, RtReport};
 use crate::signals;
@@ -91,8 +93,41 @@ const REJECTED: Observation = Observation {
     mtu_length_m: f64::NAN,
     mtu_velocity_mps: f64::NAN,
     activation: f64::NAN,
+    measured_excitation: f64::NAN,
     applied_actuator_force_n: f64::NAN,
 };
+
+/// The sample as the controller sees it; `t_s` on the profile's clock.
+fn observation_of(sample: &SensorSample, profile_start_s: f64) -> Observation {
+    Observation {
+        t_s: sample.plant_time_s - profile_start_s,
+        tendon_force_n: sample.tendon_force_n,
+        mtu_length_m: sample.mtu_length_m,
+        mtu_velocity_mps: sample.mtu_velocity_mps,
+        activation: sample.activation,
+        measured_excitation: sample.excitation,
+        applied_actuator_force_n: sample.applied_actuator_force_n,
+    }
+}
+
+/// Room to score every prediction whose horizon is still open.
+fn prediction_score_for(controller: &Controller) -> MeasuredPredictionScore {
+    let limits = &controller.config().limits;
+    let open = (limits.horizon_max_s / limits.zoh_s).ceil().max(0.0) as usize + 1;
+    MeasuredPredictionScore::new(open, controller.excitation_prediction().2.len())
+}
+
+/// The true coming hops of an oracle profile, on the plant's clock.
+fn oracle_hops_of(p: &ExcitationProfile, out: &mut [Hop; PROFILE_HOPS]) -> usize {
+    for (slot, h) in out.iter_mut().zip(p.hops()) {
+        *slot = Hop {
+            start_s: h.start_plant_time_s,
+            amplitude: h.amplitude,
+            period_s: h.period_s,
+        };
+    }
+    p.hops().len()
+}
 
 /// A deadline wake-up this late means the whole guest was paused, not only the plant.
 const OWN_STALL_NS: u64 = 10_000_000;
@@ -130,6 +165,10 @@ struct Cycle<'a> {
     plant: PlantState,
     profile_generation: Option<u64>,
     profile_start_s: f64,
+    /// The oracle's coming hops, from the newest profile.
+    oracle_hops: [Hop; PROFILE_HOPS],
+    oracle_count: usize,
+    score: MeasuredPredictionScore,
     /// The last answered sample, and the newest accepted one (for the final zero command).
     last_answered: Option<SensorSample>,
     last_accepted: Option<SensorSample>,
@@ -161,6 +200,8 @@ impl Cycle<'_> {
         self.reset_controller();
         self.tracker.reset();
         self.profile_generation = None;
+        self.oracle_count = 0;
+        self.score.forget_predictions();
     }
 
     fn on_sensor_deadline(&mut self, woke_ns: u64) {
@@ -193,16 +234,21 @@ impl Cycle<'_> {
             return;
         };
         match validate_profile(&p, self.profile_generation) {
-            Ok(()) => {
+            // Only the oracle source takes what the plant says of the person;
+            // the others keep to their configuration and the samples.
+            Ok(()) if self.s.controller.config().excitation_source == ExcitationSource::Oracle => {
                 self.s
                     .controller
                     .set_expected_excitation(expected_from_profile(&p, self.s.excitation_belief));
                 self.s.expected = expected_from_profile(&p, self.s.excitation_belief);
-                self.profile_start_s = p.start_plant_time_s;
+                // The hops are on the plant's clock: no phase offset.
+                self.profile_start_s = 0.0;
+                self.oracle_count = oracle_hops_of(&p, &mut self.oracle_hops);
                 self.profile_generation = Some(p.generation);
                 SharedCounters::bump(&self.counters.profiles_applied);
             }
             // The same profile again is the normal periodic republication.
+            Ok(()) => {}
             Err(protocol::ProfileError::Unchanged { .. }) => {}
             Err(_) => SharedCounters::bump(&self.counters.profiles_rejected),
         }
@@ -248,6 +294,13 @@ impl Cycle<'_> {
         // Latest-value semantics: after a late wake-up the tick's decision
         // sample may have been overwritten by a later one of the same tick.
         // Answer that one rather than leave the tick unanswered.
+        if verdict.is_ok() {
+            // Every sample feeds the predictor, the activation and the mass
+            // estimate, and scores the predictions that cover its time.
+            let observation = observation_of(&sample, self.profile_start_s);
+            self.s.controller.observe(&observation);
+            self.score.measured(observation.t_s, observation.measured_excitation);
+        }
         let catch_up = !sample.is_decision_tick()
             && verdict.is_ok()
             && self
@@ -281,20 +334,23 @@ impl Cycle<'_> {
         );
 
         let observation = match rejected {
-            None => Observation {
-                t_s: sample.plant_time_s - self.profile_start_s,
-                tendon_force_n: sample.tendon_force_n,
-                mtu_length_m: sample.mtu_length_m,
-                mtu_velocity_mps: sample.mtu_velocity_mps,
-                activation: sample.activation,
-                applied_actuator_force_n: sample.applied_actuator_force_n,
-            },
+            None => observation_of(sample, self.profile_start_s),
             Some(_) => REJECTED,
         };
         let before = self.s.controller.counters().solver_failures;
         let t0 = monotonic_ns();
+        if self.s.controller.config().excitation_source == ExcitationSource::Oracle {
+            self.s
+                .controller
+                .set_oracle_hops(&self.oracle_hops[..self.oracle_count]);
+        }
         let command: Command = self.s.controller.update(&observation);
         let t1 = monotonic_ns();
+        if rejected.is_none() {
+            self.score
+                .predicted(self.s.controller.excitation_prediction());
+        }
+        c.set_person_estimates(self.s.controller.mass_estimate_kg(), self.score.rmse());
         let update_ns = t1.saturating_sub(t0);
         self.hist.record(Stage::Update, update_ns);
         if self.s.controller.counters().solver_failures > before {
@@ -487,6 +543,7 @@ pub fn run(
 
     let record_capacity = settings.record_capacity;
     let run_for_ns = settings.run_for_ns;
+    let score = prediction_score_for(&settings.controller);
     let mut cycle = Cycle {
         s: settings,
         counters: &counters,
@@ -496,6 +553,9 @@ pub fn run(
         plant: PlantState::Waiting,
         profile_generation: None,
         profile_start_s: 0.0,
+        oracle_hops: [Hop::default(); PROFILE_HOPS],
+        oracle_count: 0,
+        score,
         last_answered: None,
         last_accepted: None,
         last_sample_ns: 0,

@@ -5,6 +5,7 @@ mod config;
 mod control_loop;
 mod histograms;
 mod housekeeping;
+mod prediction_score;
 mod record;
 mod rt;
 mod signals;
@@ -83,7 +84,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Print the status of a running tendond (waits at most --timeout-s).
+    /// Print the status of a running tendond (waits at most --timeout-s), with the controller's body-mass estimate and the RMS error of its excitation predictions. tendond never knows the true excitation, so that error is against the measured excitation as the samples bring it (EMG noise and delay included).
     Status {
         #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
         timeout_s: f64,
@@ -237,6 +238,8 @@ fn status_json(s: &ServiceStatus) -> String {
         "p99_update_ns": s.p99_update_ns,
         "max_update_ns": s.max_update_ns,
         "p99_wakeup_ns": s.p99_wakeup_ns,
+        "mass_estimate_kg": s.mass_estimate_kg,
+        "excitation_prediction_rmse": Some(s.excitation_prediction_rmse).filter(|e| e.is_finite()),
     })
     .to_string()
 }

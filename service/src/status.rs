@@ -36,10 +36,13 @@ pub struct SharedCounters {
     pub last_mode: AtomicU8,
     /// [`crate::record::reject_code`] of the newest rejection.
     pub last_reject: AtomicU8,
+    /// f64 bits of the controller's mass estimate and of the prediction RMSE.
+    pub mass_estimate_kg_bits: AtomicU64,
+    pub excitation_prediction_rmse_bits: AtomicU64,
 }
 
 /// A plain copy of the counters at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct CounterSnapshot {
     pub cycles: u64,
     pub samples_received: u64,
@@ -64,12 +67,26 @@ pub struct CounterSnapshot {
     pub last_mode: u8,
     #[serde(skip)]
     pub last_reject: u8,
+    /// The controller's body mass now (its estimate, or the configured mass).
+    pub mass_estimate_kg: f64,
+    /// RMS error of the excitation predictions against the measured
+    /// excitation as it arrived (null before any hop was scored).
+    pub excitation_prediction_rmse: Option<f64>,
 }
 
 impl SharedCounters {
     #[inline]
     pub fn bump(counter: &AtomicU64) {
         counter.fetch_add(1, Relaxed);
+    }
+
+    /// What the controller now believes of the person (written by the control thread only).
+    #[inline]
+    pub fn set_person_estimates(&self, mass_estimate_kg: f64, excitation_prediction_rmse: f64) {
+        self.mass_estimate_kg_bits
+            .store(mass_estimate_kg.to_bits(), Relaxed);
+        self.excitation_prediction_rmse_bits
+            .store(excitation_prediction_rmse.to_bits(), Relaxed);
     }
 
     pub fn snapshot(&self) -> CounterSnapshot {
@@ -94,6 +111,11 @@ impl SharedCounters {
             plant_state: self.plant_state.load(Relaxed),
             last_mode: self.last_mode.load(Relaxed),
             last_reject: self.last_reject.load(Relaxed),
+            mass_estimate_kg: f64::from_bits(self.mass_estimate_kg_bits.load(Relaxed)),
+            excitation_prediction_rmse: Some(f64::from_bits(
+                self.excitation_prediction_rmse_bits.load(Relaxed),
+            ))
+            .filter(|e| e.is_finite()),
         }
     }
 }
@@ -154,6 +176,8 @@ pub fn status_message(
         max_update_ns: lat.max_update_ns,
         p99_wakeup_ns: lat.p99_wakeup_ns,
         pid: std::process::id(),
+        mass_estimate_kg: s.mass_estimate_kg,
+        excitation_prediction_rmse: s.excitation_prediction_rmse.unwrap_or(f64::NAN),
         ..ServiceStatus::default()
     }
 }
@@ -176,7 +200,9 @@ pub fn format_status(s: &ServiceStatus) -> String {
          plant lost events  {lost}\n\
          plant sessions     {sessions}\n\
          update p99 / max   {p99:.1} / {max:.1} us\n\
-         wake-up p99        {wake:.1} us\n",
+         wake-up p99        {wake:.1} us\n\
+         mass estimate      {mass:.2} kg\n\
+         prediction RMSE    {rmse} (against the measured excitation)\n",
         pid = s.pid,
         kind = kind_name(s.controller_kind),
         cycles = s.cycles,
@@ -192,6 +218,12 @@ pub fn format_status(s: &ServiceStatus) -> String {
         p99 = s.p99_update_ns as f64 / 1e3,
         max = s.max_update_ns as f64 / 1e3,
         wake = s.p99_wakeup_ns as f64 / 1e3,
+        mass = s.mass_estimate_kg,
+        rmse = if s.excitation_prediction_rmse.is_finite() {
+            format!("{:.4}", s.excitation_prediction_rmse)
+        } else {
+            "-".to_owned()
+        },
     )
 }
 

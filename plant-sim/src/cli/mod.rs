@@ -2,6 +2,7 @@
 //! code 2 with a one-line message, never a panic on outside input.
 
 mod parallel;
+mod person;
 mod plant;
 mod reproduce;
 mod simulate;
@@ -11,6 +12,7 @@ mod validate;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub use person::{PersonArgs, SourceArgs};
 pub use plant::PlantArgs;
 
 #[derive(Debug, Parser)]

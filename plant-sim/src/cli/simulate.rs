@@ -1,7 +1,7 @@
 //! `plant-sim simulate`: one condition from the plant's own rest state, open
 //! loop or with a controller in the lockstep loop.
 
-use super::{CliError, PlantArgs};
+use super::{CliError, PersonArgs, PlantArgs, SourceArgs};
 use crate::closed_loop::{ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop};
 use crate::simulate::{Condition, RunSummary, Sample};
 use crate::trace::TraceWriter;
@@ -24,7 +24,11 @@ pub struct SimulateArgs {
     pub hops: usize,
     #[command(flatten)]
     pub plant: PlantArgs,
-    /// Write the trajectory as CSV (t_s, excitation, activation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n).
+    #[command(flatten)]
+    pub person: PersonArgs,
+    #[command(flatten)]
+    pub sources: SourceArgs,
+    /// Write the trajectory as CSV (t_s, excitation (the true u), activation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n, measured_excitation).
     #[arg(long, value_name = "FILE.csv")]
     pub trace: Option<PathBuf>,
     /// Write every K-th integration step to the trace.
@@ -69,7 +73,19 @@ struct Report<'a> {
     dt_s: f64,
     zoh_s: f64,
     controller: &'static str,
+    excitation_source: &'static str,
+    mass_source: &'static str,
+    /// One peak per hop: the largest tendon force over [t_k, t_{k+1}).
     hop_peaks_n: &'a [f64],
+    hop_start_s: &'a [f64],
+    /// Only when --start-s is given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mean_actuator_force_before_start_n: Option<f64>,
+    /// The controller's body mass at the end of the run.
+    mass_estimate_kg: f64,
+    /// RMS error of the expected excitation against the true u over the horizon (null without a hop or a controller).
+    excitation_prediction_rmse: Option<f64>,
+    person: crate::person::Variation,
     max_peak_n: f64,
     max_peak_after_first_hop_n: f64,
     threshold_n: f64,
@@ -103,7 +119,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             rule: "must be at least 1",
         });
     }
-    let condition = Condition::new(args.amplitude, args.period, args.hops);
+    let condition = Condition::new(args.amplitude, args.period, args.hops)
+        .with_variation(args.person.variation());
     // The controller believes the parameters as configured, with its own mass.
     let mut beliefs = plant.params.clone();
     if let Some(mass_kg) = args.controller_mass {
@@ -119,6 +136,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         beliefs,
     };
     setup.config.excitation_belief = args.excitation_belief;
+    setup.config.excitation_source = args.sources.excitation_source;
+    setup.config.mass_source = args.sources.mass_source;
     setup.config.activation_source = match args.activation_source {
         ActivationArg::Observed => ActivationSource::Observed,
         ActivationArg::Believed => ActivationSource::Believed,
@@ -157,7 +176,14 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             dt_s: plant.timing.dt_s,
             zoh_s: plant.timing.zoh_s,
             controller: run.controller,
+            excitation_source: run.excitation_source,
+            mass_source: run.mass_source,
             hop_peaks_n: &run.summary.hop_peaks_n,
+            hop_start_s: &run.summary.hop_start_s,
+            mean_actuator_force_before_start_n: run.summary.mean_actuator_force_before_start_n,
+            mass_estimate_kg: run.mass_estimate_kg,
+            excitation_prediction_rmse: run.excitation_prediction_rmse,
+            person: condition.variation,
             max_peak_n: run.summary.max_peak_n,
             max_peak_after_first_hop_n: run.summary.max_peak_after_first_hop_n,
             threshold_n,
@@ -203,7 +229,7 @@ fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64, closed: &ClosedLoop
         format!("controller {}", closed.controller)
     };
     let mut text = format!(
-        "{mode}, A = {}, T = {} s, {} hops, body mass {} kg, dt = {} ms\n hop  peak tendon force [N]\n",
+        "{mode}, A = {}, T = {} s, {} hops, body mass {} kg, dt = {} ms\n hop  start [s]  peak tendon force [N]\n",
         c.amplitude,
         c.period_s,
         c.hops,
@@ -216,7 +242,8 @@ fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64, closed: &ClosedLoop
         } else {
             ""
         };
-        text += &format!("{:>4}  {p:>10.1}{mark}\n", k + 1);
+        let start_s = run.hop_start_s.get(k).copied().unwrap_or(f64::NAN);
+        text += &format!("{:>4}  {start_s:>9.3}  {p:>10.1}{mark}\n", k + 1);
     }
     let verdict = if run.max_peak_n > threshold_n {
         format!(
@@ -244,6 +271,16 @@ fn summary(run: &RunSummary, mass_kg: f64, threshold_n: f64, closed: &ClosedLoop
             t.p99_us,
             t.max_us
         );
+        let rmse = closed
+            .excitation_prediction_rmse
+            .map_or("-".to_owned(), |e| format!("{e:.4}"));
+        text += &format!(
+            "excitation {} (prediction RMSE {rmse}); mass {} (last {:.2} kg)\n",
+            closed.excitation_source, closed.mass_source, closed.mass_estimate_kg
+        );
+    }
+    if let Some(f) = run.mean_actuator_force_before_start_n {
+        text += &format!("mean actuator force before the start: {f:.2} N\n");
     }
     if let Some(f) = run.failure {
         text += &format!(

@@ -5,7 +5,7 @@ use super::faults::{self, Fault, FaultKind, Stall};
 use super::monitor::MonitorConfig;
 use super::pacing::{self, Pacing};
 use super::plant_loop::LoopPlan;
-use crate::cli::PlantArgs;
+use crate::cli::{PersonArgs, PlantArgs};
 use crate::simulate::Condition;
 use clap::Args;
 use model::{Model, Params};
@@ -130,6 +130,11 @@ pub struct RunArgs {
     pub hgrm_dir: Option<PathBuf>,
     #[command(flatten)]
     pub plant: PlantArgs,
+    #[command(flatten)]
+    pub person: PersonArgs,
+    /// The controller's excitation source; only `oracle` makes the plant publish the person's true coming hops (tendon/profile), which a device cannot.
+    #[arg(long, value_name = "SOURCE", default_value = "predicted")]
+    pub excitation_source: control::ExcitationSource,
 }
 
 /// A `plant-sim run` option that cannot be used.
@@ -221,8 +226,13 @@ impl RunArgs {
         let ticks = (self.duration_s / zoh_s - 1e-9).ceil().max(1.0) as u64;
         let total_samples = ticks * samples_per_tick;
         let plant_time_s = total_samples as f64 * sample_period_s;
-        let hops = ((plant_time_s / self.period - 1e-9).ceil().max(1.0)) as usize;
-        let condition = Condition::new(self.amplitude, self.period, hops.min(10_000));
+        let variation = self.person.variation();
+        // Room for every hop that can begin (the shortest is half the nominal period).
+        let hopping_s = (plant_time_s - variation.start_s).max(0.0);
+        let shortest_s = variation.shortest_period_s(self.period).max(1e-3);
+        let hops = ((hopping_s / shortest_s - 1e-9).ceil().max(1.0)) as usize;
+        let condition = Condition::new(self.amplitude, self.period, hops.min(10_000))
+            .with_variation(variation);
         condition
             .validate()
             .map_err(|e| ArgError::Plant(Box::new(e.into())))?;
@@ -300,6 +310,7 @@ impl RunArgs {
             monitor_period_ns: 1_000_000,
             lockstep_timeout_ns: self.lockstep_timeout_ms * 1_000_000,
             wait_controller_ns: (self.wait_controller_s * 1e9) as u64,
+            oracle_profile: self.excitation_source == control::ExcitationSource::Oracle,
             profile_every_ticks: 10,
             stall,
             faults: fault_list,

@@ -2,11 +2,14 @@
 //!
 //! The per-step arithmetic is exactly that of [`crate::simulate::Simulation::run`]
 //! (time from the step count, outputs, excitation, hop peak, RK4 with the
-//! force held over the step), so a lockstep run through shared memory gives
-//! bit for bit the trajectory of the offline closed loop.
+//! force held over the step, one measured excitation per sample), so a
+//! lockstep run through shared memory gives bit for bit the trajectory of the
+//! offline closed loop.
 
+use crate::person::{HopRecord, StandingForce};
 use crate::simulate::{Condition, Sample};
-use model::{HopPeaks, Model, PlantOutputs, PlantState};
+use model::person::{Hop, Person, PersonError};
+use model::{Model, PlantOutputs, PlantState};
 
 /// The plant state between two samples.
 #[derive(Debug, Clone)]
@@ -15,30 +18,38 @@ pub struct PlantCore<'m> {
     condition: Condition,
     dt_s: f64,
     steps_per_sample: u64,
-    steps_per_hop: u64,
     step: u64,
     state: PlantState,
-    peaks: HopPeaks,
+    person: Person,
+    hops: HopRecord,
+    standing: StandingForce,
+    /// m(t) of the newest sample.
+    measured_excitation: f64,
     actuator_peak_n: f64,
     actuator_sum_n: f64,
 }
 
 impl<'m> PlantCore<'m> {
-    /// From the model's static equilibrium; `condition.hops` sizes the peak record.
-    pub fn new(model: &'m Model, condition: Condition, steps_per_sample: u64) -> Self {
-        let dt_s = model.dt_s;
-        Self {
+    /// From the model's static equilibrium; `condition.hops` sizes the hop record.
+    pub fn new(
+        model: &'m Model,
+        condition: Condition,
+        steps_per_sample: u64,
+    ) -> Result<Self, PersonError> {
+        Ok(Self {
             model,
             condition,
-            dt_s,
+            dt_s: model.dt_s,
             steps_per_sample: steps_per_sample.max(1),
-            steps_per_hop: ((condition.period_s / dt_s).round() as u64).max(1),
             step: 0,
             state: model.static_equilibrium(),
-            peaks: HopPeaks::new(condition.hops),
+            person: Person::new(&condition.person_config())?,
+            hops: HopRecord::new(condition.hops),
+            standing: StandingForce::default(),
+            measured_excitation: 0.0,
             actuator_peak_n: 0.0,
             actuator_sum_n: 0.0,
-        }
+        })
     }
 
     /// Plant time of the current state.
@@ -57,10 +68,19 @@ impl<'m> PlantCore<'m> {
         self.model.outputs(&self.state)
     }
 
-    /// u at the current state's time.
+    /// The sensors' m(t) at the current state's time, for the sample about
+    /// to be published; draws the sample's noise, so once per sample.
     #[inline]
-    pub fn excitation(&self) -> f64 {
-        self.condition.excitation_at(self.time_s())
+    pub fn measure(&mut self) -> f64 {
+        self.measured_excitation = self.person.measured_excitation_at(self.time_s());
+        self.measured_excitation
+    }
+
+    /// The hop under way at the current time (the first one while standing)
+    /// and the next ones, up to `out.len()`: what an oracle is told.
+    pub fn coming_hops<'h>(&mut self, out: &'h mut [Hop]) -> &'h [Hop] {
+        let t_s = self.time_s();
+        self.person.coming_hops(t_s, out)
     }
 
     /// Integrates one sample period with F_ac held; `observe` sees every
@@ -73,12 +93,15 @@ impl<'m> PlantCore<'m> {
             let k = self.step;
             let t_s = k as f64 * dt;
             let outputs = model.outputs(&self.state);
-            let excitation = self.condition.excitation_at(t_s);
-            self.peaks
-                .record((k / self.steps_per_hop) as usize, outputs.tendon_force_n);
+            let hop = self.person.hop_index_at(t_s);
+            let excitation = self.condition.excitation_of(&self.person, hop, t_s);
+            self.hops.record(&self.person, hop, outputs.tendon_force_n);
+            self.standing
+                .record(t_s < self.condition.variation.start_s, actuator_force_n);
             observe(&Sample {
                 t_s,
                 excitation,
+                measured_excitation: self.measured_excitation,
                 state: self.state,
                 outputs,
                 actuator_force_n,
@@ -94,13 +117,24 @@ impl<'m> PlantCore<'m> {
         true
     }
 
-    /// Hop index of a plant time.
-    pub fn hop_of(&self, t_s: f64) -> usize {
-        (t_s / self.condition.period_s + 1e-9).floor().max(0.0) as usize
+    /// Hop index of a plant time (None while standing before the start).
+    pub fn hop_of(&mut self, t_s: f64) -> Option<usize> {
+        self.person.hop_index_at(t_s)
     }
 
+    /// Peak of every hop begun.
     pub fn hop_peaks_n(&self) -> &[f64] {
-        self.peaks.peaks_n()
+        self.hops.peaks_n()
+    }
+
+    /// t_k of every hop begun.
+    pub fn hop_start_s(&self) -> &[f64] {
+        self.hops.start_s()
+    }
+
+    /// Mean F_ac while the person stood before the start (None: no standing).
+    pub fn mean_actuator_force_before_start_n(&self) -> Option<f64> {
+        self.standing.mean_n()
     }
 
     pub fn actuator_peak_n(&self) -> f64 {
@@ -120,13 +154,22 @@ impl<'m> PlantCore<'m> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::person::Variation;
     use crate::simulate::{Simulation, Timing};
     use model::Params;
 
     #[test]
     fn sample_by_sample_equals_the_offline_simulation_bit_for_bit() {
         let model = Model::new(&Params::default());
-        let condition = Condition::new(1.0, 0.4, 3);
+        let condition = Condition::new(1.0, 0.4, 3).with_variation(Variation {
+            amplitude_cv: 0.1,
+            period_cv: 0.05,
+            start_s: 0.1,
+            emg_noise: 0.05,
+            emg_delay_ms: 10.0,
+            seed: 11,
+            ..Variation::default()
+        });
         let timing = Timing {
             dt_s: model.dt_s,
             zoh_s: 0.010,
@@ -135,19 +178,26 @@ mod tests {
         // A command that depends on the state, so that any difference shows.
         let policy = |s: &PlantState| (s.mtu_velocity_mps * 2000.0).clamp(0.0, 1500.0);
         let mut offline = Vec::new();
-        let summary = sim.run(|_, s, _| policy(s), |s| offline.push(*s));
+        let summary = sim.run(|r| policy(r.state), |s| offline.push(*s));
 
-        let mut core = PlantCore::new(&model, condition, 4);
+        let mut core = PlantCore::new(&model, condition, 4).unwrap();
         let mut online = Vec::new();
         let mut force = 0.0;
         for n in 0..(offline.len() / 4) {
+            core.measure();
             if n % 10 == 0 {
                 force = policy(core.state());
             }
             assert!(core.advance(force, |s| online.push(*s)));
         }
-        assert_eq!(offline, online);
+        // The offline run ends with its last hop, mid-sample perhaps.
+        assert!(offline.len() - online.len() < 4);
+        if let Some(i) = (0..online.len()).find(|&i| offline[i] != online[i]) {
+            panic!("step {i}: {:?} vs {:?}", offline[i], online[i]);
+        }
+        assert!(offline.iter().any(|s| s.measured_excitation != s.excitation));
         assert_eq!(summary.hop_peaks_n, core.hop_peaks_n());
+        assert_eq!(summary.hop_start_s, core.hop_start_s());
         assert_eq!(summary.actuator_peak_n, core.actuator_peak_n());
     }
 }

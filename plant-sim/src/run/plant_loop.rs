@@ -22,9 +22,10 @@ use super::signals;
 use super::summary::LostEpisode;
 use crate::simulate::{Condition, Sample};
 use model::Model;
+use model::person::Hop;
 use protocol::{
     ActuatorCommand, CommandError, CommandLimits, ExcitationProfile, IpcOptions, OpenError,
-    PROTOCOL_VERSION, SensorSample, validate_command,
+    PROFILE_HOPS, PROTOCOL_VERSION, ProfileHop, SensorSample, validate_command,
 };
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -62,6 +63,9 @@ pub struct LoopPlan {
     pub monitor_period_ns: u64,
     pub lockstep_timeout_ns: u64,
     pub wait_controller_ns: u64,
+    /// Publish the person's true coming hops (the oracle source); a device
+    /// has no such message, so otherwise nothing is published on it.
+    pub oracle_profile: bool,
     /// Realtime pacing re-publishes the excitation profile every this many ticks.
     pub profile_every_ticks: u64,
     pub stall: Option<Stall>,
@@ -81,6 +85,8 @@ pub enum LoopError {
         "no controller on instance `{instance}` after {waited_s:.1} s (lockstep needs one: start tendond first)"
     )]
     NoController { instance: String, waited_s: f64 },
+    #[error(transparent)]
+    Person(#[from] model::person::PersonError),
 }
 
 /// What the loop counted.
@@ -139,6 +145,8 @@ pub struct LoopOutput {
     pub stages: StageHistograms,
     pub episodes: Vec<LostEpisode>,
     pub hop_peaks_n: Vec<f64>,
+    pub hop_start_s: Vec<f64>,
+    pub mean_actuator_force_before_start_n: Option<f64>,
     pub hops_with_host_stall_misses: Vec<usize>,
     pub actuator_peak_n: f64,
     pub actuator_mean_n: f64,
@@ -303,7 +311,7 @@ pub fn run(
     let mut plant = Plant {
         plan,
         lockstep: plan.pacing == Pacing::Lockstep,
-        core: PlantCore::new(model, plan.condition, plan.steps_per_sample),
+        core: PlantCore::new(model, plan.condition, plan.steps_per_sample)?,
         ports,
         command_fd,
         watchdog: Watchdog::new(plan.watch),
@@ -368,6 +376,8 @@ pub fn run(
         stages: std::mem::take(&mut plant.stages),
         episodes: std::mem::take(&mut plant.sink.episodes),
         hop_peaks_n: plant.core.hop_peaks_n().to_vec(),
+        hop_start_s: plant.core.hop_start_s().to_vec(),
+        mean_actuator_force_before_start_n: plant.core.mean_actuator_force_before_start_n(),
         hops_with_host_stall_misses,
         actuator_peak_n: plant.core.actuator_peak_n(),
         actuator_mean_n: plant.core.actuator_mean_n(),
@@ -490,19 +500,35 @@ impl Plant<'_> {
     }
 
     fn publish_profile(&mut self) {
+        if !self.plan.oracle_profile {
+            return;
+        }
         let c = &self.plan.condition;
-        let profile = ExcitationProfile {
+        let mut coming = [Hop::default(); PROFILE_HOPS];
+        let hop_now = self.core.hop_of(self.core.time_s());
+        let hops = self.core.coming_hops(&mut coming);
+        let mut profile = ExcitationProfile {
             version: PROTOCOL_VERSION,
-            // Newer with every plant session, so a controller that saw an
-            // earlier plant takes this one's profile.
-            generation: self.session,
+            hop_count: hops.len() as u32,
+            // New with every plant session and every hop, so a controller
+            // that saw an earlier plant or hop takes this one.
+            generation: self
+                .session
+                .wrapping_add(hop_now.map_or(0, |k| k as u64 + 1)),
             publish_mono_ns: now_ns(),
             amplitude: c.amplitude,
             period_s: c.period_s,
-            start_plant_time_s: 0.0,
+            start_plant_time_s: c.variation.start_s,
             belief_scale: 0.0,
             ..ExcitationProfile::default()
         };
+        for (slot, hop) in profile.hops.iter_mut().zip(hops) {
+            *slot = ProfileHop {
+                start_plant_time_s: hop.start_s,
+                amplitude: hop.amplitude,
+                period_s: hop.period_s,
+            };
+        }
         if self.ports.profile.publish(profile).is_err() {
             self.c.publish_failures += 1;
         }
@@ -530,7 +556,7 @@ impl Plant<'_> {
             mtu_length_m: state.mtu_length_m,
             mtu_velocity_mps: state.mtu_velocity_mps,
             activation: state.activation,
-            excitation: self.core.excitation(),
+            excitation: self.core.measure(),
             applied_actuator_force_n: force,
         };
         let fault = self.faults.take(sample.sequence);
@@ -671,7 +697,7 @@ impl Plant<'_> {
                     !self.lockstep && self.answer.is_some_and(|a| a.publish_ns <= deadline);
                 let tick_s = miss.tick.index as f64 * self.plan.watch.zoh_ns as f64 / 1e9;
                 let pending = PendingMiss {
-                    hop: self.core.hop_of(tick_s),
+                    hop: self.core.hop_of(tick_s).unwrap_or(usize::MAX),
                     from_ns: due.saturating_sub(self.plan.monitor_period_ns),
                     to_ns: wall.max(deadline),
                     tick: miss.tick.index,

@@ -121,7 +121,17 @@ pub struct RunSummary {
     pub host_stalled_ms: f64,
     /// Every monitor (one per watched CPU).
     pub monitors: Vec<MonitorSummary>,
+    /// One peak per hop: the largest tendon force over [t_k, t_{k+1}).
     pub hop_peaks_n: Vec<f64>,
+    /// t_k of every hop.
+    #[serde(default)]
+    pub hop_start_s: Vec<f64>,
+    /// Mean actuator force while the person stood before `--start-s`.
+    #[serde(default)]
+    pub mean_actuator_force_before_start_n: Option<f64>,
+    /// `--excitation-source`: whether the plant published the true hops.
+    #[serde(default)]
+    pub excitation_source: String,
     pub max_peak_n: f64,
     pub max_peak_after_first_hop_n: f64,
     /// Hops (0-based) with a deadline miss that a host stall explains: their

@@ -15,6 +15,7 @@
 mod report;
 
 use clap::Parser;
+use plant_sim::cli::{PersonArgs, SourceArgs};
 use plant_sim::run::RunSummary;
 use plant_sim::simulate::{Condition, Simulation, Timing};
 use plant_sim::supervise::{IpcSandbox, Supervised, sibling_binary};
@@ -54,6 +55,10 @@ struct Args {
     /// Neither SCHED_FIFO nor mlockall for either process.
     #[arg(long)]
     no_realtime: bool,
+    #[command(flatten)]
+    person: PersonArgs,
+    #[command(flatten)]
+    sources: SourceArgs,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -109,11 +114,17 @@ fn run(args: &Args) -> Result<(), DemoError> {
             "must be in (0, 600] s".into(),
         ));
     }
+    let variation = args.person.variation();
+    // Every hop that can begin within the duration (the shortest is half the period).
+    let hopping_s = (args.duration_s - variation.start_s).max(0.0);
     let condition = Condition::new(
         args.amplitude,
         args.period,
-        (args.duration_s / args.period - 1e-9).ceil().max(1.0) as usize,
-    );
+        (hopping_s / variation.shortest_period_s(args.period) - 1e-9)
+            .ceil()
+            .clamp(1.0, 10_000.0) as usize,
+    )
+    .with_variation(variation);
     condition
         .validate()
         .map_err(|e| DemoError::Argument("amplitude/--period", e.to_string()))?;
@@ -128,8 +139,21 @@ fn run(args: &Args) -> Result<(), DemoError> {
     // stderr share one file (and its offset).
     let tendond_log = File::create(out("tendond.log")).map_err(io(&args.out))?;
     let tendond_err = tendond_log.try_clone().map_err(io(&args.out))?;
+    // The controller's sources go to tendond as its configuration file would.
+    let config = out("tendond.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[controller]\nexcitation_source = \"{}\"\nmass_source = \"{}\"\n",
+            args.sources.excitation_source.as_str(),
+            args.sources.mass_source.as_str()
+        ),
+    )
+    .map_err(io(&config))?;
     let mut tendond_cmd = Command::new(&tendond_bin);
     tendond_cmd
+        .arg("--config")
+        .arg(&config)
         .args(["--instance", &instance])
         .args(["--cpu", &args.tendond_cpu.to_string()])
         .arg("--json-summary")
@@ -151,6 +175,11 @@ fn run(args: &Args) -> Result<(), DemoError> {
         .args(["--amplitude", &args.amplitude.to_string()])
         .args(["--period", &args.period.to_string()])
         .args(["--duration-s", &args.duration_s.to_string()])
+        .args(args.person.to_args())
+        .args([
+            "--excitation-source",
+            args.sources.excitation_source.as_str(),
+        ])
         .args(["--wait-controller-s", "30", "--trace-every", "4", "--json"])
         .arg("--summary")
         .arg(out("plant.json"))
@@ -179,10 +208,13 @@ fn run(args: &Args) -> Result<(), DemoError> {
         zoh_s: model::Params::default().control.zoh_s,
     };
     let mut unassisted_trace = Vec::new();
+    // Only the hops the run completes: the same hops as the plant's (same seed).
     let unassisted = Simulation::new(&model, condition, timing)
         .map_err(|e| DemoError::Argument("amplitude/--period", e.to_string()))?
         .run_open_loop(|s| {
-            if ((s.t_s / timing.dt_s).round() as u64).is_multiple_of(4) {
+            if s.t_s <= args.duration_s
+                && ((s.t_s / timing.dt_s).round() as u64).is_multiple_of(4)
+            {
                 unassisted_trace.push((s.t_s, s.outputs.tendon_force_n));
             }
         });
@@ -228,12 +260,13 @@ fn run(args: &Args) -> Result<(), DemoError> {
         out_dir: args.out.clone(),
     };
     if args.json {
-        let v = report::json(
+        let mut v = report::json(
             &plant_summary,
             &unassisted.hop_peaks_n,
             &tendond_summary,
             &files,
         );
+        v["mass_source"] = args.sources.mass_source.as_str().into();
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else {
         print!(

@@ -94,6 +94,18 @@ fn tendond_counter(t: &Value, key: &str) -> Value {
         .unwrap_or(Value::Null)
 }
 
+/// The largest peak from the third hop on (the statistics of the
+/// varying-person checks), of all hops when there are fewer.
+pub fn max_from_third_hop_n(hop_peaks_n: &[f64]) -> f64 {
+    hop_peaks_n
+        .get(2..)
+        .filter(|rest| !rest.is_empty())
+        .unwrap_or(hop_peaks_n)
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+}
+
 /// The `--json` object.
 pub fn json(s: &RunSummary, unassisted_n: &[f64], t: &Value, files: &Files) -> Value {
     let latency: serde_json::Map<String, Value> = s
@@ -109,6 +121,14 @@ pub fn json(s: &RunSummary, unassisted_n: &[f64], t: &Value, files: &Files) -> V
         .collect();
     let max_unassisted = unassisted_n.iter().copied().fold(0.0, f64::max);
     json!({
+        "excitation_source": s.excitation_source,
+        "hop_start_s": s.hop_start_s,
+        "mean_actuator_force_before_start_n": s.mean_actuator_force_before_start_n,
+        "max_peak_from_third_hop_n": max_from_third_hop_n(&s.hop_peaks_n),
+        "mass_estimate_kg": tendond_counter(t, "mass_estimate_kg"),
+        // tendond never knows the true u: its error is against the measured excitation.
+        "excitation_prediction_rmse": tendond_counter(t, "excitation_prediction_rmse"),
+        "excitation_prediction_rmse_against": "measured",
         "instance": s.instance,
         "amplitude": s.amplitude,
         "period_s": s.period_s,
@@ -170,6 +190,14 @@ pub fn text(s: &RunSummary, unassisted_n: &[f64], t: &Value, files: &Files) -> S
         o,
         "max over hops 2..: {:.1} N without, {:.1} N with; actuator max {:.1} N, mean {:.1} N\n",
         max_without, s.max_peak_after_first_hop_n, s.max_actuator_force_n, s.mean_actuator_force_n
+    );
+    let _ = writeln!(
+        o,
+        "max over hops 3..: {:.1} N with; excitation {}, controller mass {} kg, prediction RMSE {} (against the measured excitation)\n",
+        max_from_third_hop_n(&s.hop_peaks_n),
+        s.excitation_source,
+        tendond_counter(t, "mass_estimate_kg"),
+        tendond_counter(t, "excitation_prediction_rmse")
     );
     let _ = writeln!(
         o,
