@@ -40,6 +40,7 @@ fn recorded_run(
                 mtu_length_m: s.mtu_length_m,
                 mtu_velocity_mps: s.mtu_velocity_mps,
                 activation: s.activation,
+                measured_excitation: excitation.at(t),
                 applied_actuator_force_n: force_n,
             };
             let c = controller.update(&o);

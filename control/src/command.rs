@@ -8,7 +8,11 @@ pub struct Observation {
     pub tendon_force_n: f64,
     pub mtu_length_m: f64,
     pub mtu_velocity_mps: f64,
+    /// The true activation; read only by the `oracle` and `configured`
+    /// sources with `activation_source = observed` (no device measures it).
     pub activation: f64,
+    /// m(t): the sample's excitation field, the measured EMG envelope.
+    pub measured_excitation: f64,
     /// F_ac,−1: the command applied now.
     pub applied_actuator_force_n: f64,
 }
@@ -22,6 +26,7 @@ impl Observation {
             self.mtu_length_m,
             self.mtu_velocity_mps,
             self.activation,
+            self.measured_excitation,
             self.applied_actuator_force_n,
         ]
         .iter()

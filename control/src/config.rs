@@ -28,6 +28,75 @@ pub enum ActivationSource {
     Believed,
 }
 
+/// Where the excitation the controller expects over its horizon comes from
+/// (PERSON.md's table).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExcitationSource {
+    /// Predicted from the measured samples alone (a real device).
+    #[default]
+    Predicted,
+    /// The true coming hops, told through `Controller::set_oracle_hops`
+    /// (the paper's protocol; an upper bound on what prediction can do).
+    Oracle,
+    /// The fixed half sine of the configuration, scaled by 1 + excitation_belief.
+    Configured,
+}
+
+/// Where the body mass of the controller's model comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MassSource {
+    /// Estimated from the samples (eq. 6b over each stance), starting from the configured mass.
+    #[default]
+    Estimated,
+    /// The configured mass, never changed.
+    Configured,
+}
+
+/// How the `predicted` excitation source predicts the coming hops.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExcitationPredictorKind {
+    /// Onset-triggered cycle template.
+    #[default]
+    Template,
+    /// Adaptive frequency oscillator with a learned Fourier series (Ronsse et al. 2011).
+    Oscillator,
+}
+
+macro_rules! named_choices {
+    ($ty:ident, $what:literal, $($variant:ident => $name:literal),+) => {
+        impl $ty {
+            pub const ALL: &'static [$ty] = &[$($ty::$variant),+];
+
+            pub fn as_str(&self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),+
+                }
+            }
+        }
+
+        impl std::str::FromStr for $ty {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
+                $ty::ALL
+                    .iter()
+                    .copied()
+                    .find(|k| k.as_str() == s)
+                    .ok_or_else(|| {
+                        let names: Vec<&str> = $ty::ALL.iter().map(|k| k.as_str()).collect();
+                        format!(concat!("unknown ", $what, " `{}` ({})"), s, names.join(", "))
+                    })
+            }
+        }
+    };
+}
+
+named_choices!(ExcitationSource, "excitation source", Predicted => "predicted", Oracle => "oracle", Configured => "configured");
+named_choices!(MassSource, "mass source", Estimated => "estimated", Configured => "configured");
+named_choices!(ExcitationPredictorKind, "excitation predictor", Template => "template", Oscillator => "oscillator");
+
 /// Weights of the NMPC cost, eq. (8), on forces normalised by F0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -105,6 +174,10 @@ pub struct ControllerConfig {
     /// activation and stays within a fraction of a newton of the plant's
     /// 0.25 ms over 150 ms (tested), at half the cost.
     pub predictor_dt_s: f64,
+    pub excitation_source: ExcitationSource,
+    pub mass_source: MassSource,
+    /// The method of the `predicted` excitation source.
+    pub excitation_predictor: ExcitationPredictorKind,
 }
 
 impl Default for ControllerConfig {
@@ -119,6 +192,9 @@ impl Default for ControllerConfig {
             activation_source: ActivationSource::default(),
             release_rate_n_per_s: 0.0,
             predictor_dt_s: 0.0005,
+            excitation_source: ExcitationSource::default(),
+            mass_source: MassSource::default(),
+            excitation_predictor: ExcitationPredictorKind::default(),
         }
     }
 }
@@ -130,5 +206,13 @@ impl ControllerConfig {
             limits: params.control.clone(),
             ..Self::default()
         }
+    }
+
+    /// The paper's protocol: the excitation of the configuration (or of the
+    /// shell's profile) and the configured mass, nothing estimated.
+    pub fn with_configured_sources(mut self) -> Self {
+        self.excitation_source = ExcitationSource::Configured;
+        self.mass_source = MassSource::Configured;
+        self
     }
 }

@@ -1,12 +1,15 @@
 //! One interface for every controller of the comparison, and the fallback
 //! chain that makes its answer always usable.
 
+use crate::excitation::{ExcitationPredictor, MeasuredActivation};
+use crate::mass::MassEstimator;
 use crate::nmpc::Nmpc;
 use crate::predictor::{ExpectedExcitation, TendonForcePredictor};
 use crate::{
-    Command, ControllerConfig, Counters, Mode, Observation, PredictivePd, choose_horizon,
-    desired_force_profile,
+    ActivationSource, Command, ControllerConfig, Counters, ExcitationSource, MassSource, Mode,
+    Observation, PredictivePd, choose_horizon, desired_force_profile,
 };
+use model::person::{Hop, MAX_COMING_HOPS};
 use model::{HalfSine, Model, Params};
 
 /// The controllers of the paper's comparison.
@@ -85,6 +88,18 @@ pub struct Controller {
     last_force_n: f64,
     /// (time, activation) of the controller's own activation, when it keeps one.
     believed_activation: Option<(f64, f64)>,
+    /// The `predicted` source: the excitation predictor and the activation
+    /// integrated from the measured excitation.
+    excitation_predictor: ExcitationPredictor,
+    measured_activation: MeasuredActivation,
+    /// The `oracle` source: the hops the shell told.
+    oracle_hops: [Hop; MAX_COMING_HOPS],
+    oracle_count: usize,
+    /// The excitation expected at every predictor step of the last update.
+    expected_u: Vec<f64>,
+    expected_t0_s: f64,
+    mass: MassEstimator,
+    last_observed_t_s: Option<f64>,
     counters: Counters,
 }
 
@@ -175,6 +190,8 @@ impl Controller {
             )?)),
             _ => None,
         };
+        let predictor = TendonForcePredictor::new(model, limits.horizon_max_s, predictor_dt_s);
+        let steps = predictor.steps();
         Ok(Self {
             kind,
             config: config.clone(),
@@ -182,7 +199,8 @@ impl Controller {
                 profile: excitation,
                 scale: 1.0 + config.excitation_belief,
             },
-            predictor: TendonForcePredictor::new(model, limits.horizon_max_s, predictor_dt_s),
+            mass: MassEstimator::new(predictor.model()),
+            predictor,
             steps_per_node: steps_per_zoh / m,
             pd,
             nmpc,
@@ -190,6 +208,13 @@ impl Controller {
             predicted_at_nodes_n: vec![0.0; max_nodes],
             last_force_n: 0.0,
             believed_activation: None,
+            excitation_predictor: ExcitationPredictor::new(config.excitation_predictor, excitation),
+            measured_activation: MeasuredActivation::default(),
+            oracle_hops: [Hop::default(); MAX_COMING_HOPS],
+            oracle_count: 0,
+            expected_u: vec![0.0; steps + 1],
+            expected_t0_s: 0.0,
+            last_observed_t_s: None,
             counters: Counters::default(),
         })
     }
@@ -217,7 +242,31 @@ impl Controller {
         self.excitation.profile = profile;
     }
 
-    /// Forgets plans and error histories (a new plant, a restart).
+    /// The coming hops, for the `oracle` source: the hop under way and the
+    /// next ones (at most MAX_COMING_HOPS are kept). Call before `update`.
+    pub fn set_oracle_hops(&mut self, hops: &[Hop]) {
+        self.oracle_count = hops.len().min(MAX_COMING_HOPS);
+        self.oracle_hops[..self.oracle_count].copy_from_slice(&hops[..self.oracle_count]);
+    }
+
+    /// The body mass the controller's model uses now (kg): the running
+    /// estimate with `mass_source = estimated`, else the configured mass.
+    pub fn mass_estimate_kg(&self) -> f64 {
+        self.predictor.model().mass_kg
+    }
+
+    /// The excitation the last update expected: (t0, dt, u at t0 + i dt)
+    /// over horizon_max at the predictor's step.
+    pub fn excitation_prediction(&self) -> (f64, f64, &[f64]) {
+        (
+            self.expected_t0_s,
+            self.predictor.prediction().dt_s,
+            &self.expected_u,
+        )
+    }
+
+    /// Forgets plans, error histories, the person's pace and the mass
+    /// estimate (a new plant, a restart).
     pub fn reset(&mut self) {
         self.pd.reset(0.0);
         if let Some(n) = self.nmpc.as_mut() {
@@ -225,6 +274,81 @@ impl Controller {
         }
         self.last_force_n = 0.0;
         self.believed_activation = None;
+        self.excitation_predictor.reset();
+        self.measured_activation.reset();
+        self.mass.reset();
+        self.apply_mass(self.mass.estimate_kg());
+        self.last_observed_t_s = None;
+    }
+
+    /// One sample of the 1 kHz stream, between updates: feeds the excitation
+    /// predictor, the measured activation and the mass estimate. Cheap and
+    /// allocation-free; `update` calls it for its own sample, and a sample
+    /// seen twice counts once. Shells that can should call it for every
+    /// sample (see the `excitation` module for why).
+    pub fn observe(&mut self, observation: &Observation) {
+        if !plausible(observation)
+            || self
+                .last_observed_t_s
+                .is_some_and(|t| observation.t_s <= t + 1e-9)
+        {
+            return;
+        }
+        self.last_observed_t_s = Some(observation.t_s);
+        let o = observation;
+        self.excitation_predictor
+            .observe(o.t_s, o.measured_excitation);
+        self.measured_activation
+            .observe(self.predictor.model(), o.t_s, o.measured_excitation);
+        self.mass.observe(
+            o.t_s,
+            o.mtu_velocity_mps,
+            o.tendon_force_n,
+            o.applied_actuator_force_n,
+        );
+    }
+
+    /// Sets the mass of the predictor's and the NMPC's models.
+    fn apply_mass(&mut self, mass_kg: f64) {
+        self.predictor.set_mass_kg(mass_kg);
+        if let Some(n) = self.nmpc.as_mut() {
+            n.set_mass_kg(mass_kg);
+        }
+    }
+
+    /// u the `oracle` or `configured` source expects at `t_s`.
+    fn expected_at(&self, t_s: f64) -> f64 {
+        match self.config.excitation_source {
+            ExcitationSource::Oracle => {
+                self.excitation.scale
+                    * self.oracle_hops[..self.oracle_count]
+                        .iter()
+                        .map(|h| h.excitation_at(t_s))
+                        .sum::<f64>()
+            }
+            _ => self.excitation.at(t_s),
+        }
+    }
+
+    /// Fills the expected excitation over the horizon and returns the activation to start from.
+    fn expect_excitation(&mut self, observation: &Observation) -> f64 {
+        let dt = self.predictor.prediction().dt_s;
+        let t0 = observation.t_s;
+        self.expected_t0_s = t0;
+        if self.config.excitation_source == ExcitationSource::Predicted {
+            self.excitation_predictor
+                .predict(t0, dt, &mut self.expected_u);
+            let scale = self.excitation.scale;
+            self.expected_u.iter_mut().for_each(|u| *u *= scale);
+            return self.measured_activation.at(self.predictor.model(), t0);
+        }
+        for i in 0..self.expected_u.len() {
+            self.expected_u[i] = self.expected_at(t0 + i as f64 * dt);
+        }
+        match self.config.activation_source {
+            ActivationSource::Observed => observation.activation,
+            ActivationSource::Believed => self.believed_activation_at(observation),
+        }
     }
 
     /// Advances the controller's own activation to the observation's time with
@@ -239,7 +363,7 @@ impl Controller {
         let steps = ((observation.t_s - t_last) / dt).round() as usize;
         let model = self.predictor.model();
         for k in 0..steps {
-            let u = self.excitation.at(t_last + k as f64 * dt);
+            let u = self.expected_at(t_last + k as f64 * dt);
             let k1 = model.activation_rate(u, a);
             let k2 = model.activation_rate(u, a + 0.5 * dt * k1);
             let k3 = model.activation_rate(u, a + 0.5 * dt * k2);
@@ -306,17 +430,21 @@ impl Controller {
             self.counters.rejected_observations += 1;
             return self.fallback_without_state();
         }
+        self.observe(observation);
+        if self.config.mass_source == MassSource::Estimated {
+            let mass_kg = self.mass.estimate_kg();
+            if (mass_kg - self.mass_estimate_kg()).abs() > MASS_RESOLUTION_KG {
+                self.apply_mass(mass_kg);
+            }
+        }
         let limits = self.config.limits.clone();
-        let observation = &match self.config.activation_source {
-            crate::ActivationSource::Observed => *observation,
-            crate::ActivationSource::Believed => Observation {
-                activation: self.believed_activation_at(observation),
-                ..*observation
-            },
+        let observation = &Observation {
+            activation: self.expect_excitation(observation),
+            ..*observation
         };
         let prediction = self
             .predictor
-            .predict_tendon_force(observation, &self.excitation);
+            .predict_tendon_force_from(observation, &self.expected_u);
         if !prediction.is_finite() {
             return self.fallback_without_state();
         }
@@ -437,10 +565,14 @@ impl Controller {
     }
 }
 
+/// Changes of the mass estimate smaller than this leave the models as they are.
+const MASS_RESOLUTION_KG: f64 = 0.01;
+
 /// Finite, and inside what a person's triceps surae can physically be.
 fn plausible(o: &Observation) -> bool {
     o.is_finite()
         && (-0.01..=1.5).contains(&o.activation)
+        && (-0.01..=1.5).contains(&o.measured_excitation)
         && (0.0..=50_000.0).contains(&o.tendon_force_n)
         && o.mtu_length_m > 0.0
         && o.mtu_length_m < 2.0

@@ -16,16 +16,23 @@ pub mod command;
 pub mod config;
 pub mod controller;
 pub mod desired;
+pub mod excitation;
 pub mod horizon;
+pub mod mass;
 pub mod nmpc;
 pub mod pd;
 pub mod predictor;
 
 pub use command::{Command, Counters, Mode, Observation};
-pub use config::{ActivationSource, ControllerConfig, CostWeights, DesiredStrategy, NmpcOptions};
+pub use config::{
+    ActivationSource, ControllerConfig, CostWeights, DesiredStrategy, ExcitationPredictorKind,
+    ExcitationSource, MassSource, NmpcOptions,
+};
 pub use controller::{ConfigError, Controller, ControllerKind};
 pub use desired::desired_force_profile;
+pub use excitation::ExcitationPredictor;
 pub use horizon::choose_horizon;
+pub use mass::MassEstimator;
 pub use nmpc::{Nmpc, NmpcError, NmpcSolution};
 pub use pd::{PdForm, PredictivePd};
 pub use predictor::{ExpectedExcitation, Prediction, TendonForcePredictor};

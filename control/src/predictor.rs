@@ -84,6 +84,36 @@ impl TendonForcePredictor {
         observation: &Observation,
         excitation: &ExpectedExcitation,
     ) -> &Prediction {
+        let (t0, dt) = (observation.t_s, self.prediction.dt_s);
+        self.predict_with(observation, |k| excitation.at(t0 + k as f64 * dt))
+    }
+
+    /// Predicts F_T and a from the observation, unassisted, with the
+    /// excitation given at every predictor step from now (`excitation[k]`
+    /// holds over step k; at least as many values as steps).
+    pub fn predict_tendon_force_from(
+        &mut self,
+        observation: &Observation,
+        excitation: &[f64],
+    ) -> &Prediction {
+        self.predict_with(observation, |k| excitation[k])
+    }
+
+    /// Changes the model's body mass (the running estimate).
+    pub fn set_mass_kg(&mut self, mass_kg: f64) {
+        self.model.set_mass_kg(mass_kg);
+    }
+
+    /// Steps of the prediction (values of `tendon_force_n` less one).
+    pub fn steps(&self) -> usize {
+        self.prediction.tendon_force_n.len() - 1
+    }
+
+    fn predict_with(
+        &mut self,
+        observation: &Observation,
+        excitation_at_step: impl Fn(usize) -> f64,
+    ) -> &Prediction {
         let m = &self.model;
         let p = &mut self.prediction;
         let mut state = m.plant_state_of(
@@ -98,8 +128,7 @@ impl TendonForcePredictor {
         p.activation[0] = state.activation;
         p.peak_index = 0;
         for k in 1..p.tendon_force_n.len() {
-            let t = observation.t_s + (k - 1) as f64 * p.dt_s;
-            state = m.rk4_step(&state, excitation.at(t), 0.0, p.dt_s);
+            state = m.rk4_step(&state, excitation_at_step(k - 1), 0.0, p.dt_s);
             let force = m.tendon_force_of(&state);
             p.tendon_force_n[k] = force;
             p.activation[k] = state.activation;

@@ -40,6 +40,7 @@ pub fn closed_loop(
                 mtu_length_m: state.mtu_length_m,
                 mtu_velocity_mps: state.mtu_velocity_mps,
                 activation: state.activation,
+                measured_excitation: excitation.at(t),
                 applied_actuator_force_n: force_n,
             });
             force_n = command.actuator_force_n;

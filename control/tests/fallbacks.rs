@@ -22,6 +22,7 @@ fn rising_observation() -> Observation {
         mtu_length_m: s.mtu_length_m,
         mtu_velocity_mps: s.mtu_velocity_mps,
         activation: s.activation,
+        measured_excitation: excitation.at(n as f64 * dt),
         applied_actuator_force_n: 0.0,
     }
 }
@@ -39,7 +40,7 @@ fn nmpc(config: &ControllerConfig) -> Controller {
 #[test]
 fn a_failing_solver_falls_back_to_the_predictive_pd_then_to_the_shifted_plan() {
     // One interior-point iteration never converges: every solve fails.
-    let mut config = ControllerConfig::default();
+    let mut config = ControllerConfig::default().with_configured_sources();
     config.nmpc.max_interior_point_iterations = 1;
     let mut controller = nmpc(&config);
     let obs = rising_observation();
@@ -56,7 +57,7 @@ fn a_failing_solver_falls_back_to_the_predictive_pd_then_to_the_shifted_plan() {
     assert_eq!(controller.counters().fallback_pd, 1);
 
     // With a plan from a working solver, a failure uses the plan's next move.
-    let mut good = nmpc(&ControllerConfig::default());
+    let mut good = nmpc(&ControllerConfig::default().with_configured_sources());
     let first = good.update(&obs);
     assert_eq!(first.mode, Mode::Assisting);
     let bad = Observation {
@@ -75,7 +76,7 @@ fn a_non_finite_observation_without_a_plan_gives_zero() {
     for kind in ControllerKind::ALL {
         let mut controller = Controller::new(
             kind,
-            &ControllerConfig::default(),
+            &ControllerConfig::default().with_configured_sources(),
             &Params::default(),
             HalfSine::new(1.0, 0.4),
         )
@@ -96,7 +97,7 @@ fn constrained_pd_exceeds_the_bound_where_the_nmpc_with_the_same_limit_does_not(
     // reaches the actuator limit too late, the NMPC uses its whole horizon.
     // On this plant ~1000 N suffices, so the 1500 N limit never binds; with a
     // 700 N actuator it does, at high amplitude and a long period.
-    let mut config = ControllerConfig::default();
+    let mut config = ControllerConfig::default().with_configured_sources();
     config.limits.actuator_max_n = 700.0;
     let pd = common::closed_loop(ControllerKind::Pd, &config, 1.0, 1.0, 10);
     let free = common::closed_loop(ControllerKind::PdUnconstrained, &config, 1.0, 1.0, 10);
@@ -148,10 +149,11 @@ proptest! {
         length in prop_oneof![3 => 0.30..0.40f64, 1 => any_value()],
         velocity in prop_oneof![3 => -1.0..1.0f64, 1 => any_value()],
         activation in prop_oneof![3 => 0.0..1.0f64, 1 => any_value()],
+        measured in prop_oneof![3 => 0.0..1.0f64, 1 => any_value()],
         applied in prop_oneof![3 => 0.0..1500.0f64, 1 => any_value()],
     ) {
         let mut controller = Controller::new(
-            kind, &ControllerConfig::default(), &Params::default(), HalfSine::new(1.0, 0.4),
+            kind, &ControllerConfig::default().with_configured_sources(), &Params::default(), HalfSine::new(1.0, 0.4),
         ).unwrap();
         let base = rising_observation();
         // A good update first, so that a plan exists for the fallbacks.
@@ -162,6 +164,7 @@ proptest! {
             mtu_length_m: length,
             mtu_velocity_mps: velocity,
             activation,
+            measured_excitation: measured,
             applied_actuator_force_n: applied,
         });
         prop_assert!(command.actuator_force_n.is_finite());

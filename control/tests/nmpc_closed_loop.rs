@@ -4,7 +4,7 @@ use control::{ControllerConfig, ControllerKind, Mode};
 
 #[test]
 fn nmpc_keeps_the_peak_under_the_threshold_at_a1_t04() {
-    let config = ControllerConfig::default();
+    let config = ControllerConfig::default().with_configured_sources();
     let run = common::closed_loop(ControllerKind::Nmpc, &config, 1.0, 0.4, 10);
     let modes: Vec<_> = run.commands.iter().map(|c| c.mode).collect();
     let fallbacks = modes

@@ -64,6 +64,7 @@ fn updates_allocate_nothing_but_the_qp_solvers_timers() {
                     mtu_length_m: s.mtu_length_m,
                     mtu_velocity_mps: s.mtu_velocity_mps,
                     activation: s.activation,
+                    measured_excitation: excitation.at(t),
                     applied_actuator_force_n: force_n,
                 };
                 ALLOCATIONS.store(0, Ordering::Relaxed);

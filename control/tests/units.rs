@@ -75,6 +75,7 @@ fn the_predictor_equals_an_open_loop_plant_run() {
             mtu_length_m: state.mtu_length_m,
             mtu_velocity_mps: state.mtu_velocity_mps,
             activation: state.activation,
+            measured_excitation: excitation.at(t0),
             applied_actuator_force_n: 0.0,
         },
         &ExpectedExcitation {
@@ -117,6 +118,7 @@ fn the_default_predictor_step_agrees_with_the_plant_at_the_peak() {
             mtu_length_m: state.mtu_length_m,
             mtu_velocity_mps: state.mtu_velocity_mps,
             activation: state.activation,
+            measured_excitation: excitation.at(start as f64 * dt),
             applied_actuator_force_n: 0.0,
         };
         let mut predictor = TendonForcePredictor::new(plant.clone(), 0.15, config.predictor_dt_s);

@@ -17,6 +17,7 @@ mod expansion;
 pub mod force_form;
 pub mod musculotendon;
 pub mod params;
+pub mod person;
 pub mod plant;
 
 pub use curves::{ForceVelocity, PassiveCurve, TendonCurve};
@@ -25,6 +26,7 @@ pub use force_form::ForceState;
 pub use musculotendon::Model;
 pub use num_dual::{Dual64, DualNum};
 pub use params::{ParamError, Params};
+pub use person::{Hop, Person, PersonConfig, PersonError};
 pub use plant::{PlantOutputs, PlantState};
 
 /// The scalar the model's equations are written in: f64 for simulation, a dual

@@ -135,6 +135,12 @@ impl Model {
         self.refreshed()
     }
 
+    /// Changes the body mass in place (a controller's running estimate); allocates nothing.
+    pub fn set_mass_kg(&mut self, mass_kg: f64) {
+        self.mass_kg = mass_kg;
+        self.derived = Derived::of(self);
+    }
+
     /// The same model with another force-velocity relation (model validation).
     pub fn with_force_velocity(mut self, force_velocity: ForceVelocity) -> Self {
         self.force_velocity = force_velocity;

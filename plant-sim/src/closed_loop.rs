@@ -24,7 +24,7 @@ impl ControllerSetup {
         let beliefs = Params::default();
         Self {
             kind,
-            config: ControllerConfig::from_params(&beliefs),
+            config: ControllerConfig::from_params(&beliefs).with_configured_sources(),
             beliefs,
         }
     }
@@ -100,6 +100,7 @@ pub fn run_closed_loop(
     observe: impl FnMut(&Sample),
     mut decide: impl FnMut(&Decision),
 ) -> Result<ClosedLoopRun, ClosedLoopError> {
+    let truth = condition.half_sine();
     let simulation = Simulation::new(plant, condition, timing)?;
     let mut controller = Controller::new(
         setup.kind,
@@ -118,6 +119,7 @@ pub fn run_closed_loop(
                 mtu_length_m: state.mtu_length_m,
                 mtu_velocity_mps: state.mtu_velocity_mps,
                 activation: state.activation,
+                measured_excitation: truth.at(t_s),
                 applied_actuator_force_n: applied_n,
             };
             let started = Instant::now();

@@ -91,6 +91,7 @@ const REJECTED: Observation = Observation {
     mtu_length_m: f64::NAN,
     mtu_velocity_mps: f64::NAN,
     activation: f64::NAN,
+    measured_excitation: f64::NAN,
     applied_actuator_force_n: f64::NAN,
 };
 
@@ -287,6 +288,7 @@ impl Cycle<'_> {
                 mtu_length_m: sample.mtu_length_m,
                 mtu_velocity_mps: sample.mtu_velocity_mps,
                 activation: sample.activation,
+                measured_excitation: sample.excitation,
                 applied_actuator_force_n: sample.applied_actuator_force_n,
             },
             Some(_) => REJECTED,

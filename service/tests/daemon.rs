@@ -481,6 +481,7 @@ fn a_recorded_run_replays_bit_for_bit_through_control() {
                 mtu_length_m: f(r, "mtu_length_m"),
                 mtu_velocity_mps: f(r, "mtu_velocity_mps"),
                 activation: f(r, "activation"),
+                measured_excitation: f(r, "excitation"),
                 applied_actuator_force_n: f(r, "applied_actuator_force_n"),
             }
         } else {
@@ -490,6 +491,7 @@ fn a_recorded_run_replays_bit_for_bit_through_control() {
                 mtu_length_m: f64::NAN,
                 mtu_velocity_mps: f64::NAN,
                 activation: f64::NAN,
+                measured_excitation: f64::NAN,
                 applied_actuator_force_n: f64::NAN,
             }
         };

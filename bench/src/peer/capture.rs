@@ -219,6 +219,7 @@ fn run_loop(
                 mtu_length_m: s.mtu_length_m,
                 mtu_velocity_mps: s.mtu_velocity_mps,
                 activation: s.activation,
+                measured_excitation: excitation.at(t),
                 applied_actuator_force_n: force_n,
             };
             let replica_force = match replica.problem(&o) {
@@ -281,7 +282,7 @@ pub fn load_average() -> String {
 /// each of them over `plan.replays` replays.
 pub fn capture(plan: &CapturePlan) -> (ProblemSet, OurResults) {
     let params = Params::default();
-    let config = ControllerConfig::default();
+    let config = ControllerConfig::default().with_configured_sources();
     let model = Model::new(&params);
     let m = config.nmpc.collocation_per_zoh;
     let h = config.limits.zoh_s / m as f64;

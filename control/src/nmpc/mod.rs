@@ -123,6 +123,14 @@ impl Nmpc {
         })
     }
 
+    /// Changes the body mass of the inner model and of every QP; allocates nothing.
+    pub fn set_mass_kg(&mut self, mass_kg: f64) {
+        self.linearisation.model.set_mass_kg(mass_kg);
+        for qp in &mut self.qps {
+            qp.set_mass_kg(mass_kg);
+        }
+    }
+
     /// Drops the plan: the next solve starts from zero assistance.
     pub fn forget_plan(&mut self) {
         self.plan_len = 0;

@@ -51,6 +51,10 @@ pub struct HorizonQp {
     into_midpoint: Vec<[usize; 3]>,
     out_of_midpoint: Vec<[usize; 3]>,
     forces_n: Vec<f64>,
+    /// nzval index of every actuator entry, −h S_V⁻¹ B F0, whose B depends on the mass.
+    input_positions: Vec<usize>,
+    /// That entry times the mass.
+    input_gain_kg: f64,
 }
 
 impl std::fmt::Debug for HorizonQp {
@@ -164,11 +168,14 @@ impl HorizonQp {
         }
         let r = model.lever_ratio;
         // −h S_V⁻¹ B F0 with B = ∂L̈_MT/∂F_ac = −r²/m.
-        let input_gain = h_s * r * r / model.mass_kg * f0 / scale[2];
+        let input_gain_kg = h_s * r * r * f0 / scale[2];
+        let input_gain = input_gain_kg / model.mass_kg;
+        let mut input_positions = Vec::with_capacity(steps * m);
         let mut p = input_positions_start;
         for _ in 0..steps {
             for _ in 0..m {
                 a_values[p] = input_gain;
+                input_positions.push(p);
                 p += 1;
             }
             a_values[p] = 1.0;
@@ -254,7 +261,16 @@ impl HorizonQp {
             into_midpoint,
             out_of_midpoint,
             forces_n: vec![0.0; steps],
+            input_positions,
+            input_gain_kg,
         })
+    }
+
+    /// Changes the body mass of the actuator's effect; the next solve uses it.
+    pub fn set_mass_kg(&mut self, mass_kg: f64) {
+        for &p in &self.input_positions {
+            self.a_values[p] = self.input_gain_kg / mass_kg;
+        }
     }
 
     /// The actuator forces of the last solution.

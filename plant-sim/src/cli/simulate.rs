@@ -115,7 +115,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     }
     let mut setup = ControllerSetup {
         kind: args.controller,
-        config: control::ControllerConfig::from_params(&beliefs),
+        config: control::ControllerConfig::from_params(&beliefs).with_configured_sources(),
         beliefs,
     };
     setup.config.excitation_belief = args.excitation_belief;
