@@ -33,7 +33,7 @@ impl ControllerSetup {
         let beliefs = Params::default();
         Self {
             kind,
-            config: ControllerConfig::from_params(&beliefs),
+            config: ControllerConfig::from_params(&beliefs).with_configured_sources(),
             beliefs,
         }
     }

@@ -282,7 +282,7 @@ pub fn load_average() -> String {
 /// each of them over `plan.replays` replays.
 pub fn capture(plan: &CapturePlan) -> (ProblemSet, OurResults) {
     let params = Params::default();
-    let config = ControllerConfig::default();
+    let config = ControllerConfig::default().with_configured_sources();
     let model = Model::new(&params);
     let m = config.nmpc.collocation_per_zoh;
     let h = config.limits.zoh_s / m as f64;
