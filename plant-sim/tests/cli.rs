@@ -284,3 +284,109 @@ fn validate_model_writes_the_report_and_the_figure() {
     let png = std::fs::read(dir.0.join("out/validation.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
+
+#[test]
+fn simulate_json_carries_the_person_and_the_controller_estimates() {
+    let dir = Scratch::new("person");
+    let trace = dir.path("trace.csv");
+    let o = plant_sim(&[
+        "simulate",
+        "--amplitude",
+        "1",
+        "--period",
+        "0.4",
+        "--hops",
+        "5",
+        "--controller",
+        "nmpc",
+        "--amplitude-cv",
+        "0.1",
+        "--period-cv",
+        "0.05",
+        "--emg-noise",
+        "0.05",
+        "--start-s",
+        "0.5",
+        "--seed",
+        "3",
+        "--trace",
+        &trace,
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let list = |key: &str| -> Vec<f64> {
+        v[key]
+            .as_array()
+            .unwrap_or_else(|| panic!("{key}"))
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (peaks, starts) = (list("hop_peaks_n"), list("hop_start_s"));
+    assert_eq!((peaks.len(), starts.len()), (5, 5));
+    assert_eq!(starts[0], 0.5);
+    assert_eq!(v["excitation_source"], "predicted");
+    assert_eq!(v["mass_source"], "estimated");
+    assert!(v["mean_actuator_force_before_start_n"].as_f64().unwrap() <= 1.0);
+    let mass_kg = v["mass_estimate_kg"].as_f64().unwrap();
+    assert!((20.0..=60.0).contains(&mass_kg), "{mass_kg}");
+    assert!(v["excitation_prediction_rmse"].as_f64().unwrap() >= 0.0);
+    // Hop k's peak is the largest tendon force over [t_k, t_{k+1}) of the trace.
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let mut ends = starts[1..].to_vec();
+    ends.push(f64::INFINITY);
+    for k in 0..5 {
+        let peak = rows
+            .iter()
+            .filter(|r| r[0] >= starts[k] - 1e-7 && r[0] < ends[k] - 1e-7)
+            .map(|r| r[3])
+            .fold(0.0, f64::max);
+        assert!((peak - peaks[k]).abs() < 1e-3, "hop {k}: {peak} vs {}", peaks[k]);
+    }
+    // Standing until the start: no excitation, but a noisy measured one.
+    let standing: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] < 0.5).collect();
+    assert!(standing.iter().all(|r| r[1] == 0.0));
+    assert!(standing.iter().any(|r| r[7] > 0.0));
+    // Without --start-s the field is absent.
+    let o = plant_sim(&[
+        "simulate", "--amplitude", "1", "--period", "0.4", "--hops", "2", "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v.get("mean_actuator_force_before_start_n").is_none());
+    assert_eq!(v["excitation_prediction_rmse"], serde_json::Value::Null);
+}
+
+#[test]
+fn bad_person_and_source_options_are_refused_with_exit_code_2() {
+    let base = ["simulate", "--amplitude", "1", "--period", "0.4"];
+    let cases: [(&[&str], &str); 8] = [
+        (&["--amplitude-cv", "-0.1"], "amplitude_cv"),
+        (&["--period-cv", "nan"], "period_cv"),
+        (
+            &["--period-to", "0.3", "--change-start-s", "2", "--change-end-s", "1"],
+            "change_end_s",
+        ),
+        (&["--period-to", "0.3"], "change"),
+        (&["--start-s", "-1"], "start_s"),
+        (&["--emg-noise", "-0.05"], "emg_noise"),
+        (&["--emg-delay-ms", "inf"], "emg_delay_ms"),
+        (&["--excitation-source", "psychic"], "excitation"),
+    ];
+    for (extra, mentions) in cases {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        let o = plant_sim(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(mentions), "{args:?}: {err:?} does not mention {mentions}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let o = plant_sim(&["run", "--amplitude-cv", "-1", "--pacing", "lockstep"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("amplitude_cv"), "{}", stderr(&o));
+}

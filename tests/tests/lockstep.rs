@@ -1,7 +1,13 @@
 //! A lockstep run through shared memory is the offline closed loop, bit for
 //! bit: same plant steps, same controller, same observations, same commands.
+//!
+//! Both run on the oracle (the plant's profile of the true hops) with the
+//! configured mass: lockstep makes tendond answer every decision tick, but
+//! the samples between ticks are latest-value and it may not see each one,
+//! so what it learns from them (the predicted excitation, the mass
+//! estimate) is not bit for bit the offline loop's.
 
-use control::ControllerKind;
+use control::{ControllerKind, ExcitationSource, MassSource};
 use integration_tests::{Rig, describe};
 use model::{Model, Params};
 use plant_sim::closed_loop::{ControllerSetup, run_closed_loop};
@@ -18,11 +24,14 @@ fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64
     };
     let mut csv = Vec::new();
     let mut trace = TraceWriter::new(&mut csv, 1).unwrap();
+    let mut setup = ControllerSetup::reference(ControllerKind::Nmpc);
+    setup.config.excitation_source = ExcitationSource::Oracle;
+    setup.config.mass_source = MassSource::Configured;
     let run = run_closed_loop(
         &model,
         Condition::new(amplitude, period_s, hops),
         timing,
-        &ControllerSetup::reference(ControllerKind::Nmpc),
+        &setup,
         |s| trace.record(s),
         |_| {},
     )
@@ -33,7 +42,22 @@ fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64
 
 fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize) {
     let rig = Rig::new(tag);
-    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
+    let config = rig.path("tendond.toml");
+    std::fs::write(
+        &config,
+        "[controller]\nexcitation_source = \"oracle\"\nmass_source = \"configured\"\n",
+    )
+    .unwrap();
+    let mut tendond = rig.tendond(
+        "c",
+        &[
+            "--no-realtime",
+            "--cpu",
+            "-1",
+            "--config",
+            config.to_str().unwrap(),
+        ],
+    );
     let trace = rig.path("lockstep.csv");
     let duration = format!("{}", period_s * hops as f64);
     let mut plant = rig.plant(
@@ -49,6 +73,8 @@ fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize
             &duration,
             "--trace",
             trace.to_str().unwrap(),
+            "--excitation-source",
+            "oracle",
         ],
     );
     rig.expect_success(&mut plant, Duration::from_secs(120));

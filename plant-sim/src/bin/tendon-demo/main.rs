@@ -247,6 +247,9 @@ fn run(args: &Args) -> Result<(), DemoError> {
     }
 
     let plant_summary: RunSummary = read_json(&out("plant.json"))?;
+    // The hops the run began (the offline run was sized for the most there could be).
+    let hops_run = plant_summary.hop_peaks_n.len();
+    let unassisted_n = &unassisted.hop_peaks_n[..hops_run.min(unassisted.hop_peaks_n.len())];
     let tendond_summary: serde_json::Value = read_json(&out("tendond.json")).unwrap_or_default();
     let trace = report::read_trace(&out("trace.csv")).map_err(io(&out("trace.csv")))?;
     let png = out("tendon-demo.png");
@@ -262,7 +265,7 @@ fn run(args: &Args) -> Result<(), DemoError> {
     if args.json {
         let mut v = report::json(
             &plant_summary,
-            &unassisted.hop_peaks_n,
+            unassisted_n,
             &tendond_summary,
             &files,
         );
@@ -273,7 +276,7 @@ fn run(args: &Args) -> Result<(), DemoError> {
             "{}",
             report::text(
                 &plant_summary,
-                &unassisted.hop_peaks_n,
+                unassisted_n,
                 &tendond_summary,
                 &files
             )
