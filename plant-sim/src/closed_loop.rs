@@ -37,6 +37,15 @@ impl ControllerSetup {
             beliefs,
         }
     }
+
+    /// The paper's protocol: the reference controller told the person's
+    /// true coming hops (the oracle), with the configured mass.
+    pub fn paper(kind: ControllerKind) -> Self {
+        let mut setup = Self::reference(kind);
+        setup.config.excitation_source = ExcitationSource::Oracle;
+        setup.config.mass_source = control::MassSource::Configured;
+        setup
+    }
 }
 
 /// Percentiles of the controller's update time, measured here around each

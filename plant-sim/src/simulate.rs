@@ -72,8 +72,7 @@ impl Condition {
 
     /// The person generator's configuration of this condition.
     pub fn person_config(&self) -> PersonConfig {
-        self.variation
-            .person_config(self.amplitude, self.period_s)
+        self.variation.person_config(self.amplitude, self.period_s)
     }
 
     /// Checks the numbers that come from outside.
@@ -515,6 +514,11 @@ mod tests {
         assert!((measured.len() as f64 - run.steps as f64 / 4.0).abs() <= 1.0);
         assert!(measured[..250].iter().any(|m| *m > 0.0));
         let plain = Simulation::new(&model, Condition::new(1.0, 0.4, 3), timing()).unwrap();
-        assert_eq!(plain.run_open_loop(|_| {}).mean_actuator_force_before_start_n, None);
+        assert_eq!(
+            plain
+                .run_open_loop(|_| {})
+                .mean_actuator_force_before_start_n,
+            None
+        );
     }
 }

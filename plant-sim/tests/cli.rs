@@ -347,7 +347,11 @@ fn simulate_json_carries_the_person_and_the_controller_estimates() {
             .filter(|r| r[0] >= starts[k] - 1e-7 && r[0] < ends[k] - 1e-7)
             .map(|r| r[3])
             .fold(0.0, f64::max);
-        assert!((peak - peaks[k]).abs() < 1e-3, "hop {k}: {peak} vs {}", peaks[k]);
+        assert!(
+            (peak - peaks[k]).abs() < 1e-3,
+            "hop {k}: {peak} vs {}",
+            peaks[k]
+        );
     }
     // Standing until the start: no excitation, but a noisy measured one.
     let standing: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] < 0.5).collect();
@@ -355,7 +359,14 @@ fn simulate_json_carries_the_person_and_the_controller_estimates() {
     assert!(standing.iter().any(|r| r[7] > 0.0));
     // Without --start-s the field is absent.
     let o = plant_sim(&[
-        "simulate", "--amplitude", "1", "--period", "0.4", "--hops", "2", "--json",
+        "simulate",
+        "--amplitude",
+        "1",
+        "--period",
+        "0.4",
+        "--hops",
+        "2",
+        "--json",
     ]);
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert!(v.get("mean_actuator_force_before_start_n").is_none());
@@ -369,7 +380,14 @@ fn bad_person_and_source_options_are_refused_with_exit_code_2() {
         (&["--amplitude-cv", "-0.1"], "amplitude_cv"),
         (&["--period-cv", "nan"], "period_cv"),
         (
-            &["--period-to", "0.3", "--change-start-s", "2", "--change-end-s", "1"],
+            &[
+                "--period-to",
+                "0.3",
+                "--change-start-s",
+                "2",
+                "--change-end-s",
+                "1",
+            ],
             "change_end_s",
         ),
         (&["--period-to", "0.3"], "change"),
@@ -383,7 +401,10 @@ fn bad_person_and_source_options_are_refused_with_exit_code_2() {
         let o = plant_sim(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(mentions), "{args:?}: {err:?} does not mention {mentions}");
+        assert!(
+            err.contains(mentions),
+            "{args:?}: {err:?} does not mention {mentions}"
+        );
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
     let o = plant_sim(&["run", "--amplitude-cv", "-1", "--pacing", "lockstep"]);

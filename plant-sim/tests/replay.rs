@@ -182,7 +182,10 @@ fn replay(rows: &[Row], mass_kg: f64, dt_s: f64) -> (f64, f64) {
     let mut state = static_equilibrium(mass_kg);
     let (mut worst_n, mut largest_n) = (0.0f64, 0.0f64);
     for (k, row) in rows.iter().enumerate() {
-        assert!((row.t_s - k as f64 * dt_s).abs() < 1e-5, "every step traced");
+        assert!(
+            (row.t_s - k as f64 * dt_s).abs() < 1e-5,
+            "every step traced"
+        );
         worst_n = worst_n.max((tendon_force_n(&state) - row.tendon_force_n).abs());
         largest_n = largest_n.max(row.tendon_force_n);
         state = rk4(&state, row.excitation, row.actuator_force_n, mass_kg, dt_s);
@@ -191,7 +194,10 @@ fn replay(rows: &[Row], mass_kg: f64, dt_s: f64) -> (f64, f64) {
 }
 
 fn simulate_trace(name: &str, extra: &[&str]) -> Vec<Row> {
-    let path = std::env::temp_dir().join(format!("plant-sim-replay-{name}-{}.csv", std::process::id()));
+    let path = std::env::temp_dir().join(format!(
+        "plant-sim-replay-{name}-{}.csv",
+        std::process::id()
+    ));
     let o = Command::new(env!("CARGO_BIN_EXE_plant-sim"))
         .args(["simulate", "--json", "--trace"])
         .arg(&path)
@@ -206,7 +212,10 @@ fn simulate_trace(name: &str, extra: &[&str]) -> Vec<Row> {
 
 #[test]
 fn an_open_loop_trace_replays_through_the_transcribed_plant() {
-    let rows = simulate_trace("open", &["--amplitude", "1", "--period", "0.4", "--hops", "3"]);
+    let rows = simulate_trace(
+        "open",
+        &["--amplitude", "1", "--period", "0.4", "--hops", "3"],
+    );
     let (worst_n, largest_n) = replay(&rows, 35.0, 0.00025);
     assert!(largest_n > 3000.0);
     assert!(worst_n < 0.5, "replay differs by {worst_n} N");

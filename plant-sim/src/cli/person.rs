@@ -9,10 +9,20 @@ use control::{ExcitationSource, MassSource};
 #[derive(Debug, Clone, Default, Args)]
 pub struct PersonArgs {
     /// Hop-to-hop variability of the amplitude: A_k = A·(1 + cv·z_k), clamped to [0, 1].
-    #[arg(long, value_name = "X", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub amplitude_cv: f64,
     /// Hop-to-hop variability of the period: T_k = T·clamp(1 + cv·w_k, 0.5, 1.5).
-    #[arg(long, value_name = "X", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub period_cv: f64,
     /// Amplitude A2 after a change of pace (with --change-start-s and --change-end-s).
     #[arg(
@@ -31,19 +41,44 @@ pub struct PersonArgs {
     )]
     pub period_to: Option<f64>,
     /// Start of the change of pace [s]: hops starting before it keep (A, T).
-    #[arg(long, value_name = "S", allow_negative_numbers = true, requires = "change_end_s")]
+    #[arg(
+        long,
+        value_name = "S",
+        allow_negative_numbers = true,
+        requires = "change_end_s"
+    )]
     pub change_start_s: Option<f64>,
     /// End of the change of pace [s]: hops starting after it have (A2, T2); linear in between.
-    #[arg(long, value_name = "S", allow_negative_numbers = true, requires = "change_start_s")]
+    #[arg(
+        long,
+        value_name = "S",
+        allow_negative_numbers = true,
+        requires = "change_start_s"
+    )]
     pub change_end_s: Option<f64>,
     /// The person stands still at the static equilibrium (u = 0) until this time [s].
-    #[arg(long, value_name = "S", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub start_s: f64,
     /// Standard deviation of the noise of the measured EMG envelope (per 1 kHz sample).
-    #[arg(long, value_name = "X", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub emg_noise: f64,
     /// Delay of the measured EMG envelope behind the true excitation [ms].
-    #[arg(long, value_name = "MS", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub emg_delay_ms: f64,
     /// Seed of every random draw of the run (hops and EMG noise).
     #[arg(long, value_name = "N", default_value_t = 0)]
@@ -140,10 +175,9 @@ mod tests {
         .unwrap();
         assert_eq!(cli.sources.excitation_source, ExcitationSource::Oracle);
         assert_eq!(cli.sources.mass_source, MassSource::Estimated);
-        let again = Cli::try_parse_from(
-            std::iter::once("x".to_owned()).chain(cli.person.to_args()),
-        )
-        .unwrap();
+        let again =
+            Cli::try_parse_from(std::iter::once("x".to_owned()).chain(cli.person.to_args()))
+                .unwrap();
         assert_eq!(again.person.variation(), cli.person.variation());
         assert_eq!(again.person.variation().period_to_s, Some(0.3));
     }

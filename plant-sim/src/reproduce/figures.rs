@@ -78,7 +78,7 @@ fn trace(kind: ControllerKind, condition: Condition) -> Result<Trace, ClosedLoop
         &plant,
         condition,
         timing,
-        &ControllerSetup::reference(kind),
+        &ControllerSetup::paper(kind),
         |s| {
             // Every 1 ms is plenty for a figure.
             if k.is_multiple_of(4) {

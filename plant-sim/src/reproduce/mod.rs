@@ -69,7 +69,7 @@ impl Experiment {
     }
 
     fn setup(&self) -> ControllerSetup {
-        let mut setup = ControllerSetup::reference(self.kind());
+        let mut setup = ControllerSetup::paper(self.kind());
         match self {
             Experiment::ExcitationBelief(d) => {
                 setup.config.excitation_belief = *d;

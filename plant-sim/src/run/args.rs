@@ -231,8 +231,8 @@ impl RunArgs {
         let hopping_s = (plant_time_s - variation.start_s).max(0.0);
         let shortest_s = variation.shortest_period_s(self.period).max(1e-3);
         let hops = ((hopping_s / shortest_s - 1e-9).ceil().max(1.0)) as usize;
-        let condition = Condition::new(self.amplitude, self.period, hops.min(10_000))
-            .with_variation(variation);
+        let condition =
+            Condition::new(self.amplitude, self.period, hops.min(10_000)).with_variation(variation);
         condition
             .validate()
             .map_err(|e| ArgError::Plant(Box::new(e.into())))?;

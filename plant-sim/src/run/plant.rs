@@ -195,7 +195,11 @@ mod tests {
         if let Some(i) = (0..online.len()).find(|&i| offline[i] != online[i]) {
             panic!("step {i}: {:?} vs {:?}", offline[i], online[i]);
         }
-        assert!(offline.iter().any(|s| s.measured_excitation != s.excitation));
+        assert!(
+            offline
+                .iter()
+                .any(|s| s.measured_excitation != s.excitation)
+        );
         assert_eq!(summary.hop_peaks_n, core.hop_peaks_n());
         assert_eq!(summary.hop_start_s, core.hop_start_s());
         assert_eq!(summary.actuator_peak_n, core.actuator_peak_n());

@@ -212,8 +212,7 @@ fn run(args: &Args) -> Result<(), DemoError> {
     let unassisted = Simulation::new(&model, condition, timing)
         .map_err(|e| DemoError::Argument("amplitude/--period", e.to_string()))?
         .run_open_loop(|s| {
-            if s.t_s <= args.duration_s
-                && ((s.t_s / timing.dt_s).round() as u64).is_multiple_of(4)
+            if s.t_s <= args.duration_s && ((s.t_s / timing.dt_s).round() as u64).is_multiple_of(4)
             {
                 unassisted_trace.push((s.t_s, s.outputs.tendon_force_n));
             }
@@ -263,23 +262,13 @@ fn run(args: &Args) -> Result<(), DemoError> {
         out_dir: args.out.clone(),
     };
     if args.json {
-        let mut v = report::json(
-            &plant_summary,
-            unassisted_n,
-            &tendond_summary,
-            &files,
-        );
+        let mut v = report::json(&plant_summary, unassisted_n, &tendond_summary, &files);
         v["mass_source"] = args.sources.mass_source.as_str().into();
         println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else {
         print!(
             "{}",
-            report::text(
-                &plant_summary,
-                unassisted_n,
-                &tendond_summary,
-                &files
-            )
+            report::text(&plant_summary, unassisted_n, &tendond_summary, &files)
         );
     }
     Ok(())
