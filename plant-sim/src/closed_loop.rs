@@ -86,6 +86,9 @@ pub struct Decision {
     pub horizon_steps: u32,
     pub predicted_peak_n: f64,
     pub update_time_us: f64,
+    /// The excitation the controller expects 100 ms after the tick (the
+    /// shortest horizon), for figures of the prediction against the truth.
+    pub expected_excitation_in_100ms: f64,
 }
 
 /// The result of one closed-loop run.
@@ -220,6 +223,7 @@ pub fn run_closed_loop(
                 horizon_steps: command.horizon_steps,
                 predicted_peak_n: command.predicted_peak_n,
                 update_time_us: elapsed_us,
+                expected_excitation_in_100ms: expected_in(controller.excitation_prediction(), 0.1),
             });
             applied_n = command.actuator_force_n;
             applied_n
@@ -245,6 +249,16 @@ pub fn run_closed_loop(
         mass_estimate_kg: controller.mass_estimate_kg(),
         excitation_prediction_rmse: score.rmse(),
     })
+}
+
+/// u of an expectation `(t0, dt, u)` at `ahead_s` after its start (0 past its end).
+fn expected_in((_, dt_s, u): (f64, f64, &[f64]), ahead_s: f64) -> f64 {
+    let i = (ahead_s / dt_s).round();
+    if dt_s > 0.0 && i >= 0.0 {
+        u.get(i as usize).copied().unwrap_or(0.0)
+    } else {
+        0.0
+    }
 }
 
 /// Why a closed-loop run could not start.

@@ -67,6 +67,14 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         }
     })?;
     figures::sensitivity(&reproduction, &args.out)?;
+    let refused = "the reference controller configuration was refused";
+    let person = pool
+        .install(reproduce::person::run_study)
+        .map_err(CliError::closed_loop(refused))?;
+    reproduce::person::prediction_figure(&args.out).map_err(|e| match e {
+        figures::FigureError::Plot(p) => CliError::Plot(p),
+        figures::FigureError::Run(r) => CliError::closed_loop(refused)(r),
+    })?;
 
     let facts = report::RunFacts {
         command: if args.grid_stride == 1 {
@@ -79,7 +87,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         },
         machine: machine_description(),
     };
-    let md = report::markdown(&reproduction, &facts);
+    let md = report::markdown(&reproduction, &facts) + &reproduce::person::markdown(&person);
     let path = args.out.join("report.md");
     std::fs::write(&path, &md).map_err(CliError::io(&path))?;
 

@@ -4,6 +4,7 @@
 //! figures that put our numbers beside the paper's.
 
 pub mod figures;
+pub mod person;
 pub mod report;
 pub mod stats;
 
@@ -21,6 +22,9 @@ pub const EXCITATION_BELIEFS: [f64; 4] = [0.1, 0.2, -0.1, -0.2];
 pub const OBSERVED_ACTIVATION_BELIEFS: [f64; 2] = [0.2, -0.2];
 /// Weight beliefs d_w of eq. (12) besides 0 (the grid itself).
 pub const WEIGHT_BELIEFS: [f64; 4] = [-0.4, -0.2, 0.2, 0.4];
+/// An actuator limit that binds on this plant (1500 N never does), so that
+/// the constrained PD's failure of the paper's Table I can show.
+pub const LOW_ACTUATOR_MAX_N: f64 = 700.0;
 
 /// One experiment of the protocol: a controller (with a belief) over the grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,6 +39,8 @@ pub enum Experiment {
     ExcitationBeliefObservedActivation(f64),
     /// The plant's mass is (1 + d_w)·m, the controller keeps m.
     WeightBelief { d_w: f64, kind: ControllerKind },
+    /// The reference controller with the actuator limited to [`LOW_ACTUATOR_MAX_N`].
+    LowActuatorLimit(ControllerKind),
 }
 
 impl Experiment {
@@ -49,12 +55,17 @@ impl Experiment {
             Experiment::WeightBelief { d_w, kind } => {
                 format!("weight-belief-{:+.0}pct-{}", d_w * 100.0, kind.as_str())
             }
+            Experiment::LowActuatorLimit(kind) => {
+                format!("grid-{:.0}n-{}", LOW_ACTUATOR_MAX_N, kind.as_str())
+            }
         }
     }
 
     fn kind(&self) -> ControllerKind {
         match self {
-            Experiment::Grid(kind) | Experiment::WeightBelief { kind, .. } => *kind,
+            Experiment::Grid(kind)
+            | Experiment::WeightBelief { kind, .. }
+            | Experiment::LowActuatorLimit(kind) => *kind,
             Experiment::ExcitationBelief(_) | Experiment::ExcitationBeliefObservedActivation(_) => {
                 ControllerKind::Nmpc
             }
@@ -77,6 +88,9 @@ impl Experiment {
             }
             Experiment::ExcitationBeliefObservedActivation(d) => {
                 setup.config.excitation_belief = *d;
+            }
+            Experiment::LowActuatorLimit(_) => {
+                setup.config.limits.actuator_max_n = LOW_ACTUATOR_MAX_N;
             }
             _ => {}
         }
@@ -104,6 +118,15 @@ impl Experiment {
             d_w,
             kind: ControllerKind::None,
         }));
+        // Unassisted, the limit changes nothing: Grid(None) is that row.
+        all.extend(
+            [
+                ControllerKind::Nmpc,
+                ControllerKind::Pd,
+                ControllerKind::PdUnconstrained,
+            ]
+            .map(Experiment::LowActuatorLimit),
+        );
         all
     }
 }

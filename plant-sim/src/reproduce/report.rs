@@ -110,6 +110,40 @@ fn stats_cells(s: Option<PeakStats>) -> String {
     }
 }
 
+/// Table I again with the actuator limited to 700 N, where it binds.
+fn low_limit_table(md: &mut String, r: &Reproduction) {
+    let _ = writeln!(
+        md,
+        "## Table I at actuator_max = {:.0} N\n\nAt 1500 N the limit never binds on this plant, so the paper's constrained-PD result cannot show; here it does. Same protocol (oracle, configured mass), same statistics.\n",
+        super::LOW_ACTUATOR_MAX_N
+    );
+    let _ = writeln!(
+        md,
+        "| controller | max [N] | median [N] | STD [N] | NRMSE | F_ac range [N] |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for kind in [
+        ControllerKind::Nmpc,
+        ControllerKind::PdUnconstrained,
+        ControllerKind::Pd,
+        ControllerKind::None,
+    ] {
+        let e = match kind {
+            ControllerKind::None => Experiment::Grid(kind),
+            _ => Experiment::LowActuatorLimit(kind),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.0} … {:.0} |",
+            kind.as_str(),
+            stats_cells(table_stats(r, e)),
+            min_actuator_n(r, e),
+            max_actuator_n(r, e),
+        );
+    }
+    md.push('\n');
+}
+
 /// Machine and command facts printed in the report's header.
 pub struct RunFacts {
     pub command: String,
@@ -191,6 +225,8 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
         "\nNMPC update time over the {} triggered updates of the grid: p50 {:.0} µs, p90 {:.0} µs, p99 {:.0} µs, max {:.0} µs (the paper: 14 ms per update in MATLAB). These are wall-clock times around `update` while the grid kept every core busy, so the tail includes preemption and the host's pauses; `cargo bench -p bench --bench control` measures the update itself (see docs/performance.md).\n",
         times.count, times.p50_us, times.p90_us, times.p99_us, times.max_us
     );
+
+    low_limit_table(&mut md, r);
 
     // Table II.
     let _ = writeln!(md, "## Table II: excitation belief (eq. 11), NMPC\n");
