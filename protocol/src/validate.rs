@@ -394,7 +394,12 @@ pub enum ProfileError {
     Unchanged { generation: u64 },
 }
 
-fn check_profile_field(field: &'static str, v: f64, min: f64, max: f64) -> Result<(), ProfileError> {
+fn check_profile_field(
+    field: &'static str,
+    v: f64,
+    min: f64,
+    max: f64,
+) -> Result<(), ProfileError> {
     if !v.is_finite() {
         return Err(ProfileError::NotFinite { field });
     }
@@ -440,7 +445,12 @@ pub fn validate_profile(
     let mut previous_start_s = f64::NEG_INFINITY;
     for hop in p.hops() {
         for (field, v, min, max) in [
-            ("hops.start_plant_time_s", hop.start_plant_time_s, -1.0e7, 1.0e7),
+            (
+                "hops.start_plant_time_s",
+                hop.start_plant_time_s,
+                -1.0e7,
+                1.0e7,
+            ),
             ("hops.amplitude", hop.amplitude, 0.0, 1.0),
             ("hops.period_s", hop.period_s, 0.01, 10.0),
         ] {

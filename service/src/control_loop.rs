@@ -14,8 +14,8 @@ use model::HalfSine;
 use model::person::Hop;
 use protocol::{
     ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
-    PROFILE_HOPS, PROTOCOL_VERSION, PlantState, SampleLimits, SensorSample, SequenceEvent, SequenceTracker,
-    ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
+    PROFILE_HOPS, PROTOCOL_VERSION, PlantState, SampleLimits, SensorSample, SequenceEvent,
+    SequenceTracker, ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
     open_latest_subscriber, validate_profile, validate_sample,
 };
 
@@ -299,7 +299,8 @@ impl Cycle<'_> {
             // estimate, and scores the predictions that cover its time.
             let observation = observation_of(&sample, self.profile_start_s);
             self.s.controller.observe(&observation);
-            self.score.measured(observation.t_s, observation.measured_excitation);
+            self.score
+                .measured(observation.t_s, observation.measured_excitation);
         }
         let catch_up = !sample.is_decision_tick()
             && verdict.is_ok()

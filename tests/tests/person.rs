@@ -67,7 +67,11 @@ fn predicted_and_oracle_keep_the_bound_of_a_varying_person() {
     assert_eq!(t["counters"]["profiles_applied"], 0);
     let mass_kg = t["counters"]["mass_estimate_kg"].as_f64().unwrap();
     assert!((25.0..=45.0).contains(&mass_kg), "{mass_kg}");
-    assert!(t["counters"]["excitation_prediction_rmse"].as_f64().is_some());
+    assert!(
+        t["counters"]["excitation_prediction_rmse"]
+            .as_f64()
+            .is_some()
+    );
     let (min_n, max_n) = (
         predicted.command_force_min_n.unwrap(),
         predicted.command_force_max_n.unwrap(),
@@ -83,7 +87,10 @@ fn predicted_and_oracle_keep_the_bound_of_a_varying_person() {
     assert!(t["counters"]["profiles_applied"].as_u64().unwrap() > 0);
     assert_eq!(oracle.hop_start_s, predicted.hop_start_s, "the same hops");
 
-    let (p, o) = (max_from_third_hop_n(&predicted), max_from_third_hop_n(&oracle));
+    let (p, o) = (
+        max_from_third_hop_n(&predicted),
+        max_from_third_hop_n(&oracle),
+    );
     eprintln!("largest peak from hop 3: predicted {p:.1} N, oracle {o:.1} N");
     assert!(o <= 3030.0, "oracle {o}");
     assert!(p <= 3030.0, "predicted {p}");
