@@ -27,7 +27,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run one hopping condition from the plant's static equilibrium and report every hop's peak tendon force.
-    Simulate(simulate::SimulateArgs),
+    Simulate(Box<simulate::SimulateArgs>),
     /// Moved to `tendon-study sweep`.
     #[command(hide = true, disable_help_flag = true)]
     Sweep(Moved),

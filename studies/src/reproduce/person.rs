@@ -4,12 +4,12 @@
 //! estimated or configured; and a figure of the predicted excitation against
 //! the true one through a change of pace. All with the NMPC.
 
-use plant_sim::closed_loop::{ClosedLoopError, ClosedLoopRun, ControllerSetup, run_closed_loop};
-use plant_sim::person::Variation;
 use crate::plot::{self, PALETTE, Panel, PlotError, Series, Style};
-use plant_sim::simulate::{Condition, Simulation, Timing};
 use control::{ControllerKind, ExcitationSource, MassSource};
 use model::{Model, Params};
+use plant_sim::closed_loop::{ClosedLoopError, ClosedLoopRun, ControllerSetup, run_closed_loop};
+use plant_sim::person::Variation;
+use plant_sim::simulate::{Condition, Simulation, Timing};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
