@@ -8,6 +8,7 @@
 pub mod calibrate;
 pub mod cli;
 pub mod closed_loop;
+pub mod person;
 pub mod run;
 pub mod simulate;
 pub mod trace;

@@ -1,5 +1,5 @@
 /*
- * tendon_protocol.h: the wire format of the tendon protocol (PROTOCOL_VERSION 1)
+ * tendon_protocol.h: the wire format of the tendon protocol (PROTOCOL_VERSION 2)
  * for C and C++ drivers that talk to tendond through iceoryx2's C or C++
  * bindings. Written once from protocol/src/messages.rs and checked against
  * it by protocol/tests/c_header.rs (every size, alignment and field offset).
@@ -19,13 +19,13 @@
 extern "C" {
 #endif
 
-#define TENDON_PROTOCOL_VERSION 1u
+#define TENDON_PROTOCOL_VERSION 2u
 
 /* iceoryx2 type names (the payload's type details must carry them). */
-#define TENDON_SENSOR_SAMPLE_TYPE_NAME "tendon.SensorSample.v1"
-#define TENDON_ACTUATOR_COMMAND_TYPE_NAME "tendon.ActuatorCommand.v1"
-#define TENDON_EXCITATION_PROFILE_TYPE_NAME "tendon.ExcitationProfile.v1"
-#define TENDON_SERVICE_STATUS_TYPE_NAME "tendon.ServiceStatus.v1"
+#define TENDON_SENSOR_SAMPLE_TYPE_NAME "tendon.SensorSample.v2"
+#define TENDON_ACTUATOR_COMMAND_TYPE_NAME "tendon.ActuatorCommand.v2"
+#define TENDON_EXCITATION_PROFILE_TYPE_NAME "tendon.ExcitationProfile.v2"
+#define TENDON_SERVICE_STATUS_TYPE_NAME "tendon.ServiceStatus.v2"
 
 /* Service names are "{instance}/tendon/" followed by these. */
 #define TENDON_SERVICE_SENSOR "tendon/sensor"
@@ -92,16 +92,29 @@ typedef struct tendon_actuator_command {
     uint32_t interior_point_iterations;
 } tendon_actuator_command;
 
-/* The paper's oracle excitation (simulation only; a device sends none). */
+/* How many coming hops an excitation profile carries. */
+#define TENDON_PROFILE_HOPS 4
+
+/* One hop of the person's true excitation: u = amplitude * sin(2 pi (t - start) / period)
+ * for the first half of the period, 0 for the second. */
+typedef struct tendon_profile_hop {
+    double start_plant_time_s;
+    double amplitude;
+    double period_s;
+} tendon_profile_hop;
+
+/* The paper's oracle excitation (simulation only; a device sends none):
+ * the hop under way and the next ones, hops[0 .. hop_count). */
 typedef struct tendon_excitation_profile {
     uint32_t version;
-    uint32_t _reserved;
+    uint32_t hop_count;
     uint64_t generation;
     uint64_t publish_mono_ns;
     double amplitude;
     double period_s;
     double start_plant_time_s;
     double belief_scale;
+    tendon_profile_hop hops[TENDON_PROFILE_HOPS];
 } tendon_excitation_profile;
 
 /* tendond's health, once a second. tendond -> anyone. */
@@ -128,12 +141,15 @@ typedef struct tendon_service_status {
     uint64_t p99_wakeup_ns;
     uint32_t pid;
     uint32_t _reserved2;
+    double mass_estimate_kg;           /* the controller's body-mass estimate */
+    double excitation_prediction_rmse; /* against the measured excitation */
 } tendon_service_status;
 
 #define TENDON_SENSOR_SAMPLE_SIZE 104u
 #define TENDON_ACTUATOR_COMMAND_SIZE 96u
-#define TENDON_EXCITATION_PROFILE_SIZE 56u
-#define TENDON_SERVICE_STATUS_SIZE 136u
+#define TENDON_PROFILE_HOP_SIZE 24u
+#define TENDON_EXCITATION_PROFILE_SIZE 152u
+#define TENDON_SERVICE_STATUS_SIZE 152u
 /* Every message is 8-byte aligned. */
 #define TENDON_MESSAGE_ALIGNMENT 8u
 
@@ -146,6 +162,7 @@ typedef struct tendon_service_status {
 
 TENDON_STATIC_ASSERT(sizeof(tendon_sensor_sample) == TENDON_SENSOR_SAMPLE_SIZE, "SensorSample size");
 TENDON_STATIC_ASSERT(sizeof(tendon_actuator_command) == TENDON_ACTUATOR_COMMAND_SIZE, "ActuatorCommand size");
+TENDON_STATIC_ASSERT(sizeof(tendon_profile_hop) == TENDON_PROFILE_HOP_SIZE, "ProfileHop size");
 TENDON_STATIC_ASSERT(sizeof(tendon_excitation_profile) == TENDON_EXCITATION_PROFILE_SIZE, "ExcitationProfile size");
 TENDON_STATIC_ASSERT(sizeof(tendon_service_status) == TENDON_SERVICE_STATUS_SIZE, "ServiceStatus size");
 

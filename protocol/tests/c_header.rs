@@ -4,7 +4,9 @@
 //! must equal Rust's.
 
 use iceoryx2::prelude::ZeroCopySend;
-use protocol::{ActuatorCommand, ExcitationProfile, SensorSample, ServiceStatus, command_flags};
+use protocol::{
+    ActuatorCommand, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus, command_flags,
+};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -73,14 +75,20 @@ fn layouts() -> Vec<Layout> {
             "tendon_excitation_profile",
             [
                 version,
-                _reserved,
+                hop_count,
                 generation,
                 publish_mono_ns,
                 amplitude,
                 period_s,
                 start_plant_time_s,
                 belief_scale,
+                hops,
             ]
+        ),
+        layout!(
+            ProfileHop,
+            "tendon_profile_hop",
+            [start_plant_time_s, amplitude, period_s]
         ),
         layout!(
             ServiceStatus,
@@ -108,6 +116,8 @@ fn layouts() -> Vec<Layout> {
                 p99_wakeup_ns,
                 pid,
                 _reserved2,
+                mass_estimate_kg,
+                excitation_prediction_rmse,
             ]
         ),
     ]

@@ -2,12 +2,14 @@
 //! code 2 with a one-line message, never a panic on outside input.
 
 pub mod calibrate;
+mod person;
 mod plant;
 mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub use person::{PersonArgs, SourceArgs};
 pub use plant::PlantArgs;
 
 #[derive(Debug, Parser)]
@@ -26,7 +28,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run one hopping condition from the plant's static equilibrium and report every hop's peak tendon force.
-    Simulate(simulate::SimulateArgs),
+    Simulate(Box<simulate::SimulateArgs>),
     /// Moved to `tendon-study sweep`.
     #[command(hide = true, disable_help_flag = true)]
     Sweep(Moved),

@@ -23,8 +23,10 @@ use super::summary::LostEpisode;
 use crate::simulate::{Condition, Sample};
 use device::{CommandOutcome, LinkConfig, LinkCounters, Measurement, TickStamp};
 use model::Model;
+use model::person::Hop;
 use protocol::{
-    ActuatorCommand, CommandLimits, ExcitationProfile, IpcOptions, OpenError, PROTOCOL_VERSION,
+    ActuatorCommand, CommandLimits, ExcitationProfile, IpcOptions, OpenError, PROFILE_HOPS,
+    PROTOCOL_VERSION, ProfileHop,
 };
 use rt::monitor::Stalls;
 use rt::signals;
@@ -59,6 +61,9 @@ pub struct LoopPlan {
     pub monitor_period_ns: u64,
     pub lockstep_timeout_ns: u64,
     pub wait_controller_ns: u64,
+    /// Publish the person's true coming hops (the oracle source); a device
+    /// has no such message, so otherwise nothing is published on it.
+    pub oracle_profile: bool,
     /// Realtime pacing re-publishes the excitation profile every this many ticks.
     pub profile_every_ticks: u64,
     pub stall: Option<Stall>,
@@ -91,6 +96,8 @@ pub enum LoopError {
         "no controller on instance `{instance}` after {waited_s:.1} s (lockstep needs one: start tendond first)"
     )]
     NoController { instance: String, waited_s: f64 },
+    #[error(transparent)]
+    Person(#[from] model::person::PersonError),
 }
 
 /// What the loop counted.
@@ -151,6 +158,8 @@ pub struct LoopOutput {
     pub stages: StageHistograms,
     pub episodes: Vec<LostEpisode>,
     pub hop_peaks_n: Vec<f64>,
+    pub hop_start_s: Vec<f64>,
+    pub mean_actuator_force_before_start_n: Option<f64>,
     pub hops_with_host_stall_misses: Vec<usize>,
     pub actuator_peak_n: f64,
     pub actuator_mean_n: f64,
@@ -216,7 +225,7 @@ pub fn run(
     let mut plant = Plant {
         plan,
         lockstep: plan.pacing == Pacing::Lockstep,
-        core: PlantCore::new(model, plan.condition, plan.steps_per_sample),
+        core: PlantCore::new(model, plan.condition, plan.steps_per_sample)?,
         command_fd: ports.link.command_fd(),
         ports,
         sink: EventSink::new(log),
@@ -280,6 +289,8 @@ impl Plant<'_> {
             stages: std::mem::take(&mut self.stages),
             episodes: std::mem::take(&mut self.sink.episodes),
             hop_peaks_n: self.core.hop_peaks_n().to_vec(),
+            hop_start_s: self.core.hop_start_s().to_vec(),
+            mean_actuator_force_before_start_n: self.core.mean_actuator_force_before_start_n(),
             hops_with_host_stall_misses,
             actuator_peak_n: self.core.actuator_peak_n(),
             actuator_mean_n: self.core.actuator_mean_n(),
@@ -407,26 +418,45 @@ impl Plant<'_> {
     }
 
     fn publish_profile(&mut self) {
+        if !self.plan.oracle_profile {
+            return;
+        }
         let c = &self.plan.condition;
-        let profile = ExcitationProfile {
+        let mut coming = [Hop::default(); PROFILE_HOPS];
+        let hop_now = self.core.hop_of(self.core.time_s());
+        let hops = self.core.coming_hops(&mut coming);
+        let mut profile = ExcitationProfile {
             version: PROTOCOL_VERSION,
-            _reserved: 0,
-            // Newer with every plant session, so a controller that saw an
-            // earlier plant takes this one's profile.
-            generation: self.ports.link.core().session(),
+            hop_count: hops.len() as u32,
+            // New with every plant session and every hop, so a controller
+            // that saw an earlier plant or hop takes this one.
+            generation: self
+                .ports
+                .link
+                .core()
+                .session()
+                .wrapping_add(hop_now.map_or(0, |k| k as u64 + 1)),
             publish_mono_ns: now_ns(),
             amplitude: c.amplitude,
             period_s: c.period_s,
-            start_plant_time_s: 0.0,
+            start_plant_time_s: c.variation.start_s,
             belief_scale: 0.0,
+            ..ExcitationProfile::default()
         };
+        for (slot, hop) in profile.hops.iter_mut().zip(hops) {
+            *slot = ProfileHop {
+                start_plant_time_s: hop.start_s,
+                amplitude: hop.amplitude,
+                period_s: hop.period_s,
+            };
+        }
         if self.ports.profile.publish(profile).is_err() {
             self.ports.link.core_mut().counters_mut().publish_failures += 1;
         }
     }
 
     /// What the simulated device measures: the person's state and the force applied.
-    fn measurement(&self, force_n: f64) -> Measurement {
+    fn measurement(&mut self, force_n: f64) -> Measurement {
         let out = self.core.outputs();
         let state = *self.core.state();
         Measurement {
@@ -435,7 +465,7 @@ impl Plant<'_> {
             mtu_length_m: state.mtu_length_m,
             mtu_velocity_mps: state.mtu_velocity_mps,
             activation: state.activation,
-            excitation: self.core.excitation(),
+            excitation: self.core.measure(),
             applied_actuator_force_n: force_n,
         }
     }
@@ -540,7 +570,7 @@ impl Plant<'_> {
                     !self.lockstep && self.answer.is_some_and(|a| a.publish_ns <= deadline);
                 let tick_s = miss.tick.index as f64 * zoh_ns as f64 / 1e9;
                 self.misses.push(PendingMiss {
-                    hop: self.core.hop_of(tick_s),
+                    hop: self.core.hop_of(tick_s).unwrap_or(usize::MAX),
                     from_ns: due.saturating_sub(self.plan.monitor_period_ns),
                     to_ns: wall.max(deadline),
                     tick: miss.tick.index,

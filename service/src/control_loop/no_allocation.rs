@@ -174,6 +174,7 @@ fn replayed_update_allocations(
                 mtu_length_m: r.sample.mtu_length_m,
                 mtu_velocity_mps: r.sample.mtu_velocity_mps,
                 activation: r.sample.activation,
+                measured_excitation: r.sample.excitation,
                 applied_actuator_force_n: r.sample.applied_actuator_force_n,
             }
         } else {
