@@ -58,3 +58,143 @@ pub fn closed_loop(
         commands,
     }
 }
+
+/// What a run of the varying person shows.
+pub struct PersonRun {
+    /// Peak tendon force of every hop that started, in order.
+    pub hop_peaks_n: Vec<f64>,
+    pub hop_start_s: Vec<f64>,
+    /// (t, F_ac) of every decision.
+    pub actuator_n: Vec<(f64, f64)>,
+    pub mass_estimate_kg: f64,
+    /// RMS of û − u over the horizon, at the decisions where a hop was predicted or happened.
+    pub excitation_prediction_rmse: f64,
+}
+
+impl PersonRun {
+    /// Largest peak of the hops from `first` (0-based) on.
+    pub fn max_peak_from(&self, first: usize) -> f64 {
+        self.hop_peaks_n
+            .iter()
+            .skip(first)
+            .copied()
+            .fold(0.0, f64::max)
+    }
+
+    /// Largest peak of the hops that start at or after `t_s`, skipping `skip` of them.
+    pub fn max_peak_after(&self, t_s: f64, skip: usize) -> f64 {
+        let first = self
+            .hop_start_s
+            .iter()
+            .position(|&s| s >= t_s)
+            .unwrap_or(usize::MAX);
+        self.max_peak_from(first.saturating_add(skip))
+    }
+
+    pub fn mean_actuator_between(&self, from_s: f64, to_s: f64) -> f64 {
+        let inside: Vec<f64> = self
+            .actuator_n
+            .iter()
+            .filter(|(t, _)| *t >= from_s && *t < to_s)
+            .map(|(_, f)| *f)
+            .collect();
+        inside.iter().sum::<f64>() / inside.len().max(1) as f64
+    }
+
+    pub fn actuator_range_n(&self) -> (f64, f64) {
+        self.actuator_n
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, f)| {
+                (lo.min(*f), hi.max(*f))
+            })
+    }
+}
+
+/// The plant of MODEL.md (mass `plant_mass_kg`) driven by `person`, sampled
+/// at 1 kHz (every sample observed, a decision every ZOH), for `duration_s`;
+/// the controller believes the reference person with `controller_mass_kg`.
+pub fn person_loop(
+    kind: ControllerKind,
+    config: &ControllerConfig,
+    person: &model::PersonConfig,
+    plant_mass_kg: f64,
+    controller_mass_kg: f64,
+    duration_s: f64,
+) -> PersonRun {
+    let mut beliefs = Params::default();
+    beliefs.body.mass_kg = controller_mass_kg;
+    let plant = Model::new(&Params::default()).with_mass(plant_mass_kg);
+    let configured = HalfSine::new(person.amplitude, person.period_s);
+    let mut controller = Controller::new(kind, config, &beliefs, configured).expect("valid config");
+    let mut truth = model::Person::new(person).expect("valid person");
+    let mut state = plant.static_equilibrium();
+    let dt = plant.dt_s;
+    let per_sample = (1e-3 / dt).round() as usize;
+    let per_zoh = (config.limits.zoh_s / dt).round() as usize;
+    let mut hops = [model::Hop::default(); model::person::MAX_COMING_HOPS];
+    let mut peaks: Vec<f64> = Vec::new();
+    let mut starts: Vec<f64> = Vec::new();
+    let mut actuator_n = Vec::new();
+    let (mut squared, mut count) = (0.0, 0usize);
+    let mut force_n = 0.0;
+    for k in 0..(duration_s / dt).round() as usize {
+        let t = k as f64 * dt;
+        let tendon_force_n = plant.tendon_force_of(&state);
+        if k % per_sample == 0 {
+            let observation = Observation {
+                t_s: t,
+                tendon_force_n,
+                mtu_length_m: state.mtu_length_m,
+                mtu_velocity_mps: state.mtu_velocity_mps,
+                activation: state.activation,
+                measured_excitation: truth.measured_excitation_at(t),
+                applied_actuator_force_n: force_n,
+            };
+            if k % per_zoh == 0 {
+                let coming = truth.coming_hops(t, &mut hops).to_vec();
+                controller.set_oracle_hops(&coming);
+                force_n = controller.update(&observation).actuator_force_n;
+                actuator_n.push((t, force_n));
+                let (t0, step, predicted) = controller.excitation_prediction();
+                let errors: Vec<(f64, f64)> = predicted
+                    .iter()
+                    .enumerate()
+                    .map(|(i, u)| (*u, truth.excitation_at(t0 + i as f64 * step)))
+                    .collect();
+                if errors.iter().any(|(p, u)| *p > 0.05 || *u > 0.05) {
+                    squared += errors.iter().map(|(p, u)| (p - u).powi(2)).sum::<f64>();
+                    count += errors.len();
+                }
+            } else {
+                controller.observe(&observation);
+            }
+        }
+        if let Some(hop) = truth.hop_index_at(t) {
+            if hop >= peaks.len() {
+                peaks.resize(hop + 1, 0.0);
+                starts.resize(hop + 1, 0.0);
+                starts[hop] = truth.hop(hop).map_or(t, |h| h.start_s);
+            }
+            peaks[hop] = peaks[hop].max(tendon_force_n);
+        }
+        state = plant.rk4_step(&state, truth.excitation_at(t), force_n, dt);
+    }
+    PersonRun {
+        hop_peaks_n: peaks,
+        hop_start_s: starts,
+        actuator_n,
+        mass_estimate_kg: controller.mass_estimate_kg(),
+        excitation_prediction_rmse: (squared / count.max(1) as f64).sqrt(),
+    }
+}
+
+/// The varying person of the hard condition.
+pub fn varying(amplitude: f64, period_s: f64, seed: u64) -> model::PersonConfig {
+    model::PersonConfig {
+        amplitude_cv: 0.1,
+        period_cv: 0.05,
+        emg_noise: 0.05,
+        seed,
+        ..model::PersonConfig::steady(amplitude, period_s)
+    }
+}

@@ -289,7 +289,7 @@ impl Person {
 
     /// k of the hop that contains `t_s`; None before the start (or too far back).
     pub fn hop_index_at(&mut self, t_s: f64) -> Option<usize> {
-        if !(t_s >= self.config.start_s) {
+        if t_s.is_nan() || t_s < self.config.start_s {
             return None;
         }
         self.draw_through(t_s);

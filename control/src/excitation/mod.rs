@@ -205,17 +205,19 @@ impl CycleHistory {
 /// The predictor the configuration chose.
 #[derive(Debug, Clone)]
 pub enum ExcitationPredictor {
-    Template(TemplatePredictor),
-    Oscillator(OscillatorPredictor),
+    Template(Box<TemplatePredictor>),
+    Oscillator(Box<OscillatorPredictor>),
 }
 
 impl ExcitationPredictor {
     pub fn new(kind: ExcitationPredictorKind, prior: model::HalfSine) -> Self {
         let policy = Policy::new(prior);
         match kind {
-            ExcitationPredictorKind::Template => Self::Template(TemplatePredictor::new(policy)),
+            ExcitationPredictorKind::Template => {
+                Self::Template(Box::new(TemplatePredictor::new(policy)))
+            }
             ExcitationPredictorKind::Oscillator => {
-                Self::Oscillator(OscillatorPredictor::new(policy))
+                Self::Oscillator(Box::new(OscillatorPredictor::new(policy)))
             }
         }
     }

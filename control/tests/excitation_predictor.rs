@@ -1,0 +1,170 @@
+//! The excitation predictors on the measured envelope alone: noise, a change
+//! of pace, standing still, a start.
+
+use control::{ExcitationPredictor, ExcitationPredictorKind};
+use model::{HalfSine, Person, PersonConfig};
+
+const DT_S: f64 = 0.0005;
+const STEPS: usize = 300;
+const KINDS: [ExcitationPredictorKind; 2] = [
+    ExcitationPredictorKind::Template,
+    ExcitationPredictorKind::Oscillator,
+];
+
+fn noisy(amplitude: f64, period_s: f64, seed: u64) -> PersonConfig {
+    PersonConfig {
+        amplitude_cv: 0.1,
+        period_cv: 0.05,
+        emg_noise: 0.05,
+        seed,
+        ..PersonConfig::steady(amplitude, period_s)
+    }
+}
+
+/// Per decision (every 10 ms from `from_s`): (t, predicted horizon, true horizon).
+fn replay(
+    kind: ExcitationPredictorKind,
+    person: &PersonConfig,
+    prior: HalfSine,
+    from_s: f64,
+    to_s: f64,
+) -> Vec<(f64, Vec<f64>, Vec<f64>)> {
+    let mut truth = Person::new(person).unwrap();
+    let mut predictor = ExcitationPredictor::new(kind, prior);
+    let mut out = vec![0.0; STEPS + 1];
+    let mut decisions = Vec::new();
+    for k in 0..(to_s * 1000.0).round() as usize {
+        let t = k as f64 * 1e-3;
+        predictor.observe(t, truth.measured_excitation_at(t));
+        if k % 10 == 0 && t >= from_s {
+            predictor.predict(t, DT_S, &mut out);
+            let u = (0..=STEPS)
+                .map(|i| truth.excitation_at(t + i as f64 * DT_S))
+                .collect();
+            decisions.push((t, out.clone(), u));
+        }
+    }
+    decisions
+}
+
+fn rmse(decisions: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
+    let (mut sum, mut n) = (0.0, 0);
+    for (_, p, u) in decisions {
+        sum += p.iter().zip(u).map(|(p, u)| (p - u).powi(2)).sum::<f64>();
+        n += p.len();
+    }
+    (sum / n as f64).sqrt()
+}
+
+#[test]
+fn a_person_standing_still_is_predicted_no_hop() {
+    for kind in KINDS {
+        let person = PersonConfig {
+            start_s: 100.0,
+            ..noisy(1.0, 0.4, 1)
+        };
+        for (t, p, _) in replay(kind, &person, HalfSine::new(1.0, 0.4), 0.0, 5.0) {
+            let most = p.iter().copied().fold(0.0, f64::max);
+            assert!(most < 0.05, "{kind:?} at {t}: {most}");
+        }
+    }
+}
+
+#[test]
+fn the_first_hop_of_a_start_is_predicted_from_its_onset() {
+    for kind in KINDS {
+        let person = PersonConfig {
+            start_s: 2.0,
+            ..noisy(1.0, 0.4, 2)
+        };
+        let decisions = replay(kind, &person, HalfSine::new(0.8, 0.5), 1.5, 2.2);
+        for (t, p, _) in &decisions {
+            let most = p.iter().copied().fold(0.0, f64::max);
+            if *t < 2.0 {
+                assert!(most < 0.05, "{kind:?} before the start at {t}: {most}");
+            }
+        }
+        // 30 ms after the start the hop under way is predicted, on the high side.
+        let (_, p, u) = decisions.iter().find(|(t, ..)| *t >= 2.03).unwrap();
+        let predicted = p.iter().copied().fold(0.0, f64::max);
+        let actual = u.iter().copied().fold(0.0, f64::max);
+        assert!(
+            predicted >= 0.9 * actual,
+            "{kind:?}: {predicted} against {actual}"
+        );
+    }
+}
+
+#[test]
+fn noisy_varying_hops_are_predicted_on_the_high_side() {
+    for kind in KINDS {
+        for seed in [3, 4] {
+            let person = noisy(0.8, 0.4, seed);
+            let decisions = replay(kind, &person, HalfSine::new(0.8, 0.4), 2.0, 8.0);
+            let error = rmse(&decisions);
+            assert!(error < 0.25, "{kind:?} seed {seed}: rmse {error}");
+            // Where a hop peaks within the horizon, its peak is not under-predicted by much.
+            let (mut under, mut hops) = (0, 0);
+            for (_, p, u) in &decisions {
+                let actual = u.iter().copied().fold(0.0, f64::max);
+                if actual > 0.3 {
+                    hops += 1;
+                    let predicted = p.iter().copied().fold(0.0, f64::max);
+                    under += usize::from(predicted < actual - 0.05);
+                }
+            }
+            let share = under as f64 / hops as f64;
+            eprintln!("{kind:?} seed {seed}: rmse {error:.3}, under-predicted {share:.3}");
+            if kind == ExcitationPredictorKind::Template {
+                assert!(share < 0.05, "seed {seed}: {share}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_template_follows_a_change_of_pace() {
+    let person = PersonConfig {
+        period_to_s: Some(0.4),
+        change_start_s: 2.0,
+        change_end_s: 4.0,
+        ..noisy(1.0, 0.7, 5)
+    };
+    let steady = PersonConfig {
+        change_start_s: 0.0,
+        change_end_s: 0.0,
+        ..PersonConfig {
+            period_s: 0.4,
+            ..person.clone()
+        }
+    };
+    let kind = ExcitationPredictorKind::Template;
+    let prior = HalfSine::new(1.0, 0.7);
+    let after = rmse(&replay(kind, &person, prior, 5.0, 8.0));
+    let reference = rmse(&replay(kind, &steady, HalfSine::new(1.0, 0.4), 5.0, 8.0));
+    assert!(
+        after < reference + 0.03,
+        "{after} after the change, {reference} steady"
+    );
+}
+
+#[test]
+fn a_person_who_stops_is_soon_predicted_no_hop() {
+    for kind in KINDS {
+        let mut truth = Person::new(&noisy(1.0, 0.4, 6)).unwrap();
+        let mut predictor = ExcitationPredictor::new(kind, HalfSine::new(1.0, 0.4));
+        let mut out = vec![0.0; STEPS + 1];
+        for k in 0..3000 {
+            let t = k as f64 * 1e-3;
+            predictor.observe(t, truth.measured_excitation_at(t));
+        }
+        // Then only noise: the last hop ended before 3 s at the latest.
+        for k in 3000..5000 {
+            let t = k as f64 * 1e-3;
+            predictor.observe(t, (0.02 * ((k * 7919) % 13) as f64 / 13.0).max(0.0));
+        }
+        predictor.predict(5.0, DT_S, &mut out);
+        let most = out.iter().copied().fold(0.0, f64::max);
+        assert!(most < 0.05, "{kind:?}: {most}");
+    }
+}

@@ -1,0 +1,136 @@
+//! The bars on the controller with its defaults (`predicted`,
+//! `estimated`): the varying person of PERSON.md, the plant of MODEL.md,
+//! every 1 kHz sample observed and a decision every ZOH period.
+
+mod common;
+
+use common::{PersonRun, person_loop, varying};
+use control::{ControllerConfig, ControllerKind, ExcitationSource};
+use model::PersonConfig;
+
+const BOUND_N: f64 = 3030.0;
+const ORACLE_GAP_N: f64 = 25.0;
+
+fn run(config: &ControllerConfig, person: &PersonConfig, duration_s: f64) -> PersonRun {
+    person_loop(ControllerKind::Nmpc, config, person, 35.0, 35.0, duration_s)
+}
+
+fn oracle() -> ControllerConfig {
+    ControllerConfig {
+        excitation_source: ExcitationSource::Oracle,
+        ..ControllerConfig::default()
+    }
+}
+
+fn assert_actuator_within_limits(run: &PersonRun) {
+    let (lo, hi) = run.actuator_range_n();
+    assert!(lo >= 0.0 && hi <= 1500.0, "actuator in [{lo}, {hi}] N");
+}
+
+#[test]
+fn varying_hard_hopping_keeps_the_bound_near_the_oracle() {
+    // Seeds other than those the predictor's margins were chosen on.
+    for seed in [11, 12] {
+        let person = varying(1.0, 0.4, seed);
+        let unassisted = person_loop(
+            ControllerKind::None,
+            &ControllerConfig::default(),
+            &person,
+            35.0,
+            35.0,
+            6.0,
+        );
+        assert!(unassisted.max_peak_from(2) > 3000.0, "a hard condition");
+        let predicted = run(&ControllerConfig::default(), &person, 6.0);
+        let oracle = run(&oracle(), &person, 6.0);
+        let (p, o) = (predicted.max_peak_from(2), oracle.max_peak_from(2));
+        eprintln!(
+            "seed {seed}: predicted {p:.1} N (mean F_ac {:.1} N, rmse {:.3}), oracle {o:.1} N",
+            predicted.mean_actuator_between(0.0, 1e9),
+            predicted.excitation_prediction_rmse
+        );
+        assert!(p <= BOUND_N, "seed {seed}: {p:.1} N");
+        assert!(
+            p <= o + ORACLE_GAP_N,
+            "seed {seed}: {p:.1} N against {o:.1} N"
+        );
+        assert_actuator_within_limits(&predicted);
+    }
+}
+
+#[test]
+fn a_change_of_pace_from_slow_to_fast_keeps_the_bound() {
+    let person = PersonConfig {
+        period_to_s: Some(0.4),
+        change_start_s: 2.0,
+        change_end_s: 4.0,
+        ..varying(1.0, 0.7, 21)
+    };
+    let predicted = run(&ControllerConfig::default(), &person, 7.0);
+    let oracle = run(&oracle(), &person, 7.0);
+    let p = predicted.max_peak_after(person.change_start_s, 1);
+    let o = oracle.max_peak_after(person.change_start_s, 1);
+    eprintln!("change of pace: predicted {p:.1} N, oracle {o:.1} N");
+    assert!(
+        p <= BOUND_N && p <= o + ORACLE_GAP_N,
+        "{p:.1} N against {o:.1} N"
+    );
+    assert!(predicted.max_peak_from(2) <= BOUND_N);
+    assert_actuator_within_limits(&predicted);
+}
+
+#[test]
+fn a_person_standing_before_the_start_gets_no_assistance() {
+    let person = PersonConfig {
+        start_s: 2.0,
+        ..varying(1.0, 0.4, 31)
+    };
+    let predicted = run(&ControllerConfig::default(), &person, 5.0);
+    let before_n = predicted.mean_actuator_between(0.0, person.start_s);
+    assert!(before_n <= 1.0, "{before_n} N before the start");
+    assert!(predicted.max_peak_from(2) <= BOUND_N);
+}
+
+#[test]
+fn hopping_that_never_reaches_the_threshold_gets_little_assistance() {
+    // The second is just under the threshold unassisted.
+    for (amplitude, period_s, seed) in [(0.3, 0.5, 41), (0.4, 0.5, 42)] {
+        let person = varying(amplitude, period_s, seed);
+        let unassisted = person_loop(
+            ControllerKind::None,
+            &ControllerConfig::default(),
+            &person,
+            35.0,
+            35.0,
+            6.0,
+        );
+        let unassisted_n = unassisted.max_peak_from(0);
+        assert!(unassisted_n < 3000.0, "{unassisted_n} N unassisted");
+        let predicted = run(&ControllerConfig::default(), &person, 6.0);
+        let mean_n = predicted.mean_actuator_between(0.0, 1e9);
+        assert!(mean_n <= 25.0, "A = {amplitude}: {mean_n} N");
+    }
+}
+
+#[test]
+fn a_heavier_plant_is_found_and_held_under_the_bound() {
+    let person = varying(1.0, 0.4, 51);
+    let plant_kg = 35.0 * 1.4;
+    let predicted = person_loop(
+        ControllerKind::Nmpc,
+        &ControllerConfig::default(),
+        &person,
+        plant_kg,
+        35.0,
+        6.0,
+    );
+    let peak = predicted.max_peak_from(3);
+    let error = (predicted.mass_estimate_kg - plant_kg).abs() / plant_kg;
+    eprintln!(
+        "heavier plant: {peak:.1} N, mass {:.2} kg",
+        predicted.mass_estimate_kg
+    );
+    assert!(peak <= BOUND_N, "{peak:.1} N");
+    assert!(error <= 0.05, "{} kg", predicted.mass_estimate_kg);
+    assert_actuator_within_limits(&predicted);
+}
