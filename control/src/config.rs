@@ -28,6 +28,29 @@ pub enum ActivationSource {
     Believed,
 }
 
+/// Which solver the NMPC's QPs go to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum QpSolver {
+    /// The structure-exploiting interior point (Riccati recursion over the
+    /// ZOH stages), with Clarabel as its fallback.
+    #[default]
+    Riccati,
+    /// Clarabel on the whole sparse QP.
+    Clarabel,
+}
+
+impl std::str::FromStr for QpSolver {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "riccati" => Ok(Self::Riccati),
+            "clarabel" => Ok(Self::Clarabel),
+            _ => Err(format!("unknown QP solver `{s}` (riccati, clarabel)")),
+        }
+    }
+}
+
 /// Weights of the NMPC cost, eq. (8), on forces normalised by F0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -68,6 +91,8 @@ pub struct NmpcOptions {
     pub qp_tolerance: f64,
     /// Largest violation of the bound (N) an answer may predict and still count as "assisting" rather than "degraded".
     pub degraded_violation_n: f64,
+    /// The QP backend.
+    pub qp_solver: QpSolver,
 }
 
 impl Default for NmpcOptions {
@@ -79,6 +104,7 @@ impl Default for NmpcOptions {
             max_interior_point_iterations: 50,
             qp_tolerance: 1e-5,
             degraded_violation_n: 1.0,
+            qp_solver: QpSolver::default(),
         }
     }
 }

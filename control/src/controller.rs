@@ -202,6 +202,11 @@ impl Controller {
         &self.config
     }
 
+    #[cfg(test)]
+    pub(crate) fn nmpc_mut(&mut self) -> Option<&mut Nmpc> {
+        self.nmpc.as_deref_mut()
+    }
+
     /// What the controller has done since it was built.
     pub fn counters(&self) -> &Counters {
         &self.counters

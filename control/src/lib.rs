@@ -22,7 +22,9 @@ pub mod pd;
 pub mod predictor;
 
 pub use command::{Command, Counters, Mode, Observation};
-pub use config::{ActivationSource, ControllerConfig, CostWeights, DesiredStrategy, NmpcOptions};
+pub use config::{
+    ActivationSource, ControllerConfig, CostWeights, DesiredStrategy, NmpcOptions, QpSolver,
+};
 pub use controller::{ConfigError, Controller, ControllerKind};
 pub use desired::desired_force_profile;
 pub use horizon::choose_horizon;

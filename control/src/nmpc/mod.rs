@@ -2,7 +2,8 @@
 //! dynamics by Hermite–Simpson direct collocation as equality constraints,
 //! the tendon-force bound at every collocation point and midpoint (softened
 //! by one exactly penalised slack), the actuator force boxed; solved as a
-//! sequential-QP real-time iteration with Clarabel.
+//! sequential-QP real-time iteration, each QP by the structure-exploiting
+//! interior point of [`riccati`] (Clarabel as the fallback) or by Clarabel.
 //!
 //! Each QP iteration re-simulates the inner model under the current control
 //! guess (so the linearisation point is a dynamically consistent trajectory),
@@ -10,12 +11,20 @@
 //! numbers), and solves the sparse QP whose pattern was built once per horizon
 //! length. The first guess is the previous plan shifted by one period.
 
+#[cfg(test)]
+mod agreement;
+mod defects;
 mod qp;
+pub mod riccati;
+mod stages;
 mod trajectory;
 
-use crate::{ConfigError, ControllerConfig};
+use crate::{ConfigError, ControllerConfig, QpSolver};
+use defects::Transcription;
 use model::{ForceState, Model};
-use qp::HorizonQp;
+use qp::{HorizonQp, QpResult};
+use riccati::RiccatiSolver;
+use stages::StageQp;
 use trajectory::Linearisation;
 
 /// The answer of one NMPC solve.
@@ -27,6 +36,8 @@ pub struct NmpcSolution {
     pub interior_point_iterations: u32,
     /// How far above the threshold the plan predicts the tendon force (slack × F0).
     pub max_violation_n: f64,
+    /// QP solves of this update that the structured solver failed and Clarabel answered.
+    pub qp_fallbacks: u32,
 }
 
 /// Why an NMPC solve gave no usable answer.
@@ -48,8 +59,11 @@ pub struct Nmpc {
     actuator_min_n: f64,
     actuator_max_n: f64,
     min_steps: usize,
-    /// One QP per horizon length, index N − min_steps.
+    transcription: Transcription,
+    /// One Clarabel QP per horizon length, index N − min_steps.
     qps: Vec<HorizonQp>,
+    /// The structured backend, when selected: the stage QP and its solver.
+    structured: Option<(StageQp, RiccatiSolver)>,
     linearisation: Linearisation,
     /// Current control guess (N), then the plan.
     guess_n: Vec<f64>,
@@ -57,6 +71,9 @@ pub struct Nmpc {
     plan_len: usize,
     /// Index of the plan entry that applies at the current update.
     plan_now: usize,
+    /// The last QP's data (x0, F_des, applied force, steps), for the backends' agreement test.
+    #[cfg(test)]
+    last_problem: Option<(ForceState<f64>, Vec<f64>, f64, usize)>,
 }
 
 impl Nmpc {
@@ -98,9 +115,17 @@ impl Nmpc {
             }
         }
         let h = limits.zoh_s / m as f64;
+        let f0 = model.max_isometric_force_n;
+        let r = model.lever_ratio;
+        let transcription = Transcription {
+            scale: [f0, model.optimal_fiber_length_m, model.max_velocity_mps],
+            h_s: h,
+            threshold_n: limits.threshold_n,
+            input_gain: h * r * r / model.mass_kg * f0 / model.max_velocity_mps,
+        };
         let mut qps = Vec::new();
         for steps in min_steps..=max_steps {
-            qps.push(HorizonQp::new(model, config, steps, h).map_err(|_| {
+            qps.push(HorizonQp::new(transcription, config, steps).map_err(|_| {
                 ConfigError::Invalid {
                     key: "nmpc",
                     value: steps as f64,
@@ -114,12 +139,25 @@ impl Nmpc {
             actuator_min_n: limits.actuator_min_n,
             actuator_max_n: limits.actuator_max_n,
             min_steps,
+            transcription,
             qps,
+            structured: (config.nmpc.qp_solver == QpSolver::Riccati).then(|| {
+                let stages = StageQp::new(config, f0, max_steps);
+                let solver = RiccatiSolver::new(
+                    max_steps,
+                    stages.rows.len(),
+                    config.nmpc.max_interior_point_iterations,
+                    config.nmpc.qp_tolerance,
+                );
+                (stages, solver)
+            }),
             linearisation: Linearisation::new(model.clone(), max_steps * m, h, fine_dt_s),
             guess_n: vec![0.0; max_steps],
             plan_n: vec![0.0; max_steps],
             plan_len: 0,
             plan_now: 0,
+            #[cfg(test)]
+            last_problem: None,
         })
     }
 
@@ -181,9 +219,9 @@ impl Nmpc {
             };
         }
 
-        let qp = &mut self.qps[qp_index];
         let mut interior_point_iterations = 0;
         let mut max_violation_n = 0.0;
+        let mut qp_fallbacks = 0;
         for _ in 0..self.qp_iterations {
             self.linearisation.linearise(
                 x0,
@@ -194,12 +232,19 @@ impl Nmpc {
             if !self.linearisation.is_finite(intervals) {
                 return Err(NmpcError::NonFinite);
             }
-            let result = qp.solve(&self.linearisation, x0, desired_n, applied_force_n)?;
+            let result = match self.solve_structured(x0, desired_n, applied_force_n, steps) {
+                Some(result) => result,
+                None => {
+                    qp_fallbacks += u32::from(self.structured.is_some());
+                    self.solve_clarabel(qp_index, x0, desired_n, applied_force_n)?
+                }
+            };
             interior_point_iterations += result.iterations;
             max_violation_n = result.slack_n;
-            for (g, u) in self.guess_n[..steps].iter_mut().zip(qp.actuator_forces_n()) {
-                *g = u.clamp(self.actuator_min_n, self.actuator_max_n);
-            }
+        }
+        #[cfg(test)]
+        {
+            self.last_problem = Some((*x0, desired_n.to_vec(), applied_force_n, steps));
         }
         self.plan_n[..steps].copy_from_slice(&self.guess_n[..steps]);
         self.plan_len = steps;
@@ -209,6 +254,67 @@ impl Nmpc {
             qp_iterations: self.qp_iterations as u32,
             interior_point_iterations,
             max_violation_n,
+            qp_fallbacks,
         })
+    }
+
+    /// The structured backend on the current linearisation; the new guess on success.
+    fn solve_structured(
+        &mut self,
+        x0: &ForceState<f64>,
+        desired_n: &[f64],
+        applied_force_n: f64,
+        steps: usize,
+    ) -> Option<QpResult> {
+        let (stages, solver) = self.structured.as_mut()?;
+        let tr = &self.transcription;
+        stages
+            .build(
+                tr,
+                &self.linearisation,
+                x0,
+                desired_n,
+                applied_force_n,
+                steps,
+            )
+            .ok()?;
+        let f0 = tr.f0_n();
+        // Start strictly inside the actuator box, near the linearisation's controls.
+        let (lo, hi) = (self.actuator_min_n / f0, self.actuator_max_n / f0);
+        let margin = 0.05 * (hi - lo);
+        let guess = &self.guess_n;
+        let result = solver
+            .solve(stages, |j| (guess[j] / f0).clamp(lo + margin, hi - margin))
+            .ok()?;
+        let slack_n = solver.slack() * f0;
+        let finite = slack_n.is_finite() && (0..steps).all(|j| solver.input(j).is_finite());
+        if !finite {
+            return None;
+        }
+        for j in 0..steps {
+            self.guess_n[j] =
+                (solver.input(j) * f0).clamp(self.actuator_min_n, self.actuator_max_n);
+        }
+        Some(QpResult {
+            iterations: result.iterations,
+            slack_n: slack_n.max(0.0),
+            cost: result.cost,
+        })
+    }
+
+    /// Clarabel on the current linearisation; the new guess on success.
+    fn solve_clarabel(
+        &mut self,
+        qp_index: usize,
+        x0: &ForceState<f64>,
+        desired_n: &[f64],
+        applied_force_n: f64,
+    ) -> Result<QpResult, NmpcError> {
+        let qp = &mut self.qps[qp_index];
+        let result = qp.solve(&self.linearisation, x0, desired_n, applied_force_n)?;
+        for (g, u) in self.guess_n.iter_mut().zip(qp.actuator_forces_n()) {
+            *g = u.clamp(self.actuator_min_n, self.actuator_max_n);
+        }
+        Ok(result)
     }
 }

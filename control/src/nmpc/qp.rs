@@ -16,41 +16,75 @@
 //! checked every 2.5 ms.
 
 use super::NmpcError;
+use super::defects::Transcription;
 use super::trajectory::Linearisation;
 use crate::ControllerConfig;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use model::{ForceState, Model};
+use model::ForceState;
 
 /// What one QP solve returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QpResult {
     pub iterations: u32,
     pub slack_n: f64,
+    /// Eq. (8)'s cost of the solution, constants included, so that backends compare.
+    pub cost: f64,
 }
 
+/// The Clarabel backend: the whole QP as one sparse problem.
 pub struct HorizonQp {
     steps: usize,
     intervals: usize,
-    h_s: f64,
-    /// S = (F0, L_opt, V_max): the state scales.
-    scale: [f64; 3],
-    f0_n: f64,
-    threshold_n: f64,
+    transcription: Transcription,
     tracking_weight: f64,
     rate_weight: f64,
     solver: DefaultSolver<f64>,
     a_values: Vec<f64>,
     q: Vec<f64>,
     b: Vec<f64>,
-    /// nzval index of (defect i−1, ξ_i) and (defect i, ξ_i), row-major 3×3, for i = 1..=K.
+    pattern: Pattern,
+    forces_n: Vec<f64>,
+}
+
+/// Where the linearisation-dependent entries of A sit in its nzval.
+struct Pattern {
+    /// (defect i−1, ξ_i) and (defect i, ξ_i), row-major 3×3, for i = 1..=K.
     into_point: Vec<[usize; 9]>,
     out_of_point: Vec<[usize; 9]>,
-    /// nzval index of (midpoint bound i−1, ξ_i) and (midpoint bound i, ξ_i) per component.
+    /// (midpoint bound i−1, ξ_i) and (midpoint bound i, ξ_i) per component.
     into_midpoint: Vec<[usize; 3]>,
     out_of_midpoint: Vec<[usize; 3]>,
-    forces_n: Vec<f64>,
+    node_bounds: Vec<usize>,
+    /// The first entry of the input columns.
+    inputs_start: usize,
+}
+
+/// Row numbers of A.
+#[derive(Clone, Copy)]
+struct Rows {
+    k: usize,
+    steps: usize,
+}
+
+impl Rows {
+    fn bound(self, i: usize) -> usize {
+        3 * self.k + (i - 1)
+    }
+    fn mid_bound(self, i: usize) -> usize {
+        4 * self.k + i
+    }
+    fn u_max(self, j: usize) -> usize {
+        5 * self.k + j
+    }
+    fn u_min(self, j: usize) -> usize {
+        5 * self.k + self.steps + j
+    }
+    fn slack(self) -> usize {
+        5 * self.k + 2 * self.steps
+    }
 }
 
 impl std::fmt::Debug for HorizonQp {
@@ -79,180 +113,198 @@ fn status_name(s: SolverStatus) -> &'static str {
     }
 }
 
+/// The sparsity pattern of A, column by column with rows ascending.
+fn constraint_pattern(k: usize, m: usize, steps: usize) -> (Vec<usize>, Vec<usize>, Pattern) {
+    let rows = Rows { k, steps };
+    let mut colptr = Vec::with_capacity(3 * k + steps + 2);
+    let mut rowval = Vec::new();
+    let mut pat = Pattern {
+        into_point: vec![[0usize; 9]; k + 1],
+        out_of_point: vec![[0usize; 9]; k + 1],
+        into_midpoint: vec![[0usize; 3]; k + 1],
+        out_of_midpoint: vec![[0usize; 3]; k + 1],
+        node_bounds: Vec::with_capacity(k),
+        inputs_start: 0,
+    };
+    colptr.push(0);
+    for i in 1..=k {
+        for c in 0..3 {
+            for r in 0..3 {
+                pat.into_point[i][r * 3 + c] = rowval.len();
+                rowval.push(3 * (i - 1) + r);
+            }
+            if i < k {
+                for r in 0..3 {
+                    pat.out_of_point[i][r * 3 + c] = rowval.len();
+                    rowval.push(3 * i + r);
+                }
+            }
+            if c == 0 {
+                pat.node_bounds.push(rowval.len());
+                rowval.push(rows.bound(i));
+            }
+            pat.into_midpoint[i][c] = rowval.len();
+            rowval.push(rows.mid_bound(i - 1));
+            if i < k {
+                pat.out_of_midpoint[i][c] = rowval.len();
+                rowval.push(rows.mid_bound(i));
+            }
+            colptr.push(rowval.len());
+        }
+    }
+    pat.inputs_start = rowval.len();
+    for j in 0..steps {
+        for i in j * m..(j + 1) * m {
+            rowval.push(3 * i + 2);
+        }
+        rowval.push(rows.u_max(j));
+        rowval.push(rows.u_min(j));
+        colptr.push(rowval.len());
+    }
+    for i in 1..=k {
+        rowval.push(rows.bound(i));
+    }
+    for i in 0..k {
+        rowval.push(rows.mid_bound(i));
+    }
+    rowval.push(rows.slack());
+    colptr.push(rowval.len());
+    (colptr, rowval, pat)
+}
+
+/// The constant entries of A: bounds, the actuator's effect, the slack.
+fn constant_values(
+    pat: &Pattern,
+    len: usize,
+    k: usize,
+    m: usize,
+    steps: usize,
+    gain: f64,
+) -> Vec<f64> {
+    let mut a_values = vec![0.0; len];
+    for &p in &pat.node_bounds {
+        a_values[p] = 1.0;
+    }
+    let mut p = pat.inputs_start;
+    for _ in 0..steps {
+        for _ in 0..m {
+            a_values[p] = gain;
+            p += 1;
+        }
+        a_values[p] = 1.0;
+        a_values[p + 1] = -1.0;
+        p += 2;
+    }
+    for _ in 0..2 * k {
+        a_values[p] = -1.0;
+        p += 1;
+    }
+    a_values[p] = -1.0;
+    a_values
+}
+
+/// P (upper triangle): tracking on ξ_F, w1 and w2 on the forces.
+fn cost_hessian(
+    k: usize,
+    steps: usize,
+    tracking_weight: f64,
+    w: &crate::CostWeights,
+) -> CscMatrix<f64> {
+    let n_vars = 3 * k + steps + 1;
+    let mut p_colptr = vec![0];
+    let mut p_rowval = Vec::new();
+    let mut p_values = Vec::new();
+    for i in 1..=k {
+        for c in 0..3 {
+            if c == 0 {
+                p_rowval.push(3 * (i - 1));
+                p_values.push(2.0 * tracking_weight);
+            }
+            p_colptr.push(p_rowval.len());
+        }
+    }
+    for j in 0..steps {
+        if j > 0 {
+            p_rowval.push(3 * k + j - 1);
+            p_values.push(-2.0 * w.actuator_rate);
+        }
+        let next = if j + 1 < steps { w.actuator_rate } else { 0.0 };
+        p_rowval.push(3 * k + j);
+        p_values.push(2.0 * (w.actuator + w.actuator_rate + next));
+        p_colptr.push(p_rowval.len());
+    }
+    p_colptr.push(p_rowval.len());
+    CscMatrix::new(n_vars, n_vars, p_colptr, p_rowval, p_values)
+}
+
+fn solver_settings(config: &ControllerConfig) -> DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .iterative_refinement_enable(false)
+        .max_iter(config.nmpc.max_interior_point_iterations)
+        .tol_gap_abs(config.nmpc.qp_tolerance)
+        .tol_gap_rel(config.nmpc.qp_tolerance)
+        .tol_feas(config.nmpc.qp_tolerance)
+        .tol_ktratio(config.nmpc.qp_tolerance.sqrt())
+        .build()
+        .expect("static solver settings are valid")
+}
+
 impl HorizonQp {
     pub fn new(
-        model: &Model,
+        transcription: Transcription,
         config: &ControllerConfig,
         steps: usize,
-        h_s: f64,
     ) -> Result<Self, clarabel::solver::SolverError> {
         let m = config.nmpc.collocation_per_zoh;
         let k = steps * m;
-        let f0 = model.max_isometric_force_n;
-        let scale = [f0, model.optimal_fiber_length_m, model.max_velocity_mps];
-        let w = &config.weights;
+        let f0 = transcription.f0_n();
         let limits = &config.limits;
-        let tracking_weight = w.tracking / m as f64;
-
+        let tracking_weight = config.weights.tracking / m as f64;
+        let rows = Rows { k, steps };
         let n_vars = 3 * k + steps + 1;
-        let col_u = |j: usize| 3 * k + j;
-        let col_slack = 3 * k + steps;
-        let row_bound = |i: usize| 3 * k + (i - 1);
-        let row_mid_bound = |i: usize| 4 * k + i;
-        let row_u_max = |j: usize| 5 * k + j;
-        let row_u_min = |j: usize| 5 * k + steps + j;
-        let row_slack = 5 * k + 2 * steps;
-        let n_rows = row_slack + 1;
 
-        // A, column by column with rows ascending.
-        let mut colptr = Vec::with_capacity(n_vars + 1);
-        let mut rowval = Vec::new();
-        let mut into_point = vec![[0usize; 9]; k + 1];
-        let mut out_of_point = vec![[0usize; 9]; k + 1];
-        let mut into_midpoint = vec![[0usize; 3]; k + 1];
-        let mut out_of_midpoint = vec![[0usize; 3]; k + 1];
-        let mut node_bound_positions = Vec::with_capacity(k);
-        colptr.push(0);
-        for i in 1..=k {
-            for c in 0..3 {
-                for r in 0..3 {
-                    into_point[i][r * 3 + c] = rowval.len();
-                    rowval.push(3 * (i - 1) + r);
-                }
-                if i < k {
-                    for r in 0..3 {
-                        out_of_point[i][r * 3 + c] = rowval.len();
-                        rowval.push(3 * i + r);
-                    }
-                }
-                if c == 0 {
-                    node_bound_positions.push(rowval.len());
-                    rowval.push(row_bound(i));
-                }
-                into_midpoint[i][c] = rowval.len();
-                rowval.push(row_mid_bound(i - 1));
-                if i < k {
-                    out_of_midpoint[i][c] = rowval.len();
-                    rowval.push(row_mid_bound(i));
-                }
-                colptr.push(rowval.len());
-            }
-        }
-        let input_positions_start = rowval.len();
-        for j in 0..steps {
-            for i in j * m..(j + 1) * m {
-                rowval.push(3 * i + 2);
-            }
-            rowval.push(row_u_max(j));
-            rowval.push(row_u_min(j));
-            colptr.push(rowval.len());
-        }
-        for i in 1..=k {
-            rowval.push(row_bound(i));
-        }
-        for i in 0..k {
-            rowval.push(row_mid_bound(i));
-        }
-        rowval.push(row_slack);
-        colptr.push(rowval.len());
-        debug_assert_eq!(colptr.len(), n_vars + 1);
-
-        // Constant entries: bounds, the actuator's effect, the slack.
-        let mut a_values = vec![0.0; rowval.len()];
-        for p in node_bound_positions {
-            a_values[p] = 1.0;
-        }
-        let r = model.lever_ratio;
-        // −h S_V⁻¹ B F0 with B = ∂L̈_MT/∂F_ac = −r²/m.
-        let input_gain = h_s * r * r / model.mass_kg * f0 / scale[2];
-        let mut p = input_positions_start;
-        for _ in 0..steps {
-            for _ in 0..m {
-                a_values[p] = input_gain;
-                p += 1;
-            }
-            a_values[p] = 1.0;
-            a_values[p + 1] = -1.0;
-            p += 2;
-        }
-        for _ in 0..2 * k {
-            a_values[p] = -1.0;
-            p += 1;
-        }
-        a_values[p] = -1.0;
-        let a = CscMatrix::new(n_rows, n_vars, colptr, rowval, a_values.clone());
-
-        // P (upper triangle): tracking on ξ_F, w1 and w2 on the forces.
-        let mut p_colptr = vec![0];
-        let mut p_rowval = Vec::new();
-        let mut p_values = Vec::new();
-        for i in 1..=k {
-            for c in 0..3 {
-                if c == 0 {
-                    p_rowval.push(3 * (i - 1));
-                    p_values.push(2.0 * tracking_weight);
-                }
-                p_colptr.push(p_rowval.len());
-            }
-        }
-        for j in 0..steps {
-            if j > 0 {
-                p_rowval.push(col_u(j - 1));
-                p_values.push(-2.0 * w.actuator_rate);
-            }
-            let next = if j + 1 < steps { w.actuator_rate } else { 0.0 };
-            p_rowval.push(col_u(j));
-            p_values.push(2.0 * (w.actuator + w.actuator_rate + next));
-            p_colptr.push(p_rowval.len());
-        }
-        p_colptr.push(p_rowval.len());
-        let p_matrix = CscMatrix::new(n_vars, n_vars, p_colptr, p_rowval, p_values);
+        let (colptr, rowval, pattern) = constraint_pattern(k, m, steps);
+        let a_values = constant_values(
+            &pattern,
+            rowval.len(),
+            k,
+            m,
+            steps,
+            transcription.input_gain,
+        );
+        let a = CscMatrix::new(rows.slack() + 1, n_vars, colptr, rowval, a_values.clone());
+        let p_matrix = cost_hessian(k, steps, tracking_weight, &config.weights);
 
         let mut q = vec![0.0; n_vars];
-        q[col_slack] = config.nmpc.slack_penalty_per_n * f0;
-        let mut b = vec![0.0; n_rows];
+        q[3 * k + steps] = config.nmpc.slack_penalty_per_n * f0;
+        let mut b = vec![0.0; rows.slack() + 1];
         for i in 1..=k {
-            b[row_bound(i)] = limits.threshold_n / f0;
+            b[rows.bound(i)] = limits.threshold_n / f0;
         }
         // The midpoint bounds' right sides depend on the linearisation.
         for j in 0..steps {
-            b[row_u_max(j)] = limits.actuator_max_n / f0;
-            b[row_u_min(j)] = -limits.actuator_min_n / f0;
+            b[rows.u_max(j)] = limits.actuator_max_n / f0;
+            b[rows.u_min(j)] = -limits.actuator_min_n / f0;
         }
         let cones = [
             SupportedConeT::ZeroConeT(3 * k),
             SupportedConeT::NonnegativeConeT(2 * k + 2 * steps + 1),
         ];
-        let settings: DefaultSettings<f64> = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            .iterative_refinement_enable(false)
-            .max_iter(config.nmpc.max_interior_point_iterations)
-            .tol_gap_abs(config.nmpc.qp_tolerance)
-            .tol_gap_rel(config.nmpc.qp_tolerance)
-            .tol_feas(config.nmpc.qp_tolerance)
-            .tol_ktratio(config.nmpc.qp_tolerance.sqrt())
-            .build()
-            .expect("static solver settings are valid");
-        let solver = DefaultSolver::new(&p_matrix, &q, &a, &b, &cones, settings)?;
+        let solver = DefaultSolver::new(&p_matrix, &q, &a, &b, &cones, solver_settings(config))?;
         Ok(Self {
             steps,
             intervals: k,
-            h_s,
-            scale,
-            f0_n: f0,
-            threshold_n: limits.threshold_n,
+            transcription,
             tracking_weight,
-            rate_weight: w.actuator_rate,
+            rate_weight: config.weights.actuator_rate,
             solver,
             a_values,
             q,
             b,
-            into_point,
-            out_of_point,
-            into_midpoint,
-            out_of_midpoint,
+            pattern,
             forces_n: vec![0.0; steps],
         })
     }
@@ -271,56 +323,38 @@ impl HorizonQp {
         applied_force_n: f64,
     ) -> Result<QpResult, NmpcError> {
         let k = self.intervals;
-        let s = self.scale;
-        let h = self.h_s;
+        let s = self.transcription.scale;
+        let f0 = self.transcription.f0_n();
         let x0a = x0.to_array();
         for i in 0..k {
-            let (left, right, mid) = (&lin.nodes[i], &lin.nodes[i + 1], &lin.midpoints[i]);
-            // ∂x_mid/∂x_i = I/2 + h/8 A_i, ∂x_mid/∂x_{i+1} = I/2 − h/8 A_{i+1}.
-            let dmid_left = block(|r, c| identity(r, c) * 0.5 + h / 8.0 * left.jacobian[r][c]);
-            let dmid_right = block(|r, c| identity(r, c) * 0.5 - h / 8.0 * right.jacobian[r][c]);
-            let a_mid_left = product(&mid.jacobian, &dmid_left);
-            let a_mid_right = product(&mid.jacobian, &dmid_right);
-            // Defect Jacobians J_i and J_{i+1}.
-            let j_left = block(|r, c| {
-                -identity(r, c) - h / 6.0 * (left.jacobian[r][c] + 4.0 * a_mid_left[r][c])
-            });
-            let j_right = block(|r, c| {
-                identity(r, c) - h / 6.0 * (right.jacobian[r][c] + 4.0 * a_mid_right[r][c])
-            });
+            let d = self.transcription.interval(lin, i);
             for r in 0..3 {
-                // RHS = x̄_i − x̄_{i+1} + h/6 (f̄_i + 4 f̄_mid + f̄_{i+1}) + J_i x̄_i + J_{i+1} x̄_{i+1}
-                let mut rhs = left.state[r] - right.state[r]
-                    + h / 6.0 * (left.rate[r] + 4.0 * mid.rate[r] + right.rate[r]);
+                let mut rhs = d.rhs[r];
                 for c in 0..3 {
-                    rhs += j_left[r][c] * left.state[c] + j_right[r][c] * right.state[c];
-                    // Scaled coefficient S_r⁻¹ J S_c.
-                    self.a_values[self.into_point[i + 1][r * 3 + c]] = j_right[r][c] * s[c] / s[r];
+                    self.a_values[self.pattern.into_point[i + 1][r * 3 + c]] = d.right[r][c];
                     if i == 0 {
-                        rhs -= j_left[r][c] * x0a[c];
+                        rhs -= d.left[r][c] * x0a[c] / s[c];
                     } else {
-                        self.a_values[self.out_of_point[i][r * 3 + c]] = j_left[r][c] * s[c] / s[r];
+                        self.a_values[self.pattern.out_of_point[i][r * 3 + c]] = d.left[r][c];
                     }
                 }
-                self.b[3 * i + r] = rhs / s[r];
+                self.b[3 * i + r] = rhs;
             }
-            // Midpoint bound: G_i x_i + G_{i+1} x_{i+1} − σ ≤ F_th − F̄_mid + G_i x̄_i + G_{i+1} x̄_{i+1}.
-            let mut rhs = self.threshold_n - mid.state[0];
+            let mut rhs = d.mid_rhs;
             for c in 0..3 {
-                rhs += dmid_left[0][c] * left.state[c] + dmid_right[0][c] * right.state[c];
-                self.a_values[self.into_midpoint[i + 1][c]] = dmid_right[0][c] * s[c] / self.f0_n;
+                self.a_values[self.pattern.into_midpoint[i + 1][c]] = d.mid_right[c];
                 if i == 0 {
-                    rhs -= dmid_left[0][c] * x0a[c];
+                    rhs -= d.mid_left[c] * x0a[c] / s[c];
                 } else {
-                    self.a_values[self.out_of_midpoint[i][c]] = dmid_left[0][c] * s[c] / self.f0_n;
+                    self.a_values[self.pattern.out_of_midpoint[i][c]] = d.mid_left[c];
                 }
             }
-            self.b[4 * k + i] = rhs / self.f0_n;
+            self.b[4 * k + i] = rhs;
         }
         for (i, d) in desired_n.iter().enumerate().skip(1) {
-            self.q[3 * (i - 1)] = -2.0 * self.tracking_weight * d / self.f0_n;
+            self.q[3 * (i - 1)] = -2.0 * self.tracking_weight * d / f0;
         }
-        self.q[3 * k] = -2.0 * self.rate_weight * applied_force_n / self.f0_n;
+        self.q[3 * k] = -2.0 * self.rate_weight * applied_force_n / f0;
 
         let solver = &mut self.solver;
         let updated = solver
@@ -337,27 +371,20 @@ impl HorizonQp {
             other => return Err(NmpcError::Solver(status_name(other))),
         }
         for j in 0..self.steps {
-            self.forces_n[j] = sol.x[3 * k + j] * self.f0_n;
+            self.forces_n[j] = sol.x[3 * k + j] * f0;
         }
-        let slack_n = sol.x[3 * k + self.steps] * self.f0_n;
+        let slack_n = sol.x[3 * k + self.steps] * f0;
         if !(slack_n.is_finite() && self.forces_n.iter().all(|f| f.is_finite())) {
             return Err(NmpcError::NonFinite);
         }
+        let target: f64 = desired_n[1..].iter().map(|d| (d / f0).powi(2)).sum();
+        let applied = applied_force_n / f0;
         Ok(QpResult {
             iterations: sol.iterations,
             slack_n: slack_n.max(0.0),
+            cost: sol.obj_val
+                + self.tracking_weight * target
+                + self.rate_weight * applied * applied,
         })
     }
-}
-
-fn identity(r: usize, c: usize) -> f64 {
-    if r == c { 1.0 } else { 0.0 }
-}
-
-fn block(f: impl Fn(usize, usize) -> f64) -> [[f64; 3]; 3] {
-    std::array::from_fn(|r| std::array::from_fn(|c| f(r, c)))
-}
-
-fn product(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    block(|r, c| (0..3).map(|k| a[r][k] * b[k][c]).sum())
 }

@@ -1,0 +1,289 @@
+//! A primal-dual interior-point QP solver over the stage chain of
+//! [`StageQp`]: Mehrotra's predictor-corrector, each Newton step by a
+//! Riccati recursion (Rao, Wright & Rawlings 1998), O(N) per iteration on
+//! fixed-size stage matrices. All storage is allocated at construction.
+//!
+//! The iterates satisfy the (linear) dynamics from the start, so every Newton
+//! step has homogeneous dynamics Δz_{j+1} = A_j Δz_j + B_j Δu_j and the
+//! dynamics' multipliers never enter; they are recovered by a backward sweep
+//! only to measure the dual residual. With s = d − C y ≥ 0 and the
+//! inequality multipliers λ, one Newton step minimises
+//! ½ Δyᵀ (H + Cᵀ Λ S⁻¹ C) Δy + gᵀ Δy with g = H y + h + Cᵀ ((t + λ∘r_p) / s),
+//! r_p = C y + s − d, and t = σμ − Δs_aff∘Δλ_aff for the corrector.
+
+use super::stages::{INPUT, NY, NZ, SLACK, StageMatrix, StageQp, StageVector, StateVector};
+use nalgebra::SMatrix;
+
+/// Why the structured solve gave no answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RiccatiError {
+    /// A pivot of the recursion was not positive and finite.
+    NotPositive,
+    MaxIterations,
+}
+
+/// The solution and its diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RiccatiResult {
+    pub iterations: u32,
+    pub cost: f64,
+}
+
+type Gain = SMatrix<f64, 1, NZ>;
+
+/// Solver workspace for up to `max_steps` stages.
+#[derive(Debug, Clone)]
+pub struct RiccatiSolver {
+    max_iterations: u32,
+    tolerance: f64,
+    /// y_j (z_j, u_j), the primal iterate.
+    pub y: Vec<StageVector>,
+    s: Vec<f64>,
+    lambda: Vec<f64>,
+    residual: Vec<f64>,
+    dy: Vec<StageVector>,
+    ds: Vec<f64>,
+    dlambda: Vec<f64>,
+    /// Affine step, kept for the corrector's second-order term.
+    ds_aff: Vec<f64>,
+    dlambda_aff: Vec<f64>,
+    target: Vec<f64>,
+    g: Vec<StageVector>,
+    gain: Vec<Gain>,
+    pivot: Vec<f64>,
+    feedforward: Vec<f64>,
+    initial_pivot: f64,
+}
+
+impl RiccatiSolver {
+    pub fn new(max_steps: usize, max_rows: usize, max_iterations: u32, tolerance: f64) -> Self {
+        Self {
+            max_iterations,
+            tolerance,
+            y: vec![StageVector::zeros(); max_steps],
+            s: vec![0.0; max_rows],
+            lambda: vec![0.0; max_rows],
+            residual: vec![0.0; max_rows],
+            dy: vec![StageVector::zeros(); max_steps],
+            ds: vec![0.0; max_rows],
+            dlambda: vec![0.0; max_rows],
+            ds_aff: vec![0.0; max_rows],
+            dlambda_aff: vec![0.0; max_rows],
+            target: vec![0.0; max_rows],
+            g: vec![StageVector::zeros(); max_steps],
+            gain: vec![Gain::zeros(); max_steps],
+            pivot: vec![0.0; max_steps],
+            feedforward: vec![0.0; max_steps],
+            initial_pivot: 0.0,
+        }
+    }
+
+    /// The input u_j of the last solution, in units of F0.
+    pub fn input(&self, j: usize) -> f64 {
+        self.y[j][INPUT]
+    }
+
+    /// σ of the last solution, in units of F0.
+    pub fn slack(&self) -> f64 {
+        self.y[0][SLACK]
+    }
+
+    /// Solves `qp` from the inputs `initial_inputs` (units of F0).
+    pub fn solve(
+        &mut self,
+        qp: &StageQp,
+        initial_inputs: impl Fn(usize) -> f64,
+    ) -> Result<RiccatiResult, RiccatiError> {
+        let n = qp.stages;
+        let rows = qp.row_start[n];
+        self.start(qp, initial_inputs);
+        let scale = 1.0 + qp.bounds[..rows].iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        for iteration in 0..self.max_iterations {
+            let mu = self.primal_residual(qp) / rows as f64;
+            let primal = self.residual[..rows]
+                .iter()
+                .fold(0.0f64, |a, r| a.max(r.abs()));
+            let dual = self.dual_residual(qp);
+            if primal <= self.tolerance * scale
+                && dual <= self.tolerance * scale
+                && mu * rows as f64 <= self.tolerance * (1.0 + self.cost(qp).abs())
+            {
+                return Ok(RiccatiResult {
+                    iterations: iteration,
+                    cost: self.cost(qp),
+                });
+            }
+            self.factor(qp)?;
+            // Predictor: the affine-scaling direction.
+            self.target[..rows].fill(0.0);
+            self.newton_step(qp);
+            let alpha_aff = self.step_length(rows, 1.0);
+            let mu_aff = (0..rows)
+                .map(|r| {
+                    (self.s[r] + alpha_aff * self.ds[r])
+                        * (self.lambda[r] + alpha_aff * self.dlambda[r])
+                })
+                .sum::<f64>()
+                / rows as f64;
+            let centering = (mu_aff / mu).powi(3).min(1.0);
+            // Corrector: centring and the second-order term.
+            for r in 0..rows {
+                self.ds_aff[r] = self.ds[r];
+                self.dlambda_aff[r] = self.dlambda[r];
+                self.target[r] = centering * mu - self.ds_aff[r] * self.dlambda_aff[r];
+            }
+            self.newton_step(qp);
+            let alpha = self.step_length(rows, 0.99);
+            for j in 0..n {
+                self.y[j] += self.dy[j] * alpha;
+            }
+            for r in 0..rows {
+                self.s[r] += alpha * self.ds[r];
+                self.lambda[r] += alpha * self.dlambda[r];
+            }
+        }
+        Err(RiccatiError::MaxIterations)
+    }
+
+    /// A dynamically consistent primal start and a well-centred s, λ.
+    fn start(&mut self, qp: &StageQp, initial_inputs: impl Fn(usize) -> f64) {
+        let mut z = qp.initial;
+        for j in 0..qp.stages {
+            let mut y = StageVector::zeros();
+            y.fixed_rows_mut::<NZ>(0).copy_from(&z);
+            y[INPUT] = initial_inputs(j);
+            self.y[j] = y;
+            z = qp.dynamics[j] * y + qp.offset[j];
+        }
+        for j in 0..qp.stages {
+            for r in qp.row_start[j]..qp.row_start[j + 1] {
+                let room = qp.bounds[r] - qp.rows[r].dot(&self.y[j]);
+                self.s[r] = room.max(1.0);
+                self.lambda[r] = 1.0;
+            }
+        }
+        // The slack's own bound carries the slack's penalty at the solution
+        // whenever the tendon-force bounds can be met: start it there.
+        let last = qp.row_start[1] - 1;
+        let penalty = qp.gradient[0][SLACK].max(1.0);
+        self.lambda[last] = penalty;
+        self.s[last] = 1.0 / penalty;
+    }
+
+    /// r_p = C y + s − d; returns sᵀλ.
+    fn primal_residual(&mut self, qp: &StageQp) -> f64 {
+        let mut gap = 0.0;
+        for j in 0..qp.stages {
+            for r in qp.row_start[j]..qp.row_start[j + 1] {
+                self.residual[r] = qp.rows[r].dot(&self.y[j]) + self.s[r] - qp.bounds[r];
+                gap += self.s[r] * self.lambda[r];
+            }
+        }
+        gap
+    }
+
+    /// The largest stationarity residual, with the dynamics' multipliers π
+    /// from the backward sweep π_j = ∇_z L_j + A_jᵀ π_{j+1}, π_N = 0.
+    fn dual_residual(&self, qp: &StageQp) -> f64 {
+        let mut pi = StateVector::zeros();
+        let mut worst = 0.0f64;
+        for j in (0..qp.stages).rev() {
+            let mut grad = qp.hessian[j] * self.y[j] + qp.gradient[j];
+            for r in qp.row_start[j]..qp.row_start[j + 1] {
+                grad += qp.rows[r] * self.lambda[r];
+            }
+            let full = grad + qp.dynamics[j].tr_mul(&pi);
+            worst = worst.max(full[INPUT].abs());
+            pi = full.fixed_rows::<NZ>(0).into_owned();
+        }
+        worst.max(pi[SLACK].abs())
+    }
+
+    /// Eq. (8)'s cost at y.
+    fn cost(&self, qp: &StageQp) -> f64 {
+        (0..qp.stages)
+            .map(|j| {
+                let y = &self.y[j];
+                0.5 * y.dot(&(qp.hessian[j] * y)) + qp.gradient[j].dot(y)
+            })
+            .sum::<f64>()
+            + qp.constant
+    }
+
+    /// The backward Riccati recursion of H + Cᵀ Λ S⁻¹ C: gains and pivots.
+    fn factor(&mut self, qp: &StageQp) -> Result<(), RiccatiError> {
+        let mut p = SMatrix::<f64, NZ, NZ>::zeros();
+        for j in (0..qp.stages).rev() {
+            let mut m: StageMatrix = qp.hessian[j];
+            for r in qp.row_start[j]..qp.row_start[j + 1] {
+                let c = &qp.rows[r];
+                m.ger(self.lambda[r] / self.s[r], c, c, 1.0);
+            }
+            let f = &qp.dynamics[j];
+            m += f.tr_mul(&(p * f));
+            let pivot = m[(INPUT, INPUT)];
+            if !(pivot > 0.0 && pivot.is_finite()) {
+                return Err(RiccatiError::NotPositive);
+            }
+            let gain: Gain = m.fixed_view::<1, NZ>(INPUT, 0) * (-1.0 / pivot);
+            p = m.fixed_view::<NZ, NZ>(0, 0) + m.fixed_view::<NZ, 1>(0, INPUT) * gain;
+            self.gain[j] = gain;
+            self.pivot[j] = pivot;
+        }
+        self.initial_pivot = p[(SLACK, SLACK)];
+        if !(self.initial_pivot > 0.0 && self.initial_pivot.is_finite()) {
+            return Err(RiccatiError::NotPositive);
+        }
+        Ok(())
+    }
+
+    /// One Newton direction (dy, ds, dλ) for the complementarity target t.
+    fn newton_step(&mut self, qp: &StageQp) {
+        let n = qp.stages;
+        for j in 0..n {
+            let mut g = qp.hessian[j] * self.y[j] + qp.gradient[j];
+            for r in qp.row_start[j]..qp.row_start[j + 1] {
+                g +=
+                    qp.rows[r] * ((self.target[r] + self.lambda[r] * self.residual[r]) / self.s[r]);
+            }
+            self.g[j] = g;
+        }
+        let mut p = StateVector::zeros();
+        for j in (0..n).rev() {
+            let m = self.g[j] + qp.dynamics[j].tr_mul(&p);
+            self.feedforward[j] = -m[INPUT] / self.pivot[j];
+            p = m.fixed_rows::<NZ>(0) + self.gain[j].transpose() * m[INPUT];
+        }
+        let mut dz = StateVector::zeros();
+        dz[SLACK] = -p[SLACK] / self.initial_pivot;
+        for j in 0..n {
+            let du = (self.gain[j] * dz)[0] + self.feedforward[j];
+            let mut dy = StageVector::zeros();
+            dy.fixed_rows_mut::<NZ>(0).copy_from(&dz);
+            dy[INPUT] = du;
+            self.dy[j] = dy;
+            dz = qp.dynamics[j] * dy;
+            for r in qp.row_start[j]..qp.row_start[j + 1] {
+                self.ds[r] = -self.residual[r] - qp.rows[r].dot(&dy);
+                self.dlambda[r] =
+                    -self.lambda[r] + (self.target[r] - self.lambda[r] * self.ds[r]) / self.s[r];
+            }
+        }
+    }
+
+    /// The largest α ≤ 1 with s + α Δs ≥ (1 − fraction) s, likewise λ.
+    fn step_length(&self, rows: usize, fraction: f64) -> f64 {
+        let mut alpha = 1.0f64;
+        for r in 0..rows {
+            if self.ds[r] < 0.0 {
+                alpha = alpha.min(-fraction * self.s[r] / self.ds[r]);
+            }
+            if self.dlambda[r] < 0.0 {
+                alpha = alpha.min(-fraction * self.lambda[r] / self.dlambda[r]);
+            }
+        }
+        alpha
+    }
+}
+
+const _: () = assert!(NY == NZ + 1);

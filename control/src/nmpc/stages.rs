@@ -1,0 +1,202 @@
+//! The NMPC's QP as a chain of stages, one per ZOH period, for the
+//! structure-exploiting solver ([`super::riccati`]).
+//!
+//! The QP has three couplings that a plain stage chain x_{j+1} = A x_j + B u_j
+//! does not: the actuator force is held over M collocation intervals, its rate
+//! w2 (u_j − u_{j−1})² links neighbouring inputs, and one slack σ is shared by
+//! every bound. Each stage is therefore one ZOH period, with
+//!
+//! - the stage state z_j = (ξ_F, ξ_L, ξ_V at point jM, u_{j−1}, σ) and input u_j;
+//! - the M − 1 inner points eliminated through the (implicit, 3×3) defects,
+//!   so each inner point, its tracking term and its bounds are affine in (z_j, u_j);
+//! - z_{j+1} = A_j z_j + B_j u_j + c_j with u_{j−1} ← u_j and σ ← σ;
+//! - z_0 = (ξ(x_0), F_ac,applied / F0, σ) with σ the one free entry.
+//!
+//! This is the same QP as Clarabel's (same variables after elimination, same
+//! constraints, same cost); the elimination is exact up to rounding.
+
+use super::defects::Transcription;
+use super::trajectory::Linearisation;
+use crate::ControllerConfig;
+use model::ForceState;
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+/// Stage state size: ξ (3), u_{j−1}, σ.
+pub const NZ: usize = 5;
+/// Stage variables y_j = (z_j, u_j).
+pub const NY: usize = 6;
+/// Index of u_{j−1}, σ and u_j in y_j.
+pub const PREVIOUS_INPUT: usize = 3;
+pub const SLACK: usize = 4;
+pub const INPUT: usize = 5;
+
+pub type StageVector = SVector<f64, NY>;
+pub type StageMatrix = SMatrix<f64, NY, NY>;
+pub type StateVector = SVector<f64, NZ>;
+/// [A_j B_j].
+pub type Dynamics = SMatrix<f64, NZ, NY>;
+/// An inner point ξ_i as a function of y_j.
+type PointMap = SMatrix<f64, 3, NY>;
+
+/// Why the stage form could not be built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SingularDefect;
+
+/// The stage QP: min Σ_j ½ y_jᵀ H_j y_j + h_jᵀ y_j + constant subject to the
+/// dynamics and C y ≤ d, rows grouped by stage.
+#[derive(Debug, Clone)]
+pub struct StageQp {
+    pub stages: usize,
+    pub hessian: Vec<StageMatrix>,
+    pub gradient: Vec<StageVector>,
+    pub dynamics: Vec<Dynamics>,
+    pub offset: Vec<StateVector>,
+    pub rows: Vec<StageVector>,
+    pub bounds: Vec<f64>,
+    /// Rows of stage j: row_start[j]..row_start[j + 1].
+    pub row_start: Vec<usize>,
+    /// z_0 with σ = 0.
+    pub initial: StateVector,
+    /// The cost's constant, so that [`StageQp`] and Clarabel report the same cost.
+    pub constant: f64,
+    collocation_per_zoh: usize,
+    tracking_weight: f64,
+    actuator_weight: f64,
+    rate_weight: f64,
+    slack_penalty: f64,
+    actuator_min: f64,
+    actuator_max: f64,
+}
+
+impl StageQp {
+    /// Storage for horizons of up to `max_steps` ZOH periods.
+    pub fn new(config: &ControllerConfig, f0_n: f64, max_steps: usize) -> Self {
+        let m = config.nmpc.collocation_per_zoh;
+        let rows = max_steps * (2 * m + 2) + 1;
+        Self {
+            stages: 0,
+            hessian: vec![StageMatrix::zeros(); max_steps],
+            gradient: vec![StageVector::zeros(); max_steps],
+            dynamics: vec![Dynamics::zeros(); max_steps],
+            offset: vec![StateVector::zeros(); max_steps],
+            rows: vec![StageVector::zeros(); rows],
+            bounds: vec![0.0; rows],
+            row_start: vec![0; max_steps + 1],
+            initial: StateVector::zeros(),
+            constant: 0.0,
+            collocation_per_zoh: m,
+            tracking_weight: config.weights.tracking / m as f64,
+            actuator_weight: config.weights.actuator,
+            rate_weight: config.weights.actuator_rate,
+            slack_penalty: config.nmpc.slack_penalty_per_n * f0_n,
+            actuator_min: config.limits.actuator_min_n / f0_n,
+            actuator_max: config.limits.actuator_max_n / f0_n,
+        }
+    }
+
+    pub fn max_steps(&self) -> usize {
+        self.hessian.len()
+    }
+
+    /// Condenses the transcription at `lin` into `steps` stages.
+    pub fn build(
+        &mut self,
+        tr: &Transcription,
+        lin: &Linearisation,
+        x0: &ForceState<f64>,
+        desired_n: &[f64],
+        applied_force_n: f64,
+        steps: usize,
+    ) -> Result<(), SingularDefect> {
+        let f0 = tr.f0_n();
+        let x0a = x0.to_array();
+        self.stages = steps;
+        self.constant = 0.0;
+        self.initial = StateVector::from([
+            x0a[0] / tr.scale[0],
+            x0a[1] / tr.scale[1],
+            x0a[2] / tr.scale[2],
+            applied_force_n / f0,
+            0.0,
+        ]);
+        let mut row = 0;
+        for j in 0..steps {
+            self.row_start[j] = row;
+            row = self.build_stage(tr, lin, desired_n, j, row)?;
+        }
+        self.row_start[steps] = row;
+        Ok(())
+    }
+
+    fn push_row(&mut self, row: usize, c: StageVector, d: f64) -> usize {
+        self.rows[row] = c;
+        self.bounds[row] = d;
+        row + 1
+    }
+
+    /// Stage j: its M intervals, cost, bounds and the map to z_{j+1}.
+    fn build_stage(
+        &mut self,
+        tr: &Transcription,
+        lin: &Linearisation,
+        desired_n: &[f64],
+        j: usize,
+        mut row: usize,
+    ) -> Result<usize, SingularDefect> {
+        let f0 = tr.f0_n();
+        let m = self.collocation_per_zoh;
+        let tw = self.tracking_weight;
+        let mut h = StageMatrix::zeros();
+        let mut g = StageVector::zeros();
+        let mut point = PointMap::zeros();
+        point.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
+        let mut offset = Vector3::zeros();
+        let slack = StageVector::ith(SLACK, 1.0);
+        for q in 0..m {
+            let i = j * m + q;
+            let d = tr.interval(lin, i);
+            let left = Matrix3::from_fn(|r, c| d.left[r][c]);
+            let right_inv = Matrix3::from_fn(|r, c| d.right[r][c])
+                .try_inverse()
+                .ok_or(SingularDefect)?;
+            // ξ_{i+1} = J_{i+1}⁻¹ (rhs − J_i ξ_i − g e_V u).
+            let mut driven = -left * point;
+            driven[(2, INPUT)] -= tr.input_gain;
+            let next = right_inv * driven;
+            let next_offset = right_inv * (Vector3::from(d.rhs) - left * offset);
+            let (gl, gr) = (Vector3::from(d.mid_left), Vector3::from(d.mid_right));
+            let mid = point.tr_mul(&gl) + next.tr_mul(&gr) - slack;
+            row = self.push_row(row, mid, d.mid_rhs - gl.dot(&offset) - gr.dot(&next_offset));
+            let force: StageVector = next.row(0).transpose();
+            row = self.push_row(row, force - slack, tr.threshold_n / f0 - next_offset[0]);
+            // tw (ξ_F − F_des/F0)², eq. (8)'s tracking term.
+            let miss = next_offset[0] - desired_n[i + 1] / f0;
+            h += force * force.transpose() * (2.0 * tw);
+            g += force * (2.0 * tw * miss);
+            self.constant += tw * miss * miss;
+            point = next;
+            offset = next_offset;
+        }
+        let (w1, w2) = (self.actuator_weight, self.rate_weight);
+        h[(INPUT, INPUT)] += 2.0 * (w1 + w2);
+        h[(PREVIOUS_INPUT, PREVIOUS_INPUT)] += 2.0 * w2;
+        h[(INPUT, PREVIOUS_INPUT)] -= 2.0 * w2;
+        h[(PREVIOUS_INPUT, INPUT)] -= 2.0 * w2;
+        let input = StageVector::ith(INPUT, 1.0);
+        row = self.push_row(row, input, self.actuator_max);
+        row = self.push_row(row, -input, -self.actuator_min);
+        if j == 0 {
+            g[SLACK] += self.slack_penalty;
+            row = self.push_row(row, -slack, 0.0);
+        }
+        let mut a = Dynamics::zeros();
+        a.fixed_view_mut::<3, NY>(0, 0).copy_from(&point);
+        a[(PREVIOUS_INPUT, INPUT)] = 1.0;
+        a[(SLACK, SLACK)] = 1.0;
+        self.hessian[j] = h;
+        self.gradient[j] = g;
+        self.dynamics[j] = a;
+        self.offset[j] = StateVector::from([offset[0], offset[1], offset[2], 0.0, 0.0]);
+        Ok(row)
+    }
+}
