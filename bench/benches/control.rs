@@ -6,11 +6,13 @@
 //! from the second iteration on each solve is warm-started from its own
 //! previous plan: a re-solve of a settled problem, not the loop's first
 //! solve of that state. The printed closed-loop distributions are the
-//! figures the targets are stated in.
+//! figures the targets are stated in, for the Riccati QP solver and for
+//! Clarabel in the same run, their rounds interleaved so that both see the
+//! same machine load.
 //!
 //! `cargo bench -p bench --bench control`
 
-use control::{Command, Controller, ControllerConfig, ControllerKind, Observation};
+use control::{Command, Controller, ControllerConfig, ControllerKind, Observation, QpSolver};
 use criterion::{Criterion, criterion_group, criterion_main};
 use model::{HalfSine, Model, Params};
 use std::hint::black_box;
@@ -54,17 +56,12 @@ fn recorded_run(
 /// A controller brought to the update before `index` of the run.
 fn primed(
     kind: ControllerKind,
+    config: &ControllerConfig,
     excitation: HalfSine,
     run: &[(Observation, Command)],
     index: usize,
 ) -> Controller {
-    let mut c = Controller::new(
-        kind,
-        &ControllerConfig::default(),
-        &Params::default(),
-        excitation,
-    )
-    .unwrap();
+    let mut c = Controller::new(kind, config, &Params::default(), excitation).unwrap();
     for (o, _) in &run[..index] {
         c.update(o);
     }
@@ -85,17 +82,29 @@ fn bench_control(c: &mut Criterion) {
     let worst = *triggered.last().unwrap();
     let typical = triggered[triggered.len() / 2];
 
-    for (name, index) in [
-        ("nmpc_update_worst", worst),
-        ("nmpc_update_typical", typical),
-    ] {
-        let mut controller = primed(ControllerKind::Nmpc, excitation, &run, index);
-        let observation = run[index].0;
-        c.bench_function(name, |b| {
-            b.iter(|| controller.update(black_box(&observation)))
-        });
+    let with = |solver| {
+        let mut config = ControllerConfig::default();
+        config.nmpc.qp_solver = solver;
+        config
+    };
+    let solvers = [
+        ("riccati", with(QpSolver::Riccati)),
+        ("clarabel", with(QpSolver::Clarabel)),
+    ];
+    for (solver, config) in &solvers {
+        for (name, index) in [
+            ("nmpc_update_worst", worst),
+            ("nmpc_update_typical", typical),
+        ] {
+            let mut controller = primed(ControllerKind::Nmpc, config, excitation, &run, index);
+            let observation = run[index].0;
+            c.bench_function(&format!("{name}_{solver}"), |b| {
+                b.iter(|| controller.update(black_box(&observation)))
+            });
+        }
     }
-    let mut pd = primed(ControllerKind::Pd, excitation, &run, typical);
+    let default = ControllerConfig::default();
+    let mut pd = primed(ControllerKind::Pd, &default, excitation, &run, typical);
     let observation = run[typical].0;
     c.bench_function("pd_update", |b| {
         b.iter(|| pd.update(black_box(&observation)))
@@ -104,51 +113,71 @@ fn bench_control(c: &mut Criterion) {
     // The distribution over every triggered update of a whole closed loop, the
     // figure the targets are stated in.
     let params = Params::default();
-    let mut controller = Controller::new(
-        ControllerKind::Nmpc,
-        &ControllerConfig::default(),
-        &params,
-        excitation,
-    )
-    .unwrap();
-    let back_to_back = closed_loop_times_us(&mut controller, &run, 5, Duration::ZERO);
-    print_distribution("back to back", &back_to_back);
-    // tendond's core idles for the rest of each 10 ms period, and the next
-    // update starts with whatever the idle left of the caches.
-    let paced = closed_loop_times_us(&mut controller, &run, 4, Duration::from_micros(9_500));
-    print_distribution("one per 10 ms period, as in tendond", &paced);
-}
-
-/// Triggered update times over `rounds` replays of the run (the first one
-/// discarded), with `idle` slept before each update.
-fn closed_loop_times_us(
-    controller: &mut Controller,
-    run: &[(Observation, Command)],
-    rounds: usize,
-    idle: Duration,
-) -> Vec<f64> {
-    let mut times_us = Vec::new();
-    for round in 0..rounds {
-        controller.reset();
-        for (o, _) in run {
-            if !idle.is_zero() {
-                std::thread::sleep(idle);
-            }
-            let started = Instant::now();
-            let command = controller.update(black_box(o));
-            let us = started.elapsed().as_secs_f64() * 1e6;
-            if command.triggered && round > 0 {
-                times_us.push(us);
+    let mut controllers: Vec<Controller> = solvers
+        .iter()
+        .map(|(_, config)| {
+            Controller::new(ControllerKind::Nmpc, config, &params, excitation).unwrap()
+        })
+        .collect();
+    let mut back_to_back = [Vec::new(), Vec::new()];
+    let mut paced = [Vec::new(), Vec::new()];
+    for round in 0..5 {
+        for (k, controller) in controllers.iter_mut().enumerate() {
+            let times = closed_loop_times_us(controller, &run, Duration::ZERO);
+            if round > 0 {
+                back_to_back[k].extend(times);
             }
         }
     }
-    times_us.sort_by(f64::total_cmp);
+    // tendond's core idles for the rest of each 10 ms period, and the next
+    // update starts with whatever the idle left of the caches.
+    for round in 0..3 {
+        for (k, controller) in controllers.iter_mut().enumerate() {
+            let times = closed_loop_times_us(controller, &run, Duration::from_micros(9_500));
+            if round > 0 {
+                paced[k].extend(times);
+            }
+        }
+    }
+    for (k, (solver, _)) in solvers.iter().enumerate() {
+        print_distribution(solver, "back to back", &mut back_to_back[k]);
+        print_distribution(solver, "one per 10 ms period, as in tendond", &mut paced[k]);
+    }
+    let median = |v: &[f64]| percentile(v, 0.5);
+    println!(
+        "Clarabel / Riccati at the median: {:.2} back to back, {:.2} paced",
+        median(&back_to_back[1]) / median(&back_to_back[0]),
+        median(&paced[1]) / median(&paced[0])
+    );
+}
+
+/// Triggered update times over one replay of the run, with `idle` slept
+/// before each update.
+fn closed_loop_times_us(
+    controller: &mut Controller,
+    run: &[(Observation, Command)],
+    idle: Duration,
+) -> Vec<f64> {
+    let mut times_us = Vec::new();
+    controller.reset();
+    for (o, _) in run {
+        if !idle.is_zero() {
+            std::thread::sleep(idle);
+        }
+        let started = Instant::now();
+        let command = controller.update(black_box(o));
+        let us = started.elapsed().as_secs_f64() * 1e6;
+        if command.triggered {
+            times_us.push(us);
+        }
+    }
     times_us
 }
 
-fn print_distribution(how: &str, times_us: &[f64]) {
+fn print_distribution(solver: &str, how: &str, times_us: &mut [f64]) {
+    times_us.sort_by(f64::total_cmp);
     println!(
-        "NMPC update over {} triggered updates of a closed loop (A = 1, T = 0.75 s), {how}: p50 {:.0} us, p90 {:.0} us, p99 {:.0} us, max {:.0} us",
+        "NMPC update ({solver}) over {} triggered updates of a closed loop (A = 1, T = 0.75 s), {how}: p50 {:.0} us, p90 {:.0} us, p99 {:.0} us, max {:.0} us",
         times_us.len(),
         percentile(times_us, 0.5),
         percentile(times_us, 0.9),

@@ -102,6 +102,8 @@ pub struct Counters {
     pub triggered: u64,
     pub degraded: u64,
     pub solver_failures: u64,
+    /// QP solves the structured solver failed and Clarabel answered.
+    pub qp_fallbacks: u64,
     pub fallback_shifted_plan: u64,
     pub fallback_pd: u64,
     pub fallback_zero: u64,

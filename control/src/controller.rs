@@ -403,6 +403,7 @@ impl Controller {
             horizon_steps,
         ) {
             Ok(solution) => {
+                self.counters.qp_fallbacks += u64::from(solution.qp_fallbacks);
                 let mode = if solution.max_violation_n > self.config.nmpc.degraded_violation_n {
                     Mode::Degraded
                 } else {

@@ -1,13 +1,13 @@
 //! An update allocates nothing once the controller is built: the real-time
 //! loop of tendond calls it between a wake-up and a publish.
 //!
-//! One exception we cannot remove: Clarabel 0.11 keeps its internal timers in
-//! hash maps that it clears and refills on every solve (`timeit!` is not
-//! optional), which costs one or two small allocations per QP solve. The
-//! NMPC is allowed exactly that much; everything of the controller's own
-//! allocates nothing.
+//! With the Riccati QP solver (the default) that holds for the NMPC too. One
+//! exception we cannot remove sits in the Clarabel backend: Clarabel 0.11
+//! keeps its internal timers in hash maps that it clears and refills on every
+//! solve (`timeit!` is not optional), which costs one or two small
+//! allocations per QP solve; `qp_solver = "clarabel"` is allowed exactly that.
 
-use control::{Controller, ControllerConfig, ControllerKind, Observation};
+use control::{Controller, ControllerConfig, ControllerKind, Observation, QpSolver};
 use model::{HalfSine, Model, Params};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -39,17 +39,20 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 #[test]
-fn updates_allocate_nothing_but_the_qp_solvers_timers() {
+fn updates_allocate_nothing_but_clarabels_timers() {
     let params = Params::default();
     let plant = Model::new(&params);
     let excitation = HalfSine::new(1.0, 0.75);
-    for kind in [
-        ControllerKind::Nmpc,
-        ControllerKind::Pd,
-        ControllerKind::None,
+    let mut clarabel = ControllerConfig::default();
+    clarabel.nmpc.qp_solver = QpSolver::Clarabel;
+    for (kind, config) in [
+        (ControllerKind::Nmpc, ControllerConfig::default()),
+        (ControllerKind::Nmpc, clarabel),
+        (ControllerKind::Pd, ControllerConfig::default()),
+        (ControllerKind::None, ControllerConfig::default()),
     ] {
-        let mut controller =
-            Controller::new(kind, &ControllerConfig::default(), &params, excitation).unwrap();
+        let solver = config.nmpc.qp_solver;
+        let mut controller = Controller::new(kind, &config, &params, excitation).unwrap();
         let mut s = plant.static_equilibrium();
         let mut force_n = 0.0;
         let mut triggered = 0;
@@ -85,9 +88,14 @@ fn updates_allocate_nothing_but_the_qp_solvers_timers() {
             "{kind:?} must be exercised"
         );
         eprintln!(
-            "{kind:?}: {allocating_updates} updates allocated, at most {most_per_update} times"
+            "{kind:?} ({solver:?}): {allocating_updates} updates allocated, at most {most_per_update} times"
         );
-        if kind == ControllerKind::Nmpc {
+        assert_eq!(
+            controller.counters().qp_fallbacks,
+            0,
+            "Clarabel had to answer"
+        );
+        if kind == ControllerKind::Nmpc && solver == QpSolver::Clarabel {
             let qp_solves = ControllerConfig::default().nmpc.qp_iterations;
             assert!(
                 most_per_update <= 2 * qp_solves,

@@ -50,6 +50,9 @@ pub struct SimulateArgs {
     /// Body mass the controller believes [kg] (defaults to body.mass of the parameters, whatever --mass gives the plant).
     #[arg(long, value_name = "KG", allow_negative_numbers = true)]
     pub controller_mass: Option<f64>,
+    /// The NMPC's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
+    #[arg(long, value_name = "SOLVER", default_value = "riccati")]
+    pub qp_solver: control::QpSolver,
 }
 
 /// `--activation-source`.
@@ -119,6 +122,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
         beliefs,
     };
     setup.config.excitation_belief = args.excitation_belief;
+    setup.config.nmpc.qp_solver = args.qp_solver;
     setup.config.activation_source = match args.activation_source {
         ActivationArg::Observed => ActivationSource::Observed,
         ActivationArg::Believed => ActivationSource::Believed,
