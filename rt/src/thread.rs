@@ -1,0 +1,102 @@
+//! The setup of a real-time thread as a report: each step of [`crate::os`]
+//! says what it got, and a refusal is a warning for the caller to log, never
+//! a failure.
+
+use crate::os;
+
+pub use crate::clock::sleep_ns;
+pub use crate::os::prefault_stack;
+
+/// What a real-time setup step achieved.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case", tag = "state", content = "detail")]
+pub enum Outcome {
+    Done,
+    Skipped,
+    Refused(String),
+}
+
+/// What a real-time thread got from the OS.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct RtReport {
+    pub cpu: Option<usize>,
+    pub pinned: Outcome,
+    pub fifo_priority: i32,
+    pub fifo: Outcome,
+    pub timer_slack: Outcome,
+    pub prefaulted_stack_bytes: usize,
+}
+
+/// Pins the calling thread to `cpu`, if this process may run there.
+pub fn pin_current_thread(cpu: usize) -> Outcome {
+    if !os::allowed_cpus().contains(&cpu) {
+        return Outcome::Refused(format!("core {cpu} is not available to this process"));
+    }
+    match os::pin_to_cpu(cpu) {
+        Ok(()) => Outcome::Done,
+        Err(e) => Outcome::Refused(format!("sched_setaffinity to core {cpu}: {e}")),
+    }
+}
+
+/// Locks the process's memory ([`os::lock_memory`]'s policy).
+pub fn lock_all_memory() -> Outcome {
+    match os::lock_memory() {
+        Ok(_) => Outcome::Done,
+        Err(e) => Outcome::Refused(format!(
+            "mlockall: {e} (raise LimitMEMLOCK / ulimit -l, or run with CAP_IPC_LOCK)"
+        )),
+    }
+}
+
+/// SCHED_FIFO at `priority` for the calling thread; 0 or less: skipped.
+pub fn set_fifo(priority: i32) -> Outcome {
+    if priority <= 0 {
+        return Outcome::Skipped;
+    }
+    match os::set_fifo(priority) {
+        Ok(()) => Outcome::Done,
+        Err(e) => Outcome::Refused(format!(
+            "SCHED_FIFO {priority}: {e} (raise LimitRTPRIO / ulimit -r, or CAP_SYS_NICE)"
+        )),
+    }
+}
+
+/// Timer slack of the calling thread; 0: skipped (the kernel's default stays).
+pub fn set_timer_slack(ns: u64) -> Outcome {
+    if ns == 0 {
+        return Outcome::Skipped;
+    }
+    match os::set_timer_slack_ns(ns) {
+        Ok(()) => Outcome::Done,
+        Err(e) => Outcome::Refused(format!("PR_SET_TIMERSLACK: {e}")),
+    }
+}
+
+/// Blocks SIGINT, SIGTERM and SIGUSR1 in the calling thread, so they go to
+/// the housekeeping thread and never interrupt the control loop.
+pub fn block_process_signals() -> Outcome {
+    match os::block_signals(&[libc::SIGINT, libc::SIGTERM, libc::SIGUSR1]) {
+        Ok(()) => Outcome::Done,
+        Err(e) => Outcome::Refused(format!("pthread_sigmask: {e}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pinning_to_a_missing_core_is_refused_not_fatal() {
+        assert!(matches!(pin_current_thread(100_000), Outcome::Refused(_)));
+    }
+
+    #[test]
+    fn priority_zero_skips_fifo() {
+        assert_eq!(set_fifo(0), Outcome::Skipped);
+    }
+
+    #[test]
+    fn slack_zero_is_skipped() {
+        assert_eq!(set_timer_slack(0), Outcome::Skipped);
+    }
+}
