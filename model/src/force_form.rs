@@ -31,6 +31,17 @@ impl<D: Scalar> ForceState<D> {
     }
 }
 
+impl ForceState<f64> {
+    /// self + h·d.
+    fn axpy(&self, h: f64, d: &Self) -> Self {
+        Self {
+            tendon_force_n: self.tendon_force_n + h * d.tendon_force_n,
+            mtu_length_m: self.mtu_length_m + h * d.mtu_length_m,
+            mtu_velocity_mps: self.mtu_velocity_mps + h * d.mtu_velocity_mps,
+        }
+    }
+}
+
 impl Model {
     /// Fibre length and cos α implied by a tendon force and an MTU length:
     /// L_T = L_ts (1 + f_T⁻¹(F_T/F0)), x = L_MT − L_T, L_M = sqrt(x² + w²).
@@ -66,6 +77,26 @@ impl Model {
             mtu_length_m: x.mtu_velocity_mps,
             mtu_velocity_mps: self.mtu_acceleration_mps2(x.tendon_force_n, actuator_force_n),
         }
+    }
+
+    /// One classic RK4 step of the force form over `h_s`, with the activation
+    /// a0 at the start, a_mid in the middle and a1 at the end, and the
+    /// actuator force held: the controller's rollout and the peer's share it.
+    pub fn force_rk4_step(
+        &self,
+        x: &ForceState<f64>,
+        (a0, a_mid, a1): (f64, f64, f64),
+        actuator_force_n: f64,
+        h_s: f64,
+    ) -> ForceState<f64> {
+        let k1 = self.force_derivative(x, a0, actuator_force_n);
+        let k2 = self.force_derivative(&x.axpy(0.5 * h_s, &k1), a_mid, actuator_force_n);
+        let k3 = self.force_derivative(&x.axpy(0.5 * h_s, &k2), a_mid, actuator_force_n);
+        let k4 = self.force_derivative(&x.axpy(h_s, &k3), a1, actuator_force_n);
+        x.axpy(h_s / 6.0, &k1)
+            .axpy(h_s / 3.0, &k2)
+            .axpy(h_s / 3.0, &k3)
+            .axpy(h_s / 6.0, &k4)
     }
 
     /// The force-form state of a plant state.

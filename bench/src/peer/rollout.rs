@@ -8,33 +8,6 @@ use model::{ForceState, Model};
 /// (control/src/nmpc/trajectory.rs) uses.
 const GUESS_STEP_S: f64 = 0.00125;
 
-fn axpy(x: &ForceState<f64>, h: f64, d: &ForceState<f64>) -> ForceState<f64> {
-    ForceState {
-        tendon_force_n: x.tendon_force_n + h * d.tendon_force_n,
-        mtu_length_m: x.mtu_length_m + h * d.mtu_length_m,
-        mtu_velocity_mps: x.mtu_velocity_mps + h * d.mtu_velocity_mps,
-    }
-}
-
-/// One classic RK4 step with the activation a0 at the start, a_mid in the
-/// middle and a1 at the end, the actuator force held.
-pub fn rk4(
-    m: &Model,
-    x: &ForceState<f64>,
-    (a0, a_mid, a1): (f64, f64, f64),
-    force_n: f64,
-    h: f64,
-) -> ForceState<f64> {
-    let k1 = m.force_derivative(x, a0, force_n);
-    let k2 = m.force_derivative(&axpy(x, 0.5 * h, &k1), a_mid, force_n);
-    let k3 = m.force_derivative(&axpy(x, 0.5 * h, &k2), a_mid, force_n);
-    let k4 = m.force_derivative(&axpy(x, h, &k3), a1, force_n);
-    let mut next = axpy(x, h / 6.0, &k1);
-    next = axpy(&next, h / 3.0, &k2);
-    next = axpy(&next, h / 3.0, &k3);
-    axpy(&next, h / 6.0, &k4)
-}
-
 /// The state and activation at every collocation point (K + 1) of a rollout
 /// under `controls_n` (M intervals per control), RK4 steps of a whole number
 /// of activation samples no longer than 1.25 ms.
@@ -65,8 +38,7 @@ pub fn states_at(
         let force = controls_n[i / collocation_per_zoh];
         for k in (fine..fine + fine_per_interval).step_by(step) {
             let (a0, a1) = (activation[k], activation[k + step]);
-            x = rk4(
-                m,
+            x = m.force_rk4_step(
                 &x,
                 (a0, 0.5 * (a0 + a1), a1),
                 force,
@@ -123,7 +95,7 @@ pub fn fine_tendon_force(
             let at = |s: f64| a0 + (a1 - a0) * s / substeps as f64;
             for s in 0..substeps {
                 let s = s as f64;
-                x = rk4(m, &x, (at(s), at(s + 0.5), at(s + 1.0)), force, h);
+                x = m.force_rk4_step(&x, (at(s), at(s + 0.5), at(s + 1.0)), force, h);
                 out.push(x.tendon_force_n);
             }
         }

@@ -84,7 +84,8 @@ impl Linearisation {
             }
             let force = controls_n[i / collocation_per_zoh];
             for k in (fine..fine + self.fine_per_interval).step_by(step) {
-                x = rk4(m, &x, activation[k], activation[k + step], force, dt);
+                let (a0, a1) = (activation[k], activation[k + step]);
+                x = m.force_rk4_step(&x, (a0, 0.5 * (a0 + a1), a1), force, dt);
             }
         }
         // Hermite–Simpson midpoints: x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1}).
@@ -109,27 +110,6 @@ impl Linearisation {
         };
         self.nodes[..=intervals].iter().all(ok) && self.midpoints[..intervals].iter().all(ok)
     }
-}
-
-fn axpy(x: &ForceState<f64>, h: f64, d: &ForceState<f64>) -> ForceState<f64> {
-    ForceState {
-        tendon_force_n: x.tendon_force_n + h * d.tendon_force_n,
-        mtu_length_m: x.mtu_length_m + h * d.mtu_length_m,
-        mtu_velocity_mps: x.mtu_velocity_mps + h * d.mtu_velocity_mps,
-    }
-}
-
-/// One RK4 step of the force form, activation interpolated linearly over it.
-fn rk4(m: &Model, x: &ForceState<f64>, a0: f64, a1: f64, force_n: f64, h: f64) -> ForceState<f64> {
-    let a_mid = 0.5 * (a0 + a1);
-    let k1 = m.force_derivative(x, a0, force_n);
-    let k2 = m.force_derivative(&axpy(x, 0.5 * h, &k1), a_mid, force_n);
-    let k3 = m.force_derivative(&axpy(x, 0.5 * h, &k2), a_mid, force_n);
-    let k4 = m.force_derivative(&axpy(x, h, &k3), a1, force_n);
-    let mut next = axpy(x, h / 6.0, &k1);
-    next = axpy(&next, h / 3.0, &k2);
-    next = axpy(&next, h / 3.0, &k3);
-    axpy(&next, h / 6.0, &k4)
 }
 
 /// f(x, a, 0) and ∂f/∂x, one forward-mode dual pass per state component.

@@ -54,6 +54,9 @@ struct Args {
     /// Neither SCHED_FIFO nor mlockall for either process.
     #[arg(long)]
     no_realtime: bool,
+    /// tendond's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
+    #[arg(long, value_name = "SOLVER", default_value = "riccati")]
+    qp_solver: control::QpSolver,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -128,8 +131,21 @@ fn run(args: &Args) -> Result<(), DemoError> {
     // stderr share one file (and its offset).
     let tendond_log = File::create(out("tendond.log")).map_err(io(&args.out))?;
     let tendond_err = tendond_log.try_clone().map_err(io(&args.out))?;
+    // tendond takes the solver from its configuration: one key, every other its default.
+    let solver = match args.qp_solver {
+        control::QpSolver::Riccati => "riccati",
+        control::QpSolver::Clarabel => "clarabel",
+    };
+    let config_path = out("tendond.toml");
+    std::fs::write(
+        &config_path,
+        format!("[controller.nmpc]\nqp_solver = \"{solver}\"\n"),
+    )
+    .map_err(io(&config_path))?;
     let mut tendond_cmd = Command::new(&tendond_bin);
     tendond_cmd
+        .arg("--config")
+        .arg(&config_path)
         .args(["--instance", &instance])
         .args(["--cpu", &args.tendond_cpu.to_string()])
         .arg("--json-summary")
