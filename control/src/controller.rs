@@ -198,10 +198,6 @@ impl Controller {
         self.kind
     }
 
-    pub fn config(&self) -> &ControllerConfig {
-        &self.config
-    }
-
     #[cfg(test)]
     pub(crate) fn nmpc_mut(&mut self) -> Option<&mut Nmpc> {
         self.nmpc.as_deref_mut()

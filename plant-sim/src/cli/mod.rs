@@ -1,6 +1,7 @@
 //! The `plant-sim` command line: one file per command, errors mapped to exit
 //! code 2 with a one-line message, never a panic on outside input.
 
+pub mod calibrate;
 mod plant;
 mod simulate;
 
@@ -37,6 +38,8 @@ pub enum Command {
     Reproduce(Moved),
     /// The plant as a process: publish samples over iceoryx2, hold tendond's commands, keep every decision tick's deadline, report latencies.
     Run(Box<crate::run::RunArgs>),
+    /// Fit a subject's body mass, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file.
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 /// The arguments of a command that moved to `tendon-study`, taken as they
@@ -66,6 +69,11 @@ pub enum CliError {
     },
     #[error(transparent)]
     Run(#[from] Box<crate::run::RunError>),
+    #[error("{trace}: {source}")]
+    Calibration {
+        trace: String,
+        source: crate::calibrate::CalibrationError,
+    },
     #[error(
         "`plant-sim {command}` is now `tendon-study {command}` (cargo build --release -p studies)"
     )]
@@ -114,6 +122,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Reproduce(_) => Err(CliError::Moved {
             command: "reproduce",
         }),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Run(args) => crate::run::run(&args).map_err(|e| CliError::Run(Box::new(e))),
     }
 }
