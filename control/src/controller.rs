@@ -228,6 +228,11 @@ impl Controller {
         &self.config
     }
 
+    #[cfg(test)]
+    pub(crate) fn nmpc_mut(&mut self) -> Option<&mut Nmpc> {
+        self.nmpc.as_deref_mut()
+    }
+
     /// What the controller has done since it was built.
     pub fn counters(&self) -> &Counters {
         &self.counters
@@ -527,6 +532,7 @@ impl Controller {
             horizon_steps,
         ) {
             Ok(solution) => {
+                self.counters.qp_fallbacks += u64::from(solution.qp_fallbacks);
                 let mode = if solution.max_violation_n > self.config.nmpc.degraded_violation_n {
                     Mode::Degraded
                 } else {

@@ -26,7 +26,7 @@ pub mod predictor;
 pub use command::{Command, Counters, Mode, Observation};
 pub use config::{
     ActivationSource, ControllerConfig, CostWeights, DesiredStrategy, ExcitationPredictorKind,
-    ExcitationSource, MassSource, NmpcOptions,
+    ExcitationSource, MassSource, NmpcOptions, QpSolver,
 };
 pub use controller::{ConfigError, Controller, ControllerKind};
 pub use desired::desired_force_profile;

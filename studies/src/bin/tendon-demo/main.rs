@@ -59,6 +59,9 @@ struct Args {
     person: PersonArgs,
     #[command(flatten)]
     sources: SourceArgs,
+    /// tendond's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
+    #[arg(long, value_name = "SOLVER", default_value = "riccati")]
+    qp_solver: control::QpSolver,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -139,14 +142,15 @@ fn run(args: &Args) -> Result<(), DemoError> {
     // stderr share one file (and its offset).
     let tendond_log = File::create(out("tendond.log")).map_err(io(&args.out))?;
     let tendond_err = tendond_log.try_clone().map_err(io(&args.out))?;
-    // The controller's sources go to tendond as its configuration file would.
+    // The controller's sources and solver go to tendond as its configuration file would.
     let config = out("tendond.toml");
     std::fs::write(
         &config,
         format!(
-            "[controller]\nexcitation_source = \"{}\"\nmass_source = \"{}\"\n",
+            "[controller]\nexcitation_source = \"{}\"\nmass_source = \"{}\"\n\n[controller.nmpc]\nqp_solver = \"{}\"\n",
             args.sources.excitation_source.as_str(),
-            args.sources.mass_source.as_str()
+            args.sources.mass_source.as_str(),
+            args.qp_solver.as_str()
         ),
     )
     .map_err(io(&config))?;
