@@ -2,6 +2,7 @@
 //! CONTROL.md's choices and the reference parameter set's `[control]` table.
 
 use model::params::ControlLimits;
+use model::rules::{Rule, count_within, first_broken, relation, within};
 use serde::{Deserialize, Serialize};
 
 /// How the desired tendon force profile is built from the prediction.
@@ -130,5 +131,119 @@ impl ControllerConfig {
             limits: params.control.clone(),
             ..Self::default()
         }
+    }
+}
+
+/// Most ZOH periods in a horizon: the NMPC builds one QP per horizon length.
+pub const MAX_HORIZON_STEPS: f64 = 40.0;
+/// Most predictor steps over the longest horizon, which one update integrates.
+pub const MAX_PREDICTION_STEPS: f64 = 10_000.0;
+
+impl ControllerConfig {
+    /// Every rule of the controller's settings, keys as written under
+    /// `[controller]`; a new key is one line of this table.
+    pub fn validate(&self) -> Result<(), crate::ConfigError> {
+        if let Some(r) = first_broken(&self.limits.rules()) {
+            return Err(crate::ConfigError::broken("limits.", r));
+        }
+        first_broken(&self.rules()).map_or(Ok(()), |r| Err(crate::ConfigError::broken("", r)))
+    }
+
+    fn rules(&self) -> [Rule; 14] {
+        let (l, w, n) = (&self.limits, &self.weights, &self.nmpc);
+        let dt = self.predictor_dt_s;
+        [
+            relation(
+                "limits.horizon_max",
+                l.horizon_max_s,
+                l.horizon_max_s / l.zoh_s <= MAX_HORIZON_STEPS,
+                "must be at most 40 zoh periods",
+            ),
+            within(
+                "weights.actuator",
+                w.actuator,
+                0.0,
+                1e6,
+                "must be in [0, 1e6]",
+            ),
+            within(
+                "weights.actuator_rate",
+                w.actuator_rate,
+                0.0,
+                1e6,
+                "must be in [0, 1e6]",
+            ),
+            relation(
+                "weights.tracking",
+                w.tracking,
+                w.tracking > 0.0 && w.tracking <= 1e6,
+                "must be in (0, 1e6]",
+            ),
+            count_within(
+                "nmpc.collocation_per_zoh",
+                n.collocation_per_zoh as u64,
+                1,
+                4,
+                "must be in 1..=4",
+            ),
+            count_within(
+                "nmpc.qp_iterations",
+                n.qp_iterations as u64,
+                1,
+                2,
+                "must be 1 or 2 (a real-time iteration)",
+            ),
+            relation(
+                "nmpc.slack_penalty_per_n",
+                n.slack_penalty_per_n,
+                n.slack_penalty_per_n > 0.0 && n.slack_penalty_per_n <= 1e6,
+                "must be in (0, 1e6] per N",
+            ),
+            count_within(
+                "nmpc.max_interior_point_iterations",
+                n.max_interior_point_iterations.into(),
+                1,
+                1000,
+                "must be in 1..=1000",
+            ),
+            relation(
+                "nmpc.qp_tolerance",
+                n.qp_tolerance,
+                n.qp_tolerance > 0.0 && n.qp_tolerance <= 1e-2,
+                "must be in (0, 0.01]",
+            ),
+            within(
+                "nmpc.degraded_violation_n",
+                n.degraded_violation_n,
+                0.0,
+                50_000.0,
+                "must be in [0, 50000] N",
+            ),
+            relation(
+                "excitation_belief",
+                self.excitation_belief,
+                self.excitation_belief > -1.0 && self.excitation_belief < 1.0,
+                "must be in (-1, 1)",
+            ),
+            within(
+                "release_rate_n_per_s",
+                self.release_rate_n_per_s,
+                0.0,
+                1e7,
+                "must be in [0, 1e7] N/s",
+            ),
+            relation(
+                "predictor_dt_s",
+                dt,
+                dt == 0.0 || (1e-5..=0.002).contains(&dt),
+                "must be 0 (the plant's step) or in [1e-5, 0.002] s",
+            ),
+            relation(
+                "predictor_dt_s",
+                dt,
+                dt == 0.0 || l.horizon_max_s / dt <= MAX_PREDICTION_STEPS,
+                "must leave at most 10000 steps over limits.horizon_max",
+            ),
+        ]
     }
 }

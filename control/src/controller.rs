@@ -61,12 +61,23 @@ impl std::str::FromStr for ControllerKind {
 pub enum ConfigError {
     #[error("invalid model parameters: {0}")]
     Params(#[from] model::ParamError),
+    /// `key` as written under `[controller]` (e.g. `limits.actuator_max`).
     #[error("controller setting `{key}` = {value}: {rule}")]
     Invalid {
-        key: &'static str,
+        key: String,
         value: f64,
         rule: &'static str,
     },
+}
+
+impl ConfigError {
+    pub(crate) fn broken(table: &str, r: model::rules::Rule) -> Self {
+        ConfigError::Invalid {
+            key: format!("{table}{}", r.key),
+            value: r.value,
+            rule: r.rule,
+        }
+    }
 }
 
 /// A tendon-force controller: `update` once per ZOH period.
@@ -92,7 +103,11 @@ fn check(key: &'static str, value: f64, ok: bool, rule: &'static str) -> Result<
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err(ConfigError::Invalid { key, value, rule })
+        Err(ConfigError::Invalid {
+            key: key.to_owned(),
+            value,
+            rule,
+        })
     }
 }
 
@@ -105,6 +120,7 @@ impl Controller {
         excitation: HalfSine,
     ) -> Result<Self, ConfigError> {
         params.validate()?;
+        config.validate()?;
         let limits = &config.limits;
         let model = Model::new(params);
         let predictor_dt_s = if config.predictor_dt_s > 0.0 {
@@ -132,24 +148,6 @@ impl Controller {
             m as f64,
             m >= 1 && steps_per_zoh.is_multiple_of(2 * m),
             "must divide the predictor steps of one ZOH period into an even number per interval",
-        )?;
-        check(
-            "limits.horizon_min",
-            limits.horizon_min_s,
-            limits.horizon_min_s >= limits.zoh_s && limits.horizon_max_s >= limits.horizon_min_s,
-            "need zoh <= horizon_min <= horizon_max",
-        )?;
-        check(
-            "excitation_belief",
-            config.excitation_belief,
-            config.excitation_belief > -1.0 && config.excitation_belief < 1.0,
-            "must be in (-1, 1)",
-        )?;
-        check(
-            "release_rate_n_per_s",
-            config.release_rate_n_per_s,
-            config.release_rate_n_per_s >= 0.0,
-            "must be >= 0",
         )?;
         let bounds = Some((limits.actuator_min_n, limits.actuator_max_n));
         let pd = PredictivePd::new(
@@ -256,7 +254,7 @@ impl Controller {
             return l.actuator_min_n.max(0.0);
         }
         if self.kind.is_bounded() {
-            force_n.clamp(l.actuator_min_n, l.actuator_max_n)
+            crate::bounded(force_n, l.actuator_min_n, l.actuator_max_n)
         } else {
             force_n
         }
@@ -307,11 +305,16 @@ impl Controller {
             return self.fallback_without_state();
         }
         let limits = self.config.limits.clone();
+        // A slack tendon's sensor noise below zero is a slack tendon.
+        let slack = Observation {
+            tendon_force_n: observation.tendon_force_n.max(0.0),
+            ..*observation
+        };
         let observation = &match self.config.activation_source {
-            crate::ActivationSource::Observed => *observation,
+            crate::ActivationSource::Observed => slack,
             crate::ActivationSource::Believed => Observation {
-                activation: self.believed_activation_at(observation),
-                ..*observation
+                activation: self.believed_activation_at(&slack),
+                ..slack
             },
         };
         let prediction = self
@@ -437,12 +440,17 @@ impl Controller {
     }
 }
 
-/// Finite, and inside what a person's triceps surae can physically be.
+/// Finite, and inside what a person's triceps surae and the device can
+/// physically be: the ranges the protocol checks samples against.
 fn plausible(o: &Observation) -> bool {
+    let r = &model::PHYSICAL_RANGES;
+    let (lo, hi) = r.applied_actuator_force_n;
     o.is_finite()
-        && (-0.01..=1.5).contains(&o.activation)
-        && (0.0..=50_000.0).contains(&o.tendon_force_n)
-        && o.mtu_length_m > 0.0
-        && o.mtu_length_m < 2.0
-        && o.mtu_velocity_mps.abs() < 50.0
+        && r.contains_state(
+            o.tendon_force_n,
+            o.mtu_length_m,
+            o.mtu_velocity_mps,
+            o.activation,
+        )
+        && (lo..=hi).contains(&o.applied_actuator_force_n)
 }

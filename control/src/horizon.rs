@@ -7,7 +7,7 @@ pub fn choose_horizon(
     horizon_max_s: f64,
     zoh_s: f64,
 ) -> usize {
-    let horizon = peak_after_s.clamp(horizon_min_s, horizon_max_s);
+    let horizon = crate::bounded(peak_after_s, horizon_min_s, horizon_max_s);
     // The small tolerance keeps 0.1 / 0.01 from flooring to 9.
     ((horizon / zoh_s) + 1e-9).floor() as usize
 }

@@ -29,3 +29,11 @@ pub use horizon::choose_horizon;
 pub use nmpc::{Nmpc, NmpcError, NmpcSolution};
 pub use pd::{PdForm, PredictivePd};
 pub use predictor::{ExpectedExcitation, Prediction, TendonForcePredictor};
+
+/// `value` limited to [lo, hi]. Unlike `f64::clamp` it cannot panic (lo > hi
+/// or a NaN bound), so no configuration can stop the control thread here;
+/// a NaN value gives lo.
+pub fn bounded(value: f64, lo: f64, hi: f64) -> f64 {
+    let v = if value.is_nan() { lo } else { value };
+    v.max(lo).min(hi)
+}

@@ -58,7 +58,7 @@ impl PredictivePd {
         };
         let mut output = base + self.kp * error_n + self.kd * derivative;
         if let Some((lo, hi)) = self.limits_n {
-            output = output.clamp(lo, hi);
+            output = crate::bounded(output, lo, hi);
         }
         self.previous_error_n = Some(error_n);
         self.output_n = output;

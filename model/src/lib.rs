@@ -7,7 +7,7 @@
 //! relation (its eq. 5), so the whole model is an ODE cheap enough to predict
 //! the tendon force 150 ms ahead inside a 10 ms control period.
 //!
-//! Pure: no I/O beyond parsing a parameter text, no clocks, no allocation per step.
+//! Pure: no I/O (a parameter file is read by the programs and parsed here), no clocks, no allocation per step.
 #![forbid(unsafe_code)]
 
 pub mod curves;
@@ -18,6 +18,8 @@ pub mod force_form;
 pub mod musculotendon;
 pub mod params;
 pub mod plant;
+pub mod ranges;
+pub mod rules;
 
 pub use curves::{ForceVelocity, PassiveCurve, TendonCurve};
 pub use excitation::{HalfSine, HopPeaks};
@@ -26,6 +28,7 @@ pub use musculotendon::Model;
 pub use num_dual::{Dual64, DualNum};
 pub use params::{ParamError, Params};
 pub use plant::{PlantOutputs, PlantState};
+pub use ranges::{PHYSICAL_RANGES, PhysicalRanges};
 
 /// The scalar the model's equations are written in: f64 for simulation, a dual
 /// number for exact Jacobians.

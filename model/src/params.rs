@@ -6,21 +6,23 @@
 //! the reference file's spelling.
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+
+use crate::rules::{Rule, count_within, first_broken, non_negative, positive, relation, within};
 
 /// Everything that can be wrong with a parameter file.
 #[derive(Debug, thiserror::Error)]
 pub enum ParamError {
-    #[error("cannot read parameter file {path}: {source}")]
-    Read {
+    /// Not TOML, a wrong type or an unknown key, placed in the file.
+    #[error("parameter file {path}, line {line}: `{key}`: {message}")]
+    Parse {
         path: String,
-        source: std::io::Error,
+        line: usize,
+        key: String,
+        message: String,
     },
-    #[error("parameter file {path}: {message}")]
-    Parse { path: String, message: String },
     #[error("parameter `{key}` = {value}: {rule}")]
     Invalid {
-        key: &'static str,
+        key: String,
         value: f64,
         rule: &'static str,
     },
@@ -30,7 +32,7 @@ pub enum ParamError {
         path: String,
         /// Where the key is set; None when the rule failed on a default.
         line: Option<usize>,
-        key: &'static str,
+        key: String,
         value: f64,
         rule: &'static str,
     },
@@ -38,6 +40,16 @@ pub enum ParamError {
 
 fn at_line(line: Option<usize>) -> String {
     line.map(|l| format!(", line {l}")).unwrap_or_default()
+}
+
+impl ParamError {
+    fn broken(section: &str, r: Rule) -> Self {
+        ParamError::Invalid {
+            key: format!("{section}{}", r.key),
+            value: r.value,
+            rule: r.rule,
+        }
+    }
 }
 
 /// The 1-based line where the dotted key `a.b.c` is set in a TOML document,
@@ -59,6 +71,49 @@ pub fn key_line(text: &str, dotted: &str) -> Option<usize> {
         }
     }
     None
+}
+
+/// The 1-based line of byte `offset` of a TOML document and the dotted key
+/// written there (`table.key`), or the table alone when the line is a header:
+/// where a parse error points.
+pub fn error_place(text: &str, offset: usize) -> (usize, String) {
+    let offset = floor_char_boundary(text, offset.min(text.len()));
+    let line_no = text[..offset].matches('\n').count();
+    let mut table = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        let h = header(t);
+        if let Some(h) = &h {
+            table.clone_from(h);
+        }
+        if i == line_no {
+            if h.is_some() {
+                return (i + 1, table);
+            }
+            let key = t.split('=').next().unwrap_or("").trim().trim_matches('"');
+            let key = match (table.is_empty(), key.is_empty()) {
+                (true, _) => key.to_owned(),
+                (false, true) => table.clone(),
+                (false, false) => format!("{table}.{key}"),
+            };
+            return (i + 1, key);
+        }
+    }
+    (line_no + 1, table)
+}
+
+fn floor_char_boundary(text: &str, mut i: usize) -> usize {
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// `[a.b]` → `a.b`; anything else → None.
+fn header(line: &str) -> Option<String> {
+    let l = line.split('#').next()?.trim();
+    (l.starts_with('[') && l.ends_with(']'))
+        .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
 }
 
 /// The whole reference parameter set.
@@ -310,49 +365,67 @@ impl Default for ControlLimits {
     }
 }
 
-fn positive(key: &'static str, value: f64) -> Result<(), ParamError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError::Invalid {
-            key,
-            value,
-            rule: "must be a finite number > 0",
-        })
-    }
-}
-
-fn non_negative(key: &'static str, value: f64) -> Result<(), ParamError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError::Invalid {
-            key,
-            value,
-            rule: "must be a finite number >= 0",
-        })
-    }
-}
-
-fn check(key: &'static str, value: f64, ok: bool, rule: &'static str) -> Result<(), ParamError> {
-    if value.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(ParamError::Invalid { key, value, rule })
+impl ControlLimits {
+    /// The rules of the bounds, keys as written inside their table; shared
+    /// by the parameter file's `[control]` and tendond's `[controller.limits]`.
+    pub fn rules(&self) -> [Rule; 8] {
+        let actuator_max = crate::ranges::PHYSICAL_RANGES.applied_actuator_force_n.1;
+        [
+            within(
+                "threshold",
+                self.threshold_n,
+                1.0,
+                crate::ranges::PHYSICAL_RANGES.tendon_force_n.1,
+                "must be in [1, 50000] N",
+            ),
+            within("zoh", self.zoh_s, 1e-4, 1.0, "must be in [0.0001, 1] s"),
+            relation(
+                "horizon_min",
+                self.horizon_min_s,
+                self.horizon_min_s >= self.zoh_s,
+                "must be at least one zoh period",
+            ),
+            relation(
+                "horizon_max",
+                self.horizon_max_s,
+                self.horizon_max_s >= self.horizon_min_s && self.horizon_max_s <= 1.0,
+                "must be in [horizon_min, 1] s",
+            ),
+            within(
+                "actuator_min",
+                self.actuator_min_n,
+                0.0,
+                actuator_max,
+                "must be in [0, 20000] N",
+            ),
+            relation(
+                "actuator_max",
+                self.actuator_max_n,
+                self.actuator_max_n > self.actuator_min_n && self.actuator_max_n <= actuator_max,
+                "must be greater than actuator_min and at most 20000 N",
+            ),
+            within("pd_kp", self.pd_kp, 0.0, 1e3, "must be in [0, 1000]"),
+            within("pd_kd", self.pd_kd, 0.0, 1e3, "must be in [0, 1000] s"),
+        ]
     }
 }
 
 impl Params {
     /// Parses a TOML document of the reference file's shape and validates it.
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, ParamError> {
-        let params: Params = toml::from_str(text).map_err(|e| ParamError::Parse {
-            path: path.to_owned(),
-            message: e.to_string(),
+        let params: Params = toml::from_str(text).map_err(|e| {
+            let (line, key) = error_place(text, e.span().map(|s| s.start).unwrap_or(0));
+            ParamError::Parse {
+                path: path.to_owned(),
+                line,
+                key,
+                message: e.message().trim_end().to_owned(),
+            }
         })?;
         params.validate().map_err(|e| match e {
             ParamError::Invalid { key, value, rule } => ParamError::InvalidInFile {
                 path: path.to_owned(),
-                line: key_line(text, key),
+                line: key_line(text, &key),
                 key,
                 value,
                 rule,
@@ -362,132 +435,125 @@ impl Params {
         Ok(params)
     }
 
-    /// Reads, parses and validates a parameter file.
-    pub fn load(path: &Path) -> Result<Self, ParamError> {
-        let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ParamError::Read {
-            path: shown.clone(),
-            source,
-        })?;
-        Self::from_toml_str(&text, &shown)
-    }
-
     /// The reference parameter set as TOML.
     pub fn to_toml_string(&self) -> String {
-        toml::to_string_pretty(self).expect("parameters always serialise")
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
     }
 
     /// Checks every number against the range in which the model is defined.
     pub fn validate(&self) -> Result<(), ParamError> {
         let m = &self.muscle;
-        positive("muscle.max_isometric_force", m.max_isometric_force_n)?;
-        positive("muscle.optimal_fiber_length", m.optimal_fiber_length_m)?;
-        positive("muscle.tendon_slack_length", m.tendon_slack_length_m)?;
-        check(
-            "muscle.pennation_at_optimal_deg",
-            m.pennation_at_optimal_deg,
-            (0.0..60.0).contains(&m.pennation_at_optimal_deg),
-            "must be in [0, 60) degrees",
-        )?;
-        positive("muscle.max_velocity_per_lopt", m.max_velocity_lopt_per_s)?;
-        positive("muscle.fv_slope", m.fv_slope)?;
-        positive("muscle.fv_offset", m.fv_offset)?;
-        // b = 0 is the undamped variant used for model validation.
-        non_negative("muscle.damping", m.damping)?;
-        positive("muscle.passive.k_pe", m.passive.k_pe)?;
-        positive("muscle.passive.e0", m.passive.e0)?;
-        positive("muscle.tendon.toe_scale", m.tendon.toe_scale)?;
-        positive("muscle.tendon.toe_exponent", m.tendon.toe_exponent)?;
-        positive("muscle.tendon.toe_strain", m.tendon.toe_strain)?;
-        check(
-            "muscle.tendon.toe_strain",
-            m.tendon.toe_strain,
-            m.tendon.toe_strain < 0.2,
-            "must be below 0.2 (a tendon strains a few percent)",
-        )?;
-        positive(
-            "activation.tau_activation",
-            self.activation.tau_activation_s,
-        )?;
-        positive(
-            "activation.tau_deactivation",
-            self.activation.tau_deactivation_s,
-        )?;
-        positive("body.mass", self.body.mass_kg)?;
-        positive("body.gravity", self.body.gravity_mps2)?;
-        check(
-            "body.lever_ratio",
-            self.body.lever_ratio,
-            self.body.lever_ratio > 0.0 && self.body.lever_ratio < 1.0,
-            "must be in (0, 1)",
-        )?;
-        positive("body.achilles_moment_arm", self.body.achilles_moment_arm_m)?;
-        positive("integration.dt", self.integration.dt_s)?;
-        check(
-            "integration.dt",
-            self.integration.dt_s,
-            self.integration.dt_s <= 0.002,
-            "must be at most 0.002 s (the fibre dynamics are stiff near zero activation)",
-        )?;
+        let (a, b, i) = (&self.activation, &self.body, &self.integration);
+        let model = [
+            positive("muscle.max_isometric_force", m.max_isometric_force_n),
+            positive("muscle.optimal_fiber_length", m.optimal_fiber_length_m),
+            positive("muscle.tendon_slack_length", m.tendon_slack_length_m),
+            relation(
+                "muscle.pennation_at_optimal_deg",
+                m.pennation_at_optimal_deg,
+                (0.0..60.0).contains(&m.pennation_at_optimal_deg),
+                "must be in [0, 60) degrees",
+            ),
+            positive("muscle.max_velocity_per_lopt", m.max_velocity_lopt_per_s),
+            positive("muscle.fv_slope", m.fv_slope),
+            positive("muscle.fv_offset", m.fv_offset),
+            // b = 0 is the undamped variant used for model validation.
+            non_negative("muscle.damping", m.damping),
+            positive("muscle.passive.k_pe", m.passive.k_pe),
+            positive("muscle.passive.e0", m.passive.e0),
+            positive("muscle.tendon.toe_scale", m.tendon.toe_scale),
+            positive("muscle.tendon.toe_exponent", m.tendon.toe_exponent),
+            relation(
+                "muscle.tendon.toe_strain",
+                m.tendon.toe_strain,
+                m.tendon.toe_strain > 0.0 && m.tendon.toe_strain < 0.2,
+                "must be in (0, 0.2) (a tendon strains a few percent)",
+            ),
+            positive("activation.tau_activation", a.tau_activation_s),
+            positive("activation.tau_deactivation", a.tau_deactivation_s),
+            within("body.mass", b.mass_kg, 1.0, 500.0, "must be in [1, 500] kg"),
+            within(
+                "body.gravity",
+                b.gravity_mps2,
+                0.1,
+                100.0,
+                "must be in [0.1, 100] m/s²",
+            ),
+            relation(
+                "body.lever_ratio",
+                b.lever_ratio,
+                b.lever_ratio > 0.0 && b.lever_ratio < 1.0,
+                "must be in (0, 1)",
+            ),
+            positive("body.achilles_moment_arm", b.achilles_moment_arm_m),
+            relation(
+                "integration.dt",
+                i.dt_s,
+                i.dt_s >= 1e-6 && i.dt_s <= 0.002,
+                "must be in [1e-6, 0.002] s (the fibre dynamics are stiff near zero activation)",
+            ),
+        ];
+        if let Some(r) = first_broken(&model) {
+            return Err(ParamError::broken("", r));
+        }
         let e = &self.excitation;
         if e.shape != "half-sine" {
             return Err(ParamError::Invalid {
-                key: "excitation.shape",
+                key: "excitation.shape".to_owned(),
                 value: f64::NAN,
                 rule: "only \"half-sine\" is defined",
             });
         }
-        for (key, r) in [
-            ("excitation.amplitudes", e.amplitudes),
-            ("excitation.periods", e.periods),
-        ] {
-            positive(key, r.start)?;
-            positive(key, r.step)?;
-            check(key, r.stop, r.stop >= r.start, "stop must be >= start")?;
+        let (amp, per) = (e.amplitudes, e.periods);
+        let grid = [
+            positive("excitation.amplitudes", amp.start),
+            positive("excitation.amplitudes", amp.step),
+            relation(
+                "excitation.amplitudes",
+                amp.stop,
+                amp.stop >= amp.start && amp.stop <= 1.0,
+                "stop must be in [start, 1] (excitation is at most 1)",
+            ),
+            positive("excitation.periods", per.start),
+            positive("excitation.periods", per.step),
+            relation(
+                "excitation.periods",
+                per.stop,
+                per.stop >= per.start && per.stop <= 100.0,
+                "stop must be in [start, 100] s",
+            ),
+            relation(
+                "excitation.amplitudes",
+                amp.step,
+                (amp.stop - amp.start) / amp.step <= 1e4,
+                "at most 10000 grid values",
+            ),
+            relation(
+                "excitation.periods",
+                per.step,
+                (per.stop - per.start) / per.step <= 1e4,
+                "at most 10000 grid values",
+            ),
+            count_within(
+                "excitation.hops",
+                e.hops.into(),
+                1,
+                10_000,
+                "must be in 1..=10000",
+            ),
+        ];
+        if let Some(r) = first_broken(&grid) {
+            return Err(ParamError::broken("", r));
         }
-        check(
-            "excitation.amplitudes",
-            e.amplitudes.stop,
-            e.amplitudes.stop <= 1.0,
-            "excitation is at most 1",
-        )?;
-        check(
-            "excitation.hops",
-            e.hops as f64,
-            e.hops >= 1 && e.hops <= 10_000,
-            "must be in 1..=10000",
-        )?;
-        let c = &self.control;
-        positive("control.threshold", c.threshold_n)?;
-        positive("control.zoh", c.zoh_s)?;
-        check(
+        if let Some(r) = first_broken(&self.control.rules()) {
+            return Err(ParamError::broken("control.", r));
+        }
+        let zoh = [relation(
             "control.zoh",
-            c.zoh_s,
-            c.zoh_s >= self.integration.dt_s,
+            self.control.zoh_s,
+            self.control.zoh_s >= i.dt_s,
             "must be at least integration.dt",
-        )?;
-        positive("control.horizon_min", c.horizon_min_s)?;
-        check(
-            "control.horizon_min",
-            c.horizon_min_s,
-            c.horizon_min_s >= c.zoh_s,
-            "must be at least one zoh period",
-        )?;
-        check(
-            "control.horizon_max",
-            c.horizon_max_s,
-            c.horizon_max_s >= c.horizon_min_s && c.horizon_max_s <= 1.0,
-            "must be in [horizon_min, 1] s",
-        )?;
-        non_negative("control.actuator_min", c.actuator_min_n)?;
-        check(
-            "control.actuator_max",
-            c.actuator_max_n,
-            c.actuator_max_n > c.actuator_min_n,
-            "must be greater than actuator_min",
-        )?;
-        non_negative("control.pd_kp", c.pd_kp)?;
-        non_negative("control.pd_kd", c.pd_kd)?;
-        Ok(())
+        )];
+        first_broken(&zoh).map_or(Ok(()), |r| Err(ParamError::broken("", r)))
     }
 }

@@ -174,10 +174,3 @@ fn a_wrong_type_is_refused_naming_the_line() {
     let err = Params::from_toml_str("[body]\nmass = \"heavy\"\n", "type.toml").unwrap_err();
     assert!(err.to_string().contains("line 2"), "{err}");
 }
-
-#[test]
-fn an_unreadable_file_names_the_path() {
-    let err = Params::load(std::path::Path::new("/nonexistent/params.toml")).unwrap_err();
-    assert!(matches!(err, ParamError::Read { .. }));
-    assert!(err.to_string().contains("/nonexistent/params.toml"));
-}

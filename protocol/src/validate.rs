@@ -31,13 +31,15 @@ pub struct SampleLimits {
 
 impl Default for SampleLimits {
     fn default() -> Self {
+        // The controller's plausibility check reads the same table.
+        let r = model::PHYSICAL_RANGES;
         Self {
-            tendon_force_n: (-1.0, 50_000.0),
-            mtu_length_m: (0.0, 2.0),
-            max_abs_mtu_velocity_mps: 50.0,
-            activation: (-0.01, 1.01),
-            excitation: (-0.01, 2.0),
-            applied_actuator_force_n: (-20_000.0, 20_000.0),
+            tendon_force_n: r.tendon_force_n,
+            mtu_length_m: r.mtu_length_m,
+            max_abs_mtu_velocity_mps: r.max_abs_mtu_velocity_mps,
+            activation: r.activation,
+            excitation: r.excitation,
+            applied_actuator_force_n: r.applied_actuator_force_n,
             max_plant_time_s: 1.0e7,
             max_age_ns: 5_000_000,
             max_future_ns: 1_000_000,

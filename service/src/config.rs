@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use control::{ControllerConfig, ControllerKind};
+use model::rules::{Rule, count_within, first_broken, relation, within};
 use serde::{Deserialize, Serialize};
 
 /// The whole file.
@@ -147,7 +148,7 @@ impl TendondConfig {
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ConfigError> {
         let config: TendondConfig = toml::from_str(text).map_err(|e| {
             let start = e.span().map(|s| s.start).unwrap_or(0);
-            let (line, key) = locate(text, start);
+            let (line, key) = model::params::error_place(text, start);
             ConfigError::Parse {
                 file: file.to_owned(),
                 key,
@@ -184,13 +185,19 @@ impl TendondConfig {
         {
             path = dir.join(path);
         }
-        model::Params::load(&path).map_err(|e| ConfigError::Model {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(&path).map_err(|source| ConfigError::Read {
+            file: shown.clone(),
+            source,
+        })?;
+        model::Params::from_toml_str(&text, &shown).map_err(|e| ConfigError::Model {
             file: file.to_owned(),
             message: e.to_string(),
         })
     }
 
-    /// Range checks of the service's own keys (the controller checks its own at construction).
+    /// Range checks of the service's own keys; the controller's are
+    /// `ControllerConfig::validate`, run by `check_all`.
     pub fn check(&self, text: &str, file: &str) -> Result<(), ConfigError> {
         let s = &self.service;
         let invalid = |key: &str, value: String, rule: &str| ConfigError::Invalid {
@@ -214,90 +221,109 @@ impl TendondConfig {
                 "has no actuator bound; use nmpc, pd or none",
             ));
         }
-        // A core this host lacks is not a configuration error: pinning reports
-        // it and the daemon runs unpinned (the same file serves several hosts).
-        if s.cpu < -1 {
-            return Err(invalid(
+        if let Some(r) = first_broken(&self.rules()) {
+            return Err(invalid(r.key, r.value.to_string(), r.rule));
+        }
+        Ok(())
+    }
+
+    /// The service's numbers, keys as written in the file; a new key is one line.
+    fn rules(&self) -> [Rule; 13] {
+        let s = &self.service;
+        let e = &self.expected_excitation;
+        [
+            // A core this host lacks is not a configuration error: pinning
+            // reports it and the daemon runs unpinned (one file, several hosts).
+            relation(
                 "service.cpu",
-                s.cpu.to_string(),
+                s.cpu.into(),
+                s.cpu >= -1,
                 "must be -1 (no pinning) or a core number",
-            ));
-        }
-        if !(0..=99).contains(&s.realtime_priority) {
-            return Err(invalid(
+            ),
+            within(
                 "service.realtime_priority",
-                s.realtime_priority.to_string(),
+                s.realtime_priority.into(),
+                0.0,
+                99.0,
                 "must be 0 (normal scheduling) or 1..=99",
-            ));
-        }
-        if !(-1..=1_000_000).contains(&s.cpu_latency_limit_us) {
-            return Err(invalid(
+            ),
+            within(
                 "service.cpu_latency_limit_us",
-                s.cpu_latency_limit_us.to_string(),
+                s.cpu_latency_limit_us as f64,
+                -1.0,
+                1e6,
                 "must be -1 (no request) or 0..=1000000 µs",
-            ));
-        }
-        if s.stack_bytes < (64 << 10) || s.prefault_stack_bytes + (32 << 10) > s.stack_bytes {
-            return Err(invalid(
+            ),
+            count_within(
+                "service.timer_slack_ns",
+                s.timer_slack_ns,
+                0,
+                1_000_000_000,
+                "must be in 0..=1000000000 ns",
+            ),
+            count_within(
+                "service.stack_bytes",
+                s.stack_bytes as u64,
+                64 << 10,
+                1 << 30,
+                "must be in 64 KiB..=1 GiB",
+            ),
+            relation(
                 "service.prefault_stack_bytes",
-                s.prefault_stack_bytes.to_string(),
-                "stack_bytes must be >= 64 KiB and prefault_stack_bytes at least 32 KiB below it",
-            ));
-        }
-        for (key, v, lo, hi) in [
-            (
+                s.prefault_stack_bytes as f64,
+                s.prefault_stack_bytes.saturating_add(32 << 10) <= s.stack_bytes,
+                "must be at least 32 KiB below stack_bytes",
+            ),
+            within(
                 "service.sensor_deadline_ms",
                 s.sensor_deadline_ms,
                 1.0,
                 60_000.0,
+                "must be in [1, 60000] ms",
             ),
-            (
+            within(
                 "service.max_sample_age_ms",
                 s.max_sample_age_ms,
                 0.1,
                 10_000.0,
+                "must be in [0.1, 10000] ms",
             ),
-            (
+            within(
                 "service.status_period_ms",
                 s.status_period_ms,
                 10.0,
                 60_000.0,
+                "must be in [10, 60000] ms",
             ),
-            (
+            within(
                 "service.histogram_max_ms",
                 s.histogram_max_ms,
                 1.0,
                 3_600_000.0,
+                "must be in [1, 3600000] ms",
             ),
-            (
+            count_within(
+                "service.record_capacity",
+                s.record_capacity as u64,
+                1,
+                10_000_000,
+                "must be in 1..=10000000",
+            ),
+            within(
                 "expected_excitation.amplitude",
-                self.expected_excitation.amplitude,
+                e.amplitude,
                 0.0,
                 2.0,
+                "must be in [0, 2]",
             ),
-            (
+            within(
                 "expected_excitation.period_s",
-                self.expected_excitation.period_s,
+                e.period_s,
                 0.05,
                 10.0,
+                "must be in [0.05, 10] s",
             ),
-        ] {
-            if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                return Err(invalid(
-                    key,
-                    v.to_string(),
-                    &format!("must be in [{lo}, {hi}]"),
-                ));
-            }
-        }
-        if s.record_capacity == 0 || s.record_capacity > 10_000_000 {
-            return Err(invalid(
-                "service.record_capacity",
-                s.record_capacity.to_string(),
-                "must be in 1..=10000000",
-            ));
-        }
-        Ok(())
+        ]
     }
 
     /// A controller configuration error, placed in this file.
@@ -319,42 +345,6 @@ impl TendondConfig {
             },
         }
     }
-}
-
-/// The 1-based line of byte `offset` and the dotted key written there
-/// (`table.key`), or the table alone when the line is a header.
-fn locate(text: &str, offset: usize) -> (usize, String) {
-    let offset = offset.min(text.len());
-    let line_no = text[..offset].matches('\n').count();
-    let mut table = String::new();
-    for (i, line) in text.lines().enumerate() {
-        let t = line.trim();
-        if let Some(h) = header(t) {
-            table = h;
-        }
-        if i == line_no {
-            if header(t).is_some() {
-                return (i + 1, table);
-            }
-            let key = t.split('=').next().unwrap_or("").trim().trim_matches('"');
-            let key = if table.is_empty() {
-                key.to_owned()
-            } else if key.is_empty() {
-                table.clone()
-            } else {
-                format!("{table}.{key}")
-            };
-            return (i + 1, key);
-        }
-    }
-    (line_no + 1, table)
-}
-
-/// `[a.b]` → `a.b`; anything else → None.
-fn header(line: &str) -> Option<String> {
-    let l = line.split('#').next()?.trim();
-    (l.starts_with('[') && l.ends_with(']'))
-        .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
 }
 
 /// The 1-based line where the dotted key `a.b.c` is set, if it is.

@@ -5,16 +5,18 @@ mod config;
 mod control_loop;
 mod histograms;
 mod housekeeping;
+mod logs;
 mod record;
 mod rt;
 mod signals;
 mod status;
 mod summary;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::mpsc::sync_channel;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
@@ -47,6 +49,10 @@ struct Cli {
     /// Print the default configuration and exit.
     #[arg(long)]
     print_default_config: bool,
+    /// Check a configuration file (and the parameter file it names) as a
+    /// start would, print one line and exit: 0 if valid, 2 if not.
+    #[arg(long, value_name = "FILE")]
+    check_config: Option<PathBuf>,
     /// Service-name prefix (`{instance}/tendon/...`).
     #[arg(long, global = true, value_name = "NAME")]
     instance: Option<String>,
@@ -104,24 +110,18 @@ fn parse_kind(s: &str) -> Result<ControllerKind, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .init();
+    logs::init();
 
     if cli.print_default_config {
         print!("{}", TendondConfig::default_toml());
         return ExitCode::SUCCESS;
     }
+    if let Some(path) = &cli.check_config {
+        return check_config(path);
+    }
     let (cfg, text, file) = match load_config(&cli) {
         Ok(v) => v,
-        Err(e) => {
-            eprintln!("tendond: configuration error: {e}");
-            return ExitCode::from(EXIT_CONFIG);
-        }
+        Err(e) => return config_error(&e),
     };
     let ipc = ipc_options(&cfg);
     let names = match ServiceNames::new(&cfg.service.instance) {
@@ -133,8 +133,50 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Some(Command::Status { timeout_s, json }) => status_command(&names, &ipc, timeout_s, json),
-        None => run_daemon(&cli, cfg, &text, &file, names, ipc),
+        None => match build_controller(cli.config.as_deref(), &cfg, &text, &file) {
+            Ok((controller, expected)) => run_daemon(&cli, &cfg, controller, expected, names, ipc),
+            Err(e) => config_error(&e),
+        },
     }
+}
+
+fn config_error(e: &ConfigError) -> ExitCode {
+    eprintln!("tendond: configuration error: {e}");
+    ExitCode::from(EXIT_CONFIG)
+}
+
+/// `--check-config FILE`: every check a start makes before real-time setup, nothing else.
+fn check_config(path: &Path) -> ExitCode {
+    let file = path.display().to_string();
+    let checked = TendondConfig::load(path).and_then(|cfg| {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        build_controller(Some(path), &cfg, &text, &file)
+    });
+    match checked {
+        Ok(_) => {
+            println!("tendond: {file}: configuration OK");
+            ExitCode::SUCCESS
+        }
+        Err(e) => config_error(&e),
+    }
+}
+
+/// The model parameters the configuration names and the controller built
+/// from them: the last checks before anything real-time is set up.
+fn build_controller(
+    config_path: Option<&Path>,
+    cfg: &TendondConfig,
+    text: &str,
+    file: &str,
+) -> Result<(Controller, HalfSine), ConfigError> {
+    let params = cfg.model_params(config_path, file)?;
+    let expected = HalfSine::new(
+        cfg.expected_excitation.amplitude,
+        cfg.expected_excitation.period_s,
+    );
+    Controller::new(cfg.service.controller, &cfg.controller, &params, expected)
+        .map(|c| (c, expected))
+        .map_err(|e| TendondConfig::controller_error(text, file, &e))
 }
 
 /// The file (or the defaults) with the command line's overrides, all checked.
@@ -241,49 +283,15 @@ fn status_json(s: &ServiceStatus) -> String {
     .to_string()
 }
 
-fn run_daemon(
-    cli: &Cli,
-    cfg: TendondConfig,
-    text: &str,
-    file: &str,
-    names: ServiceNames,
-    ipc: IpcOptions,
-) -> ExitCode {
-    let s = &cfg.service;
-    let params = match cfg.model_params(cli.config.as_deref(), file) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("tendond: configuration error: {e}");
-            return ExitCode::from(EXIT_CONFIG);
-        }
-    };
-    let expected = HalfSine::new(
-        cfg.expected_excitation.amplitude,
-        cfg.expected_excitation.period_s,
-    );
-    let controller = match Controller::new(s.controller, &cfg.controller, &params, expected) {
-        Ok(c) => c,
-        Err(e) => {
-            let e = TendondConfig::controller_error(text, file, &e);
-            eprintln!("tendond: configuration error: {e}");
-            return ExitCode::from(EXIT_CONFIG);
-        }
-    };
-    let max_ns = (s.histogram_max_ms * 1e6) as u64;
-    let pool: Result<Vec<Box<StageHistograms>>, _> = (0..HISTOGRAM_POOL + 1)
-        .map(|_| StageHistograms::new(max_ns).map(Box::new))
-        .collect();
-    let mut pool = match pool {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("tendond: configuration error: service.histogram_max_ms: {e:?}");
-            return ExitCode::from(EXIT_CONFIG);
-        }
-    };
-    if let Err(e) = signals::install() {
-        error!("cannot install signal handlers: {e}");
-        return ExitCode::FAILURE;
-    }
+/// What the process holds while the loop runs: memory lock and CPU latency request.
+struct ProcessSetup {
+    mlock: Outcome,
+    cpu_latency: Outcome,
+    /// Held until the daemon returns: the kernel drops the request with the file.
+    _cpu_latency_request: Option<rt::CpuLatencyRequest>,
+}
+
+fn prepare_process(s: &config::ServiceConfig) -> ProcessSetup {
     let mlock = if s.lock_memory {
         rt::lock_all_memory()
     } else {
@@ -292,8 +300,7 @@ fn run_daemon(
     if let Outcome::Refused(why) = &mlock {
         warn!("memory not locked, page faults may add latency: {why}");
     }
-    // Held until main returns: the kernel drops the request with the file.
-    let (cpu_latency, _cpu_latency_request) = rt::request_cpu_latency(s.cpu_latency_limit_us);
+    let (cpu_latency, request) = rt::request_cpu_latency(s.cpu_latency_limit_us);
     match &cpu_latency {
         Outcome::Done => info!(
             limit_us = s.cpu_latency_limit_us,
@@ -304,16 +311,48 @@ fn run_daemon(
         }
         Outcome::Skipped => {}
     }
-
-    let limits = &cfg.controller.limits;
-    let mut cumulative = pool.pop().expect("pool has HISTOGRAM_POOL + 1 sets");
-    let first = pool.pop().expect("pool has HISTOGRAM_POOL + 1 sets");
-    let (full_tx, full_rx) = sync_channel(HISTOGRAM_POOL);
-    let (empty_tx, empty_rx) = sync_channel(HISTOGRAM_POOL);
-    for set in pool {
-        let _ = empty_tx.send(set);
+    ProcessSetup {
+        mlock,
+        cpu_latency,
+        _cpu_latency_request: request,
     }
-    let settings = LoopSettings {
+}
+
+/// The histogram sets: one cumulative, one for the control thread and the
+/// pool that circulates between it and the housekeeper.
+struct Histograms {
+    cumulative: Box<StageHistograms>,
+    first: Box<StageHistograms>,
+    spare: Vec<Box<StageHistograms>>,
+}
+
+fn histograms(histogram_max_ms: f64) -> Result<Histograms, String> {
+    let max_ns = (histogram_max_ms * 1e6) as u64;
+    let make = || {
+        StageHistograms::new(max_ns)
+            .map(Box::new)
+            .map_err(|e| format!("{e:?}"))
+    };
+    Ok(Histograms {
+        cumulative: make()?,
+        first: make()?,
+        spare: (0..HISTOGRAM_POOL - 1)
+            .map(|_| make())
+            .collect::<Result<_, _>>()?,
+    })
+}
+
+fn loop_settings(
+    cli: &Cli,
+    cfg: &TendondConfig,
+    controller: Controller,
+    expected: HalfSine,
+    names: &ServiceNames,
+    ipc: &IpcOptions,
+) -> LoopSettings {
+    let s = &cfg.service;
+    let limits = &cfg.controller.limits;
+    LoopSettings {
         names: names.clone(),
         ipc: ipc.clone(),
         controller,
@@ -334,39 +373,84 @@ fn run_daemon(
         },
         record_capacity: cli.record.as_ref().map(|_| s.record_capacity),
         run_for_ns: cli.duration_s.map(|d| (d * 1e9) as u64),
-    };
-    let counters = Arc::new(SharedCounters::default());
+    }
+}
+
+/// Starts the control thread and waits until it reports its real-time setup.
+fn start_control_thread(
+    settings: LoopSettings,
+    stack_bytes: usize,
+    counters: &Arc<SharedCounters>,
+    first: Box<StageHistograms>,
+    channel: HistogramChannel,
+) -> Result<(JoinHandle<LoopOutcome>, RtReport), ExitCode> {
     let (ready_tx, ready_rx) = sync_channel(1);
-    let thread_counters = Arc::clone(&counters);
-    let channel = HistogramChannel {
-        full: full_tx,
-        empty: empty_rx,
-    };
+    let thread_counters = Arc::clone(counters);
     let handle = std::thread::Builder::new()
         .name("tendond-rt".to_owned())
-        .stack_size(s.stack_bytes)
-        .spawn(move || control_loop::run(settings, thread_counters, first, channel, ready_tx));
-    let handle = match handle {
-        Ok(h) => h,
-        Err(e) => {
+        .stack_size(stack_bytes)
+        .spawn(move || control_loop::run(settings, thread_counters, first, channel, ready_tx))
+        .map_err(|e| {
             error!("cannot start the control thread: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    let rt_report = match ready_rx.recv_timeout(Duration::from_secs(30)) {
-        Ok(Ok(r)) => r,
+            ExitCode::FAILURE
+        })?;
+    match ready_rx.recv_timeout(Duration::from_secs(30)) {
+        Ok(Ok(r)) => Ok((handle, r)),
         Ok(Err(e)) => {
             error!("control thread could not start: {e}");
             let _ = handle.join();
-            return ExitCode::FAILURE;
+            Err(ExitCode::FAILURE)
         }
         Err(_) => {
             error!("control thread did not report ready");
             signals::request_stop();
             let _ = handle.join();
-            return ExitCode::FAILURE;
+            Err(ExitCode::FAILURE)
+        }
+    }
+}
+
+fn run_daemon(
+    cli: &Cli,
+    cfg: &TendondConfig,
+    controller: Controller,
+    expected: HalfSine,
+    names: ServiceNames,
+    ipc: IpcOptions,
+) -> ExitCode {
+    let s = &cfg.service;
+    let Histograms {
+        mut cumulative,
+        first,
+        spare,
+    } = match histograms(s.histogram_max_ms) {
+        Ok(h) => h,
+        Err(e) => {
+            eprintln!("tendond: configuration error: service.histogram_max_ms: {e}");
+            return ExitCode::from(EXIT_CONFIG);
         }
     };
+    if let Err(e) = signals::install() {
+        error!("cannot install signal handlers: {e}");
+        return ExitCode::FAILURE;
+    }
+    let process = prepare_process(s);
+    let (full_tx, full_rx) = sync_channel(HISTOGRAM_POOL);
+    let (empty_tx, empty_rx) = sync_channel(HISTOGRAM_POOL);
+    for set in spare {
+        let _ = empty_tx.send(set);
+    }
+    let settings = loop_settings(cli, cfg, controller, expected, &names, &ipc);
+    let counters = Arc::new(SharedCounters::default());
+    let channel = HistogramChannel {
+        full: full_tx,
+        empty: empty_rx,
+    };
+    let (handle, rt_report) =
+        match start_control_thread(settings, s.stack_bytes, &counters, first, channel) {
+            Ok(v) => v,
+            Err(code) => return code,
+        };
     log_rt_report(&rt_report);
     info!(
         instance = %names.instance,
@@ -390,7 +474,6 @@ fn run_daemon(
         empty: empty_tx,
     };
     let status_publisher = housekeeper.run(&mut cumulative, cli.duration_s, &handle);
-
     let outcome: LoopOutcome = match handle.join() {
         Ok(o) => o,
         Err(_) => {
@@ -427,8 +510,8 @@ fn run_daemon(
         &outcome,
         &snapshot,
         &rt_report,
-        &mlock,
-        &cpu_latency,
+        &process.mlock,
+        &process.cpu_latency,
         started,
     )
 }

@@ -76,33 +76,13 @@ impl Nmpc {
             limits.horizon_max_s,
             limits.zoh_s,
         );
-        if config.nmpc.qp_iterations == 0 || config.nmpc.qp_iterations > 2 {
-            return Err(ConfigError::Invalid {
-                key: "nmpc.qp_iterations",
-                value: config.nmpc.qp_iterations as f64,
-                rule: "must be 1 or 2 (a real-time iteration)",
-            });
-        }
-        for (key, value) in [
-            ("weights.actuator", config.weights.actuator),
-            ("weights.actuator_rate", config.weights.actuator_rate),
-            ("weights.tracking", config.weights.tracking),
-            ("nmpc.slack_penalty_per_n", config.nmpc.slack_penalty_per_n),
-        ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(ConfigError::Invalid {
-                    key,
-                    value,
-                    rule: "must be a finite number >= 0",
-                });
-            }
-        }
+        config.validate()?;
         let h = limits.zoh_s / m as f64;
         let mut qps = Vec::new();
         for steps in min_steps..=max_steps {
             qps.push(HorizonQp::new(model, config, steps, h).map_err(|_| {
                 ConfigError::Invalid {
-                    key: "nmpc",
+                    key: "nmpc".to_owned(),
                     value: steps as f64,
                     rule: "the QP solver rejected the problem setup",
                 }
@@ -198,7 +178,7 @@ impl Nmpc {
             interior_point_iterations += result.iterations;
             max_violation_n = result.slack_n;
             for (g, u) in self.guess_n[..steps].iter_mut().zip(qp.actuator_forces_n()) {
-                *g = u.clamp(self.actuator_min_n, self.actuator_max_n);
+                *g = crate::bounded(*u, self.actuator_min_n, self.actuator_max_n);
             }
         }
         self.plan_n[..steps].copy_from_slice(&self.guess_n[..steps]);

@@ -30,7 +30,10 @@ pub struct Plant {
 impl PlantArgs {
     pub fn load(&self) -> Result<Plant, CliError> {
         let params = match &self.params {
-            Some(path) => Params::load(path)?,
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(CliError::io(path))?;
+                Params::from_toml_str(&text, &path.display().to_string())?
+            }
             None => Params::default(),
         };
         // Overrides go through the parameter validation so that an option is
