@@ -2,7 +2,7 @@
 //! CONTROL.md's choices and the reference parameter set's `[control]` table.
 
 use model::params::ControlLimits;
-use model::rules::{Rule, count_within, first_broken, relation, within};
+use model::rules::{Broken, Rule, broken, count_within, relation, within};
 use serde::{Deserialize, Serialize};
 
 /// How the desired tendon force profile is built from the prediction.
@@ -143,10 +143,14 @@ impl ControllerConfig {
     /// Every rule of the controller's settings, keys as written under
     /// `[controller]`; a new key is one line of this table.
     pub fn validate(&self) -> Result<(), crate::ConfigError> {
-        if let Some(r) = first_broken(&self.limits.rules()) {
-            return Err(crate::ConfigError::broken("limits.", r));
-        }
-        first_broken(&self.rules()).map_or(Ok(()), |r| Err(crate::ConfigError::broken("", r)))
+        self.broken_rules()
+            .first()
+            .map_or(Ok(()), |&b| Err(crate::ConfigError::broken(b)))
+    }
+
+    /// Every rule that does not hold, keys as written under `[controller]`.
+    pub fn broken_rules(&self) -> Vec<Broken> {
+        broken(&[("limits.", &self.limits.rules()), ("", &self.rules())])
     }
 
     fn rules(&self) -> [Rule; 14] {

@@ -71,11 +71,11 @@ pub enum ConfigError {
 }
 
 impl ConfigError {
-    pub(crate) fn broken(table: &str, r: model::rules::Rule) -> Self {
+    pub(crate) fn broken(b: model::rules::Broken) -> Self {
         ConfigError::Invalid {
-            key: format!("{table}{}", r.key),
-            value: r.value,
-            rule: r.rule,
+            key: b.key(),
+            value: b.rule.value,
+            rule: b.rule.rule,
         }
     }
 }

@@ -7,7 +7,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::rules::{Rule, count_within, first_broken, non_negative, positive, relation, within};
+use crate::rules::{
+    Broken, Rule, broken, count_within, non_negative, positive, relation, to_report, within,
+};
 
 /// Everything that can be wrong with a parameter file.
 #[derive(Debug, thiserror::Error)]
@@ -43,11 +45,11 @@ fn at_line(line: Option<usize>) -> String {
 }
 
 impl ParamError {
-    fn broken(section: &str, r: Rule) -> Self {
+    fn broken(b: Broken) -> Self {
         ParamError::Invalid {
-            key: format!("{section}{}", r.key),
-            value: r.value,
-            rule: r.rule,
+            key: b.key(),
+            value: b.rule.value,
+            rule: b.rule.rule,
         }
     }
 }
@@ -368,7 +370,9 @@ impl Default for ControlLimits {
 impl ControlLimits {
     /// The rules of the bounds, keys as written inside their table; shared
     /// by the parameter file's `[control]` and tendond's `[controller.limits]`.
-    pub fn rules(&self) -> [Rule; 8] {
+    /// A relation breaks on both of its keys: the later rule names the key a
+    /// file sets alone.
+    pub fn rules(&self) -> [Rule; 9] {
         let actuator_max = crate::ranges::PHYSICAL_RANGES.applied_actuator_force_n.1;
         [
             within(
@@ -380,16 +384,16 @@ impl ControlLimits {
             ),
             within("zoh", self.zoh_s, 1e-4, 1.0, "must be in [0.0001, 1] s"),
             relation(
-                "horizon_min",
-                self.horizon_min_s,
-                self.horizon_min_s >= self.zoh_s,
-                "must be at least one zoh period",
-            ),
-            relation(
                 "horizon_max",
                 self.horizon_max_s,
                 self.horizon_max_s >= self.horizon_min_s && self.horizon_max_s <= 1.0,
                 "must be in [horizon_min, 1] s",
+            ),
+            relation(
+                "horizon_min",
+                self.horizon_min_s,
+                self.horizon_min_s >= self.zoh_s && self.horizon_min_s <= self.horizon_max_s,
+                "must be in [zoh, horizon_max] s",
             ),
             within(
                 "actuator_min",
@@ -403,6 +407,12 @@ impl ControlLimits {
                 self.actuator_max_n,
                 self.actuator_max_n > self.actuator_min_n && self.actuator_max_n <= actuator_max,
                 "must be greater than actuator_min and at most 20000 N",
+            ),
+            relation(
+                "actuator_min",
+                self.actuator_min_n,
+                self.actuator_min_n < self.actuator_max_n,
+                "must be below actuator_max",
             ),
             within("pd_kp", self.pd_kp, 0.0, 1e3, "must be in [0, 1000]"),
             within("pd_kd", self.pd_kd, 0.0, 1e3, "must be in [0, 1000] s"),
@@ -422,16 +432,18 @@ impl Params {
                 message: e.message().trim_end().to_owned(),
             }
         })?;
-        params.validate().map_err(|e| match e {
-            ParamError::Invalid { key, value, rule } => ParamError::InvalidInFile {
+        params.check_shape()?;
+        let broken = params.broken_rules();
+        if let Some(b) = to_report(&broken, |key| key_line(text, key).is_some()) {
+            let key = b.key();
+            return Err(ParamError::InvalidInFile {
                 path: path.to_owned(),
                 line: key_line(text, &key),
                 key,
-                value,
-                rule,
-            },
-            other => other,
-        })?;
+                value: b.rule.value,
+                rule: b.rule.rule,
+            });
+        }
         Ok(params)
     }
 
@@ -442,9 +454,47 @@ impl Params {
 
     /// Checks every number against the range in which the model is defined.
     pub fn validate(&self) -> Result<(), ParamError> {
+        self.check_shape()?;
+        self.broken_rules()
+            .first()
+            .map_or(Ok(()), |&b| Err(ParamError::broken(b)))
+    }
+
+    fn check_shape(&self) -> Result<(), ParamError> {
+        if self.excitation.shape == "half-sine" {
+            return Ok(());
+        }
+        Err(ParamError::Invalid {
+            key: "excitation.shape".to_owned(),
+            value: f64::NAN,
+            rule: "only \"half-sine\" is defined",
+        })
+    }
+
+    /// Every numeric rule of the file that does not hold.
+    pub fn broken_rules(&self) -> Vec<Broken> {
+        let (control, zoh) = (self.control.rules(), self.zoh_rule());
+        broken(&[
+            ("", &self.model_rules()),
+            ("", &self.grid_rules()),
+            ("control.", &control),
+            ("", &zoh),
+        ])
+    }
+
+    fn zoh_rule(&self) -> [Rule; 1] {
+        [relation(
+            "control.zoh",
+            self.control.zoh_s,
+            self.control.zoh_s >= self.integration.dt_s,
+            "must be at least integration.dt",
+        )]
+    }
+
+    fn model_rules(&self) -> [Rule; 20] {
         let m = &self.muscle;
         let (a, b, i) = (&self.activation, &self.body, &self.integration);
-        let model = [
+        [
             positive("muscle.max_isometric_force", m.max_isometric_force_n),
             positive("muscle.optimal_fiber_length", m.optimal_fiber_length_m),
             positive("muscle.tendon_slack_length", m.tendon_slack_length_m),
@@ -492,20 +542,13 @@ impl Params {
                 i.dt_s >= 1e-6 && i.dt_s <= 0.002,
                 "must be in [1e-6, 0.002] s (the fibre dynamics are stiff near zero activation)",
             ),
-        ];
-        if let Some(r) = first_broken(&model) {
-            return Err(ParamError::broken("", r));
-        }
+        ]
+    }
+
+    fn grid_rules(&self) -> [Rule; 9] {
         let e = &self.excitation;
-        if e.shape != "half-sine" {
-            return Err(ParamError::Invalid {
-                key: "excitation.shape".to_owned(),
-                value: f64::NAN,
-                rule: "only \"half-sine\" is defined",
-            });
-        }
         let (amp, per) = (e.amplitudes, e.periods);
-        let grid = [
+        [
             positive("excitation.amplitudes", amp.start),
             positive("excitation.amplitudes", amp.step),
             relation(
@@ -541,19 +584,6 @@ impl Params {
                 10_000,
                 "must be in 1..=10000",
             ),
-        ];
-        if let Some(r) = first_broken(&grid) {
-            return Err(ParamError::broken("", r));
-        }
-        if let Some(r) = first_broken(&self.control.rules()) {
-            return Err(ParamError::broken("control.", r));
-        }
-        let zoh = [relation(
-            "control.zoh",
-            self.control.zoh_s,
-            self.control.zoh_s >= i.dt_s,
-            "must be at least integration.dt",
-        )];
-        first_broken(&zoh).map_or(Ok(()), |r| Err(ParamError::broken("", r)))
+        ]
     }
 }

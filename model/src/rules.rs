@@ -55,6 +55,45 @@ pub fn first_broken(rules: &[Rule]) -> Option<Rule> {
     rules.iter().find(|r| !r.holds()).copied()
 }
 
+/// A rule that does not hold, with the table its key is written in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Broken {
+    /// The table's dotted prefix, e.g. `control.` or `limits.`; empty at the top.
+    pub table: &'static str,
+    pub rule: Rule,
+}
+
+impl Broken {
+    /// The key as written in the file, below the caller's own tables.
+    pub fn key(&self) -> String {
+        format!("{}{}", self.table, self.rule.key)
+    }
+}
+
+/// Every rule of these tables that does not hold, in table order.
+pub fn broken(tables: &[(&'static str, &[Rule])]) -> Vec<Broken> {
+    tables
+        .iter()
+        .flat_map(|(table, rules)| {
+            rules
+                .iter()
+                .filter(|r| !r.holds())
+                .map(|&rule| Broken { table, rule })
+        })
+        .collect()
+}
+
+/// The broken rule to report: the first whose key the file sets (a relation
+/// between two keys breaks on both, and the one the user wrote is the one to
+/// name), else the first.
+pub fn to_report(broken: &[Broken], set_in_file: impl Fn(&str) -> bool) -> Option<Broken> {
+    broken
+        .iter()
+        .find(|b| set_in_file(&b.key()))
+        .or(broken.first())
+        .copied()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,5 +115,15 @@ mod tests {
         let rules = [positive("a", 1.0), positive("b", -1.0), positive("c", -2.0)];
         assert_eq!(first_broken(&rules).map(|r| r.key), Some("b"));
         assert_eq!(first_broken(&rules[..1]), None);
+        let all = broken(&[("t.", &rules)]);
+        assert_eq!(all.len(), 2);
+        assert_eq!(
+            to_report(&all, |k| k == "t.c").map(|b| b.key()),
+            Some("t.c".into())
+        );
+        assert_eq!(
+            to_report(&all, |_| false).map(|b| b.key()),
+            Some("t.b".into())
+        );
     }
 }

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use control::{ControllerConfig, ControllerKind};
-use model::rules::{Rule, count_within, first_broken, relation, within};
+use model::rules::{Rule, count_within, first_broken, relation, to_report, within};
 use serde::{Deserialize, Serialize};
 
 /// The whole file.
@@ -196,8 +196,9 @@ impl TendondConfig {
         })
     }
 
-    /// Range checks of the service's own keys; the controller's are
-    /// `ControllerConfig::validate`, run by `check_all`.
+    /// Range checks of the service's own keys and of the controller's
+    /// (`ControllerConfig::broken_rules`); the relations that need the model
+    /// parameters are checked when the controller is built.
     pub fn check(&self, text: &str, file: &str) -> Result<(), ConfigError> {
         let s = &self.service;
         let invalid = |key: &str, value: String, rule: &str| ConfigError::Invalid {
@@ -223,6 +224,12 @@ impl TendondConfig {
         }
         if let Some(r) = first_broken(&self.rules()) {
             return Err(invalid(r.key, r.value.to_string(), r.rule));
+        }
+        let broken = self.controller.broken_rules();
+        let placed = |key: &str| find_key_line(text, &format!("controller.{key}")).is_some();
+        if let Some(b) = to_report(&broken, placed) {
+            let key = format!("controller.{}", b.key());
+            return Err(invalid(&key, b.rule.value.to_string(), b.rule.rule));
         }
         Ok(())
     }

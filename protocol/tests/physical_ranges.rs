@@ -1,0 +1,95 @@
+//! The protocol's sample validation and the controller's plausibility check
+//! read one table of physical ranges: a sample is accepted by both or by
+//! neither, so an accepted sample is never answered as rejected.
+
+use control::{Controller, ControllerConfig, ControllerKind, Observation};
+use model::{HalfSine, PHYSICAL_RANGES, Params};
+use protocol::{PROTOCOL_VERSION, SampleLimits, SensorSample, check_sample_contents};
+
+const NOW: u64 = 10_000_000_000;
+
+fn sample() -> SensorSample {
+    SensorSample {
+        version: PROTOCOL_VERSION,
+        is_decision_tick: 1,
+        sequence: 7,
+        plant_session: 1,
+        publish_mono_ns: NOW - 50_000,
+        plant_time_s: 0.6,
+        tendon_force_n: 1200.0,
+        mtu_length_m: 0.35,
+        mtu_velocity_mps: -0.2,
+        activation: 0.4,
+        excitation: 0.5,
+        applied_actuator_force_n: 0.0,
+        ..SensorSample::default()
+    }
+}
+
+/// Whether the controller treats the sample's state as plausible.
+fn controller_accepts(s: &SensorSample) -> bool {
+    let mut c = Controller::new(
+        ControllerKind::Pd,
+        &ControllerConfig::default(),
+        &Params::default(),
+        HalfSine::new(1.0, 0.4),
+    )
+    .unwrap();
+    c.update(&Observation {
+        t_s: s.plant_time_s,
+        tendon_force_n: s.tendon_force_n,
+        mtu_length_m: s.mtu_length_m,
+        mtu_velocity_mps: s.mtu_velocity_mps,
+        activation: s.activation,
+        applied_actuator_force_n: s.applied_actuator_force_n,
+    });
+    c.counters().rejected_observations == 0
+}
+
+#[test]
+fn a_noisy_slack_tendon_sample_is_accepted_by_both() {
+    let mut s = sample();
+    s.tendon_force_n = -0.6;
+    assert_eq!(
+        check_sample_contents(&s, &SampleLimits::default(), NOW),
+        Ok(())
+    );
+    assert!(controller_accepts(&s));
+}
+
+#[test]
+fn protocol_and_controller_agree_at_every_edge_of_the_table() {
+    let r = PHYSICAL_RANGES;
+    let eps = 1e-6;
+    let edges = |(lo, hi): (f64, f64)| [lo - eps, lo, lo + eps, hi - eps, hi, hi + eps, f64::NAN];
+    type Set = fn(&mut SensorSample, f64);
+    let fields: [(&str, (f64, f64), Set); 5] = [
+        ("tendon_force_n", r.tendon_force_n, |s, v| {
+            s.tendon_force_n = v
+        }),
+        ("mtu_length_m", r.mtu_length_m, |s, v| s.mtu_length_m = v),
+        (
+            "mtu_velocity_mps",
+            (-r.max_abs_mtu_velocity_mps, r.max_abs_mtu_velocity_mps),
+            |s, v| s.mtu_velocity_mps = v,
+        ),
+        ("activation", r.activation, |s, v| s.activation = v),
+        (
+            "applied_actuator_force_n",
+            r.applied_actuator_force_n,
+            |s, v| s.applied_actuator_force_n = v,
+        ),
+    ];
+    for (name, range, set) in fields {
+        for v in edges(range) {
+            let mut s = sample();
+            set(&mut s, v);
+            let protocol = check_sample_contents(&s, &SampleLimits::default(), NOW).is_ok();
+            assert_eq!(
+                protocol,
+                controller_accepts(&s),
+                "{name} = {v}: protocol accepts {protocol}"
+            );
+        }
+    }
+}
