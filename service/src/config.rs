@@ -463,6 +463,14 @@ mod tests {
     #[test]
     fn controller_errors_are_placed_in_the_file() {
         let text = "[controller]\nexcitation_belief = 3.0\n";
+        let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("t.toml:2: `controller.excitation_belief`"),
+            "{e}"
+        );
+        // A relation to the model's step is checked when the controller is built.
+        let text = "[controller]\npredictor_dt_s = 0.0003\n";
         let cfg = TendondConfig::from_toml_str(text, "t.toml").unwrap();
         let e = control::Controller::new(
             cfg.service.controller,
@@ -472,11 +480,19 @@ mod tests {
         )
         .unwrap_err();
         let e = TendondConfig::controller_error(text, "t.toml", &e);
-        assert!(
-            e.to_string()
-                .starts_with("t.toml:2: `controller.excitation_belief`"),
-            "{e}"
-        );
+        assert!(e.to_string().starts_with("t.toml: `controller."), "{e}");
+    }
+
+    #[test]
+    fn the_reported_bounds_are_refused_at_load_with_their_line() {
+        for (text, key) in [
+            ("[controller.limits]\nactuator_min = 2000.0\n", "actuator_min"),
+            ("[controller.limits]\nactuator_max = nan\n", "actuator_max"),
+        ] {
+            let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();
+            let want = format!("t.toml:2: `controller.limits.{key}`");
+            assert!(e.to_string().starts_with(&want), "{e}");
+        }
     }
 
     #[test]
