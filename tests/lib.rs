@@ -232,6 +232,45 @@ impl Rig {
     }
 }
 
+impl Rig {
+    /// Waits until a message on `service` of this rig's instance meets `pred`
+    /// (the newest one, polled every 10 ms), or `timeout` passes.
+    pub fn wait_for<T>(
+        &self,
+        service: &str,
+        timeout: Duration,
+        pred: impl Fn(&T) -> bool,
+    ) -> Option<T>
+    where
+        T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static,
+    {
+        let node = protocol::create_node("test-watcher", &self.sandbox.options()).ok()?;
+        let sub = protocol::open_latest_subscriber::<T>(&node, service).ok()?;
+        eventually(timeout, || {
+            sub.take_newest().ok().flatten().filter(|m| pred(m))
+        })
+    }
+
+    /// Waits until tendond answers a decision tick: its loop runs.
+    pub fn wait_until_served(&self, timeout: Duration) -> bool {
+        let names = protocol::ServiceNames::new(&self.instance).expect("the rig's instance");
+        self.wait_for::<protocol::ActuatorCommand>(&names.command, timeout, |_| true)
+            .is_some()
+    }
+}
+
+/// Host stalls of this VM may excuse some cases of a test, never most of
+/// them: a test whose cases are mostly excused has judged nothing, and fails.
+/// `excused` of `total` cases may be at most `max_share` of them.
+pub fn assert_excused_share(excused: usize, total: usize, max_share: f64, what: &str) {
+    eprintln!("{what}: {excused} of {total} cases excused by host stalls");
+    assert!(
+        total > 0 && excused as f64 <= max_share * total as f64,
+        "{what}: {excused} of {total} cases excused by host stalls, more than {:.0} %: nothing judged",
+        max_share * 100.0
+    );
+}
+
 /// Polls `f` every 10 ms until it returns Some, or gives up after `timeout`.
 pub fn eventually<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     let give_up = Instant::now() + timeout;

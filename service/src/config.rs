@@ -486,7 +486,10 @@ mod tests {
     #[test]
     fn the_reported_bounds_are_refused_at_load_with_their_line() {
         for (text, key) in [
-            ("[controller.limits]\nactuator_min = 2000.0\n", "actuator_min"),
+            (
+                "[controller.limits]\nactuator_min = 2000.0\n",
+                "actuator_min",
+            ),
             ("[controller.limits]\nactuator_max = nan\n", "actuator_max"),
         ] {
             let e = TendondConfig::from_toml_str(text, "t.toml").unwrap_err();

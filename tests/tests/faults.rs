@@ -1,18 +1,21 @@
 //! Faults: a controller killed mid-run, a plant killed mid-run, bad samples.
 
-use integration_tests::{Rig, describe, eventually, exclusive};
+use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
 use protocol::{
-    ActuatorCommand, PlantState, ServiceNames, ServiceStatus, create_node, monotonic_ns,
-    open_latest_subscriber,
+    ActuatorCommand, PlantState, SensorSample, ServiceNames, ServiceStatus, create_node,
+    monotonic_ns, open_latest_subscriber,
 };
 use std::time::Duration;
+
+/// Kills of tendond in one run; host stalls may excuse up to 2 of them.
+const KILLS: usize = 3;
 
 #[test]
 fn a_killed_tendond_is_detected_the_actuator_ramps_to_zero_and_a_new_one_takes_over() {
     let _turn = exclusive();
     let rig = Rig::new("killc");
     let names = ServiceNames::new(&rig.instance).unwrap();
-    let mut tendond = rig.tendond("c1", &["--cpu", "1"]);
+    let mut tendond = rig.tendond("c0", &["--cpu", "1"]);
     let mut plant = rig.plant(
         "p",
         &[
@@ -23,78 +26,85 @@ fn a_killed_tendond_is_detected_the_actuator_ramps_to_zero_and_a_new_one_takes_o
             "--rt-priority",
             "70",
             "--duration-s",
-            "5",
+            "10",
         ],
     );
-
-    // Watch the commands too, and kill tendond while it is assisting.
-    let kill_ns = {
-        let node = create_node("test-watcher", &rig.sandbox.options()).unwrap();
-        let commands = open_latest_subscriber::<ActuatorCommand>(&node, &names.command).unwrap();
-        let assisting = eventually(Duration::from_secs(20), || {
-            commands
-                .take_newest()
-                .ok()
-                .flatten()
-                .filter(|c| c.actuator_force_n > 50.0)
-        });
+    let mut kills_ns = Vec::new();
+    for round in 1..=KILLS {
+        // Kill tendond while it is assisting.
+        let assisting =
+            rig.wait_for::<ActuatorCommand>(&names.command, Duration::from_secs(20), |c| {
+                c.actuator_force_n > 50.0
+            });
         assert!(
             assisting.is_some(),
             "tendond never assisted\n{}",
             rig.logs()
         );
         tendond.signal(libc::SIGKILL).unwrap();
-        monotonic_ns()
-    };
-    tendond.kill(); // reap, so that its node is seen as dead
-    std::thread::sleep(Duration::from_millis(400));
-    let mut tendond2 = rig.tendond("c2", &["--cpu", "1"]);
+        let kill_ns = monotonic_ns();
+        kills_ns.push(kill_ns);
+        tendond.kill(); // reap, so that its node is seen as dead
+        // The new tendond starts once the plant has brought the actuator to zero.
+        let at_zero = rig.wait_for::<SensorSample>(&names.sensor, Duration::from_secs(10), |s| {
+            s.publish_mono_ns > kill_ns && s.applied_actuator_force_n == 0.0
+        });
+        assert!(
+            at_zero.is_some(),
+            "the actuator never reached zero\n{}",
+            rig.logs()
+        );
+        tendond = rig.tendond(&format!("c{round}"), &["--cpu", "1"]);
+    }
     rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond2);
+    rig.stop_ok(&mut tendond);
 
     let s = rig.plant_summary("p");
     eprintln!("killed controller: {}", describe(&s));
     eprintln!("episodes: {:#?}", s.controller_episodes);
-    assert!(s.controller_lost_events >= 1, "{}", rig.logs());
-    let e = s
-        .controller_episodes
-        .iter()
-        .find(|e| e.detected_mono_ns > kill_ns)
-        .expect("an episode after the kill");
-    // Within 3 decision ticks of the first unanswered one, on the plant's
-    // clock, unless a stall of the host (or the plant) came in between:
-    // ticks the plant itself published late do not count towards a loss.
-    let zero_ms = e
-        .zero_after_first_missed_ms
-        .expect("the actuator reached zero");
-    let last_tick = e.first_missed_tick + (zero_ms / 10.0).ceil() as u64;
-    let excused = s
-        .misses
-        .iter()
-        .any(|m| (e.first_missed_tick..=last_tick).contains(&m.tick) && m.class != "service");
-    if excused {
-        eprintln!("a stall fell into the loss: its timing is not judged");
-    } else {
-        assert!(e.detected_after_first_missed_ms <= 30.0 + 1e-6, "{e:?}");
-        assert!(zero_ms <= 100.0, "{e:?}");
+    assert!(s.controller_lost_events >= KILLS as u64, "{}", rig.logs());
+    let mut excused = 0;
+    for kill_ns in kills_ns {
+        let e = s
+            .controller_episodes
+            .iter()
+            .find(|e| e.detected_mono_ns > kill_ns)
+            .expect("an episode after the kill");
+        // Within 3 decision ticks of the first unanswered one, on the plant's
+        // clock, unless a stall of the host (or the plant) came in between:
+        // ticks the plant itself published late do not count towards a loss.
+        let zero_ms = e
+            .zero_after_first_missed_ms
+            .expect("the actuator reached zero");
+        let last_tick = e.first_missed_tick + (zero_ms / 10.0).ceil() as u64;
+        let stalled = s
+            .misses
+            .iter()
+            .any(|m| (e.first_missed_tick..=last_tick).contains(&m.tick) && m.class != "service");
+        let wall_ms = (e.detected_mono_ns - kill_ns) as f64 / 1e6;
+        eprintln!(
+            "detected {wall_ms:.1} ms after the kill (wall clock), zero after {zero_ms:.1} ms"
+        );
+        if stalled {
+            excused += 1;
+        } else {
+            assert!(e.detected_after_first_missed_ms <= 30.0 + 1e-6, "{e:?}");
+            assert!(zero_ms <= 100.0, "{e:?}");
+            if s.host_stalls == 0 {
+                // The first unanswered tick is at most one period after the kill.
+                assert!(wall_ms <= 45.0, "{e:?}");
+            }
+        }
+        assert!(
+            e.regained_mono_ns.is_some(),
+            "the restarted tendond took over: {e:?}"
+        );
     }
-    let wall_ms = (e.detected_mono_ns - kill_ns) as f64 / 1e6;
-    eprintln!("detected {wall_ms:.1} ms after the kill (wall clock), zero after {zero_ms:.1} ms");
-    if s.host_stalls == 0 && !excused {
-        // The first unanswered tick is at most one period after the kill.
-        assert!(wall_ms <= 45.0, "{e:?}");
-    }
-    assert!(
-        e.regained_mono_ns.is_some(),
-        "the restarted tendond took over: {e:?}"
-    );
-    let tendond2_cycles = rig.tendond_summary("c2")["counters"]["cycles"]
+    assert_excused_share(excused, KILLS, 2.0 / 3.0, "killed controller");
+    let last_cycles = rig.tendond_summary(&format!("c{KILLS}"))["counters"]["cycles"]
         .as_u64()
         .unwrap();
-    assert!(
-        tendond2_cycles > 50,
-        "the new tendond answered: {tendond2_cycles}"
-    );
+    assert!(last_cycles > 50, "the new tendond answered: {last_cycles}");
     assert_eq!(s.stop_reason, "duration", "the plant ran through");
     rig.finish();
 }

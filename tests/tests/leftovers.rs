@@ -34,7 +34,11 @@ fn after_both_are_killed_the_next_node_cleans_up() {
     let rig = Rig::new("killed");
     let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
     let mut plant = rig.plant("p", &["--pacing", "realtime", "--duration-s", "30"]);
-    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        rig.wait_until_served(Duration::from_secs(30)),
+        "tendond never answered\n{}",
+        rig.logs()
+    );
     plant.kill();
     tendond.kill();
     assert!(

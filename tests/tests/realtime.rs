@@ -2,10 +2,10 @@
 //! (misses are only ever the host's), and a controller that stops answering
 //! shows up as the service's misses.
 //!
-//! Host stalls of this VM are reported, never a reason to fail; no test
-//! asserts a tail latency.
+//! Host stalls of this VM are reported and may excuse some cases of a test,
+//! never most of them; no test asserts a tail latency.
 
-use integration_tests::{Rig, describe, exclusive, hops_over};
+use integration_tests::{Rig, assert_excused_share, describe, exclusive, hops_over};
 use protocol::monotonic_ns;
 use std::time::Duration;
 
@@ -49,14 +49,20 @@ fn realtime_run_has_no_service_misses_and_keeps_the_bound() {
         over.is_empty(),
         "hops above 3005 N without a host stall: {over:?}"
     );
-    if !s.hops_with_host_stall_misses.is_empty() {
-        eprintln!(
-            "hops not judged (host stalls): {:?}",
-            s.hops_with_host_stall_misses
-        );
-    }
+    // Hops after the first (from rest); at most half may be excused.
+    let judged_hops = s.hop_peaks_n.len().saturating_sub(1);
+    let excused = s
+        .hops_with_host_stall_misses
+        .iter()
+        .filter(|&&h| h >= 1 && h < s.hop_peaks_n.len())
+        .count();
+    eprintln!("hops excused: {:?}", s.hops_with_host_stall_misses);
+    assert_excused_share(excused, judged_hops, 0.5, "hops under the bound");
     rig.finish();
 }
+
+/// Freezes of tendond in one run; host stalls may excuse up to 3 of them.
+const FREEZES: usize = 5;
 
 #[test]
 fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
@@ -64,58 +70,70 @@ fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
     let rig = Rig::new("slow");
     let mut tendond = rig.tendond("c", &["--cpu", "1"]);
     let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "3"]);
+    args.extend(["--duration-s", "4.5"]);
     let mut plant = rig.plant("p", &args);
-    // Once the loop runs, freeze tendond for 80 ms (8 decision ticks): the
-    // stall monitor in the plant sees nothing of it.
-    std::thread::sleep(Duration::from_millis(1500));
-    let frozen_ns = monotonic_ns();
-    tendond.signal(libc::SIGSTOP).unwrap();
-    std::thread::sleep(Duration::from_millis(80));
-    tendond.signal(libc::SIGCONT).unwrap();
-    let thawed_ns = monotonic_ns();
+    assert!(
+        rig.wait_until_served(Duration::from_secs(30)),
+        "tendond never answered\n{}",
+        rig.logs()
+    );
+    // Freeze tendond for 80 ms (8 decision ticks) five times, 0.5 s apart:
+    // the stall monitor in the plant sees nothing of it.
+    let mut freezes = Vec::new();
+    for _ in 0..FREEZES {
+        std::thread::sleep(Duration::from_millis(500));
+        let frozen_ns = monotonic_ns();
+        tendond.signal(libc::SIGSTOP).unwrap();
+        std::thread::sleep(Duration::from_millis(80));
+        tendond.signal(libc::SIGCONT).unwrap();
+        freezes.push((frozen_ns, monotonic_ns()));
+    }
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
     let s = rig.plant_summary("p");
     eprintln!("stopped controller: {}", describe(&s));
     eprintln!("episodes: {:#?}", s.controller_episodes);
 
-    // The loss the freeze caused: its first unanswered tick was due at most
-    // one period before the freeze and before the thaw.
-    let episode = s.controller_episodes.iter().find(|e| {
-        (frozen_ns.saturating_sub(10_000_000)..=thawed_ns).contains(&e.first_missed_tick_mono_ns)
-    });
-    let Some(episode) = episode else {
-        // A pause of the whole VM can swallow the freeze: the plant had no
-        // tick to miss while both were stopped.
+    let mut excused = 0;
+    for (frozen_ns, thawed_ns) in freezes {
+        // The loss the freeze caused: its first unanswered tick was due at
+        // most one period before the freeze and before the thaw.
+        let episode = s.controller_episodes.iter().find(|e| {
+            (frozen_ns.saturating_sub(10_000_000)..=thawed_ns)
+                .contains(&e.first_missed_tick_mono_ns)
+        });
+        let Some(episode) = episode else {
+            // A pause of the whole VM can swallow the freeze: the plant had
+            // no tick to miss while both were stopped.
+            assert!(
+                s.deadline_misses_host_stall > 0,
+                "a frozen controller was never declared lost: {:?}",
+                s.misses
+            );
+            excused += 1;
+            continue;
+        };
         assert!(
-            s.deadline_misses_host_stall > 0,
-            "a frozen controller was never declared lost: {:?}",
-            s.misses
+            episode.regained_mono_ns.is_some(),
+            "taken back: {episode:?}"
         );
-        eprintln!("a host stall covered the frozen controller: nothing to judge");
-        rig.finish();
-        return;
-    };
-    assert!(
-        episode.regained_mono_ns.is_some(),
-        "taken back: {episode:?}"
-    );
-    // The freeze spans 8 decision ticks; each of them is the service's miss
-    // unless a host stall fell on it too.
-    let frozen_ticks = episode.first_missed_tick..episode.first_missed_tick + 8;
-    let in_freeze: Vec<_> = s
-        .misses
-        .iter()
-        .filter(|m| frozen_ticks.contains(&m.tick))
-        .collect();
-    if in_freeze.iter().any(|m| m.class != "service") {
-        eprintln!("a host stall fell into the freeze: its classification is not judged");
-    } else {
-        assert!(
-            in_freeze.len() >= 3,
-            "a frozen controller must be the service's misses: {in_freeze:?}"
-        );
+        // The freeze spans 8 decision ticks; each of them is the service's
+        // miss unless a host stall fell on it too.
+        let frozen_ticks = episode.first_missed_tick..episode.first_missed_tick + 8;
+        let in_freeze: Vec<_> = s
+            .misses
+            .iter()
+            .filter(|m| frozen_ticks.contains(&m.tick))
+            .collect();
+        if in_freeze.iter().any(|m| m.class != "service") {
+            excused += 1;
+        } else {
+            assert!(
+                in_freeze.len() >= 3,
+                "a frozen controller must be the service's misses: {in_freeze:?}"
+            );
+        }
     }
+    assert_excused_share(excused, FREEZES, 0.6, "frozen controller");
     rig.finish();
 }
