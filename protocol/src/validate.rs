@@ -9,18 +9,8 @@ use crate::messages::{
 /// Physical ranges and freshness of an acceptable [`SensorSample`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleLimits {
-    /// Inclusive range of the tendon force (N); a tendon cannot push.
-    pub tendon_force_n: (f64, f64),
-    /// Exclusive range of the musculotendon length (m).
-    pub mtu_length_m: (f64, f64),
-    /// Largest |MTU velocity| (m/s).
-    pub max_abs_mtu_velocity_mps: f64,
-    /// Inclusive range of activation (a little slack around [0, 1] for integration error).
-    pub activation: (f64, f64),
-    /// Inclusive range of the excitation.
-    pub excitation: (f64, f64),
-    /// Inclusive range of the applied actuator force (N).
-    pub applied_actuator_force_n: (f64, f64),
+    /// The one table the controller's plausibility check reads too.
+    pub physical: model::PhysicalRanges,
     /// Largest plant time (s).
     pub max_plant_time_s: f64,
     /// Oldest acceptable sample: now − publish stamp (ns).
@@ -31,15 +21,8 @@ pub struct SampleLimits {
 
 impl Default for SampleLimits {
     fn default() -> Self {
-        // The controller's plausibility check reads the same table.
-        let r = model::PHYSICAL_RANGES;
         Self {
-            tendon_force_n: r.tendon_force_n,
-            mtu_length_m: r.mtu_length_m,
-            max_abs_mtu_velocity_mps: r.max_abs_mtu_velocity_mps,
-            activation: r.activation,
-            excitation: r.excitation,
-            applied_actuator_force_n: r.applied_actuator_force_n,
+            physical: model::PHYSICAL_RANGES,
             max_plant_time_s: 1.0e7,
             max_age_ns: 5_000_000,
             max_future_ns: 1_000_000,
@@ -153,8 +136,9 @@ pub fn check_sample_contents(
         s.plant_time_s,
         (0.0, limits.max_plant_time_s),
     )?;
-    within("tendon_force_n", s.tendon_force_n, limits.tendon_force_n)?;
-    let (lo, hi) = limits.mtu_length_m;
+    let r = &limits.physical;
+    within("tendon_force_n", s.tendon_force_n, r.tendon_force_n)?;
+    let (lo, hi) = r.mtu_length_m;
     let len = finite("mtu_length_m", s.mtu_length_m)?;
     if !(len > lo && len < hi) {
         return Err(SampleError::OutOfRange {
@@ -164,14 +148,14 @@ pub fn check_sample_contents(
             max: hi,
         });
     }
-    let v = limits.max_abs_mtu_velocity_mps;
+    let v = r.max_abs_mtu_velocity_mps;
     within("mtu_velocity_mps", s.mtu_velocity_mps, (-v, v))?;
-    within("activation", s.activation, limits.activation)?;
-    within("excitation", s.excitation, limits.excitation)?;
+    within("activation", s.activation, r.activation)?;
+    within("excitation", s.excitation, r.excitation)?;
     within(
         "applied_actuator_force_n",
         s.applied_actuator_force_n,
-        limits.applied_actuator_force_n,
+        r.applied_actuator_force_n,
     )?;
     check_age(
         s.publish_mono_ns,

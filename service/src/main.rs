@@ -321,6 +321,8 @@ fn prepare_process(s: &config::ServiceConfig) -> ProcessSetup {
 struct Histograms {
     cumulative: Box<StageHistograms>,
     first: Box<StageHistograms>,
+    /// Boxed as the channels carry them: a set moves between threads by pointer.
+    #[allow(clippy::vec_box)]
     spare: Vec<Box<StageHistograms>>,
 }
 
