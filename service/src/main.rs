@@ -477,29 +477,15 @@ fn run_daemon(
         empty: empty_tx,
     };
     let status_publisher = housekeeper.run(&mut cumulative, cli.duration_s, &handle);
-    let outcome: LoopOutcome = match handle.join() {
-        Ok(o) => o,
-        Err(_) => {
-            error!("the control thread panicked");
-            return ExitCode::FAILURE;
-        }
+    let Some((outcome, snapshot)) = join_the_loop(
+        handle,
+        &mut cumulative,
+        &counters,
+        status_publisher,
+        (s.controller, started_mono),
+    ) else {
+        return ExitCode::FAILURE;
     };
-    if let Some(last) = &outcome.last {
-        cumulative.add(last);
-    }
-    let snapshot = counters.snapshot();
-    if let Some(p) = &status_publisher {
-        let _ = p.0.publish(status_message(
-            &snapshot,
-            s.controller,
-            started_mono,
-            housekeeping::latencies(&cumulative),
-        ));
-    }
-    drop(status_publisher);
-    if let Some(e) = &outcome.error {
-        error!("control loop ended with an error: {e}");
-    }
     let outputs = summary::Outputs {
         hgrm_dir: cli.hgrm_dir.clone(),
         record: cli.record.clone(),
@@ -517,6 +503,38 @@ fn run_daemon(
         &process.cpu_latency,
         started,
     )
+}
+
+/// Joins the control thread, adds its last histograms and publishes the
+/// final status; None if the thread panicked.
+fn join_the_loop(
+    handle: JoinHandle<LoopOutcome>,
+    cumulative: &mut StageHistograms,
+    counters: &SharedCounters,
+    status_publisher: Option<housekeeping::StatusPort>,
+    (kind, started_mono): (ControllerKind, u64),
+) -> Option<(LoopOutcome, status::CounterSnapshot)> {
+    let Ok(outcome) = handle.join() else {
+        error!("the control thread panicked");
+        return None;
+    };
+    if let Some(last) = &outcome.last {
+        cumulative.add(last);
+    }
+    let snapshot = counters.snapshot();
+    if let Some(p) = &status_publisher {
+        let _ = p.0.publish(status_message(
+            &snapshot,
+            kind,
+            started_mono,
+            housekeeping::latencies(cumulative),
+        ));
+    }
+    drop(status_publisher);
+    if let Some(e) = &outcome.error {
+        error!("control loop ended with an error: {e}");
+    }
+    Some((outcome, snapshot))
 }
 
 fn log_rt_report(r: &RtReport) {
