@@ -14,7 +14,7 @@ use std::process::ExitCode;
 #[command(
     name = "tendon-study",
     version,
-    about = "Studies of the hopping person in an ankle exoskeleton: the unassisted sweep, the model validation and the paper's reproduction",
+    about = "Studies of the hopping person in an ankle exoskeleton: the unassisted sweep, the model validation, the paper's reproduction and subject calibration",
     long_about = None
 )]
 pub struct Cli {
@@ -30,6 +30,8 @@ pub enum Command {
     ValidateModel(validate::ValidateArgs),
     /// Run the paper's whole validation protocol (all controllers, excitation and weight beliefs); write CSVs, report.md and figures.
     Reproduce(reproduce::ReproduceArgs),
+    /// Fit a subject's body mass, F0, tendon slack length and tendon stiffness to a recorded session (the same as `plant-sim calibrate`).
+    Calibrate(plant_sim::cli::calibrate::CalibrateArgs),
 }
 
 /// Everything a study can fail with: what the plant's commands fail with
@@ -76,6 +78,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(args) => sweep::run(&args),
         Command::ValidateModel(args) => validate::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
+        Command::Calibrate(args) => plant_sim::cli::calibrate::run(&args).map_err(CliError::Plant),
     }
 }
 
