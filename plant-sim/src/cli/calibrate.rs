@@ -38,7 +38,10 @@ struct Report<'a> {
 
 pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let start = match &args.params {
-        Some(path) => Params::load(path)?,
+        Some(path) => {
+            let text = std::fs::read_to_string(path).map_err(CliError::io(path))?;
+            Params::from_toml_str(&text, &path.display().to_string())?
+        }
         None => Params::default(),
     };
     let text = std::fs::read_to_string(&args.trace).map_err(CliError::io(&args.trace))?;
