@@ -64,12 +64,23 @@ impl std::str::FromStr for ControllerKind {
 pub enum ConfigError {
     #[error("invalid model parameters: {0}")]
     Params(#[from] model::ParamError),
+    /// `key` as written under `[controller]` (e.g. `limits.actuator_max`).
     #[error("controller setting `{key}` = {value}: {rule}")]
     Invalid {
-        key: &'static str,
+        key: String,
         value: f64,
         rule: &'static str,
     },
+}
+
+impl ConfigError {
+    pub(crate) fn broken(b: model::rules::Broken) -> Self {
+        ConfigError::Invalid {
+            key: b.key(),
+            value: b.rule.value,
+            rule: b.rule.rule,
+        }
+    }
 }
 
 /// A tendon-force controller: `update` once per ZOH period.
@@ -107,7 +118,11 @@ fn check(key: &'static str, value: f64, ok: bool, rule: &'static str) -> Result<
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err(ConfigError::Invalid { key, value, rule })
+        Err(ConfigError::Invalid {
+            key: key.to_owned(),
+            value,
+            rule,
+        })
     }
 }
 
@@ -120,6 +135,7 @@ impl Controller {
         excitation: HalfSine,
     ) -> Result<Self, ConfigError> {
         params.validate()?;
+        config.validate()?;
         let limits = &config.limits;
         let model = Model::new(params);
         let predictor_dt_s = if config.predictor_dt_s > 0.0 {
@@ -147,24 +163,6 @@ impl Controller {
             m as f64,
             m >= 1 && steps_per_zoh.is_multiple_of(2 * m),
             "must divide the predictor steps of one ZOH period into an even number per interval",
-        )?;
-        check(
-            "limits.horizon_min",
-            limits.horizon_min_s,
-            limits.horizon_min_s >= limits.zoh_s && limits.horizon_max_s >= limits.horizon_min_s,
-            "need zoh <= horizon_min <= horizon_max",
-        )?;
-        check(
-            "excitation_belief",
-            config.excitation_belief,
-            config.excitation_belief > -1.0 && config.excitation_belief < 1.0,
-            "must be in (-1, 1)",
-        )?;
-        check(
-            "release_rate_n_per_s",
-            config.release_rate_n_per_s,
-            config.release_rate_n_per_s >= 0.0,
-            "must be >= 0",
         )?;
         let bounds = Some((limits.actuator_min_n, limits.actuator_max_n));
         let pd = PredictivePd::new(
@@ -386,7 +384,7 @@ impl Controller {
             return l.actuator_min_n.max(0.0);
         }
         if self.kind.is_bounded() {
-            force_n.clamp(l.actuator_min_n, l.actuator_max_n)
+            crate::bounded(force_n, l.actuator_min_n, l.actuator_max_n)
         } else {
             force_n
         }
@@ -444,9 +442,14 @@ impl Controller {
             }
         }
         let limits = self.config.limits.clone();
-        let observation = &Observation {
-            activation: self.expect_excitation(observation),
+        // A slack tendon's sensor noise below zero is a slack tendon.
+        let slack = Observation {
+            tendon_force_n: observation.tendon_force_n.max(0.0),
             ..*observation
+        };
+        let observation = &Observation {
+            activation: self.expect_excitation(&slack),
+            ..slack
         };
         let prediction = self
             .predictor
@@ -575,13 +578,18 @@ impl Controller {
 /// Changes of the mass estimate smaller than this leave the models as they are.
 const MASS_RESOLUTION_KG: f64 = 0.01;
 
-/// Finite, and inside what a person's triceps surae can physically be.
+/// Finite, and inside what a person's triceps surae and the device can
+/// physically be: the ranges the protocol checks samples against.
 fn plausible(o: &Observation) -> bool {
+    let r = &model::PHYSICAL_RANGES;
+    let (lo, hi) = r.applied_actuator_force_n;
     o.is_finite()
-        && (-0.01..=1.5).contains(&o.activation)
-        && (-0.01..=1.5).contains(&o.measured_excitation)
-        && (0.0..=50_000.0).contains(&o.tendon_force_n)
-        && o.mtu_length_m > 0.0
-        && o.mtu_length_m < 2.0
-        && o.mtu_velocity_mps.abs() < 50.0
+        && r.contains_state(
+            o.tendon_force_n,
+            o.mtu_length_m,
+            o.mtu_velocity_mps,
+            o.activation,
+        )
+        && r.contains_excitation(o.measured_excitation)
+        && (lo..=hi).contains(&o.applied_actuator_force_n)
 }

@@ -93,27 +93,7 @@ impl Nmpc {
             limits.horizon_max_s,
             limits.zoh_s,
         );
-        if config.nmpc.qp_iterations == 0 || config.nmpc.qp_iterations > 2 {
-            return Err(ConfigError::Invalid {
-                key: "nmpc.qp_iterations",
-                value: config.nmpc.qp_iterations as f64,
-                rule: "must be 1 or 2 (a real-time iteration)",
-            });
-        }
-        for (key, value) in [
-            ("weights.actuator", config.weights.actuator),
-            ("weights.actuator_rate", config.weights.actuator_rate),
-            ("weights.tracking", config.weights.tracking),
-            ("nmpc.slack_penalty_per_n", config.nmpc.slack_penalty_per_n),
-        ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(ConfigError::Invalid {
-                    key,
-                    value,
-                    rule: "must be a finite number >= 0",
-                });
-            }
-        }
+        config.validate()?;
         let h = limits.zoh_s / m as f64;
         let f0 = model.max_isometric_force_n;
         let r = model.lever_ratio;
@@ -127,7 +107,7 @@ impl Nmpc {
         for steps in min_steps..=max_steps {
             qps.push(HorizonQp::new(transcription, config, steps).map_err(|_| {
                 ConfigError::Invalid {
-                    key: "nmpc",
+                    key: "nmpc".to_owned(),
                     value: steps as f64,
                     rule: "the QP solver rejected the problem setup",
                 }
@@ -297,7 +277,9 @@ impl Nmpc {
         let margin = 0.05 * (hi - lo);
         let guess = &self.guess_n;
         let result = solver
-            .solve(stages, |j| (guess[j] / f0).clamp(lo + margin, hi - margin))
+            .solve(stages, |j| {
+                crate::bounded(guess[j] / f0, lo + margin, hi - margin)
+            })
             .ok()?;
         let slack_n = solver.slack() * f0;
         let finite = slack_n.is_finite() && (0..steps).all(|j| solver.input(j).is_finite());
@@ -305,8 +287,11 @@ impl Nmpc {
             return None;
         }
         for j in 0..steps {
-            self.guess_n[j] =
-                (solver.input(j) * f0).clamp(self.actuator_min_n, self.actuator_max_n);
+            self.guess_n[j] = crate::bounded(
+                solver.input(j) * f0,
+                self.actuator_min_n,
+                self.actuator_max_n,
+            );
         }
         Some(QpResult {
             iterations: result.iterations,
@@ -326,7 +311,7 @@ impl Nmpc {
         let qp = &mut self.qps[qp_index];
         let result = qp.solve(&self.linearisation, x0, desired_n, applied_force_n)?;
         for (g, u) in self.guess_n.iter_mut().zip(qp.actuator_forces_n()) {
-            *g = u.clamp(self.actuator_min_n, self.actuator_max_n);
+            *g = crate::bounded(*u, self.actuator_min_n, self.actuator_max_n);
         }
         Ok(result)
     }
