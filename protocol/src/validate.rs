@@ -259,10 +259,13 @@ pub struct CommandLimits {
 }
 
 impl Default for CommandLimits {
+    /// The reference parameter set's actuator limits (one source of truth:
+    /// a device that keeps the default accepts whatever a default tendond commands).
     fn default() -> Self {
+        let limits = model::params::ControlLimits::default();
         Self {
-            actuator_min_n: 0.0,
-            actuator_max_n: 1000.0,
+            actuator_min_n: limits.actuator_min_n,
+            actuator_max_n: limits.actuator_max_n,
             max_status: 5,
             max_age_ns: 20_000_000,
             max_future_ns: 1_000_000,
@@ -662,7 +665,7 @@ mod tests {
                 field: "actuator_force_n"
             })
         );
-        c.actuator_force_n = 1500.0;
+        c.actuator_force_n = l.actuator_max_n + 1.0;
         assert!(matches!(
             validate_command(&c, &l, 42, 10, NOW),
             Err(CommandError::ForceOutOfLimits { .. })
