@@ -152,6 +152,11 @@ pub struct LinkCounters {
     pub commands_out_of_order: u64,
     pub commands_wrong_tick: u64,
     pub receive_errors: u64,
+    /// Commands dropped unread because their publisher was refused.
+    pub commands_unauthorized: u64,
+    /// Command publishers refused, by [`crate::gate::PUBLISHER_REFUSAL_REASONS`].
+    pub publishers_refused: u64,
+    pub publishers_refused_by_reason: [u64; crate::gate::PUBLISHER_REFUSAL_REASONS.len()],
     pub command_force_min_n: Option<f64>,
     pub command_force_max_n: Option<f64>,
     pub controller_lost_events: u64,

@@ -34,6 +34,7 @@
 #![deny(unsafe_code)]
 
 pub mod core;
+pub mod gate;
 pub mod link;
 pub mod watchdog;
 
@@ -41,5 +42,6 @@ pub use crate::core::{
     CommandOutcome, DeviceCore, Ignored, LinkConfig, LinkCounters, LinkStatus, Measurement,
     REJECT_REASONS,
 };
+pub use gate::{PUBLISHER_REFUSAL_REASONS, PublisherGate, Refusal, Verdict};
 pub use link::{DeviceLink, TickStamp};
 pub use watchdog::{Event, Miss, Resolution, Tick, WatchConfig, Watchdog};

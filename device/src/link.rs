@@ -4,13 +4,14 @@
 //! threads: open the link on the thread that drives the device.
 
 use crate::core::{CommandOutcome, DeviceCore, LinkConfig, LinkCounters, LinkStatus, Measurement};
+use crate::gate::{PublisherGate, Refusal, Verdict};
 use crate::watchdog::{Event, Resolution};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe;
 use protocol::ipc::open_data_service;
 use protocol::{
     ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
-    SensorSample, ServiceNames, create_node, open_latest_publisher, open_latest_subscriber,
+    PublisherPolicy, SensorSample, ServiceNames, create_node, open_latest_publisher, open_latest_subscriber,
 };
 use rt::clock::monotonic_ns;
 
@@ -32,12 +33,17 @@ pub struct DeviceLink {
     sensor_service: publish_subscribe::PortFactory<ipc::Service, SensorSample, ()>,
     /// t_k of the open tick on the device timeline.
     tick_due_ns: u64,
+    gate: PublisherGate,
+    last_refusal: Option<Refusal>,
     node: Node<ipc::Service>,
 }
 
 impl DeviceLink {
     /// Opens the link of `instance` as node `node_name`. The session is the
     /// opening time, so a controller sees a restarted device as new.
+    /// Commands are taken only from a publisher that
+    /// [`PublisherPolicy::controller`] admits (tendond of this uid); see
+    /// [`Self::set_command_policy`].
     pub fn open(
         node_name: &str,
         instance: &str,
@@ -45,6 +51,8 @@ impl DeviceLink {
         config: LinkConfig,
     ) -> Result<Self, OpenError> {
         let names = ServiceNames::new(instance)?;
+        let policy =
+            PublisherPolicy::controller().map_err(|e| OpenError::Identity(e.to_string()))?;
         let node = create_node(node_name, ipc)?;
         Ok(Self {
             core: DeviceCore::new(config, monotonic_ns()),
@@ -53,8 +61,22 @@ impl DeviceLink {
             command_service: open_data_service(&node, &names.command)?,
             sensor_service: open_data_service(&node, &names.sensor)?,
             tick_due_ns: 0,
+            gate: PublisherGate::new(Some(policy)),
+            last_refusal: None,
             node,
         })
+    }
+
+    /// Who may publish commands; `None` takes every publisher's commands
+    /// (the behaviour before publishers were identified). Publishers seen
+    /// so far are judged again.
+    pub fn set_command_policy(&mut self, policy: Option<PublisherPolicy>) {
+        self.gate = PublisherGate::new(policy);
+    }
+
+    /// Why the last refused command publisher was refused (who it was).
+    pub fn last_refusal(&self) -> Option<&Refusal> {
+        self.last_refusal.as_ref()
     }
 
     /// The node, to open further services (e.g. a simulation's profile) on.
@@ -153,8 +175,12 @@ impl DeviceLink {
     /// `device_ns`. Returns it with what the link made of it.
     pub fn take_commands(&mut self, device_ns: u64) -> Option<(ActuatorCommand, CommandOutcome)> {
         let _ = self.command.drain_wakeups();
-        match self.command.take_newest() {
-            Ok(Some(cmd)) => {
+        match self.command.take_newest_with_origin() {
+            Ok(Some((cmd, origin))) => {
+                if !self.admitted(origin) {
+                    self.core.counters_mut().commands_unauthorized += 1;
+                    return None;
+                }
                 let outcome = self.core.on_command(&cmd, device_ns, monotonic_ns());
                 Some((cmd, outcome))
             }
@@ -162,6 +188,26 @@ impl DeviceLink {
             Err(_) => {
                 self.core.counters_mut().receive_errors += 1;
                 None
+            }
+        }
+    }
+
+    /// Whether commands of `origin` may be taken. The first command of a
+    /// new publisher identifies it (reads /proc and the iceoryx2 node
+    /// files); later ones compare one id.
+    fn admitted(&mut self, origin: iceoryx2::identifiers::UniquePublisherId) -> bool {
+        match self
+            .gate
+            .admit(origin, &self.command_service, self.node.config())
+        {
+            Verdict::Known { admitted } => admitted,
+            Verdict::Admitted(_) => true,
+            Verdict::Refused(refusal) => {
+                let c = self.core.counters_mut();
+                c.publishers_refused += 1;
+                c.publishers_refused_by_reason[refusal.reason_index()] += 1;
+                self.last_refusal = Some(refusal);
+                false
             }
         }
     }

@@ -10,6 +10,7 @@ use core::fmt::Debug;
 use core::time::Duration;
 
 use iceoryx2::config::Config;
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::port::listener::{Listener, ListenerCreateError, ListenerWaitError};
 use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
@@ -100,6 +101,8 @@ pub enum OpenError {
     Config(#[from] IpcConfigError),
     #[error(transparent)]
     Name(#[from] InstanceNameError),
+    #[error("cannot read this process's identity for the publisher policy: {0}")]
+    Identity(String),
     #[error("`{0}` is not a valid node name")]
     NodeName(String),
     #[error("cannot create the iceoryx2 node: {0:?}")]
@@ -331,6 +334,17 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> LatestSubscriber<T> {
         let mut newest = None;
         while let Some(sample) = self.subscriber.receive()? {
             newest = Some(*sample.payload());
+        }
+        Ok(newest)
+    }
+
+    /// As [`Self::take_newest`], with the publisher port the sample came
+    /// from (read from the sample's header: no system call), so that a
+    /// receiver can accept samples of an identified publisher only.
+    pub fn take_newest_with_origin(&self) -> Result<Option<(T, UniquePublisherId)>, ReceiveError> {
+        let mut newest = None;
+        while let Some(sample) = self.subscriber.receive()? {
+            newest = Some((*sample.payload(), sample.origin()));
         }
         Ok(newest)
     }

@@ -26,6 +26,7 @@
 pub mod ipc;
 pub mod messages;
 pub mod names;
+pub mod peer;
 pub mod sandbox;
 pub mod validate;
 
@@ -37,6 +38,9 @@ pub use ipc::{
 pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantState, ProfileHop,
     SensorSample, ServiceStatus, command_flags,
+};
+pub use peer::{
+    IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, identify_publisher,
 };
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
 /// The one clock both processes stamp with (CLOCK_MONOTONIC, ns).

@@ -207,10 +207,22 @@ fn summarize(
         .filter(|(_, n)| *n > 0)
         .map(|(k, n)| ((*k).to_owned(), n))
         .collect();
+    let command_publishers_refused_by_reason = device::PUBLISHER_REFUSAL_REASONS
+        .iter()
+        .zip(c.publishers_refused_by_reason)
+        .filter(|(_, n)| *n > 0)
+        .map(|(k, n)| ((*k).to_owned(), n))
+        .collect();
     let peaks = &out.hop_peaks_n;
     let max_after_first = crate::simulate::max_after_first_hop_n(peaks);
     let mut warnings = report.warnings.clone();
     warnings.extend(out.warnings.iter().cloned());
+    if let Some(refused) = &out.command_publisher_refused {
+        warnings.push(format!(
+            "{} commands of a refused publisher dropped; last refused: {refused}",
+            c.commands_unauthorized
+        ));
+    }
     if c.receive_errors > 0 {
         warnings.push(format!("{} command receive errors", c.receive_errors));
     }
@@ -238,6 +250,9 @@ fn summarize(
         commands_received: c.commands_received,
         commands_rejected: c.commands_rejected,
         commands_rejected_by_reason,
+        commands_unauthorized: c.commands_unauthorized,
+        command_publishers_refused_by_reason,
+        command_publisher_refused: out.command_publisher_refused.clone(),
         commands_out_of_order: c.commands_out_of_order,
         command_force_min_n: c.command_force_min_n,
         command_force_max_n: c.command_force_max_n,

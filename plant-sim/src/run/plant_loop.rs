@@ -119,6 +119,8 @@ pub struct Counters {
     pub rejected_by_reason: [u64; REJECT_REASONS.len()],
     pub commands_out_of_order: u64,
     pub receive_errors: u64,
+    pub commands_unauthorized: u64,
+    pub publishers_refused_by_reason: [u64; device::PUBLISHER_REFUSAL_REASONS.len()],
     pub command_force_min_n: Option<f64>,
     pub command_force_max_n: Option<f64>,
     pub controller_lost_events: u64,
@@ -144,6 +146,8 @@ impl Counters {
             rejected_by_reason: link.rejected_by_reason,
             commands_out_of_order: link.commands_out_of_order + link.commands_wrong_tick,
             receive_errors: link.receive_errors,
+            commands_unauthorized: link.commands_unauthorized,
+            publishers_refused_by_reason: link.publishers_refused_by_reason,
             command_force_min_n: link.command_force_min_n,
             command_force_max_n: link.command_force_max_n,
             controller_lost_events: link.controller_lost_events,
@@ -169,6 +173,8 @@ pub struct LoopOutput {
     pub stop_reason: String,
     pub faults_injected: u64,
     pub controller_seen: bool,
+    /// Who the last refused command publisher was, and why.
+    pub command_publisher_refused: Option<String>,
     pub misses: Vec<MissLog>,
     pub warnings: Vec<String>,
 }
@@ -300,6 +306,7 @@ impl Plant<'_> {
             stop_reason,
             faults_injected: self.faults.injected(),
             controller_seen: link.core().watchdog().controller_seen(),
+            command_publisher_refused: link.last_refusal().map(ToString::to_string),
             misses: std::mem::take(&mut self.misses.log),
             warnings,
         }

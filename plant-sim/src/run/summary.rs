@@ -105,6 +105,17 @@ pub struct RunSummary {
     /// Commands refused by validation (and not applied), by reason.
     pub commands_rejected: u64,
     pub commands_rejected_by_reason: BTreeMap<String, u64>,
+    /// Commands dropped unread: their publisher is not the controller
+    /// (device `PublisherPolicy::controller`).
+    #[serde(default)]
+    pub commands_unauthorized: u64,
+    /// Command publishers refused, by reason (`uid`, `executable`,
+    /// `node-name`, `unidentified`).
+    #[serde(default)]
+    pub command_publishers_refused_by_reason: BTreeMap<String, u64>,
+    /// Who the last refused command publisher was, and why.
+    #[serde(default)]
+    pub command_publisher_refused: Option<String>,
     /// Valid commands older than one already applied.
     pub commands_out_of_order: u64,
     /// Smallest and largest accepted command force.
