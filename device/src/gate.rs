@@ -15,8 +15,7 @@ use protocol::{IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, id
 
 /// Labels of the reasons a publisher was refused, in the order of
 /// [`crate::LinkCounters::publishers_refused_by_reason`].
-pub const PUBLISHER_REFUSAL_REASONS: [&str; 4] =
-    ["unidentified", "uid", "executable", "node-name"];
+pub const PUBLISHER_REFUSAL_REASONS: [&str; 4] = ["unidentified", "uid", "executable", "node-name"];
 
 /// Why one publisher was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

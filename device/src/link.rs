@@ -11,7 +11,8 @@ use iceoryx2::service::port_factory::publish_subscribe;
 use protocol::ipc::open_data_service;
 use protocol::{
     ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
-    PublisherPolicy, SensorSample, ServiceNames, create_node, open_latest_publisher, open_latest_subscriber,
+    PublisherPolicy, SensorSample, ServiceNames, create_node, open_latest_publisher,
+    open_latest_subscriber,
 };
 use rt::clock::monotonic_ns;
 

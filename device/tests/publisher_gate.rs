@@ -3,9 +3,8 @@
 
 use device::{DeviceLink, LinkConfig, Measurement, Refusal};
 use protocol::{
-    ActuatorCommand, IpcSandbox, PROTOCOL_VERSION, PolicyViolation, PublisherPolicy,
-    SensorSample, ServiceNames, create_node, monotonic_ns, open_latest_publisher,
-    open_latest_subscriber,
+    ActuatorCommand, IpcSandbox, PROTOCOL_VERSION, PolicyViolation, PublisherPolicy, SensorSample,
+    ServiceNames, create_node, monotonic_ns, open_latest_publisher, open_latest_subscriber,
 };
 use std::time::{Duration, Instant};
 
@@ -58,9 +57,13 @@ fn policy(node_name: &str) -> PublisherPolicy {
 fn only_the_admitted_publisher_is_heard_and_each_is_judged_once() {
     let sandbox = IpcSandbox::new("gate");
     let instance = format!("gate-{}", std::process::id());
-    let mut link =
-        DeviceLink::open("gate-plant", &instance, &sandbox.options(), LinkConfig::default())
-            .unwrap();
+    let mut link = DeviceLink::open(
+        "gate-plant",
+        &instance,
+        &sandbox.options(),
+        LinkConfig::default(),
+    )
+    .unwrap();
     link.set_command_policy(Some(policy("tendond")));
     assert!(!answer_from(&mut link, &sandbox, &instance, "stranger"));
     match link.last_refusal() {
@@ -83,9 +86,13 @@ fn only_the_admitted_publisher_is_heard_and_each_is_judged_once() {
 fn the_default_policy_wants_the_tendond_executable() {
     let sandbox = IpcSandbox::new("gatedef");
     let instance = format!("gatedef-{}", std::process::id());
-    let mut link =
-        DeviceLink::open("gate-plant", &instance, &sandbox.options(), LinkConfig::default())
-            .unwrap();
+    let mut link = DeviceLink::open(
+        "gate-plant",
+        &instance,
+        &sandbox.options(),
+        LinkConfig::default(),
+    )
+    .unwrap();
     // Node name `tendond`, but this test binary is not tendond.
     assert!(!answer_from(&mut link, &sandbox, &instance, "tendond"));
     assert!(matches!(
@@ -98,4 +105,48 @@ fn the_default_policy_wants_the_tendond_executable() {
     // Without a policy every publisher is heard, as before.
     link.set_command_policy(None);
     assert!(answer_from(&mut link, &sandbox, &instance, "anyone"));
+}
+
+/// What identifying one publisher costs (it runs once per new publisher on
+/// the device's loop): printed for docs/reliability.md.
+#[test]
+fn identifying_a_publisher_once_is_cheap_enough_for_the_loop() {
+    use device::PublisherGate;
+    use protocol::ipc::open_data_service;
+    let sandbox = IpcSandbox::new("gatecost");
+    let names = ServiceNames::new(&format!("gatecost-{}", std::process::id())).unwrap();
+    let plant = create_node("gate-plant", &sandbox.options()).unwrap();
+    let service = open_data_service::<ActuatorCommand>(&plant, &names.command).unwrap();
+    let ctrl = create_node("tendond", &sandbox.options()).unwrap();
+    let command = open_latest_publisher::<ActuatorCommand>(&ctrl, &names.command).unwrap();
+    let sub = open_latest_subscriber::<ActuatorCommand>(&plant, &names.command).unwrap();
+    command.publish(ActuatorCommand::default()).unwrap();
+    let (_, origin) = sub.take_newest_with_origin().unwrap().unwrap();
+    let mut us: Vec<f64> = (0..50)
+        .map(|_| {
+            let mut gate = PublisherGate::new(Some(policy("tendond")));
+            let start = Instant::now();
+            let verdict = gate.admit(origin, &service, plant.config());
+            let spent = start.elapsed().as_secs_f64() * 1e6;
+            assert!(verdict.admitted(), "{verdict:?}");
+            spent
+        })
+        .collect();
+    us.sort_by(f64::total_cmp);
+    let mut gate = PublisherGate::new(Some(policy("tendond")));
+    gate.admit(origin, &service, plant.config());
+    let start = Instant::now();
+    for _ in 0..1000 {
+        assert!(gate.admit(origin, &service, plant.config()).admitted());
+    }
+    let known_ns = start.elapsed().as_secs_f64() * 1e9 / 1000.0;
+    eprintln!(
+        "identify a publisher: median {:.0} us, max {:.0} us (50 runs); known publisher {known_ns:.0} ns",
+        us[us.len() / 2],
+        us[us.len() - 1]
+    );
+    assert!(
+        us[us.len() / 2] < 100_000.0,
+        "identification takes {us:?} us"
+    );
 }

@@ -39,10 +39,8 @@ pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantState, ProfileHop,
     SensorSample, ServiceStatus, command_flags,
 };
-pub use peer::{
-    IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, identify_publisher,
-};
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
+pub use peer::{IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, identify_publisher};
 /// The one clock both processes stamp with (CLOCK_MONOTONIC, ns).
 pub use rt::clock::monotonic_ns;
 pub use sandbox::IpcSandbox;

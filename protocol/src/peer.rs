@@ -16,8 +16,8 @@
 use core::fmt::Debug;
 
 use iceoryx2::config::Config;
-use iceoryx2::node::NodeView;
 use iceoryx2::identifiers::UniquePublisherId;
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe;
 

@@ -7,8 +7,8 @@
 //! need root and `setpriv` (util-linux); without them they say so and
 //! return.
 
-use integration_tests::{Rig, RunSummary, Supervised, eventually};
 use iceoryx2::prelude::*;
+use integration_tests::{Rig, RunSummary, Supervised, eventually};
 use protocol::{IpcSandbox, ServiceNames};
 use std::fs::File;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
@@ -17,7 +17,8 @@ use std::process::Command;
 use std::time::Duration;
 
 const PROBE: &str = env!("CARGO_BIN_EXE_tendon-probe");
-const NOBODY: &str = "65534";
+/// `setpriv` arguments that run a command as nobody (uid and gid 65534).
+const AS_NOBODY: [&str; 3] = ["--reuid=65534", "--regid=65534", "--clear-groups"];
 
 /// A short realtime plant run of this rig.
 fn plant_args(duration_s: &str) -> Vec<&str> {
@@ -28,12 +29,7 @@ fn plant_args(duration_s: &str) -> Vec<&str> {
 fn probe_cmd(bin: &Path, rig: &Rig, sandbox: &IpcSandbox, args: &[&str], nobody: bool) -> Command {
     let mut cmd = if nobody {
         let mut c = Command::new("setpriv");
-        c.args([
-            &format!("--reuid={NOBODY}"),
-            &format!("--regid={NOBODY}"),
-            "--clear-groups",
-        ])
-        .arg(bin);
+        c.args(AS_NOBODY).arg(bin);
         c
     } else {
         Command::new(bin)
@@ -99,11 +95,16 @@ fn wait_for_plant_services(rig: &Rig) {
         [&names.sensor, &names.command]
             .iter()
             .all(|n| {
-                exists(n, MessagingPattern::PublishSubscribe) && exists(n, MessagingPattern::Event)
+                exists(n.as_str(), MessagingPattern::PublishSubscribe)
+                    && exists(n.as_str(), MessagingPattern::Event)
             })
             .then_some(())
     });
-    assert!(all.is_some(), "the plant never opened its services\n{}", rig.logs());
+    assert!(
+        all.is_some(),
+        "the plant never opened its services\n{}",
+        rig.logs()
+    );
 }
 
 fn error_of(lines: &[serde_json::Value]) -> String {
@@ -179,7 +180,11 @@ fn the_iceoryx2_files_are_owner_only() {
     let rig = Rig::new("modes");
     let mut tendond = rig.tendond("c", &[]);
     let mut plant = rig.plant("p", &plant_args("20"));
-    assert!(rig.wait_until_served(Duration::from_secs(30)), "{}", rig.logs());
+    assert!(
+        rig.wait_until_served(Duration::from_secs(30)),
+        "{}",
+        rig.logs()
+    );
     let files = modes(&rig.sandbox);
     for (p, m) in &files {
         eprintln!("{m:04o} {}", p.display());
@@ -189,8 +194,19 @@ fn the_iceoryx2_files_are_owner_only() {
         "too few files to judge: {files:?}\n{}",
         rig.logs()
     );
-    let open: Vec<_> = files.iter().filter(|(_, m)| m & 0o077 != 0).collect();
+    // iceoryx2 0.10 makes one file per prefix world-writable by design: the
+    // global management segment (a node counter); every other is owner-only.
+    let (global, rest): (Vec<_>, Vec<_>) = files
+        .iter()
+        .partition(|(p, _)| p.to_string_lossy().ends_with(".global_mgmt"));
+    let open: Vec<_> = rest.iter().filter(|(_, m)| m & 0o077 != 0).collect();
     assert!(open.is_empty(), "group or others may access: {open:?}");
+    assert_eq!(global.len(), 1, "{global:?}");
+    eprintln!(
+        "the one exception: {:o} {}",
+        global[0].1,
+        global[0].0.display()
+    );
     rig.stop_ok(&mut tendond);
     rig.stop_ok(&mut plant);
     rig.finish();
@@ -213,14 +229,22 @@ fn a_process_of_another_uid_cannot_open_the_services() {
 
     let mut tendond = rig.tendond("c", &[]);
     let mut plant = rig.plant("p", &plant_args("20"));
-    assert!(rig.wait_until_served(Duration::from_secs(30)), "{}", rig.logs());
+    assert!(
+        rig.wait_until_served(Duration::from_secs(30)),
+        "{}",
+        rig.logs()
+    );
     for action in ["open-sensor", "open-command", "publish-command"] {
         let (code, lines) = probe_once(&rig, &rig.sandbox, &[action], true);
         assert_eq!(code, 1, "nobody could {action}: {lines:?}");
         assert_eq!(lines[0]["ok"], false);
     }
     // The service went on undisturbed.
-    assert!(rig.wait_until_served(Duration::from_secs(5)), "{}", rig.logs());
+    assert!(
+        rig.wait_until_served(Duration::from_secs(5)),
+        "{}",
+        rig.logs()
+    );
     rig.stop_ok(&mut tendond);
     rig.stop_ok(&mut plant);
     rig.finish();
@@ -280,7 +304,10 @@ fn a_stranger_holding_the_command_service_while_tendond_is_down_is_refused() {
     assert_eq!(s.commands_received, 0, "{}", describe_commands(&s));
     assert_eq!(s.command_force_max_n, None);
     assert!(!s.controller_seen);
-    assert_eq!(s.command_publishers_refused_by_reason.get("executable"), Some(&1));
+    assert_eq!(
+        s.command_publishers_refused_by_reason.get("executable"),
+        Some(&1)
+    );
     let who = s.command_publisher_refused.unwrap_or_default();
     assert!(who.contains("tendon-probe"), "{who}");
     assert_eq!(s.max_actuator_force_n, 0.0, "the actuator moved");
@@ -328,12 +355,16 @@ fn a_renamed_stranger_of_the_plants_own_uid_is_taken_for_tendond() {
     rig.finish();
 }
 
-/// A plant running as nobody and a root stranger named `tendond` (root
-/// passes the owner-only files): the plant refuses it by uid.
+/// A plant running as nobody and a root stranger running a binary named
+/// `tendond` under node `tendond`: root opens the plant's files, but the
+/// plant cannot open the stranger's own (root's, owner-only) data segment,
+/// so not one command reaches it and the uid rule is never needed.
 #[test]
-fn a_stranger_of_another_uid_named_tendond_is_refused_by_uid() {
+fn a_root_stranger_named_tendond_never_reaches_a_plant_of_another_uid() {
     if let Some(why) = cannot_switch_uid() {
-        eprintln!("SKIPPED a_stranger_of_another_uid_named_tendond_is_refused_by_uid: {why}");
+        eprintln!(
+            "SKIPPED a_root_stranger_named_tendond_never_reaches_a_plant_of_another_uid: {why}"
+        );
         return;
     }
     let rig = Rig::new("rootstr");
@@ -344,19 +375,15 @@ fn a_stranger_of_another_uid_named_tendond_is_refused_by_uid() {
     let log = File::create(rig.path("plant-nobody.log")).unwrap();
     let err = log.try_clone().unwrap();
     let mut cmd = Command::new("setpriv");
-    cmd.args([
-        &format!("--reuid={NOBODY}"),
-        &format!("--regid={NOBODY}"),
-        "--clear-groups",
-    ])
-    .arg(&rig.bins.plant)
-    .arg("run")
-    .args(plant_args("3"))
-    .args(["--instance", &rig.instance, "--wait-controller-s", "30"])
-    .arg("--summary")
-    .arg(&summary)
-    .stdout(log)
-    .stderr(err);
+    cmd.args(AS_NOBODY)
+        .arg(&rig.bins.plant)
+        .arg("run")
+        .args(plant_args("3"))
+        .args(["--instance", &rig.instance, "--wait-controller-s", "30"])
+        .arg("--summary")
+        .arg(&summary)
+        .stdout(log)
+        .stderr(err);
     rig.sandbox.apply(&mut cmd);
     let mut plant = Supervised::spawn("plant-nobody", &mut cmd).expect("spawn plant-sim");
     wait_for_plant_services(&rig);
@@ -375,9 +402,11 @@ fn a_stranger_of_another_uid_named_tendond_is_refused_by_uid() {
     rig.stop_ok(&mut stranger);
     let s = plant_summary_at(&summary);
     eprintln!("{}", describe_commands(&s));
-    assert!(s.commands_unauthorized > 100, "{}", describe_commands(&s));
-    assert_eq!(s.commands_received, 0);
-    assert_eq!(s.command_publishers_refused_by_reason.get("uid"), Some(&1));
+    let published = std::fs::read_to_string(rig.path("stranger.log")).unwrap_or_default();
+    assert!(published.contains("commands_published"), "{published}");
+    assert_eq!(s.commands_received, 0, "{}", describe_commands(&s));
+    assert_eq!(s.commands_unauthorized, 0, "{}", describe_commands(&s));
+    assert_eq!(s.max_actuator_force_n, 0.0, "the actuator moved");
     assert!(!s.controller_seen);
     rig.finish();
 }

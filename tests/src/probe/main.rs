@@ -29,7 +29,10 @@ enum Action {
 }
 
 #[derive(Debug, Parser)]
-#[command(name = "tendon-probe", about = "Open the tendon services as a stranger")]
+#[command(
+    name = "tendon-probe",
+    about = "Open the tendon services as a stranger"
+)]
 struct Cli {
     action: Action,
     /// iceoryx2 root folder (else $TENDON_IOX2_ROOT, else iceoryx2's default).
@@ -70,7 +73,10 @@ fn main() {
     let code = match run(&cli) {
         Ok(()) => 0,
         Err(e) => {
-            println!("{}", serde_json::json!({ "ok": false, "uid": uid(), "error": e }));
+            println!(
+                "{}",
+                serde_json::json!({ "ok": false, "uid": uid(), "error": e })
+            );
             1
         }
     };
