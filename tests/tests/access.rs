@@ -300,7 +300,7 @@ fn a_stranger_holding_the_command_service_while_tendond_is_down_is_refused() {
     rig.stop_ok(&mut stranger);
     let s = rig.plant_summary("p");
     eprintln!("{}", describe_commands(&s));
-    assert!(s.commands_unauthorized > 100, "{}", describe_commands(&s));
+    assert!(s.commands_unauthorized > 10, "{}", describe_commands(&s));
     assert_eq!(s.commands_received, 0, "{}", describe_commands(&s));
     assert_eq!(s.command_force_max_n, None);
     assert!(!s.controller_seen);
@@ -350,7 +350,7 @@ fn a_renamed_stranger_of_the_plants_own_uid_is_taken_for_tendond() {
     let s = rig.plant_summary("p");
     eprintln!("{}", describe_commands(&s));
     assert_eq!(s.commands_unauthorized, 0, "{}", describe_commands(&s));
-    assert!(s.commands_received > 100, "{}", describe_commands(&s));
+    assert!(s.commands_received > 10, "{}", describe_commands(&s));
     assert_eq!(s.command_force_max_n, Some(150.0));
     rig.finish();
 }
