@@ -17,7 +17,7 @@ if ! command -v systemd-analyze >/dev/null; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq systemd >/dev/null
 fi
 
-for exe in tendond plant-sim; do
+for exe in tendond plant-sim tendon-bridge; do
   [ -x "$bin_dir/$exe" ] || { echo "no $bin_dir/$exe: build it first" >&2; exit 1; }
 done
 
