@@ -16,8 +16,9 @@ use crate::{BridgeError, stop_requested};
 /// How often the loop looks at the stop flag when nothing arrives.
 const STOP_POLL: Duration = Duration::from_millis(200);
 
+/// The Zenoh side of one service; its iceoryx2 end lives apart, borrowed by
+/// the WaitSet while the loop runs.
 struct Route<'s> {
-    end: Box<dyn DeviceEnd>,
     publisher: zenoh::pubsub::Publisher<'s>,
     counts: ServiceCounts,
 }
@@ -30,8 +31,9 @@ pub fn run(
     log_every: Option<Duration>,
 ) -> Result<Summary, BridgeError> {
     let mut routes = Vec::with_capacity(CROSSING.len());
+    let mut ends = Vec::with_capacity(CROSSING.len());
     for crossing in CROSSING {
-        let end = crossing.open_device(node, instance)?;
+        ends.push(crossing.open_device(node, instance)?);
         let key = crossing.key(instance);
         // Express: a message goes out at once instead of waiting to be
         // batched. Drop: a slow network loses messages, never stalls us.
@@ -46,20 +48,16 @@ pub fn run(
             key,
             ..ServiceCounts::default()
         };
-        routes.push(Route {
-            end,
-            publisher,
-            counts,
-        });
+        routes.push(Route { publisher, counts });
     }
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| BridgeError::Ipc(format!("waitset: {e:?}")))?;
-    let mut guards = Vec::with_capacity(routes.len());
-    for route in &routes {
+    let mut guards = Vec::with_capacity(ends.len());
+    for (end, route) in ends.iter().zip(&routes) {
         let guard = waitset
-            .attach_notification(route.end.listener())
+            .attach_notification(end.listener())
             .map_err(|e| BridgeError::Ipc(format!("attach {}: {e:?}", route.counts.service)))?;
         guards.push(guard);
     }
@@ -70,8 +68,8 @@ pub fn run(
         // over all routes below, which also drains the listeners.
         let _ = waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, STOP_POLL);
-        for route in &mut routes {
-            forward(route, &mut buf);
+        for (end, route) in ends.iter().zip(&mut routes) {
+            forward(end.as_ref(), route, &mut buf);
         }
         if log_every.is_some_and(|every| last_log.elapsed() >= every) {
             last_log = Instant::now();
@@ -82,8 +80,8 @@ pub fn run(
     Ok(summary(instance, &routes))
 }
 
-fn forward(route: &mut Route<'_>, buf: &mut Vec<u8>) {
-    match route.end.take_newest(buf) {
+fn forward(end: &dyn DeviceEnd, route: &mut Route<'_>, buf: &mut Vec<u8>) {
+    match end.take_newest(buf) {
         Ok(true) => match route.publisher.put(buf.as_slice()).wait() {
             Ok(()) => route.counts.forwarded += 1,
             Err(_) => route.counts.errors += 1,

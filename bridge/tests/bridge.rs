@@ -16,6 +16,7 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
+use iceoryx2::service::Service as _;
 use protocol::{IpcSandbox, ServiceNames, ServiceStatus, monotonic_ns, open_latest_subscriber};
 use rt::supervise::Supervised;
 
@@ -303,7 +304,11 @@ fn status_crosses_to_another_root_and_commands_do_not() {
     assert_eq!(rem["services"][0]["rejected"].as_u64(), Some(0), "{rem}");
     for sandbox in [&far, &rig.sandbox] {
         sandbox.clean();
-        assert!(sandbox.shm_files().is_empty(), "left: {:?}", sandbox.shm_files());
+        assert!(
+            sandbox.shm_files().is_empty(),
+            "left: {:?}",
+            sandbox.shm_files()
+        );
     }
     let _ = std::fs::remove_dir_all(&rig.dir);
 }
