@@ -16,7 +16,6 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use iceoryx2::service::Service as _;
 use protocol::{IpcSandbox, ServiceNames, ServiceStatus, monotonic_ns, open_latest_subscriber};
 use rt::supervise::Supervised;
 
