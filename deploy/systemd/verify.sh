@@ -4,10 +4,13 @@
 # (/usr/local/bin/...); this verifies copies that point at BIN_DIR instead
 # (default: target/release, which CI builds before this step). Any message
 # from systemd-analyze fails the check, warnings included.
-# Usage: deploy/systemd/verify.sh [BIN_DIR]
+# tendon-bridge is built by its own workspace (bridge/ci.sh) and may sit in
+# another folder, BRIDGE_BIN_DIR (default: BIN_DIR).
+# Usage: deploy/systemd/verify.sh [BIN_DIR] [BRIDGE_BIN_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin_dir=$(realpath "${1:-target/release}")
+bridge_bin_dir=$(realpath "${2:-$bin_dir}")
 
 if ! command -v systemd-analyze >/dev/null; then
   if [ "$(id -u)" -ne 0 ]; then
@@ -17,14 +20,16 @@ if ! command -v systemd-analyze >/dev/null; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq systemd >/dev/null
 fi
 
-for exe in tendond plant-sim tendon-bridge; do
+for exe in tendond plant-sim; do
   [ -x "$bin_dir/$exe" ] || { echo "no $bin_dir/$exe: build it first" >&2; exit 1; }
 done
+[ -x "$bridge_bin_dir/tendon-bridge" ] || { echo "no $bridge_bin_dir/tendon-bridge: run bridge/ci.sh first" >&2; exit 1; }
 
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 for unit in deploy/systemd/*.service; do
-  sed "s|/usr/local/bin/|$bin_dir/|g" "$unit" >"$work/$(basename "$unit")"
+  sed -e "s|/usr/local/bin/tendon-bridge|$bridge_bin_dir/tendon-bridge|g" \
+    -e "s|/usr/local/bin/|$bin_dir/|g" "$unit" >"$work/$(basename "$unit")"
 done
 if ! out=$(cd "$work" && systemd-analyze verify ./*.service 2>&1) || [ -n "$out" ]; then
   printf '%s\n' "$out" >&2
