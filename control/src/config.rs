@@ -187,10 +187,14 @@ pub struct ControllerConfig {
     pub activation_source: ActivationSource,
     /// Fastest return to zero assistance when not triggered (N/s); 0 = immediate.
     pub release_rate_n_per_s: f64,
-    /// RK4 step of the tendon-force predictor; 0 = the plant's own step.
-    /// 0.5 ms is stable for the fibre's 1.5 ms time constant near zero
-    /// activation and stays within a fraction of a newton of the plant's
-    /// 0.25 ms over 150 ms (tested), at half the cost.
+    /// RK4 step of the tendon-force predictor (and of the NMPC's rollout);
+    /// 0 = the plant's own step. 1.25 ms is stable for the fibre's 1.5 ms
+    /// time constant near zero activation, and with the excitation held as
+    /// the plant holds it and the peak read between samples its predicted
+    /// peak stays within 0.5 N of the plant's 0.25 ms over masses, amplitudes,
+    /// periods and excitation beliefs (tests/predictor_step.rs), at a fifth
+    /// of the plant step's cost. It must divide the ZOH period into a
+    /// multiple of 2·collocation_per_zoh steps.
     pub predictor_dt_s: f64,
     pub excitation_source: ExcitationSource,
     pub mass_source: MassSource,
@@ -209,7 +213,7 @@ impl Default for ControllerConfig {
             excitation_belief: 0.0,
             activation_source: ActivationSource::default(),
             release_rate_n_per_s: 0.0,
-            predictor_dt_s: 0.0005,
+            predictor_dt_s: 0.00125,
             excitation_source: ExcitationSource::default(),
             mass_source: MassSource::default(),
             excitation_predictor: ExcitationPredictorKind::default(),

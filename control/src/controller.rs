@@ -7,7 +7,7 @@ use crate::nmpc::Nmpc;
 use crate::predictor::{ExpectedExcitation, TendonForcePredictor};
 use crate::{
     ActivationSource, Command, ControllerConfig, Counters, ExcitationSource, MassSource, Mode,
-    Observation, PredictivePd, choose_horizon, desired_force_profile,
+    NmpcProblem, Observation, PredictivePd, UpdatePhase, choose_horizon, desired_force_profile,
 };
 use model::person::{Hop, MAX_COMING_HOPS};
 use model::{HalfSine, Model, Params};
@@ -426,6 +426,16 @@ impl Controller {
 
     /// One control update: the command to hold over the next ZOH period.
     pub fn update(&mut self, observation: &Observation) -> Command {
+        self.update_probed(observation, &mut crate::phase::no_probe)
+    }
+
+    /// `update`, calling `probe` as each of its phases begins (a caller's
+    /// clock times them; the controller reads none).
+    pub fn update_probed(
+        &mut self,
+        observation: &Observation,
+        probe: &mut dyn FnMut(UpdatePhase),
+    ) -> Command {
         self.counters.updates += 1;
         if self.kind == ControllerKind::None {
             return self.finish(Command::default());
@@ -435,49 +445,84 @@ impl Controller {
             return self.fallback_without_state();
         }
         self.observe(observation);
+        self.follow_mass_estimate();
+        probe(UpdatePhase::Prediction);
+        let observation = self.starting_observation(observation);
+        let prediction = self
+            .predictor
+            .predict_tendon_force_from(&observation, &self.expected_u);
+        if !prediction.is_finite() {
+            return self.fallback_without_state();
+        }
+        let (peak_n, peak_after_s) = (prediction.peak_n(), prediction.peak_after_s());
+        if peak_n <= self.config.limits.threshold_n {
+            return self.idle(peak_n, peak_after_s);
+        }
+        let (base, next_error_n) = self.plan_targets(peak_n, peak_after_s);
+        if matches!(
+            self.kind,
+            ControllerKind::Pd | ControllerKind::PdUnconstrained
+        ) {
+            let force_n = self.pd.step(next_error_n);
+            return self.finish(Command {
+                actuator_force_n: force_n,
+                mode: Mode::Assisting,
+                ..base
+            });
+        }
+        self.assist_by_nmpc(&observation, base, next_error_n, probe)
+    }
+
+    /// With `mass_source = estimated`, moves the models to the running estimate.
+    fn follow_mass_estimate(&mut self) {
         if self.config.mass_source == MassSource::Estimated {
             let mass_kg = self.mass.estimate_kg();
             if (mass_kg - self.mass_estimate_kg()).abs() > MASS_RESOLUTION_KG {
                 self.apply_mass(mass_kg);
             }
         }
-        let limits = self.config.limits.clone();
-        // A slack tendon's sensor noise below zero is a slack tendon.
+    }
+
+    /// The observation the prediction starts from: a slack tendon's sensor
+    /// noise below zero is a slack tendon, and the activation is the
+    /// configured source's.
+    fn starting_observation(&mut self, observation: &Observation) -> Observation {
         let slack = Observation {
             tendon_force_n: observation.tendon_force_n.max(0.0),
             ..*observation
         };
-        let observation = &Observation {
+        Observation {
             activation: self.expect_excitation(&slack),
             ..slack
-        };
-        let prediction = self
-            .predictor
-            .predict_tendon_force_from(observation, &self.expected_u);
-        if !prediction.is_finite() {
-            return self.fallback_without_state();
         }
-        let peak_n = prediction.peak_n();
-        let peak_after_s = prediction.peak_after_s();
-        if peak_n <= limits.threshold_n {
-            self.pd.reset(0.0);
-            if let Some(n) = self.nmpc.as_mut() {
-                n.forget_plan();
-            }
-            let released = if self.config.release_rate_n_per_s > 0.0 {
-                (self.last_force_n - self.config.release_rate_n_per_s * limits.zoh_s).max(0.0)
-            } else {
-                0.0
-            };
-            return self.finish(Command {
-                actuator_force_n: released,
-                mode: Mode::Idle,
-                predicted_peak_n: peak_n,
-                predicted_peak_after_s: peak_after_s,
-                ..Command::default()
-            });
-        }
+    }
 
+    /// No trigger: forget the plans and release the assistance.
+    fn idle(&mut self, peak_n: f64, peak_after_s: f64) -> Command {
+        self.pd.reset(0.0);
+        if let Some(n) = self.nmpc.as_mut() {
+            n.forget_plan();
+        }
+        let released = if self.config.release_rate_n_per_s > 0.0 {
+            (self.last_force_n - self.config.release_rate_n_per_s * self.config.limits.zoh_s)
+                .max(0.0)
+        } else {
+            0.0
+        };
+        self.finish(Command {
+            actuator_force_n: released,
+            mode: Mode::Idle,
+            predicted_peak_n: peak_n,
+            predicted_peak_after_s: peak_after_s,
+            ..Command::default()
+        })
+    }
+
+    /// Horizon (eq. 9) and desired profile at the collocation points
+    /// (eq. 10) of a triggered update; the command's common part and the
+    /// PD's error one ZOH period ahead.
+    fn plan_targets(&mut self, peak_n: f64, peak_after_s: f64) -> (Command, f64) {
+        let limits = &self.config.limits;
         let horizon_steps = choose_horizon(
             peak_after_s,
             limits.horizon_min_s,
@@ -486,9 +531,9 @@ impl Controller {
         );
         let m = self.config.nmpc.collocation_per_zoh;
         let nodes = horizon_steps * m + 1;
+        let predicted = &self.predictor.prediction().tendon_force_n;
         for j in 0..nodes {
-            let k = j * self.steps_per_node;
-            self.predicted_at_nodes_n[j] = prediction.tendon_force_n[k];
+            self.predicted_at_nodes_n[j] = predicted[j * self.steps_per_node];
         }
         desired_force_profile(
             &self.predicted_at_nodes_n[..nodes],
@@ -503,37 +548,39 @@ impl Controller {
             predicted_peak_after_s: peak_after_s,
             ..Command::default()
         };
+        (base, self.predicted_at_nodes_n[m] - self.desired_n[m])
+    }
 
-        // The PD acts on the error one ZOH period ahead.
-        let next_error_n = self.predicted_at_nodes_n[m] - self.desired_n[m];
-        if matches!(
-            self.kind,
-            ControllerKind::Pd | ControllerKind::PdUnconstrained
-        ) {
-            let force_n = self.pd.step(next_error_n);
+    /// The NMPC's answer, or the fallback chain when it has none.
+    fn assist_by_nmpc(
+        &mut self,
+        observation: &Observation,
+        base: Command,
+        next_error_n: f64,
+        probe: &mut dyn FnMut(UpdatePhase),
+    ) -> Command {
+        let steps = base.horizon_steps as usize;
+        let nodes = steps * self.config.nmpc.collocation_per_zoh + 1;
+        let Some(nmpc) = self.nmpc.as_mut() else {
             return self.finish(Command {
-                actuator_force_n: force_n,
-                mode: Mode::Assisting,
+                mode: Mode::FallbackZero,
                 ..base
             });
-        }
-
-        let nmpc = self
-            .nmpc
-            .as_mut()
-            .expect("the NMPC controller owns an NMPC");
+        };
         let x0 = model::ForceState {
             tendon_force_n: observation.tendon_force_n,
             mtu_length_m: observation.mtu_length_m,
             mtu_velocity_mps: observation.mtu_velocity_mps,
         };
-        match nmpc.solve(
-            &x0,
-            &self.predictor.prediction().activation,
-            &self.desired_n[..nodes],
-            observation.applied_actuator_force_n,
-            horizon_steps,
-        ) {
+        let problem = NmpcProblem {
+            x0: &x0,
+            activation: &self.predictor.prediction().activation,
+            desired_n: &self.desired_n[..nodes],
+            applied_force_n: observation.applied_actuator_force_n,
+            steps,
+        };
+        let solution = nmpc.solve_probed(&problem, probe);
+        match solution {
             Ok(solution) => {
                 self.counters.qp_fallbacks += u64::from(solution.qp_fallbacks);
                 let mode = if solution.max_violation_n > self.config.nmpc.degraded_violation_n {
@@ -550,28 +597,32 @@ impl Controller {
                     ..base
                 })
             }
-            Err(_) => {
-                self.counters.solver_failures += 1;
-                if let Some(force_n) = nmpc.next_planned_force_n() {
-                    return self.finish(Command {
-                        actuator_force_n: force_n,
-                        mode: Mode::FallbackShiftedPlan,
-                        ..base
-                    });
-                }
-                let force_n = self.pd.step(next_error_n);
-                let mode = if force_n.is_finite() {
-                    Mode::FallbackPd
-                } else {
-                    Mode::FallbackZero
-                };
-                self.finish(Command {
-                    actuator_force_n: if force_n.is_finite() { force_n } else { 0.0 },
-                    mode,
-                    ..base
-                })
-            }
+            Err(_) => self.nmpc_failed(base, next_error_n),
         }
+    }
+
+    /// A failed NMPC solve: the shifted plan while it lasts, else the PD, else zero.
+    fn nmpc_failed(&mut self, base: Command, next_error_n: f64) -> Command {
+        self.counters.solver_failures += 1;
+        let planned = self.nmpc.as_mut().and_then(|n| n.next_planned_force_n());
+        if let Some(force_n) = planned {
+            return self.finish(Command {
+                actuator_force_n: force_n,
+                mode: Mode::FallbackShiftedPlan,
+                ..base
+            });
+        }
+        let force_n = self.pd.step(next_error_n);
+        let mode = if force_n.is_finite() {
+            Mode::FallbackPd
+        } else {
+            Mode::FallbackZero
+        };
+        self.finish(Command {
+            actuator_force_n: if force_n.is_finite() { force_n } else { 0.0 },
+            mode,
+            ..base
+        })
     }
 }
 

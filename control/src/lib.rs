@@ -21,6 +21,7 @@ pub mod horizon;
 pub mod mass;
 pub mod nmpc;
 pub mod pd;
+pub mod phase;
 pub mod predictor;
 
 pub use command::{Command, Counters, Mode, Observation};
@@ -33,8 +34,9 @@ pub use desired::desired_force_profile;
 pub use excitation::ExcitationPredictor;
 pub use horizon::choose_horizon;
 pub use mass::MassEstimator;
-pub use nmpc::{Nmpc, NmpcError, NmpcSolution};
+pub use nmpc::{Nmpc, NmpcError, NmpcProblem, NmpcSolution};
 pub use pd::{PdForm, PredictivePd};
+pub use phase::UpdatePhase;
 pub use predictor::{ExpectedExcitation, Prediction, TendonForcePredictor};
 
 /// `value` limited to [lo, hi]. Unlike `f64::clamp` it cannot panic (lo > hi

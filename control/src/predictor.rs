@@ -32,8 +32,25 @@ pub struct Prediction {
 }
 
 impl Prediction {
+    /// The largest predicted tendon force, between the samples: the parabola
+    /// through the largest sample and its neighbours. A coarse step samples
+    /// the peak's top up to half a step away from it; the parabola's vertex
+    /// recovers it to the step's own accuracy.
     pub fn peak_n(&self) -> f64 {
-        self.tendon_force_n[self.peak_index]
+        let f = &self.tendon_force_n;
+        let i = self.peak_index;
+        let sampled = f[i];
+        if i == 0 || i + 1 >= f.len() {
+            return sampled;
+        }
+        let (before, after) = (f[i - 1], f[i + 1]);
+        let curvature = before - 2.0 * sampled + after;
+        if curvature < 0.0 {
+            let slope = 0.5 * (after - before);
+            sampled - slope * slope / (2.0 * curvature)
+        } else {
+            sampled
+        }
     }
 
     pub fn peak_after_s(&self) -> f64 {
@@ -85,7 +102,10 @@ impl TendonForcePredictor {
         excitation: &ExpectedExcitation,
     ) -> &Prediction {
         let (t0, dt) = (observation.t_s, self.prediction.dt_s);
-        self.predict_with(observation, |k| excitation.at(t0 + k as f64 * dt))
+        let steps = self.steps();
+        self.predict_with(observation, |k| {
+            (k <= steps).then(|| excitation.at(t0 + k as f64 * dt))
+        })
     }
 
     /// Predicts F_T and a from the observation, unassisted, with the
@@ -96,7 +116,7 @@ impl TendonForcePredictor {
         observation: &Observation,
         excitation: &[f64],
     ) -> &Prediction {
-        self.predict_with(observation, |k| excitation[k])
+        self.predict_with(observation, |k| excitation.get(k).copied())
     }
 
     /// Changes the model's body mass (the running estimate).
@@ -109,12 +129,25 @@ impl TendonForcePredictor {
         self.prediction.tendon_force_n.len() - 1
     }
 
+    /// The person's excitation reaches the plant held over each of its own
+    /// steps h; a predictor step of Δt holds one value in their place. The
+    /// plant's steps start at t, t + h, …, t + Δt − h, so their mean
+    /// excitation lies (Δt − h)/(2Δt) of the way from u(t) to u(t + Δt) when
+    /// u is locally linear: holding that value instead of u(t) removes the
+    /// error of first order in Δt, which is most of a coarse step's error at
+    /// the peak.
+    fn held_excitation_weight(&self) -> f64 {
+        let dt = self.prediction.dt_s;
+        ((dt - self.model.dt_s) / (2.0 * dt)).max(0.0)
+    }
+
     fn predict_with(
         &mut self,
         observation: &Observation,
-        excitation_at_step: impl Fn(usize) -> f64,
+        excitation_at_step: impl Fn(usize) -> Option<f64>,
     ) -> &Prediction {
         let m = &self.model;
+        let held = self.held_excitation_weight();
         let p = &mut self.prediction;
         let mut state = m.plant_state_of(
             &model::ForceState {
@@ -127,8 +160,11 @@ impl TendonForcePredictor {
         p.tendon_force_n[0] = observation.tendon_force_n.max(0.0);
         p.activation[0] = state.activation;
         p.peak_index = 0;
+        let mut u_next = excitation_at_step(0).unwrap_or(0.0);
         for k in 1..p.tendon_force_n.len() {
-            state = m.rk4_step(&state, excitation_at_step(k - 1), 0.0, p.dt_s);
+            let u = u_next;
+            u_next = excitation_at_step(k).unwrap_or(u);
+            state = m.rk4_step(&state, u + held * (u_next - u), 0.0, p.dt_s);
             let force = m.tendon_force_of(&state);
             p.tendon_force_n[k] = force;
             p.activation[k] = state.activation;

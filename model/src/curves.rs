@@ -51,6 +51,23 @@ pub fn active_force_length<D: Scalar>(l: D) -> D {
         + (o3 * o3 * THIRD_TERM_EXPONENT).exp() * b1_3
 }
 
+/// f_L(l) and df_L/dl from one exp per Gaussian: the controller's
+/// hand-derived Jacobian needs both at every linearisation point.
+#[inline]
+pub fn active_force_length_and_slope(l: f64) -> (f64, f64) {
+    let mut value = 0.0;
+    let mut slope = 0.0;
+    for (b1, b2, b3, b4) in ACTIVE_FORCE_LENGTH_TERMS {
+        // z = (l − b2)/w, w = b3 + b4 l: dz/dl = (b3 + b4 b2)/w².
+        let per_width = 1.0 / (b3 + b4 * l);
+        let z = (l - b2) * per_width;
+        let term = b1 * (-0.5 * z * z).exp();
+        value += term;
+        slope -= term * z * (b3 + b4 * b2) * per_width * per_width;
+    }
+    (value, slope)
+}
+
 /// −½ / b3² of the constant-width third Gaussian.
 const THIRD_TERM_EXPONENT: f64 =
     -0.5 / (ACTIVE_FORCE_LENGTH_TERMS[2].2 * ACTIVE_FORCE_LENGTH_TERMS[2].2);
@@ -99,6 +116,24 @@ impl PassiveCurve {
         } else {
             D::from(0.0)
         }
+    }
+}
+
+impl PassiveCurve {
+    /// f_PE(l) and df_PE/dl.
+    #[inline]
+    pub fn force_and_slope(&self, l: f64) -> (f64, f64) {
+        if l <= 1.0 {
+            return (0.0, 0.0);
+        }
+        let x = (l - 1.0) * self.exponent_per_length;
+        let e = x.exp();
+        // As `force`: exp_m1 only where exp − 1 loses digits.
+        let value = if x.abs() > 1e-2 { e - 1.0 } else { x.exp_m1() };
+        (
+            value * self.per_scale,
+            e * self.exponent_per_length * self.per_scale,
+        )
     }
 }
 
@@ -152,6 +187,40 @@ impl TendonCurve {
             (strain * self.toe_exponent).exp() * (self.toe_scale * self.toe_exponent)
         } else {
             D::from(self.linear_stiffness)
+        }
+    }
+
+    /// df_T/dε and d²f_T/dε², as `stiffness`.
+    #[inline]
+    pub fn stiffness_and_slope(&self, strain: f64) -> (f64, f64) {
+        if strain <= 0.0 {
+            (self.toe_scale * self.toe_exponent, 0.0)
+        } else if strain < self.toe_strain {
+            let k = (strain * self.toe_exponent).exp() * (self.toe_scale * self.toe_exponent);
+            (k, k * self.toe_exponent)
+        } else {
+            (self.linear_stiffness, 0.0)
+        }
+    }
+
+    /// f_T⁻¹(f) and its derivative dε/df, as `strain`.
+    #[inline]
+    pub fn strain_and_slope(&self, force: f64) -> (f64, f64) {
+        if force <= 0.0 {
+            let per_slope = 1.0 / (self.toe_scale * self.toe_exponent);
+            (force * per_slope, per_slope)
+        } else if force < self.toe_force {
+            let per_exponent = 1.0 / self.toe_exponent;
+            (
+                (force * (1.0 / self.toe_scale)).ln_1p() * per_exponent,
+                per_exponent / (self.toe_scale + force),
+            )
+        } else {
+            let per_slope = 1.0 / self.linear_stiffness;
+            (
+                (force - self.toe_force) * per_slope + self.toe_strain,
+                per_slope,
+            )
         }
     }
 

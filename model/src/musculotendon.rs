@@ -55,9 +55,9 @@ pub(crate) struct Derived {
     /// 1 / L_ts.
     per_tendon_slack_length: f64,
     /// V_max / F0.
-    velocity_per_force: f64,
+    pub(crate) velocity_per_force: f64,
     /// −r² / m.
-    acceleration_per_force: f64,
+    pub(crate) acceleration_per_force: f64,
     /// g r.
     gravity_on_lever: f64,
     /// 1 / τ_deact.

@@ -7,8 +7,8 @@
 //!
 //! Each QP iteration re-simulates the inner model under the current control
 //! guess (so the linearisation point is a dynamically consistent trajectory),
-//! linearises the collocation defects there with exact Jacobians (dual
-//! numbers), and solves the sparse QP whose pattern was built once per horizon
+//! linearises the collocation defects there with exact, hand-derived
+//! Jacobians of the force form (tested against dual numbers), and solves the sparse QP whose pattern was built once per horizon
 //! length. The first guess is the previous plan shifted by one period.
 
 #[cfg(test)]
@@ -19,7 +19,7 @@ pub mod riccati;
 mod stages;
 mod trajectory;
 
-use crate::{ConfigError, ControllerConfig, QpSolver};
+use crate::{ConfigError, ControllerConfig, QpSolver, UpdatePhase};
 use defects::Transcription;
 use model::{ForceState, Model};
 use qp::{HorizonQp, QpResult};
@@ -38,6 +38,18 @@ pub struct NmpcSolution {
     pub max_violation_n: f64,
     /// QP solves of this update that the structured solver failed and Clarabel answered.
     pub qp_fallbacks: u32,
+}
+
+/// The data of one NMPC solve: eq. (8) from `x0` over `steps` ZOH periods.
+#[derive(Debug, Clone, Copy)]
+pub struct NmpcProblem<'a> {
+    pub x0: &'a ForceState<f64>,
+    /// Sampled every `fine_dt_s` from now over the horizon.
+    pub activation: &'a [f64],
+    /// At the steps·M + 1 collocation points (index 0 = now).
+    pub desired_n: &'a [f64],
+    pub applied_force_n: f64,
+    pub steps: usize,
 }
 
 /// Why an NMPC solve gave no usable answer.
@@ -185,6 +197,29 @@ impl Nmpc {
         applied_force_n: f64,
         steps: usize,
     ) -> Result<NmpcSolution, NmpcError> {
+        let problem = NmpcProblem {
+            x0,
+            activation,
+            desired_n,
+            applied_force_n,
+            steps,
+        };
+        self.solve_probed(&problem, &mut crate::phase::no_probe)
+    }
+
+    /// `solve`, calling `probe` as each linearisation and QP solve begins.
+    pub fn solve_probed(
+        &mut self,
+        problem: &NmpcProblem,
+        probe: &mut dyn FnMut(UpdatePhase),
+    ) -> Result<NmpcSolution, NmpcError> {
+        let &NmpcProblem {
+            x0,
+            activation,
+            desired_n,
+            applied_force_n,
+            steps,
+        } = problem;
         let qp_index = steps
             .checked_sub(self.min_steps)
             .filter(|i| *i < self.qps.len())
@@ -196,26 +231,12 @@ impl Nmpc {
             return Err(NmpcError::Horizon(steps));
         }
 
-        // Warm start: the previous plan shifted by one period, its last move held.
-        let shifted_from = if self.plan_len > 0 {
-            self.plan_now + 1
-        } else {
-            usize::MAX
-        };
-        for j in 0..steps {
-            self.guess_n[j] = if shifted_from < self.plan_len {
-                self.plan_n[(shifted_from + j).min(self.plan_len - 1)]
-            } else if self.plan_len > 0 {
-                self.plan_n[self.plan_len - 1]
-            } else {
-                0.0
-            };
-        }
-
+        self.warm_start(steps);
         let mut interior_point_iterations = 0;
         let mut max_violation_n = 0.0;
         let mut qp_fallbacks = 0;
         for _ in 0..self.qp_iterations {
+            probe(UpdatePhase::Linearisation);
             self.linearisation.linearise(
                 x0,
                 activation,
@@ -225,6 +246,7 @@ impl Nmpc {
             if !self.linearisation.is_finite(intervals) {
                 return Err(NmpcError::NonFinite);
             }
+            probe(UpdatePhase::QpSolve);
             let result = match self.solve_structured(x0, desired_n, applied_force_n, steps) {
                 Some(result) => result,
                 None => {
@@ -235,6 +257,7 @@ impl Nmpc {
             interior_point_iterations += result.iterations;
             max_violation_n = result.slack_n;
         }
+        probe(UpdatePhase::Finished);
         #[cfg(test)]
         {
             self.last_problem = Some((*x0, desired_n.to_vec(), applied_force_n, steps));
@@ -249,6 +272,24 @@ impl Nmpc {
             max_violation_n,
             qp_fallbacks,
         })
+    }
+
+    /// Warm start: the previous plan shifted by one period, its last move held.
+    fn warm_start(&mut self, steps: usize) {
+        let shifted_from = if self.plan_len > 0 {
+            self.plan_now + 1
+        } else {
+            usize::MAX
+        };
+        for j in 0..steps {
+            self.guess_n[j] = if shifted_from < self.plan_len {
+                self.plan_n[(shifted_from + j).min(self.plan_len - 1)]
+            } else if self.plan_len > 0 {
+                self.plan_n[self.plan_len - 1]
+            } else {
+                0.0
+            };
+        }
     }
 
     /// The structured backend on the current linearisation; the new guess on success.

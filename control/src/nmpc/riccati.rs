@@ -103,10 +103,10 @@ impl RiccatiSolver {
             let primal = self.residual[..rows]
                 .iter()
                 .fold(0.0f64, |a, r| a.max(r.abs()));
-            let dual = self.dual_residual(qp);
+            // Cheapest test first: the dual residual costs a backward sweep.
             if primal <= self.tolerance * scale
-                && dual <= self.tolerance * scale
                 && mu * rows as f64 <= self.tolerance * (1.0 + self.cost(qp).abs())
+                && self.dual_residual(qp) <= self.tolerance * scale
             {
                 return Ok(RiccatiResult {
                     iterations: iteration,

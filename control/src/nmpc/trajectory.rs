@@ -2,7 +2,7 @@
 //! the current control guess, with f(x̄, a, 0) and ∂f/∂x at every collocation
 //! point and at every Hermite–Simpson midpoint.
 
-use model::{Dual64, ForceState, Model};
+use model::{ForceState, Model};
 
 /// The rollout integrates with RK4 steps no longer than this: the fibre's
 /// time constant near zero activation is about 1.5 ms, and explicit RK4 is
@@ -112,21 +112,12 @@ impl Linearisation {
     }
 }
 
-/// f(x, a, 0) and ∂f/∂x, one forward-mode dual pass per state component.
+/// f(x, a, 0) and ∂f/∂x, in one hand-derived pass of the model.
 fn linearise_at(m: &Model, x: &ForceState<f64>, activation: f64) -> PointLinearisation {
-    let xa = x.to_array();
-    let mut p = PointLinearisation {
-        state: xa,
-        ..PointLinearisation::default()
-    };
-    for c in 0..3 {
-        let seeded: [Dual64; 3] =
-            std::array::from_fn(|k| Dual64::new(xa[k], if k == c { 1.0 } else { 0.0 }));
-        let d = m.force_derivative(&ForceState::from_array(seeded), activation, 0.0);
-        for (r, out) in d.to_array().iter().enumerate() {
-            p.jacobian[r][c] = out.eps;
-            p.rate[r] = out.re;
-        }
+    let (rate, jacobian) = m.force_linearisation(x, activation);
+    PointLinearisation {
+        state: x.to_array(),
+        rate,
+        jacobian,
     }
-    p
 }
