@@ -1,6 +1,7 @@
 //! One control update on a triggered state: the NMPC at the grid's hardest
 //! kind of state and at a typical one, and the predictive PD (predictor and
-//! eq. 10 included in both). Targets: NMPC median ≤ 300 µs, p99 ≤ 1 ms.
+//! eq. 10 included in both). Targets: NMPC update median ≤ 100 µs, p99 ≤
+//! 250 µs, ≥ 3× Clarabel at the median; the QP solve alone median ≤ 30 µs.
 //!
 //! The two criterion NMPC benches repeat the update on one controller, so
 //! from the second iteration on each solve is warm-started from its own
@@ -12,7 +13,9 @@
 //!
 //! `cargo bench -p bench --bench control`
 
-use control::{Command, Controller, ControllerConfig, ControllerKind, Observation, QpSolver};
+use control::{
+    Command, Controller, ControllerConfig, ControllerKind, Observation, QpSolver, UpdatePhase,
+};
 use criterion::{Criterion, criterion_group, criterion_main};
 use model::{HalfSine, Model, Params};
 use std::hint::black_box;
@@ -120,8 +123,8 @@ fn bench_control(c: &mut Criterion) {
             Controller::new(ControllerKind::Nmpc, config, &params, excitation).unwrap()
         })
         .collect();
-    let mut back_to_back = [Vec::new(), Vec::new()];
-    let mut paced = [Vec::new(), Vec::new()];
+    let mut back_to_back = [PhaseTimes::default(), PhaseTimes::default()];
+    let mut paced = [PhaseTimes::default(), PhaseTimes::default()];
     for round in 0..5 {
         for (k, controller) in controllers.iter_mut().enumerate() {
             let times = closed_loop_times_us(controller, &run, Duration::ZERO);
@@ -141,44 +144,95 @@ fn bench_control(c: &mut Criterion) {
         }
     }
     for (k, (solver, _)) in solvers.iter().enumerate() {
-        print_distribution(solver, "back to back", &mut back_to_back[k]);
-        print_distribution(solver, "one per 10 ms period, as in tendond", &mut paced[k]);
+        back_to_back[k].print(solver, "back to back");
+        paced[k].print(solver, "one per 10 ms period, as in tendond");
     }
     let median = |v: &[f64]| percentile(v, 0.5);
     println!(
         "Clarabel / Riccati at the median: {:.2} back to back, {:.2} paced",
-        median(&back_to_back[1]) / median(&back_to_back[0]),
-        median(&paced[1]) / median(&paced[0])
+        median(&back_to_back[1].update_us) / median(&back_to_back[0].update_us),
+        median(&paced[1].update_us) / median(&paced[0].update_us)
     );
 }
 
 /// Triggered update times over one replay of the run, with `idle` slept
-/// before each update.
+/// before each update: the whole update, and inside the same updates the
+/// prediction, the linearisations and the QP solves (the controller's phase
+/// probe reads the clock as each phase begins).
 fn closed_loop_times_us(
     controller: &mut Controller,
     run: &[(Observation, Command)],
     idle: Duration,
-) -> Vec<f64> {
-    let mut times_us = Vec::new();
+) -> PhaseTimes {
+    let mut times = PhaseTimes::default();
     controller.reset();
     for (o, _) in run {
         if !idle.is_zero() {
             std::thread::sleep(idle);
         }
+        let mut phase_us = [0.0; 3];
+        let mut current: Option<(UpdatePhase, Instant)> = None;
         let started = Instant::now();
-        let command = controller.update(black_box(o));
+        let command = controller.update_probed(black_box(o), &mut |phase| {
+            let now = Instant::now();
+            if let Some((previous, since)) = current {
+                let slot = match previous {
+                    UpdatePhase::Prediction => Some(0),
+                    UpdatePhase::Linearisation => Some(1),
+                    UpdatePhase::QpSolve => Some(2),
+                    UpdatePhase::Finished => None,
+                };
+                if let Some(slot) = slot {
+                    phase_us[slot] += (now - since).as_secs_f64() * 1e6;
+                }
+            }
+            current = Some((phase, now));
+        });
         let us = started.elapsed().as_secs_f64() * 1e6;
         if command.triggered {
-            times_us.push(us);
+            times.update_us.push(us);
+            times.prediction_us.push(phase_us[0]);
+            times.linearisation_us.push(phase_us[1]);
+            times.qp_us.push(phase_us[2]);
         }
     }
-    times_us
+    times
 }
 
-fn print_distribution(solver: &str, how: &str, times_us: &mut [f64]) {
+/// Per triggered update: the whole update and three of its phases (µs).
+#[derive(Default)]
+struct PhaseTimes {
+    update_us: Vec<f64>,
+    prediction_us: Vec<f64>,
+    linearisation_us: Vec<f64>,
+    qp_us: Vec<f64>,
+}
+
+impl PhaseTimes {
+    fn extend(&mut self, other: PhaseTimes) {
+        self.update_us.extend(other.update_us);
+        self.prediction_us.extend(other.prediction_us);
+        self.linearisation_us.extend(other.linearisation_us);
+        self.qp_us.extend(other.qp_us);
+    }
+
+    fn print(&mut self, solver: &str, how: &str) {
+        print_distribution(solver, "NMPC update", how, &mut self.update_us);
+        print_distribution(solver, "  prediction", how, &mut self.prediction_us);
+        print_distribution(
+            solver,
+            "  rollout + linearisation",
+            how,
+            &mut self.linearisation_us,
+        );
+        print_distribution(solver, "  QP solve", how, &mut self.qp_us);
+    }
+}
+
+fn print_distribution(solver: &str, what: &str, how: &str, times_us: &mut [f64]) {
     times_us.sort_by(f64::total_cmp);
     println!(
-        "NMPC update ({solver}) over {} triggered updates of a closed loop (A = 1, T = 0.75 s), {how}: p50 {:.0} us, p90 {:.0} us, p99 {:.0} us, max {:.0} us",
+        "{what} ({solver}) over {} triggered updates of a closed loop (A = 1, T = 0.75 s), {how}: p50 {:.0} us, p90 {:.0} us, p99 {:.0} us, max {:.0} us",
         times_us.len(),
         percentile(times_us, 0.5),
         percentile(times_us, 0.9),
