@@ -5,7 +5,7 @@
  * it by protocol/tests/c_header.rs (every size, alignment and field offset).
  *
  * Each message travels on the publish-subscribe service
- * "{instance}/tendon/{sensor,command,profile,status}" with the type name
+ * "{instance}/tendon/{sensor,command,profile,status,telemetry}" with the type name
  * below, a fixed size and the alignment below; each is paired with an event
  * service of the same name that wakes the receiver. Stamps are
  * CLOCK_MONOTONIC nanoseconds. See docs/drivers.md for the contract.
@@ -26,12 +26,15 @@ extern "C" {
 #define TENDON_ACTUATOR_COMMAND_TYPE_NAME "tendon.ActuatorCommand.v2"
 #define TENDON_EXCITATION_PROFILE_TYPE_NAME "tendon.ExcitationProfile.v2"
 #define TENDON_SERVICE_STATUS_TYPE_NAME "tendon.ServiceStatus.v2"
+#define TENDON_TELEMETRY_RECORD_TYPE_NAME "tendon.TelemetryRecord.v2"
 
 /* Service names are "{instance}/tendon/" followed by these. */
 #define TENDON_SERVICE_SENSOR "tendon/sensor"
 #define TENDON_SERVICE_COMMAND "tendon/command"
 #define TENDON_SERVICE_PROFILE "tendon/profile"
 #define TENDON_SERVICE_STATUS "tendon/status"
+/* A stream without an event service: subscribers poll a buffer of 512. */
+#define TENDON_SERVICE_TELEMETRY "tendon/telemetry"
 
 /* Bits of tendon_actuator_command.flags. */
 #define TENDON_COMMAND_TRIGGERED ((uint8_t)(1u << 0))
@@ -145,11 +148,42 @@ typedef struct tendon_service_status {
     double excitation_prediction_rmse; /* against the measured excitation */
 } tendon_service_status;
 
+#define TENDON_TELEMETRY_PREDICTION_POINTS 16
+
+/* One answered decision tick, off tendond's control thread. tendond -> monitors. */
+typedef struct tendon_telemetry_record {
+    uint32_t version;
+    uint8_t plant_state;     /* TENDON_PLANT_* */
+    uint8_t rejected;        /* 0 accepted, else the sample's rejection code */
+    uint8_t reset_before;    /* 1 if the controller was reset before this cycle */
+    uint8_t deadline_missed; /* 1 if the command was later than one ZOH period */
+    uint64_t wake_mono_ns;
+    tendon_sensor_sample sample;     /* the sample answered */
+    tendon_actuator_command command; /* the command published */
+    double threshold_n;
+    double controller_force_n; /* before the final clamp */
+    double expected_amplitude;
+    double expected_period_s;
+    double expected_start_s;
+    double mass_estimate_kg;
+    double excitation_prediction_rmse;
+    double excitation_prediction_t0_s;
+    double excitation_prediction_dt_s;
+    double excitation_prediction[TENDON_TELEMETRY_PREDICTION_POINTS];
+    uint64_t cycles;
+    uint64_t deadline_misses;
+    uint64_t rejected_samples;
+    uint64_t fallbacks;
+    uint64_t solver_failures;
+    uint64_t telemetry_dropped;
+} tendon_telemetry_record;
+
 #define TENDON_SENSOR_SAMPLE_SIZE 104u
 #define TENDON_ACTUATOR_COMMAND_SIZE 96u
 #define TENDON_PROFILE_HOP_SIZE 24u
 #define TENDON_EXCITATION_PROFILE_SIZE 152u
 #define TENDON_SERVICE_STATUS_SIZE 152u
+#define TENDON_TELEMETRY_RECORD_SIZE 464u
 /* Every message is 8-byte aligned. */
 #define TENDON_MESSAGE_ALIGNMENT 8u
 
@@ -165,5 +199,6 @@ TENDON_STATIC_ASSERT(sizeof(tendon_actuator_command) == TENDON_ACTUATOR_COMMAND_
 TENDON_STATIC_ASSERT(sizeof(tendon_profile_hop) == TENDON_PROFILE_HOP_SIZE, "ProfileHop size");
 TENDON_STATIC_ASSERT(sizeof(tendon_excitation_profile) == TENDON_EXCITATION_PROFILE_SIZE, "ExcitationProfile size");
 TENDON_STATIC_ASSERT(sizeof(tendon_service_status) == TENDON_SERVICE_STATUS_SIZE, "ServiceStatus size");
+TENDON_STATIC_ASSERT(sizeof(tendon_telemetry_record) == TENDON_TELEMETRY_RECORD_SIZE, "TelemetryRecord size");
 
 #endif /* TENDON_PROTOCOL_H */

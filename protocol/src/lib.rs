@@ -27,6 +27,7 @@ pub mod ipc;
 pub mod messages;
 pub mod names;
 pub mod sandbox;
+pub mod stream;
 pub mod validate;
 
 pub use ipc::{
@@ -36,12 +37,16 @@ pub use ipc::{
 };
 pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantState, ProfileHop,
-    SensorSample, ServiceStatus, command_flags,
+    SensorSample, ServiceStatus, TELEMETRY_PREDICTION_POINTS, TelemetryRecord, command_flags,
 };
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
 /// The one clock both processes stamp with (CLOCK_MONOTONIC, ns).
 pub use rt::clock::monotonic_ns;
 pub use sandbox::IpcSandbox;
+pub use stream::{
+    STREAM_BUFFER, StreamPublisher, StreamSubscriber, SubscribeError, open_stream_publisher,
+    open_stream_subscriber,
+};
 pub use validate::{
     CommandError, CommandLimits, ProfileError, SampleError, SampleLimits, SequenceEvent,
     SequenceTracker, StatusError, check_sample_contents, validate_command, validate_profile,

@@ -1,4 +1,4 @@
-//! The four payloads. Plain `#[repr(C)]` with explicit padding, so both
+//! The five payloads. Plain `#[repr(C)]` with explicit padding, so both
 //! processes agree on every byte; the type name carries the version so an
 //! incompatible peer fails at `open`, not at runtime.
 
@@ -223,11 +223,71 @@ pub struct ServiceStatus {
     pub excitation_prediction_rmse: f64,
 }
 
+/// Points of the excitation prediction a [`TelemetryRecord`] carries.
+pub const TELEMETRY_PREDICTION_POINTS: usize = 16;
+
+/// One answered decision tick as `tendond` saw it, published off the control
+/// thread on `{instance}/tendon/telemetry` for monitors (`tendond watch`):
+/// the cycle's sample, command and timings, and what the controller believes.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("tendon.TelemetryRecord.v2")]
+pub struct TelemetryRecord {
+    pub version: u32,
+    /// [`PlantState`] as u8.
+    pub plant_state: u8,
+    /// 0 = accepted, else the sample's rejection code (1 wrong version, 2 not
+    /// finite, 3 out of range, 4 zero sequence, 5 sequence went back, 6
+    /// repeated, 7 stale, 8 from the future); the command is then the fallback.
+    pub rejected: u8,
+    /// 1 if the controller was reset before this cycle (plant lost or new).
+    pub reset_before: u8,
+    /// 1 if the command went out later than one ZOH period after its tick.
+    pub deadline_missed: u8,
+    /// When the control thread woke for the sample.
+    pub wake_mono_ns: u64,
+    /// The sample answered.
+    pub sample: SensorSample,
+    /// The command published (its `status` is the mode, `solve_time_ns` the update time).
+    pub command: ActuatorCommand,
+    /// The tendon force bound the controller keeps to (F_th).
+    pub threshold_n: f64,
+    /// The controller's answer before the final clamp.
+    pub controller_force_n: f64,
+    /// The excitation the controller was configured or told to expect.
+    pub expected_amplitude: f64,
+    pub expected_period_s: f64,
+    pub expected_start_s: f64,
+    /// The controller's body-mass estimate (its configured mass when it does not estimate).
+    pub mass_estimate_kg: f64,
+    /// RMS error of the excitation predictions so far against the measured
+    /// excitation; NaN before any could be scored.
+    pub excitation_prediction_rmse: f64,
+    /// The excitation the controller expects: `excitation_prediction[i]` at
+    /// controller time `t0 + i * dt` (the horizon, resampled).
+    pub excitation_prediction_t0_s: f64,
+    pub excitation_prediction_dt_s: f64,
+    pub excitation_prediction: [f64; TELEMETRY_PREDICTION_POINTS],
+    /// Counters of the service at this cycle (as in [`ServiceStatus`]).
+    pub cycles: u64,
+    pub deadline_misses: u64,
+    pub rejected_samples: u64,
+    pub fallbacks: u64,
+    pub solver_failures: u64,
+    /// Records before this one that the control thread could not hand off
+    /// (its ring to the publisher was full).
+    pub telemetry_dropped: u64,
+}
+
 // Fixed sizes: a change here is a protocol change (bump PROTOCOL_VERSION and the type names).
 const _: () = assert!(core::mem::size_of::<SensorSample>() == 104);
 const _: () = assert!(core::mem::size_of::<ActuatorCommand>() == 96);
 const _: () = assert!(core::mem::size_of::<ExcitationProfile>() == 56 + 24 * PROFILE_HOPS);
 const _: () = assert!(core::mem::size_of::<ServiceStatus>() == 152);
+const _: () = assert!(
+    core::mem::size_of::<TelemetryRecord>()
+        == 16 + 104 + 96 + 8 * 9 + 8 * TELEMETRY_PREDICTION_POINTS + 8 * 6
+);
 
 impl SensorSample {
     /// Whether the controller must answer this sample.
@@ -263,6 +323,7 @@ mod tests {
                 <ExcitationProfile as ZeroCopySend>::type_name(),
                 <ProfileHop as ZeroCopySend>::type_name(),
                 <ServiceStatus as ZeroCopySend>::type_name(),
+                <TelemetryRecord as ZeroCopySend>::type_name(),
             ]
         };
         for n in names {

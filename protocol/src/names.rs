@@ -1,7 +1,8 @@
 //! Service names: `{instance}/tendon/{sensor,command,profile,status}`. Each
 //! name is used twice, once for the publish-subscribe service that carries
 //! the data and once for the event service that wakes the receiver (iceoryx2
-//! keeps the two apart by messaging pattern).
+//! keeps the two apart by messaging pattern). `{instance}/tendon/telemetry`
+//! is a stream (no event service): one record per cycle, read by polling.
 
 use iceoryx2::prelude::ServiceName;
 
@@ -55,6 +56,8 @@ pub struct ServiceNames {
     pub profile: String,
     /// [`ServiceStatus`](crate::ServiceStatus), controller → anyone.
     pub status: String,
+    /// [`TelemetryRecord`](crate::TelemetryRecord), controller → monitors.
+    pub telemetry: String,
 }
 
 impl ServiceNames {
@@ -66,8 +69,15 @@ impl ServiceNames {
             command: format!("{instance}/tendon/command"),
             profile: format!("{instance}/tendon/profile"),
             status: format!("{instance}/tendon/status"),
+            telemetry: format!("{instance}/tendon/telemetry"),
         };
-        for n in [&names.sensor, &names.command, &names.profile, &names.status] {
+        for n in [
+            &names.sensor,
+            &names.command,
+            &names.profile,
+            &names.status,
+            &names.telemetry,
+        ] {
             to_service_name(n)?;
         }
         Ok(names)
@@ -92,6 +102,7 @@ mod tests {
         assert_eq!(n.command, "bench-7/tendon/command");
         assert_eq!(n.profile, "bench-7/tendon/profile");
         assert_eq!(n.status, "bench-7/tendon/status");
+        assert_eq!(n.telemetry, "bench-7/tendon/telemetry");
     }
 
     #[test]

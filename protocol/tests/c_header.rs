@@ -5,7 +5,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use protocol::{
-    ActuatorCommand, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus, command_flags,
+    ActuatorCommand, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus, TelemetryRecord,
+    command_flags,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -120,11 +121,41 @@ fn layouts() -> Vec<Layout> {
                 excitation_prediction_rmse,
             ]
         ),
+        layout!(
+            TelemetryRecord,
+            "tendon_telemetry_record",
+            [
+                version,
+                plant_state,
+                rejected,
+                reset_before,
+                deadline_missed,
+                wake_mono_ns,
+                sample,
+                command,
+                threshold_n,
+                controller_force_n,
+                expected_amplitude,
+                expected_period_s,
+                expected_start_s,
+                mass_estimate_kg,
+                excitation_prediction_rmse,
+                excitation_prediction_t0_s,
+                excitation_prediction_dt_s,
+                excitation_prediction,
+                cycles,
+                deadline_misses,
+                rejected_samples,
+                fallbacks,
+                solver_failures,
+                telemetry_dropped,
+            ]
+        ),
     ]
 }
 
 #[allow(unsafe_code)]
-fn type_names() -> [(&'static str, &'static str); 4] {
+fn type_names() -> [(&'static str, &'static str); 5] {
     // SAFETY: `type_name` is only unsafe to implement, not to call.
     unsafe {
         [
@@ -143,6 +174,10 @@ fn type_names() -> [(&'static str, &'static str); 4] {
             (
                 "TENDON_SERVICE_STATUS_TYPE_NAME",
                 <ServiceStatus as ZeroCopySend>::type_name(),
+            ),
+            (
+                "TENDON_TELEMETRY_RECORD_TYPE_NAME",
+                <TelemetryRecord as ZeroCopySend>::type_name(),
             ),
         ]
     }

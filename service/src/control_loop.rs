@@ -23,6 +23,7 @@ use crate::histograms::{Stage, StageHistograms};
 use crate::prediction_score::MeasuredPredictionScore;
 use crate::record::{CycleRecord, Recorder, reject_code};
 use crate::status::SharedCounters;
+use crate::telemetry::{Beliefs, TelemetryTap};
 use rt::{Outcome, RtReport, signals};
 
 #[cfg(test)]
@@ -52,6 +53,8 @@ pub struct LoopSettings {
     pub record_capacity: Option<usize>,
     /// Stop after this long (monotonic ns from the loop's start).
     pub run_for_ns: Option<u64>,
+    /// Where every answered cycle goes for the telemetry stream.
+    pub telemetry: Option<TelemetryTap>,
 }
 
 /// The histogram hand-off: full sets go out, emptied ones come back.
@@ -482,24 +485,41 @@ impl<'a> Cycle<'a> {
         };
         let since_tick = published.saturating_sub(tick_ns);
         self.hist.record(Stage::TickToCommand, since_tick);
-        if since_tick > self.s.zoh_ns {
+        let missed = since_tick > self.s.zoh_ns;
+        if missed {
             SharedCounters::bump(&c.deadline_misses);
         }
         self.last_answered = Some(*sample);
-        let reset_before = std::mem::take(&mut self.reset_pending);
+        let cycle = CycleRecord {
+            wake_mono_ns: woke_ns,
+            sample: *sample,
+            rejected: rejected.unwrap_or(0),
+            reset_before: std::mem::take(&mut self.reset_pending),
+            expected_amplitude: self.s.expected.amplitude,
+            expected_period_s: self.s.expected.period_s,
+            expected_start_s: self.profile_start_s,
+            controller_force_n: command.actuator_force_n,
+            command: out,
+        };
         if let Some(r) = self.recorder.as_mut() {
-            r.push(&CycleRecord {
-                wake_mono_ns: woke_ns,
-                sample: *sample,
-                rejected: rejected.unwrap_or(0),
-                reset_before,
-                expected_amplitude: self.s.expected.amplitude,
-                expected_period_s: self.s.expected.period_s,
-                expected_start_s: self.profile_start_s,
-                controller_force_n: command.actuator_force_n,
-                command: out,
-            });
+            r.push(&cycle);
         }
+        self.tap_telemetry(&cycle, missed);
+    }
+
+    /// The cycle and what the controller now believes, onto the telemetry ring.
+    fn tap_telemetry(&mut self, cycle: &CycleRecord, missed: bool) {
+        let Some(tap) = self.s.telemetry.as_mut() else {
+            return;
+        };
+        let controller = &self.s.controller;
+        let beliefs = Beliefs {
+            threshold_n: controller.config().limits.threshold_n,
+            mass_estimate_kg: controller.mass_estimate_kg(),
+            excitation_prediction_rmse: self.score.rmse(),
+            prediction: controller.excitation_prediction(),
+        };
+        tap.push(cycle, &beliefs, self.counters, missed);
     }
 
     /// Hands the current histograms off and continues in an emptied set, if one is back.

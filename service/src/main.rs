@@ -10,6 +10,8 @@ mod prediction_score;
 mod record;
 mod status;
 mod summary;
+mod telemetry;
+mod watch;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -96,6 +98,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Watch a running tendond: a terminal dashboard of the telemetry stream
+    /// (tendon force against the threshold, actuator force and mode, per-hop
+    /// peaks, deadline misses and latency percentiles, the mass estimate and
+    /// the excitation prediction). Ends on q, Esc or Ctrl-C.
+    Watch {
+        /// Stream one JSON line per cycle on stdout instead (no terminal needed).
+        #[arg(long)]
+        json: bool,
+        /// Stop after this many seconds.
+        #[arg(long, value_name = "SECONDS")]
+        duration_s: Option<f64>,
+    },
 }
 
 fn parse_kind(s: &str) -> Result<ControllerKind, String> {
@@ -132,6 +146,7 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Some(Command::Status { timeout_s, json }) => status_command(&names, &ipc, timeout_s, json),
+        Some(Command::Watch { json, duration_s }) => watch::run(&names, &ipc, json, duration_s),
         None => match build_controller(cli.config.as_deref(), &cfg, &text, &file) {
             Ok((controller, expected)) => run_daemon(&cli, &cfg, controller, expected, names, ipc),
             Err(e) => config_error(&e),
@@ -376,6 +391,7 @@ fn loop_settings(
         },
         record_capacity: cli.record.as_ref().map(|_| s.record_capacity),
         run_for_ns: cli.duration_s.map(|d| (d * 1e9) as u64),
+        telemetry: None,
     }
 }
 
@@ -446,7 +462,12 @@ fn run_daemon(
     for set in spare {
         let _ = empty_tx.send(set);
     }
-    let settings = loop_settings(cli, cfg, controller, expected, &names, &ipc);
+    let (tap, drain) = telemetry::telemetry_ring(telemetry::TELEMETRY_RING);
+    let mut settings = loop_settings(cli, cfg, controller, expected, &names, &ipc);
+    settings.telemetry = Some(tap);
+    let telemetry_publisher = telemetry::spawn_publisher(&names, &ipc, drain)
+        .map_err(|e| warn!("no telemetry thread: {e}"))
+        .ok();
     let counters = Arc::new(SharedCounters::default());
     let channel = HistogramChannel {
         full: full_tx,
@@ -489,6 +510,10 @@ fn run_daemon(
     ) else {
         return ExitCode::FAILURE;
     };
+    // The control thread has dropped its tap: the publisher sends what is left and ends.
+    if let Some(t) = telemetry_publisher {
+        let _ = t.join();
+    }
     let outputs = summary::Outputs {
         hgrm_dir: cli.hgrm_dir.clone(),
         record: cli.record.clone(),

@@ -68,6 +68,10 @@ struct Cli {
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     json: bool,
+    /// Run `tendond watch` beside the measured run (not the warm-up): its
+    /// JSON stream, or its dashboard in a detached tmux session.
+    #[arg(long, value_enum, value_name = "VIEW")]
+    watch: Option<bench::latency::watch::WatchMode>,
 }
 
 #[derive(Debug, Serialize)]
@@ -473,7 +477,15 @@ fn run_service(cli: &Cli, setup: &Setup) -> Result<ServiceRun, String> {
         }
         let summary = out.join("plant-summary.json");
         let hgrm = out.join("plant");
-        run_plant(cli, bin, instance, cli.duration_s, &summary, Some(&hgrm))
+        let view = cli
+            .watch
+            .map(|mode| bench::latency::watch::start(mode, bin, instance, out))
+            .transpose()?;
+        let measured = run_plant(cli, bin, instance, cli.duration_s, &summary, Some(&hgrm));
+        if let Some(v) = view {
+            eprintln!("{}", v.stop());
+        }
+        measured
     })();
     let service_status = tendond.stop(Duration::from_secs(10));
     stalls.request_stop();

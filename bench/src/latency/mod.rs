@@ -5,6 +5,7 @@
 pub mod floor;
 pub mod plot;
 pub mod record;
+pub mod watch;
 
 use hdrhistogram::Histogram;
 use serde::Serialize;

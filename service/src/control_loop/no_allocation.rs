@@ -145,6 +145,9 @@ fn settings(kind: ControllerKind, names: &ServiceNames, ipc: &IpcOptions) -> Loo
         },
         record_capacity: Some(TICKS as usize + 16),
         run_for_ns: None,
+        // A small ring whose reader is gone: the tap fills it, then counts
+        // drops, and neither may allocate.
+        telemetry: Some(crate::telemetry::telemetry_ring(64).0),
     }
 }
 

@@ -1,0 +1,142 @@
+//! `tendond watch`: the telemetry stream of a running tendond, read by a
+//! separate process. `--json` must see (almost) every cycle; without a
+//! tendond it says so instead of failing obscurely.
+
+use integration_tests::{Rig, Supervised, exclusive};
+use std::fs::File;
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Duration;
+
+const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
+
+/// `tendond watch ARGS` on the rig's instance, stdout and stderr to files.
+fn watch(rig: &Rig, args: &[&str]) -> (Supervised, PathBuf, PathBuf) {
+    let out = rig.path("watch.out");
+    let err = rig.path("watch.err");
+    let mut cmd = Command::new(&rig.bins.tendond);
+    cmd.arg("watch")
+        .args(["--instance", &rig.instance])
+        .args(args)
+        .stdout(File::create(&out).expect("stdout file"))
+        .stderr(File::create(&err).expect("stderr file"));
+    rig.sandbox.apply(&mut cmd);
+    (
+        Supervised::spawn("watch", &mut cmd).expect("spawn watch"),
+        out,
+        err,
+    )
+}
+
+fn field(v: &serde_json::Value, key: &str) -> u64 {
+    v[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+#[test]
+fn watch_json_receives_at_least_95_percent_of_the_cycles() {
+    let _turn = exclusive();
+    let rig = Rig::new("watch");
+    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
+    let mut args = PLANT_RT.to_vec();
+    args.extend(["--duration-s", "8", "--amplitude", "1", "--period", "0.4"]);
+    let mut plant = rig.plant("p", &args);
+    assert!(
+        rig.wait_until_served(Duration::from_secs(30)),
+        "tendond never answered\n{}",
+        rig.logs()
+    );
+    let (mut w, out, err) = watch(&rig, &["--json", "--duration-s", "3"]);
+    let status = w.wait_timeout(Duration::from_secs(20));
+    let stderr = std::fs::read_to_string(&err).unwrap_or_default();
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "watch: {status:?}\n{stderr}"
+    );
+    rig.expect_success(&mut plant, Duration::from_secs(60));
+    rig.stop_ok(&mut tendond);
+
+    let text = std::fs::read_to_string(&out).expect("watch output");
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect();
+    let n = lines.len();
+    assert!(n > 0, "no lines\n{stderr}\n{}", rig.logs());
+    let (first, last) = (&lines[0], &lines[n - 1]);
+    let cycles = field(last, "cycles") - field(first, "cycles") + 1;
+    let ticks = field(last, "tick") - field(first, "tick") + 1;
+    let s = rig.plant_summary("p");
+    eprintln!(
+        "watch: {n} lines over {cycles} cycles and {ticks} ticks; plant host stalls {}",
+        s.host_stalls
+    );
+    // The stream loses nothing of what tendond answered.
+    assert!(
+        n as f64 >= 0.95 * cycles as f64,
+        "{n} lines of {cycles} cycles"
+    );
+    // 3 s of 10 ms ticks, every one answered unless the host stalled.
+    assert!(n >= 250, "{n} lines in 3 s");
+    if s.host_stalls == 0 {
+        assert!(
+            n as f64 >= 0.95 * ticks as f64,
+            "{n} lines of {ticks} ticks"
+        );
+    }
+    for v in &lines {
+        assert_eq!(v["threshold_n"].as_f64(), Some(3000.0), "{v}");
+        assert!(v["mode"].is_string(), "{v}");
+        assert!(v["tendon_force_n"].as_f64().is_some(), "{v}");
+        assert!(
+            v["mass_estimate_kg"].as_f64().is_some_and(|m| m > 0.0),
+            "{v}"
+        );
+        assert_eq!(
+            v["excitation_prediction"].as_array().map(Vec::len),
+            Some(16)
+        );
+    }
+    // Every cycle once, in order.
+    assert!(
+        lines
+            .windows(2)
+            .all(|w| field(&w[1], "cycles") > field(&w[0], "cycles")),
+        "cycles out of order"
+    );
+    rig.finish();
+}
+
+#[test]
+fn watch_without_a_tendond_says_so() {
+    let rig = Rig::new("nowatch");
+    let (mut w, out, err) = watch(&rig, &["--json", "--duration-s", "2"]);
+    let status = w.wait_timeout(Duration::from_secs(20)).expect("watch ends");
+    let stderr = std::fs::read_to_string(&err).unwrap_or_default();
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("no tendond on instance {}", rig.instance)),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap_or_default(), "");
+    rig.finish();
+}
+
+#[test]
+fn watch_refuses_a_bad_duration_and_a_dashboard_without_a_terminal() {
+    let rig = Rig::new("badwatch");
+    for (args, wanted) in [
+        (&["--json", "--duration-s", "-1"][..], "--duration-s"),
+        (&["--json", "--duration-s", "nan"][..], "--duration-s"),
+        (&["--duration-s", "1"][..], "needs a terminal"),
+    ] {
+        let (mut w, _, err) = watch(&rig, args);
+        let status = w.wait_timeout(Duration::from_secs(20)).expect("watch ends");
+        let stderr = std::fs::read_to_string(&err).unwrap_or_default();
+        assert_eq!(status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(wanted), "{args:?}: {stderr}");
+    }
+    rig.finish();
+}
