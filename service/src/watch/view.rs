@@ -258,6 +258,7 @@ mod tests {
         assert_eq!((v.received, v.stream_lost), (3, 2));
         v.push(&record(6, 0.04 + WINDOW_S + 0.005, 0.0));
         assert_eq!(v.points.len(), 1);
-        assert_eq!(v.update_latency().max_ns, 6000);
+        // Three significant digits: the histogram's bucket of 6000 ns.
+        assert!(v.update_latency().max_ns.abs_diff(6000) <= 6);
     }
 }
