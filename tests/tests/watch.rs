@@ -128,7 +128,7 @@ fn watch_without_a_tendond_says_so() {
 fn watch_refuses_a_bad_duration_and_a_dashboard_without_a_terminal() {
     let rig = Rig::new("badwatch");
     for (args, wanted) in [
-        (&["--json", "--duration-s", "-1"][..], "--duration-s"),
+        (&["--json", "--duration-s", "0"][..], "--duration-s"),
         (&["--json", "--duration-s", "nan"][..], "--duration-s"),
         (&["--duration-s", "1"][..], "needs a terminal"),
     ] {
