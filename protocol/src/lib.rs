@@ -28,6 +28,7 @@ pub mod messages;
 pub mod names;
 pub mod peer;
 pub mod sandbox;
+pub mod stream;
 pub mod validate;
 
 pub use ipc::{
@@ -37,13 +38,17 @@ pub use ipc::{
 };
 pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantState, ProfileHop,
-    SensorSample, ServiceStatus, command_flags,
+    SensorSample, ServiceStatus, TELEMETRY_PREDICTION_POINTS, TelemetryRecord, command_flags,
 };
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
 pub use peer::{IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, identify_publisher};
 /// The one clock both processes stamp with (CLOCK_MONOTONIC, ns).
 pub use rt::clock::monotonic_ns;
 pub use sandbox::IpcSandbox;
+pub use stream::{
+    STREAM_BUFFER, StreamPublisher, StreamSubscriber, SubscribeError, open_stream_publisher,
+    open_stream_subscriber,
+};
 pub use validate::{
     CommandError, CommandLimits, ProfileError, SampleError, SampleLimits, SequenceEvent,
     SequenceTracker, StatusError, check_sample_contents, validate_command, validate_profile,
