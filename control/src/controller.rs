@@ -12,6 +12,8 @@ use crate::{
 use model::person::{Hop, MAX_COMING_HOPS};
 use model::{HalfSine, Model, Params};
 
+mod handover;
+
 /// The controllers of the paper's comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -27,6 +27,8 @@ use rt::{Outcome, RtReport, signals};
 
 #[cfg(test)]
 mod no_allocation;
+#[cfg(test)]
+pub use no_allocation::counted_allocations;
 pub mod recycling;
 mod wait;
 
@@ -52,6 +54,8 @@ pub struct LoopSettings {
     pub record_capacity: Option<usize>,
     /// Stop after this long (monotonic ns from the loop's start).
     pub run_for_ns: Option<u64>,
+    /// Live changes of the settings (`tendond set`), swapped in at a decision tick.
+    pub live: Option<crate::live_params::LoopEnd>,
 }
 
 /// The histogram hand-off: full sets go out, emptied ones come back.
@@ -222,6 +226,10 @@ impl<'a> Cycle<'a> {
             }
         };
         let woke = monotonic_ns();
+        if self.plant != PlantState::Connected {
+            // No tick to wait for: a change holds from the next plant's first one.
+            self.apply_live_change(None);
+        }
         let mut worked = false;
         if wakeup.sensor {
             worked |= self.on_sensor(ports, woke);
@@ -250,6 +258,25 @@ impl<'a> Cycle<'a> {
         self.counters
             .plant_state
             .store(p as u8, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// A live change waiting, swapped in now: `tick` is the decision tick
+    /// whose update is the first with it. Moves pointers only.
+    fn apply_live_change(&mut self, tick: Option<u64>) {
+        let s = &mut self.s;
+        let Some(live) = s.live.as_mut() else {
+            return;
+        };
+        let mut limits = crate::live_params::LoopLimits {
+            actuator_min_n: s.actuator_min_n,
+            actuator_max_n: s.actuator_max_n,
+            excitation_belief: s.excitation_belief,
+        };
+        if live.apply(&mut s.controller, &mut limits, tick) {
+            s.actuator_min_n = limits.actuator_min_n;
+            s.actuator_max_n = limits.actuator_max_n;
+            s.excitation_belief = limits.excitation_belief;
+        }
     }
 
     /// `Controller::reset`, noted for the record so a replay resets too.
@@ -402,6 +429,7 @@ impl<'a> Cycle<'a> {
             None => observation_of(sample, self.profile_start_s),
             Some(_) => REJECTED,
         };
+        self.apply_live_change(Some(sample.tick));
         let before = self.s.controller.counters().solver_failures;
         let t0 = monotonic_ns();
         if self.s.controller.config().excitation_source == ExcitationSource::Oracle {

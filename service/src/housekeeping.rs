@@ -14,6 +14,7 @@ use tracing::{info, warn};
 
 use crate::control_loop::LoopOutcome;
 use crate::histograms::{Stage, StageHistograms, export_hgrm_files, summary_table};
+use crate::live_params;
 use crate::record;
 use crate::status::{self, SharedCounters, StatusLatencies, status_message};
 use rt::signals;
@@ -45,7 +46,6 @@ pub fn latencies(h: &StageHistograms) -> StatusLatencies {
 pub struct Housekeeper<'a> {
     pub names: &'a ServiceNames,
     pub ipc: &'a IpcOptions,
-    pub kind: ControllerKind,
     pub status_period: Duration,
     pub hgrm_dir: Option<PathBuf>,
     pub started_mono: u64,
@@ -60,7 +60,9 @@ impl Housekeeper<'_> {
         cumulative: &mut StageHistograms,
         duration_s: Option<f64>,
         handle: &std::thread::JoinHandle<LoopOutcome>,
-    ) -> Option<StatusPort> {
+        live: live_params::ServerSetup,
+    ) -> (Option<StatusPort>, ControllerKind) {
+        let mut live = live_params::Server::start(live, &self.names.instance, self.ipc);
         let publisher = protocol::create_node("tendond-status", self.ipc).and_then(|node| {
             let p = protocol::open_latest_publisher::<ServiceStatus>(&node, &self.names.status)?;
             Ok((p, node))
@@ -93,6 +95,7 @@ impl Housekeeper<'_> {
             {
                 let _ = n.notify("WATCHDOG=1");
             }
+            live.poll();
             while let Ok(mut set) = self.full.try_recv() {
                 cumulative.add(&set);
                 set.reset();
@@ -115,7 +118,7 @@ impl Housekeeper<'_> {
                 if let Some((p, _)) = &publisher {
                     let _ = p.publish(status_message(
                         &now,
-                        self.kind,
+                        live.kind(),
                         self.started_mono,
                         latencies(cumulative),
                     ));
@@ -135,7 +138,7 @@ impl Housekeeper<'_> {
         {
             info!("signal {sig}: stopped after the current cycle, zero assistance published");
         }
-        publisher
+        (publisher, live.kind())
     }
 
     fn export(&self, h: &StageHistograms) {

@@ -5,6 +5,7 @@ mod config;
 mod control_loop;
 mod histograms;
 mod housekeeping;
+mod live_params;
 mod logs;
 mod prediction_score;
 mod record;
@@ -96,6 +97,29 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Change settings of a running tendond: KEY=VALUE with the configuration
+    /// file's dotted keys (`tendond get` lists those that can be set), all in
+    /// one atomic change at a decision-tick boundary. Prints the tick at which
+    /// it took effect; exit 2 if refused (nothing changed), 1 if no daemon answers.
+    Set {
+        #[arg(required = true, value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        assignments: Vec<String>,
+        #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
+        timeout_s: f64,
+        /// Print the acknowledgement as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print settings in force in a running tendond (every settable key if none is named).
+    Get {
+        #[arg(value_name = "KEY")]
+        keys: Vec<String>,
+        #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
+        timeout_s: f64,
+        /// Print them as JSON, with the last change's tick.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn parse_kind(s: &str) -> Result<ControllerKind, String> {
@@ -132,8 +156,32 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Some(Command::Status { timeout_s, json }) => status_command(&names, &ipc, timeout_s, json),
+        Some(Command::Set {
+            assignments,
+            timeout_s,
+            json,
+        }) => live_params::client::set_command(
+            &names.instance,
+            &ipc,
+            &assignments,
+            timeout(timeout_s),
+            json,
+        ),
+        Some(Command::Get {
+            keys,
+            timeout_s,
+            json,
+        }) => {
+            live_params::client::get_command(&names.instance, &ipc, &keys, timeout(timeout_s), json)
+        }
         None => match build_controller(cli.config.as_deref(), &cfg, &text, &file) {
-            Ok((controller, expected)) => run_daemon(&cli, &cfg, controller, expected, names, ipc),
+            Ok((controller, expected, params)) => {
+                let in_force = live_params::InForce {
+                    cfg: cfg.clone(),
+                    params,
+                };
+                run_daemon(&cli, in_force, controller, expected, names, ipc)
+            }
             Err(e) => config_error(&e),
         },
     }
@@ -167,14 +215,14 @@ fn build_controller(
     cfg: &TendondConfig,
     text: &str,
     file: &str,
-) -> Result<(Controller, HalfSine), ConfigError> {
+) -> Result<(Controller, HalfSine, model::Params), ConfigError> {
     let params = cfg.model_params(config_path, file)?;
     let expected = HalfSine::new(
         cfg.expected_excitation.amplitude,
         cfg.expected_excitation.period_s,
     );
     Controller::new(cfg.service.controller, &cfg.controller, &params, expected)
-        .map(|c| (c, expected))
+        .map(|c| (c, expected, params))
         .map_err(|e| TendondConfig::controller_error(text, file, &e))
 }
 
@@ -241,15 +289,24 @@ fn ipc_options(cfg: &TendondConfig) -> IpcOptions {
     ipc
 }
 
+/// A command's `--timeout-s`, bounded.
+fn timeout(timeout_s: f64) -> Duration {
+    Duration::from_secs_f64(timeout_s.clamp(0.0, 3600.0))
+}
+
 fn status_command(names: &ServiceNames, ipc: &IpcOptions, timeout_s: f64, json: bool) -> ExitCode {
-    let timeout = Duration::from_secs_f64(timeout_s.clamp(0.0, 3600.0));
+    let timeout = timeout(timeout_s);
     match status::query_status(names, ipc, timeout) {
-        Ok(s) if json => {
-            println!("{}", status_json(&s));
-            ExitCode::SUCCESS
-        }
         Ok(s) => {
-            print!("{}", status::format_status(&s));
+            let live = live_params::client::settings_for_status(&names.instance, ipc, timeout);
+            if json {
+                let mut v = status_json(&s);
+                live_params::client::add_to_status_json(&mut v, live.as_ref());
+                println!("{v}");
+            } else {
+                print!("{}", status::format_status(&s));
+                print!("{}", live_params::client::format_for_status(live.as_ref()));
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -259,7 +316,7 @@ fn status_command(names: &ServiceNames, ipc: &IpcOptions, timeout_s: f64, json: 
     }
 }
 
-fn status_json(s: &ServiceStatus) -> String {
+fn status_json(s: &ServiceStatus) -> serde_json::Value {
     serde_json::json!({
         "pid": s.pid,
         "plant_state": PlantState::from_u8(s.plant_state).map(|p| p.as_str()),
@@ -281,7 +338,6 @@ fn status_json(s: &ServiceStatus) -> String {
         "mass_estimate_kg": s.mass_estimate_kg,
         "excitation_prediction_rmse": Some(s.excitation_prediction_rmse).filter(|e| e.is_finite()),
     })
-    .to_string()
 }
 
 /// What the process holds while the loop runs: memory lock and CPU latency request.
@@ -348,7 +404,7 @@ fn histograms(histogram_max_ms: f64) -> Result<Histograms, String> {
 fn loop_settings(
     cli: &Cli,
     cfg: &TendondConfig,
-    controller: Controller,
+    (controller, live): (Controller, live_params::LoopEnd),
     expected: HalfSine,
     names: &ServiceNames,
     ipc: &IpcOptions,
@@ -376,6 +432,7 @@ fn loop_settings(
         },
         record_capacity: cli.record.as_ref().map(|_| s.record_capacity),
         run_for_ns: cli.duration_s.map(|d| (d * 1e9) as u64),
+        live: Some(live),
     }
 }
 
@@ -415,12 +472,13 @@ fn start_control_thread(
 
 fn run_daemon(
     cli: &Cli,
-    cfg: &TendondConfig,
+    in_force: live_params::InForce,
     controller: Controller,
     expected: HalfSine,
     names: ServiceNames,
     ipc: IpcOptions,
 ) -> ExitCode {
+    let cfg = &in_force.cfg.clone();
     let s = &cfg.service;
     let Histograms {
         mut cumulative,
@@ -446,7 +504,12 @@ fn run_daemon(
     for set in spare {
         let _ = empty_tx.send(set);
     }
-    let settings = loop_settings(cli, cfg, controller, expected, &names, &ipc);
+    let (server_end, loop_end) = live_params::handoff::channel();
+    let settings = loop_settings(cli, cfg, (controller, loop_end), expected, &names, &ipc);
+    let live = live_params::ServerSetup {
+        in_force,
+        ends: server_end,
+    };
     let counters = Arc::new(SharedCounters::default());
     let channel = HistogramChannel {
         full: full_tx,
@@ -471,7 +534,6 @@ fn run_daemon(
     let housekeeper = housekeeping::Housekeeper {
         names: &names,
         ipc: &ipc,
-        kind: s.controller,
         status_period: Duration::from_secs_f64(s.status_period_ms / 1e3),
         hgrm_dir: cli.hgrm_dir.clone(),
         started_mono,
@@ -479,13 +541,13 @@ fn run_daemon(
         full: full_rx,
         empty: empty_tx,
     };
-    let status_publisher = housekeeper.run(&mut cumulative, cli.duration_s, &handle);
+    let (status_publisher, kind) = housekeeper.run(&mut cumulative, cli.duration_s, &handle, live);
     let Some((outcome, snapshot)) = join_the_loop(
         handle,
         &mut cumulative,
         &counters,
         status_publisher,
-        (s.controller, started_mono),
+        (kind, started_mono),
     ) else {
         return ExitCode::FAILURE;
     };
@@ -497,7 +559,7 @@ fn run_daemon(
     summary::finish(
         &outputs,
         &names,
-        s.controller,
+        kind,
         &cumulative,
         &outcome,
         &snapshot,

@@ -94,6 +94,12 @@ impl std::ops::AddAssign for Allocations {
     }
 }
 
+/// Allocations requested while `f` ran on this thread (for other modules' tests).
+pub fn counted_allocations<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let (r, n) = counted(f);
+    (r, n.requested)
+}
+
 fn counted<R>(f: impl FnOnce() -> R) -> (R, Allocations) {
     REQUESTS.with(|a| a.set(0));
     SYSTEM.with(|a| a.set(0));
@@ -145,6 +151,7 @@ fn settings(kind: ControllerKind, names: &ServiceNames, ipc: &IpcOptions) -> Loo
         },
         record_capacity: Some(TICKS as usize + 16),
         run_for_ns: None,
+        live: None,
     }
 }
 
