@@ -102,7 +102,7 @@ enum Command {
     /// one atomic change at a decision-tick boundary. Prints the tick at which
     /// it took effect; exit 2 if refused (nothing changed), 1 if no daemon answers.
     Set {
-        #[arg(required = true, value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        #[arg(required = true, value_name = "KEY=VALUE")]
         assignments: Vec<String>,
         #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
         timeout_s: f64,
