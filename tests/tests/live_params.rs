@@ -66,7 +66,7 @@ fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
             "controller.limits.threshold=-5",
             "controller.limits.threshold",
         ),
-        ("controller.limits.actuator_min=1000", "actuator_min"),
+        ("controller.limits.actuator_min=1600", "actuator_min"),
         ("controller.limits.treshold=2800", "unknown key"),
     ] {
         let r = tendond(&rig, &["set", bad]);
