@@ -94,6 +94,12 @@ impl std::ops::AddAssign for Allocations {
     }
 }
 
+/// Allocations requested while `f` ran on this thread (for other modules' tests).
+pub fn counted_allocations<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let (r, n) = counted(f);
+    (r, n.requested)
+}
+
 fn counted<R>(f: impl FnOnce() -> R) -> (R, Allocations) {
     REQUESTS.with(|a| a.set(0));
     SYSTEM.with(|a| a.set(0));
@@ -148,6 +154,7 @@ fn settings(kind: ControllerKind, names: &ServiceNames, ipc: &IpcOptions) -> Loo
         // A small ring whose reader is gone: the tap fills it, then counts
         // drops, and neither may allocate.
         telemetry: Some(crate::telemetry::telemetry_ring(64).0),
+        live: None,
     }
 }
 
