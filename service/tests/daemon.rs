@@ -185,6 +185,25 @@ impl Plant {
     }
 }
 
+/// The first status of tendond that satisfies `ok`, waiting at most 10 s.
+fn wait_status(
+    sub: &LatestSubscriber<ServiceStatus>,
+    ok: impl Fn(&ServiceStatus) -> bool,
+) -> ServiceStatus {
+    let end = Instant::now() + Duration::from_secs(10);
+    let mut last = None;
+    while Instant::now() < end {
+        let left = end.saturating_duration_since(Instant::now());
+        if let Some(s) = sub.wait_newest(left).unwrap() {
+            if ok(&s) {
+                return s;
+            }
+            last = Some(s);
+        }
+    }
+    panic!("no status of tendond met the condition in 10 s; the last: {last:?}");
+}
+
 fn assert_safe(c: &ActuatorCommand) {
     assert!(c.actuator_force_n.is_finite(), "{c:?}");
     assert!((0.0..=1500.0).contains(&c.actuator_force_n), "{c:?}");
@@ -247,12 +266,19 @@ fn answers_ticks_rejects_bad_samples_and_stops_on_sigterm() {
     assert!(!c.has_flag(command_flags::SAMPLE_REJECTED), "{c:?}");
 
     // Samples between ticks; the final command must answer the newest, since
-    // the plant takes only commands newer than the last one it took.
-    for _ in 0..2 {
+    // the plant takes only commands newer than the last one it took. They get
+    // no command, so the status's sample count says when tendond has taken
+    // each; the first status published after the last answer is the baseline.
+    let names = ServiceNames::new("main").unwrap();
+    let node = create_node("test-status", &d.opts).unwrap();
+    let status = open_latest_subscriber::<ServiceStatus>(&node, &names.status).unwrap();
+    let answered_ns = monotonic_ns();
+    let baseline = wait_status(&status, |s| s.publish_mono_ns > answered_ns).samples_received;
+    for k in 1..=2 {
         let s = plant.sample(false);
         plant.sensor.publish(s).unwrap();
+        wait_status(&status, |s| s.samples_received >= baseline + k);
     }
-    std::thread::sleep(Duration::from_millis(300));
     let status = d.terminate();
     assert!(status.success(), "{status:?}");
     // The last word is zero assistance.
