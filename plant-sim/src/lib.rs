@@ -8,6 +8,8 @@
 pub mod calibrate;
 pub mod cli;
 pub mod closed_loop;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod person;
 pub mod run;
 pub mod simulate;

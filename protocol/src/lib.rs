@@ -23,6 +23,8 @@
 //! ```
 #![deny(unsafe_code)]
 
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod ipc;
 pub mod messages;
 pub mod names;

@@ -6,7 +6,6 @@
 #![deny(unsafe_code)]
 
 mod daemon;
-mod recording;
 mod session;
 
 use clap::Parser;
@@ -16,6 +15,7 @@ use session::Pacing;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
+use tendon_replay::recording;
 
 /// A bad recording or command line.
 const EXIT_INPUT: u8 = 2;

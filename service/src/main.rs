@@ -1,7 +1,6 @@
 //! tendond: keeps the Achilles tendon force under its bound by answering
 //! every decision-tick sample of the plant with an actuator command.
 
-mod config;
 mod control_loop;
 mod histograms;
 mod housekeeping;
@@ -24,11 +23,11 @@ use model::HalfSine;
 use protocol::{IpcOptions, PlantState, SampleLimits, ServiceNames, ServiceStatus};
 use tracing::{error, info, warn};
 
-use crate::config::{ConfigError, TendondConfig};
 use crate::control_loop::{HistogramChannel, LoopOutcome, LoopSettings};
 use crate::histograms::StageHistograms;
 use crate::status::{SharedCounters, status_message};
 use rt::{Outcome, RtReport, signals};
+use service::config::{self, ConfigError, TendondConfig};
 
 /// Exit code of a bad configuration or command line (nothing was started).
 const EXIT_CONFIG: u8 = 2;

@@ -1,0 +1,8 @@
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    // The readers take text; other bytes are refused before them.
+    if let Ok(text) = std::str::from_utf8(data) {
+        service::fuzzing::check_config(text);
+    }
+});
