@@ -67,13 +67,13 @@ pub enum ExcitationPredictorKind {
 }
 
 macro_rules! named_choices {
-    ($ty:ident, $what:literal, $($variant:ident => $name:literal),+) => {
+    ($ty:ident, $what:literal, $($(#[$meta:meta])* $variant:ident => $name:literal),+) => {
         impl $ty {
-            pub const ALL: &'static [$ty] = &[$($ty::$variant),+];
+            pub const ALL: &'static [$ty] = &[$($(#[$meta])* $ty::$variant),+];
 
             pub fn as_str(&self) -> &'static str {
                 match self {
-                    $($ty::$variant => $name),+
+                    $($(#[$meta])* $ty::$variant => $name),+
                 }
             }
         }
@@ -106,11 +106,22 @@ pub enum QpSolver {
     /// ZOH stages), with Clarabel as its fallback.
     #[default]
     Riccati,
-    /// Clarabel on the whole sparse QP.
+    /// Clarabel on the whole sparse QP, its KKT systems factored by QDLDL.
     Clarabel,
+    /// Clarabel with faer's sparse LDLᵀ for the KKT systems: a benchmark
+    /// peer, present only when `control` is built with `faer-sparse`.
+    #[cfg(feature = "faer-sparse")]
+    ClarabelFaer,
 }
 
-named_choices!(QpSolver, "QP solver", Riccati => "riccati", Clarabel => "clarabel");
+named_choices!(
+    QpSolver,
+    "QP solver",
+    Riccati => "riccati",
+    Clarabel => "clarabel",
+    #[cfg(feature = "faer-sparse")]
+    ClarabelFaer => "clarabel-faer"
+);
 
 /// Weights of the NMPC cost, eq. (8), on forces normalised by F0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -236,7 +247,8 @@ impl ControllerConfig {
 }
 
 /// Most ZOH periods in a horizon: the NMPC builds one QP per horizon length.
-pub const MAX_HORIZON_STEPS: f64 = 40.0;
+/// 48 leaves room for three times the reference horizon (45 periods of 10 ms).
+pub const MAX_HORIZON_STEPS: f64 = 48.0;
 /// Most predictor steps over the longest horizon, which one update integrates.
 pub const MAX_PREDICTION_STEPS: f64 = 10_000.0;
 
@@ -262,7 +274,7 @@ impl ControllerConfig {
                 "limits.horizon_max",
                 l.horizon_max_s,
                 l.horizon_max_s / l.zoh_s <= MAX_HORIZON_STEPS,
-                "must be at most 40 zoh periods",
+                "must be at most 48 zoh periods",
             ),
             within(
                 "weights.actuator",

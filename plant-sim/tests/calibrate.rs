@@ -46,6 +46,7 @@ impl Drop for Scratch {
 /// A subject as factors on the reference parameters.
 struct Subject {
     mass: f64,
+    lever_ratio: f64,
     max_isometric_force: f64,
     tendon_slack_length: f64,
     /// Of the tendon's linear stiffness (k_T × s, ε_toe / s).
@@ -53,6 +54,7 @@ struct Subject {
 }
 
 const REFERENCE_MASS_KG: f64 = 35.0;
+const REFERENCE_LEVER_RATIO: f64 = 1.0 / 3.0;
 const REFERENCE_F0_N: f64 = 4000.0;
 const REFERENCE_SLACK_M: f64 = 0.2937;
 const REFERENCE_TOE_EXPONENT: f64 = 129.0;
@@ -62,21 +64,23 @@ const TOE_SCALE: f64 = 0.05821;
 impl Subject {
     fn toml(&self) -> String {
         format!(
-            "[muscle]\nmax_isometric_force = {}\ntendon_slack_length = {}\n\n[muscle.tendon]\ntoe_exponent = {}\ntoe_strain = {}\n\n[body]\nmass = {}\n",
+            "[muscle]\nmax_isometric_force = {}\ntendon_slack_length = {}\n\n[muscle.tendon]\ntoe_exponent = {}\ntoe_strain = {}\n\n[body]\nmass = {}\nlever_ratio = {}\n",
             REFERENCE_F0_N * self.max_isometric_force,
             REFERENCE_SLACK_M * self.tendon_slack_length,
             REFERENCE_TOE_EXPONENT * self.tendon_stiffness,
             REFERENCE_TOE_STRAIN / self.tendon_stiffness,
             REFERENCE_MASS_KG * self.mass,
+            REFERENCE_LEVER_RATIO * self.lever_ratio,
         )
     }
 
     /// The true values under the names of the JSON report.
-    fn truth(&self) -> [(&'static str, f64); 4] {
+    fn truth(&self) -> [(&'static str, f64); 5] {
         let k_t = REFERENCE_TOE_EXPONENT * self.tendon_stiffness;
         let toe_strain = REFERENCE_TOE_STRAIN / self.tendon_stiffness;
         [
             ("mass_kg", REFERENCE_MASS_KG * self.mass),
+            ("lever_ratio", REFERENCE_LEVER_RATIO * self.lever_ratio),
             (
                 "max_isometric_force_n",
                 REFERENCE_F0_N * self.max_isometric_force,
@@ -107,7 +111,14 @@ fn calibrate_has_help_naming_its_options() {
     let o = plant_sim(&["calibrate", "--help"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let help = String::from_utf8_lossy(&o.stdout);
-    for option in ["--trace", "--json", "--out", "--params"] {
+    for option in [
+        "--trace",
+        "--json",
+        "--out",
+        "--params",
+        "--force",
+        "--max-iterations",
+    ] {
         assert!(help.contains(option), "{option} missing from:\n{help}");
     }
 }
@@ -115,12 +126,14 @@ fn calibrate_has_help_naming_its_options() {
 #[test]
 fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
     let scratch = Scratch::new("recover");
-    // Mass 20 % off, the muscle 5–15 % off, in both directions; open loop and
+    // Mass 20 % off, the lever ratio and the muscle 5–15 % off, in both
+    // directions; open loop and
     // with an actuator in the loop (which the mass fit must account for).
     let cases: [(Subject, [&str; 6]); 4] = [
         (
             Subject {
                 mass: 1.2,
+                lever_ratio: 1.08,
                 max_isometric_force: 0.875,
                 tendon_slack_length: 1.055,
                 tendon_stiffness: 1.10,
@@ -137,6 +150,7 @@ fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
         (
             Subject {
                 mass: 0.8,
+                lever_ratio: 0.90,
                 max_isometric_force: 1.125,
                 tendon_slack_length: 0.92,
                 tendon_stiffness: 0.87,
@@ -153,6 +167,7 @@ fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
         (
             Subject {
                 mass: 1.2,
+                lever_ratio: 1.12,
                 max_isometric_force: 1.10,
                 tendon_slack_length: 0.93,
                 tendon_stiffness: 1.15,
@@ -169,6 +184,7 @@ fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
         (
             Subject {
                 mass: 0.8,
+                lever_ratio: 0.94,
                 max_isometric_force: 0.90,
                 tendon_slack_length: 1.08,
                 tendon_stiffness: 0.90,
@@ -220,6 +236,7 @@ fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
                 "case {i}: {name} interval"
             );
         }
+        assert_eq!(report["converged"], true, "case {i}");
         for fit in ["body_fit", "muscle_fit"] {
             assert_eq!(
                 report[fit]["converged"], true,
@@ -340,4 +357,78 @@ fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
     let o = plant_sim(&["calibrate", "--trace", &missing]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("missing.csv"), "{}", stderr(&o));
+}
+
+/// A subject's session, simulated (3 hops, A 1, T 0.4 s).
+fn subject_session(scratch: &Scratch) -> String {
+    let subject = Subject {
+        mass: 1.2,
+        lever_ratio: 1.08,
+        max_isometric_force: 0.875,
+        tendon_slack_length: 1.055,
+        tendon_stiffness: 1.10,
+    };
+    let truth_file = scratch.path("subject.toml");
+    let trace = scratch.path("session.csv");
+    std::fs::write(&truth_file, subject.toml()).unwrap();
+    let o = plant_sim(&[
+        "simulate",
+        "--params",
+        &truth_file,
+        "--amplitude",
+        "1",
+        "--period",
+        "0.4",
+        "--hops",
+        "3",
+        "--trace",
+        &trace,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    trace
+}
+
+#[test]
+fn a_fit_that_does_not_converge_exits_3_and_writes_no_file_unless_forced() {
+    let scratch = Scratch::new("unconverged");
+    let trace = subject_session(&scratch);
+    let out = scratch.path("fitted.toml");
+    // One iteration from the defaults cannot land on a subject 8–20 % off them.
+    let o = plant_sim(&[
+        "calibrate",
+        "--trace",
+        &trace,
+        "--json",
+        "--out",
+        &out,
+        "--max-iterations",
+        "1",
+    ]);
+    let message = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{message}");
+    assert!(message.contains("did not converge"), "{message}");
+    assert!(message.contains("--out not written"), "{message}");
+    assert!(!message.contains("panicked"), "{message}");
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("the report");
+    assert_eq!(report["converged"], false);
+    assert_eq!(report["out"], serde_json::Value::Null);
+    assert!(!std::path::Path::new(&out).exists(), "--out was written");
+
+    let forced = plant_sim(&[
+        "calibrate",
+        "--trace",
+        &trace,
+        "--out",
+        &out,
+        "--max-iterations",
+        "1",
+        "--force",
+    ]);
+    assert_eq!(forced.status.code(), Some(3), "{}", stderr(&forced));
+    assert!(String::from_utf8_lossy(&forced.stdout).contains("NOT converged"));
+    let written = std::fs::read_to_string(&out).expect("--force writes --out");
+    assert!(written.contains("lever_ratio"), "{written}");
+
+    let o = plant_sim(&["calibrate", "--trace", &trace, "--max-iterations", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }

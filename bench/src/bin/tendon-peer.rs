@@ -5,7 +5,7 @@
 
 use bench::peer::capture::{CapturePlan, capture, load_average};
 use bench::peer::problem::{OurResults, PeerResults, ProblemSet};
-use bench::peer::report::{csv, per_state, rows, summary};
+use bench::peer::report::{csv, headline, per_state, rows, summary};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -136,7 +136,8 @@ fn report(dir: &Path, md: &Path, csv_path: &Path) -> Result<(), String> {
         peer.casadi_version, peer.python_version, peer.options, peer.model_check_max_rel_error
     ));
     text.push_str(&format!(
-        "- Ours: `Nmpc::solve` (real-time iteration, Clarabel), median of {} replays of the same closed loop, each with the warm start it had there. Replica mismatches with `Controller::update`: {}; nondeterministic replays: {}; our solver failures: {} (1 QP), {} (2 QPs); IPOPT failures: {} (own guess), {} (our guess).\n",
+        "- Ours: `Nmpc::solve` (real-time iteration, QP solver `{}`), median of {} replays of the same closed loop, each with the warm start it had there. Replica mismatches with `Controller::update`: {}; nondeterministic replays: {}; our solver failures: {} (1 QP), {} (2 QPs); IPOPT failures: {} (own guess), {} (our guess).\n",
+        control::ControllerConfig::default().nmpc.qp_solver.as_str(),
         ours.qp1.first().map_or(0, |s| s.replays),
         ours.replica_mismatches,
         ours.nondeterministic_replays,
@@ -152,9 +153,9 @@ fn report(dir: &Path, md: &Path, csv_path: &Path) -> Result<(), String> {
     text.push_str(&per_state(&rows));
     write(md, &text)?;
     write(csv_path, &csv(&rows))?;
-    print!("{}", per_state(&rows));
-    println!();
     print!("{summary}");
+    println!("\nHeadline (every state is in {}):", md.display());
+    print!("{}", headline(&rows));
     println!("wrote {} and {}", md.display(), csv_path.display());
     Ok(())
 }

@@ -297,6 +297,49 @@ pub fn summary(rows: &[Row]) -> String {
 }
 
 /// The per-state table (Markdown).
+/// The few figures a re-run is read for, one line each: the cost gap's median
+/// and p90 (all states and where the optimum assists) and the speed ratio.
+pub fn headline(rows: &[Row]) -> String {
+    let all = |f: fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+    let assisting = |f: fn(&Row) -> f64| {
+        rows.iter()
+            .filter(|r| r.reference_assists)
+            .map(f)
+            .collect::<Vec<f64>>()
+    };
+    let gap = |label: &str, v: Vec<f64>| {
+        format!(
+            "{label}: median {:.2} %, p90 {:.2} % over {} states\n",
+            quantile(v.clone(), 0.5),
+            quantile(v.clone(), 0.9),
+            v.len()
+        )
+    };
+    let mut text = String::new();
+    text += &gap("cost gap, 1 QP, all states", all(|r| r.gap1_pct));
+    text += &gap(
+        "cost gap, 1 QP, where the optimum assists",
+        assisting(|r| r.gap1_pct),
+    );
+    text += &gap("cost gap, 2 QPs, all states", all(|r| r.gap2_pct));
+    text += &gap(
+        "cost gap, 2 QPs, where the optimum assists",
+        assisting(|r| r.gap2_pct),
+    );
+    for (label, v) in [
+        ("our Nmpc::solve, 1 QP [us]", all(|r| r.ours1_us)),
+        ("IPOPT t_wall_total [us]", all(|r| r.ipopt_us)),
+        ("speed ratio IPOPT wall / ours, 1 QP", all(|r| r.ratio1)),
+    ] {
+        text += &format!(
+            "{label}: median {:.1}, p90 {:.1}\n",
+            quantile(v.clone(), 0.5),
+            quantile(v, 0.9)
+        );
+    }
+    text
+}
+
 pub fn per_state(rows: &[Row]) -> String {
     let mut s = String::from(
         "| id | A | T [s] | t [s] | N | J ours 1 QP | J ours 2 QP | J IPOPT | J IPOPT (our guess) | gap 1 QP [%] | gap 2 QP [%] | excess ours / IPOPT [N] | ours 1 QP [µs] | ours 2 QP [µs] | IPOPT [µs] | ratio 1 QP | ratio 2 QP |\n\

@@ -238,7 +238,19 @@ fn cost_hessian(
 }
 
 fn solver_settings(config: &ControllerConfig) -> DefaultSettings<f64> {
+    // Named, never "auto": with faer-sparse compiled in (feature unification
+    // in a workspace build), "auto" would silently switch the product's KKT
+    // backend.
+    #[cfg(feature = "faer-sparse")]
+    let kkt = if config.nmpc.qp_solver == crate::QpSolver::ClarabelFaer {
+        "faer"
+    } else {
+        "qdldl"
+    };
+    #[cfg(not(feature = "faer-sparse"))]
+    let kkt = "qdldl";
     DefaultSettingsBuilder::default()
+        .direct_solve_method(kkt.to_owned())
         .verbose(false)
         .presolve_enable(false)
         .input_sparse_dropzeros(false)

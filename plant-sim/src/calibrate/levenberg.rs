@@ -59,7 +59,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            max_iterations: 50,
+            max_iterations: super::DEFAULT_MAX_ITERATIONS,
             step_tolerance: 1e-9,
             cost_tolerance: 1e-12,
             gradient_tolerance: 1e-12,

@@ -1,10 +1,11 @@
-//! Subject calibration: the body mass, F0, tendon slack length and tendon
-//! stiffness of one person, fitted to a recorded session (the trace format)
+//! Subject calibration: the body mass, lever ratio, F0, tendon slack length
+//! and tendon stiffness of one person, fitted to a recorded session (the trace format)
 //! by Levenberg–Marquardt over faer's dense least squares.
 //!
 //! The model splits into two problems that share no parameter once the
 //! signals a device records are taken as measured: the body's equation of
-//! motion (the mass, from the MTU acceleration and the forces) and the
+//! motion (the mass and the lever ratio, from the MTU acceleration and the
+//! forces) and the
 //! musculotendon unit driven by the excitation and the MTU length (F0, L_ts,
 //! tendon stiffness, from the tendon force). Each is fitted on its own, so
 //! each gets its own residual scale and confidence intervals.
@@ -61,6 +62,11 @@ pub struct Calibration {
     pub hops: usize,
     pub duration_s: f64,
     pub mass_kg: Estimate,
+    /// r = l_in/l_out of the foot lever.
+    pub lever_ratio: Estimate,
+    /// Correlation of the mass and lever-ratio estimates: ±1 would mean the
+    /// trace cannot tell them apart.
+    pub mass_lever_correlation: f64,
     pub max_isometric_force_n: Estimate,
     pub tendon_slack_length_m: Estimate,
     /// k_lin, F0 per unit strain in the tendon's linear region.
@@ -69,6 +75,8 @@ pub struct Calibration {
     pub tendon_stiffness_n_per_m: f64,
     pub body_fit: FitSummary,
     pub muscle_fit: FitSummary,
+    /// Both fits converged; a report with false is not to be deployed.
+    pub converged: bool,
     /// The start parameters with the estimates in place.
     #[serde(skip)]
     pub params: Params,
@@ -97,25 +105,38 @@ pub enum CalibrationError {
     Invalid(String),
 }
 
+/// Levenberg–Marquardt iterations each fit may take by default.
+pub const DEFAULT_MAX_ITERATIONS: usize = 50;
+
 /// Fits the subject's parameters to `recording`, starting from `start`;
-/// every other parameter of `start` is held.
-pub fn calibrate(recording: &Recording, start: &Params) -> Result<Calibration, CalibrationError> {
+/// every other parameter of `start` is held. Each fit stops after
+/// `max_iterations` Levenberg–Marquardt iterations, converged or not.
+pub fn calibrate(
+    recording: &Recording,
+    start: &Params,
+    max_iterations: usize,
+) -> Result<Calibration, CalibrationError> {
     let hops = recording.hops();
     if hops < MIN_HOPS {
         return Err(CalibrationError::TooFewHops { hops });
     }
-    let settings = Settings::default();
-    let body = body::BodyProblem::new(recording, start.body.gravity_mps2, start.body.lever_ratio);
-    let body_solution = levenberg::minimise(
-        &[start.body.mass_kg],
-        body.residual_count(),
-        &settings,
-        |p, r| body.residuals(p, r),
-    )
-    .ok_or(CalibrationError::Diverged { fit: "body" })?;
-
+    let settings = Settings {
+        max_iterations,
+        ..Settings::default()
+    };
+    // A tendon never taut is refused first: without force the body fit has
+    // nothing to tell the mass from the lever ratio by either.
     let problem =
         muscle::MuscleProblem::new(recording, start).ok_or(CalibrationError::NoTendonForce)?;
+    let body = body::BodyProblem::new(recording, start.body.gravity_mps2);
+    let body_start = [start.body.mass_kg, start.body.lever_ratio];
+    let body_solution =
+        levenberg::minimise(&body_start, body.residual_count(), &settings, |p, r| {
+            body.residuals(p, r)
+        })
+        .ok_or(CalibrationError::Diverged { fit: "body" })?;
+    separable(&body_solution, "body.mass, body.lever_ratio")?;
+
     let muscle_start = MuscleParameters::of(start).to_vec();
     let muscle_solution = levenberg::minimise(
         &muscle_start,
@@ -126,7 +147,11 @@ pub fn calibrate(recording: &Recording, start: &Params) -> Result<Calibration, C
     .ok_or(CalibrationError::Diverged { fit: "muscle" })?;
     check_identifiable(&muscle_solution, problem.measured_n())?;
 
-    let [mass_kg] = estimates(&body_solution, &[start.body.mass_kg], ["body.mass"])?;
+    let [mass_kg, lever_ratio] = estimates(
+        &body_solution,
+        &body_start,
+        ["body.mass", "body.lever_ratio"],
+    )?;
     let [
         max_isometric_force_n,
         tendon_slack_length_m,
@@ -143,6 +168,7 @@ pub fn calibrate(recording: &Recording, start: &Params) -> Result<Calibration, C
     let fitted = MuscleParameters::from_slice(&muscle_solution.parameters);
     let mut params = fitted.applied_to(start);
     params.body.mass_kg = mass_kg.estimate;
+    params.body.lever_ratio = lever_ratio.estimate;
     params
         .validate()
         .map_err(|e| CalibrationError::Invalid(e.to_string()))?;
@@ -151,11 +177,14 @@ pub fn calibrate(recording: &Recording, start: &Params) -> Result<Calibration, C
         hops,
         duration_s: recording.duration_s(),
         mass_kg,
+        lever_ratio,
+        mass_lever_correlation: correlation(&body_solution),
         max_isometric_force_n,
         tendon_slack_length_m,
         tendon_normalized_stiffness,
         tendon_stiffness_n_per_m: fitted.max_isometric_force_n * fitted.tendon_normalized_stiffness
             / fitted.tendon_slack_length_m,
+        converged: body_solution.convergence.converged() && muscle_solution.convergence.converged(),
         body_fit: summary(&body_solution),
         muscle_fit: summary(&muscle_solution),
         params,
@@ -180,15 +209,27 @@ fn check_identifiable(solution: &Solution, measured_n: &[f64]) -> Result<(), Cal
             return Err(CalibrationError::NotExcited { key });
         }
     }
+    separable(solution, &NAMES.join(", "))
+}
+
+/// Refuses a fit whose column-normalised Jacobian is (nearly) rank deficient.
+fn separable(solution: &Solution, keys: &str) -> Result<(), CalibrationError> {
     let singular = solution.scaled_singular_values();
     let ratio = singular.last().copied().unwrap_or(0.0) / singular.first().copied().unwrap_or(1.0);
     if ratio.is_nan() || ratio <= 1e-6 || solution.covariance().is_none() {
         return Err(CalibrationError::NotSeparable {
-            keys: NAMES.join(", "),
+            keys: keys.to_owned(),
             ratio,
         });
     }
     Ok(())
+}
+
+/// The correlation of the first two estimates of a fit.
+fn correlation(solution: &Solution) -> f64 {
+    solution
+        .covariance()
+        .map_or(f64::NAN, |c| c[(0, 1)] / (c[(0, 0)] * c[(1, 1)]).sqrt())
 }
 
 fn estimates<const M: usize>(

@@ -1,7 +1,9 @@
 //! `plant-sim calibrate`: a subject's parameters from a recorded session.
 
 use super::CliError;
-use crate::calibrate::{Calibration, Estimate, FitSummary, Recording, calibrate};
+use crate::calibrate::{
+    Calibration, DEFAULT_MAX_ITERATIONS, Estimate, FitSummary, Recording, calibrate,
+};
 use clap::Args;
 use model::Params;
 use serde::Serialize;
@@ -22,6 +24,13 @@ pub struct CalibrateArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Write `--out` even when a fit did not converge (the exit code is 3 all the same).
+    #[arg(long)]
+    pub force: bool,
+    /// Levenberg–Marquardt iterations each fit (body, muscle) may take.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_ITERATIONS,
+          value_parser = clap::value_parser!(u16).range(1..).map(usize::from))]
+    pub max_iterations: usize,
 }
 
 /// What `--json` prints.
@@ -52,9 +61,13 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     };
     let began = Instant::now();
     let recording = Recording::parse(&text).map_err(|e| in_trace(e.into()))?;
-    let calibration = calibrate(&recording, &start).map_err(in_trace)?;
+    let calibration = calibrate(&recording, &start, args.max_iterations).map_err(in_trace)?;
     let elapsed_s = began.elapsed().as_secs_f64();
-    if let Some(path) = &args.out {
+    // A fit that did not converge is no calibration: its file is kept from
+    // the controller unless asked for, and the exit code says so.
+    let write = calibration.converged || args.force;
+    let written = args.out.as_ref().filter(|_| write);
+    if let Some(path) = written {
         std::fs::write(path, parameter_file(&calibration, &trace)).map_err(CliError::io(path))?;
     }
     let tendon = &calibration.params.muscle.tendon;
@@ -65,17 +78,37 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
             tendon_toe_exponent: tendon.toe_exponent,
             tendon_toe_strain: tendon.toe_strain,
             elapsed_s,
-            out: args.out.as_ref().map(|p| p.display().to_string()),
+            out: written.map(|p| p.display().to_string()),
         };
         // A plain struct of numbers and strings always serialises.
         println!("{}", serde_json::to_string(&report).unwrap_or_default());
     } else {
         print!("{}", table(&calibration, &trace, elapsed_s));
-        if let Some(path) = &args.out {
+        if let Some(path) = written {
             println!("parameters written to {}", path.display());
         }
     }
-    Ok(())
+    if calibration.converged {
+        return Ok(());
+    }
+    Err(CliError::NotConverged {
+        trace,
+        what: not_converged(&calibration, args.out.is_some(), written.is_some()),
+    })
+}
+
+fn not_converged(c: &Calibration, asked: bool, written: bool) -> String {
+    let failed: Vec<String> = [("body", &c.body_fit), ("muscle", &c.muscle_fit)]
+        .iter()
+        .filter(|(_, f)| !f.converged)
+        .map(|(name, f)| format!("the {name} fit ({})", f.convergence.describe()))
+        .collect();
+    let file = match (asked, written) {
+        (true, true) => "; --out written anyway (--force)",
+        (true, false) => "; --out not written (--force writes it)",
+        _ => "",
+    };
+    format!("did not converge: {}{file}", failed.join(", "))
 }
 
 /// The whole parameter set as TOML, the calibrated values in place.
@@ -84,7 +117,7 @@ fn parameter_file(c: &Calibration, trace: &str) -> String {
     let body = toml::to_string(&c.params).unwrap_or_default();
     format!(
         "# Calibrated by `plant-sim calibrate` from {trace} ({} samples, {} hops).\n\
-         # Fitted: body.mass, muscle.max_isometric_force, muscle.tendon_slack_length,\n\
+         # Fitted: body.mass, body.lever_ratio, muscle.max_isometric_force, muscle.tendon_slack_length,\n\
          # and the tendon stiffness (muscle.tendon.toe_exponent and toe_strain together).\n\n{body}",
         c.samples, c.hops
     )
@@ -103,8 +136,9 @@ fn table(c: &Calibration, trace: &str, elapsed_s: f64) -> String {
         "std error",
         "95 % interval"
     );
-    let rows: [(&str, &Estimate); 4] = [
+    let rows: [(&str, &Estimate); 5] = [
         ("body mass [kg]", &c.mass_kg),
+        ("lever ratio r", &c.lever_ratio),
         ("F0, max isometric force [N]", &c.max_isometric_force_n),
         ("tendon slack length [m]", &c.tendon_slack_length_m),
         (
@@ -119,8 +153,12 @@ fn table(c: &Calibration, trace: &str, elapsed_s: f64) -> String {
         );
     }
     text += &format!(
-        " {:<34} {:>12} {:>12.1}\n\n",
+        " {:<34} {:>12} {:>12.1}\n",
         "tendon stiffness [N/m]", "", c.tendon_stiffness_n_per_m
+    );
+    text += &format!(
+        " {:<34} {:>12} {:>12.3}\n\n",
+        "mass / lever-ratio correlation", "", c.mass_lever_correlation
     );
     text += &fit_line("body (eq. 6b)", "m/s^2", &c.body_fit);
     text += &fit_line("muscle (tendon force)", "N", &c.muscle_fit);

@@ -40,7 +40,7 @@ pub enum Command {
     Reproduce(Moved),
     /// The plant as a process: publish samples over iceoryx2, hold tendond's commands, keep every decision tick's deadline, report latencies.
     Run(Box<crate::run::RunArgs>),
-    /// Fit a subject's body mass, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file.
+    /// Fit a subject's body mass, lever ratio, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file (exit 3 when a fit does not converge).
     Calibrate(calibrate::CalibrateArgs),
 }
 
@@ -86,9 +86,25 @@ pub enum CliError {
         value: String,
         rule: &'static str,
     },
+    /// A calibration that ran but whose fit did not converge: its report was
+    /// printed; a distinct exit code, since its numbers are not a result.
+    #[error("{trace}: {what}")]
+    NotConverged { trace: String, what: String },
 }
 
+/// The exit code of a calibration whose fit did not converge.
+pub const EXIT_NOT_CONVERGED: u8 = 3;
+
 impl CliError {
+    /// 3 for a calibration that did not converge, 2 for every other error
+    /// (bad input or configuration, as clap's own).
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::NotConverged { .. } => EXIT_NOT_CONVERGED,
+            _ => 2,
+        }
+    }
+
     /// A closed loop that could not start; `rule` says whose controller
     /// configuration was refused.
     pub fn closed_loop(
@@ -130,13 +146,14 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 }
 
 /// The binary's entry point: parse, run, report. Exit code 2 on any error,
-/// as clap does for a malformed command line.
+/// as clap does for a malformed command line; 3 for a calibration that did
+/// not converge.
 pub fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("plant-sim: error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(e.exit_code())
         }
     }
 }

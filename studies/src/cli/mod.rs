@@ -30,7 +30,7 @@ pub enum Command {
     ValidateModel(validate::ValidateArgs),
     /// Run the paper's whole validation protocol (all controllers, excitation and weight beliefs); write CSVs, report.md and figures.
     Reproduce(reproduce::ReproduceArgs),
-    /// Fit a subject's body mass, F0, tendon slack length and tendon stiffness to a recorded session (the same as `plant-sim calibrate`).
+    /// Fit a subject's body mass, lever ratio, F0, tendon slack length and tendon stiffness to a recorded session (the same as `plant-sim calibrate`).
     Calibrate(plant_sim::cli::calibrate::CalibrateArgs),
 }
 
@@ -83,13 +83,17 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 }
 
 /// The binary's entry point: parse, run, report. Exit code 2 on any error,
-/// as clap does for a malformed command line.
+/// as clap does for a malformed command line; 3 for a calibration that did
+/// not converge.
 pub fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("tendon-study: error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(match &e {
+                CliError::Plant(p) => p.exit_code(),
+                CliError::Plot(_) => 2,
+            })
         }
     }
 }
