@@ -150,7 +150,7 @@ fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
         (
             Subject {
                 mass: 0.8,
-                lever_ratio: 0.90,
+                lever_ratio: 1.10,
                 max_isometric_force: 1.125,
                 tendon_slack_length: 0.92,
                 tendon_stiffness: 0.87,

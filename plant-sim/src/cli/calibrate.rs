@@ -28,9 +28,9 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub force: bool,
     /// Levenberg–Marquardt iterations each fit (body, muscle) may take.
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_ITERATIONS,
-          value_parser = clap::value_parser!(u16).range(1..).map(usize::from))]
-    pub max_iterations: usize,
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_ITERATIONS as u16,
+          value_parser = clap::value_parser!(u16).range(1..))]
+    pub max_iterations: u16,
 }
 
 /// What `--json` prints.
@@ -61,7 +61,8 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     };
     let began = Instant::now();
     let recording = Recording::parse(&text).map_err(|e| in_trace(e.into()))?;
-    let calibration = calibrate(&recording, &start, args.max_iterations).map_err(in_trace)?;
+    let calibration =
+        calibrate(&recording, &start, args.max_iterations.into()).map_err(in_trace)?;
     let elapsed_s = began.elapsed().as_secs_f64();
     // A fit that did not converge is no calibration: its file is kept from
     // the controller unless asked for, and the exit code says so.
@@ -73,7 +74,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let tendon = &calibration.params.muscle.tendon;
     if args.json {
         let report = Report {
-            trace,
+            trace: trace.clone(),
             calibration: &calibration,
             tendon_toe_exponent: tendon.toe_exponent,
             tendon_toe_strain: tendon.toe_strain,
