@@ -15,12 +15,14 @@ pub mod equilibrium;
 pub mod excitation;
 mod expansion;
 pub mod force_form;
+pub mod hop_record;
 pub mod musculotendon;
 pub mod params;
 pub mod person;
 pub mod plant;
 pub mod ranges;
 pub mod rules;
+pub mod stepper;
 
 pub use curves::{ForceVelocity, PassiveCurve, TendonCurve};
 pub use excitation::{HalfSine, HopPeaks};
@@ -31,6 +33,7 @@ pub use params::{ParamError, Params};
 pub use person::{Hop, Person, PersonConfig, PersonError};
 pub use plant::{PlantOutputs, PlantState};
 pub use ranges::{PHYSICAL_RANGES, PhysicalRanges};
+pub use stepper::HoppingPlant;
 
 /// The scalar the model's equations are written in: f64 for simulation, a dual
 /// number for exact Jacobians.

@@ -9,9 +9,12 @@
 //! its [`Variation`] says, and a measured excitation m(t) drawn once per
 //! sensor sample (1 ms) beside the true u(t) that drives the plant.
 
-use crate::person::{HopRecord, StandingForce, Variation, end_of_hops_s};
+use crate::person::{Variation, end_of_hops_s};
 use model::person::{Person, PersonConfig, PersonError};
-use model::{HalfSine, Model, PlantOutputs, PlantState};
+use model::stepper::excitation_of;
+use model::{HalfSine, HoppingPlant, Model, PlantOutputs, PlantState};
+
+pub use model::stepper::Sample;
 use serde::Serialize;
 
 /// The sensors' sample period: the plant process publishes at 1 kHz, and the
@@ -99,11 +102,7 @@ impl Condition {
     /// start), or zero after the active hops.
     #[inline]
     pub fn excitation_of(&self, person: &Person, hop: Option<usize>, t_s: f64) -> f64 {
-        match (hop, self.active_hops) {
-            (Some(k), Some(n)) if k >= n => 0.0,
-            (Some(k), _) => person.hop(k).map_or(0.0, |h| h.excitation_at(t_s)),
-            (None, _) => 0.0,
-        }
+        excitation_of(person, self.active_hops, hop, t_s)
     }
 }
 
@@ -143,20 +142,6 @@ impl Timing {
         }
         Ok(steps as usize)
     }
-}
-
-/// The plant at one integration step, with the inputs held over the step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sample {
-    pub t_s: f64,
-    /// The true u(t) that drives the plant.
-    pub excitation: f64,
-    /// m(t) of the newest sensor sample (held between samples).
-    pub measured_excitation: f64,
-    pub state: PlantState,
-    pub outputs: PlantOutputs,
-    /// F_ac applied over [t, t + dt).
-    pub actuator_force_n: f64,
 }
 
 /// What the sensors read at one sample, as the command hook sees it.
@@ -281,36 +266,19 @@ impl<'m> Simulation<'m> {
         mut command: impl FnMut(&Reading) -> f64,
         mut observe: impl FnMut(&Sample),
     ) -> RunSummary {
-        let model = self.model;
-        let dt = self.timing.dt_s;
-        let mut person = self.person.clone();
-        let mut hops = HopRecord::new(self.condition.hops);
-        let mut standing = StandingForce::default();
-        let start_s = self.condition.variation.start_s;
-        let mut measured_excitation = 0.0;
-        let (first_step, mut state) = self
-            .start
-            .unwrap_or_else(|| (0, model.static_equilibrium()));
+        let mut plant = self.plant();
+        let first_step = plant.step_index() as usize;
         let mut actuator_force_n = 0.0;
-        let (mut actuator_peak_n, mut actuator_sum_n) = (0.0f64, 0.0);
-        let mut actuator_min_n = f64::INFINITY;
         let mut rejected_commands = 0;
         let mut failure = None;
-        let mut steps = 0u64;
         for k in first_step..self.total_steps {
-            // Time from the step count, not accumulated, so that long runs do
-            // not drift against the excitation.
-            let t_s = k as f64 * dt;
-            let outputs = model.outputs(&state);
-            let hop = person.hop_index_at(t_s);
-            let sampled = k.is_multiple_of(self.steps_per_sample) || k == first_step;
-            if sampled {
-                measured_excitation = person.measured_excitation_at(t_s);
+            if k.is_multiple_of(self.steps_per_sample) || k == first_step {
+                let measured_excitation = plant.measure();
                 let decision = k.is_multiple_of(self.steps_per_zoh) || k == first_step;
                 let f = command(&Reading {
-                    t_s,
-                    state: &state,
-                    outputs: &outputs,
+                    t_s: plant.time_s(),
+                    state: plant.state(),
+                    outputs: plant.outputs(),
                     measured_excitation,
                     decision,
                 });
@@ -323,44 +291,51 @@ impl<'m> Simulation<'m> {
                     };
                 }
             }
-            let excitation = self.condition.excitation_of(&person, hop, t_s);
-            hops.record(&person, hop, outputs.tendon_force_n);
-            standing.record(t_s < start_s, actuator_force_n);
-            observe(&Sample {
-                t_s,
-                excitation,
-                measured_excitation,
-                state,
-                outputs,
-                actuator_force_n,
-            });
-            actuator_peak_n = actuator_peak_n.max(actuator_force_n);
-            actuator_min_n = actuator_min_n.min(actuator_force_n);
-            actuator_sum_n += actuator_force_n;
-            state = model.rk4_step(&state, excitation, actuator_force_n, dt);
-            steps += 1;
-            if !state.is_finite() {
+            if !plant.step(actuator_force_n, &mut observe) {
                 failure = Some(Failure {
-                    first_non_finite_s: (k + 1) as f64 * dt,
+                    first_non_finite_s: plant.time_s(),
                 });
                 break;
             }
         }
-        let hop_peaks_n = hops.peaks_n().to_vec();
-        let max_peak_after_first_hop_n = max_after_first_hop_n(&hop_peaks_n);
+        self.summary(&plant, rejected_commands, failure)
+    }
+
+    /// The plant at the run's first step.
+    fn plant(&self) -> HoppingPlant<'m> {
+        let plant = HoppingPlant::new(
+            self.model,
+            self.timing.dt_s,
+            self.person.clone(),
+            self.condition.hops,
+            self.condition.active_hops,
+        );
+        match self.start {
+            Some((step, state)) => plant.starting_at(step as u64, state),
+            None => plant,
+        }
+    }
+
+    fn summary(
+        &self,
+        plant: &HoppingPlant,
+        rejected_commands: u64,
+        failure: Option<Failure>,
+    ) -> RunSummary {
+        let hop_peaks_n = plant.hop_peaks_n().to_vec();
         RunSummary {
             condition: self.condition,
             timing: self.timing,
-            max_peak_n: hops.max_n(),
-            max_peak_after_first_hop_n,
+            max_peak_n: plant.max_peak_n(),
+            max_peak_after_first_hop_n: max_after_first_hop_n(&hop_peaks_n),
             hop_peaks_n,
-            hop_start_s: hops.start_s().to_vec(),
-            mean_actuator_force_before_start_n: standing.mean_n(),
-            actuator_peak_n,
-            actuator_min_n: if steps > 0 { actuator_min_n } else { 0.0 },
-            actuator_mean_n: actuator_sum_n / steps.max(1) as f64,
+            hop_start_s: plant.hop_start_s().to_vec(),
+            mean_actuator_force_before_start_n: plant.mean_actuator_force_before_start_n(),
+            actuator_peak_n: plant.actuator_peak_n(),
+            actuator_min_n: plant.actuator_min_n(),
+            actuator_mean_n: plant.actuator_mean_n(),
             rejected_commands,
-            steps,
+            steps: plant.steps_integrated(),
             failure,
         }
     }

@@ -1,32 +1,19 @@
 //! The simulated person advanced one sample period at a time.
 //!
-//! The per-step arithmetic is exactly that of [`crate::simulate::Simulation::run`]
-//! (time from the step count, outputs, excitation, hop peak, RK4 with the
-//! force held over the step, one measured excitation per sample), so a
-//! lockstep run through shared memory gives bit for bit the trajectory of the
-//! offline closed loop.
+//! Each integration step is [`model::HoppingPlant::step`], the step of the
+//! offline loop ([`crate::simulate::Simulation::run`]) too, with one measured
+//! excitation per sample, so a lockstep run through shared memory gives bit
+//! for bit the trajectory of the offline closed loop.
 
-use crate::person::{HopRecord, StandingForce};
 use crate::simulate::{Condition, Sample};
 use model::person::{Hop, Person, PersonError};
-use model::{Model, PlantOutputs, PlantState};
+use model::{HoppingPlant, Model, PlantOutputs, PlantState};
 
 /// The plant state between two samples.
 #[derive(Debug, Clone)]
 pub struct PlantCore<'m> {
-    model: &'m Model,
-    condition: Condition,
-    dt_s: f64,
+    plant: HoppingPlant<'m>,
     steps_per_sample: u64,
-    step: u64,
-    state: PlantState,
-    person: Person,
-    hops: HopRecord,
-    standing: StandingForce,
-    /// m(t) of the newest sample.
-    measured_excitation: f64,
-    actuator_peak_n: f64,
-    actuator_sum_n: f64,
 }
 
 impl<'m> PlantCore<'m> {
@@ -36,81 +23,55 @@ impl<'m> PlantCore<'m> {
         condition: Condition,
         steps_per_sample: u64,
     ) -> Result<Self, PersonError> {
+        let person = Person::new(&condition.person_config())?;
         Ok(Self {
-            model,
-            condition,
-            dt_s: model.dt_s,
+            plant: HoppingPlant::new(
+                model,
+                model.dt_s,
+                person,
+                condition.hops,
+                condition.active_hops,
+            ),
             steps_per_sample: steps_per_sample.max(1),
-            step: 0,
-            state: model.static_equilibrium(),
-            person: Person::new(&condition.person_config())?,
-            hops: HopRecord::new(condition.hops),
-            standing: StandingForce::default(),
-            measured_excitation: 0.0,
-            actuator_peak_n: 0.0,
-            actuator_sum_n: 0.0,
         })
     }
 
     /// Plant time of the current state.
     #[inline]
     pub fn time_s(&self) -> f64 {
-        self.step as f64 * self.dt_s
+        self.plant.time_s()
     }
 
     #[inline]
     pub fn state(&self) -> &PlantState {
-        &self.state
+        self.plant.state()
     }
 
     #[inline]
     pub fn outputs(&self) -> PlantOutputs {
-        self.model.outputs(&self.state)
+        *self.plant.outputs()
     }
 
     /// The sensors' m(t) at the current state's time, for the sample about
     /// to be published; draws the sample's noise, so once per sample.
     #[inline]
     pub fn measure(&mut self) -> f64 {
-        self.measured_excitation = self.person.measured_excitation_at(self.time_s());
-        self.measured_excitation
+        self.plant.measure()
     }
 
     /// The hop under way at the current time (the first one while standing)
     /// and the next ones, up to `out.len()`: what an oracle is told.
     pub fn coming_hops<'h>(&mut self, out: &'h mut [Hop]) -> &'h [Hop] {
         let t_s = self.time_s();
-        self.person.coming_hops(t_s, out)
+        self.plant.person_mut().coming_hops(t_s, out)
     }
 
     /// Integrates one sample period with F_ac held; `observe` sees every
     /// step's state before it is integrated. False once the state is not finite.
     #[inline]
     pub fn advance(&mut self, actuator_force_n: f64, mut observe: impl FnMut(&Sample)) -> bool {
-        let model = self.model;
-        let dt = self.dt_s;
         for _ in 0..self.steps_per_sample {
-            let k = self.step;
-            let t_s = k as f64 * dt;
-            let outputs = model.outputs(&self.state);
-            let hop = self.person.hop_index_at(t_s);
-            let excitation = self.condition.excitation_of(&self.person, hop, t_s);
-            self.hops.record(&self.person, hop, outputs.tendon_force_n);
-            self.standing
-                .record(t_s < self.condition.variation.start_s, actuator_force_n);
-            observe(&Sample {
-                t_s,
-                excitation,
-                measured_excitation: self.measured_excitation,
-                state: self.state,
-                outputs,
-                actuator_force_n,
-            });
-            self.actuator_peak_n = self.actuator_peak_n.max(actuator_force_n);
-            self.actuator_sum_n += actuator_force_n;
-            self.state = model.rk4_step(&self.state, excitation, actuator_force_n, dt);
-            self.step += 1;
-            if !self.state.is_finite() {
+            if !self.plant.step(actuator_force_n, &mut observe) {
                 return false;
             }
         }
@@ -119,35 +80,35 @@ impl<'m> PlantCore<'m> {
 
     /// Hop index of a plant time (None while standing before the start).
     pub fn hop_of(&mut self, t_s: f64) -> Option<usize> {
-        self.person.hop_index_at(t_s)
+        self.plant.person_mut().hop_index_at(t_s)
     }
 
     /// Peak of every hop begun.
     pub fn hop_peaks_n(&self) -> &[f64] {
-        self.hops.peaks_n()
+        self.plant.hop_peaks_n()
     }
 
     /// t_k of every hop begun.
     pub fn hop_start_s(&self) -> &[f64] {
-        self.hops.start_s()
+        self.plant.hop_start_s()
     }
 
     /// Mean F_ac while the person stood before the start (None: no standing).
     pub fn mean_actuator_force_before_start_n(&self) -> Option<f64> {
-        self.standing.mean_n()
+        self.plant.mean_actuator_force_before_start_n()
     }
 
     pub fn actuator_peak_n(&self) -> f64 {
-        self.actuator_peak_n
+        self.plant.actuator_peak_n()
     }
 
     /// Time average of F_ac over the steps integrated.
     pub fn actuator_mean_n(&self) -> f64 {
-        self.actuator_sum_n / self.step.max(1) as f64
+        self.plant.actuator_mean_n()
     }
 
     pub fn steps(&self) -> u64 {
-        self.step
+        self.plant.steps_integrated()
     }
 }
 
