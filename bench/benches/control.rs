@@ -36,15 +36,8 @@ fn recorded_run(
     for k in 0..(hops as f64 * excitation.period_s / dt).round() as usize {
         let t = k as f64 * dt;
         if k % per_zoh == 0 {
-            let o = Observation {
-                t_s: t,
-                tendon_force_n: plant.tendon_force_of(&s),
-                mtu_length_m: s.mtu_length_m,
-                mtu_velocity_mps: s.mtu_velocity_mps,
-                activation: s.activation,
-                measured_excitation: excitation.at(t),
-                applied_actuator_force_n: force_n,
-            };
+            let o =
+                Observation::of_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
             let c = controller.update(&o);
             force_n = c.actuator_force_n;
             out.push((o, c));

@@ -1,5 +1,7 @@
 //! What goes into one control update and what comes out.
 
+use model::PlantState;
+
 /// The newest plant state as the controller sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Observation {
@@ -18,6 +20,40 @@ pub struct Observation {
 }
 
 impl Observation {
+    /// A rejected sample's stand-in: non-finite, so `Controller::update`
+    /// answers with its fallback and never runs a solver on it.
+    pub const REJECTED: Observation = Observation {
+        t_s: f64::NAN,
+        tendon_force_n: f64::NAN,
+        mtu_length_m: f64::NAN,
+        mtu_velocity_mps: f64::NAN,
+        activation: f64::NAN,
+        measured_excitation: f64::NAN,
+        applied_actuator_force_n: f64::NAN,
+    };
+
+    /// A plant state at `t_s` as the sensors report it: F_T (from the
+    /// model's outputs), the musculotendon length and velocity, the true
+    /// activation, m(t) and the force applied now.
+    #[inline]
+    pub fn of_state(
+        t_s: f64,
+        state: &PlantState,
+        tendon_force_n: f64,
+        measured_excitation: f64,
+        applied_actuator_force_n: f64,
+    ) -> Self {
+        Self {
+            t_s,
+            tendon_force_n,
+            mtu_length_m: state.mtu_length_m,
+            mtu_velocity_mps: state.mtu_velocity_mps,
+            activation: state.activation,
+            measured_excitation,
+            applied_actuator_force_n,
+        }
+    }
+
     /// Whether every field is finite; a non-finite observation never reaches a solver.
     pub fn is_finite(&self) -> bool {
         [

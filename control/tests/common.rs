@@ -34,15 +34,13 @@ pub fn closed_loop(
         let t = k as f64 * plant.dt_s;
         let tendon_force_n = plant.tendon_force_of(&state);
         if k % steps_per_zoh == 0 {
-            let command = controller.update(&Observation {
-                t_s: t,
+            let command = controller.update(&Observation::of_state(
+                t,
+                &state,
                 tendon_force_n,
-                mtu_length_m: state.mtu_length_m,
-                mtu_velocity_mps: state.mtu_velocity_mps,
-                activation: state.activation,
-                measured_excitation: excitation.at(t),
-                applied_actuator_force_n: force_n,
-            });
+                excitation.at(t),
+                force_n,
+            ));
             force_n = command.actuator_force_n;
             max_f = max_f.max(force_n);
             min_f = min_f.min(force_n);
@@ -141,15 +139,13 @@ pub fn person_loop(
         let t = k as f64 * dt;
         let tendon_force_n = plant.tendon_force_of(&state);
         if k % per_sample == 0 {
-            let observation = Observation {
-                t_s: t,
+            let observation = Observation::of_state(
+                t,
+                &state,
                 tendon_force_n,
-                mtu_length_m: state.mtu_length_m,
-                mtu_velocity_mps: state.mtu_velocity_mps,
-                activation: state.activation,
-                measured_excitation: truth.measured_excitation_at(t),
-                applied_actuator_force_n: force_n,
-            };
+                truth.measured_excitation_at(t),
+                force_n,
+            );
             if k % per_zoh == 0 {
                 let coming = truth.coming_hops(t, &mut hops).to_vec();
                 controller.set_oracle_hops(&coming);

@@ -61,15 +61,13 @@ fn updates_allocate_nothing_but_clarabels_timers() {
         for k in 0..(3.0 / plant.dt_s) as usize {
             let t = k as f64 * plant.dt_s;
             if k % 40 == 0 {
-                let o = Observation {
-                    t_s: t,
-                    tendon_force_n: plant.tendon_force_of(&s),
-                    mtu_length_m: s.mtu_length_m,
-                    mtu_velocity_mps: s.mtu_velocity_mps,
-                    activation: s.activation,
-                    measured_excitation: excitation.at(t),
-                    applied_actuator_force_n: force_n,
-                };
+                let o = Observation::of_state(
+                    t,
+                    &s,
+                    plant.tendon_force_of(&s),
+                    excitation.at(t),
+                    force_n,
+                );
                 ALLOCATIONS.store(0, Ordering::Relaxed);
                 COUNTING.store(true, Ordering::Relaxed);
                 let c = controller.update(&o);

@@ -112,15 +112,14 @@ fn the_default_predictor_step_agrees_with_the_plant_at_the_peak() {
         for k in 0..start {
             state = plant.rk4_step(&state, excitation.at(k as f64 * dt), 0.0, dt);
         }
-        let observation = Observation {
-            t_s: start as f64 * dt,
-            tendon_force_n: plant.tendon_force_of(&state),
-            mtu_length_m: state.mtu_length_m,
-            mtu_velocity_mps: state.mtu_velocity_mps,
-            activation: state.activation,
-            measured_excitation: excitation.at(start as f64 * dt),
-            applied_actuator_force_n: 0.0,
-        };
+        let t_s = start as f64 * dt;
+        let observation = Observation::of_state(
+            t_s,
+            &state,
+            plant.tendon_force_of(&state),
+            excitation.at(t_s),
+            0.0,
+        );
         let mut predictor = TendonForcePredictor::new(plant.clone(), 0.15, config.predictor_dt_s);
         let expected = ExpectedExcitation {
             profile: excitation,

@@ -188,15 +188,13 @@ pub fn run_closed_loop(
     let mut triggered_us = Vec::new();
     let summary = simulation.run(
         |r: &Reading| {
-            let observation = Observation {
-                t_s: r.t_s,
-                tendon_force_n: r.outputs.tendon_force_n,
-                mtu_length_m: r.state.mtu_length_m,
-                mtu_velocity_mps: r.state.mtu_velocity_mps,
-                activation: r.state.activation,
-                measured_excitation: r.measured_excitation,
-                applied_actuator_force_n: applied_n,
-            };
+            let observation = Observation::of_state(
+                r.t_s,
+                r.state,
+                r.outputs.tendon_force_n,
+                r.measured_excitation,
+                applied_n,
+            );
             if !r.decision {
                 controller.observe(&observation);
                 return applied_n;

@@ -91,17 +91,9 @@ pub fn expected_from_profile(p: &ExcitationProfile, excitation_belief: f64) -> H
     HalfSine::new(amplitude, p.period_s)
 }
 
-/// A rejected sample's stand-in: non-finite, so `Controller::update` answers
-/// with its fallback (shifted plan, else zero) and never runs a solver on it.
-const REJECTED: Observation = Observation {
-    t_s: f64::NAN,
-    tendon_force_n: f64::NAN,
-    mtu_length_m: f64::NAN,
-    mtu_velocity_mps: f64::NAN,
-    activation: f64::NAN,
-    measured_excitation: f64::NAN,
-    applied_actuator_force_n: f64::NAN,
-};
+/// A rejected sample's stand-in: `Controller::update` answers with its
+/// fallback (shifted plan, else zero) and never runs a solver on it.
+const REJECTED: Observation = Observation::REJECTED;
 
 /// The sample as the controller sees it; `t_s` on the profile's clock.
 fn observation_of(sample: &SensorSample, profile_start_s: f64) -> Observation {

@@ -485,15 +485,7 @@ fn a_recorded_run_replays_bit_for_bit_through_control() {
                 applied_actuator_force_n: f(r, "applied_actuator_force_n"),
             }
         } else {
-            Observation {
-                t_s: f64::NAN,
-                tendon_force_n: f64::NAN,
-                mtu_length_m: f64::NAN,
-                mtu_velocity_mps: f64::NAN,
-                activation: f64::NAN,
-                measured_excitation: f64::NAN,
-                applied_actuator_force_n: f64::NAN,
-            }
+            Observation::REJECTED
         };
         let cmd = ctrl.update(&observation);
         assert_eq!(

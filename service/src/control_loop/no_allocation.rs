@@ -168,15 +168,7 @@ fn replayed_update_allocations(
             twin.reset();
         }
         let o = if r.rejected == 0 {
-            Observation {
-                t_s: r.sample.plant_time_s - r.expected_start_s,
-                tendon_force_n: r.sample.tendon_force_n,
-                mtu_length_m: r.sample.mtu_length_m,
-                mtu_velocity_mps: r.sample.mtu_velocity_mps,
-                activation: r.sample.activation,
-                measured_excitation: r.sample.excitation,
-                applied_actuator_force_n: r.sample.applied_actuator_force_n,
-            }
+            observation_of(&r.sample, r.expected_start_s)
         } else {
             REJECTED
         };
