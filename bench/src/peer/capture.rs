@@ -213,15 +213,8 @@ fn run_loop(
     for k in 0..total {
         let t = k as f64 * dt;
         if k % per_zoh == 0 {
-            let o = Observation {
-                t_s: t,
-                tendon_force_n: plant.tendon_force_of(&s),
-                mtu_length_m: s.mtu_length_m,
-                mtu_velocity_mps: s.mtu_velocity_mps,
-                activation: s.activation,
-                measured_excitation: excitation.at(t),
-                applied_actuator_force_n: force_n,
-            };
+            let o =
+                Observation::of_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
             let replica_force = match replica.problem(&o) {
                 None => {
                     replica.forget();
@@ -278,17 +271,37 @@ pub fn load_average() -> String {
         .unwrap_or_default()
 }
 
+/// The collocation grid of the NLP: M intervals of h per ZOH period, and
+/// the fine activation samples per interval at the predictor's step.
+#[derive(Debug, Clone, Copy)]
+struct Grid {
+    m: usize,
+    h_s: f64,
+    fine_dt_s: f64,
+    fine_per_interval: usize,
+}
+
+impl Grid {
+    fn of(config: &ControllerConfig) -> Self {
+        let m = config.nmpc.collocation_per_zoh;
+        let h_s = config.limits.zoh_s / m as f64;
+        let fine_dt_s = config.predictor_dt_s;
+        Self {
+            m,
+            h_s,
+            fine_dt_s,
+            fine_per_interval: (h_s / fine_dt_s).round() as usize,
+        }
+    }
+}
+
 /// Records the problems of every loop of `plan`, then times both NMPCs on
 /// each of them over `plan.replays` replays.
 pub fn capture(plan: &CapturePlan) -> (ProblemSet, OurResults) {
     let params = Params::default();
     let config = ControllerConfig::default().with_configured_sources();
     let model = Model::new(&params);
-    let m = config.nmpc.collocation_per_zoh;
-    let h = config.limits.zoh_s / m as f64;
-    let fine_dt = config.predictor_dt_s;
-    let fine_per_interval = (h / fine_dt).round() as usize;
-
+    let grid = Grid::of(&config);
     let mut instances = Vec::new();
     let mut our = OurResults {
         qp1: Vec::new(),
@@ -301,128 +314,171 @@ pub fn capture(plan: &CapturePlan) -> (ProblemSet, OurResults) {
     };
     for &amplitude in &plan.amplitudes {
         for &period_s in &plan.periods_s {
-            let excitation = HalfSine::new(amplitude, period_s);
-            let mut recorded = Vec::new();
-            let mut first = Answers::default();
             let spec = LoopSpec {
                 params: &params,
                 config: &config,
-                excitation,
+                excitation: HalfSine::new(amplitude, period_s),
                 hops: plan.hops,
             };
+            let mut recorded = Vec::new();
+            let mut first = Answers::default();
             let (commands, mismatches) = run_loop(
                 &spec,
                 None,
                 false,
-                |p| {
-                    recorded.push(Instance {
-                        id: 0,
-                        amplitude,
-                        period_s,
-                        t_s: p.t_s,
-                        steps: p.steps,
-                        x0: p.x0.to_array(),
-                        activation_fine: p.activation.clone(),
-                        activation_nodes: (0..=p.steps * m)
-                            .map(|i| p.activation[i * fine_per_interval])
-                            .collect(),
-                        activation_midpoints: (0..p.steps * m)
-                            .map(|i| p.activation[i * fine_per_interval + fine_per_interval / 2])
-                            .collect(),
-                        desired_n: p.desired_n.clone(),
-                        applied_force_n: p.applied_force_n,
-                        warm_start_n: p.warm_start_n.clone(),
-                        warm_start_states: rollout_at_nodes(
-                            &model,
-                            &p.x0,
-                            &p.activation,
-                            fine_dt,
-                            &p.warm_start_n,
-                            m,
-                            fine_per_interval,
-                        ),
-                        unassisted_states: rollout_at_nodes(
-                            &model,
-                            &p.x0,
-                            &p.activation,
-                            fine_dt,
-                            &vec![0.0; p.steps],
-                            m,
-                            fine_per_interval,
-                        ),
-                        model_check: model_checks(&model, p, m, fine_per_interval, fine_dt),
-                    });
-                },
+                |p| recorded.push(instance_of(&model, grid, (amplitude, period_s), p)),
                 &mut first,
             );
             our.replica_mismatches += mismatches;
-            let mut times1 = vec![Vec::new(); recorded.len()];
-            let mut times2 = vec![Vec::new(); recorded.len()];
-            for replay in 0..plan.replays {
-                let mut again = Answers::default();
-                run_loop(&spec, Some(&commands), replay % 2 == 1, |_| {}, &mut again);
-                let same = again.qp1.len() == first.qp1.len()
-                    && again
-                        .qp1
-                        .iter()
-                        .zip(&first.qp1)
-                        .chain(again.qp2.iter().zip(&first.qp2))
-                        .all(|(a, b)| a.1 == b.1);
-                if !same {
-                    our.nondeterministic_replays += 1;
-                    continue;
-                }
-                for (i, (a, b)) in again.qp1.iter().zip(&again.qp2).enumerate() {
-                    times1[i].push(a.4);
-                    times2[i].push(b.4);
-                }
-            }
-            let solution = |a: &Answer, times: &Vec<f64>| OurSolution {
-                ok: a.0,
-                controls_n: a.1.clone(),
-                interior_point_iterations: a.2,
-                slack_n: a.3,
-                solve_us_median: median(times.clone()),
-                solve_us_min: times.iter().copied().fold(f64::INFINITY, f64::min),
-                replays: times.len(),
-            };
-            for (i, instance) in recorded.into_iter().enumerate() {
-                let (a1, a2) = (&first.qp1[i], &first.qp2[i]);
-                our.solver_failures_qp1 += usize::from(!a1.0);
-                our.solver_failures_qp2 += usize::from(!a2.0);
-                // Only problems our default NMPC answered are compared.
-                if !a1.0 {
-                    continue;
-                }
-                our.qp1.push(solution(a1, &times1[i]));
-                our.qp2.push(solution(a2, &times2[i]));
-                instances.push(Instance {
-                    id: instances.len(),
-                    ..instance
-                });
-            }
+            let (times1, times2) = time_replays(&spec, plan.replays, &commands, &first, &mut our);
+            keep_answered(
+                recorded,
+                &first,
+                (&times1, &times2),
+                &mut our,
+                &mut instances,
+            );
         }
     }
-    let limits = &config.limits;
     let set = ProblemSet {
         format_version: FORMAT_VERSION,
         model: ModelConstants::of(&model),
-        ocp: OcpSettings {
-            zoh_s: limits.zoh_s,
-            collocation_per_zoh: m,
-            interval_s: h,
-            fine_dt_s: fine_dt,
-            threshold_n: limits.threshold_n,
-            actuator_min_n: limits.actuator_min_n,
-            actuator_max_n: limits.actuator_max_n,
-            w_actuator: config.weights.actuator,
-            w_actuator_rate: config.weights.actuator_rate,
-            w_tracking: config.weights.tracking,
-            slack_penalty_per_n: config.nmpc.slack_penalty_per_n,
-        },
+        ocp: ocp_settings(&config, grid),
         instances,
     };
     (set, our)
+}
+
+/// One triggered problem as the peer reads it, at (A, T).
+fn instance_of(
+    model: &Model,
+    grid: Grid,
+    (amplitude, period_s): (f64, f64),
+    p: &Triggered,
+) -> Instance {
+    let Grid {
+        m,
+        fine_dt_s,
+        fine_per_interval,
+        ..
+    } = grid;
+    let rollout = |controls_n: &[f64]| {
+        rollout_at_nodes(
+            model,
+            &p.x0,
+            &p.activation,
+            fine_dt_s,
+            controls_n,
+            m,
+            fine_per_interval,
+        )
+    };
+    Instance {
+        id: 0,
+        amplitude,
+        period_s,
+        t_s: p.t_s,
+        steps: p.steps,
+        x0: p.x0.to_array(),
+        activation_fine: p.activation.clone(),
+        activation_nodes: (0..=p.steps * m)
+            .map(|i| p.activation[i * fine_per_interval])
+            .collect(),
+        activation_midpoints: (0..p.steps * m)
+            .map(|i| p.activation[i * fine_per_interval + fine_per_interval / 2])
+            .collect(),
+        desired_n: p.desired_n.clone(),
+        applied_force_n: p.applied_force_n,
+        warm_start_n: p.warm_start_n.clone(),
+        warm_start_states: rollout(&p.warm_start_n),
+        unassisted_states: rollout(&vec![0.0; p.steps]),
+        model_check: model_checks(model, p, m, fine_per_interval, fine_dt_s),
+    }
+}
+
+/// Solve times of every problem of `first` over `replays` replays of the
+/// recorded commands; a replay whose answers differ from `first` is counted
+/// and left out.
+fn time_replays(
+    spec: &LoopSpec,
+    replays: usize,
+    commands: &[f64],
+    first: &Answers,
+    our: &mut OurResults,
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let mut times1 = vec![Vec::new(); first.qp1.len()];
+    let mut times2 = vec![Vec::new(); first.qp2.len()];
+    for replay in 0..replays {
+        let mut again = Answers::default();
+        run_loop(spec, Some(commands), replay % 2 == 1, |_| {}, &mut again);
+        let same = again.qp1.len() == first.qp1.len()
+            && again
+                .qp1
+                .iter()
+                .zip(&first.qp1)
+                .chain(again.qp2.iter().zip(&first.qp2))
+                .all(|(a, b)| a.1 == b.1);
+        if !same {
+            our.nondeterministic_replays += 1;
+            continue;
+        }
+        for (i, (a, b)) in again.qp1.iter().zip(&again.qp2).enumerate() {
+            times1[i].push(a.4);
+            times2[i].push(b.4);
+        }
+    }
+    (times1, times2)
+}
+
+/// Adds the problems our default NMPC answered (only those are compared)
+/// with both solvers' answers; counts the failures.
+fn keep_answered(
+    recorded: Vec<Instance>,
+    first: &Answers,
+    (times1, times2): (&[Vec<f64>], &[Vec<f64>]),
+    our: &mut OurResults,
+    instances: &mut Vec<Instance>,
+) {
+    let solution = |a: &Answer, times: &Vec<f64>| OurSolution {
+        ok: a.0,
+        controls_n: a.1.clone(),
+        interior_point_iterations: a.2,
+        slack_n: a.3,
+        solve_us_median: median(times.clone()),
+        solve_us_min: times.iter().copied().fold(f64::INFINITY, f64::min),
+        replays: times.len(),
+    };
+    for (i, instance) in recorded.into_iter().enumerate() {
+        let (a1, a2) = (&first.qp1[i], &first.qp2[i]);
+        our.solver_failures_qp1 += usize::from(!a1.0);
+        our.solver_failures_qp2 += usize::from(!a2.0);
+        if !a1.0 {
+            continue;
+        }
+        our.qp1.push(solution(a1, &times1[i]));
+        our.qp2.push(solution(a2, &times2[i]));
+        instances.push(Instance {
+            id: instances.len(),
+            ..instance
+        });
+    }
+}
+
+fn ocp_settings(config: &ControllerConfig, grid: Grid) -> OcpSettings {
+    let limits = &config.limits;
+    OcpSettings {
+        zoh_s: limits.zoh_s,
+        collocation_per_zoh: grid.m,
+        interval_s: grid.h_s,
+        fine_dt_s: grid.fine_dt_s,
+        threshold_n: limits.threshold_n,
+        actuator_min_n: limits.actuator_min_n,
+        actuator_max_n: limits.actuator_max_n,
+        w_actuator: config.weights.actuator,
+        w_actuator_rate: config.weights.actuator_rate,
+        w_tracking: config.weights.tracking,
+        slack_penalty_per_n: config.nmpc.slack_penalty_per_n,
+    }
 }
 
 /// f of the Rust model at x0 and along the warm start's rollout, with and

@@ -159,121 +159,153 @@ fn line(label: &str, values: impl Fn() -> Vec<f64>, unit: &str, digits: usize) -
     )
 }
 
+/// Which rows a figure of the summary is taken over.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Over {
+    All,
+    /// The states where IPOPT's optimum assists.
+    Assisting,
+}
+
+/// One figure of the summary: label, value of a row, unit, decimals, rows.
+type Figure = (&'static str, fn(&Row) -> f64, &'static str, usize, Over);
+
+/// The figures of the summary table, in order.
+const FIGURES: &[Figure] = &[
+    (
+        "our NMPC (1 QP) solve time",
+        |r| r.ours1_us,
+        "µs",
+        0,
+        Over::All,
+    ),
+    (
+        "our NMPC (2 QPs) solve time",
+        |r| r.ours2_us,
+        "µs",
+        0,
+        Over::All,
+    ),
+    (
+        "IPOPT solve time (its t_wall_total)",
+        |r| r.ipopt_us,
+        "µs",
+        0,
+        Over::All,
+    ),
+    (
+        "IPOPT solve time (Python call)",
+        |r| r.ipopt_call_us,
+        "µs",
+        0,
+        Over::All,
+    ),
+    (
+        "IPOPT from our warm start (t_wall_total)",
+        |r| r.ipopt_ws_us,
+        "µs",
+        0,
+        Over::All,
+    ),
+    (
+        "IPOPT iterations",
+        |r| r.ipopt_iterations as f64,
+        "",
+        0,
+        Over::All,
+    ),
+    (
+        "IPOPT iterations from our warm start",
+        |r| r.ipopt_ws_iterations as f64,
+        "",
+        0,
+        Over::All,
+    ),
+    (
+        "speed ratio IPOPT / ours (1 QP)",
+        |r| r.ratio1,
+        "×",
+        1,
+        Over::All,
+    ),
+    (
+        "speed ratio IPOPT CPU time (t_proc_total) / ours (1 QP)",
+        |r| r.ipopt_proc_us / r.ours1_us,
+        "×",
+        1,
+        Over::All,
+    ),
+    (
+        "speed ratio IPOPT / ours (2 QPs)",
+        |r| r.ratio2,
+        "×",
+        1,
+        Over::All,
+    ),
+    (
+        "cost gap ours (1 QP) vs IPOPT",
+        |r| r.gap1_pct,
+        "%",
+        2,
+        Over::All,
+    ),
+    (
+        "cost gap ours (2 QPs) vs IPOPT",
+        |r| r.gap2_pct,
+        "%",
+        2,
+        Over::All,
+    ),
+    (
+        "cost gap ours (1 QP), states where the optimum assists",
+        |r| r.gap1_pct,
+        "%",
+        2,
+        Over::Assisting,
+    ),
+    (
+        "cost gap ours (2 QPs), states where the optimum assists",
+        |r| r.gap2_pct,
+        "%",
+        2,
+        Over::Assisting,
+    ),
+    (
+        "bound excess on the rollout, ours (1 QP)",
+        |r| r.ours1.violation_n,
+        "N",
+        2,
+        Over::All,
+    ),
+    (
+        "bound excess on the rollout, ours (2 QPs)",
+        |r| r.ours2.violation_n,
+        "N",
+        2,
+        Over::All,
+    ),
+    (
+        "bound excess on the rollout, IPOPT",
+        |r| r.ipopt.map_or(f64::NAN, |x| x.violation_n),
+        "N",
+        2,
+        Over::All,
+    ),
+];
+
 /// The summary table (Markdown): p10, median, p90, max of every figure.
 pub fn summary(rows: &[Row]) -> String {
-    let col = |f: fn(&Row) -> f64| move || rows.iter().map(f).collect::<Vec<f64>>();
     let mut s = String::new();
     s.push_str("| figure | p10 | median | p90 | max | unit |\n|---|---|---|---|---|---|\n");
-    s.push_str(&line(
-        "our NMPC (1 QP) solve time",
-        col(|r| r.ours1_us),
-        "µs",
-        0,
-    ));
-    s.push_str(&line(
-        "our NMPC (2 QPs) solve time",
-        col(|r| r.ours2_us),
-        "µs",
-        0,
-    ));
-    s.push_str(&line(
-        "IPOPT solve time (its t_wall_total)",
-        col(|r| r.ipopt_us),
-        "µs",
-        0,
-    ));
-    s.push_str(&line(
-        "IPOPT solve time (Python call)",
-        col(|r| r.ipopt_call_us),
-        "µs",
-        0,
-    ));
-    s.push_str(&line(
-        "IPOPT from our warm start (t_wall_total)",
-        col(|r| r.ipopt_ws_us),
-        "µs",
-        0,
-    ));
-    s.push_str(&line(
-        "IPOPT iterations",
-        col(|r| r.ipopt_iterations as f64),
-        "",
-        0,
-    ));
-    s.push_str(&line(
-        "IPOPT iterations from our warm start",
-        col(|r| r.ipopt_ws_iterations as f64),
-        "",
-        0,
-    ));
-    s.push_str(&line(
-        "speed ratio IPOPT / ours (1 QP)",
-        col(|r| r.ratio1),
-        "×",
-        1,
-    ));
-    s.push_str(&line(
-        "speed ratio IPOPT CPU time (t_proc_total) / ours (1 QP)",
-        col(|r| r.ipopt_proc_us / r.ours1_us),
-        "×",
-        1,
-    ));
-    s.push_str(&line(
-        "speed ratio IPOPT / ours (2 QPs)",
-        col(|r| r.ratio2),
-        "×",
-        1,
-    ));
-    s.push_str(&line(
-        "cost gap ours (1 QP) vs IPOPT",
-        col(|r| r.gap1_pct),
-        "%",
-        2,
-    ));
-    s.push_str(&line(
-        "cost gap ours (2 QPs) vs IPOPT",
-        col(|r| r.gap2_pct),
-        "%",
-        2,
-    ));
-    let assisting = |f: fn(&Row) -> f64| {
-        move || {
+    for &(label, value, unit, digits, over) in FIGURES {
+        let values = || {
             rows.iter()
-                .filter(|r| r.reference_assists)
-                .map(f)
+                .filter(|r| over == Over::All || r.reference_assists)
+                .map(value)
                 .collect::<Vec<f64>>()
-        }
-    };
-    s.push_str(&line(
-        "cost gap ours (1 QP), states where the optimum assists",
-        assisting(|r| r.gap1_pct),
-        "%",
-        2,
-    ));
-    s.push_str(&line(
-        "cost gap ours (2 QPs), states where the optimum assists",
-        assisting(|r| r.gap2_pct),
-        "%",
-        2,
-    ));
-    s.push_str(&line(
-        "bound excess on the rollout, ours (1 QP)",
-        col(|r| r.ours1.violation_n),
-        "N",
-        2,
-    ));
-    s.push_str(&line(
-        "bound excess on the rollout, ours (2 QPs)",
-        col(|r| r.ours2.violation_n),
-        "N",
-        2,
-    ));
-    s.push_str(&line(
-        "bound excess on the rollout, IPOPT",
-        col(|r| r.ipopt.map_or(f64::NAN, |x| x.violation_n)),
-        "N",
-        2,
-    ));
+        };
+        s.push_str(&line(label, values, unit, digits));
+    }
     let within = |f: fn(&Row) -> f64| rows.iter().filter(|r| f(r) <= 1.0).count();
     let total = |f: fn(&Row) -> f64| {
         let ours: f64 = rows.iter().map(f).sum();

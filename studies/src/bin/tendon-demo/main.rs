@@ -15,13 +15,13 @@ mod report;
 
 use clap::Parser;
 use plant_sim::cli::{PersonArgs, SourceArgs};
-use plant_sim::run::RunSummary;
-use plant_sim::simulate::{Condition, Simulation, Timing};
+use plant_sim::run::RunSummary as PlantRunSummary;
+use plant_sim::simulate::{Condition, RunSummary, Simulation, Timing};
 use protocol::IpcSandbox;
 use rt::supervise::{Supervised, sibling_binary};
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode};
+use std::process::{Command, ExitCode, ExitStatus};
 use std::time::Duration;
 
 #[derive(Debug, Parser)]
@@ -111,6 +111,45 @@ fn binary(name: &'static str) -> Result<PathBuf, DemoError> {
 }
 
 fn run(args: &Args) -> Result<(), DemoError> {
+    let condition = condition_of(args)?;
+    let (plant_bin, tendond_bin) = (binary("plant-sim")?, binary("tendond")?);
+    std::fs::create_dir_all(&args.out).map_err(io(&args.out))?;
+    let out = |name: &str| args.out.join(name);
+    let hgrm_dir = out("hgrm");
+    let instance = format!("demo-{}", std::process::id());
+    let sandbox = IpcSandbox::new("demo");
+
+    // The controller first; the plant waits until it is there.
+    let mut tendond_cmd = tendond_command(args, &tendond_bin, &instance, &hgrm_dir)?;
+    sandbox.apply(&mut tendond_cmd);
+    let mut tendond = Supervised::spawn("tendond", &mut tendond_cmd).map_err(io(&tendond_bin))?;
+    let mut plant_cmd = plant_command(args, &plant_bin, &instance, &hgrm_dir)?;
+    sandbox.apply(&mut plant_cmd);
+    let mut plant = Supervised::spawn("plant-sim", &mut plant_cmd).map_err(io(&plant_bin))?;
+    if !args.json {
+        eprintln!(
+            "tendon-demo: tendond (core {}) and plant-sim (core {}) on instance {instance}, {} s of hopping at A = {}, T = {} s ...",
+            args.tendond_cpu, args.plant_cpu, args.duration_s, args.amplitude, args.period
+        );
+    }
+
+    // Meanwhile, the same condition without assistance (offline, in-process).
+    let (unassisted, unassisted_trace) = run_unassisted(args, condition)?;
+
+    let plant_status = plant.wait_timeout(Duration::from_secs_f64(args.duration_s + 60.0));
+    if plant_status.is_none() {
+        plant.stop(Duration::from_secs(5));
+    }
+    let tendond_status = tendond.stop(Duration::from_secs(5));
+    drop((plant, tendond));
+    sandbox.clean();
+    check_exits(args, plant_status, tendond_status)?;
+    report_run(args, &unassisted, &unassisted_trace, hgrm_dir)
+}
+
+/// The condition of the arguments, with every hop that can begin within
+/// the duration (the shortest is half the period).
+fn condition_of(args: &Args) -> Result<Condition, DemoError> {
     if !(args.duration_s.is_finite() && args.duration_s > 0.0 && args.duration_s <= 600.0) {
         return Err(DemoError::Argument(
             "duration-s",
@@ -118,7 +157,6 @@ fn run(args: &Args) -> Result<(), DemoError> {
         ));
     }
     let variation = args.person.variation();
-    // Every hop that can begin within the duration (the shortest is half the period).
     let hopping_s = (args.duration_s - variation.start_s).max(0.0);
     let condition = Condition::new(
         args.amplitude,
@@ -131,18 +169,21 @@ fn run(args: &Args) -> Result<(), DemoError> {
     condition
         .validate()
         .map_err(|e| DemoError::Argument("amplitude/--period", e.to_string()))?;
-    let (plant_bin, tendond_bin) = (binary("plant-sim")?, binary("tendond")?);
-    std::fs::create_dir_all(&args.out).map_err(io(&args.out))?;
-    let out = |name: &str| args.out.join(name);
-    let hgrm_dir = out("hgrm");
-    let instance = format!("demo-{}", std::process::id());
-    let sandbox = IpcSandbox::new("demo");
+    Ok(condition)
+}
 
-    // The controller first; the plant waits until it is there. stdout and
-    // stderr share one file (and its offset).
+/// tendond with the sources and the solver written to its configuration
+/// file, as a deployment would; stdout and stderr share one log file (and
+/// its offset).
+fn tendond_command(
+    args: &Args,
+    tendond_bin: &Path,
+    instance: &str,
+    hgrm_dir: &Path,
+) -> Result<Command, DemoError> {
+    let out = |name: &str| args.out.join(name);
     let tendond_log = File::create(out("tendond.log")).map_err(io(&args.out))?;
     let tendond_err = tendond_log.try_clone().map_err(io(&args.out))?;
-    // The controller's sources and solver go to tendond as its configuration file would.
     let config = out("tendond.toml");
     std::fs::write(
         &config,
@@ -154,27 +195,33 @@ fn run(args: &Args) -> Result<(), DemoError> {
         ),
     )
     .map_err(io(&config))?;
-    let mut tendond_cmd = Command::new(&tendond_bin);
-    tendond_cmd
-        .arg("--config")
+    let mut cmd = Command::new(tendond_bin);
+    cmd.arg("--config")
         .arg(&config)
-        .args(["--instance", &instance])
+        .args(["--instance", instance])
         .args(["--cpu", &args.tendond_cpu.to_string()])
         .arg("--json-summary")
         .arg(out("tendond.json"))
         .arg("--hgrm-dir")
-        .arg(&hgrm_dir)
+        .arg(hgrm_dir)
         .stdout(tendond_log)
         .stderr(tendond_err);
     if args.no_realtime {
-        tendond_cmd.arg("--no-realtime");
+        cmd.arg("--no-realtime");
     }
-    sandbox.apply(&mut tendond_cmd);
-    let mut tendond = Supervised::spawn("tendond", &mut tendond_cmd).map_err(io(&tendond_bin))?;
+    Ok(cmd)
+}
 
-    let mut plant_cmd = Command::new(&plant_bin);
-    plant_cmd
-        .args(["run", "--pacing", "realtime", "--instance", &instance])
+/// `plant-sim run` in realtime, waiting for the controller.
+fn plant_command(
+    args: &Args,
+    plant_bin: &Path,
+    instance: &str,
+    hgrm_dir: &Path,
+) -> Result<Command, DemoError> {
+    let out = |name: &str| args.out.join(name);
+    let mut cmd = Command::new(plant_bin);
+    cmd.args(["run", "--pacing", "realtime", "--instance", instance])
         .args(["--cpu", &args.plant_cpu.to_string()])
         .args(["--amplitude", &args.amplitude.to_string()])
         .args(["--period", &args.period.to_string()])
@@ -190,45 +237,44 @@ fn run(args: &Args) -> Result<(), DemoError> {
         .arg("--trace")
         .arg(out("trace.csv"))
         .arg("--hgrm-dir")
-        .arg(&hgrm_dir)
+        .arg(hgrm_dir)
         .stdout(File::create(out("plant.out")).map_err(io(&args.out))?)
         .stderr(File::create(out("plant.log")).map_err(io(&args.out))?);
     if !args.no_realtime {
-        plant_cmd.args(["--rt-priority", "70"]);
+        cmd.args(["--rt-priority", "70"]);
     }
-    sandbox.apply(&mut plant_cmd);
-    let mut plant = Supervised::spawn("plant-sim", &mut plant_cmd).map_err(io(&plant_bin))?;
-    if !args.json {
-        eprintln!(
-            "tendon-demo: tendond (core {}) and plant-sim (core {}) on instance {instance}, {} s of hopping at A = {}, T = {} s ...",
-            args.tendond_cpu, args.plant_cpu, args.duration_s, args.amplitude, args.period
-        );
-    }
+    Ok(cmd)
+}
 
-    // Meanwhile, the same condition without assistance (offline, in-process).
+/// The condition offline without assistance, and its F_T every 4 steps
+/// within the duration: the same hops as the plant's (same seed).
+fn run_unassisted(
+    args: &Args,
+    condition: Condition,
+) -> Result<(RunSummary, Vec<(f64, f64)>), DemoError> {
     let model = model::Model::new(&model::Params::default());
     let timing = Timing {
         dt_s: model.dt_s,
         zoh_s: model::Params::default().control.zoh_s,
     };
-    let mut unassisted_trace = Vec::new();
-    // Only the hops the run completes: the same hops as the plant's (same seed).
-    let unassisted = Simulation::new(&model, condition, timing)
+    let mut trace = Vec::new();
+    let summary = Simulation::new(&model, condition, timing)
         .map_err(|e| DemoError::Argument("amplitude/--period", e.to_string()))?
         .run_open_loop(|s| {
             if s.t_s <= args.duration_s && ((s.t_s / timing.dt_s).round() as u64).is_multiple_of(4)
             {
-                unassisted_trace.push((s.t_s, s.outputs.tendon_force_n));
+                trace.push((s.t_s, s.outputs.tendon_force_n));
             }
         });
+    Ok((summary, trace))
+}
 
-    let plant_status = plant.wait_timeout(Duration::from_secs_f64(args.duration_s + 60.0));
-    if plant_status.is_none() {
-        plant.stop(Duration::from_secs(5));
-    }
-    let tendond_status = tendond.stop(Duration::from_secs(5));
-    drop((plant, tendond));
-    sandbox.clean();
+/// The plant must have exited cleanly; tendond's unclean exit is only a warning.
+fn check_exits(
+    args: &Args,
+    plant_status: Option<ExitStatus>,
+    tendond_status: Option<ExitStatus>,
+) -> Result<(), DemoError> {
     let log_hint = format!("see {}", args.out.display());
     match plant_status {
         Some(s) if s.success() => {}
@@ -248,15 +294,26 @@ fn run(args: &Args) -> Result<(), DemoError> {
             "tendon-demo: warning: tendond did not exit cleanly ({tendond_status:?}); {log_hint}"
         );
     }
+    Ok(())
+}
 
-    let plant_summary: RunSummary = read_json(&out("plant.json"))?;
+/// Reads both processes' summaries and the trace, draws the figure and
+/// prints the report (or the JSON object).
+fn report_run(
+    args: &Args,
+    unassisted: &RunSummary,
+    unassisted_trace: &[(f64, f64)],
+    hgrm_dir: PathBuf,
+) -> Result<(), DemoError> {
+    let out = |name: &str| args.out.join(name);
+    let plant_summary: PlantRunSummary = read_json(&out("plant.json"))?;
     // The hops the run began (the offline run was sized for the most there could be).
     let hops_run = plant_summary.hop_peaks_n.len();
     let unassisted_n = &unassisted.hop_peaks_n[..hops_run.min(unassisted.hop_peaks_n.len())];
     let tendond_summary: serde_json::Value = read_json(&out("tendond.json")).unwrap_or_default();
     let trace = report::read_trace(&out("trace.csv")).map_err(io(&out("trace.csv")))?;
     let png = out("tendon-demo.png");
-    let plotted = report::plot(&png, &trace, &unassisted_trace, 3000.0);
+    let plotted = report::plot(&png, &trace, unassisted_trace, 3000.0);
     if let Err(e) = &plotted {
         eprintln!("tendon-demo: warning: no figure: {e}");
     }
