@@ -1,46 +1,16 @@
 //! `plant-sim calibrate` as a user runs it: a session simulated from a known
 //! subject gives that subject back, and a broken trace gets a clear refusal.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+use testkit::{Scratch, stderr};
 
 fn plant_sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_plant-sim"))
-        .args(args)
-        .output()
-        .expect("the binary starts")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    testkit::run(env!("CARGO_BIN_EXE_plant-sim"), args)
 }
 
 fn json(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", stderr(o));
     serde_json::from_slice(&o.stdout).expect("one JSON object")
-}
-
-/// A fresh folder per test, removed at the end.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let dir =
-            std::env::temp_dir().join(format!("plant-sim-calib-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).display().to_string()
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 /// A subject as factors on the reference parameters.
@@ -114,7 +84,7 @@ fn calibrate_has_help_naming_its_options() {
 
 #[test]
 fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
-    let scratch = Scratch::new("recover");
+    let scratch = Scratch::new("plant-sim-calib", "recover");
     // Mass 20 % off, the muscle 5–15 % off, in both directions; open loop and
     // with an actuator in the loop (which the mass fit must account for).
     let cases: [(Subject, [&str; 6]); 4] = [
@@ -260,7 +230,7 @@ fn refused(scratch: &Scratch, name: &str, text: &str, expected: &str) {
 
 #[test]
 fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
-    let scratch = Scratch::new("refuse");
+    let scratch = Scratch::new("plant-sim-calib", "refuse");
     let session = scratch.path("session.csv");
     let o = plant_sim(&[
         "simulate",

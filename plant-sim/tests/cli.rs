@@ -1,43 +1,10 @@
 //! The `plant-sim` binary as a user runs it: outputs, files, and refusals.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+use testkit::{Scratch, stderr, stdout};
 
 fn plant_sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_plant-sim"))
-        .args(args)
-        .output()
-        .expect("the binary starts")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh folder per test, removed at the end.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("plant-sim-cli-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).display().to_string()
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+    testkit::run(env!("CARGO_BIN_EXE_plant-sim"), args)
 }
 
 #[test]
@@ -128,7 +95,7 @@ fn a_lighter_plant_hops_lower() {
 
 #[test]
 fn simulate_writes_a_trace_every_k_steps() {
-    let dir = Scratch::new("trace");
+    let dir = Scratch::new("plant-sim-cli", "trace");
     let trace = dir.path("trace.csv");
     let o = plant_sim(&[
         "simulate",
@@ -159,7 +126,7 @@ fn simulate_writes_a_trace_every_k_steps() {
 
 #[test]
 fn bad_input_is_refused_with_exit_code_2_and_no_panic() {
-    let dir = Scratch::new("bad");
+    let dir = Scratch::new("plant-sim-cli", "bad");
     let broken = dir.path("broken.toml");
     std::fs::write(&broken, "[body]\nmass = -35.0\n").unwrap();
     let cases: [(&[&str], &str); 8] = [
@@ -262,7 +229,7 @@ fn the_studies_name_their_new_command_and_exit_2() {
 
 #[test]
 fn simulate_json_carries_the_person_and_the_controller_estimates() {
-    let dir = Scratch::new("person");
+    let dir = Scratch::new("plant-sim-cli", "person");
     let trace = dir.path("trace.csv");
     let o = plant_sim(&[
         "simulate",

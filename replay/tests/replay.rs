@@ -37,24 +37,26 @@ fn plant_sim() -> PathBuf {
 
 /// A folder and an iceoryx2 sandbox of this test's own.
 struct Scratch {
-    dir: PathBuf,
+    folder: testkit::Scratch,
     prefix: String,
 }
 
 impl Scratch {
     fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("tendon-replay-{tag}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
         Self {
-            dir,
+            folder: testkit::Scratch::new("tendon-replay", tag),
             prefix: format!("iox2_rp{}{}_", tag.len(), std::process::id()),
         }
+    }
+
+    fn dir(&self) -> &Path {
+        self.folder.dir()
     }
 
     fn replay(&self, args: &[&str]) -> Output {
         Command::new(REPLAY)
             .args(args)
-            .env("TENDON_IOX2_ROOT", self.dir.join("iox2"))
+            .env("TENDON_IOX2_ROOT", self.dir().join("iox2"))
             .env("TENDON_IOX2_PREFIX", &self.prefix)
             .output()
             .expect("run tendon-replay")
@@ -64,7 +66,6 @@ impl Scratch {
 impl Drop for Scratch {
     fn drop(&mut self) {
         let _ = protocol::ipc::remove_prefix_leftovers(&self.prefix);
-        let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
 
@@ -114,7 +115,7 @@ fn peaks_above_threshold(trace: &[HashMap<String, String>]) -> Vec<f64> {
 #[test]
 fn a_recorded_unassisted_session_is_answered_with_assistance_before_each_peak() {
     let s = Scratch::new("session");
-    let trace = s.dir.join("unassisted.csv");
+    let trace = s.dir().join("unassisted.csv");
     let status = Command::new(plant_sim())
         .args([
             "simulate",
@@ -136,7 +137,7 @@ fn a_recorded_unassisted_session_is_answered_with_assistance_before_each_peak() 
         "{}",
         String::from_utf8_lossy(&status.stderr)
     );
-    let out = s.dir.join("commands.csv");
+    let out = s.dir().join("commands.csv");
     let run = s.replay(&[
         "--trace",
         trace.to_str().unwrap(),
@@ -222,9 +223,9 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
         ),
     ];
     for (name, text, want) in cases {
-        let path = s.dir.join(format!("{name}.csv"));
+        let path = s.dir().join(format!("{name}.csv"));
         std::fs::write(&path, text).unwrap();
-        let out = s.dir.join(format!("{name}-out.csv"));
+        let out = s.dir().join(format!("{name}-out.csv"));
         let run = s.replay(&[
             "--trace",
             path.to_str().unwrap(),

@@ -1,40 +1,10 @@
 //! The `tendon-study` binary as a user runs it: outputs, files, and refusals.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+use testkit::{Scratch, stderr};
 
 fn tendon_study(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tendon-study"))
-        .args(args)
-        .output()
-        .expect("the binary starts")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh folder per test, removed at the end.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let dir =
-            std::env::temp_dir().join(format!("tendon-study-cli-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).display().to_string()
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+    testkit::run(env!("CARGO_BIN_EXE_tendon-study"), args)
 }
 
 #[test]
@@ -83,7 +53,7 @@ fn bad_input_is_refused_with_exit_code_2_and_no_panic() {
 
 #[test]
 fn sweep_writes_a_row_per_condition_and_the_heat_map() {
-    let dir = Scratch::new("sweep");
+    let dir = Scratch::new("tendon-study-cli", "sweep");
     // A 3 × 2 grid of 2 hops keeps the test fast; the shape is the paper's.
     let params = dir.path("small.toml");
     std::fs::write(
@@ -95,7 +65,7 @@ fn sweep_writes_a_row_per_condition_and_the_heat_map() {
     let out = dir.path("out");
     let o = tendon_study(&["sweep", "--out", &out, "--params", &params]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let csv = std::fs::read_to_string(dir.0.join("out/unassisted.csv")).unwrap();
+    let csv = std::fs::read_to_string(dir.dir().join("out/unassisted.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0],
@@ -103,19 +73,19 @@ fn sweep_writes_a_row_per_condition_and_the_heat_map() {
     );
     assert_eq!(lines.len(), 1 + 6);
     assert!(lines[6].starts_with("1,0.4,1902."), "{}", lines[6]);
-    let png = std::fs::read(dir.0.join("out/unassisted-max-peak.png")).unwrap();
+    let png = std::fs::read(dir.dir().join("out/unassisted-max-peak.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
 
 #[test]
 fn validate_model_writes_the_report_and_the_figure() {
-    let dir = Scratch::new("validate");
+    let dir = Scratch::new("tendon-study-cli", "validate");
     let out = dir.path("out");
     let o = tendon_study(&["validate-model", "--out", &out, "--hops", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let md = std::fs::read_to_string(dir.0.join("out/validation.md")).unwrap();
+    let md = std::fs::read_to_string(dir.dir().join("out/validation.md")).unwrap();
     assert!(md.contains("NRMSE") && md.contains("R²"));
     assert!(md.contains("| rest"), "{md}");
-    let png = std::fs::read(dir.0.join("out/validation.png")).unwrap();
+    let png = std::fs::read(dir.dir().join("out/validation.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }

@@ -1,0 +1,58 @@
+//! What the command-line tests of the workspace's binaries share: a fresh
+//! folder per test that is removed at the end, and a binary run to its end
+//! with its output as text. No dependencies, so that any crate can take it
+//! as a dev-dependency.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A fresh folder per test, removed when dropped.
+#[derive(Debug)]
+pub struct Scratch(PathBuf);
+
+impl Scratch {
+    /// `<temp>/<suite>-<name>-<pid>`, emptied first; distinct names keep the
+    /// tests of one suite apart when they run in parallel.
+    pub fn new(suite: &str, name: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("{suite}-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir)
+            .unwrap_or_else(|e| panic!("scratch folder {}: {e}", dir.display()));
+        Scratch(dir)
+    }
+
+    /// The folder itself.
+    pub fn dir(&self) -> &Path {
+        &self.0
+    }
+
+    /// A file in the folder, as a command-line argument.
+    pub fn path(&self, name: &str) -> String {
+        self.0.join(name).display().to_string()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Runs `bin` with `args` to its end.
+pub fn run(bin: impl AsRef<Path>, args: &[&str]) -> Output {
+    let bin = bin.as_ref();
+    Command::new(bin)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{} does not start: {e}", bin.display()))
+}
+
+/// The run's stdout as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The run's stderr as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
