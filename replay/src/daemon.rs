@@ -10,8 +10,25 @@ pub struct Daemon {
     child: Child,
 }
 
+/// Why no tendond could be started.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    #[error("tendond not found in {0:?} (set TENDON_BIN_DIR, or give --instance of a running one)")]
+    NotFound(Vec<PathBuf>),
+    #[error("cannot create {path}: {source}")]
+    Log {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot start {path}: {source}")]
+    Start {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
 /// Where tendond is, or every place looked at.
-pub fn find_tendond() -> Result<PathBuf, String> {
+pub fn find_tendond() -> Result<PathBuf, DaemonError> {
     let mut dirs = Vec::new();
     if let Some(d) = std::env::var_os("TENDON_BIN_DIR") {
         dirs.push(PathBuf::from(d));
@@ -25,18 +42,21 @@ pub fn find_tendond() -> Result<PathBuf, String> {
     dirs.iter()
         .map(|d| d.join("tendond"))
         .find(|p| p.is_file())
-        .ok_or_else(|| format!("tendond not found in {dirs:?} (set TENDON_BIN_DIR, or give --instance of a running one)"))
+        .ok_or(DaemonError::NotFound(dirs))
 }
 
 impl Daemon {
     /// Starts tendond on `instance`, its output to `log` (or discarded).
-    pub fn start(instance: &str, log: Option<&std::path::Path>) -> Result<Self, String> {
+    pub fn start(instance: &str, log: Option<&std::path::Path>) -> Result<Self, DaemonError> {
         let bin = find_tendond()?;
         let (out, err) = match log {
             Some(path) => {
-                let f = std::fs::File::create(path)
-                    .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-                let g = f.try_clone().map_err(|e| e.to_string())?;
+                let log_error = |source| DaemonError::Log {
+                    path: path.to_path_buf(),
+                    source,
+                };
+                let f = std::fs::File::create(path).map_err(log_error)?;
+                let g = f.try_clone().map_err(log_error)?;
                 (Stdio::from(f), Stdio::from(g))
             }
             None => (Stdio::null(), Stdio::null()),
@@ -46,7 +66,7 @@ impl Daemon {
             .stdout(out)
             .stderr(err)
             .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", bin.display()))?;
+            .map_err(|source| DaemonError::Start { path: bin, source })?;
         Ok(Self { child })
     }
 }

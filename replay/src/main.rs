@@ -87,9 +87,10 @@ fn run(cli: &Cli) -> Result<(), (u8, String)> {
         .unwrap_or_else(|| format!("replay-{}", std::process::id()));
     let _daemon = match cli.instance {
         Some(_) => None,
-        None => {
-            Some(daemon::Daemon::start(&instance, cli.tendond_log.as_deref()).map_err(|e| (1, e))?)
-        }
+        None => Some(
+            daemon::Daemon::start(&instance, cli.tendond_log.as_deref())
+                .map_err(|e| (1, e.to_string()))?,
+        ),
     };
     let mut link = DeviceLink::open(
         "tendon-replay",
