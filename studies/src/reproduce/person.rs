@@ -27,7 +27,8 @@ const SOURCES: [ExcitationSource; 3] = [
     ExcitationSource::Configured,
 ];
 
-/// The varying hard person of the checks.
+/// The hard varying person of the excitation-source comparison: hop-to-hop
+/// variation and a noisy EMG envelope.
 fn varying(seed: u64) -> Variation {
     Variation {
         amplitude_cv: 0.1,
