@@ -1,46 +1,16 @@
 //! `plant-sim calibrate` as a user runs it: a session simulated from a known
 //! subject gives that subject back, and a broken trace gets a clear refusal.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
+use testkit::{Scratch, stderr};
 
 fn plant_sim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_plant-sim"))
-        .args(args)
-        .output()
-        .expect("the binary starts")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    testkit::run(env!("CARGO_BIN_EXE_plant-sim"), args)
 }
 
 fn json(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", stderr(o));
     serde_json::from_slice(&o.stdout).expect("one JSON object")
-}
-
-/// A fresh folder per test, removed at the end.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let dir =
-            std::env::temp_dir().join(format!("plant-sim-calib-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).display().to_string()
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 /// A subject as factors on the reference parameters.
@@ -125,7 +95,7 @@ fn calibrate_has_help_naming_its_options() {
 
 #[test]
 fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
-    let scratch = Scratch::new("recover");
+    let scratch = Scratch::new("plant-sim-calib", "recover");
     // Mass 20 % off, the lever ratio and the muscle 5–15 % off, in both
     // directions; open loop and
     // with an actuator in the loop (which the mass fit must account for).
@@ -277,7 +247,7 @@ fn refused(scratch: &Scratch, name: &str, text: &str, expected: &str) {
 
 #[test]
 fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
-    let scratch = Scratch::new("refuse");
+    let scratch = Scratch::new("plant-sim-calib", "refuse");
     let session = scratch.path("session.csv");
     let o = plant_sim(&[
         "simulate",
@@ -390,7 +360,7 @@ fn subject_session(scratch: &Scratch) -> String {
 
 #[test]
 fn a_fit_that_does_not_converge_exits_3_and_writes_no_file_unless_forced() {
-    let scratch = Scratch::new("unconverged");
+    let scratch = Scratch::new("plant-sim-calib", "unconverged");
     let trace = subject_session(&scratch);
     let out = scratch.path("fitted.toml");
     // One iteration from the defaults cannot land on a subject 8–20 % off them.
