@@ -151,11 +151,9 @@ mod tests {
         assert_eq!(in_force.kind(), ControllerKind::Pd);
         assert_eq!(in_force.config().limits.threshold_n, 2800.0);
         assert_eq!(limits, new_limits);
-        let back = server
-            .retired
-            .pop()
-            .ok()
-            .expect("the old controller comes back");
+        let Ok(back) = server.retired.pop() else {
+            panic!("the old controller comes back")
+        };
         assert_eq!((back.id, back.tick), (7, Some(42)));
         assert_eq!(back.controller.kind(), ControllerKind::Nmpc);
         assert!(!lp.apply(&mut in_force, &mut limits, Some(43)));

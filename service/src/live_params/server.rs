@@ -18,6 +18,7 @@ use super::keys::{Assignment, InForce, Refusal, SETTABLE, parse_change};
 use super::messages::{LiveRequest, LiveResponse, Op, Outcome};
 
 type Request = ActiveRequest<ipc::Service, LiveRequest, (), LiveResponse, ()>;
+type Port = ServerPort<ipc::Service, LiveRequest, (), LiveResponse, ()>;
 
 /// What the housekeeper is given at start: the settings in force and its ends of the hand-off.
 pub struct ServerSetup {
@@ -36,10 +37,7 @@ struct InFlight {
 pub struct Server {
     in_force: InForce,
     ends: ServerEnd,
-    port: Option<(
-        ServerPort<ipc::Service, LiveRequest, (), LiveResponse, ()>,
-        Node<ipc::Service>,
-    )>,
+    port: Option<(Port, Node<ipc::Service>)>,
     in_flight: Option<InFlight>,
     next_id: u64,
     last_change_tick: Option<u64>,
