@@ -170,7 +170,7 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 fn solvers() -> Vec<(&'static str, QpSolver)> {
-    let mut s = vec![
+    let s = vec![
         ("Riccati interior point", QpSolver::Riccati),
         ("Clarabel + QDLDL", QpSolver::Clarabel),
     ];

@@ -21,9 +21,12 @@ pub struct Crossing {
     /// The message's size [bytes]; every Zenoh payload must have it.
     pub size_bytes: usize,
     type_name: fn() -> &'static str,
-    open_device: fn(&Node<ipc::Service>, &str) -> Result<Box<dyn DeviceEnd>, OpenError>,
-    open_remote: fn(&Node<ipc::Service>, &str) -> Result<Box<dyn RemoteEnd>, OpenError>,
+    open_device: OpenEnd<dyn DeviceEnd>,
+    open_remote: OpenEnd<dyn RemoteEnd>,
 }
+
+/// Opens one end of a crossing on a node, by the service's full name.
+type OpenEnd<End> = fn(&Node<ipc::Service>, &str) -> Result<Box<End>, OpenError>;
 
 impl Crossing {
     /// The crossing of the service `suffix`, which carries `T`.

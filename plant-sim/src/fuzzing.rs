@@ -118,7 +118,11 @@ pub fn check_trace(text: &str) {
     if n > MAX_CALIBRATED_SAMPLES {
         return;
     }
-    match calibrate::calibrate(&recording, &Params::default()) {
+    match calibrate::calibrate(
+        &recording,
+        &Params::default(),
+        calibrate::DEFAULT_MAX_ITERATIONS,
+    ) {
         Ok(c) => {
             assert!(c.params.validate().is_ok(), "{:?}", c.params);
             for v in [

@@ -13,7 +13,7 @@ use std::cell::Cell;
 use std::sync::mpsc::sync_channel;
 use std::time::{Duration, Instant};
 
-use control::{Controller, ControllerConfig, ControllerKind, Observation};
+use control::{Controller, ControllerConfig, ControllerKind};
 use iceoryx2::prelude::SignalHandlingMode;
 use model::{HalfSine, Model, Params};
 use protocol::{
