@@ -4,16 +4,22 @@
 # With the bridge, the device side reads the benchmark's own instance on its
 # own iceoryx2 root and a remote side mirrors it on a second root over Zenoh
 # on loopback, as a watching host would.
-# Usage: bridge/scripts/latency-with-bridge.sh [PAIRS] [DURATION_S] [BIN_DIR]
+# Usage: bridge/scripts/latency-with-bridge.sh [PAIRS] [DURATION_S] [BIN_DIR] [BRIDGE_BIN_DIR]
+# (tendon-bridge is built by its own workspace: BRIDGE_BIN_DIR defaults to
+# bridge/target/release, else BIN_DIR.)
 # Prints one line per run: bridge, service misses, update p50/p99 [us], and
 # how many statuses the remote side published.
 set -euo pipefail
 pairs=${1:-3}
 duration_s=${2:-20}
 bin=$(realpath "${3:-target/release}")
-for exe in tendon-latency tendon-bridge tendond plant-sim; do
+bridge_bin=${4:-bridge/target/release}
+[ -x "$bridge_bin/tendon-bridge" ] || bridge_bin=$bin
+bridge_bin=$(realpath "$bridge_bin")
+for exe in tendon-latency tendond plant-sim; do
   [ -x "$bin/$exe" ] || { echo "no $bin/$exe: build it first" >&2; exit 2; }
 done
+[ -x "$bridge_bin/tendon-bridge" ] || { echo "no tendon-bridge: cargo build --release --manifest-path bridge/Cargo.toml" >&2; exit 2; }
 work=$(mktemp -d /tmp/tendon-latbridge-XXXX)
 trap 'rm -rf "$work"' EXIT
 
@@ -26,12 +32,12 @@ one_run() { # $1 = with|without, $2 = run number
   if [ "$1" = with ]; then
     port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
     # The benchmark's root, prefix and instance follow from its pid.
-    "$bin/tendon-bridge" --side device --instance "latency$pid" \
+    "$bridge_bin/tendon-bridge" --side device --instance "latency$pid" \
       --iox2-root "/tmp/tendon-latency-$pid/" --iox2-prefix "iox2_lat${pid}_" \
       --listen "tcp/127.0.0.1:$port" --log-every-s 0 --json-summary "$out/device.json" \
       2>"$out/device.log" &
     bridges+=($!)
-    "$bin/tendon-bridge" --side remote --instance "latency$pid" \
+    "$bridge_bin/tendon-bridge" --side remote --instance "latency$pid" \
       --iox2-root "$work/remote-root-$2/" --iox2-prefix "iox2_latb${pid}_" \
       --connect "tcp/127.0.0.1:$port" --log-every-s 0 --json-summary "$out/remote.json" \
       2>"$out/remote.log" &
