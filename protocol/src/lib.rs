@@ -39,7 +39,7 @@ pub use ipc::{
     open_latest_subscriber,
 };
 pub use messages::{
-    ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantState, ProfileHop,
+    ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, ProfileHop,
     SensorSample, ServiceStatus, TELEMETRY_PREDICTION_POINTS, TelemetryRecord, command_flags,
 };
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};

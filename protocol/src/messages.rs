@@ -150,7 +150,7 @@ impl ExcitationProfile {
 /// Whether the controller sees a plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[repr(u8)]
-pub enum PlantState {
+pub enum PlantLink {
     /// No sample since start.
     #[default]
     Waiting = 0,
@@ -160,21 +160,21 @@ pub enum PlantState {
     Lost = 2,
 }
 
-impl PlantState {
-    pub fn from_u8(v: u8) -> Option<PlantState> {
+impl PlantLink {
+    pub fn from_u8(v: u8) -> Option<PlantLink> {
         Some(match v {
-            0 => PlantState::Waiting,
-            1 => PlantState::Connected,
-            2 => PlantState::Lost,
+            0 => PlantLink::Waiting,
+            1 => PlantLink::Connected,
+            2 => PlantLink::Lost,
             _ => return None,
         })
     }
 
     pub fn as_str(&self) -> &'static str {
         match self {
-            PlantState::Waiting => "waiting",
-            PlantState::Connected => "connected",
-            PlantState::Lost => "lost",
+            PlantLink::Waiting => "waiting",
+            PlantLink::Connected => "connected",
+            PlantLink::Lost => "lost",
         }
     }
 }
@@ -185,7 +185,7 @@ impl PlantState {
 #[type_name("tendon.ServiceStatus.v2")]
 pub struct ServiceStatus {
     pub version: u32,
-    /// [`PlantState`] as u8.
+    /// [`PlantLink`] as u8.
     pub plant_state: u8,
     /// 0 none, 1 nmpc, 2 pd, 3 pd-unconstrained.
     pub controller_kind: u8,
@@ -206,7 +206,7 @@ pub struct ServiceStatus {
     pub solver_failures: u64,
     /// Sensor deadline expiries.
     pub sensor_timeouts: u64,
-    /// Transitions to [`PlantState::Lost`].
+    /// Transitions to [`PlantLink::Lost`].
     pub plant_lost_events: u64,
     /// Distinct plant sessions seen.
     pub plant_sessions: u64,
@@ -234,7 +234,7 @@ pub const TELEMETRY_PREDICTION_POINTS: usize = 16;
 #[type_name("tendon.TelemetryRecord.v2")]
 pub struct TelemetryRecord {
     pub version: u32,
-    /// [`PlantState`] as u8.
+    /// [`PlantLink`] as u8.
     pub plant_state: u8,
     /// 0 = accepted, else the sample's rejection code (1 wrong version, 2 not
     /// finite, 3 out of range, 4 zero sequence, 5 sequence went back, 6
@@ -303,8 +303,8 @@ impl ActuatorCommand {
 }
 
 impl ServiceStatus {
-    pub fn plant_state(&self) -> Option<PlantState> {
-        PlantState::from_u8(self.plant_state)
+    pub fn plant_state(&self) -> Option<PlantLink> {
+        PlantLink::from_u8(self.plant_state)
     }
 }
 
@@ -333,9 +333,9 @@ mod tests {
 
     #[test]
     fn plant_state_round_trips() {
-        for s in [PlantState::Waiting, PlantState::Connected, PlantState::Lost] {
-            assert_eq!(PlantState::from_u8(s as u8), Some(s));
+        for s in [PlantLink::Waiting, PlantLink::Connected, PlantLink::Lost] {
+            assert_eq!(PlantLink::from_u8(s as u8), Some(s));
         }
-        assert_eq!(PlantState::from_u8(9), None);
+        assert_eq!(PlantLink::from_u8(9), None);
     }
 }

@@ -3,7 +3,7 @@
 //! allocate, so the control loop can call them.
 
 use crate::messages::{
-    ActuatorCommand, ExcitationProfile, PROTOCOL_VERSION, PlantState, SensorSample, ServiceStatus,
+    ActuatorCommand, ExcitationProfile, PROTOCOL_VERSION, PlantLink, SensorSample, ServiceStatus,
 };
 
 /// Physical ranges and freshness of an acceptable [`SensorSample`].
@@ -464,17 +464,17 @@ pub enum StatusError {
     #[error("protocol version {got}, expected {expected}")]
     WrongVersion { expected: u32, got: u32 },
     #[error("unknown plant state {0}")]
-    UnknownPlantState(u8),
+    UnknownPlantLink(u8),
 }
 
-pub fn validate_status(s: &ServiceStatus) -> Result<PlantState, StatusError> {
+pub fn validate_status(s: &ServiceStatus) -> Result<PlantLink, StatusError> {
     if s.version != PROTOCOL_VERSION {
         return Err(StatusError::WrongVersion {
             expected: PROTOCOL_VERSION,
             got: s.version,
         });
     }
-    PlantState::from_u8(s.plant_state).ok_or(StatusError::UnknownPlantState(s.plant_state))
+    PlantLink::from_u8(s.plant_state).ok_or(StatusError::UnknownPlantLink(s.plant_state))
 }
 
 #[cfg(test)]
@@ -774,11 +774,11 @@ mod tests {
             plant_state: 1,
             ..ServiceStatus::default()
         };
-        assert_eq!(validate_status(&s), Ok(PlantState::Connected));
+        assert_eq!(validate_status(&s), Ok(PlantLink::Connected));
         let s = ServiceStatus {
             plant_state: 7,
             ..s
         };
-        assert_eq!(validate_status(&s), Err(StatusError::UnknownPlantState(7)));
+        assert_eq!(validate_status(&s), Err(StatusError::UnknownPlantLink(7)));
     }
 }

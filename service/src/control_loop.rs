@@ -14,7 +14,7 @@ use model::HalfSine;
 use model::person::Hop;
 use protocol::{
     ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
-    PROFILE_HOPS, PROTOCOL_VERSION, PlantState, SampleLimits, SensorSample, SequenceEvent,
+    PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, SequenceEvent,
     SequenceTracker, ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
     open_latest_subscriber, validate_profile, validate_sample,
 };
@@ -167,7 +167,7 @@ struct Cycle<'a> {
     hist: Box<StageHistograms>,
     recorder: Option<Recorder>,
     tracker: SequenceTracker,
-    plant: PlantState,
+    plant: PlantLink,
     profile_generation: Option<u64>,
     profile_start_s: f64,
     /// The oracle's coming hops, from the newest profile.
@@ -195,7 +195,7 @@ impl<'a> Cycle<'a> {
             hist,
             recorder: record_capacity.map(Recorder::with_capacity),
             tracker: SequenceTracker::new(),
-            plant: PlantState::Waiting,
+            plant: PlantLink::Waiting,
             profile_generation: None,
             profile_start_s: 0.0,
             oracle_hops: [Hop::default(); PROFILE_HOPS],
@@ -221,7 +221,7 @@ impl<'a> Cycle<'a> {
             }
         };
         let woke = monotonic_ns();
-        if self.plant != PlantState::Connected {
+        if self.plant != PlantLink::Connected {
             // No tick to wait for: a change holds from the next plant's first one.
             self.apply_live_change(None);
         }
@@ -248,7 +248,7 @@ impl<'a> Cycle<'a> {
         }
     }
 
-    fn set_plant(&mut self, p: PlantState) {
+    fn set_plant(&mut self, p: PlantLink) {
         self.plant = p;
         self.counters
             .plant_state
@@ -291,14 +291,14 @@ impl<'a> Cycle<'a> {
     }
 
     fn on_sensor_deadline(&mut self, woke_ns: u64) {
-        if self.plant == PlantState::Waiting {
+        if self.plant == PlantLink::Waiting {
             return;
         }
         // Woken well after the deadline was due: this thread was frozen too
         // (the VM's host stalls it, 20–250 ms), so the plant has not had its
         // chance to publish yet. Give it one more deadline before calling it lost.
         let due = self.last_sample_ns + self.s.sensor_deadline.as_nanos() as u64;
-        if self.plant == PlantState::Connected
+        if self.plant == PlantLink::Connected
             && !self.grace_used
             && woke_ns.saturating_sub(due) > OWN_STALL_NS
         {
@@ -307,9 +307,9 @@ impl<'a> Cycle<'a> {
             return;
         }
         SharedCounters::bump(&self.counters.sensor_timeouts);
-        if self.plant == PlantState::Connected {
+        if self.plant == PlantLink::Connected {
             SharedCounters::bump(&self.counters.plant_lost_events);
-            self.set_plant(PlantState::Lost);
+            self.set_plant(PlantLink::Lost);
             self.forget_plant();
         }
     }
@@ -351,10 +351,10 @@ impl<'a> Cycle<'a> {
         SharedCounters::bump(&c.samples_received);
         self.last_sample_ns = woke_ns;
         self.grace_used = false;
-        if self.plant != PlantState::Connected {
+        if self.plant != PlantLink::Connected {
             // Samples are back (or first): whatever came before is another plant.
             self.forget_plant();
-            self.set_plant(PlantState::Connected);
+            self.set_plant(PlantLink::Connected);
         }
         let verdict = validate_sample(&sample, &self.s.sample_limits, &mut self.tracker, woke_ns);
         match verdict {

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use control::ControllerKind;
 use iceoryx2::prelude::{Node, ipc};
-use protocol::{IpcOptions, LatestPublisher, PlantState, ServiceNames, ServiceStatus};
+use protocol::{IpcOptions, LatestPublisher, PlantLink, ServiceNames, ServiceStatus};
 use tracing::{info, warn};
 
 use crate::control_loop::LoopOutcome;
@@ -162,7 +162,7 @@ fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
         );
     }
     if (a.plant_state != b.plant_state || lost > 0)
-        && PlantState::from_u8(b.plant_state) == Some(PlantState::Connected)
+        && PlantLink::from_u8(b.plant_state) == Some(PlantLink::Connected)
     {
         info!("plant connected");
     }

@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 use clap::{Parser, Subcommand};
 use control::{Controller, ControllerKind};
 use model::HalfSine;
-use protocol::{IpcOptions, PlantState, SampleLimits, ServiceNames, ServiceStatus};
+use protocol::{IpcOptions, PlantLink, SampleLimits, ServiceNames, ServiceStatus};
 use tracing::{error, info, warn};
 
 use crate::control_loop::{HistogramChannel, LoopOutcome, LoopSettings};
@@ -333,7 +333,7 @@ fn status_command(names: &ServiceNames, ipc: &IpcOptions, timeout_s: f64, json: 
 fn status_json(s: &ServiceStatus) -> serde_json::Value {
     serde_json::json!({
         "pid": s.pid,
-        "plant_state": PlantState::from_u8(s.plant_state).map(|p| p.as_str()),
+        "plant_state": PlantLink::from_u8(s.plant_state).map(|p| p.as_str()),
         "controller_kind": s.controller_kind,
         "last_mode": control::Mode::from_u8(s.last_mode).map(|m| m.as_str()),
         "cycles": s.cycles,

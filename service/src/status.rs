@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicU8, AtomicU64, Ordering::Relaxed};
 use std::time::Duration;
 
 use protocol::{
-    IpcOptions, PROTOCOL_VERSION, PlantState, ServiceNames, ServiceStatus, create_node,
+    IpcOptions, PROTOCOL_VERSION, PlantLink, ServiceNames, ServiceStatus, create_node,
     open_latest_subscriber, validate_status,
 };
 
@@ -187,7 +187,7 @@ pub fn status_message(
 
 /// A human-readable status report.
 pub fn format_status(s: &ServiceStatus) -> String {
-    let plant = PlantState::from_u8(s.plant_state).map_or("?", |p| p.as_str());
+    let plant = PlantLink::from_u8(s.plant_state).map_or("?", |p| p.as_str());
     let mode = control::Mode::from_u8(s.last_mode).map_or("?", |m| m.as_str());
     let up_s = s.publish_mono_ns.saturating_sub(s.started_mono_ns) as f64 / 1e9;
     format!(
@@ -270,7 +270,7 @@ mod tests {
         let c = SharedCounters::default();
         SharedCounters::bump(&c.cycles);
         SharedCounters::bump(&c.rejected_samples);
-        c.plant_state.store(PlantState::Lost as u8, Relaxed);
+        c.plant_state.store(PlantLink::Lost as u8, Relaxed);
         let m = status_message(
             &c.snapshot(),
             control::ControllerKind::Pd,
@@ -279,7 +279,7 @@ mod tests {
         );
         assert_eq!(m.cycles, 1);
         assert_eq!(m.rejected_samples, 1);
-        assert_eq!(validate_status(&m), Ok(PlantState::Lost));
+        assert_eq!(validate_status(&m), Ok(PlantLink::Lost));
         let text = format_status(&m);
         assert!(text.contains("plant lost"), "{text}");
         assert!(text.contains("controller pd"), "{text}");

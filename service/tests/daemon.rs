@@ -330,7 +330,7 @@ fn a_lost_plant_is_reported_and_a_new_one_taken_over() {
     let mut lost = false;
     while !lost && Instant::now() < end {
         if let Some(s) = status.wait_newest(Duration::from_millis(500)).unwrap() {
-            lost = s.plant_state == protocol::PlantState::Lost as u8 && s.plant_lost_events >= 1;
+            lost = s.plant_state == protocol::PlantLink::Lost as u8 && s.plant_lost_events >= 1;
         }
     }
     assert!(lost, "the status never said plant lost");

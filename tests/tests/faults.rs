@@ -2,7 +2,7 @@
 
 use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
 use protocol::{
-    ActuatorCommand, PlantState, SensorSample, ServiceNames, ServiceStatus, create_node,
+    ActuatorCommand, PlantLink, SensorSample, ServiceNames, ServiceStatus, create_node,
     monotonic_ns, open_latest_subscriber,
 };
 use std::time::Duration;
@@ -132,7 +132,7 @@ fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
     args.extend(["--duration-s", "20"]);
     let mut plant1 = rig.plant("p1", &args);
     let connected = status(&rig, Duration::from_secs(20), |s| {
-        s.plant_state == PlantState::Connected as u8 && s.cycles > 50
+        s.plant_state == PlantLink::Connected as u8 && s.cycles > 50
     });
     assert!(
         connected.is_some(),
@@ -142,7 +142,7 @@ fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
     plant1.kill(); // SIGKILL and reap
 
     let lost = status(&rig, Duration::from_secs(5), |s| {
-        s.plant_state == PlantState::Lost as u8 && s.plant_lost_events >= 1
+        s.plant_state == PlantLink::Lost as u8 && s.plant_lost_events >= 1
     });
     assert!(
         lost.is_some(),

@@ -2,7 +2,7 @@
 //! that it renders the same on a terminal and on ratatui's `TestBackend`.
 
 use control::Mode;
-use protocol::PlantState;
+use protocol::PlantLink;
 use ratatui::Frame;
 use ratatui::layout::{Alignment, Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
@@ -26,7 +26,7 @@ pub fn draw(frame: &mut Frame, v: &ViewState) {
         Constraint::Length(9),
     ])
     .areas(area);
-    let plant = PlantState::from_u8(r.plant_state).map_or("?", |p| p.as_str());
+    let plant = PlantLink::from_u8(r.plant_state).map_or("?", |p| p.as_str());
     frame.render_widget(
         Paragraph::new(Line::from(vec![
             Span::styled(" tendond watch ", Style::new().add_modifier(Modifier::BOLD)),

@@ -1,6 +1,6 @@
 //! `tendond watch --json`: one JSON object per cycle, one line each.
 
-use protocol::{PlantState, TelemetryRecord};
+use protocol::{PlantLink, TelemetryRecord};
 use serde_json::{Value, json};
 
 use crate::record::reject_name;
@@ -25,7 +25,7 @@ pub fn record_line(r: &TelemetryRecord) -> String {
         "tick": s.tick,
         "sequence": s.sequence,
         "plant_session": s.plant_session,
-        "plant_state": PlantState::from_u8(r.plant_state).map(|p| p.as_str()),
+        "plant_state": PlantLink::from_u8(r.plant_state).map(|p| p.as_str()),
         "plant_time_s": num(s.plant_time_s),
         "tendon_force_n": num(s.tendon_force_n),
         "threshold_n": num(r.threshold_n),
