@@ -162,7 +162,7 @@ fn open_ports(names: &ServiceNames, ipc: &IpcOptions) -> Result<Ports, protocol:
 
 /// State of the loop between cycles.
 struct Cycle<'a> {
-    s: LoopSettings,
+    settings: LoopSettings,
     counters: &'a SharedCounters,
     hist: Box<StageHistograms>,
     recorder: Option<Recorder>,
@@ -190,7 +190,7 @@ impl<'a> Cycle<'a> {
         let record_capacity = s.record_capacity;
         let score = prediction_score_for(&s.controller);
         Cycle {
-            s,
+            settings: s,
             counters,
             hist,
             recorder: record_capacity.map(Recorder::with_capacity),
@@ -258,7 +258,7 @@ impl<'a> Cycle<'a> {
     /// A live change waiting, swapped in now: `tick` is the decision tick
     /// whose update is the first with it. Moves pointers only.
     fn apply_live_change(&mut self, tick: Option<u64>) {
-        let s = &mut self.s;
+        let s = &mut self.settings;
         let Some(live) = s.live.as_mut() else {
             return;
         };
@@ -276,7 +276,7 @@ impl<'a> Cycle<'a> {
 
     /// `Controller::reset`, noted for the record so a replay resets too.
     fn reset_controller(&mut self) {
-        self.s.controller.reset();
+        self.settings.controller.reset();
         self.reset_pending = true;
     }
 
@@ -297,7 +297,7 @@ impl<'a> Cycle<'a> {
         // Woken well after the deadline was due: this thread was frozen too
         // (the VM's host stalls it, 20–250 ms), so the plant has not had its
         // chance to publish yet. Give it one more deadline before calling it lost.
-        let due = self.last_sample_ns + self.s.sensor_deadline.as_nanos() as u64;
+        let due = self.last_sample_ns + self.settings.sensor_deadline.as_nanos() as u64;
         if self.plant == PlantLink::Connected
             && !self.grace_used
             && woke_ns.saturating_sub(due) > OWN_STALL_NS
@@ -322,11 +322,17 @@ impl<'a> Cycle<'a> {
         match validate_profile(&p, self.profile_generation) {
             // Only the oracle source takes what the plant says of the person;
             // the others keep to their configuration and the samples.
-            Ok(()) if self.s.controller.config().excitation_source == ExcitationSource::Oracle => {
-                self.s
+            Ok(())
+                if self.settings.controller.config().excitation_source
+                    == ExcitationSource::Oracle =>
+            {
+                self.settings
                     .controller
-                    .set_expected_excitation(expected_from_profile(&p, self.s.excitation_belief));
-                self.s.expected = expected_from_profile(&p, self.s.excitation_belief);
+                    .set_expected_excitation(expected_from_profile(
+                        &p,
+                        self.settings.excitation_belief,
+                    ));
+                self.settings.expected = expected_from_profile(&p, self.settings.excitation_belief);
                 // The hops are on the plant's clock: no phase offset.
                 self.profile_start_s = 0.0;
                 self.oracle_count = oracle_hops_of(&p, &mut self.oracle_hops);
@@ -356,7 +362,12 @@ impl<'a> Cycle<'a> {
             self.forget_plant();
             self.set_plant(PlantLink::Connected);
         }
-        let verdict = validate_sample(&sample, &self.s.sample_limits, &mut self.tracker, woke_ns);
+        let verdict = validate_sample(
+            &sample,
+            &self.settings.sample_limits,
+            &mut self.tracker,
+            woke_ns,
+        );
         match verdict {
             Ok(event) => {
                 let previous_session = self.last_accepted.map(|s| s.plant_session);
@@ -384,7 +395,7 @@ impl<'a> Cycle<'a> {
             // Every sample feeds the predictor, the activation and the mass
             // estimate, and scores the predictions that cover its time.
             let observation = observation_of(&sample, self.profile_start_s);
-            self.s.controller.observe(&observation);
+            self.settings.controller.observe(&observation);
             self.score
                 .measured(observation.t_s, observation.measured_excitation);
         }
@@ -425,23 +436,26 @@ impl<'a> Cycle<'a> {
             Some(_) => REJECTED,
         };
         self.apply_live_change(Some(sample.tick));
-        let before = self.s.controller.counters().solver_failures;
+        let before = self.settings.controller.counters().solver_failures;
         let t0 = monotonic_ns();
-        if self.s.controller.config().excitation_source == ExcitationSource::Oracle {
-            self.s
+        if self.settings.controller.config().excitation_source == ExcitationSource::Oracle {
+            self.settings
                 .controller
                 .set_oracle_hops(&self.oracle_hops[..self.oracle_count]);
         }
-        let command: Command = self.s.controller.update(&observation);
+        let command: Command = self.settings.controller.update(&observation);
         let t1 = monotonic_ns();
         if rejected.is_none() {
             self.score
-                .predicted(self.s.controller.excitation_prediction());
+                .predicted(self.settings.controller.excitation_prediction());
         }
-        c.set_person_estimates(self.s.controller.mass_estimate_kg(), self.score.rmse());
+        c.set_person_estimates(
+            self.settings.controller.mass_estimate_kg(),
+            self.score.rmse(),
+        );
         let update_ns = t1.saturating_sub(t0);
         self.hist.record(Stage::Update, update_ns);
-        if self.s.controller.counters().solver_failures > before {
+        if self.settings.controller.counters().solver_failures > before {
             SharedCounters::bump(&c.solver_failures);
         }
         if matches!(
@@ -453,8 +467,8 @@ impl<'a> Cycle<'a> {
 
         let (force_n, clamped) = final_clamp(
             command.actuator_force_n,
-            self.s.actuator_min_n,
-            self.s.actuator_max_n,
+            self.settings.actuator_min_n,
+            self.settings.actuator_max_n,
         );
         let mut flags = 0;
         if command.triggered {
@@ -505,7 +519,7 @@ impl<'a> Cycle<'a> {
         };
         let since_tick = published.saturating_sub(tick_ns);
         self.hist.record(Stage::TickToCommand, since_tick);
-        let missed = since_tick > self.s.zoh_ns;
+        let missed = since_tick > self.settings.zoh_ns;
         if missed {
             SharedCounters::bump(&c.deadline_misses);
         }
@@ -515,8 +529,8 @@ impl<'a> Cycle<'a> {
             sample: *sample,
             rejected: rejected.unwrap_or(0),
             reset_before: std::mem::take(&mut self.reset_pending),
-            expected_amplitude: self.s.expected.amplitude,
-            expected_period_s: self.s.expected.period_s,
+            expected_amplitude: self.settings.expected.amplitude,
+            expected_period_s: self.settings.expected.period_s,
             expected_start_s: self.profile_start_s,
             controller_force_n: command.actuator_force_n,
             command: out,
@@ -529,10 +543,10 @@ impl<'a> Cycle<'a> {
 
     /// The cycle and what the controller now believes, onto the telemetry ring.
     fn tap_telemetry(&mut self, cycle: &CycleRecord, missed: bool) {
-        let Some(tap) = self.s.telemetry.as_mut() else {
+        let Some(tap) = self.settings.telemetry.as_mut() else {
             return;
         };
-        let controller = &self.s.controller;
+        let controller = &self.settings.controller;
         let beliefs = Beliefs {
             threshold_n: controller.config().limits.threshold_n,
             mass_estimate_kg: controller.mass_estimate_kg(),
@@ -553,7 +567,11 @@ impl<'a> Cycle<'a> {
 
     /// The last word: zero assistance (clamped into the limits), answering the last sample.
     fn publish_zero(&mut self, ports: &Ports) {
-        let (force_n, _) = final_clamp(0.0, self.s.actuator_min_n, self.s.actuator_max_n);
+        let (force_n, _) = final_clamp(
+            0.0,
+            self.settings.actuator_min_n,
+            self.settings.actuator_max_n,
+        );
         // The plant holds only commands newer than the last it took, so answer
         // the newest accepted sample when it is newer than the last answered.
         let last = match (self.last_accepted, self.last_answered) {

@@ -86,7 +86,7 @@ struct PlantRun {
 }
 
 struct Soak<'a> {
-    s: &'a Settings,
+    settings: &'a Settings,
     dir: PathBuf,
     sandbox: IpcSandbox,
     plant_bin: PathBuf,
@@ -123,7 +123,7 @@ pub fn soak(s: &Settings) -> Result<Report, String> {
     });
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut soak = Soak {
-        s,
+        settings: s,
         dir: dir.clone(),
         sandbox: IpcSandbox::new("soak"),
         plant_bin,
@@ -201,7 +201,7 @@ impl Soak<'_> {
             .env("RUST_LOG", "info")
             .stdout(self.log(name))
             .stderr(Stdio::null());
-        if !self.s.realtime {
+        if !self.settings.realtime {
             cmd.args(["--no-realtime", "--cpu", "-1"]);
         }
         self.sandbox.apply(&mut cmd);

@@ -8,9 +8,9 @@ const POLL: Duration = Duration::from_millis(20);
 impl Soak<'_> {
     pub(super) fn run(&mut self) {
         let start = Instant::now();
-        let end = start + Duration::from_secs_f64(self.s.duration_s);
+        let end = start + Duration::from_secs_f64(self.settings.duration_s);
         self.start_tendond(false);
-        self.start_plant(self.s.duration_s);
+        self.start_plant(self.settings.duration_s);
         let mut next_fault = start + Duration::from_secs_f64(self.rng.uniform(3.0, 6.0));
         let mut next_rss = start;
         while Instant::now() < end {
