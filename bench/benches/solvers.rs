@@ -56,7 +56,7 @@ fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Opt
     let mut predictor = TendonForcePredictor::new(plant.clone(), limits.horizon_max_s, dt);
     let expected = ExpectedExcitation {
         profile: excitation,
-        scale: 1.0 + config.excitation_belief,
+        excitation_belief_scale: 1.0 + config.excitation_belief,
     };
     let per_zoh = (limits.zoh_s / plant.dt_s).round() as usize;
     let mut s = plant.static_equilibrium();

@@ -197,7 +197,7 @@ impl Controller {
             config: config.clone(),
             excitation: ExpectedExcitation {
                 profile: excitation,
-                scale: 1.0 + config.excitation_belief,
+                excitation_belief_scale: 1.0 + config.excitation_belief,
             },
             mass: MassEstimator::new(predictor.model()),
             predictor,
@@ -326,7 +326,7 @@ impl Controller {
     fn expected_at(&self, t_s: f64) -> f64 {
         match self.config.excitation_source {
             ExcitationSource::Oracle => {
-                self.excitation.scale
+                self.excitation.excitation_belief_scale
                     * self.oracle_hops[..self.oracle_count]
                         .iter()
                         .map(|h| h.excitation_at(t_s))
@@ -344,7 +344,7 @@ impl Controller {
         if self.config.excitation_source == ExcitationSource::Predicted {
             self.excitation_predictor
                 .predict(t0, dt, &mut self.expected_u);
-            let scale = self.excitation.scale;
+            let scale = self.excitation.excitation_belief_scale;
             self.expected_u.iter_mut().for_each(|u| *u *= scale);
             return self.measured_activation.at(self.predictor.model(), t0);
         }

@@ -11,13 +11,13 @@ use model::{HalfSine, Model};
 pub struct ExpectedExcitation {
     pub profile: HalfSine,
     /// 1 + d.
-    pub scale: f64,
+    pub excitation_belief_scale: f64,
 }
 
 impl ExpectedExcitation {
     #[inline]
     pub fn at(&self, t_s: f64) -> f64 {
-        self.scale * self.profile.at(t_s)
+        self.excitation_belief_scale * self.profile.at(t_s)
     }
 }
 

@@ -12,7 +12,7 @@ fn worst_peak_gap_n(plant: &Model, amplitude: f64, period_s: f64, belief: f64, d
     let excitation = HalfSine::new(amplitude, period_s);
     let expected = ExpectedExcitation {
         profile: excitation,
-        scale: belief,
+        excitation_belief_scale: belief,
     };
     let fine_dt = plant.dt_s;
     let mut coarse = TendonForcePredictor::new(plant.clone(), 0.15, dt_s);

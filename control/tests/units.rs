@@ -80,7 +80,7 @@ fn the_predictor_equals_an_open_loop_plant_run() {
         },
         &ExpectedExcitation {
             profile: excitation,
-            scale: 1.0,
+            excitation_belief_scale: 1.0,
         },
     );
     let mut future = state;
@@ -123,7 +123,7 @@ fn the_default_predictor_step_agrees_with_the_plant_at_the_peak() {
         let mut predictor = TendonForcePredictor::new(plant.clone(), 0.15, config.predictor_dt_s);
         let expected = ExpectedExcitation {
             profile: excitation,
-            scale: 1.0,
+            excitation_belief_scale: 1.0,
         };
         let coarse = predictor
             .predict_tendon_force(&observation, &expected)

@@ -116,7 +116,7 @@ typedef struct tendon_excitation_profile {
     double amplitude;
     double period_s;
     double start_plant_time_s;
-    double belief_scale;
+    double excitation_belief_scale;
     tendon_profile_hop hops[TENDON_PROFILE_HOPS];
 } tendon_excitation_profile;
 

@@ -271,7 +271,7 @@ pub fn profile(b: &mut Bytes) -> ExcitationProfile {
         amplitude: b.f64_near(0.0, 2.0),
         period_s: b.f64_near(0.05, 10.0),
         start_plant_time_s: b.f64_near(-1.0e7, 1.0e7),
-        belief_scale: b.f64_near(0.0, 2.0),
+        excitation_belief_scale: b.f64_near(0.0, 2.0),
         hops,
     }
 }
@@ -288,7 +288,7 @@ pub fn check_one_profile(p: &ExcitationProfile, applied_generation: Option<u64>)
     assert!((0.0..=2.0).contains(&p.amplitude), "{p:?}");
     assert!((0.05..=10.0).contains(&p.period_s), "{p:?}");
     assert!(p.start_plant_time_s.abs() <= 1.0e7, "{p:?}");
-    assert!((0.0..=2.0).contains(&p.belief_scale), "{p:?}");
+    assert!((0.0..=2.0).contains(&p.excitation_belief_scale), "{p:?}");
     assert!(p.hop_count as usize <= PROFILE_HOPS);
     let hops = p.hops();
     assert_eq!(hops.len(), p.hop_count as usize);

@@ -116,7 +116,7 @@ pub struct ProfileHop {
 /// protocol; a device has no such message), at every decision tick in
 /// lockstep and at least every 100 ms in realtime (history is 0).
 ///
-/// The nominal half sine: `u(t) = belief_scale · amplitude · max(0, sin(2π (t − start) / period))`.
+/// The nominal half sine: `u(t) = excitation_belief_scale · amplitude · max(0, sin(2π (t − start) / period))`.
 /// `hops[..hop_count]` are the true hops from the current one on, in order;
 /// a receiver that knows them uses them rather than the half sine.
 #[repr(C)]
@@ -136,7 +136,7 @@ pub struct ExcitationProfile {
     /// Plant time at which the half-sine has phase 0.
     pub start_plant_time_s: f64,
     /// (1 + d) of eq. (11); 0 means "keep the controller's configured belief".
-    pub belief_scale: f64,
+    pub excitation_belief_scale: f64,
     pub hops: [ProfileHop; PROFILE_HOPS],
 }
 

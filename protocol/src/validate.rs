@@ -419,7 +419,12 @@ pub fn validate_profile(
         ("amplitude", p.amplitude, 0.0, 2.0),
         ("period_s", p.period_s, 0.05, 10.0),
         ("start_plant_time_s", p.start_plant_time_s, -1.0e7, 1.0e7),
-        ("belief_scale", p.belief_scale, 0.0, 2.0),
+        (
+            "excitation_belief_scale",
+            p.excitation_belief_scale,
+            0.0,
+            2.0,
+        ),
     ] {
         check_profile_field(field, v, min, max)?;
     }
@@ -699,7 +704,7 @@ mod tests {
             generation: 2,
             amplitude: 0.5,
             period_s: 0.5,
-            belief_scale: 1.0,
+            excitation_belief_scale: 1.0,
             ..ExcitationProfile::default()
         };
         assert!(validate_profile(&p, None).is_ok());

@@ -82,7 +82,7 @@ fn layouts() -> Vec<Layout> {
                 amplitude,
                 period_s,
                 start_plant_time_s,
-                belief_scale,
+                excitation_belief_scale,
                 hops,
             ]
         ),

@@ -87,11 +87,11 @@ pub fn final_clamp(force_n: f64, min_n: f64, max_n: f64) -> (f64, bool) {
 }
 
 /// The expected excitation handed to the controller for a received profile:
-/// the controller applies its own (1 + d), so a profile's belief scale is
+/// the controller applies its own (1 + d), so a profile's excitation belief scale is
 /// divided by it.
 pub fn expected_from_profile(p: &ExcitationProfile, excitation_belief: f64) -> HalfSine {
-    let amplitude = if p.belief_scale > 0.0 {
-        p.amplitude * p.belief_scale / (1.0 + excitation_belief)
+    let amplitude = if p.excitation_belief_scale > 0.0 {
+        p.amplitude * p.excitation_belief_scale / (1.0 + excitation_belief)
     } else {
         p.amplitude
     };
@@ -748,7 +748,7 @@ mod tests {
         let p = ExcitationProfile {
             amplitude: 0.8,
             period_s: 0.5,
-            belief_scale: 1.1,
+            excitation_belief_scale: 1.1,
             ..ExcitationProfile::default()
         };
         let h = expected_from_profile(&p, 0.0);
@@ -756,7 +756,7 @@ mod tests {
         let h = expected_from_profile(&p, 0.1);
         assert!((h.amplitude - 0.8).abs() < 1e-12);
         let p = ExcitationProfile {
-            belief_scale: 0.0,
+            excitation_belief_scale: 0.0,
             ..p
         };
         assert_eq!(expected_from_profile(&p, 0.2).amplitude, 0.8);

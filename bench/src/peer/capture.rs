@@ -77,7 +77,7 @@ impl Replica {
             predictor: TendonForcePredictor::new(model.clone(), limits.horizon_max_s, dt),
             excitation: ExpectedExcitation {
                 profile: excitation,
-                scale: 1.0 + config.excitation_belief,
+                excitation_belief_scale: 1.0 + config.excitation_belief,
             },
             nmpc1: Nmpc::new(model, config, max_steps, dt).expect("default NMPC"),
             nmpc2: Nmpc::new(model, &config2, max_steps, dt).expect("2-iteration NMPC"),

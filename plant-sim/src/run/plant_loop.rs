@@ -447,7 +447,7 @@ impl Plant<'_> {
             amplitude: c.amplitude,
             period_s: c.period_s,
             start_plant_time_s: c.variation.start_s,
-            belief_scale: 0.0,
+            excitation_belief_scale: 0.0,
             ..ExcitationProfile::default()
         };
         for (slot, hop) in profile.hops.iter_mut().zip(hops) {
