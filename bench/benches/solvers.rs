@@ -170,13 +170,15 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 fn solvers() -> Vec<(&'static str, QpSolver)> {
-    let s = vec![
+    let both = [
         ("Riccati interior point", QpSolver::Riccati),
         ("Clarabel + QDLDL", QpSolver::Clarabel),
     ];
     #[cfg(feature = "faer-sparse")]
-    s.push(("Clarabel + faer-sparse", QpSolver::ClarabelFaer));
-    s
+    let faer = [("Clarabel + faer-sparse", QpSolver::ClarabelFaer)];
+    #[cfg(not(feature = "faer-sparse"))]
+    let faer: [(&'static str, QpSolver); 0] = [];
+    both.into_iter().chain(faer).collect()
 }
 
 fn bench_horizon(label: &str, horizon_min_s: f64, horizon_max_s: f64) {
