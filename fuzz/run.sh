@@ -46,9 +46,11 @@ for target in "${targets[@]}"; do
     "${fuzz[@]}" cmin "${flags[@]}" "$target" "corpus/$target" >"logs/$target.cmin.log" 2>&1 || failed=1
     files=$(find "corpus/$target" -type f | wc -l)
     bytes=$(du -sb "corpus/$target" | cut -f1)
-    stats=$(grep -E '^stat::(number_of_executed_units|peak_rss_mb)' "logs/$target.log" |
-        sed 's/^stat:://' | tr -s ' ' | tr '\n' ' ')
-    cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "logs/$target.log" | tail -1)
+    # `|| true`: a log without these lines (a target that failed to start)
+    # must not end the script under `set -e -o pipefail` before the others.
+    stats=$(grep -E '^stat::(number_of_executed_units|average_exec_per_sec|new_units_added|peak_rss_mb)' \
+        "logs/$target.log" | sed 's/^stat:://' | tr -s ' ' | tr '\n' ' ' || true)
+    cov=$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "logs/$target.log" | tail -1 || true)
     echo "$target: $stats$cov; corpus after cmin: $files files, $bytes bytes"
 done
 if [ "$failed" -ne 0 ]; then

@@ -32,7 +32,7 @@ fn recorded_run(
     let mut controller =
         Controller::new(kind, &ControllerConfig::default(), &params, excitation).unwrap();
     let mut s = plant.static_equilibrium();
-    let dt = plant.dt_s;
+    let dt = plant.dt_s();
     let per_zoh = 40;
     let mut force_n = 0.0;
     let mut out = Vec::new();

@@ -1,7 +1,7 @@
 //! The cost of predicting the excitation from the measured envelope alone:
 //! one ZOH period of work, i.e. ten 1 kHz samples observed and one
-//! prediction of u over `horizon_max` (150 ms) at the predictor's 0.5 ms
-//! step (301 values), for each predictor, on a varying, noisy person
+//! prediction of u over `horizon_max` (150 ms) at the controller's
+//! `predictor_dt_s` (1.25 ms by default: 121 values), for each predictor, on a varying, noisy person
 //! (amplitude_cv 0.1, period_cv 0.05, emg_noise 0.05). Target: at most 20 µs
 //! per update. The mass estimate's cost per sample is measured beside it.
 //!
@@ -16,7 +16,6 @@ use std::time::{Duration, Instant};
 
 const SAMPLE_S: f64 = 0.001;
 const SAMPLES_PER_ZOH: usize = 10;
-const PREDICTOR_DT_S: f64 = 0.0005;
 const HORIZON_S: f64 = 0.15;
 const STREAM_S: f64 = 120.0;
 
@@ -49,7 +48,8 @@ fn one_period_per_iteration(
 ) -> Duration {
     let prior = HalfSine::new(1.0, 0.4);
     let mut predictor = ExcitationPredictor::new(kind, prior);
-    let mut predicted = vec![0.0; (HORIZON_S / PREDICTOR_DT_S).round() as usize + 1];
+    let predictor_dt_s = control::ControllerConfig::default().predictor_dt_s;
+    let mut predicted = vec![0.0; (HORIZON_S / predictor_dt_s).round() as usize + 1];
     // Three seconds of history first, so every iteration sees a hopping person.
     let warm_up = (3.0 / SAMPLE_S) as usize;
     for &(t, m) in &stream[..warm_up] {
@@ -70,7 +70,7 @@ fn one_period_per_iteration(
             predictor.observe(t, black_box(m));
         }
         let t0 = stream[at + SAMPLES_PER_ZOH - 1].0;
-        predictor.predict(t0, PREDICTOR_DT_S, &mut predicted);
+        predictor.predict(t0, predictor_dt_s, &mut predicted);
         elapsed += started.elapsed();
         black_box(&predicted);
         at += SAMPLES_PER_ZOH;
@@ -83,12 +83,12 @@ fn mass_estimate_per_sample(c: &mut Criterion) {
     let model = Model::new(&Params::default());
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = model.static_equilibrium();
-    let steps_per_sample = (SAMPLE_S / model.dt_s).round() as usize;
+    let steps_per_sample = (SAMPLE_S / model.dt_s()).round() as usize;
     let samples: Vec<(f64, f64, f64)> = (0..4000)
         .map(|k| {
             for i in 0..steps_per_sample {
-                let t = (k * steps_per_sample + i) as f64 * model.dt_s;
-                s = model.rk4_step(&s, excitation.at(t), 0.0, model.dt_s);
+                let t = (k * steps_per_sample + i) as f64 * model.dt_s();
+                s = model.rk4_step(&s, excitation.at(t), 0.0, model.dt_s());
             }
             (
                 k as f64 * SAMPLE_S,

@@ -16,7 +16,12 @@ use std::time::Instant;
 fn mid_hop_state(model: &Model, excitation: &HalfSine) -> PlantState {
     let mut s = model.static_equilibrium();
     for k in 0..2000 {
-        s = model.rk4_step(&s, excitation.at(k as f64 * model.dt_s), 0.0, model.dt_s);
+        s = model.rk4_step(
+            &s,
+            excitation.at(k as f64 * model.dt_s()),
+            0.0,
+            model.dt_s(),
+        );
     }
     s
 }
@@ -27,7 +32,7 @@ fn rollout_150ms(model: &Model, excitation: &[f64], s: &PlantState) -> f64 {
     let mut s = *s;
     let mut peak_n = 0.0f64;
     for &u in excitation {
-        s = model.rk4_step(&s, u, 0.0, model.dt_s);
+        s = model.rk4_step(&s, u, 0.0, model.dt_s());
         peak_n = peak_n.max(model.tendon_force_of(&s));
     }
     peak_n
@@ -38,14 +43,14 @@ fn rollout_150ms(model: &Model, excitation: &[f64], s: &PlantState) -> f64 {
 /// runs, so that other processes on a shared machine do not count.
 fn ns_per_step_on_a_trajectory(model: &Model, excitation: &HalfSine) -> f64 {
     let hop: Vec<f64> = (0..1600)
-        .map(|k| excitation.at(k as f64 * model.dt_s))
+        .map(|k| excitation.at(k as f64 * model.dt_s()))
         .collect();
     let mut s = model.static_equilibrium();
     let mut best = f64::MAX;
     for _ in 0..500 {
         let started = Instant::now();
         for &u in &hop {
-            s = model.rk4_step(black_box(&s), u, 0.0, model.dt_s);
+            s = model.rk4_step(black_box(&s), u, 0.0, model.dt_s());
         }
         best = best.min(started.elapsed().as_secs_f64() * 1e9 / hop.len() as f64);
     }
@@ -59,11 +64,18 @@ fn bench_model(c: &mut Criterion) {
     let state = mid_hop_state(&model, &excitation);
     let u = excitation.at(0.5);
     let horizon: Vec<f64> = (0..600)
-        .map(|k| excitation.at(0.5 + k as f64 * model.dt_s))
+        .map(|k| excitation.at(0.5 + k as f64 * model.dt_s()))
         .collect();
 
     c.bench_function("rk4_step", |b| {
-        b.iter(|| model.rk4_step(black_box(&state), black_box(u), black_box(0.0), model.dt_s))
+        b.iter(|| {
+            model.rk4_step(
+                black_box(&state),
+                black_box(u),
+                black_box(0.0),
+                model.dt_s(),
+            )
+        })
     });
     c.bench_function("plant_rollout_150ms_600_steps", |b| {
         b.iter(|| rollout_150ms(&model, black_box(&horizon), black_box(&state)))

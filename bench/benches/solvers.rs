@@ -14,25 +14,15 @@
 //!
 //! `cargo bench -p bench --bench solvers --features faer-sparse`
 
+use bench::timed::{PosedProblem, load_average};
 use control::{
     Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Observation, QpSolver,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
 use model::{ForceState, HalfSine, Model, Params};
-use std::hint::black_box;
-use std::time::Instant;
 
 /// Timed passes over each loop per backend; the first is a warm-up.
 const ROUNDS: usize = 6;
-
-/// The inputs of one triggered `Nmpc::solve`.
-struct Problem {
-    steps: usize,
-    x0: ForceState<f64>,
-    activation: Vec<f64>,
-    desired_n: Vec<f64>,
-    applied_force_n: f64,
-}
 
 fn config_of(horizon_min_s: f64, horizon_max_s: f64, solver: QpSolver) -> ControllerConfig {
     let mut c = ControllerConfig::default().with_configured_sources();
@@ -44,7 +34,7 @@ fn config_of(horizon_min_s: f64, horizon_max_s: f64, solver: QpSolver) -> Contro
 
 /// Every ZOH update of a closed loop under the Riccati controller: its
 /// problem when the predictor triggers, else None.
-fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Option<Problem>> {
+fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Option<PosedProblem>> {
     let params = Params::default();
     let plant = Model::new(&params);
     let mut controller = Controller::new(ControllerKind::Nmpc, config, &params, excitation)
@@ -58,22 +48,15 @@ fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Opt
         profile: excitation,
         excitation_belief_scale: 1.0 + config.excitation_belief,
     };
-    let per_zoh = (limits.zoh_s / plant.dt_s).round() as usize;
+    let per_zoh = (limits.zoh_s / plant.dt_s()).round() as usize;
     let mut s = plant.static_equilibrium();
     let mut force_n = 0.0;
     let mut out = Vec::new();
-    for k in 0..(4.0 * excitation.period_s / plant.dt_s).round() as usize {
-        let t = k as f64 * plant.dt_s;
+    for k in 0..(4.0 * excitation.period_s / plant.dt_s()).round() as usize {
+        let t = k as f64 * plant.dt_s();
         if k % per_zoh == 0 {
-            let o = Observation {
-                t_s: t,
-                tendon_force_n: plant.tendon_force_of(&s),
-                mtu_length_m: s.mtu_length_m,
-                mtu_velocity_mps: s.mtu_velocity_mps,
-                activation: s.activation,
-                measured_excitation: excitation.at(t),
-                applied_actuator_force_n: force_n,
-            };
+            let o =
+                Observation::of_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
             let p = predictor.predict_tendon_force(&o, &expected);
             out.push((p.peak_n() > limits.threshold_n).then(|| {
                 let steps = choose_horizon(
@@ -92,7 +75,7 @@ fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Opt
                     config.desired,
                     &mut desired_n,
                 );
-                Problem {
+                PosedProblem {
                     steps,
                     x0: ForceState {
                         tendon_force_n: o.tendon_force_n,
@@ -106,7 +89,7 @@ fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Opt
             }));
             force_n = controller.update(&o).actuator_force_n;
         }
-        s = plant.rk4_step(&s, excitation.at(t), force_n, plant.dt_s);
+        s = plant.rk4_step(&s, excitation.at(t), force_n, plant.dt_s());
     }
     out
 }
@@ -124,7 +107,7 @@ struct Figures {
 
 /// One pass over the loop's problems; the plan is forgotten when the
 /// predictor does not trigger, as the controller does.
-fn one_pass(nmpc: &mut Nmpc, problems: &[Option<Problem>], timed: bool, f: &mut Figures) {
+fn one_pass(nmpc: &mut Nmpc, problems: &[Option<PosedProblem>], timed: bool, f: &mut Figures) {
     nmpc.forget_plan();
     f.first_moves_n.clear();
     for problem in problems {
@@ -132,15 +115,7 @@ fn one_pass(nmpc: &mut Nmpc, problems: &[Option<Problem>], timed: bool, f: &mut 
             nmpc.forget_plan();
             continue;
         };
-        let started = Instant::now();
-        let result = nmpc.solve(
-            black_box(&p.x0),
-            &p.activation,
-            &p.desired_n,
-            p.applied_force_n,
-            p.steps,
-        );
-        let us = started.elapsed().as_secs_f64() * 1e6;
+        let (result, us) = p.solve_timed(nmpc);
         let first = match result {
             Ok(s) => {
                 if timed {
@@ -264,10 +239,4 @@ fn main() {
     bench_horizon("Reference horizon (100–150 ms)", 0.10, 0.15);
     bench_horizon("Three times the horizon (300–450 ms)", 0.30, 0.45);
     println!("\nload average: {}", load_average());
-}
-
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.trim().to_owned())
-        .unwrap_or_default()
 }

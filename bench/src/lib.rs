@@ -4,3 +4,4 @@
 
 pub mod latency;
 pub mod peer;
+pub mod timed;

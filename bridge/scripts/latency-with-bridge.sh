@@ -1,14 +1,20 @@
 #!/usr/bin/env bash
-# tendon-latency without and with the bridge, alternating runs, so that the
-# bridge's cost to the control loop shows side by side under the same load.
-# With the bridge, the device side reads the benchmark's own instance on its
-# own iceoryx2 root and a remote side mirrors it on a second root over Zenoh
-# on loopback, as a watching host would.
+# tendon-latency without and with a live view and the bridge, alternating
+# runs, so that their cost to the control loop shows side by side under the
+# same load. "With": tendon-latency runs `tendond watch` beside its measured
+# run (the dashboard in a detached tmux session, or --json without tmux;
+# VIEW=json|dashboard chooses), the device side of the bridge reads the
+# benchmark's own instance on its own iceoryx2 root (status and every
+# telemetry record), and a remote side mirrors it on a second root over
+# Zenoh on loopback, as a watching host would.
 # Usage: bridge/scripts/latency-with-bridge.sh [PAIRS] [DURATION_S] [BIN_DIR] [BRIDGE_BIN_DIR]
-# (tendon-bridge is built by its own workspace: BRIDGE_BIN_DIR defaults to
-# bridge/target/release, else BIN_DIR.)
-# Prints one line per run: bridge, service misses, update p50/p99 [us], and
-# how many statuses the remote side published.
+# BIN_DIR (default target/release) holds tendon-latency, tendond and
+# plant-sim; BRIDGE_BIN_DIR holds tendon-bridge (default
+# bridge/target/release, else BIN_DIR: bridge/ci.sh and a build with
+# CARGO_TARGET_DIR=target put it beside the others).
+# Prints one line per run (update p50/p99 [us], service misses, host stalls,
+# statuses and telemetry records the remote side published), then a
+# Markdown table of the runs with the medians and the ratio with/without.
 set -euo pipefail
 pairs=${1:-3}
 duration_s=${2:-20}
@@ -20,14 +26,18 @@ for exe in tendon-latency tendond plant-sim; do
   [ -x "$bin/$exe" ] || { echo "no $bin/$exe: build it first" >&2; exit 2; }
 done
 [ -x "$bridge_bin/tendon-bridge" ] || { echo "no tendon-bridge: cargo build --release --manifest-path bridge/Cargo.toml" >&2; exit 2; }
+view=${VIEW:-$(command -v tmux >/dev/null && echo dashboard || echo json)}
+case "$view" in json|dashboard) ;; *) echo "VIEW must be json or dashboard" >&2; exit 2 ;; esac
 work=$(mktemp -d /tmp/tendon-latbridge-XXXX)
 trap 'rm -rf "$work"' EXIT
+echo "# $(date -u +%FT%TZ) $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); view $view; $pairs pairs x $duration_s s"
 
 one_run() { # $1 = with|without, $2 = run number
-  local out="$work/$1-$2" port pid bridges=()
+  local out="$work/$1-$2" port pid bridges=() watch=()
   mkdir -p "$out"
+  [ "$1" = with ] && watch=(--watch "$view")
   "$bin/tendon-latency" --duration-s "$duration_s" --floor-s 4 --out "$out" --json \
-    >"$out/report.json" 2>"$out/latency.log" &
+    --bin-dir "$bin" "${watch[@]}" >"$out/report.json" 2>"$out/latency.log" &
   pid=$!
   if [ "$1" = with ]; then
     port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
@@ -46,18 +56,26 @@ one_run() { # $1 = with|without, $2 = run number
   wait "$pid" || { echo "tendon-latency failed: $(tail -3 "$out/latency.log")" >&2; }
   for b in "${bridges[@]}"; do kill -INT "$b" 2>/dev/null || true; done
   for b in "${bridges[@]}"; do wait "$b" || true; done
-  python3 - "$1" "$out" <<'PY'
+  # iceoryx2 leaves a prefix's node counter in /dev/shm after the prefix's
+  # last node ends; the remote root's prefix is this script's own.
+  rm -f "/dev/shm/iox2_latb${pid}_"*
+  python3 - "$1" "$2" "$out" "$work/runs.jsonl" <<'PY'
 import json, sys, os
-mode, out = sys.argv[1], sys.argv[2]
+mode, i, out, runs = sys.argv[1:5]
 r = json.load(open(os.path.join(out, "report.json")))
 u = r["stages"]["update"]
-remote = "-"
+across = {"status": "-", "telemetry": "-"}
 p = os.path.join(out, "remote.json")
 if os.path.exists(p):
-    remote = json.load(open(p))["services"][0]["forwarded"]
-print(f"{mode:8s} service_misses {r['deadline_misses_service']:3d} "
-      f"update p50 {u['p50']:7.1f} p99 {u['p99']:7.1f} us  "
-      f"host_stalls {r['host_stalls']['count']:3d}  statuses_across {remote}")
+    for s in json.load(open(p))["services"]:
+        across[s["service"].rsplit("/", 1)[-1]] = s["forwarded"]
+row = dict(mode=mode, run=int(i), p50=u["p50"], p99=u["p99"],
+           misses=r["deadline_misses_service"], stalls=r["host_stalls"]["count"],
+           load=r.get("load_average_end", "?"), **across)
+open(runs, "a").write(json.dumps(row) + "\n")
+print(f"{mode:8s} service_misses {row['misses']:3d} update p50 {row['p50']:7.1f} "
+      f"p99 {row['p99']:7.1f} us  host_stalls {row['stalls']:3d}  "
+      f"statuses_across {across['status']}  records_across {across['telemetry']}", flush=True)
 PY
 }
 
@@ -65,3 +83,18 @@ for i in $(seq 1 "$pairs"); do
   one_run without "$i"
   one_run with "$i"
 done
+
+python3 - "$work/runs.jsonl" <<'PY'
+import json, statistics, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+print("\n| run | view + bridge | update p50 (µs) | update p99 (µs) | service misses | host stalls | records across |")
+print("|---|---|---|---|---|---|---|")
+for k, r in enumerate(rows, 1):
+    print(f"| {k} | {'with' if r['mode'] == 'with' else 'without'} | {r['p50']:.1f} | {r['p99']:.1f} "
+          f"| {r['misses']} | {r['stalls']} | {r['telemetry']} |")
+med = {m: statistics.median(r["p99"] for r in rows if r["mode"] == m) for m in ("without", "with")}
+miss = {m: sum(r["misses"] for r in rows if r["mode"] == m) for m in ("without", "with")}
+print(f"\nmedian update p99: without {med['without']:.1f} µs, with {med['with']:.1f} µs, "
+      f"ratio with/without {med['with'] / med['without']:.3f}; "
+      f"service misses: without {miss['without']}, with {miss['with']}")
+PY

@@ -1,25 +1,41 @@
-//! The services that leave the device's host, and how one of their messages
-//! becomes bytes on Zenoh and back. Only what [`CROSSING`] lists crosses, and
-//! only from the device to the remote side: sensor samples, commands and
+//! The services that leave the device's host, and how their messages become
+//! bytes on Zenoh and back. Only what [`CROSSING`] lists crosses, and only
+//! from the device to the remote side: sensor samples, commands and
 //! excitation profiles never leave the device's host.
+//!
+//! A Zenoh payload is one or more whole messages back to back (a latest-value
+//! service sends one, a stream up to [`STREAM_BATCH`]); the remote side
+//! refuses a payload of any other size, or with any message that fails the
+//! checks the local reader of that service applies.
 
 use core::fmt::Debug;
 
 use iceoryx2::prelude::{Node, ZeroCopySend, ipc};
-use protocol::{LatestPublisher, LatestSubscriber, OpenError, ServiceStatus};
+use protocol::{OpenError, ServiceStatus, TelemetryRecord, validate_status, validate_telemetry};
+
+use crate::ends;
 
 /// The services that cross, by the suffix after `{instance}/tendon/`, each
 /// with its message type. Adding a service is one line here.
-pub const CROSSING: &[Crossing] = &[Crossing::of::<ServiceStatus>("status")];
+pub const CROSSING: &[Crossing] = &[
+    Crossing::latest::<ServiceStatus>("status"),
+    Crossing::stream::<TelemetryRecord>("telemetry"),
+];
 
-/// One service that crosses: its name and its message type's size and name,
-/// with the two ends typed by that message.
+/// Messages of a stream in one Zenoh payload at the most: 32 telemetry
+/// records are 15 kB, a third of a second of a 100 Hz stream.
+pub const STREAM_BATCH: usize = 32;
+
+/// One service that crosses: its name, its message type's size and name,
+/// and the two ends typed by that message.
 #[derive(Clone, Copy)]
 pub struct Crossing {
     /// `{instance}/tendon/{suffix}` is the iceoryx2 service.
     pub suffix: &'static str,
-    /// The message's size [bytes]; every Zenoh payload must have it.
+    /// The message's size [bytes]; every Zenoh payload is a multiple of it.
     pub size_bytes: usize,
+    /// Messages in one Zenoh payload at the most.
+    pub max_batch: usize,
     type_name: fn() -> &'static str,
     open_device: OpenEnd<dyn DeviceEnd>,
     open_remote: OpenEnd<dyn RemoteEnd>,
@@ -29,15 +45,33 @@ pub struct Crossing {
 type OpenEnd<End> = fn(&Node<ipc::Service>, &str) -> Result<Box<End>, OpenError>;
 
 impl Crossing {
-    /// The crossing of the service `suffix`, which carries `T`.
-    pub const fn of<T: Message>(suffix: &'static str) -> Self {
+    /// A latest-value service `suffix` carrying `T` (listener and newest value).
+    pub const fn latest<T: Message>(suffix: &'static str) -> Self {
         Self {
             suffix,
             size_bytes: size_of::<T>(),
+            max_batch: 1,
             type_name: type_name_of::<T>,
-            open_device: open_device_end::<T>,
-            open_remote: open_remote_end::<T>,
+            open_device: ends::open_latest_device::<T>,
+            open_remote: ends::open_latest_remote::<T>,
         }
+    }
+
+    /// A stream `suffix` carrying `T`, every message of which crosses.
+    pub const fn stream<T: Message>(suffix: &'static str) -> Self {
+        Self {
+            suffix,
+            size_bytes: size_of::<T>(),
+            max_batch: STREAM_BATCH,
+            type_name: type_name_of::<T>,
+            open_device: ends::open_stream_device::<T>,
+            open_remote: ends::open_stream_remote::<T>,
+        }
+    }
+
+    /// The largest payload the remote side takes [bytes].
+    pub fn max_payload_bytes(&self) -> usize {
+        self.size_bytes * self.max_batch
     }
 
     /// The iceoryx2 service name on either host.
@@ -75,8 +109,24 @@ impl Crossing {
 /// protocol crate, without implicit padding (each has explicit reserved
 /// fields and a size assertion), for which every bit pattern is a value
 /// (integers and floats only).
-pub trait Message: Debug + ZeroCopySend + Copy + 'static {}
-impl Message for ServiceStatus {}
+pub trait Message: Debug + ZeroCopySend + Copy + 'static {
+    /// The checks the local reader of the service applies to a message.
+    fn check(&self) -> Result<(), String>;
+}
+
+impl Message for ServiceStatus {
+    fn check(&self) -> Result<(), String> {
+        validate_status(self).map(drop).map_err(|e| e.to_string())
+    }
+}
+
+impl Message for TelemetryRecord {
+    fn check(&self) -> Result<(), String> {
+        validate_telemetry(self)
+            .map(drop)
+            .map_err(|e| e.to_string())
+    }
+}
 
 fn type_name_of<T: Message>() -> &'static str {
     // SAFETY: reading the type name has no precondition; the function is
@@ -86,77 +136,60 @@ fn type_name_of<T: Message>() -> &'static str {
 
 /// The device's end of one crossing service.
 pub trait DeviceEnd {
-    /// The listener to wait on for new messages.
-    fn listener(&self) -> &iceoryx2::port::listener::Listener<ipc::Service>;
-    /// The newest message as bytes, if one arrived; `buf` is reused.
-    fn take_newest(&self, buf: &mut Vec<u8>) -> Result<bool, String>;
+    /// The listener to wait on for new messages; none for a stream (polled).
+    fn listener(&self) -> Option<&iceoryx2::port::listener::Listener<ipc::Service>>;
+    /// Appends the messages that arrived since the last call to `out`, as
+    /// bytes, at most one subscriber buffer's worth; returns how many.
+    /// `node` is the one the end was opened on (a stream reopens on it when
+    /// its publisher comes back).
+    fn take(&self, node: &Node<ipc::Service>, out: &mut Vec<u8>) -> Result<usize, String>;
 }
 
 /// The remote's end of one crossing service.
 pub trait RemoteEnd {
-    /// Publishes `bytes`, which must be one message of the service's type.
-    fn publish_bytes(&self, bytes: &[u8]) -> Result<(), RejectOrFail>;
+    /// Publishes the messages of one payload; returns how many. A payload
+    /// that is not whole messages, has too many or any that fails its check
+    /// is refused whole.
+    fn publish_payload(&self, payload: &[u8]) -> Result<usize, RejectOrFail>;
 }
 
 /// Why a payload was not republished.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum RejectOrFail {
-    #[error("payload of {got} bytes where a message has {want}")]
-    WrongSize { got: usize, want: usize },
+    #[error("payload of {got} bytes where a message has {want} and at most {max} may come")]
+    WrongSize { got: usize, want: usize, max: usize },
+    #[error("invalid message: {0}")]
+    Invalid(String),
     #[error("publishing failed: {0}")]
     Publish(String),
 }
 
-struct DeviceSide<T: Message>(LatestSubscriber<T>);
-struct RemoteSide<T: Message>(LatestPublisher<T>);
-
-fn open_device_end<T: Message>(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<Box<dyn DeviceEnd>, OpenError> {
-    Ok(Box::new(DeviceSide(protocol::open_latest_subscriber::<T>(
-        node, name,
-    )?)))
-}
-
-fn open_remote_end<T: Message>(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<Box<dyn RemoteEnd>, OpenError> {
-    Ok(Box::new(RemoteSide(protocol::open_latest_publisher::<T>(
-        node, name,
-    )?)))
-}
-
-impl<T: Message> DeviceEnd for DeviceSide<T> {
-    fn listener(&self) -> &iceoryx2::port::listener::Listener<ipc::Service> {
-        self.0.listener()
-    }
-
-    fn take_newest(&self, buf: &mut Vec<u8>) -> Result<bool, String> {
-        self.0.drain_wakeups().map_err(|e| format!("{e:?}"))?;
-        match self.0.take_newest().map_err(|e| format!("{e:?}"))? {
-            Some(message) => {
-                buf.clear();
-                buf.extend_from_slice(as_bytes(&message));
-                Ok(true)
-            }
-            None => Ok(false),
-        }
+impl RejectOrFail {
+    /// Whether the payload was at fault (rather than this host's publisher).
+    pub fn is_rejection(&self) -> bool {
+        !matches!(self, RejectOrFail::Publish(_))
     }
 }
 
-impl<T: Message> RemoteEnd for RemoteSide<T> {
-    fn publish_bytes(&self, bytes: &[u8]) -> Result<(), RejectOrFail> {
-        let message = from_bytes::<T>(bytes).ok_or(RejectOrFail::WrongSize {
-            got: bytes.len(),
-            want: size_of::<T>(),
-        })?;
-        self.0
-            .publish(message)
-            .map(|_| ())
-            .map_err(|e| RejectOrFail::Publish(e.to_string()))
+/// The messages of `payload`, every one checked, or why it is refused.
+pub fn decode<T: Message>(payload: &[u8], max_batch: usize) -> Result<Vec<T>, RejectOrFail> {
+    let want = size_of::<T>();
+    let wrong = || RejectOrFail::WrongSize {
+        got: payload.len(),
+        want,
+        max: max_batch,
+    };
+    if payload.is_empty() || !payload.len().is_multiple_of(want) || payload.len() / want > max_batch
+    {
+        return Err(wrong());
     }
+    let mut messages = Vec::with_capacity(payload.len() / want);
+    for chunk in payload.chunks_exact(want) {
+        let message = from_bytes::<T>(chunk).ok_or_else(wrong)?;
+        message.check().map_err(RejectOrFail::Invalid)?;
+        messages.push(message);
+    }
+    Ok(messages)
 }
 
 /// The message's bytes as they lie in shared memory.
@@ -176,45 +209,5 @@ pub fn from_bytes<T: Message>(bytes: &[u8]) -> Option<T> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_status_round_trips_bit_exactly() {
-        let status = ServiceStatus {
-            version: protocol::PROTOCOL_VERSION,
-            cycles: 12_345,
-            mass_estimate_kg: 71.25,
-            excitation_prediction_rmse: f64::NAN,
-            pid: 42,
-            ..ServiceStatus::default()
-        };
-        let bytes = as_bytes(&status).to_vec();
-        assert_eq!(bytes.len(), 152);
-        let back = from_bytes::<ServiceStatus>(&bytes).unwrap();
-        assert_eq!(as_bytes(&back), &bytes[..]);
-        assert_eq!(back.cycles, 12_345);
-        assert!(from_bytes::<ServiceStatus>(&bytes[..151]).is_none());
-    }
-
-    #[test]
-    fn keys_carry_instance_service_and_type_version() {
-        let status = CROSSING.iter().find(|c| c.suffix == "status").unwrap();
-        assert_eq!(status.service_name("lab-3"), "lab-3/tendon/status");
-        assert_eq!(
-            status.key("lab-3"),
-            "tendon/lab-3/status/tendon.ServiceStatus.v2"
-        );
-    }
-
-    #[test]
-    fn commands_and_samples_never_cross() {
-        for c in CROSSING {
-            assert!(
-                !matches!(c.suffix, "sensor" | "command" | "profile"),
-                "{}",
-                c.suffix
-            );
-        }
-    }
-}
+#[path = "crossing_tests.rs"]
+mod tests;

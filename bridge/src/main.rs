@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use bridge::{BridgeError, Endpoints, device, remote, session};
+use bridge::{BridgeError, Context, Endpoints, device, remote, session};
 use clap::{Parser, ValueEnum};
 use iceoryx2::prelude::SignalHandlingMode;
 use protocol::{IpcOptions, ServiceNames, create_node};
@@ -98,9 +98,15 @@ fn run(cli: &Cli) -> Result<(), BridgeError> {
         "tendon-bridge {:?}: instance {}, listen {:?}, connect {:?}",
         cli.side, cli.instance, cli.listen, cli.connect
     );
+    let cx = Context {
+        node: &node,
+        session: &zenoh,
+        instance: &cli.instance,
+        log_every,
+    };
     let summary = match cli.side {
-        Side::Device => device::run(&node, &zenoh, &cli.instance, log_every)?,
-        Side::Remote => remote::run(&node, &zenoh, &cli.instance, log_every)?,
+        Side::Device => device::run(&cx)?,
+        Side::Remote => remote::run(&cx)?,
     };
     eprint!("{}", summary.lines());
     if let Some(path) = &cli.json_summary {

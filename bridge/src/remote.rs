@@ -1,114 +1,131 @@
 //! The remote side: subscribes to the device's keys on Zenoh and publishes
 //! each message, unchanged, on the same-named service of this host's
 //! iceoryx2 root, as the only publisher there, with the protocol's own
-//! settings: `tendond status` (and any other reader) opens it as it would on
-//! the device. It never subscribes locally, so nothing published on this
-//! host goes back to the device.
+//! settings: `tendond status` and `tendond watch` (and any other reader)
+//! open it as they would on the device. What arrives is treated as hostile:
+//! a payload of the wrong size, or with a message that fails the checks
+//! its local reader applies, is counted and dropped. It never subscribes
+//! locally, so nothing published on this host goes back to the device.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use iceoryx2::prelude::*;
 use zenoh::Wait;
 
-use crate::crossing::{CROSSING, RejectOrFail, RemoteEnd};
-use crate::summary::{ServiceCounts, Summary};
-use crate::{BridgeError, stop_requested};
+use crate::crossing::{CROSSING, Crossing, RemoteEnd};
+use crate::summary::{LogClock, ServiceCounts, Summary};
+use crate::{BridgeError, Context, stop_requested};
 
 /// How often the loop looks at the stop flag when nothing arrives.
 const STOP_POLL: Duration = Duration::from_millis(200);
-/// Messages held between Zenoh's threads and this one; at 100 Hz, seconds.
-const QUEUE_LEN: usize = 1024;
+/// Payloads held between Zenoh's threads and this one: seconds of the
+/// 100 Hz stream, and at most this many of the largest payload in memory.
+const QUEUE_LEN: usize = 256;
 
 /// One payload as it came from Zenoh, tagged with its route.
 type Arrival = (usize, Vec<u8>);
 
+/// What Zenoh's threads count for a route before the payload is queued.
+#[derive(Default)]
+struct Gate {
+    /// Larger than the crossing's largest payload: refused uncopied.
+    oversized: AtomicU64,
+    /// The queue was full.
+    queue_full: AtomicU64,
+}
+
 struct Route {
     end: Box<dyn RemoteEnd>,
     _subscriber: zenoh::pubsub::Subscriber<()>,
+    gate: Arc<Gate>,
     counts: ServiceCounts,
 }
 
-/// Runs until SIGINT/SIGTERM; `log_every` prints the counts that often.
-pub fn run(
-    node: &Node<ipc::Service>,
-    session: &zenoh::Session,
-    instance: &str,
-    log_every: Option<Duration>,
-) -> Result<Summary, BridgeError> {
+impl Route {
+    /// This thread's counts with those of Zenoh's threads.
+    fn counts(&self) -> ServiceCounts {
+        let mut c = self.counts.clone();
+        c.rejected += self.gate.oversized.load(Relaxed);
+        c.dropped += self.gate.queue_full.load(Relaxed);
+        c
+    }
+}
+
+/// Runs until SIGINT/SIGTERM.
+pub fn run(cx: &Context<'_>) -> Result<Summary, BridgeError> {
+    let (node, session, instance) = (cx.node, cx.session, cx.instance);
     let (tx, rx) = sync_channel::<Arrival>(QUEUE_LEN);
-    let dropped = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut routes = Vec::with_capacity(CROSSING.len());
     for (index, crossing) in CROSSING.iter().enumerate() {
         let end = crossing.open_remote(node, instance)?;
-        let key = crossing.key(instance);
-        let subscriber = subscribe(session, &key, index, tx.clone(), dropped.clone())?;
+        let counts = ServiceCounts::new(crossing, instance);
+        let gate = Arc::new(Gate::default());
+        let subscriber = subscribe(session, crossing, &counts.key, (index, tx.clone()), &gate)?;
         routes.push(Route {
             end,
             _subscriber: subscriber,
-            counts: ServiceCounts {
-                service: crossing.service_name(instance),
-                key,
-                ..ServiceCounts::default()
-            },
+            gate,
+            counts,
         });
     }
     drop(tx);
-    pump(&rx, &mut routes, instance, log_every);
-    // Queue overflow is not per route (Zenoh's threads only see the queue).
-    if let Some(first) = routes.first_mut() {
-        first.counts.rejected += dropped.load(std::sync::atomic::Ordering::Relaxed);
-    }
+    pump(&rx, &mut routes, cx);
     Ok(summary(instance, &routes))
 }
 
 fn subscribe(
     session: &zenoh::Session,
+    crossing: &Crossing,
     key: &str,
-    index: usize,
-    tx: SyncSender<Arrival>,
-    dropped: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    (index, tx): (usize, SyncSender<Arrival>),
+    gate: &Arc<Gate>,
 ) -> Result<zenoh::pubsub::Subscriber<()>, BridgeError> {
+    let max_bytes = crossing.max_payload_bytes();
+    let gate = Arc::clone(gate);
     session
         .declare_subscriber(key.to_owned())
         .callback(move |sample| {
-            let bytes = sample.payload().to_bytes().into_owned();
+            let payload = sample.payload();
+            if payload.len() > max_bytes {
+                gate.oversized.fetch_add(1, Relaxed);
+                return;
+            }
             // iceoryx2 ports stay on the thread that opened them: hand over.
+            let bytes = payload.to_bytes().into_owned();
             if let Err(TrySendError::Full(_)) = tx.try_send((index, bytes)) {
-                dropped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                gate.queue_full.fetch_add(1, Relaxed);
             }
         })
         .wait()
         .map_err(|e| BridgeError::Zenoh(format!("subscriber on `{key}`: {e}")))
 }
 
-fn pump(rx: &Receiver<Arrival>, routes: &mut [Route], instance: &str, log_every: Option<Duration>) {
-    let mut last_log = Instant::now();
+fn pump(rx: &Receiver<Arrival>, routes: &mut [Route], cx: &Context<'_>) {
+    let mut log = LogClock::new(cx.log_every);
     while !stop_requested() {
         match rx.recv_timeout(STOP_POLL) {
             Ok((index, bytes)) => {
                 if let Some(route) = routes.get_mut(index) {
-                    match route.end.publish_bytes(&bytes) {
-                        Ok(()) => route.counts.forwarded += 1,
-                        Err(RejectOrFail::WrongSize { .. }) => route.counts.rejected += 1,
-                        Err(RejectOrFail::Publish(_)) => route.counts.errors += 1,
+                    match route.end.publish_payload(&bytes) {
+                        Ok(n) => route.counts.forwarded += n as u64,
+                        Err(e) if e.is_rejection() => route.counts.rejected += 1,
+                        Err(_) => route.counts.errors += 1,
                     }
                 }
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
         }
-        if log_every.is_some_and(|every| last_log.elapsed() >= every) {
-            last_log = Instant::now();
-            eprint!("{}", summary(instance, routes).lines());
-        }
+        log.tick(|| summary(cx.instance, routes));
     }
 }
 
 fn summary(instance: &str, routes: &[Route]) -> Summary {
-    Summary {
-        side: "remote",
-        instance: instance.to_owned(),
-        services: routes.iter().map(|r| r.counts.clone()).collect(),
-    }
+    Summary::new(
+        "remote",
+        instance,
+        routes.iter().map(Route::counts).collect(),
+    )
 }

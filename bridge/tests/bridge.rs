@@ -2,133 +2,21 @@
 //! tendond and plant-sim run on root A with the device side of the bridge,
 //! the remote side runs on root B. On B, `tendond status` works unchanged,
 //! the status messages arrive bit-exactly, and sensor, command and profile
-//! services do not exist.
+//! services do not exist (tests/telemetry.rs: the telemetry stream).
 //!
 //! tendond and plant-sim come from $TENDON_BIN_DIR, else target/release,
 //! else target/debug (build them first: `cargo build --release -p plant-sim
 //! -p service`); tendon-bridge is this package's own binary.
 
+mod common;
+
 use std::collections::HashMap;
-use std::net::TcpListener;
-use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::thread;
 use std::time::{Duration, Instant};
 
-use iceoryx2::prelude::*;
+use common::{BRIDGE, Rig, bridge, free_port, services_on, summary};
 use protocol::{IpcSandbox, ServiceNames, ServiceStatus, monotonic_ns, open_latest_subscriber};
-use rt::supervise::Supervised;
-
-const BRIDGE: &str = env!("CARGO_BIN_EXE_tendon-bridge");
-
-/// The folder holding tendond and plant-sim.
-fn bin_dir() -> PathBuf {
-    let target = Path::new(BRIDGE)
-        .parent()
-        .and_then(Path::parent)
-        .expect("target folder");
-    let dirs = std::env::var_os("TENDON_BIN_DIR")
-        .map(PathBuf::from)
-        .into_iter()
-        .chain([target.join("release"), target.join("debug")]);
-    for dir in dirs {
-        if dir.join("tendond").is_file() && dir.join("plant-sim").is_file() {
-            return dir;
-        }
-    }
-    panic!("tendond and plant-sim not found: run `cargo build --release -p plant-sim -p service`");
-}
-
-/// One test's folder, instance name and device-side iceoryx2 root.
-struct Rig {
-    dir: PathBuf,
-    bins: PathBuf,
-    instance: String,
-    sandbox: IpcSandbox,
-}
-
-impl Rig {
-    fn new(tag: &str) -> Self {
-        let pid = std::process::id();
-        let dir = std::env::temp_dir().join(format!("tendon-bridge-{tag}-{pid}"));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("test folder");
-        Self {
-            dir,
-            bins: bin_dir(),
-            instance: format!("br-{tag}-{pid}"),
-            sandbox: IpcSandbox::new(tag),
-        }
-    }
-
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
-    }
-
-    fn spawn(&self, name: &str, bin: &Path, args: &[&str]) -> Supervised {
-        let log = std::fs::File::create(self.path(&format!("{name}.log"))).expect("log");
-        let mut cmd = Command::new(bin);
-        cmd.args(args)
-            .stdout(log.try_clone().expect("log"))
-            .stderr(log);
-        self.sandbox.apply(&mut cmd);
-        Supervised::spawn(name, &mut cmd).expect("spawn")
-    }
-
-    fn logs(&self) -> String {
-        let mut out = String::new();
-        for entry in std::fs::read_dir(&self.dir).into_iter().flatten().flatten() {
-            if entry.path().extension().is_some_and(|e| e == "log") {
-                let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
-                let tail: Vec<&str> = text.lines().rev().take(30).collect();
-                out += &format!("--- {} ---\n", entry.path().display());
-                for line in tail.iter().rev() {
-                    out += line;
-                    out.push('\n');
-                }
-            }
-        }
-        out
-    }
-
-    /// SIGINT, and the child must exit with 0 within 5 s.
-    fn stop_ok(&self, child: &mut Supervised) {
-        match child.stop(Duration::from_secs(5)) {
-            Some(s) if s.success() => {}
-            other => panic!(
-                "{} did not stop cleanly: {other:?}\n{}",
-                child.name(),
-                self.logs()
-            ),
-        }
-    }
-}
-
-fn free_port() -> u16 {
-    let listener = TcpListener::bind("127.0.0.1:0").expect("a free port");
-    listener.local_addr().expect("its address").port()
-}
-
-fn bridge(rig: &Rig, side: &str, sandbox: &IpcSandbox, zenoh: [&str; 2]) -> Supervised {
-    let log = std::fs::File::create(rig.path(&format!("bridge-{side}.log"))).expect("log");
-    let mut cmd = Command::new(BRIDGE);
-    cmd.args([
-        "--side",
-        side,
-        "--instance",
-        &rig.instance,
-        "--log-every-s",
-        "0",
-    ])
-    .args(["--iox2-root", &sandbox.root.display().to_string()])
-    .args(["--iox2-prefix", &sandbox.prefix])
-    .args(zenoh)
-    .arg("--json-summary")
-    .arg(rig.path(&format!("bridge-{side}.json")))
-    .stdout(log.try_clone().expect("log"))
-    .stderr(log);
-    Supervised::spawn(&format!("bridge-{side}"), &mut cmd).expect("spawn tendon-bridge")
-}
 
 /// Every distinct status seen on one root for `window`: its publish stamp and
 /// how late it arrived [ns], in the order seen.
@@ -152,25 +40,6 @@ fn collect_status(
     seen
 }
 
-/// The names of every service on a root.
-fn services_on(sandbox: &IpcSandbox) -> Vec<String> {
-    let config = protocol::iceoryx2_config(&sandbox.options()).expect("config");
-    let mut names = Vec::new();
-    ipc::Service::list(&config, |details| {
-        names.push(details.static_details.name().to_string());
-        CallbackProgression::Continue
-    })
-    .expect("list services");
-    names
-}
-
-fn summary(rig: &Rig, side: &str) -> serde_json::Value {
-    let path = rig.path(&format!("bridge-{side}.json"));
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}\n{}", path.display(), rig.logs()));
-    serde_json::from_str(&text).expect("summary JSON")
-}
-
 fn percentile(sorted: &[u64], p: f64) -> u64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
@@ -183,25 +52,9 @@ fn status_crosses_to_another_root_and_commands_do_not() {
     let port = free_port();
     let listen = format!("tcp/127.0.0.1:{port}");
 
-    let inst = rig.instance.as_str();
     let tendond_bin = rig.bins.join("tendond");
-    let mut tendond = rig.spawn(
-        "tendond",
-        &tendond_bin,
-        &["--instance", inst, "--no-realtime", "--cpu", "-1"],
-    );
-    let plant_args = [
-        "run",
-        "--instance",
-        inst,
-        "--pacing",
-        "realtime",
-        "--duration-s",
-        "16",
-        "--wait-controller-s",
-        "30",
-    ];
-    let mut plant = rig.spawn("plant", &rig.bins.join("plant-sim"), &plant_args);
+    let mut tendond = rig.tendond();
+    let mut plant = rig.plant("16", &[]);
     let mut device = bridge(&rig, "device", &rig.sandbox, ["--listen", &listen]);
     let mut remote = bridge(&rig, "remote", &far, ["--connect", &listen]);
 
@@ -250,8 +103,8 @@ fn status_crosses_to_another_root_and_commands_do_not() {
         "{status}"
     );
 
-    // Only the status (its data and its wake-up event) exists on root B,
-    // though sensor and command are busy on A right now.
+    // Only the status (its data and its wake-up event) and the telemetry
+    // stream exist on root B, though sensor and command are busy on A now.
     let on_far = services_on(&far);
     let on_near = services_on(&rig.sandbox);
     for leaked in [&names.sensor, &names.command, &names.profile] {
@@ -261,26 +114,26 @@ fn status_crosses_to_another_root_and_commands_do_not() {
         );
         assert!(!on_far.contains(leaked), "{leaked} reached B: {on_far:?}");
     }
-    assert!(on_far.iter().all(|n| *n == names.status), "{on_far:?}");
+    assert!(
+        on_far
+            .iter()
+            .all(|n| *n == names.status || *n == names.telemetry),
+        "{on_far:?}"
+    );
     assert!(on_far.contains(&names.status), "{on_far:?}");
 
-    let plant_exit = plant.wait_timeout(Duration::from_secs(60));
-    assert!(
-        plant_exit.is_some_and(|s| s.success()),
-        "plant: {plant_exit:?}\n{}",
-        rig.logs()
-    );
-    rig.stop_ok(&mut remote);
-    rig.stop_ok(&mut device);
-    rig.stop_ok(&mut tendond);
+    rig.plant_ends_then_stop(&mut plant, &mut [&mut remote, &mut device, &mut tendond]);
 
-    // Of the statuses A saw after the first that reached B, which B saw too.
+    // Of the statuses A saw between the first and the last that reached B,
+    // which B saw too. The two windows close a little apart, so a status
+    // A saw after B's last may still have been on its way when B's closed.
     let far_stamps: HashMap<u64, u64> = farther.iter().copied().collect();
     let first_far = farther.first().map(|f| f.0).expect("no status reached B");
+    let last_far = farther.last().map_or(first_far, |f| f.0);
     let sent: Vec<u64> = near
         .iter()
         .map(|n| n.0)
-        .filter(|t| *t >= first_far)
+        .filter(|t| (first_far..=last_far).contains(t))
         .collect();
     let arrived = sent.iter().filter(|t| far_stamps.contains_key(t)).count();
     let mut late: Vec<u64> = farther.iter().map(|f| f.1).collect();
@@ -300,7 +153,9 @@ fn status_crosses_to_another_root_and_commands_do_not() {
     let forwarded = |v: &serde_json::Value| v["services"][0]["forwarded"].as_u64().unwrap_or(0);
     assert!(forwarded(&rem) >= farther.len() as u64, "{rem}");
     assert!(forwarded(&dev) >= forwarded(&rem), "{dev}\n{rem}");
-    assert_eq!(rem["services"][0]["rejected"].as_u64(), Some(0), "{rem}");
+    for service in rem["services"].as_array().expect("services") {
+        assert_eq!(service["rejected"].as_u64(), Some(0), "{rem}");
+    }
     for sandbox in [&far, &rig.sandbox] {
         sandbox.clean();
         assert!(

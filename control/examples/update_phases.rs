@@ -57,20 +57,18 @@ fn closed_loop(config: &ControllerConfig) -> ([Vec<f64>; 4], f64) {
     for round in 0..4 {
         controller.reset();
         let mut s = plant.static_equilibrium();
-        let dt = plant.dt_s;
+        let dt = plant.dt_s();
         let mut force_n = 0.0;
         for k in 0..(4.0 * excitation.period_s / dt) as usize {
             let t = k as f64 * dt;
             if k % 40 == 0 {
-                let o = Observation {
-                    t_s: t,
-                    tendon_force_n: plant.tendon_force_of(&s),
-                    mtu_length_m: s.mtu_length_m,
-                    mtu_velocity_mps: s.mtu_velocity_mps,
-                    activation: s.activation,
-                    measured_excitation: excitation.at(t),
-                    applied_actuator_force_n: force_n,
-                };
+                let o = Observation::of_state(
+                    t,
+                    &s,
+                    plant.tendon_force_of(&s),
+                    excitation.at(t),
+                    force_n,
+                );
                 let mut phase_us = [0.0; 4];
                 let mut current: Option<(usize, Instant)> = None;
                 let started = Instant::now();

@@ -143,7 +143,7 @@ impl Controller {
         let predictor_dt_s = if config.predictor_dt_s > 0.0 {
             config.predictor_dt_s
         } else {
-            model.dt_s
+            model.dt_s()
         };
         check(
             "predictor_dt_s",
@@ -258,7 +258,7 @@ impl Controller {
     /// The body mass the controller's model uses now (kg): the running
     /// estimate with `mass_source = estimated`, else the configured mass.
     pub fn mass_estimate_kg(&self) -> f64 {
-        self.predictor.model().mass_kg
+        self.predictor.model().mass_kg()
     }
 
     /// The excitation the last update expected: (t0, dt, u at t0 + i dt)

@@ -71,16 +71,16 @@ impl MassEstimator {
     /// Starts from `model`'s mass.
     pub fn new(model: &model::Model) -> Self {
         let mut e = Self {
-            configured_kg: model.mass_kg,
-            lever_ratio: model.lever_ratio,
-            gravity_mps2: model.gravity_mps2,
+            configured_kg: model.mass_kg(),
+            lever_ratio: model.lever_ratio(),
+            gravity_mps2: model.gravity_mps2(),
             stance_force_n: STANCE_FRACTION * model.body_weight_on_tendon_n(),
             sxx: 0.0,
             sxy: 0.0,
             ring: [MassSample::default(); WINDOW + 1],
             filled: 0,
             next: 0,
-            estimate_kg: model.mass_kg,
+            estimate_kg: model.mass_kg(),
             accepted: 0,
         };
         e.reset();

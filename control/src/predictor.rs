@@ -138,7 +138,7 @@ impl TendonForcePredictor {
     /// the peak.
     fn held_excitation_weight(&self) -> f64 {
         let dt = self.prediction.dt_s;
-        ((dt - self.model.dt_s) / (2.0 * dt)).max(0.0)
+        ((dt - self.model.dt_s()) / (2.0 * dt)).max(0.0)
     }
 
     fn predict_with(

@@ -25,13 +25,13 @@ pub fn closed_loop(
     let mut controller = Controller::new(kind, config, &params, excitation).expect("valid config");
     let mut state = plant.static_equilibrium();
     let mut peaks = HopPeaks::new(hops);
-    let steps_per_zoh = (config.limits.zoh_s / plant.dt_s).round() as usize;
-    let total = (hops as f64 * period_s / plant.dt_s).round() as usize;
+    let steps_per_zoh = (config.limits.zoh_s / plant.dt_s()).round() as usize;
+    let total = (hops as f64 * period_s / plant.dt_s()).round() as usize;
     let mut force_n = 0.0;
     let (mut max_f, mut min_f) = (0.0f64, 0.0f64);
     let mut commands = Vec::new();
     for k in 0..total {
-        let t = k as f64 * plant.dt_s;
+        let t = k as f64 * plant.dt_s();
         let tendon_force_n = plant.tendon_force_of(&state);
         if k % steps_per_zoh == 0 {
             let command = controller.update(&Observation::of_state(
@@ -47,7 +47,7 @@ pub fn closed_loop(
             commands.push(command);
         }
         peaks.record(excitation.hop_index(t), tendon_force_n);
-        state = plant.rk4_step(&state, excitation.at(t), force_n, plant.dt_s);
+        state = plant.rk4_step(&state, excitation.at(t), force_n, plant.dt_s());
     }
     Run {
         hop_peaks_n: peaks.peaks_n().to_vec(),
@@ -126,7 +126,7 @@ pub fn person_loop(
     let mut controller = Controller::new(kind, config, &beliefs, configured).expect("valid config");
     let mut truth = model::Person::new(person).expect("valid person");
     let mut state = plant.static_equilibrium();
-    let dt = plant.dt_s;
+    let dt = plant.dt_s();
     let per_sample = (1e-3 / dt).round() as usize;
     let per_zoh = (config.limits.zoh_s / dt).round() as usize;
     let mut hops = [model::Hop::default(); model::person::MAX_COMING_HOPS];

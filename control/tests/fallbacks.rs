@@ -11,20 +11,18 @@ fn rising_observation() -> Observation {
     let plant = Model::new(&Params::default());
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = plant.static_equilibrium();
-    let dt = plant.dt_s;
+    let dt = plant.dt_s();
     let n = (0.68 / dt).round() as usize;
     for k in 0..n {
         s = plant.rk4_step(&s, excitation.at(k as f64 * dt), 0.0, dt);
     }
-    Observation {
-        t_s: n as f64 * dt,
-        tendon_force_n: plant.tendon_force_of(&s),
-        mtu_length_m: s.mtu_length_m,
-        mtu_velocity_mps: s.mtu_velocity_mps,
-        activation: s.activation,
-        measured_excitation: excitation.at(n as f64 * dt),
-        applied_actuator_force_n: 0.0,
-    }
+    Observation::of_state(
+        n as f64 * dt,
+        &s,
+        plant.tendon_force_of(&s),
+        excitation.at(n as f64 * dt),
+        0.0,
+    )
 }
 
 fn nmpc(config: &ControllerConfig) -> Controller {

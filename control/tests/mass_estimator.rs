@@ -10,7 +10,7 @@ fn hopping_samples(mass_kg: f64, duration_s: f64) -> Vec<(f64, f64, f64, f64)> {
     let plant = Model::new(&Params::default()).with_mass(mass_kg);
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = plant.static_equilibrium();
-    let dt = plant.dt_s;
+    let dt = plant.dt_s();
     let mut samples = Vec::new();
     let mut actuator_n = 0.0;
     for k in 0..(duration_s / dt).round() as usize {

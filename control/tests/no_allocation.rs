@@ -58,8 +58,8 @@ fn updates_allocate_nothing_but_clarabels_timers() {
         let mut triggered = 0;
         let mut allocating_updates = 0;
         let mut most_per_update = 0;
-        for k in 0..(3.0 / plant.dt_s) as usize {
-            let t = k as f64 * plant.dt_s;
+        for k in 0..(3.0 / plant.dt_s()) as usize {
+            let t = k as f64 * plant.dt_s();
             if k % 40 == 0 {
                 let o = Observation::of_state(
                     t,
@@ -80,7 +80,7 @@ fn updates_allocate_nothing_but_clarabels_timers() {
                 triggered += usize::from(c.triggered);
                 force_n = c.actuator_force_n;
             }
-            s = plant.rk4_step(&s, excitation.at(t), force_n, plant.dt_s);
+            s = plant.rk4_step(&s, excitation.at(t), force_n, plant.dt_s());
         }
         assert!(
             kind == ControllerKind::None || triggered > 10,

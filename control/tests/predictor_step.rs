@@ -14,7 +14,7 @@ fn worst_peak_gap_n(plant: &Model, amplitude: f64, period_s: f64, belief: f64, d
         profile: excitation,
         excitation_belief_scale: belief,
     };
-    let fine_dt = plant.dt_s;
+    let fine_dt = plant.dt_s();
     let mut coarse = TendonForcePredictor::new(plant.clone(), 0.15, dt_s);
     let mut fine = TendonForcePredictor::new(plant.clone(), 0.15, fine_dt);
     let mut state = plant.static_equilibrium();
@@ -24,15 +24,13 @@ fn worst_peak_gap_n(plant: &Model, amplitude: f64, period_s: f64, belief: f64, d
     for k in 0..end {
         let t = k as f64 * fine_dt;
         if k % per_zoh == 0 && t >= period_s {
-            let observation = Observation {
-                t_s: t,
-                tendon_force_n: plant.tendon_force_of(&state),
-                mtu_length_m: state.mtu_length_m,
-                mtu_velocity_mps: state.mtu_velocity_mps,
-                activation: state.activation,
-                measured_excitation: excitation.at(t),
-                applied_actuator_force_n: 0.0,
-            };
+            let observation = Observation::of_state(
+                t,
+                &state,
+                plant.tendon_force_of(&state),
+                excitation.at(t),
+                0.0,
+            );
             let c = coarse
                 .predict_tendon_force(&observation, &expected)
                 .peak_n();

@@ -130,20 +130,23 @@ fn hop_states() -> Vec<Observation> {
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = plant.static_equilibrium();
     let mut out = Vec::new();
-    let steps_per_zoh = (0.01 / plant.dt_s).round() as usize;
-    for k in 0..(0.8 / plant.dt_s) as usize {
-        if k % steps_per_zoh == 0 && k as f64 * plant.dt_s > 0.55 {
-            out.push(Observation {
-                t_s: k as f64 * plant.dt_s,
-                tendon_force_n: plant.tendon_force_of(&s),
-                mtu_length_m: s.mtu_length_m,
-                mtu_velocity_mps: s.mtu_velocity_mps,
-                activation: s.activation,
-                measured_excitation: excitation.at(k as f64 * plant.dt_s),
-                applied_actuator_force_n: 0.0,
-            });
+    let steps_per_zoh = (0.01 / plant.dt_s()).round() as usize;
+    for k in 0..(0.8 / plant.dt_s()) as usize {
+        if k % steps_per_zoh == 0 && k as f64 * plant.dt_s() > 0.55 {
+            out.push(Observation::of_state(
+                k as f64 * plant.dt_s(),
+                &s,
+                plant.tendon_force_of(&s),
+                excitation.at(k as f64 * plant.dt_s()),
+                0.0,
+            ));
         }
-        s = plant.rk4_step(&s, excitation.at(k as f64 * plant.dt_s), 0.0, plant.dt_s);
+        s = plant.rk4_step(
+            &s,
+            excitation.at(k as f64 * plant.dt_s()),
+            0.0,
+            plant.dt_s(),
+        );
     }
     out
 }

@@ -61,7 +61,7 @@ fn the_predictor_equals_an_open_loop_plant_run() {
     let excitation = HalfSine::new(1.0, 0.4);
     // Run the plant to t = 0.5 s, then predict 150 ms and compare with the plant's own future.
     let mut state = plant.static_equilibrium();
-    let dt = plant.dt_s;
+    let dt = plant.dt_s();
     let start = (0.5 / dt).round() as usize;
     for k in 0..start {
         state = plant.rk4_step(&state, excitation.at(k as f64 * dt), 0.0, dt);
@@ -69,15 +69,13 @@ fn the_predictor_equals_an_open_loop_plant_run() {
     let t0 = start as f64 * dt;
     let mut predictor = TendonForcePredictor::new(plant.clone(), 0.15, dt);
     let prediction = predictor.predict_tendon_force(
-        &Observation {
-            t_s: t0,
-            tendon_force_n: plant.tendon_force_of(&state),
-            mtu_length_m: state.mtu_length_m,
-            mtu_velocity_mps: state.mtu_velocity_mps,
-            activation: state.activation,
-            measured_excitation: excitation.at(t0),
-            applied_actuator_force_n: 0.0,
-        },
+        &Observation::of_state(
+            t0,
+            &state,
+            plant.tendon_force_of(&state),
+            excitation.at(t0),
+            0.0,
+        ),
         &ExpectedExcitation {
             profile: excitation,
             excitation_belief_scale: 1.0,
@@ -101,12 +99,12 @@ fn the_default_predictor_step_agrees_with_the_plant_at_the_peak() {
     let plant = Model::new(&params);
     let config = control::ControllerConfig::default();
     assert!(
-        config.predictor_dt_s > plant.dt_s,
+        config.predictor_dt_s > plant.dt_s(),
         "the default is the coarser step"
     );
     for (amplitude, period_s, t0) in [(1.0, 0.4, 0.5), (1.0, 0.75, 0.8), (0.3, 0.25, 0.3)] {
         let excitation = HalfSine::new(amplitude, period_s);
-        let dt = plant.dt_s;
+        let dt = plant.dt_s();
         let mut state = plant.static_equilibrium();
         let start = (t0 / dt).round() as usize;
         for k in 0..start {

@@ -2,7 +2,8 @@
 # Checks the systemd units with `systemd-analyze verify`: syntax, known keys,
 # and that every ExecStart binary exists. The units name the installed paths
 # (/usr/local/bin/...); this verifies copies that point at BIN_DIR instead
-# (default: target/release, which CI builds before this step). Any message
+# (default: target/release; CI passes target/debug, which the test build
+# leaves). Any message
 # from systemd-analyze fails the check, warnings included.
 # tendon-bridge is built by its own workspace (bridge/ci.sh) and may sit in
 # another folder, BRIDGE_BIN_DIR (default: BIN_DIR).

@@ -310,7 +310,7 @@ mod tests {
     use crate::musculotendon::Model;
 
     fn tendon() -> TendonCurve {
-        Model::new(&Params::default()).tendon
+        Model::new(&Params::default()).tendon()
     }
 
     #[test]
@@ -394,7 +394,7 @@ mod tests {
 
     #[test]
     fn passive_curve_is_zero_below_optimal_and_one_at_strain_e0() {
-        let p = Model::new(&Params::default()).passive;
+        let p = Model::new(&Params::default()).passive();
         assert_eq!(p.force(0.9_f64), 0.0);
         assert_eq!(p.force(1.0_f64), 0.0);
         let at_e0: f64 = p.force(1.0 + p.e0);

@@ -129,7 +129,7 @@ mod tests {
 
     #[test]
     fn expansions_match_the_exact_curves_within_their_range() {
-        let passive = Model::new(&Params::default()).passive;
+        let passive = Model::new(&Params::default()).passive();
         let mut worst = 0.0f64;
         for i in 0..=400 {
             let l0 = 0.6 + i as f64 * 0.002;
@@ -152,7 +152,7 @@ mod tests {
 
     #[test]
     fn odd_fibre_lengths_fall_back_to_the_exact_curves() {
-        let passive = Model::new(&Params::default()).passive;
+        let passive = Model::new(&Params::default()).passive();
         for l0 in [0.1495, 0.2, 3.5, f64::NAN] {
             let curves = FiberCurves::at(l0, &passive);
             let (fl, fpe) = curves.near(l0 + 1e-4, &passive);
@@ -164,7 +164,7 @@ mod tests {
 
     #[test]
     fn far_points_and_the_passive_kink_use_the_exact_curves() {
-        let passive = Model::new(&Params::default()).passive;
+        let passive = Model::new(&Params::default()).passive();
         let curves = FiberCurves::at(0.9995, &passive);
         let l = 1.0005;
         assert_eq!(

@@ -49,11 +49,11 @@ impl Model {
     #[inline]
     pub fn fiber_from_tendon_force<D: Scalar>(&self, tendon_force_n: D, mtu_length_m: D) -> (D, D) {
         let strain = self
-            .tendon
-            .strain(tendon_force_n * (1.0 / self.max_isometric_force_n));
-        let tendon_length = (strain + 1.0) * self.tendon_slack_length_m;
+            .tendon()
+            .strain(tendon_force_n * (1.0 / self.max_isometric_force_n()));
+        let tendon_length = (strain + 1.0) * self.tendon_slack_length_m();
         let projected = mtu_length_m - tendon_length;
-        let fiber = (projected * projected + self.fiber_width_m * self.fiber_width_m).sqrt();
+        let fiber = (projected * projected + self.fiber_width_m() * self.fiber_width_m()).sqrt();
         (fiber, projected / fiber)
     }
 
@@ -66,12 +66,13 @@ impl Model {
         activation: f64,
         actuator_force_n: f64,
     ) -> ForceState<D> {
-        let f0 = self.max_isometric_force_n;
+        let f0 = self.max_isometric_force_n();
         let (fiber, cos_pennation) = self.fiber_from_tendon_force(x.tendon_force_n, x.mtu_length_m);
         let fiber_velocity =
             self.fiber_velocity_mps(D::from(activation), fiber, cos_pennation, x.tendon_force_n);
-        let strain = self.tendon.strain(x.tendon_force_n * (1.0 / f0));
-        let stiffness_n_per_m = self.tendon.stiffness(strain) * (f0 / self.tendon_slack_length_m);
+        let strain = self.tendon().strain(x.tendon_force_n * (1.0 / f0));
+        let stiffness_n_per_m =
+            self.tendon().stiffness(strain) * (f0 / self.tendon_slack_length_m());
         ForceState {
             tendon_force_n: stiffness_n_per_m
                 * (x.mtu_velocity_mps - fiber_velocity / cos_pennation),
@@ -92,7 +93,7 @@ impl Model {
         x: &ForceState<f64>,
         activation: f64,
     ) -> ([f64; 3], [[f64; 3]; 3]) {
-        match self.force_velocity {
+        match self.force_velocity() {
             ForceVelocity::Linear { slope, offset } => {
                 self.linear_force_linearisation(x, activation, slope, offset)
             }
@@ -108,46 +109,46 @@ impl Model {
         k1: f64,
         k2: f64,
     ) -> ([f64; 3], [[f64; 3]; 3]) {
-        let f0 = self.max_isometric_force_n;
-        let lts = self.tendon_slack_length_m;
+        let f0 = self.max_isometric_force_n();
+        let lts = self.tendon_slack_length_m();
         let (force, velocity) = (x.tendon_force_n, x.mtu_velocity_mps);
         // Geometry: ε(F), projected fibre p = L_MT − L_ts (1 + ε), L_M = sqrt(p² + w²).
-        let (strain, dstrain_ds) = self.tendon.strain_and_slope(force * (1.0 / f0));
+        let (strain, dstrain_ds) = self.tendon().strain_and_slope(force * (1.0 / f0));
         let dstrain_df = dstrain_ds * (1.0 / f0);
         let p = x.mtu_length_m - (strain + 1.0) * lts;
         let dp_df = -lts * dstrain_df;
-        let fiber = (p * p + self.fiber_width_m * self.fiber_width_m).sqrt();
+        let fiber = (p * p + self.fiber_width_m() * self.fiber_width_m()).sqrt();
         let cos = p / fiber;
         // Curves at l = L_M / L_opt, with dl/dp = cos α / L_opt.
-        let per_lopt = self.derived.per_optimal_fiber_length;
+        let per_lopt = self.per_optimal_fiber_length();
         let l = fiber * per_lopt;
         let dl_dp = cos * per_lopt;
         let (f_l, df_l) = crate::curves::active_force_length_and_slope(l);
-        let (f_pe, df_pe) = self.passive.force_and_slope(l);
+        let (f_pe, df_pe) = self.passive().force_and_slope(l);
         // eq. (5) times p: v = c (F L_M − p G F0) / (p H).
         let g = f_pe + activation * f_l * k2;
         let dg_dp = (df_pe + activation * k2 * df_l) * dl_dp;
-        let hh = activation * f_l * k1 + self.damping;
+        let hh = activation * f_l * k1 + self.damping();
         let dh_dp = activation * k1 * df_l * dl_dp;
         let numerator = force * fiber - p * g * f0;
         let dnum_dp = force * cos - g * f0 - p * dg_dp * f0;
         let denominator = p * hh;
         let dden_dp = hh + p * dh_dp;
-        let c = self.derived.velocity_per_force;
+        let c = self.velocity_per_force();
         let per_den = 1.0 / denominator;
         let mut v = numerator * per_den * c;
         let mut dv_df = fiber * per_den * c;
         let mut dv_dp = (dnum_dp - numerator * per_den * dden_dp) * per_den * c;
-        if fiber <= self.min_fiber_length_m && v < 0.0 {
+        if fiber <= self.min_fiber_length_m() && v < 0.0 {
             (v, dv_df, dv_dp) = (0.0, 0.0, 0.0);
         }
         // q = v / cos α, with dcos α/dp = w² / L_M³.
         let per_cos = 1.0 / cos;
         let q = v * per_cos;
-        let dcos_dp = self.fiber_width_m * self.fiber_width_m / (fiber * fiber * fiber);
+        let dcos_dp = self.fiber_width_m() * self.fiber_width_m() / (fiber * fiber * fiber);
         let dq_dp = dv_dp * per_cos - q * per_cos * dcos_dp;
         let dq_df = dv_df * per_cos + dq_dp * dp_df;
-        let (stiffness, dstiffness) = self.tendon.stiffness_and_slope(strain);
+        let (stiffness, dstiffness) = self.tendon().stiffness_and_slope(strain);
         let k_scale = f0 / lts;
         let k_t = stiffness * k_scale;
         let rate = [
@@ -162,7 +163,7 @@ impl Model {
                 k_t,
             ],
             [0.0, 0.0, 1.0],
-            [self.derived.acceleration_per_force, 0.0, 0.0],
+            [self.acceleration_per_force(), 0.0, 0.0],
         ];
         (rate, jacobian)
     }
@@ -200,10 +201,10 @@ impl Model {
         // As the plant's step: the fibre curves of stages 2 to 4 come from
         // their expansion at the stage-1 fibre length.
         let (k1, curves) = self.force_stage(x, a0, actuator_force_n, |l| {
-            let curves = FiberCurves::at(l, &self.passive);
+            let curves = FiberCurves::at(l, &self.passive());
             (curves.at_origin(), curves)
         });
-        let near = |l: f64| (curves.near(l, &self.passive), ());
+        let near = |l: f64| (curves.near(l, &self.passive()), ());
         let (k2, _) = self.force_stage(&x.axpy(0.5 * h_s, &k1), a_mid, actuator_force_n, near);
         let (k3, _) = self.force_stage(&x.axpy(0.5 * h_s, &k2), a_mid, actuator_force_n, near);
         let (k4, _) = self.force_stage(&x.axpy(h_s, &k3), a1, actuator_force_n, near);
@@ -225,9 +226,9 @@ impl Model {
         actuator_force_n: f64,
         curves: impl Fn(f64) -> ((f64, f64), C),
     ) -> (ForceState<f64>, C) {
-        let f0 = self.max_isometric_force_n;
+        let f0 = self.max_isometric_force_n();
         let force = x.tendon_force_n * (1.0 / f0);
-        let t = &self.tendon;
+        let t = self.tendon();
         let strain = t.strain(force);
         let stiffness = if force <= 0.0 {
             t.toe_scale * t.toe_exponent
@@ -236,9 +237,9 @@ impl Model {
         } else {
             t.linear_stiffness
         };
-        let projected = x.mtu_length_m - (strain + 1.0) * self.tendon_slack_length_m;
-        let fiber = (projected * projected + self.fiber_width_m * self.fiber_width_m).sqrt();
-        let ((f_l, f_pe), kept) = curves(fiber * self.derived.per_optimal_fiber_length);
+        let projected = x.mtu_length_m - (strain + 1.0) * self.tendon_slack_length_m();
+        let fiber = (projected * projected + self.fiber_width_m() * self.fiber_width_m()).sqrt();
+        let ((f_l, f_pe), kept) = curves(fiber * self.per_optimal_fiber_length());
         let v = self.fiber_velocity_from_curves(
             activation,
             fiber,
@@ -249,7 +250,7 @@ impl Model {
         );
         let rate = ForceState {
             tendon_force_n: stiffness
-                * (f0 / self.tendon_slack_length_m)
+                * (f0 / self.tendon_slack_length_m())
                 * (x.mtu_velocity_mps - v * fiber / projected),
             mtu_length_m: x.mtu_velocity_mps,
             mtu_velocity_mps: self.mtu_acceleration_mps2(x.tendon_force_n, actuator_force_n),
@@ -273,7 +274,7 @@ impl Model {
         let (fiber, _) = self.fiber_from_tendon_force(x.tendon_force_n.max(0.0), x.mtu_length_m);
         PlantState {
             activation,
-            fiber_length_m: fiber.max(self.min_fiber_length_m),
+            fiber_length_m: fiber.max(self.min_fiber_length_m()),
             mtu_length_m: x.mtu_length_m,
             mtu_velocity_mps: x.mtu_velocity_mps,
         }

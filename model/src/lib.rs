@@ -22,6 +22,7 @@ pub mod person;
 pub mod plant;
 pub mod ranges;
 pub mod rules;
+mod stability;
 pub mod stepper;
 
 pub use curves::{ForceVelocity, PassiveCurve, TendonCurve};

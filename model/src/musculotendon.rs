@@ -16,33 +16,33 @@ pub const MAX_PENNATION_DEG: f64 = 84.0;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
     /// F0.
-    pub max_isometric_force_n: f64,
+    max_isometric_force_n: f64,
     /// L_opt.
-    pub optimal_fiber_length_m: f64,
+    optimal_fiber_length_m: f64,
     /// L_ts.
-    pub tendon_slack_length_m: f64,
+    tendon_slack_length_m: f64,
     /// w = L_opt sin α0, the constant height of the pennation triangle.
-    pub fiber_width_m: f64,
+    fiber_width_m: f64,
     /// Shortest admissible fibre, w / sin(MAX_PENNATION_DEG).
-    pub min_fiber_length_m: f64,
+    min_fiber_length_m: f64,
     /// V_max.
-    pub max_velocity_mps: f64,
-    pub damping: f64,
-    pub force_velocity: ForceVelocity,
-    pub passive: PassiveCurve,
-    pub tendon: TendonCurve,
-    pub tau_activation_s: f64,
-    pub tau_deactivation_s: f64,
-    pub mass_kg: f64,
-    pub gravity_mps2: f64,
+    max_velocity_mps: f64,
+    damping: f64,
+    force_velocity: ForceVelocity,
+    passive: PassiveCurve,
+    tendon: TendonCurve,
+    tau_activation_s: f64,
+    tau_deactivation_s: f64,
+    mass_kg: f64,
+    gravity_mps2: f64,
     /// r = l_in / l_out.
-    pub lever_ratio: f64,
+    lever_ratio: f64,
     /// RK4 step of the plant.
-    pub dt_s: f64,
+    dt_s: f64,
     /// Constants the equations use at every evaluation; kept in step with the
-    /// fields above by `new` and the `with_*` builders (change the model
-    /// through those, not by writing a field).
-    pub(crate) derived: Derived,
+    /// fields above by `new` and the `with_*` builders, the only writers of
+    /// the fields (they are private, so that a stale cache cannot compile).
+    derived: Derived,
 }
 
 /// Reciprocals and products of parameters, computed once. A division costs
@@ -51,13 +51,13 @@ pub struct Model {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Derived {
     /// 1 / L_opt.
-    pub(crate) per_optimal_fiber_length: f64,
+    per_optimal_fiber_length: f64,
     /// 1 / L_ts.
     per_tendon_slack_length: f64,
     /// V_max / F0.
-    pub(crate) velocity_per_force: f64,
+    velocity_per_force: f64,
     /// −r² / m.
-    pub(crate) acceleration_per_force: f64,
+    acceleration_per_force: f64,
     /// g r.
     gravity_on_lever: f64,
     /// 1 / τ_deact.
@@ -121,6 +121,122 @@ impl Model {
             derived: Derived::default(),
         };
         model.refreshed()
+    }
+
+    // Read-only parameters: the fields change only through the builders.
+
+    /// F0, the maximal isometric force (N).
+    #[inline]
+    pub fn max_isometric_force_n(&self) -> f64 {
+        self.max_isometric_force_n
+    }
+
+    /// L_opt, the optimal fibre length.
+    #[inline]
+    pub fn optimal_fiber_length_m(&self) -> f64 {
+        self.optimal_fiber_length_m
+    }
+
+    /// L_ts, the tendon slack length.
+    #[inline]
+    pub fn tendon_slack_length_m(&self) -> f64 {
+        self.tendon_slack_length_m
+    }
+
+    /// w = L_opt sin α0, the constant height of the pennation triangle.
+    #[inline]
+    pub fn fiber_width_m(&self) -> f64 {
+        self.fiber_width_m
+    }
+
+    /// Shortest admissible fibre, w / sin(MAX_PENNATION_DEG).
+    #[inline]
+    pub fn min_fiber_length_m(&self) -> f64 {
+        self.min_fiber_length_m
+    }
+
+    /// V_max, the maximal shortening velocity.
+    #[inline]
+    pub fn max_velocity_mps(&self) -> f64 {
+        self.max_velocity_mps
+    }
+
+    /// b, the normalised parallel damping of the fibre.
+    #[inline]
+    pub fn damping(&self) -> f64 {
+        self.damping
+    }
+
+    /// f_V, the force-velocity relation.
+    #[inline]
+    pub fn force_velocity(&self) -> ForceVelocity {
+        self.force_velocity
+    }
+
+    /// f_PE, the passive force-length curve.
+    #[inline]
+    pub fn passive(&self) -> PassiveCurve {
+        self.passive
+    }
+
+    /// f_T, the tendon force-strain curve.
+    #[inline]
+    pub fn tendon(&self) -> TendonCurve {
+        self.tendon
+    }
+
+    /// τ_act of the activation dynamics (after any swap of the parameters).
+    #[inline]
+    pub fn tau_activation_s(&self) -> f64 {
+        self.tau_activation_s
+    }
+
+    /// τ_deact of the activation dynamics.
+    #[inline]
+    pub fn tau_deactivation_s(&self) -> f64 {
+        self.tau_deactivation_s
+    }
+
+    /// m, the body mass the model carries.
+    #[inline]
+    pub fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+
+    /// g.
+    #[inline]
+    pub fn gravity_mps2(&self) -> f64 {
+        self.gravity_mps2
+    }
+
+    /// r = l_in / l_out of the foot lever.
+    #[inline]
+    pub fn lever_ratio(&self) -> f64 {
+        self.lever_ratio
+    }
+
+    /// The RK4 step of the plant.
+    #[inline]
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// 1 / L_opt, cached.
+    #[inline(always)]
+    pub(crate) fn per_optimal_fiber_length(&self) -> f64 {
+        self.derived.per_optimal_fiber_length
+    }
+
+    /// V_max / F0, cached.
+    #[inline(always)]
+    pub(crate) fn velocity_per_force(&self) -> f64 {
+        self.derived.velocity_per_force
+    }
+
+    /// ∂L̈_MT/∂F_T = −r² / m, cached.
+    #[inline(always)]
+    pub(crate) fn acceleration_per_force(&self) -> f64 {
+        self.derived.acceleration_per_force
     }
 
     /// The model with its derived constants recomputed from the fields.

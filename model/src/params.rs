@@ -7,9 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::rules::{
-    Broken, Rule, broken, count_within, non_negative, positive, relation, to_report, within,
-};
+use crate::rules::{Broken, Rule, broken, count_within, positive, relation, to_report, within};
 
 /// Everything that can be wrong with a parameter file.
 #[derive(Debug, thiserror::Error)]
@@ -444,6 +442,17 @@ impl Params {
                 rule: b.rule.rule,
             });
         }
+        if crate::Model::new(&params).diverges_at_s().is_some() {
+            return Err(ParamError::InvalidInFile {
+                path: path.to_owned(),
+                line: key_line(text, "integration.dt"),
+                key: "integration.dt".to_owned(),
+                value: params.integration.dt_s,
+                rule: "the plant's RK4 step at this dt turns non-finite within a reference hop \
+                       (A = 1, T = 0.4 s, from rest): lower integration.dt, or the tendon's \
+                       toe_exponent or the fibres' max_velocity_per_lopt",
+            });
+        }
         Ok(params)
     }
 
@@ -507,8 +516,11 @@ impl Params {
             positive("muscle.max_velocity_per_lopt", m.max_velocity_lopt_per_s),
             positive("muscle.fv_slope", m.fv_slope),
             positive("muscle.fv_offset", m.fv_offset),
-            // b = 0 is the undamped variant used for model validation.
-            non_negative("muscle.damping", m.damping),
+            // b = 0, the undamped variant, is singular at zero activation
+            // (the fibre velocity is undefined there): the plant of such a
+            // file diverges from rest. validate-model builds that variant
+            // itself (`Model::with_damping`); a parameter file may not.
+            positive("muscle.damping", m.damping),
             positive("muscle.passive.k_pe", m.passive.k_pe),
             positive("muscle.passive.e0", m.passive.e0),
             positive("muscle.tendon.toe_scale", m.tendon.toe_scale),

@@ -75,8 +75,8 @@ impl Model {
         excitation: f64,
         actuator_force_n: f64,
     ) -> PlantState {
-        let l = s.fiber_length_m * self.derived.per_optimal_fiber_length;
-        let curves = (active_force_length(l), self.passive.force(l));
+        let l = s.fiber_length_m * self.per_optimal_fiber_length();
+        let curves = (active_force_length(l), self.passive().force(l));
         self.derivative_with_curves(s, excitation, actuator_force_n, curves)
     }
 
@@ -121,13 +121,13 @@ impl Model {
         // The fibre curves of stages 2 to 4 come from their expansion at the
         // step's start (see `expansion`): the same values to 1e-10, at a
         // fraction of the cost.
-        let per_l_opt = self.derived.per_optimal_fiber_length;
-        let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive);
+        let per_l_opt = self.per_optimal_fiber_length();
+        let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive());
         let stage = |state: &PlantState, curves_at_state: (f64, f64)| {
             self.derivative_with_curves(state, excitation, actuator_force_n, curves_at_state)
         };
         let near =
-            |state: &PlantState| curves.near(state.fiber_length_m * per_l_opt, &self.passive);
+            |state: &PlantState| curves.near(state.fiber_length_m * per_l_opt, &self.passive());
         let k1 = stage(s, curves.at_origin());
         let s2 = s.axpy(0.5 * h, &k1);
         let k2 = stage(&s2, near(&s2));
@@ -141,7 +141,7 @@ impl Model {
         next = next.axpy(h / 6.0, &k4);
         // The floor of fibre_velocity_mps acts on derivatives; a step can still
         // land a hair below it.
-        next.fiber_length_m = next.fiber_length_m.max(self.min_fiber_length_m);
+        next.fiber_length_m = next.fiber_length_m.max(self.min_fiber_length_m());
         next
     }
 }

@@ -8,10 +8,10 @@ fn equilibrium_stays_at_rest_for_ten_seconds_without_excitation() {
     let model = Model::new(&Params::default());
     let rest = model.static_equilibrium();
     let mut state = rest;
-    let steps = (10.0 / model.dt_s).round() as usize;
+    let steps = (10.0 / model.dt_s()).round() as usize;
     let mut worst_m = 0.0f64;
     for _ in 0..steps {
-        state = model.rk4_step(&state, 0.0, 0.0, model.dt_s);
+        state = model.rk4_step(&state, 0.0, 0.0, model.dt_s());
         worst_m = worst_m
             .max((state.fiber_length_m - rest.fiber_length_m).abs())
             .max((state.mtu_length_m - rest.mtu_length_m).abs());
@@ -30,7 +30,7 @@ fn a_lighter_plant_rests_at_its_own_equilibrium() {
     assert!((f - expected_n).abs() < 1e-6 * expected_n, "F_T = {f} N");
     let mut state = rest;
     for _ in 0..4000 {
-        state = model.rk4_step(&state, 0.0, 0.0, model.dt_s);
+        state = model.rk4_step(&state, 0.0, 0.0, model.dt_s());
     }
     assert!((state.mtu_length_m - rest.mtu_length_m).abs() < 1e-6);
 }

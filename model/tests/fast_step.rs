@@ -20,7 +20,7 @@ fn plain_rk4(m: &Model, s: &PlantState, u: f64, f: f64, h: f64) -> PlantState {
     next = add(&next, &k2, h / 3.0);
     next = add(&next, &k3, h / 3.0);
     next = add(&next, &k4, h / 6.0);
-    next.fiber_length_m = next.fiber_length_m.max(m.min_fiber_length_m);
+    next.fiber_length_m = next.fiber_length_m.max(m.min_fiber_length_m());
     next
 }
 
@@ -28,10 +28,10 @@ fn worst_relative_force_difference(m: &Model, amplitude: f64, period_s: f64, f_a
     let excitation = HalfSine::new(amplitude, period_s);
     let (mut fast, mut plain) = (m.static_equilibrium(), m.static_equilibrium());
     let mut worst = 0.0f64;
-    for k in 0..(10.0 * period_s / m.dt_s) as usize {
-        let u = excitation.at(k as f64 * m.dt_s);
-        fast = m.rk4_step(&fast, u, f_ac, m.dt_s);
-        plain = plain_rk4(m, &plain, u, f_ac, m.dt_s);
+    for k in 0..(10.0 * period_s / m.dt_s()) as usize {
+        let u = excitation.at(k as f64 * m.dt_s());
+        fast = m.rk4_step(&fast, u, f_ac, m.dt_s());
+        plain = plain_rk4(m, &plain, u, f_ac, m.dt_s());
         let (a, b) = (m.tendon_force_of(&fast), m.tendon_force_of(&plain));
         // Relative to the force scale, so that a slack tendon (0 N) compares too.
         worst = worst.max((a - b).abs() / b.abs().max(100.0));

@@ -18,8 +18,8 @@ proptest! {
     fn state_stays_finite_for_ten_hops(segments in segments(), ends_at_extremes in any::<bool>()) {
         let model = Model::new(&Params::default());
         let period_s = 0.4;
-        let steps = (10.0 * period_s / model.dt_s).round() as usize;
-        let hold_steps = (0.010 / model.dt_s).round() as usize;
+        let steps = (10.0 * period_s / model.dt_s()).round() as usize;
+        let hold_steps = (0.010 / model.dt_s()).round() as usize;
         let mut state = model.static_equilibrium();
         // The inputs repeat cyclically over the 10 hops.
         let mut schedule = segments.iter().cycle().flat_map(|&(n, u, f)| {
@@ -32,7 +32,7 @@ proptest! {
                 u = u.round();
                 f = if f > 750.0 { 1500.0 } else { 0.0 };
             }
-            state = model.rk4_step(&state, u, f, model.dt_s);
+            state = model.rk4_step(&state, u, f, model.dt_s());
             prop_assert!(state.is_finite(), "step {k}: {state:?}");
             prop_assert!(model.tendon_force_of(&state).is_finite());
             prop_assert!((0.0..=1.0).contains(&state.activation), "{state:?}");
@@ -47,12 +47,12 @@ fn hopping_with_the_full_actuator_force_stays_finite() {
     let model = Model::new(&Params::default());
     let excitation = HalfSine::new(1.0, 0.25);
     let mut state = model.static_equilibrium();
-    for k in 0..(2.5 / model.dt_s) as usize {
+    for k in 0..(2.5 / model.dt_s()) as usize {
         state = model.rk4_step(
             &state,
-            excitation.at(k as f64 * model.dt_s),
+            excitation.at(k as f64 * model.dt_s()),
             1500.0,
-            model.dt_s,
+            model.dt_s(),
         );
         assert!(state.is_finite(), "step {k}: {state:?}");
     }

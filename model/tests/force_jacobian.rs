@@ -14,9 +14,9 @@ fn worst_gap(model: &Model, x: &ForceState<f64>, activation: f64) -> f64 {
     let (rate, jacobian) = model.force_linearisation(x, activation);
     let (dual_rate, dual_jacobian) = model.dual_force_linearisation(x, activation);
     let scale = [
-        model.max_isometric_force_n,
-        model.optimal_fiber_length_m,
-        model.max_velocity_mps,
+        model.max_isometric_force_n(),
+        model.optimal_fiber_length_m(),
+        model.max_velocity_mps(),
     ];
     let mut worst = 0.0f64;
     for r in 0..3 {

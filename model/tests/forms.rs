@@ -31,7 +31,7 @@ fn force_rk4(model: &Model, x: &ForceState<f64>, activation: [f64; 3], h: f64) -
 fn plant_and_force_forms_agree_along_a_hop() {
     let model = Model::new(&Params::default());
     let excitation = HalfSine::new(1.0, 0.4);
-    let dt = model.dt_s;
+    let dt = model.dt_s();
     let mut plant = model.static_equilibrium();
     let mut force = model.force_state_of(&plant);
     let (mut worst_force_n, mut worst_length_m, mut worst_velocity_mps) = (0.0f64, 0.0f64, 0.0f64);
@@ -79,9 +79,9 @@ fn force_state_round_trips_through_the_plant_state() {
     for k in 0..2000 {
         plant = model.rk4_step(
             &plant,
-            excitation.at(k as f64 * model.dt_s),
+            excitation.at(k as f64 * model.dt_s()),
             0.0,
-            model.dt_s,
+            model.dt_s(),
         );
         if k % 100 == 0 {
             let back = model.plant_state_of(&model.force_state_of(&plant), plant.activation);

@@ -137,15 +137,12 @@ fn key_lines_follow_tables_and_dotted_keys() {
 }
 
 #[test]
-fn zero_damping_is_allowed_for_the_undamped_variant() {
+fn zero_damping_is_refused_because_the_undamped_plant_diverges_from_rest() {
     let text = DEPLOYED.replacen("damping = 0.1", "damping = 0.0", 1);
-    assert_eq!(
-        Params::from_toml_str(&text, "undamped")
-            .unwrap()
-            .muscle
-            .damping,
-        0.0
-    );
+    let e = Params::from_toml_str(&text, "undamped")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("muscle.damping"), "{e}");
 }
 
 #[test]

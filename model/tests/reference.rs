@@ -7,11 +7,11 @@ fn hop_peaks(model: &Model, amplitude: f64, period_s: f64, hops: usize) -> Vec<f
     let excitation = HalfSine::new(amplitude, period_s);
     let mut state = model.static_equilibrium();
     let mut peaks = HopPeaks::new(hops);
-    let steps = (hops as f64 * period_s / model.dt_s).round() as usize;
+    let steps = (hops as f64 * period_s / model.dt_s()).round() as usize;
     for k in 0..steps {
-        let t = k as f64 * model.dt_s;
+        let t = k as f64 * model.dt_s();
         peaks.record(excitation.hop_index(t), model.tendon_force_of(&state));
-        state = model.rk4_step(&state, excitation.at(t), 0.0, model.dt_s);
+        state = model.rk4_step(&state, excitation.at(t), 0.0, model.dt_s());
     }
     peaks.peaks_n().to_vec()
 }

@@ -39,16 +39,16 @@ fn plant_follows_the_reference_trace_to_a_tenth_of_a_percent() {
         hi - lo
     };
     let (activation_range, velocity_range) = (range(2), range(6));
-    let steps_per_row = (0.001 / model.dt_s).round() as usize;
+    let steps_per_row = (0.001 / model.dt_s()).round() as usize;
     let mut state = model.static_equilibrium();
     let mut step = 0usize;
     for row in &rows {
         while step < (row[0] * 1000.0).round() as usize * steps_per_row {
-            let t = step as f64 * model.dt_s;
-            state = model.rk4_step(&state, excitation.at(t), 0.0, model.dt_s);
+            let t = step as f64 * model.dt_s();
+            state = model.rk4_step(&state, excitation.at(t), 0.0, model.dt_s());
             step += 1;
         }
-        let t = step as f64 * model.dt_s;
+        let t = step as f64 * model.dt_s();
         let tendon_force_n = model.tendon_force_of(&state);
         let checks = [
             (

@@ -103,6 +103,8 @@ pub struct ClosedLoopRun {
     pub degraded_updates: u64,
     pub fallback_updates: u64,
     pub solver_failures: u64,
+    /// QP solves the structured solver failed and Clarabel answered.
+    pub qp_fallbacks: u64,
     /// Every update, and only the triggered ones.
     pub update_time_us: UpdateTimes,
     pub triggered_update_time_us: UpdateTimes,
@@ -239,6 +241,7 @@ pub fn run_closed_loop(
             + counters.fallback_pd
             + counters.fallback_zero,
         solver_failures: counters.solver_failures,
+        qp_fallbacks: counters.qp_fallbacks,
         update_time_us: UpdateTimes::from_samples(&mut all_us),
         triggered_update_time_us: UpdateTimes::from_samples(&mut triggered_us),
         triggered_update_samples_us: triggered_us,

@@ -33,7 +33,7 @@ pub fn check_params(text: &str) {
 
     let model = Model::new(&params);
     let timing = Timing {
-        dt_s: model.dt_s,
+        dt_s: model.dt_s(),
         zoh_s: params.control.zoh_s,
     };
     if timing.steps_per_zoh().is_err() {
@@ -67,10 +67,10 @@ pub fn check_params(text: &str) {
 fn hop_observations(model: &Model) -> Vec<Observation> {
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = model.static_equilibrium();
-    let every = (0.01 / model.dt_s).round().max(1.0) as usize;
+    let every = (0.01 / model.dt_s()).round().max(1.0) as usize;
     let mut out = Vec::new();
-    for k in 0..=(0.4 / model.dt_s).round() as usize {
-        let t_s = k as f64 * model.dt_s;
+    for k in 0..=(0.4 / model.dt_s()).round() as usize {
+        let t_s = k as f64 * model.dt_s();
         if k % every == 0 {
             out.push(Observation {
                 t_s,
@@ -82,7 +82,7 @@ fn hop_observations(model: &Model) -> Vec<Observation> {
                 applied_actuator_force_n: 0.0,
             });
         }
-        s = model.rk4_step(&s, excitation.at(t_s), 0.0, model.dt_s);
+        s = model.rk4_step(&s, excitation.at(t_s), 0.0, model.dt_s());
     }
     out
 }

@@ -299,6 +299,17 @@ fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
         &with_line(500, &fields.join(",")),
         "line 500: time 0.001 s",
     );
+    let last = lines.len();
+    let mut fields: Vec<&str> = lines[last - 1].split(',').collect();
+    fields[0] = "1e300";
+    refused(
+        &scratch,
+        "span-1e300.csv",
+        &with_line(last, &fields.join(",")),
+        &format!(
+            "line {last}, column `t_s`: time 1e300 s is 1e300 s after the first sample's 0 s; a trace spans at most 14400 s (4 h)"
+        ),
+    );
     refused(
         &scratch,
         "short-row.csv",

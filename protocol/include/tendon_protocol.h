@@ -143,7 +143,7 @@ typedef struct tendon_service_status {
     uint64_t max_update_ns;
     uint64_t p99_wakeup_ns;
     uint32_t pid;
-    uint32_t _reserved2;
+    uint32_t telemetry_dropped; /* telemetry records lost in tendond, saturating */
     double mass_estimate_kg;           /* the controller's body-mass estimate */
     double excitation_prediction_rmse; /* against the measured excitation */
 } tendon_service_status;

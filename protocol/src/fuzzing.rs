@@ -120,7 +120,8 @@ pub fn sample(b: &mut Bytes) -> SensorSample {
             b.u32()
         },
         is_decision_tick: b.u8(),
-        sequence: u64::from(b.u8() % 8) + if b.u8() < 16 { b.u64() } else { 0 },
+        // Any u64, wrapping: the tracker must take every sequence.
+        sequence: u64::from(b.u8() % 8).wrapping_add(if b.u8() < 16 { b.u64() } else { 0 }),
         plant_session: u64::from(b.u8() % 3),
         tick: b.u64(),
         tick_mono_ns: b.u64(),

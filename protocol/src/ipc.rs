@@ -189,10 +189,23 @@ pub fn open_data_service<T: Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     name: &str,
 ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, OpenError> {
+    open_publish_subscribe::<T>(node, name, 1)
+}
+
+/// Opens (or creates) the publish-subscribe service `name` as every service
+/// of this protocol is set up: one publisher, no history, one borrowed
+/// sample, and `subscriber_buffer` samples per subscriber of which the
+/// oldest is dropped when a subscriber falls behind (never blocking the
+/// publisher).
+pub(crate) fn open_publish_subscribe<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    subscriber_buffer: usize,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, OpenError> {
     node.service_builder(&to_service_name(name)?)
         .publish_subscribe::<T>()
         .history_size(0)
-        .subscriber_max_buffer_size(1)
+        .subscriber_max_buffer_size(subscriber_buffer)
         .subscriber_max_borrowed_samples(1)
         .enable_safe_overflow(true)
         .max_publishers(1)
@@ -203,6 +216,47 @@ pub fn open_data_service<T: Debug + ZeroCopySend + 'static>(
             service: name.to_owned(),
             source,
         })
+}
+
+/// The publisher port of the service `name`.
+pub(crate) fn create_publisher<T: Debug + ZeroCopySend + 'static>(
+    data: &publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    name: &str,
+) -> Result<Publisher<ipc::Service, T, ()>, OpenError> {
+    data.publisher_builder()
+        .create()
+        .map_err(|source| OpenError::Publisher {
+            service: name.to_owned(),
+            source,
+        })
+}
+
+/// A subscriber port of the service `name` that buffers `buffer` samples.
+pub(crate) fn create_subscriber<T: Debug + ZeroCopySend + 'static>(
+    data: &publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    name: &str,
+    buffer: usize,
+) -> Result<Subscriber<ipc::Service, T, ()>, OpenError> {
+    data.subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|source| OpenError::Subscriber {
+            service: name.to_owned(),
+            source,
+        })
+}
+
+/// Writes `value` straight into a loaned sample and sends it; returns how
+/// many subscribers got it.
+pub(crate) fn send_value<T: Debug + ZeroCopySend + Copy + 'static>(
+    publisher: &Publisher<ipc::Service, T, ()>,
+    value: T,
+) -> Result<usize, PublishError> {
+    let sample = publisher.loan_uninit().map_err(PublishError::Loan)?;
+    sample
+        .write_payload(value)
+        .send()
+        .map_err(PublishError::Send)
 }
 
 /// Opens (or creates) the wake-up event service `name` (one notifier).
@@ -253,11 +307,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> LatestPublisher<T> {
     /// allocates one small block per sample (freed at send); tendond's
     /// control thread recycles it (`service` `control_loop::recycling`).
     pub fn publish(&self, value: T) -> Result<usize, PublishError> {
-        let sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
-        let receivers = sample
-            .write_payload(value)
-            .send()
-            .map_err(PublishError::Send)?;
+        let receivers = send_value(&self.publisher, value)?;
         self.notifier.notify().map_err(PublishError::Notify)?;
         Ok(receivers)
     }
@@ -270,13 +320,7 @@ pub fn open_latest_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
 ) -> Result<LatestPublisher<T>, OpenError> {
     let data = open_data_service::<T>(node, name)?;
     let wakeup = open_wakeup_service(node, name)?;
-    let publisher = data
-        .publisher_builder()
-        .create()
-        .map_err(|source| OpenError::Publisher {
-            service: name.to_owned(),
-            source,
-        })?;
+    let publisher = create_publisher(&data, name)?;
     let notifier = wakeup
         .notifier_builder()
         .create()
@@ -375,14 +419,7 @@ pub fn open_latest_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
 ) -> Result<LatestSubscriber<T>, OpenError> {
     let data = open_data_service::<T>(node, name)?;
     let wakeup = open_wakeup_service(node, name)?;
-    let subscriber = data
-        .subscriber_builder()
-        .buffer_size(1)
-        .create()
-        .map_err(|source| OpenError::Subscriber {
-            service: name.to_owned(),
-            source,
-        })?;
+    let subscriber = create_subscriber(&data, name, 1)?;
     let listener = wakeup
         .listener_builder()
         .create()

@@ -53,6 +53,6 @@ pub use stream::{
 };
 pub use validate::{
     CommandError, CommandLimits, ProfileError, SampleError, SampleLimits, SequenceEvent,
-    SequenceTracker, StatusError, check_sample_contents, validate_command, validate_profile,
-    validate_sample, validate_status,
+    SequenceTracker, StatusError, TelemetryError, check_sample_contents, validate_command,
+    validate_profile, validate_sample, validate_status, validate_telemetry,
 };

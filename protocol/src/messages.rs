@@ -214,7 +214,10 @@ pub struct ServiceStatus {
     pub max_update_ns: u64,
     pub p99_wakeup_ns: u64,
     pub pid: u32,
-    pub _reserved2: u32,
+    /// Telemetry records the control thread could not hand off (its ring to
+    /// the telemetry publisher was full), saturating at `u32::MAX`. Was a
+    /// reserved zero before, so an older v2 tendond reads as none dropped.
+    pub telemetry_dropped: u32,
     /// The controller's newest body-mass estimate (its configured mass when it does not estimate).
     pub mass_estimate_kg: f64,
     /// RMS error of the excitation predictions against the measured

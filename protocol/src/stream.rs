@@ -14,31 +14,14 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::port_factory::publish_subscribe;
 
-use crate::ipc::{MAX_NODES, MAX_SUBSCRIBERS, OpenError, PublishError};
+use crate::ipc::{
+    OpenError, PublishError, create_publisher, create_subscriber, open_publish_subscribe,
+    send_value,
+};
 use crate::names::to_service_name;
 
 /// Records each subscriber buffers.
 pub const STREAM_BUFFER: usize = 512;
-
-fn stream_service<T: Debug + ZeroCopySend + 'static>(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, OpenError> {
-    node.service_builder(&to_service_name(name)?)
-        .publish_subscribe::<T>()
-        .history_size(0)
-        .subscriber_max_buffer_size(STREAM_BUFFER)
-        .subscriber_max_borrowed_samples(1)
-        .enable_safe_overflow(true)
-        .max_publishers(1)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(|source| OpenError::PublishSubscribe {
-            service: name.to_owned(),
-            source,
-        })
-}
 
 /// The publishing end of a stream.
 pub struct StreamPublisher<T: Debug + ZeroCopySend + 'static> {
@@ -49,11 +32,7 @@ pub struct StreamPublisher<T: Debug + ZeroCopySend + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> StreamPublisher<T> {
     /// Sends `value`; returns how many subscribers got it.
     pub fn publish(&self, value: T) -> Result<usize, PublishError> {
-        let sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
-        sample
-            .write_payload(value)
-            .send()
-            .map_err(PublishError::Send)
+        send_value(&self.publisher, value)
     }
 }
 
@@ -62,14 +41,8 @@ pub fn open_stream_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
     node: &Node<ipc::Service>,
     name: &str,
 ) -> Result<StreamPublisher<T>, OpenError> {
-    let data = stream_service::<T>(node, name)?;
-    let publisher = data
-        .publisher_builder()
-        .create()
-        .map_err(|source| OpenError::Publisher {
-            service: name.to_owned(),
-            source,
-        })?;
+    let data = open_publish_subscribe::<T>(node, name, STREAM_BUFFER)?;
+    let publisher = create_publisher(&data, name)?;
     Ok(StreamPublisher {
         publisher,
         _data: data,
@@ -100,9 +73,17 @@ pub struct StreamSubscriber<T: Debug + ZeroCopySend + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> StreamSubscriber<T> {
     /// Every record that arrived since the last call, oldest first, into `f`.
     /// Returns how many.
-    pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, ReceiveError> {
+    pub fn drain(&self, f: impl FnMut(&T)) -> Result<usize, ReceiveError> {
+        self.drain_at_most(usize::MAX, f)
+    }
+
+    /// As [`Self::drain`], but stops after `max` records (the rest stay
+    /// buffered), so that a reader's work per call is bounded.
+    pub fn drain_at_most(&self, max: usize, mut f: impl FnMut(&T)) -> Result<usize, ReceiveError> {
         let mut n = 0;
-        while let Some(sample) = self.subscriber.receive()? {
+        while n < max
+            && let Some(sample) = self.subscriber.receive()?
+        {
             f(sample.payload());
             n += 1;
         }
@@ -135,13 +116,6 @@ pub fn open_stream_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
     if data.dynamic_config().number_of_publishers() == 0 {
         return Err(SubscribeError::NoPublisher(name.to_owned()));
     }
-    let subscriber = data
-        .subscriber_builder()
-        .buffer_size(STREAM_BUFFER)
-        .create()
-        .map_err(|source| OpenError::Subscriber {
-            service: name.to_owned(),
-            source,
-        })?;
+    let subscriber = create_subscriber(&data, name, STREAM_BUFFER)?;
     Ok(StreamSubscriber { subscriber, data })
 }

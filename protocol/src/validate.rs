@@ -4,6 +4,7 @@
 
 use crate::messages::{
     ActuatorCommand, ExcitationProfile, PROTOCOL_VERSION, PlantLink, SensorSample, ServiceStatus,
+    TelemetryRecord,
 };
 
 /// Physical ranges and freshness of an acceptable [`SensorSample`].
@@ -482,6 +483,38 @@ pub fn validate_status(s: &ServiceStatus) -> Result<PlantLink, StatusError> {
     PlantLink::from_u8(s.plant_state).ok_or(StatusError::UnknownPlantLink(s.plant_state))
 }
 
+/// Why a [`TelemetryRecord`] was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum TelemetryError {
+    #[error("protocol version {got}, expected {expected}")]
+    WrongVersion { expected: u32, got: u32 },
+    #[error("unknown plant state {0}")]
+    UnknownPlantLink(u8),
+    #[error("`{field}` is {got}, not 0 or 1")]
+    NotAFlag { field: &'static str, got: u8 },
+}
+
+/// The checks a reader of the telemetry stream applies (a record that
+/// crossed a network may be anything); floats are not checked, since NaN
+/// carries meaning in several fields and every reader shows it as such.
+pub fn validate_telemetry(r: &TelemetryRecord) -> Result<PlantLink, TelemetryError> {
+    if r.version != PROTOCOL_VERSION {
+        return Err(TelemetryError::WrongVersion {
+            expected: PROTOCOL_VERSION,
+            got: r.version,
+        });
+    }
+    for (field, got) in [
+        ("reset_before", r.reset_before),
+        ("deadline_missed", r.deadline_missed),
+    ] {
+        if got > 1 {
+            return Err(TelemetryError::NotAFlag { field, got });
+        }
+    }
+    PlantLink::from_u8(r.plant_state).ok_or(TelemetryError::UnknownPlantLink(r.plant_state))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -785,5 +818,40 @@ mod tests {
             ..s
         };
         assert_eq!(validate_status(&s), Err(StatusError::UnknownPlantLink(7)));
+    }
+
+    #[test]
+    fn telemetry_is_checked() {
+        let r = TelemetryRecord {
+            version: PROTOCOL_VERSION,
+            plant_state: 2,
+            deadline_missed: 1,
+            ..TelemetryRecord::default()
+        };
+        assert_eq!(validate_telemetry(&r), Ok(PlantLink::Lost));
+        let wrong = TelemetryRecord { version: 1, ..r };
+        assert!(matches!(
+            validate_telemetry(&wrong),
+            Err(TelemetryError::WrongVersion { got: 1, .. })
+        ));
+        let state = TelemetryRecord {
+            plant_state: 3,
+            ..r
+        };
+        assert_eq!(
+            validate_telemetry(&state),
+            Err(TelemetryError::UnknownPlantLink(3))
+        );
+        let flag = TelemetryRecord {
+            reset_before: 2,
+            ..r
+        };
+        assert!(matches!(
+            validate_telemetry(&flag),
+            Err(TelemetryError::NotAFlag {
+                field: "reset_before",
+                got: 2
+            })
+        ));
     }
 }

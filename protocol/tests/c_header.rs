@@ -116,7 +116,7 @@ fn layouts() -> Vec<Layout> {
                 max_update_ns,
                 p99_wakeup_ns,
                 pid,
-                _reserved2,
+                telemetry_dropped,
                 mass_estimate_kg,
                 excitation_prediction_rmse,
             ]

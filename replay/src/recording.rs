@@ -9,6 +9,15 @@
 
 use device::Measurement;
 
+/// The longest time span a recording may cover (s): 4 h, beyond any lab
+/// session. It keeps the resampled sample count, and what a replay reserves
+/// for it, bounded (4 h at the 1 kHz device link is 14.4 million samples).
+pub const MAX_SPAN_S: f64 = 4.0 * 3600.0;
+
+/// The most rows a recording may hold: `MAX_SPAN_S` at 4 kHz, the rate of
+/// `plant-sim simulate --trace`, the fastest recording of this format.
+pub const MAX_ROWS: usize = 4 * 3600 * 4000 + 1;
+
 /// Why a recording cannot be replayed; each names the line (1 = the header).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RecordingError {
@@ -30,7 +39,10 @@ pub enum RecordingError {
         column: &'static str,
         value: String,
     },
-    #[error("line {line}: time {t_s} s goes back (the line before is at {previous_s} s)")]
+    #[error(
+        "line {line}: time {} s goes back (the line before is at {} s)",
+        seconds(*.t_s), seconds(*.previous_s)
+    )]
     TimeGoesBack {
         line: usize,
         t_s: f64,
@@ -38,6 +50,26 @@ pub enum RecordingError {
     },
     #[error("line 2: no samples after the header")]
     NoSamples,
+    #[error(
+        "line {line}: column `t_s`: time {} s is {} s after the first row's {} s; \
+         a recording spans at most {MAX_SPAN_S} s (4 h)",
+        seconds(*.t_s), seconds(.t_s - .first_s), seconds(*.first_s)
+    )]
+    SpanTooLong { line: usize, t_s: f64, first_s: f64 },
+    #[error(
+        "line {line}: more than {max_rows} rows; a recording holds at most {max_rows} (4 h at 4 kHz)"
+    )]
+    TooManyRows { line: usize, max_rows: usize },
+}
+
+/// A time for a message: plain when of human size, else in exponent form
+/// (1e300, not three hundred digits).
+fn seconds(t_s: f64) -> String {
+    if t_s.abs() < 1e9 {
+        format!("{t_s}")
+    } else {
+        format!("{t_s:e}")
+    }
 }
 
 /// One recorded sample.
@@ -123,8 +155,13 @@ impl Columns {
     }
 }
 
-/// Parses a whole recording; blank lines are skipped.
+/// Parses a whole recording; blank lines are skipped. Time never goes back,
+/// spans at most `MAX_SPAN_S`, over at most `MAX_ROWS` rows.
 pub fn parse(text: &str) -> Result<Vec<Row>, RecordingError> {
+    parse_at_most(text, MAX_ROWS)
+}
+
+fn parse_at_most(text: &str, max_rows: usize) -> Result<Vec<Row>, RecordingError> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -135,15 +172,27 @@ pub fn parse(text: &str) -> Result<Vec<Row>, RecordingError> {
     let columns = Columns::of(header)?;
     let mut rows: Vec<Row> = Vec::new();
     for (i, text) in lines {
-        let row = columns.row(i + 1, text)?;
-        if let Some(prev) = rows.last()
-            && row.t_s < prev.t_s
-        {
-            return Err(RecordingError::TimeGoesBack {
-                line: i + 1,
-                t_s: row.t_s,
-                previous_s: prev.t_s,
-            });
+        let line = i + 1;
+        if rows.len() == max_rows {
+            return Err(RecordingError::TooManyRows { line, max_rows });
+        }
+        let row = columns.row(line, text)?;
+        if let (Some(first), Some(prev)) = (rows.first(), rows.last()) {
+            if row.t_s < prev.t_s {
+                return Err(RecordingError::TimeGoesBack {
+                    line,
+                    t_s: row.t_s,
+                    previous_s: prev.t_s,
+                });
+            }
+            // A span that overflows to infinity is beyond the bound too.
+            if row.t_s - first.t_s > MAX_SPAN_S {
+                return Err(RecordingError::SpanTooLong {
+                    line,
+                    t_s: row.t_s,
+                    first_s: first.t_s,
+                });
+            }
         }
         rows.push(row);
     }
@@ -171,10 +220,13 @@ impl<'a> Resampled<'a> {
         }
     }
 
-    /// How many samples the recording spans.
+    /// How many samples the recording spans. A parsed recording spans at
+    /// most `MAX_SPAN_S`; the count saturates rather than wrap for rows that
+    /// did not come through `parse`.
     pub fn samples(&self) -> u64 {
         let (first, last) = (self.rows[0].t_s, self.rows[self.rows.len() - 1].t_s);
-        ((last - first) / self.period_s + 1e-9).floor() as u64 + 1
+        let spans = ((last - first) / self.period_s + 1e-9).floor() as u64;
+        spans.saturating_add(1)
     }
 
     /// Sample `n`, with its time counted from the recording's first row.
@@ -247,6 +299,73 @@ mod tests {
             let e = parse(&csv).unwrap_err().to_string();
             assert!(e.starts_with(want), "{csv:?}: {e}");
         }
+    }
+
+    const HEADER: &str =
+        "t_s,excitation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n";
+
+    fn at_times(times: &[&str]) -> String {
+        let rows: Vec<String> = times
+            .iter()
+            .map(|t| format!("{t},0,1500,0.3,0,0"))
+            .collect();
+        format!("{HEADER}\n{}\n", rows.join("\n"))
+    }
+
+    #[test]
+    fn a_span_beyond_the_bound_is_refused_naming_the_line_the_column_and_the_bound() {
+        let cases = [
+            (
+                at_times(&["0", "1", "1e300"]),
+                "line 4: column `t_s`: time 1e300 s is 1e300 s after the first row's 0 s; \
+                 a recording spans at most 14400 s (4 h)",
+            ),
+            (
+                at_times(&["-1.7e308", "1.7e308"]),
+                "line 3: column `t_s`: time 1.7e308 s is inf s after",
+            ),
+            (
+                at_times(&["10", "14410.001"]),
+                "line 3: column `t_s`: time 14410.001 s is",
+            ),
+            (
+                at_times(&["1e300", "-1e300"]),
+                "line 3: time -1e300 s goes back",
+            ),
+        ];
+        for (csv, want) in cases {
+            let e = parse(&csv).unwrap_err().to_string();
+            assert!(e.starts_with(want), "{csv:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_recording_of_exactly_the_bound_spans_its_samples_and_huge_times_alone_are_read() {
+        let rows = parse(&at_times(&["-1e300", "-1e300"])).unwrap();
+        assert_eq!(Resampled::new(&rows, 1e-3).samples(), 1);
+        let rows = parse(&at_times(&["0", "14400"])).unwrap();
+        assert_eq!(Resampled::new(&rows, 1e-3).samples(), 14_400_001);
+    }
+
+    #[test]
+    fn the_sample_count_saturates_for_rows_beyond_the_bound() {
+        let row = |t_s| Row {
+            t_s,
+            measurement: parse(TRACE).unwrap()[0].measurement,
+        };
+        let rows = [row(0.0), row(1e300)];
+        assert_eq!(Resampled::new(&rows, 1e-3).samples(), u64::MAX);
+    }
+
+    #[test]
+    fn rows_beyond_the_count_are_refused_naming_the_line() {
+        let csv = at_times(&["0", "0", "0.5", "1"]);
+        assert_eq!(parse_at_most(&csv, 4).unwrap().len(), 4);
+        let e = parse_at_most(&csv, 3).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "line 5: more than 3 rows; a recording holds at most 3 (4 h at 4 kHz)"
+        );
     }
 
     #[test]

@@ -217,6 +217,12 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
             "line 3: time",
         ),
         (
+            "span",
+            format!("{header}\n{good}\n1e300,0.1,0.1,1500,0.36,0.0,0\n"),
+            "line 3: column `t_s`: time 1e300 s is 1e300 s after the first row's 0.001 s; \
+             a recording spans at most 14400 s (4 h)",
+        ),
+        (
             "fields",
             format!("{header}\n{good}\n0.002,0.1\n"),
             "line 3: 2 fields",

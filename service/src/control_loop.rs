@@ -430,41 +430,7 @@ impl<'a> Cycle<'a> {
             Stage::Wakeup,
             woke_ns.saturating_sub(sample.publish_mono_ns),
         );
-
-        let observation = match rejected {
-            None => observation_of(sample, self.profile_start_s),
-            Some(_) => REJECTED,
-        };
-        self.apply_live_change(Some(sample.tick));
-        let before = self.settings.controller.counters().solver_failures;
-        let t0 = monotonic_ns();
-        if self.settings.controller.config().excitation_source == ExcitationSource::Oracle {
-            self.settings
-                .controller
-                .set_oracle_hops(&self.oracle_hops[..self.oracle_count]);
-        }
-        let command: Command = self.settings.controller.update(&observation);
-        let t1 = monotonic_ns();
-        if rejected.is_none() {
-            self.score
-                .predicted(self.settings.controller.excitation_prediction());
-        }
-        c.set_person_estimates(
-            self.settings.controller.mass_estimate_kg(),
-            self.score.rmse(),
-        );
-        let update_ns = t1.saturating_sub(t0);
-        self.hist.record(Stage::Update, update_ns);
-        if self.settings.controller.counters().solver_failures > before {
-            SharedCounters::bump(&c.solver_failures);
-        }
-        if matches!(
-            command.mode,
-            Mode::FallbackShiftedPlan | Mode::FallbackPd | Mode::FallbackZero
-        ) {
-            SharedCounters::bump(&c.fallbacks);
-        }
-
+        let (command, update_ns) = self.run_controller(sample, rejected);
         let (force_n, clamped) = final_clamp(
             command.actuator_force_n,
             self.settings.actuator_min_n,
@@ -507,22 +473,7 @@ impl<'a> Cycle<'a> {
         }
         c.last_mode
             .store(command.mode as u8, std::sync::atomic::Ordering::Relaxed);
-        let published = out.publish_mono_ns;
-        self.hist.record(
-            Stage::SampleToCommand,
-            published.saturating_sub(sample.publish_mono_ns),
-        );
-        let tick_ns = if sample.tick_mono_ns > 0 {
-            sample.tick_mono_ns
-        } else {
-            sample.publish_mono_ns
-        };
-        let since_tick = published.saturating_sub(tick_ns);
-        self.hist.record(Stage::TickToCommand, since_tick);
-        let missed = since_tick > self.settings.zoh_ns;
-        if missed {
-            SharedCounters::bump(&c.deadline_misses);
-        }
+        let missed = self.record_command_latency(sample, out.publish_mono_ns);
         self.last_answered = Some(*sample);
         let cycle = CycleRecord {
             wake_mono_ns: woke_ns,
@@ -539,6 +490,68 @@ impl<'a> Cycle<'a> {
             r.push(&cycle);
         }
         self.tap_telemetry(&cycle, missed);
+    }
+
+    /// The controller's update on the sample (a rejected one is shown to it as
+    /// [`REJECTED`]), with its counters and the update's time; returns the
+    /// command and that time.
+    fn run_controller(&mut self, sample: &SensorSample, rejected: Option<u8>) -> (Command, u64) {
+        let c = self.counters;
+        let observation = match rejected {
+            None => observation_of(sample, self.profile_start_s),
+            Some(_) => REJECTED,
+        };
+        self.apply_live_change(Some(sample.tick));
+        let before = self.settings.controller.counters().solver_failures;
+        let t0 = monotonic_ns();
+        if self.settings.controller.config().excitation_source == ExcitationSource::Oracle {
+            self.settings
+                .controller
+                .set_oracle_hops(&self.oracle_hops[..self.oracle_count]);
+        }
+        let command: Command = self.settings.controller.update(&observation);
+        let t1 = monotonic_ns();
+        if rejected.is_none() {
+            self.score
+                .predicted(self.settings.controller.excitation_prediction());
+        }
+        c.set_person_estimates(
+            self.settings.controller.mass_estimate_kg(),
+            self.score.rmse(),
+        );
+        let update_ns = t1.saturating_sub(t0);
+        self.hist.record(Stage::Update, update_ns);
+        if self.settings.controller.counters().solver_failures > before {
+            SharedCounters::bump(&c.solver_failures);
+        }
+        if matches!(
+            command.mode,
+            Mode::FallbackShiftedPlan | Mode::FallbackPd | Mode::FallbackZero
+        ) {
+            SharedCounters::bump(&c.fallbacks);
+        }
+        (command, update_ns)
+    }
+
+    /// The sample-to-command and tick-to-command times of a command published
+    /// at `published_ns`; returns whether it missed the ZOH deadline.
+    fn record_command_latency(&mut self, sample: &SensorSample, published_ns: u64) -> bool {
+        self.hist.record(
+            Stage::SampleToCommand,
+            published_ns.saturating_sub(sample.publish_mono_ns),
+        );
+        let tick_ns = if sample.tick_mono_ns > 0 {
+            sample.tick_mono_ns
+        } else {
+            sample.publish_mono_ns
+        };
+        let since_tick = published_ns.saturating_sub(tick_ns);
+        self.hist.record(Stage::TickToCommand, since_tick);
+        let missed = since_tick > self.settings.zoh_ns;
+        if missed {
+            SharedCounters::bump(&self.counters.deadline_misses);
+        }
+        missed
     }
 
     /// The cycle and what the controller now believes, onto the telemetry ring.

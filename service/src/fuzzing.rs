@@ -60,11 +60,11 @@ pub fn check_config(text: &str) {
 pub fn observations(params: &Params) -> Vec<Observation> {
     let plant = Model::new(params);
     let excitation = HalfSine::new(1.0, 0.4);
-    let steps_per_zoh = (0.01 / plant.dt_s).round().max(1.0) as usize;
+    let steps_per_zoh = (0.01 / plant.dt_s()).round().max(1.0) as usize;
     let mut s = plant.static_equilibrium();
     let mut out = Vec::new();
-    for k in 0..(0.8 / plant.dt_s) as usize {
-        let t_s = k as f64 * plant.dt_s;
+    for k in 0..(0.8 / plant.dt_s()) as usize {
+        let t_s = k as f64 * plant.dt_s();
         if k % (3 * steps_per_zoh) == 0 && t_s > 0.5 {
             out.push(Observation {
                 t_s,
@@ -76,7 +76,7 @@ pub fn observations(params: &Params) -> Vec<Observation> {
                 applied_actuator_force_n: 0.0,
             });
         }
-        s = plant.rk4_step(&s, excitation.at(t_s), 0.0, plant.dt_s);
+        s = plant.rk4_step(&s, excitation.at(t_s), 0.0, plant.dt_s());
     }
     let last = out.last().copied().unwrap_or_default();
     for (force_n, excitation) in [(f64::NAN, 0.5), (50_000.0, 2.0), (-1.0, -0.01)] {

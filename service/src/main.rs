@@ -16,7 +16,7 @@ mod watch;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::mpsc::sync_channel;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -349,6 +349,7 @@ fn status_json(s: &ServiceStatus) -> serde_json::Value {
         "p99_update_ns": s.p99_update_ns,
         "max_update_ns": s.max_update_ns,
         "p99_wakeup_ns": s.p99_wakeup_ns,
+        "telemetry_dropped": s.telemetry_dropped,
         "mass_estimate_kg": s.mass_estimate_kg,
         "excitation_prediction_rmse": Some(s.excitation_prediction_rmse).filter(|e| e.is_finite()),
     })
@@ -499,41 +500,24 @@ fn run_daemon(
         mut cumulative,
         first,
         spare,
-    } = match histograms(s.histogram_max_ms) {
+    } = match histograms_and_signals(s) {
         Ok(h) => h,
-        Err(e) => {
-            eprintln!("tendond: configuration error: service.histogram_max_ms: {e}");
-            return ExitCode::from(EXIT_CONFIG);
-        }
+        Err(code) => return code,
     };
-    if let Err(e) = signals::install(signals::Handlers {
-        export_on_sigusr1: true,
-        restart_interrupted_calls: true,
-    }) {
-        error!("cannot install signal handlers: {e}");
-        return ExitCode::FAILURE;
-    }
     let process = prepare_process(s);
-    let (full_tx, full_rx) = sync_channel(HISTOGRAM_POOL);
-    let (empty_tx, empty_rx) = sync_channel(HISTOGRAM_POOL);
-    for set in spare {
-        let _ = empty_tx.send(set);
-    }
+    let (channel, (full_rx, empty_tx)) = histogram_pool(spare);
     let (tap, drain) = telemetry::telemetry_ring(telemetry::TELEMETRY_RING);
     let (server_end, loop_end) = live_params::handoff::channel();
     let mut settings = loop_settings(cli, cfg, (controller, loop_end), expected, &names, &ipc);
     settings.telemetry = Some(tap);
-    let telemetry_publisher = telemetry::spawn_publisher(&names, &ipc, drain)
-        .map_err(|e| warn!("no telemetry thread: {e}"))
-        .ok();
+    let counters = Arc::new(SharedCounters::default());
+    let telemetry_publisher =
+        telemetry::spawn_publisher(&names, &ipc, drain, Arc::clone(&counters))
+            .map_err(|e| warn!("no telemetry thread: {e}"))
+            .ok();
     let live = live_params::ServerSetup {
         in_force,
         ends: server_end,
-    };
-    let counters = Arc::new(SharedCounters::default());
-    let channel = HistogramChannel {
-        full: full_tx,
-        empty: empty_rx,
     };
     let (handle, rt_report) =
         match start_control_thread(settings, s.stack_bytes, &counters, first, channel) {
@@ -592,6 +576,48 @@ fn run_daemon(
         &process.cpu_latency,
         started,
     )
+}
+
+/// Housekeeping's ends of the histogram pool: full sets in, empty ones back.
+type HousekeepingEnds = (
+    Receiver<Box<StageHistograms>>,
+    SyncSender<Box<StageHistograms>>,
+);
+
+/// The two channels on which histogram sets go round between the control
+/// thread (the `HistogramChannel` ends) and housekeeping (the returned ends:
+/// full sets in, empty ones back), with the spare sets already empty-side.
+/// The sets stay boxed as the channels carry them.
+#[allow(clippy::vec_box)]
+fn histogram_pool(spare: Vec<Box<StageHistograms>>) -> (HistogramChannel, HousekeepingEnds) {
+    let (full_tx, full_rx) = sync_channel(HISTOGRAM_POOL);
+    let (empty_tx, empty_rx) = sync_channel(HISTOGRAM_POOL);
+    for set in spare {
+        let _ = empty_tx.send(set);
+    }
+    let channel = HistogramChannel {
+        full: full_tx,
+        empty: empty_rx,
+    };
+    (channel, (full_rx, empty_tx))
+}
+
+/// The daemon's histogram sets (a bad `service.histogram_max_ms` is a
+/// configuration error) and its signal handlers.
+fn histograms_and_signals(s: &config::ServiceConfig) -> Result<Histograms, ExitCode> {
+    let sets = histograms(s.histogram_max_ms).map_err(|e| {
+        eprintln!("tendond: configuration error: service.histogram_max_ms: {e}");
+        ExitCode::from(EXIT_CONFIG)
+    })?;
+    signals::install(signals::Handlers {
+        export_on_sigusr1: true,
+        restart_interrupted_calls: true,
+    })
+    .map_err(|e| {
+        error!("cannot install signal handlers: {e}");
+        ExitCode::FAILURE
+    })?;
+    Ok(sets)
 }
 
 /// Joins the control thread, adds its last histograms and publishes the

@@ -32,6 +32,9 @@ pub struct SharedCounters {
     pub profiles_rejected: AtomicU64,
     pub wait_errors: AtomicU64,
     pub anti_spin_sleeps: AtomicU64,
+    /// Telemetry records the control thread could not hand off (its ring
+    /// to the publisher thread was full).
+    pub telemetry_dropped: AtomicU64,
     /// Turns of the control loop (every wake-up): the loop's sign of life,
     /// which the systemd watchdog is fed from.
     pub loop_turns: AtomicU64,
@@ -64,6 +67,7 @@ pub struct CounterSnapshot {
     pub profiles_rejected: u64,
     pub wait_errors: u64,
     pub anti_spin_sleeps: u64,
+    pub telemetry_dropped: u64,
     #[serde(skip)]
     pub plant_state: u8,
     #[serde(skip)]
@@ -111,6 +115,7 @@ impl SharedCounters {
             profiles_rejected: self.profiles_rejected.load(Relaxed),
             wait_errors: self.wait_errors.load(Relaxed),
             anti_spin_sleeps: self.anti_spin_sleeps.load(Relaxed),
+            telemetry_dropped: self.telemetry_dropped.load(Relaxed),
             plant_state: self.plant_state.load(Relaxed),
             last_mode: self.last_mode.load(Relaxed),
             last_reject: self.last_reject.load(Relaxed),
@@ -179,6 +184,7 @@ pub fn status_message(
         max_update_ns: lat.max_update_ns,
         p99_wakeup_ns: lat.p99_wakeup_ns,
         pid: std::process::id(),
+        telemetry_dropped: u32::try_from(s.telemetry_dropped).unwrap_or(u32::MAX),
         mass_estimate_kg: s.mass_estimate_kg,
         excitation_prediction_rmse: s.excitation_prediction_rmse.unwrap_or(f64::NAN),
         ..ServiceStatus::default()
@@ -204,6 +210,7 @@ pub fn format_status(s: &ServiceStatus) -> String {
          plant sessions     {sessions}\n\
          update p99 / max   {p99:.1} / {max:.1} us\n\
          wake-up p99        {wake:.1} us\n\
+         telemetry dropped  {dropped}\n\
          mass estimate      {mass:.2} kg\n\
          prediction RMSE    {rmse} (against the measured excitation)\n",
         pid = s.pid,
@@ -221,6 +228,7 @@ pub fn format_status(s: &ServiceStatus) -> String {
         p99 = s.p99_update_ns as f64 / 1e3,
         max = s.max_update_ns as f64 / 1e3,
         wake = s.p99_wakeup_ns as f64 / 1e3,
+        dropped = s.telemetry_dropped,
         mass = s.mass_estimate_kg,
         rmse = if s.excitation_prediction_rmse.is_finite() {
             format!("{:.4}", s.excitation_prediction_rmse)
@@ -270,6 +278,7 @@ mod tests {
         let c = SharedCounters::default();
         SharedCounters::bump(&c.cycles);
         SharedCounters::bump(&c.rejected_samples);
+        c.telemetry_dropped.store(7, Relaxed);
         c.plant_state.store(PlantLink::Lost as u8, Relaxed);
         let m = status_message(
             &c.snapshot(),
@@ -279,9 +288,19 @@ mod tests {
         );
         assert_eq!(m.cycles, 1);
         assert_eq!(m.rejected_samples, 1);
+        assert_eq!(m.telemetry_dropped, 7);
         assert_eq!(validate_status(&m), Ok(PlantLink::Lost));
         let text = format_status(&m);
         assert!(text.contains("plant lost"), "{text}");
         assert!(text.contains("controller pd"), "{text}");
+        assert!(text.contains("telemetry dropped  7\n"), "{text}");
+        c.telemetry_dropped.store(u64::MAX, Relaxed);
+        let m = status_message(
+            &c.snapshot(),
+            control::ControllerKind::Pd,
+            0,
+            StatusLatencies::default(),
+        );
+        assert_eq!(m.telemetry_dropped, u32::MAX);
     }
 }

@@ -1,10 +1,11 @@
 //! The telemetry stream out of the control thread: one [`TelemetryRecord`]
 //! per answered tick goes into a bounded ring (`rtrb`, preallocated; a push
-//! never blocks nor allocates, a full ring counts a drop), and a thread of
-//! its own publishes the records on `{instance}/tendon/telemetry`.
+//! never blocks nor allocates, a full ring counts a drop in
+//! [`SharedCounters::telemetry_dropped`], which the status carries), and a
+//! thread of its own publishes the records on `{instance}/tendon/telemetry`.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+use std::sync::atomic::Ordering::Relaxed;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -25,30 +26,26 @@ const PUBLISH_PERIOD: Duration = Duration::from_millis(10);
 /// The control thread's end of the ring.
 pub struct TelemetryTap {
     producer: rtrb::Producer<TelemetryRecord>,
-    dropped: Arc<AtomicU64>,
     /// The record being filled; reused, so a cycle moves no more than one.
     scratch: TelemetryRecord,
 }
 
-/// The publisher thread's end, with the counters it shares with the tap.
+/// The publisher thread's end.
 pub struct TelemetryDrain {
     consumer: rtrb::Consumer<TelemetryRecord>,
-    dropped: Arc<AtomicU64>,
 }
 
 /// A ring of `capacity` records (allocated here, once).
 pub fn telemetry_ring(capacity: usize) -> (TelemetryTap, TelemetryDrain) {
     let (producer, consumer) = rtrb::RingBuffer::new(capacity.max(1));
-    let dropped = Arc::new(AtomicU64::new(0));
     let tap = TelemetryTap {
         producer,
-        dropped: Arc::clone(&dropped),
         scratch: TelemetryRecord {
             version: PROTOCOL_VERSION,
             ..TelemetryRecord::default()
         },
     };
-    (tap, TelemetryDrain { consumer, dropped })
+    (tap, TelemetryDrain { consumer })
 }
 
 /// What the controller believes at a cycle, beside the cycle's record.
@@ -93,9 +90,9 @@ impl TelemetryTap {
         r.rejected_samples = counters.rejected_samples.load(Relaxed);
         r.fallbacks = counters.fallbacks.load(Relaxed);
         r.solver_failures = counters.solver_failures.load(Relaxed);
-        r.telemetry_dropped = self.dropped.load(Relaxed);
+        r.telemetry_dropped = counters.telemetry_dropped.load(Relaxed);
         if self.producer.push(*r).is_err() {
-            self.dropped.fetch_add(1, Relaxed);
+            SharedCounters::bump(&counters.telemetry_dropped);
         }
     }
 }
@@ -123,23 +120,26 @@ pub struct PublisherReport {
 }
 
 /// Starts the publisher thread: it empties the ring every 10 ms onto the
-/// stream until the tap is gone (the control thread ended) and the ring is empty.
+/// stream until the tap is gone (the control thread ended) and the ring is
+/// empty; `counters` are the tap's, read for the drops at the end.
 pub fn spawn_publisher(
     names: &ServiceNames,
     ipc: &IpcOptions,
     drain: TelemetryDrain,
+    counters: Arc<SharedCounters>,
 ) -> std::io::Result<JoinHandle<PublisherReport>> {
     let name = names.telemetry.clone();
     let ipc = ipc.clone();
     std::thread::Builder::new()
         .name("tendond-telemetry".to_owned())
-        .spawn(move || publish_until_abandoned(&name, &ipc, drain))
+        .spawn(move || publish_until_abandoned(&name, &ipc, drain, &counters))
 }
 
 fn publish_until_abandoned(
     name: &str,
     ipc: &IpcOptions,
     mut drain: TelemetryDrain,
+    counters: &SharedCounters,
 ) -> PublisherReport {
     // Ports of `ipc::Service` stay on the thread that opened them.
     let publisher = create_node("tendond-telemetry", ipc)
@@ -166,7 +166,7 @@ fn publish_until_abandoned(
         }
         std::thread::sleep(PUBLISH_PERIOD);
     }
-    report.dropped_in_ring = drain.dropped.load(Relaxed);
+    report.dropped_in_ring = counters.telemetry_dropped.load(Relaxed);
     if report.dropped_in_ring > 0 || report.publish_errors > 0 {
         warn!(
             dropped = report.dropped_in_ring,
@@ -210,7 +210,8 @@ mod tests {
             c.sample.sequence = seq;
             tap.push(&c, &beliefs, &counters, false);
         }
-        assert_eq!(drain.dropped.load(Relaxed), 3);
+        assert_eq!(counters.telemetry_dropped.load(Relaxed), 3);
+        assert_eq!(counters.snapshot().telemetry_dropped, 3);
         let a = drain.consumer.pop().unwrap();
         let b = drain.consumer.pop().unwrap();
         assert_eq!((a.sample.sequence, b.sample.sequence), (1, 2));

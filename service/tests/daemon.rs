@@ -369,6 +369,15 @@ fn the_status_subcommand_reads_a_running_daemon() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("controller none"), "{text}");
     assert!(text.contains("plant connected"), "{text}");
+    assert!(text.contains("telemetry dropped  0\n"), "{text}");
+    let out = Command::new(TENDOND)
+        .args(["status", "--json", "--instance", "stat", "--timeout-s", "5"])
+        .args(["--iox2-root", d.opts.root_path.as_deref().unwrap()])
+        .args(["--iox2-prefix", d.opts.prefix.as_deref().unwrap()])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["telemetry_dropped"].as_u64(), Some(0), "{v}");
     drop(plant);
     assert!(d.terminate().success());
 }

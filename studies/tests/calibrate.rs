@@ -14,7 +14,7 @@ fn calibrates_a_reference_session_back_to_the_reference() {
     let params = Params::default();
     let model = Model::new(&params);
     let timing = Timing {
-        dt_s: model.dt_s,
+        dt_s: model.dt_s(),
         zoh_s: params.control.zoh_s,
     };
     let sim = Simulation::new(&model, Condition::new(1.0, 0.4, 3), timing).unwrap();

@@ -19,7 +19,7 @@ fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64
     let params = Params::default();
     let model = Model::new(&params);
     let timing = Timing {
-        dt_s: model.dt_s,
+        dt_s: model.dt_s(),
         zoh_s: params.control.zoh_s,
     };
     let mut csv = Vec::new();

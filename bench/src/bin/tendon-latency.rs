@@ -10,6 +10,7 @@ use bench::latency::floor::{FloorConfig, FloorResult, measure};
 use bench::latency::plot::{Line, percentile_plot};
 use bench::latency::record::{Cycle, parse};
 use bench::latency::{Stage, histogram, percentile_curve, read_hgrm};
+use bench::timed::load_average;
 use clap::Parser;
 use hdrhistogram::Histogram;
 use plant_sim::run::RunSummary;
@@ -143,12 +144,6 @@ fn hold_cpu_latency_limit(limit_us: i64) -> Result<Option<rt::CpuLatencyRequest>
         }
         (_, None) => Ok(None),
     }
-}
-
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.trim().to_owned())
-        .unwrap_or_default()
 }
 
 fn machine() -> String {

@@ -3,9 +3,10 @@
 //! solves them with IPOPT, `report` scores and tabulates both.
 //! `bench/peer/run.sh` runs all three.
 
-use bench::peer::capture::{CapturePlan, capture, load_average};
+use bench::peer::capture::{CapturePlan, capture};
 use bench::peer::problem::{OurResults, PeerResults, ProblemSet};
 use bench::peer::report::{csv, headline, per_state, rows, summary};
+use bench::timed::load_average;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

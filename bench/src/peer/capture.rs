@@ -14,13 +14,12 @@ use super::problem::{
     ProblemSet,
 };
 use super::rollout::{rollout_at_nodes, states_at};
+use crate::timed::{PosedProblem, load_average};
 use control::{
     Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Observation,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
 use model::{ForceState, HalfSine, Model, Params};
-use std::hint::black_box;
-use std::time::Instant;
 
 /// Which closed loops to record.
 #[derive(Debug, Clone)]
@@ -35,11 +34,7 @@ pub struct CapturePlan {
 /// The problem inputs of one triggered update, before they become an [`Instance`].
 struct Triggered {
     t_s: f64,
-    steps: usize,
-    x0: ForceState<f64>,
-    activation: Vec<f64>,
-    desired_n: Vec<f64>,
-    applied_force_n: f64,
+    posed: PosedProblem,
     warm_start_n: Vec<f64>,
 }
 
@@ -124,15 +119,17 @@ impl Replica {
             .collect();
         Some(Triggered {
             t_s: o.t_s,
-            steps,
-            x0: ForceState {
-                tendon_force_n: o.tendon_force_n,
-                mtu_length_m: o.mtu_length_m,
-                mtu_velocity_mps: o.mtu_velocity_mps,
+            posed: PosedProblem {
+                steps,
+                x0: ForceState {
+                    tendon_force_n: o.tendon_force_n,
+                    mtu_length_m: o.mtu_length_m,
+                    mtu_velocity_mps: o.mtu_velocity_mps,
+                },
+                activation: p.activation.clone(),
+                desired_n,
+                applied_force_n: o.applied_actuator_force_n,
             },
-            activation: p.activation.clone(),
-            desired_n,
-            applied_force_n: o.applied_actuator_force_n,
             warm_start_n,
         })
     }
@@ -149,15 +146,7 @@ type Answer = (bool, Vec<f64>, u32, f64, f64);
 /// Solves with one of the NMPCs and times it; on failure the plan is shifted
 /// as the controller's fallback does, and the shifted move is the answer's plan.
 fn timed_solve(nmpc: &mut Nmpc, t: &Triggered) -> Answer {
-    let started = Instant::now();
-    let result = nmpc.solve(
-        black_box(&t.x0),
-        &t.activation,
-        &t.desired_n,
-        t.applied_force_n,
-        t.steps,
-    );
-    let us = started.elapsed().as_secs_f64() * 1e6;
+    let (result, us) = t.posed.solve_timed(nmpc);
     match result {
         Ok(s) => (
             true,
@@ -203,7 +192,7 @@ fn run_loop(
         Some(_) => None,
     };
     let mut replica = Replica::new(&plant, config, excitation);
-    let dt = plant.dt_s;
+    let dt = plant.dt_s();
     let per_zoh = (config.limits.zoh_s / dt).round() as usize;
     let total = (hops as f64 * excitation.period_s / dt).round() as usize;
     let mut s = plant.static_equilibrium();
@@ -262,13 +251,6 @@ fn median(mut v: Vec<f64>) -> f64 {
     } else {
         v[v.len() / 2]
     }
-}
-
-/// Reads /proc/loadavg (the machine is shared: the figure belongs beside every timing).
-pub fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.trim().to_owned())
-        .unwrap_or_default()
 }
 
 /// The collocation grid of the NLP: M intervals of h per ZOH period, and
@@ -365,8 +347,8 @@ fn instance_of(
     let rollout = |controls_n: &[f64]| {
         rollout_at_nodes(
             model,
-            &p.x0,
-            &p.activation,
+            &p.posed.x0,
+            &p.posed.activation,
             fine_dt_s,
             controls_n,
             m,
@@ -378,20 +360,20 @@ fn instance_of(
         amplitude,
         period_s,
         t_s: p.t_s,
-        steps: p.steps,
-        x0: p.x0.to_array(),
-        activation_fine: p.activation.clone(),
-        activation_nodes: (0..=p.steps * m)
-            .map(|i| p.activation[i * fine_per_interval])
+        steps: p.posed.steps,
+        x0: p.posed.x0.to_array(),
+        activation_fine: p.posed.activation.clone(),
+        activation_nodes: (0..=p.posed.steps * m)
+            .map(|i| p.posed.activation[i * fine_per_interval])
             .collect(),
-        activation_midpoints: (0..p.steps * m)
-            .map(|i| p.activation[i * fine_per_interval + fine_per_interval / 2])
+        activation_midpoints: (0..p.posed.steps * m)
+            .map(|i| p.posed.activation[i * fine_per_interval + fine_per_interval / 2])
             .collect(),
-        desired_n: p.desired_n.clone(),
-        applied_force_n: p.applied_force_n,
+        desired_n: p.posed.desired_n.clone(),
+        applied_force_n: p.posed.applied_force_n,
         warm_start_n: p.warm_start_n.clone(),
         warm_start_states: rollout(&p.warm_start_n),
-        unassisted_states: rollout(&vec![0.0; p.steps]),
+        unassisted_states: rollout(&vec![0.0; p.posed.steps]),
         model_check: model_checks(model, p, m, fine_per_interval, fine_dt_s),
     }
 }
@@ -492,8 +474,8 @@ fn model_checks(
 ) -> Vec<ModelCheck> {
     let states = states_at(
         model,
-        &p.x0,
-        &p.activation,
+        &p.posed.x0,
+        &p.posed.activation,
         fine_dt,
         &p.warm_start_n,
         m,

@@ -44,30 +44,30 @@ impl ModelConstants {
     /// The constants of `model`; only the paper's linear force-velocity
     /// relation is supported (the NMPC's inner model).
     pub fn of(model: &Model) -> Self {
-        let (fv_slope, fv_offset) = match model.force_velocity {
+        let (fv_slope, fv_offset) = match model.force_velocity() {
             model::ForceVelocity::Linear { slope, offset } => (slope, offset),
             other => panic!("the NMPC's inner model uses the linear F-V relation, not {other:?}"),
         };
         Self {
-            max_isometric_force_n: model.max_isometric_force_n,
-            optimal_fiber_length_m: model.optimal_fiber_length_m,
-            tendon_slack_length_m: model.tendon_slack_length_m,
-            fiber_width_m: model.fiber_width_m,
-            min_fiber_length_m: model.min_fiber_length_m,
-            max_velocity_mps: model.max_velocity_mps,
-            damping: model.damping,
+            max_isometric_force_n: model.max_isometric_force_n(),
+            optimal_fiber_length_m: model.optimal_fiber_length_m(),
+            tendon_slack_length_m: model.tendon_slack_length_m(),
+            fiber_width_m: model.fiber_width_m(),
+            min_fiber_length_m: model.min_fiber_length_m(),
+            max_velocity_mps: model.max_velocity_mps(),
+            damping: model.damping(),
             fv_slope,
             fv_offset,
-            passive_exponent_per_length: model.passive.exponent_per_length,
-            passive_per_scale: model.passive.per_scale,
-            tendon_toe_scale: model.tendon.toe_scale,
-            tendon_toe_exponent: model.tendon.toe_exponent,
-            tendon_toe_strain: model.tendon.toe_strain,
-            tendon_toe_force: model.tendon.toe_force,
-            tendon_linear_stiffness: model.tendon.linear_stiffness,
-            mass_kg: model.mass_kg,
-            gravity_mps2: model.gravity_mps2,
-            lever_ratio: model.lever_ratio,
+            passive_exponent_per_length: model.passive().exponent_per_length,
+            passive_per_scale: model.passive().per_scale,
+            tendon_toe_scale: model.tendon().toe_scale,
+            tendon_toe_exponent: model.tendon().toe_exponent,
+            tendon_toe_strain: model.tendon().toe_strain,
+            tendon_toe_force: model.tendon().toe_force,
+            tendon_linear_stiffness: model.tendon().linear_stiffness,
+            mass_kg: model.mass_kg(),
+            gravity_mps2: model.gravity_mps2(),
+            lever_ratio: model.lever_ratio(),
             active_force_length_terms: model::curves::ACTIVE_FORCE_LENGTH_TERMS
                 .map(|(b1, b2, b3, b4)| [b1, b2, b3, b4]),
         }

@@ -32,7 +32,7 @@ pub struct Score {
 
 /// Scores `controls_n` (clamped to the actuator box first) on `instance`.
 pub fn score(model: &Model, ocp: &OcpSettings, instance: &Instance, controls_n: &[f64]) -> Score {
-    let f0 = model.max_isometric_force_n;
+    let f0 = model.max_isometric_force_n();
     let m = ocp.collocation_per_zoh;
     let fine_per_zoh = (ocp.zoh_s / ocp.fine_dt_s).round() as usize;
     let fine_per_interval = fine_per_zoh / m;

@@ -52,23 +52,15 @@ mod tests {
     fn hop(c: &mut Controller, plant: &Model, s: &mut model::PlantState, t0_s: f64, seconds: f64) {
         let u = HalfSine::new(1.0, 0.4);
         let mut force_n = 0.0;
-        for k in 0..(seconds / plant.dt_s) as usize {
-            let t = t0_s + k as f64 * plant.dt_s;
-            let o = Observation {
-                t_s: t,
-                tendon_force_n: plant.tendon_force_of(s),
-                mtu_length_m: s.mtu_length_m,
-                mtu_velocity_mps: s.mtu_velocity_mps,
-                activation: s.activation,
-                measured_excitation: u.at(t),
-                applied_actuator_force_n: force_n,
-            };
+        for k in 0..(seconds / plant.dt_s()) as usize {
+            let t = t0_s + k as f64 * plant.dt_s();
+            let o = Observation::of_state(t, s, plant.tendon_force_of(s), u.at(t), force_n);
             if k % 40 == 0 {
                 force_n = c.update(&o).actuator_force_n;
             } else {
                 c.observe(&o);
             }
-            *s = plant.rk4_step(s, u.at(t), force_n, plant.dt_s);
+            *s = plant.rk4_step(s, u.at(t), force_n, plant.dt_s());
         }
     }
 

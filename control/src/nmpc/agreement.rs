@@ -42,21 +42,19 @@ fn record(amplitude: f64, period_s: f64, qp_tolerance: f64, d: &mut Differences)
     let mut controller =
         Controller::new(ControllerKind::Nmpc, &config, &params, excitation).unwrap();
     let mut state = plant.static_equilibrium();
-    let steps_per_zoh = (config.limits.zoh_s / plant.dt_s).round() as usize;
-    let total = (5.0 * period_s / plant.dt_s).round() as usize;
+    let steps_per_zoh = (config.limits.zoh_s / plant.dt_s()).round() as usize;
+    let total = (5.0 * period_s / plant.dt_s()).round() as usize;
     let mut force_n = 0.0;
     for k in 0..total {
-        let t = k as f64 * plant.dt_s;
+        let t = k as f64 * plant.dt_s();
         if k % steps_per_zoh == 0 {
-            let command = controller.update(&Observation {
-                t_s: t,
-                tendon_force_n: plant.tendon_force_of(&state),
-                mtu_length_m: state.mtu_length_m,
-                mtu_velocity_mps: state.mtu_velocity_mps,
-                activation: state.activation,
-                measured_excitation: excitation.at(t),
-                applied_actuator_force_n: force_n,
-            });
+            let command = controller.update(&Observation::of_state(
+                t,
+                &state,
+                plant.tendon_force_of(&state),
+                excitation.at(t),
+                force_n,
+            ));
             force_n = command.actuator_force_n;
             let nmpc = controller.nmpc_mut().unwrap();
             if command.triggered {
@@ -77,7 +75,7 @@ fn record(amplitude: f64, period_s: f64, qp_tolerance: f64, d: &mut Differences)
                 }
             }
         }
-        state = plant.rk4_step(&state, excitation.at(t), force_n, plant.dt_s);
+        state = plant.rk4_step(&state, excitation.at(t), force_n, plant.dt_s());
     }
 }
 

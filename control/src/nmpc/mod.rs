@@ -107,13 +107,13 @@ impl Nmpc {
         );
         config.validate()?;
         let h = limits.zoh_s / m as f64;
-        let f0 = model.max_isometric_force_n;
-        let r = model.lever_ratio;
+        let f0 = model.max_isometric_force_n();
+        let r = model.lever_ratio();
         let transcription = Transcription {
-            scale: [f0, model.optimal_fiber_length_m, model.max_velocity_mps],
+            scale: [f0, model.optimal_fiber_length_m(), model.max_velocity_mps()],
             h_s: h,
             threshold_n: limits.threshold_n,
-            input_gain: h * r * r / model.mass_kg * f0 / model.max_velocity_mps,
+            input_gain: h * r * r / model.mass_kg() * f0 / model.max_velocity_mps(),
         };
         let mut qps = Vec::new();
         for steps in min_steps..=max_steps {
@@ -158,8 +158,9 @@ impl Nmpc {
         let model = &mut self.linearisation.model;
         model.set_mass_kg(mass_kg);
         let h = self.transcription.h_s;
-        let r = model.lever_ratio;
-        let gain = h * r * r / model.mass_kg * model.max_isometric_force_n / model.max_velocity_mps;
+        let r = model.lever_ratio();
+        let gain =
+            h * r * r / model.mass_kg() * model.max_isometric_force_n() / model.max_velocity_mps();
         self.transcription.input_gain = gain;
         for qp in &mut self.qps {
             qp.set_input_gain(gain);

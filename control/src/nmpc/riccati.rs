@@ -11,7 +11,9 @@
 //! ½ Δyᵀ (H + Cᵀ Λ S⁻¹ C) Δy + gᵀ Δy with g = H y + h + Cᵀ ((t + λ∘r_p) / s),
 //! r_p = C y + s − d, and t = σμ − Δs_aff∘Δλ_aff for the corrector.
 
-use super::stages::{INPUT, NY, NZ, SLACK, StageMatrix, StageQp, StageVector, StateVector};
+use super::stages::{
+    INPUT, NY, NZ, SLACK, StageMatrix, StageQp, StageVector, StateMatrix, StateVector,
+};
 use nalgebra::SMatrix;
 
 /// Why the structured solve gave no answer.
@@ -31,6 +33,13 @@ pub struct RiccatiResult {
 
 type Gain = SMatrix<f64, 1, NZ>;
 
+/// The start's smallest s and its λ (forces in units of F0, so 0.1 is a
+/// tenth of the bound's scale): μ₀ = 0.01 starts near the bounds' own scale.
+/// A start at s ≥ 1, λ = 1 is far from the solution and costs two
+/// more iterations at the median on the recorded closed-loop QPs (docs/qp-solver.md).
+const START_SLACK: f64 = 0.1;
+const START_MULTIPLIER: f64 = 0.1;
+
 /// Solver workspace for up to `max_steps` stages.
 #[derive(Debug, Clone)]
 pub struct RiccatiSolver {
@@ -48,6 +57,8 @@ pub struct RiccatiSolver {
     ds_aff: Vec<f64>,
     dlambda_aff: Vec<f64>,
     target: Vec<f64>,
+    /// H y + h + Cᵀ (λ∘r_p / s): the Newton right side without the target,
+    /// the same for the predictor and the corrector.
     g: Vec<StageVector>,
     gain: Vec<Gain>,
     pivot: Vec<f64>,
@@ -114,9 +125,10 @@ impl RiccatiSolver {
                 });
             }
             self.factor(qp)?;
+            self.base_gradient(qp);
             // Predictor: the affine-scaling direction.
             self.target[..rows].fill(0.0);
-            self.newton_step(qp);
+            self.newton_step(qp, false);
             let alpha_aff = self.step_length(rows, 1.0);
             let mu_aff = (0..rows)
                 .map(|r| {
@@ -132,7 +144,7 @@ impl RiccatiSolver {
                 self.dlambda_aff[r] = self.dlambda[r];
                 self.target[r] = centering * mu - self.ds_aff[r] * self.dlambda_aff[r];
             }
-            self.newton_step(qp);
+            self.newton_step(qp, true);
             let alpha = self.step_length(rows, 0.99);
             for j in 0..n {
                 self.y[j] += self.dy[j] * alpha;
@@ -153,14 +165,13 @@ impl RiccatiSolver {
             y.fixed_rows_mut::<NZ>(0).copy_from(&z);
             y[INPUT] = initial_inputs(j);
             self.y[j] = y;
-            z = qp.dynamics[j] * y + qp.offset[j];
+            z = qp.transitions[j].apply(&y) + qp.offset[j];
         }
         for j in 0..qp.stages {
-            for r in qp.row_start[j]..qp.row_start[j + 1] {
-                let room = qp.bounds[r] - qp.rows[r].dot(&self.y[j]);
-                self.s[r] = room.max(1.0);
-                self.lambda[r] = 1.0;
-            }
+            qp.rows_mul(j, &self.y[j], |r, cy| {
+                self.s[r] = (qp.bounds[r] - cy).max(START_SLACK);
+                self.lambda[r] = START_MULTIPLIER;
+            });
         }
         // The slack's own bound carries the slack's penalty at the solution
         // whenever the tendon-force bounds can be met: start it there.
@@ -172,14 +183,17 @@ impl RiccatiSolver {
 
     /// r_p = C y + s − d; returns sᵀλ.
     fn primal_residual(&mut self, qp: &StageQp) -> f64 {
-        let mut gap = 0.0;
         for j in 0..qp.stages {
-            for r in qp.row_start[j]..qp.row_start[j + 1] {
-                self.residual[r] = qp.rows[r].dot(&self.y[j]) + self.s[r] - qp.bounds[r];
-                gap += self.s[r] * self.lambda[r];
-            }
+            qp.rows_mul(j, &self.y[j], |r, cy| {
+                self.residual[r] = cy + self.s[r] - qp.bounds[r];
+            });
         }
-        gap
+        let rows = qp.row_start[qp.stages];
+        self.s[..rows]
+            .iter()
+            .zip(&self.lambda[..rows])
+            .map(|(s, l)| s * l)
+            .sum()
     }
 
     /// The largest stationarity residual, with the dynamics' multipliers π
@@ -189,10 +203,8 @@ impl RiccatiSolver {
         let mut worst = 0.0f64;
         for j in (0..qp.stages).rev() {
             let mut grad = qp.hessian[j] * self.y[j] + qp.gradient[j];
-            for r in qp.row_start[j]..qp.row_start[j + 1] {
-                grad += qp.rows[r] * self.lambda[r];
-            }
-            let full = grad + qp.dynamics[j].tr_mul(&pi);
+            qp.add_rows_tr_mul(j, &mut grad, |r| self.lambda[r]);
+            let full = grad + qp.transitions[j].tr_mul(&pi);
             worst = worst.max(full[INPUT].abs());
             pi = full.fixed_rows::<NZ>(0).into_owned();
         }
@@ -212,15 +224,11 @@ impl RiccatiSolver {
 
     /// The backward Riccati recursion of H + Cᵀ Λ S⁻¹ C: gains and pivots.
     fn factor(&mut self, qp: &StageQp) -> Result<(), RiccatiError> {
-        let mut p = SMatrix::<f64, NZ, NZ>::zeros();
+        let mut p = StateMatrix::zeros();
         for j in (0..qp.stages).rev() {
             let mut m: StageMatrix = qp.hessian[j];
-            for r in qp.row_start[j]..qp.row_start[j + 1] {
-                let c = &qp.rows[r];
-                m.ger(self.lambda[r] / self.s[r], c, c, 1.0);
-            }
-            let f = &qp.dynamics[j];
-            m += f.tr_mul(&(p * f));
+            qp.add_rows_congruence(j, &mut m, |r| self.lambda[r] / self.s[r]);
+            m += qp.transitions[j].congruence(&p);
             let pivot = m[(INPUT, INPUT)];
             if !(pivot > 0.0 && pivot.is_finite()) {
                 return Err(RiccatiError::NotPositive);
@@ -237,20 +245,25 @@ impl RiccatiSolver {
         Ok(())
     }
 
-    /// One Newton direction (dy, ds, dλ) for the complementarity target t.
-    fn newton_step(&mut self, qp: &StageQp) {
-        let n = qp.stages;
-        for j in 0..n {
+    /// The Newton right side without the target, H y + h + Cᵀ (λ∘r_p / s).
+    fn base_gradient(&mut self, qp: &StageQp) {
+        for j in 0..qp.stages {
             let mut g = qp.hessian[j] * self.y[j] + qp.gradient[j];
-            for r in qp.row_start[j]..qp.row_start[j + 1] {
-                g +=
-                    qp.rows[r] * ((self.target[r] + self.lambda[r] * self.residual[r]) / self.s[r]);
-            }
+            qp.add_rows_tr_mul(j, &mut g, |r| self.lambda[r] * self.residual[r] / self.s[r]);
             self.g[j] = g;
         }
+    }
+
+    /// One Newton direction (dy, ds, dλ) for the complementarity target t
+    /// (zero unless `corrector`).
+    fn newton_step(&mut self, qp: &StageQp, corrector: bool) {
+        let n = qp.stages;
         let mut p = StateVector::zeros();
         for j in (0..n).rev() {
-            let m = self.g[j] + qp.dynamics[j].tr_mul(&p);
+            let mut m = self.g[j] + qp.transitions[j].tr_mul(&p);
+            if corrector {
+                qp.add_rows_tr_mul(j, &mut m, |r| self.target[r] / self.s[r]);
+            }
             self.feedforward[j] = -m[INPUT] / self.pivot[j];
             p = m.fixed_rows::<NZ>(0) + self.gain[j].transpose() * m[INPUT];
         }
@@ -262,12 +275,13 @@ impl RiccatiSolver {
             dy.fixed_rows_mut::<NZ>(0).copy_from(&dz);
             dy[INPUT] = du;
             self.dy[j] = dy;
-            dz = qp.dynamics[j] * dy;
-            for r in qp.row_start[j]..qp.row_start[j + 1] {
-                self.ds[r] = -self.residual[r] - qp.rows[r].dot(&dy);
+            dz = qp.transitions[j].apply(&dy);
+            qp.rows_mul(j, &dy, |r, c_dy| {
+                let ds = -self.residual[r] - c_dy;
+                self.ds[r] = ds;
                 self.dlambda[r] =
-                    -self.lambda[r] + (self.target[r] - self.lambda[r] * self.ds[r]) / self.s[r];
-            }
+                    -self.lambda[r] + (self.target[r] - self.lambda[r] * ds) / self.s[r];
+            });
         }
     }
 

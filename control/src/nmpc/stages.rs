@@ -12,6 +12,12 @@
 //! - z_{j+1} = A_j z_j + B_j u_j + c_j with u_{j−1} ← u_j and σ ← σ;
 //! - z_0 = (ξ(x_0), F_ac,applied / F0, σ) with σ the one free entry.
 //!
+//! The solver's work per interior-point iteration is in products with these
+//! blocks, so their known zeros are kept out of them: the actuator box and
+//! σ ≥ 0 are [`UnitRow`]s (a diagonal entry of C_jᵀ Λ S⁻¹ C_j, not a rank-one
+//! update), and [`Transition`] holds only the three rows of A_j that are not
+//! the shifts u_{j−1} ← u_j and σ ← σ.
+//!
 //! This is the same QP as Clarabel's (same variables after elimination, same
 //! constraints, same cost); the elimination is exact up to rounding.
 
@@ -33,10 +39,58 @@ pub const INPUT: usize = 5;
 pub type StageVector = SVector<f64, NY>;
 pub type StageMatrix = SMatrix<f64, NY, NY>;
 pub type StateVector = SVector<f64, NZ>;
-/// [A_j B_j].
-pub type Dynamics = SMatrix<f64, NZ, NY>;
+pub type StateMatrix = SMatrix<f64, NZ, NZ>;
 /// An inner point ξ_i as a function of y_j.
 type PointMap = SMatrix<f64, 3, NY>;
+
+/// [A_j B_j]: ξ_{j+1} = Q_j y_j (+ c_j), u_j ← u_j as the next stage's
+/// u_{j−1}, σ ← σ. Only Q_j is stored; the products skip the shifts' zeros.
+#[derive(Debug, Clone, Copy)]
+pub struct Transition {
+    point: PointMap,
+}
+
+impl Transition {
+    /// [A_j B_j] y.
+    pub fn apply(&self, y: &StageVector) -> StateVector {
+        let xi = self.point * y;
+        StateVector::from([xi[0], xi[1], xi[2], y[INPUT], y[SLACK]])
+    }
+
+    /// [A_j B_j]ᵀ p.
+    pub fn tr_mul(&self, p: &StateVector) -> StageVector {
+        let mut v = self.point.tr_mul(&p.fixed_rows::<3>(0));
+        v[INPUT] += p[PREVIOUS_INPUT];
+        v[SLACK] += p[SLACK];
+        v
+    }
+
+    /// [A_j B_j]ᵀ P [A_j B_j] for a symmetric P.
+    pub fn congruence(&self, p: &StateMatrix) -> StageMatrix {
+        let q = &self.point;
+        let mut m = q.tr_mul(&(p.fixed_view::<3, 3>(0, 0) * q));
+        let to_input = q.tr_mul(&p.fixed_view::<3, 1>(0, PREVIOUS_INPUT));
+        let to_slack = q.tr_mul(&p.fixed_view::<3, 1>(0, SLACK));
+        for k in 0..NY {
+            m[(k, INPUT)] += to_input[k];
+            m[(INPUT, k)] += to_input[k];
+            m[(k, SLACK)] += to_slack[k];
+            m[(SLACK, k)] += to_slack[k];
+        }
+        m[(INPUT, INPUT)] += p[(PREVIOUS_INPUT, PREVIOUS_INPUT)];
+        m[(INPUT, SLACK)] += p[(PREVIOUS_INPUT, SLACK)];
+        m[(SLACK, INPUT)] += p[(SLACK, PREVIOUS_INPUT)];
+        m[(SLACK, SLACK)] += p[(SLACK, SLACK)];
+        m
+    }
+}
+
+/// A row that bounds one variable alone: sign · y_j[index] ≤ d.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct UnitRow {
+    pub index: usize,
+    pub sign: f64,
+}
 
 /// Why the stage form could not be built.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,12 +103,18 @@ pub struct StageQp {
     pub stages: usize,
     pub hessian: Vec<StageMatrix>,
     pub gradient: Vec<StageVector>,
-    pub dynamics: Vec<Dynamics>,
+    pub transitions: Vec<Transition>,
     pub offset: Vec<StateVector>,
+    /// Every row as a dense vector; the solver reads the unit rows from
+    /// `unit_rows` instead, and these only where speed does not matter.
     pub rows: Vec<StageVector>,
+    /// The unit rows' variable and sign, at their row numbers.
+    pub unit_rows: Vec<UnitRow>,
     pub bounds: Vec<f64>,
-    /// Rows of stage j: row_start[j]..row_start[j + 1].
+    /// Rows of stage j: row_start[j]..row_start[j + 1], of which the unit
+    /// rows are unit_start[j]..row_start[j + 1].
     pub row_start: Vec<usize>,
+    pub unit_start: Vec<usize>,
     /// z_0 with σ = 0.
     pub initial: StateVector,
     /// The cost's constant, so that [`StageQp`] and Clarabel report the same cost.
@@ -77,11 +137,18 @@ impl StageQp {
             stages: 0,
             hessian: vec![StageMatrix::zeros(); max_steps],
             gradient: vec![StageVector::zeros(); max_steps],
-            dynamics: vec![Dynamics::zeros(); max_steps],
+            transitions: vec![
+                Transition {
+                    point: PointMap::zeros()
+                };
+                max_steps
+            ],
             offset: vec![StateVector::zeros(); max_steps],
             rows: vec![StageVector::zeros(); rows],
+            unit_rows: vec![UnitRow::default(); rows],
             bounds: vec![0.0; rows],
             row_start: vec![0; max_steps + 1],
+            unit_start: vec![0; max_steps],
             initial: StateVector::zeros(),
             constant: 0.0,
             collocation_per_zoh: m,
@@ -134,6 +201,49 @@ impl StageQp {
         row + 1
     }
 
+    /// sign · y[index] ≤ d; pushed after the stage's dense rows.
+    fn push_unit_row(&mut self, row: usize, index: usize, sign: f64, d: f64) -> usize {
+        self.unit_rows[row] = UnitRow { index, sign };
+        self.push_row(row, StageVector::ith(index, sign), d)
+    }
+
+    /// (C_j y)_r for every row r of stage j, handed to `f(r, value)`.
+    #[inline]
+    pub fn rows_mul(&self, j: usize, y: &StageVector, mut f: impl FnMut(usize, f64)) {
+        for r in self.row_start[j]..self.unit_start[j] {
+            f(r, self.rows[r].dot(y));
+        }
+        for r in self.unit_start[j]..self.row_start[j + 1] {
+            let u = self.unit_rows[r];
+            f(r, u.sign * y[u.index]);
+        }
+    }
+
+    /// g += C_jᵀ w, with w_r = `w(r)` over the rows of stage j.
+    #[inline]
+    pub fn add_rows_tr_mul(&self, j: usize, g: &mut StageVector, w: impl Fn(usize) -> f64) {
+        for r in self.row_start[j]..self.unit_start[j] {
+            g.axpy(w(r), &self.rows[r], 1.0);
+        }
+        for r in self.unit_start[j]..self.row_start[j + 1] {
+            let u = self.unit_rows[r];
+            g[u.index] += u.sign * w(r);
+        }
+    }
+
+    /// m += C_jᵀ diag(w) C_j, with w_r = `w(r)` over the rows of stage j.
+    #[inline]
+    pub fn add_rows_congruence(&self, j: usize, m: &mut StageMatrix, w: impl Fn(usize) -> f64) {
+        for r in self.row_start[j]..self.unit_start[j] {
+            let c = &self.rows[r];
+            m.ger(w(r), c, c, 1.0);
+        }
+        for r in self.unit_start[j]..self.row_start[j + 1] {
+            let i = self.unit_rows[r].index;
+            m[(i, i)] += w(r);
+        }
+    }
+
     /// Stage j: its M intervals, cost, bounds and the map to z_{j+1}.
     fn build_stage(
         &mut self,
@@ -182,20 +292,16 @@ impl StageQp {
         h[(PREVIOUS_INPUT, PREVIOUS_INPUT)] += 2.0 * w2;
         h[(INPUT, PREVIOUS_INPUT)] -= 2.0 * w2;
         h[(PREVIOUS_INPUT, INPUT)] -= 2.0 * w2;
-        let input = StageVector::ith(INPUT, 1.0);
-        row = self.push_row(row, input, self.actuator_max);
-        row = self.push_row(row, -input, -self.actuator_min);
+        self.unit_start[j] = row;
+        row = self.push_unit_row(row, INPUT, 1.0, self.actuator_max);
+        row = self.push_unit_row(row, INPUT, -1.0, -self.actuator_min);
         if j == 0 {
             g[SLACK] += self.slack_penalty;
-            row = self.push_row(row, -slack, 0.0);
+            row = self.push_unit_row(row, SLACK, -1.0, 0.0);
         }
-        let mut a = Dynamics::zeros();
-        a.fixed_view_mut::<3, NY>(0, 0).copy_from(&point);
-        a[(PREVIOUS_INPUT, INPUT)] = 1.0;
-        a[(SLACK, SLACK)] = 1.0;
         self.hessian[j] = h;
         self.gradient[j] = g;
-        self.dynamics[j] = a;
+        self.transitions[j] = Transition { point };
         self.offset[j] = StateVector::from([offset[0], offset[1], offset[2], 0.0, 0.0]);
         Ok(row)
     }

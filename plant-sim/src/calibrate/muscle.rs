@@ -172,7 +172,7 @@ fn simulate_tendon_force(model: &Model, rec: &Recording, first: usize, out: &mut
     for (k, slot) in (first..rec.len() - 1).zip(out.iter_mut()) {
         let path = MtuPath::between(rec, k);
         // A hair of tolerance so that a trace at the plant's step takes one step.
-        let steps = ((path.h / model.dt_s) * (1.0 - 1e-9)).ceil().max(1.0) as usize;
+        let steps = ((path.h / model.dt_s()) * (1.0 - 1e-9)).ceil().max(1.0) as usize;
         let step_s = path.h / steps as f64;
         let (u0, u1) = (rec.excitation[k], rec.excitation[k + 1]);
         for j in 0..steps {
@@ -191,7 +191,7 @@ fn simulate_tendon_force(model: &Model, rec: &Recording, first: usize, out: &mut
             );
             activation += step_s / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
             fiber_m += step_s / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
-            fiber_m = fiber_m.max(model.min_fiber_length_m);
+            fiber_m = fiber_m.max(model.min_fiber_length_m());
         }
         let x = model.projected_fiber_length(fiber_m);
         *slot = model.tendon_force_n(model.tendon_strain(path.l1, x)) - rec.tendon_force_n[k + 1];
@@ -205,11 +205,11 @@ fn simulate_tendon_force(model: &Model, rec: &Recording, first: usize, out: &mut
 /// L_M with F_T = F0 f_T(ε): ε = f_T⁻¹(F_T/F0), x = L_MT − L_ts(1 + ε), L_M = √(x² + w²).
 fn fiber_length_from_force(model: &Model, tendon_force_n: f64, mtu_length_m: f64) -> Option<f64> {
     let strain = model
-        .tendon
-        .strain(tendon_force_n / model.max_isometric_force_n);
-    let projected = mtu_length_m - model.tendon_slack_length_m * (1.0 + strain);
-    let fiber = projected.hypot(model.fiber_width_m);
-    (projected > 0.0 && fiber.is_finite()).then_some(fiber.max(model.min_fiber_length_m))
+        .tendon()
+        .strain(tendon_force_n / model.max_isometric_force_n());
+    let projected = mtu_length_m - model.tendon_slack_length_m() * (1.0 + strain);
+    let fiber = projected.hypot(model.fiber_width_m());
+    (projected > 0.0 && fiber.is_finite()).then_some(fiber.max(model.min_fiber_length_m()))
 }
 
 #[cfg(test)]

@@ -15,6 +15,14 @@ pub const REQUIRED_COLUMNS: [&str; 6] = [
     "actuator_force_n",
 ];
 
+/// The longest time span a trace may cover (s): 4 h, beyond any lab
+/// session. The fit's work and memory grow with the trace.
+pub const MAX_SPAN_S: f64 = 4.0 * 3600.0;
+
+/// The most samples a trace may hold: `MAX_SPAN_S` at 4 kHz, the rate of
+/// `plant-sim simulate --trace`, the fastest trace of this format.
+pub const MAX_SAMPLES: usize = 4 * 3600 * 4000 + 1;
+
 /// The measured signals, one entry per sample, time strictly increasing.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Recording {
@@ -54,7 +62,10 @@ pub enum RecordingError {
         column: &'static str,
         value: f64,
     },
-    #[error("line {line}: time {t_s} s does not come after {previous_s} s of the line before")]
+    #[error(
+        "line {line}: time {} s does not come after {} s of the line before",
+        seconds(*.t_s), seconds(*.previous_s)
+    )]
     TimeNotIncreasing {
         line: usize,
         t_s: f64,
@@ -62,11 +73,36 @@ pub enum RecordingError {
     },
     #[error("line {line}: excitation {value} is outside [0, 1]")]
     ExcitationRange { line: usize, value: f64 },
+    #[error(
+        "line {line}, column `t_s`: time {} s is {} s after the first sample's {} s; \
+         a trace spans at most {MAX_SPAN_S} s (4 h)",
+        seconds(*.t_s), seconds(.t_s - .first_s), seconds(*.first_s)
+    )]
+    SpanTooLong { line: usize, t_s: f64, first_s: f64 },
+    #[error(
+        "line {line}: more than {max_samples} samples; a trace holds at most {max_samples} (4 h at 4 kHz)"
+    )]
+    TooManySamples { line: usize, max_samples: usize },
+}
+
+/// A time for a message: plain when of human size, else in exponent form
+/// (1e300, not three hundred digits).
+fn seconds(t_s: f64) -> String {
+    if t_s.abs() < 1e9 {
+        format!("{t_s}")
+    } else {
+        format!("{t_s:e}")
+    }
 }
 
 impl Recording {
-    /// Parses the text of a trace file.
+    /// Parses the text of a trace file: time strictly increasing over at most
+    /// `MAX_SPAN_S` and `MAX_SAMPLES`.
     pub fn parse(text: &str) -> Result<Self, RecordingError> {
+        Self::parse_at_most(text, MAX_SAMPLES)
+    }
+
+    fn parse_at_most(text: &str, max_samples: usize) -> Result<Self, RecordingError> {
         let mut lines = text
             .lines()
             .enumerate()
@@ -84,6 +120,9 @@ impl Recording {
         let mut row = [0.0; REQUIRED_COLUMNS.len()];
         for (i, text_line) in lines {
             let line = i + 1;
+            if recording.len() == max_samples {
+                return Err(RecordingError::TooManySamples { line, max_samples });
+            }
             let fields: Vec<&str> = text_line.split(',').map(str::trim).collect();
             if fields.len() != names.len() {
                 return Err(RecordingError::FieldCount {
@@ -121,6 +160,12 @@ impl Recording {
                 t_s,
                 previous_s,
             });
+        }
+        // A span that overflows to infinity is beyond the bound too.
+        if let Some(&first_s) = self.t_s.first()
+            && t_s - first_s > MAX_SPAN_S
+        {
+            return Err(RecordingError::SpanTooLong { line, t_s, first_s });
         }
         if !(0.0..=1.0).contains(&excitation) {
             return Err(RecordingError::ExcitationRange {
@@ -262,6 +307,48 @@ mod tests {
             let e = Recording::parse(&text).unwrap_err().to_string();
             assert!(e.contains(expected), "{e} should contain {expected}");
         }
+    }
+
+    #[test]
+    fn a_span_beyond_the_bound_is_refused_naming_the_line_the_column_and_the_bound() {
+        let row = |t: &str| format!("{t},0.0,0.0,1,0.3,0.0,0.0,0.0");
+        let cases = [
+            (
+                trace(&[&row("0"), &row("1"), &row("1e300")]),
+                "line 4, column `t_s`: time 1e300 s is 1e300 s after the first sample's 0 s; \
+                 a trace spans at most 14400 s (4 h)",
+            ),
+            (
+                trace(&[&row("-1.7e308"), &row("1.7e308")]),
+                "line 3, column `t_s`: time 1.7e308 s is inf s after",
+            ),
+            (
+                trace(&[&row("10"), &row("14410.001")]),
+                "line 3, column `t_s`: time 14410.001 s is",
+            ),
+            (
+                trace(&[&row("1e300"), &row("-1e300")]),
+                "line 3: time -1e300 s does not come after",
+            ),
+        ];
+        for (text, expected) in cases {
+            let e = Recording::parse(&text).unwrap_err().to_string();
+            assert!(e.starts_with(expected), "{e} should start with {expected}");
+        }
+        let r = Recording::parse(&trace(&[&row("0"), &row("14400")])).unwrap();
+        assert_eq!(r.duration_s(), MAX_SPAN_S);
+    }
+
+    #[test]
+    fn samples_beyond_the_count_are_refused_naming_the_line() {
+        let row = |t: &str| format!("{t},0.0,0.0,1,0.3,0.0,0.0,0.0");
+        let text = trace(&[&row("0"), &row("0.5"), &row("1")]);
+        assert_eq!(Recording::parse_at_most(&text, 3).unwrap().len(), 3);
+        let e = Recording::parse_at_most(&text, 2).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "line 4: more than 2 samples; a trace holds at most 2 (4 h at 4 kHz)"
+        );
     }
 
     #[test]

@@ -55,7 +55,7 @@ impl PlantArgs {
         }
         let model = Model::new(&plant);
         let timing = Timing {
-            dt_s: model.dt_s,
+            dt_s: model.dt_s(),
             zoh_s: params.control.zoh_s,
         };
         timing.steps_per_zoh()?;

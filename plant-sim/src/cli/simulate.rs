@@ -176,7 +176,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             amplitude: args.amplitude,
             period_s: args.period,
             hops: args.hops,
-            mass_kg: plant.model.mass_kg,
+            mass_kg: plant.model.mass_kg(),
             dt_s: plant.timing.dt_s,
             zoh_s: plant.timing.zoh_s,
             controller: run.controller,
@@ -215,7 +215,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     } else {
         print!(
             "{}",
-            summary(&run.summary, plant.model.mass_kg, threshold_n, &run)
+            summary(&run.summary, plant.model.mass_kg(), threshold_n, &run)
         );
         if let Some(path) = &args.trace {
             println!("trace: {}", path.display());

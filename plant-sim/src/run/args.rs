@@ -196,7 +196,7 @@ impl RunArgs {
             .map_err(|e| ArgError::Plant(Box::new(e)))?;
         let model = plant.model;
         let zoh_s = plant.params.control.zoh_s;
-        let clock = self.sample_clock(model.dt_s, zoh_s)?;
+        let clock = self.sample_clock(model.dt_s(), zoh_s)?;
         let plant_time_s = clock.total_samples as f64 * clock.sample_period_s;
         let variation = self.person.variation();
         // Room for every hop that can begin (the shortest is half the nominal period).

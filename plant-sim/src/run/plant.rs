@@ -27,7 +27,7 @@ impl<'m> PlantCore<'m> {
         Ok(Self {
             plant: HoppingPlant::new(
                 model,
-                model.dt_s,
+                model.dt_s(),
                 person,
                 condition.hops,
                 condition.active_hops,
@@ -132,7 +132,7 @@ mod tests {
             ..Variation::default()
         });
         let timing = Timing {
-            dt_s: model.dt_s,
+            dt_s: model.dt_s(),
             zoh_s: 0.010,
         };
         let sim = Simulation::new(&model, condition, timing).unwrap();

@@ -228,13 +228,13 @@ impl Plant {
     }
 
     fn advance(&mut self, period: Duration) {
-        let steps = (period.as_secs_f64() / self.model.dt_s).round() as usize;
+        let steps = (period.as_secs_f64() / self.model.dt_s()).round() as usize;
         for _ in 0..steps {
             let u = self.excitation.at(self.t_s);
             self.state = self
                 .model
-                .rk4_step(&self.state, u, self.force_n, self.model.dt_s);
-            self.t_s += self.model.dt_s;
+                .rk4_step(&self.state, u, self.force_n, self.model.dt_s());
+            self.t_s += self.model.dt_s();
         }
     }
 }

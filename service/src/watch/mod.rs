@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::{Node, ipc};
 use protocol::{
     IpcOptions, ServiceNames, StreamSubscriber, SubscribeError, TelemetryRecord, create_node,
-    open_stream_subscriber,
+    open_stream_subscriber, validate_telemetry,
 };
 use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
 use rt::signals;
@@ -95,9 +95,13 @@ fn run_json(
     };
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let mut gone_since: Option<Instant> = None;
+    let mut invalid = InvalidRecords::default();
     loop {
         let mut write_error = None;
         let drained = stream.drain(|r| {
+            if invalid.skips(r) {
+                return;
+            }
             if write_error.is_none()
                 && let Err(e) = writeln!(out, "{}", json::record_line(r))
             {
@@ -126,6 +130,34 @@ fn run_json(
             return ExitCode::SUCCESS;
         }
         std::thread::sleep(READ_PERIOD);
+    }
+}
+
+/// Records that fail [`validate_telemetry`] (the stream may be a bridge's
+/// copy from another host): skipped, the first reason and the count told.
+#[derive(Default)]
+struct InvalidRecords {
+    count: u64,
+}
+
+impl InvalidRecords {
+    fn skips(&mut self, r: &TelemetryRecord) -> bool {
+        let Err(e) = validate_telemetry(r) else {
+            return false;
+        };
+        self.count += 1;
+        if self.count == 1 {
+            eprintln!("tendond watch: skipping invalid records: {e}");
+        }
+        true
+    }
+}
+
+impl Drop for InvalidRecords {
+    fn drop(&mut self) {
+        if self.count > 0 {
+            eprintln!("tendond watch: {} invalid records skipped", self.count);
+        }
     }
 }
 
@@ -163,7 +195,11 @@ fn run_dashboard(
             stream = subscribe(node, names).ok().flatten();
         }
         if let Some(s) = &stream {
-            let _ = s.drain(|r| view.push(r));
+            let _ = s.drain(|r| {
+                if validate_telemetry(r).is_ok() {
+                    view.push(r);
+                }
+            });
             view.connected = s.has_publisher();
             if !view.connected {
                 // Look for the next tendond on a fresh subscription.

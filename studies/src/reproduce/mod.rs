@@ -195,7 +195,7 @@ pub fn run_protocol(
         .map(|e| {
             reference
                 .clone()
-                .with_mass(e.plant_mass_kg(reference.mass_kg))
+                .with_mass(e.plant_mass_kg(reference.mass_kg()))
         })
         .collect();
     let results = jobs
@@ -219,7 +219,7 @@ pub fn run_protocol(
         .enumerate()
         .map(|(e, &experiment)| ExperimentRuns {
             experiment,
-            plant_mass_kg: plants[e].mass_kg,
+            plant_mass_kg: plants[e].mass_kg(),
             runs: results.by_ref().take(conditions.len()).collect(),
         })
         .collect();

@@ -198,7 +198,7 @@ fn mass_study(params: &Params) -> Result<Vec<MassRow>, ClosedLoopError> {
             Ok(MassRow {
                 d,
                 source,
-                plant_mass_kg: plant.mass_kg,
+                plant_mass_kg: plant.mass_kg(),
                 max_n: max_from(&run, 3),
                 mass_estimate_kg: run.mass_estimate_kg,
             })

@@ -168,7 +168,7 @@ pub fn stability_run(
         damping,
         condition,
         failure: None,
-        blow_up_speed_mps: BLOW_UP_VMAX * model.max_velocity_mps,
+        blow_up_speed_mps: BLOW_UP_VMAX * model.max_velocity_mps(),
         blow_up_s: None,
         blow_up_activation: None,
         max_abs_fiber_velocity_mps: 0.0,
@@ -320,7 +320,7 @@ pub fn run_study(model: &Model, timing: Timing, hops: usize) -> Result<Study, Co
             Some((0.0, at_peak_activation)),
         ),
     ];
-    let damping = model.damping;
+    let damping = model.damping();
     let stability = scenarios
         .par_iter()
         .map(|&(name, description, condition, start)| {

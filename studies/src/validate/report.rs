@@ -60,7 +60,7 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
          **R²** = squared Pearson correlation of the two tendon-force traces (the paper's\n\
          \"correlation coefficient R²\"). The paper reports 5.2–7.7 % NRMSE and R² of\n\
          0.937–0.982 for the linearised model against CEINMS.\n",
-        b = model.damping
+        b = model.damping()
     );
     md += "| A | T [s] | hops | NRMSE vs CEINMS | R² vs CEINMS | NRMSE vs De Groote | R² vs De Groote | max peak linear [N] | max peak CEINMS [N] | max peak De Groote [N] |\n";
     md += "|---|---|---|---|---|---|---|---|---|---|\n";
@@ -88,7 +88,7 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
          b = 0: the denominator of the fibre velocity, F0·(k1·a·f_L + b), then vanishes\n\
          with the activation. A fibre speed above {BLOW_UP_VMAX} V_max ({:.2} m/s) is\n\
          counted as a blow-up; fibre velocity is taken from successive fibre lengths.\n",
-        BLOW_UP_VMAX * model.max_velocity_mps
+        BLOW_UP_VMAX * model.max_velocity_mps()
     );
     md += "| scenario | damping b | outcome | largest F_T seen [N] | activation at end |\n";
     md += "|---|---|---|---|---|\n";

@@ -254,7 +254,7 @@ fn run_unassisted(
 ) -> Result<(RunSummary, Vec<(f64, f64)>), DemoError> {
     let model = model::Model::new(&model::Params::default());
     let timing = Timing {
-        dt_s: model.dt_s,
+        dt_s: model.dt_s(),
         zoh_s: model::Params::default().control.zoh_s,
     };
     let mut trace = Vec::new();

@@ -191,13 +191,18 @@ pub fn text(s: &RunSummary, unassisted_n: &[f64], t: &Value, files: &Files) -> S
         "max over hops 2..: {:.1} N without, {:.1} N with; actuator max {:.1} N, mean {:.1} N\n",
         max_without, s.max_peak_after_first_hop_n, s.max_actuator_force_n, s.mean_actuator_force_n
     );
+    let rounded = |key: &str, decimals: usize| {
+        tendond_counter(t, key)
+            .as_f64()
+            .map_or_else(|| "n/a".to_owned(), |v| format!("{v:.decimals$}"))
+    };
     let _ = writeln!(
         o,
         "max over hops 3..: {:.1} N with; excitation {}, controller mass {} kg, prediction RMSE {} (against the measured excitation)\n",
         max_from_third_hop_n(&s.hop_peaks_n),
         s.excitation_source,
-        tendond_counter(t, "mass_estimate_kg"),
-        tendond_counter(t, "excitation_prediction_rmse")
+        rounded("mass_estimate_kg", 1),
+        rounded("excitation_prediction_rmse", 3)
     );
     let _ = writeln!(
         o,
