@@ -19,7 +19,7 @@ use control::{
     Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Observation, QpSolver,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
-use model::{ForceState, HalfSine, Model, Params};
+use model::{HalfSine, Model, Params};
 
 /// Timed passes over each loop per backend; the first is a warm-up.
 const ROUNDS: usize = 6;
@@ -77,11 +77,7 @@ fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Opt
                 );
                 PosedProblem {
                     steps,
-                    x0: ForceState {
-                        tendon_force_n: o.tendon_force_n,
-                        mtu_length_m: o.mtu_length_m,
-                        mtu_velocity_mps: o.mtu_velocity_mps,
-                    },
+                    x0: o.force_state(),
                     activation: p.activation.clone(),
                     desired_n,
                     applied_force_n: force_n,

@@ -40,14 +40,18 @@ one_run() { # $1 = with|without, $2 = run number
     --bin-dir "$bin" "${watch[@]}" >"$out/report.json" 2>"$out/latency.log" &
   pid=$!
   if [ "$1" = with ]; then
+    # As deploy/systemd/tendon-bridge.service places it: off tendond's core
+    # (the plant's core 0 here), at nice 10.
+    local pin=()
+    command -v taskset >/dev/null && pin=(taskset -c 0 nice -n 10)
     port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
     # The benchmark's root, prefix and instance follow from its pid.
-    "$bridge_bin/tendon-bridge" --side device --instance "latency$pid" \
+    "${pin[@]}" "$bridge_bin/tendon-bridge" --side device --instance "latency$pid" \
       --iox2-root "/tmp/tendon-latency-$pid/" --iox2-prefix "iox2_lat${pid}_" \
       --listen "tcp/127.0.0.1:$port" --log-every-s 0 --json-summary "$out/device.json" \
       2>"$out/device.log" &
     bridges+=($!)
-    "$bridge_bin/tendon-bridge" --side remote --instance "latency$pid" \
+    "${pin[@]}" "$bridge_bin/tendon-bridge" --side remote --instance "latency$pid" \
       --iox2-root "$work/remote-root-$2/" --iox2-prefix "iox2_latb${pid}_" \
       --connect "tcp/127.0.0.1:$port" --log-every-s 0 --json-summary "$out/remote.json" \
       2>"$out/remote.log" &

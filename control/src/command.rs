@@ -54,6 +54,17 @@ impl Observation {
         }
     }
 
+    /// The force-form state (F_T, l_MTU, v_MTU) the NMPC and the predictor
+    /// start from: what the sensors measure, without the unmeasured fibre.
+    #[inline]
+    pub fn force_state(&self) -> model::ForceState<f64> {
+        model::ForceState {
+            tendon_force_n: self.tendon_force_n,
+            mtu_length_m: self.mtu_length_m,
+            mtu_velocity_mps: self.mtu_velocity_mps,
+        }
+    }
+
     /// Whether every field is finite; a non-finite observation never reaches a solver.
     pub fn is_finite(&self) -> bool {
         [

@@ -569,11 +569,7 @@ impl Controller {
                 ..base
             });
         };
-        let x0 = model::ForceState {
-            tendon_force_n: observation.tendon_force_n,
-            mtu_length_m: observation.mtu_length_m,
-            mtu_velocity_mps: observation.mtu_velocity_mps,
-        };
+        let x0 = observation.force_state();
         let problem = NmpcProblem {
             x0: &x0,
             activation: &self.predictor.prediction().activation,

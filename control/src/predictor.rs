@@ -150,11 +150,7 @@ impl TendonForcePredictor {
         let held = self.held_excitation_weight();
         let p = &mut self.prediction;
         let mut state = m.plant_state_of(
-            &model::ForceState {
-                tendon_force_n: observation.tendon_force_n,
-                mtu_length_m: observation.mtu_length_m,
-                mtu_velocity_mps: observation.mtu_velocity_mps,
-            },
+            &observation.force_state(),
             observation.activation.clamp(0.0, 1.0),
         );
         p.tendon_force_n[0] = observation.tendon_force_n.max(0.0);

@@ -29,6 +29,30 @@ pub fn pin_to_cpu(cpu: usize) -> io::Result<()> {
     }
 }
 
+/// Confines the calling thread to `cpus` (threads it starts afterwards
+/// inherit the set).
+pub fn pin_to_cpus(cpus: &[usize]) -> io::Result<()> {
+    if cpus.is_empty() || cpus.iter().any(|&c| c >= libc::CPU_SETSIZE as usize) {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("cpu set {cpus:?} is empty or out of range"),
+        ));
+    }
+    // SAFETY: as in `pin_to_cpu`; every index was checked above.
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for &cpu in cpus {
+            libc::CPU_SET(cpu, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
+}
+
 /// The CPUs this process may run on.
 pub fn allowed_cpus() -> Vec<usize> {
     // SAFETY: a zeroed cpu_set_t is valid; sched_getaffinity fills it; CPU_ISSET stays in bounds.
@@ -173,6 +197,22 @@ mod tests {
     #[test]
     fn a_cpu_out_of_range_is_refused() {
         assert!(pin_to_cpu(1 << 20).is_err());
+        assert!(pin_to_cpus(&[0, 1 << 20]).is_err());
+        assert!(pin_to_cpus(&[]).is_err());
+    }
+
+    #[test]
+    fn a_thread_can_be_confined_to_a_set_and_its_children_inherit_it() {
+        let all = allowed_cpus();
+        let first = all[0];
+        std::thread::spawn(move || {
+            pin_to_cpus(&[first]).unwrap();
+            assert_eq!(allowed_cpus(), vec![first]);
+            let child = std::thread::spawn(allowed_cpus).join().unwrap();
+            assert_eq!(child, vec![first]);
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]

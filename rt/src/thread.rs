@@ -38,6 +38,23 @@ pub fn pin_current_thread(cpu: usize) -> Outcome {
     }
 }
 
+/// Moves the calling thread (and the threads it starts afterwards) off
+/// `cpu`, so that a process's other threads leave its real-time thread's
+/// core alone. Skipped when `cpu` is the only CPU available.
+pub fn keep_off_cpu(cpu: usize) -> Outcome {
+    let others: Vec<usize> = os::allowed_cpus()
+        .into_iter()
+        .filter(|&c| c != cpu)
+        .collect();
+    if others.is_empty() {
+        return Outcome::Skipped;
+    }
+    match os::pin_to_cpus(&others) {
+        Ok(()) => Outcome::Done,
+        Err(e) => Outcome::Refused(format!("sched_setaffinity off core {cpu}: {e}")),
+    }
+}
+
 /// Locks the process's memory ([`os::lock_memory`]'s policy).
 pub fn lock_all_memory() -> Outcome {
     match os::lock_memory() {

@@ -511,10 +511,6 @@ fn run_daemon(
     let mut settings = loop_settings(cli, cfg, (controller, loop_end), expected, &names, &ipc);
     settings.telemetry = Some(tap);
     let counters = Arc::new(SharedCounters::default());
-    let telemetry_publisher =
-        telemetry::spawn_publisher(&names, &ipc, drain, Arc::clone(&counters))
-            .map_err(|e| warn!("no telemetry thread: {e}"))
-            .ok();
     let live = live_params::ServerSetup {
         in_force,
         ends: server_end,
@@ -525,6 +521,13 @@ fn run_daemon(
             Err(code) => return code,
         };
     log_rt_report(&rt_report);
+    keep_other_threads_off_the_control_core(&rt_report);
+    // Started after the move, so that it inherits the other cores; the ring
+    // holds seconds of records meanwhile.
+    let telemetry_publisher =
+        telemetry::spawn_publisher(&names, &ipc, drain, Arc::clone(&counters))
+            .map_err(|e| warn!("no telemetry thread: {e}"))
+            .ok();
     info!(
         instance = %names.instance,
         controller = s.controller.as_str(),
@@ -576,6 +579,24 @@ fn run_daemon(
         &process.cpu_latency,
         started,
     )
+}
+
+/// Housekeeping (this thread), the live-parameter server and the telemetry
+/// publisher leave the pinned control thread's core to it: on a two-core
+/// board the scheduler would otherwise wake them there, and every wake-up
+/// beside the loop costs it cache and, at worst, a preemption's latency.
+fn keep_other_threads_off_the_control_core(rt_report: &RtReport) {
+    let (Some(cpu), Outcome::Done) = (rt_report.cpu, &rt_report.pinned) else {
+        return;
+    };
+    match rt::thread::keep_off_cpu(cpu) {
+        Outcome::Done => info!(
+            control_core = cpu,
+            "tendond's other threads keep off the control core"
+        ),
+        Outcome::Skipped => {}
+        Outcome::Refused(why) => warn!("other threads stay on every core: {why}"),
+    }
 }
 
 /// Housekeeping's ends of the histogram pool: full sets in, empty ones back.

@@ -36,6 +36,11 @@ struct Daemon {
 
 impl Daemon {
     fn start(tag: &str, controller: &str, config: &str) -> Self {
+        Self::start_on(tag, controller, config, -1)
+    }
+
+    /// `cpu`: the control thread's core, −1 for none.
+    fn start_on(tag: &str, controller: &str, config: &str, cpu: i32) -> Self {
         let opts = options(tag);
         let dir =
             std::env::temp_dir().join(format!("tendond-test-files-{tag}-{}", std::process::id()));
@@ -49,7 +54,7 @@ impl Daemon {
                 "--controller",
                 controller,
                 "--cpu",
-                "-1",
+                &cpu.to_string(),
                 "--no-realtime",
             ])
             .args(["--iox2-root", opts.root_path.as_deref().unwrap()])
@@ -378,6 +383,62 @@ fn the_status_subcommand_reads_a_running_daemon() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["telemetry_dropped"].as_u64(), Some(0), "{v}");
+    drop(plant);
+    assert!(d.terminate().success());
+}
+
+/// The CPUs of a `Cpus_allowed_list` line ("0", "0-1", "0,2-3").
+fn cpu_list(text: &str) -> Vec<usize> {
+    let mut cpus = Vec::new();
+    for part in text.trim().split(',').filter(|p| !p.is_empty()) {
+        let (from, to) = part.split_once('-').unwrap_or((part, part));
+        cpus.extend(from.parse::<usize>().unwrap()..=to.parse::<usize>().unwrap());
+    }
+    cpus
+}
+
+/// Each thread of `pid`: its name and the CPUs it may run on.
+fn thread_cpus(pid: u32) -> Vec<(String, Vec<usize>)> {
+    let mut threads = Vec::new();
+    for task in std::fs::read_dir(format!("/proc/{pid}/task")).unwrap() {
+        let dir = task.unwrap().path();
+        let name = std::fs::read_to_string(dir.join("comm")).unwrap_or_default();
+        let status = std::fs::read_to_string(dir.join("status")).unwrap_or_default();
+        if let Some(line) = status
+            .lines()
+            .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        {
+            threads.push((name.trim().to_owned(), cpu_list(line)));
+        }
+    }
+    threads
+}
+
+#[test]
+fn only_the_control_thread_runs_on_the_control_core() {
+    let cpus = rt::os::allowed_cpus();
+    let Some(&core) = cpus.last().filter(|_| cpus.len() >= 2) else {
+        eprintln!("SKIPPED: needs two CPUs, this process has {cpus:?}");
+        return;
+    };
+    let mut d = Daemon::start_on("core", "pd", CONFIG, core as i32);
+    let mut plant = Plant::new(&d.opts, "core");
+    plant.until_connected();
+    let pid = d.child.as_ref().unwrap().id();
+    let threads = thread_cpus(pid);
+    let control: Vec<_> = threads.iter().filter(|(n, _)| n == "tendond-rt").collect();
+    assert_eq!(control.len(), 1, "{threads:?}");
+    assert_eq!(control[0].1, vec![core], "{threads:?}");
+    assert!(
+        threads.iter().any(|(n, _)| n == "tendond-telemet"),
+        "the telemetry thread runs: {threads:?}"
+    );
+    for (name, allowed) in threads.iter().filter(|(n, _)| n != "tendond-rt") {
+        assert!(
+            !allowed.contains(&core) && !allowed.is_empty(),
+            "thread {name} may run on the control core {core}: {threads:?}"
+        );
+    }
     drop(plant);
     assert!(d.terminate().success());
 }

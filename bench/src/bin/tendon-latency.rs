@@ -70,7 +70,8 @@ struct Cli {
     #[arg(long)]
     json: bool,
     /// Run `tendond watch` beside the measured run (not the warm-up): its
-    /// JSON stream, or its dashboard in a detached tmux session.
+    /// JSON stream, or its dashboard in a detached tmux session; on the
+    /// plant's core at nice 10, as the device's units place the bridge.
     #[arg(long, value_enum, value_name = "VIEW")]
     watch: Option<bench::latency::watch::WatchMode>,
 }
@@ -474,7 +475,7 @@ fn run_service(cli: &Cli, setup: &Setup) -> Result<ServiceRun, String> {
         let hgrm = out.join("plant");
         let view = cli
             .watch
-            .map(|mode| bench::latency::watch::start(mode, bin, instance, out))
+            .map(|mode| bench::latency::watch::start(mode, bin, instance, out, cli.plant_cpu))
             .transpose()?;
         let measured = run_plant(cli, bin, instance, cli.duration_s, &summary, Some(&hgrm));
         if let Some(v) = view {

@@ -23,22 +23,45 @@ pub enum RunningWatch {
     Dashboard { session: String },
 }
 
-/// Starts the view on `instance` (the iceoryx2 root and prefix come from this
-/// process's environment, which the children inherit).
+/// The view's command line: `tendond watch` on `cpu` at nice 10 when
+/// `taskset` is there, as the device's units run the bridge (CPUAffinity=0,
+/// Nice=10), so that what is measured is the view's cost to a loop whose
+/// core is left to it.
+fn watch_command(tendond: &Path, cpu: usize) -> Vec<String> {
+    let mut argv = Vec::new();
+    if Command::new("taskset")
+        .arg("-V")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+    {
+        argv.extend(["taskset", "-c", &cpu.to_string(), "nice", "-n", "10"].map(String::from));
+    }
+    argv.push(tendond.display().to_string());
+    argv.push("watch".to_owned());
+    argv
+}
+
+/// Starts the view on `instance`, on `cpu` (the plant's core, not
+/// tendond's); the iceoryx2 root and prefix come from this process's
+/// environment, which the children inherit.
 pub fn start(
     mode: WatchMode,
     bin_dir: &Path,
     instance: &str,
     out: &Path,
+    cpu: usize,
 ) -> Result<RunningWatch, String> {
-    let tendond = bin_dir.join("tendond");
+    let argv = watch_command(&bin_dir.join("tendond"), cpu);
     match mode {
         WatchMode::Json => {
             let lines = out.join("watch.jsonl");
             let file =
                 std::fs::File::create(&lines).map_err(|e| format!("{}: {e}", lines.display()))?;
-            let mut cmd = Command::new(&tendond);
-            cmd.args(["watch", "--json", "--instance", instance])
+            let mut cmd = Command::new(&argv[0]);
+            cmd.args(&argv[1..])
+                .args(["--json", "--instance", instance])
                 .stdout(file)
                 .stderr(Stdio::null());
             let child = Supervised::spawn("watch", &mut cmd).map_err(|e| format!("watch: {e}"))?;
@@ -53,8 +76,7 @@ pub fn start(
                     cmd.args(["-e", &format!("{var}={v}")]);
                 }
             }
-            cmd.arg(tendond.as_os_str())
-                .args(["watch", "--instance", instance]);
+            cmd.args(&argv).args(["--instance", instance]);
             let status = cmd.status().map_err(|e| format!("tmux: {e}"))?;
             if !status.success() {
                 return Err(format!("tmux new-session exited with {status}"));

@@ -19,7 +19,7 @@ use control::{
     Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Observation,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
-use model::{ForceState, HalfSine, Model, Params};
+use model::{HalfSine, Model, Params};
 
 /// Which closed loops to record.
 #[derive(Debug, Clone)]
@@ -121,11 +121,7 @@ impl Replica {
             t_s: o.t_s,
             posed: PosedProblem {
                 steps,
-                x0: ForceState {
-                    tendon_force_n: o.tendon_force_n,
-                    mtu_length_m: o.mtu_length_m,
-                    mtu_velocity_mps: o.mtu_velocity_mps,
-                },
+                x0: o.force_state(),
                 activation: p.activation.clone(),
                 desired_n,
                 applied_force_n: o.applied_actuator_force_n,
