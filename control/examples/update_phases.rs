@@ -4,7 +4,7 @@
 //! prediction, the rollout and linearisation, the QP solves and the whole
 //! update, and the loop's largest tendon force.
 //!
-//! `cargo run -p control --example update_phases [PREDICTOR_DT_S [QP_ITERATIONS]]`
+//! `cargo run -p control --example update_phases [PREDICTOR_DT_S [QP_ITERATIONS [QP_TOLERANCE]]]`
 
 use control::{Controller, ControllerConfig, ControllerKind, Observation, QpSolver, UpdatePhase};
 use model::{HalfSine, Model, Params};
@@ -22,12 +22,14 @@ fn main() {
     let qp_iterations = args
         .get(1)
         .map_or(defaults.nmpc.qp_iterations, |n| *n as usize);
+    let qp_tolerance = args.get(2).copied().unwrap_or(defaults.nmpc.qp_tolerance);
     for qp_solver in [QpSolver::Riccati, QpSolver::Clarabel] {
         let mut config = ControllerConfig {
             predictor_dt_s,
             ..ControllerConfig::default()
         };
         config.nmpc.qp_iterations = qp_iterations;
+        config.nmpc.qp_tolerance = qp_tolerance;
         config.nmpc.qp_solver = qp_solver;
         let (mut times, peak_n) = closed_loop(&config);
         for (name, v) in PHASES.iter().zip(times.iter_mut()) {

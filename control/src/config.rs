@@ -153,13 +153,20 @@ pub struct NmpcOptions {
     /// bound holds at every collocation point and midpoint.
     pub collocation_per_zoh: usize,
     /// Sequential-QP iterations per update (real-time iteration: 1 or 2).
+    /// Default 2: the first linearises at a rollout of the shifted plan, the
+    /// second at the first QP's collocation states (no second rollout); one
+    /// QP leaves a median cost gap of about 1 % to the NLP's optimum, two
+    /// meet 0.1 % (bench/peer/results.md). 1 is the cheaper real-time iteration.
     pub qp_iterations: usize,
     /// Exact-penalty weight on the slack of the tendon-force bound, per newton of violation.
     pub slack_penalty_per_n: f64,
     /// Interior-point iteration cap of one QP solve; hitting it counts as a solver failure.
     pub max_interior_point_iterations: u32,
-    /// Interior-point gap and feasibility tolerance. A real-time iteration
-    /// re-linearises every period, so solving each QP to 1e-8 buys nothing.
+    /// Interior-point gap and feasibility tolerance of the last QP of an
+    /// update (the earlier one stops at 1e-5, or at this if looser: it only
+    /// sets the next linearisation point). The gap test is absolute for the
+    /// small costs of states near the bound (10⁻⁶), so 1e-5 left the
+    /// bound's slack a few newtons wide there; 1e-7 closes it.
     pub qp_tolerance: f64,
     /// Largest violation of the bound (N) an answer may predict and still count as "assisting" rather than "degraded".
     pub degraded_violation_n: f64,
@@ -171,10 +178,10 @@ impl Default for NmpcOptions {
     fn default() -> Self {
         Self {
             collocation_per_zoh: 2,
-            qp_iterations: 1,
+            qp_iterations: 2,
             slack_penalty_per_n: 1.0,
             max_interior_point_iterations: 50,
-            qp_tolerance: 1e-5,
+            qp_tolerance: 1e-7,
             degraded_violation_n: 1.0,
             qp_solver: QpSolver::default(),
         }

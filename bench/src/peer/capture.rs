@@ -5,9 +5,10 @@
 //! every ZOH period. Beside the controller runs a replica of its NMPC path
 //! built from the public pieces (predictor, eq. 9, eq. 10, `Nmpc`), so that the
 //! inputs of every solve can be written down; the replica's answer is checked
-//! against the controller's on every update. A second `Nmpc` with two QP
-//! iterations shadows the first on the same states (with its own plan as warm
-//! start, as it would have in a loop of its own).
+//! against the controller's on every update. A second `Nmpc` with the other
+//! iteration count (1 QP at the former default tolerance 1e-5 beside the
+//! default 2, else 2) shadows the first on the same states (with its own plan
+//! as warm start, as it would have in a loop of its own).
 
 use super::problem::{
     FORMAT_VERSION, Instance, ModelCheck, ModelConstants, OcpSettings, OurResults, OurSolution,
@@ -38,14 +39,15 @@ struct Triggered {
     warm_start_n: Vec<f64>,
 }
 
-/// What the NMPCs answered in one pass over a loop.
+/// What the NMPCs answered in one pass over a loop: the default, which drives
+/// the loop, and its shadow.
 #[derive(Default)]
 struct Answers {
-    qp1: Vec<Answer>,
-    qp2: Vec<Answer>,
+    default: Vec<Answer>,
+    shadow: Vec<Answer>,
 }
 
-/// The replica of the controller's NMPC path, with a shadow 2-iteration NMPC.
+/// The replica of the controller's NMPC path, with a shadow NMPC of the other iteration count.
 struct Replica {
     predictor: TendonForcePredictor,
     excitation: ExpectedExcitation,
@@ -65,8 +67,7 @@ impl Replica {
             limits.horizon_max_s,
             limits.zoh_s,
         );
-        let mut config2 = config.clone();
-        config2.nmpc.qp_iterations = 2;
+        let shadow = shadow_config(config);
         let m = config.nmpc.collocation_per_zoh;
         Self {
             predictor: TendonForcePredictor::new(model.clone(), limits.horizon_max_s, dt),
@@ -75,7 +76,7 @@ impl Replica {
                 excitation_belief_scale: 1.0 + config.excitation_belief,
             },
             nmpc1: Nmpc::new(model, config, max_steps, dt).expect("default NMPC"),
-            nmpc2: Nmpc::new(model, &config2, max_steps, dt).expect("2-iteration NMPC"),
+            nmpc2: Nmpc::new(model, &shadow, max_steps, dt).expect("shadow NMPC"),
             config: config.clone(),
             steps_per_node: ((limits.zoh_s / dt).round() as usize) / m,
         }
@@ -139,6 +140,22 @@ impl Replica {
         self.nmpc2.forget_plan();
     }
 }
+
+/// The shadow of the default NMPC: 2 QPs beside a 1-QP default, else 1 QP at
+/// the tolerance that was the default with 1 QP.
+fn shadow_config(config: &ControllerConfig) -> ControllerConfig {
+    let mut shadow = config.clone();
+    if config.nmpc.qp_iterations == 1 {
+        shadow.nmpc.qp_iterations = 2;
+    } else {
+        shadow.nmpc.qp_iterations = 1;
+        shadow.nmpc.qp_tolerance = ONE_QP_TOLERANCE;
+    }
+    shadow
+}
+
+/// `qp_tolerance` of the 1-QP default before 2 QPs became the default.
+const ONE_QP_TOLERANCE: f64 = 1e-5;
 
 /// One NMPC's answer: solved, its plan, interior-point iterations, slack (N), solve time (µs).
 type Answer = (bool, Vec<f64>, u32, f64, f64);
@@ -221,8 +238,8 @@ fn run_loop(
                     // On a failure the controller takes the shifted plan
                     // while one lasts, else its PD (not replicated here).
                     let force = a1.1.first().copied();
-                    answers.qp1.push(a1);
-                    answers.qp2.push(a2);
+                    answers.default.push(a1);
+                    answers.shadow.push(a2);
                     force
                 }
             };
@@ -388,23 +405,23 @@ fn time_replays(
     first: &Answers,
     our: &mut OurResults,
 ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
-    let mut times1 = vec![Vec::new(); first.qp1.len()];
-    let mut times2 = vec![Vec::new(); first.qp2.len()];
+    let mut times1 = vec![Vec::new(); first.default.len()];
+    let mut times2 = vec![Vec::new(); first.shadow.len()];
     for replay in 0..replays {
         let mut again = Answers::default();
         run_loop(spec, Some(commands), replay % 2 == 1, |_| {}, &mut again);
-        let same = again.qp1.len() == first.qp1.len()
+        let same = again.default.len() == first.default.len()
             && again
-                .qp1
+                .default
                 .iter()
-                .zip(&first.qp1)
-                .chain(again.qp2.iter().zip(&first.qp2))
+                .zip(&first.default)
+                .chain(again.shadow.iter().zip(&first.shadow))
                 .all(|(a, b)| a.1 == b.1);
         if !same {
             our.nondeterministic_replays += 1;
             continue;
         }
-        for (i, (a, b)) in again.qp1.iter().zip(&again.qp2).enumerate() {
+        for (i, (a, b)) in again.default.iter().zip(&again.shadow).enumerate() {
             times1[i].push(a.4);
             times2[i].push(b.4);
         }
@@ -413,14 +430,15 @@ fn time_replays(
 }
 
 /// Adds the problems our default NMPC answered (only those are compared)
-/// with both solvers' answers; counts the failures.
+/// with both NMPCs' answers, filed as 1 QP and 2 QPs; counts the failures.
 fn keep_answered(
     recorded: Vec<Instance>,
     first: &Answers,
-    (times1, times2): (&[Vec<f64>], &[Vec<f64>]),
+    (times_default, times_shadow): (&[Vec<f64>], &[Vec<f64>]),
     our: &mut OurResults,
     instances: &mut Vec<Instance>,
 ) {
+    let default_is_one_qp = ControllerConfig::default().nmpc.qp_iterations == 1;
     let solution = |a: &Answer, times: &Vec<f64>| OurSolution {
         ok: a.0,
         controls_n: a.1.clone(),
@@ -431,14 +449,20 @@ fn keep_answered(
         replays: times.len(),
     };
     for (i, instance) in recorded.into_iter().enumerate() {
-        let (a1, a2) = (&first.qp1[i], &first.qp2[i]);
+        let (default, shadow) = (&first.default[i], &first.shadow[i]);
+        let answered = default.0;
+        let (a1, t1, a2, t2) = if default_is_one_qp {
+            (default, &times_default[i], shadow, &times_shadow[i])
+        } else {
+            (shadow, &times_shadow[i], default, &times_default[i])
+        };
         our.solver_failures_qp1 += usize::from(!a1.0);
         our.solver_failures_qp2 += usize::from(!a2.0);
-        if !a1.0 {
+        if !answered {
             continue;
         }
-        our.qp1.push(solution(a1, &times1[i]));
-        our.qp2.push(solution(a2, &times2[i]));
+        our.qp1.push(solution(a1, t1));
+        our.qp2.push(solution(a2, t2));
         instances.push(Instance {
             id: instances.len(),
             ..instance

@@ -63,11 +63,25 @@ pub enum NmpcError {
     Horizon(usize),
 }
 
+/// The interior-point tolerance of every QP but the last (unless `qp_tolerance`
+/// is looser): its answer is only the next linearisation point, and the
+/// last QP corrects what this one leaves.
+const LINEARISATION_POINT_TOLERANCE: f64 = 1e-5;
+
+/// Which backend answered a QP: its solution is where the next one linearises.
+#[derive(Debug, Clone, Copy)]
+enum Backend {
+    Structured,
+    Clarabel(usize),
+}
+
 /// The NMPC with its preallocated workspace.
 #[derive(Debug)]
 pub struct Nmpc {
     collocation_per_zoh: usize,
     qp_iterations: usize,
+    /// The last QP's interior-point tolerance.
+    qp_tolerance: f64,
     actuator_min_n: f64,
     actuator_max_n: f64,
     min_steps: usize,
@@ -128,6 +142,7 @@ impl Nmpc {
         Ok(Self {
             collocation_per_zoh: m,
             qp_iterations: config.nmpc.qp_iterations,
+            qp_tolerance: config.nmpc.qp_tolerance,
             actuator_min_n: limits.actuator_min_n,
             actuator_max_n: limits.actuator_max_n,
             min_steps,
@@ -236,25 +251,52 @@ impl Nmpc {
         let mut interior_point_iterations = 0;
         let mut max_violation_n = 0.0;
         let mut qp_fallbacks = 0;
-        for _ in 0..self.qp_iterations {
+        let mut answered_by = None;
+        let mut qp_iterations = 0;
+        for iteration in 0..self.qp_iterations {
+            if let Some((_, solver)) = &mut self.structured {
+                solver.set_tolerance(if iteration + 1 == self.qp_iterations {
+                    self.qp_tolerance
+                } else {
+                    self.qp_tolerance.max(LINEARISATION_POINT_TOLERANCE)
+                });
+            }
             probe(UpdatePhase::Linearisation);
-            self.linearisation.linearise(
-                x0,
-                activation,
-                &self.guess_n[..steps],
-                self.collocation_per_zoh,
-            );
+            match answered_by {
+                Some(backend) => self.linearise_at_solution(backend, activation, steps),
+                _ => self.linearisation.linearise(
+                    x0,
+                    activation,
+                    &self.guess_n[..steps],
+                    self.collocation_per_zoh,
+                ),
+            }
+            // A later iteration that fails keeps the earlier QP's answer.
             if !self.linearisation.is_finite(intervals) {
+                if answered_by.is_some() {
+                    break;
+                }
                 return Err(NmpcError::NonFinite);
             }
             probe(UpdatePhase::QpSolve);
             let result = match self.solve_structured(x0, desired_n, applied_force_n, steps) {
-                Some(result) => result,
+                Some(result) => {
+                    answered_by = Some(Backend::Structured);
+                    result
+                }
                 None => {
                     qp_fallbacks += u32::from(self.structured.is_some());
-                    self.solve_clarabel(qp_index, x0, desired_n, applied_force_n)?
+                    match self.solve_clarabel(qp_index, x0, desired_n, applied_force_n) {
+                        Ok(result) => {
+                            answered_by = Some(Backend::Clarabel(qp_index));
+                            result
+                        }
+                        Err(_) if answered_by.is_some() => break,
+                        Err(e) => return Err(e),
+                    }
                 }
             };
+            qp_iterations += 1;
             interior_point_iterations += result.iterations;
             max_violation_n = result.slack_n;
         }
@@ -268,11 +310,32 @@ impl Nmpc {
         self.plan_now = 0;
         Ok(NmpcSolution {
             actuator_force_n: self.plan_n[0],
-            qp_iterations: self.qp_iterations as u32,
+            qp_iterations,
             interior_point_iterations,
             max_violation_n,
             qp_fallbacks,
         })
+    }
+
+    /// Linearises at the collocation states of the QP `backend` answered last.
+    fn linearise_at_solution(&mut self, backend: Backend, activation: &[f64], steps: usize) {
+        let scale = self.transcription.scale;
+        let intervals = steps * self.collocation_per_zoh;
+        let unscaled = |xi: [f64; 3]| std::array::from_fn(|c| xi[c] * scale[c]);
+        match (backend, &self.structured) {
+            (Backend::Structured, Some((stages, solver))) => {
+                self.linearisation
+                    .linearise_at_states(activation, intervals, |i| {
+                        unscaled(stages.point(i, &solver.y).into())
+                    });
+            }
+            (Backend::Clarabel(q), _) => {
+                let qp = &self.qps[q];
+                self.linearisation
+                    .linearise_at_states(activation, intervals, |i| unscaled(qp.point(i)));
+            }
+            (Backend::Structured, None) => {}
+        }
     }
 
     /// Warm start: the previous plan shifted by one period, its last move held.

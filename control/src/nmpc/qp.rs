@@ -341,6 +341,12 @@ impl HorizonQp {
         &self.forces_n
     }
 
+    /// The scaled state ξ_i (1 ≤ i ≤ K) of the last solution.
+    pub fn point(&self, i: usize) -> [f64; 3] {
+        let x = &self.solver.solution.x;
+        std::array::from_fn(|c| x[3 * (i - 1) + c])
+    }
+
     /// Updates the defects at the linearisation, the tracking targets, and solves.
     pub fn solve(
         &mut self,

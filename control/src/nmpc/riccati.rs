@@ -89,6 +89,11 @@ impl RiccatiSolver {
         }
     }
 
+    /// The stopping tolerance of the next solves.
+    pub fn set_tolerance(&mut self, tolerance: f64) {
+        self.tolerance = tolerance;
+    }
+
     /// The input u_j of the last solution, in units of F0.
     pub fn input(&self, j: usize) -> f64 {
         self.y[j][INPUT]

@@ -119,6 +119,8 @@ pub struct StageQp {
     pub initial: StateVector,
     /// The cost's constant, so that [`StageQp`] and Clarabel report the same cost.
     pub constant: f64,
+    /// ξ_i = P_i y_j + p_i for the points i = 1..=K (index i), j = (i − 1) / M.
+    points: Vec<(PointMap, Vector3<f64>)>,
     collocation_per_zoh: usize,
     tracking_weight: f64,
     actuator_weight: f64,
@@ -151,6 +153,7 @@ impl StageQp {
             unit_start: vec![0; max_steps],
             initial: StateVector::zeros(),
             constant: 0.0,
+            points: vec![(PointMap::zeros(), Vector3::zeros()); max_steps * m + 1],
             collocation_per_zoh: m,
             tracking_weight: config.weights.tracking / m as f64,
             actuator_weight: config.weights.actuator,
@@ -163,6 +166,12 @@ impl StageQp {
 
     pub fn max_steps(&self) -> usize {
         self.hessian.len()
+    }
+
+    /// The scaled state ξ_i (1 ≤ i ≤ K) of the stage variables `y`.
+    pub fn point(&self, i: usize, y: &[StageVector]) -> Vector3<f64> {
+        let (map, offset) = &self.points[i];
+        map * y[(i - 1) / self.collocation_per_zoh] + offset
     }
 
     /// Condenses the transcription at `lin` into `steps` stages.
@@ -284,6 +293,7 @@ impl StageQp {
             h += force * force.transpose() * (2.0 * tw);
             g += force * (2.0 * tw * miss);
             self.constant += tw * miss * miss;
+            self.points[i + 1] = (next, next_offset);
             point = next;
             offset = next_offset;
         }

@@ -88,7 +88,30 @@ impl Linearisation {
                 x = m.force_rk4_step(&x, (a0, 0.5 * (a0 + a1), a1), force, dt);
             }
         }
-        // Hermite–Simpson midpoints: x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1}).
+        self.linearise_midpoints(activation, intervals);
+    }
+
+    /// Linearises at `state_at(i)` for the points i = 1..=`intervals` (x_0 stays
+    /// where [`Self::linearise`] put it): a QP's collocation states, so that the
+    /// next QP is a Newton step on the Hermite–Simpson NLP itself rather than
+    /// on a rollout that the collocation defects do not reproduce exactly.
+    pub fn linearise_at_states(
+        &mut self,
+        activation: &[f64],
+        intervals: usize,
+        state_at: impl Fn(usize) -> [f64; 3],
+    ) {
+        for i in 1..=intervals {
+            let fine = i * self.fine_per_interval;
+            let x = ForceState::from_array(state_at(i));
+            self.nodes[i] = linearise_at(&self.model, &x, activation[fine]);
+        }
+        self.linearise_midpoints(activation, intervals);
+    }
+
+    /// Hermite–Simpson midpoints: x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1}).
+    fn linearise_midpoints(&mut self, activation: &[f64], intervals: usize) {
+        let m = &self.model;
         let h = self.h_s;
         for i in 0..intervals {
             let (a, b) = (&self.nodes[i], &self.nodes[i + 1]);
