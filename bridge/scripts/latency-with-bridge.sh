@@ -12,9 +12,12 @@
 # plant-sim; BRIDGE_BIN_DIR holds tendon-bridge (default
 # bridge/target/release, else BIN_DIR: bridge/ci.sh and a build with
 # CARGO_TARGET_DIR=target put it beside the others).
-# Prints one line per run (update p50/p99 [us], service misses, host stalls,
-# statuses and telemetry records the remote side published), then a
-# Markdown table of the runs with the medians and the ratio with/without.
+# Prints one line per run (update p50/p99 [us], the p99 without the ticks a
+# host stall overlapped, service misses, host stalls, statuses and telemetry
+# records the remote side published), then a Markdown table of the runs
+# with the medians and the ratios with/without. Host stalls pause the whole
+# guest and do not come from the view or the bridge; when they are many,
+# the p99 without them is the one that shows what the two cost the loop.
 set -euo pipefail
 pairs=${1:-3}
 duration_s=${2:-20}
@@ -73,12 +76,13 @@ p = os.path.join(out, "remote.json")
 if os.path.exists(p):
     for s in json.load(open(p))["services"]:
         across[s["service"].rsplit("/", 1)[-1]] = s["forwarded"]
-row = dict(mode=mode, run=int(i), p50=u["p50"], p99=u["p99"],
+quiet = r["stages"]["update_no_host_stall"]
+row = dict(mode=mode, run=int(i), p50=u["p50"], p99=u["p99"], p99_quiet=quiet["p99"],
            misses=r["deadline_misses_service"], stalls=r["host_stalls"]["count"],
            load=r.get("load_average_end", "?"), **across)
 open(runs, "a").write(json.dumps(row) + "\n")
 print(f"{mode:8s} service_misses {row['misses']:3d} update p50 {row['p50']:7.1f} "
-      f"p99 {row['p99']:7.1f} us  host_stalls {row['stalls']:3d}  "
+      f"p99 {row['p99']:7.1f} (without host-stalled ticks {row['p99_quiet']:7.1f}) us  host_stalls {row['stalls']:3d}  "
       f"statuses_across {across['status']}  records_across {across['telemetry']}", flush=True)
 PY
 }
@@ -91,14 +95,15 @@ done
 python3 - "$work/runs.jsonl" <<'PY'
 import json, statistics, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
-print("\n| run | view + bridge | update p50 (µs) | update p99 (µs) | service misses | host stalls | records across |")
-print("|---|---|---|---|---|---|---|")
+print("\n| run | view + bridge | update p50 (µs) | update p99 (µs) | update p99 without host-stalled ticks (µs) | service misses | host stalls | records across |")
+print("|---|---|---|---|---|---|---|---|")
 for k, r in enumerate(rows, 1):
     print(f"| {k} | {'with' if r['mode'] == 'with' else 'without'} | {r['p50']:.1f} | {r['p99']:.1f} "
-          f"| {r['misses']} | {r['stalls']} | {r['telemetry']} |")
-med = {m: statistics.median(r["p99"] for r in rows if r["mode"] == m) for m in ("without", "with")}
+          f"| {r['p99_quiet']:.1f} | {r['misses']} | {r['stalls']} | {r['telemetry']} |")
 miss = {m: sum(r["misses"] for r in rows if r["mode"] == m) for m in ("without", "with")}
-print(f"\nmedian update p99: without {med['without']:.1f} µs, with {med['with']:.1f} µs, "
-      f"ratio with/without {med['with'] / med['without']:.3f}; "
-      f"service misses: without {miss['without']}, with {miss['with']}")
+for key, what in (("p99", "update p99"), ("p99_quiet", "update p99 without host-stalled ticks")):
+    med = {m: statistics.median(r[key] for r in rows if r["mode"] == m) for m in ("without", "with")}
+    print(f"median {what}: without {med['without']:.1f} µs, with {med['with']:.1f} µs, "
+          f"ratio with/without {med['with'] / med['without']:.3f}")
+print(f"service misses: without {miss['without']}, with {miss['with']}")
 PY

@@ -67,8 +67,8 @@ fn assert_within(riccati: &[f64], clarabel: &[f64], hops: std::ops::Range<usize>
 /// A = 1, T = 0.4 s (the paper's Fig. 6 condition): unassisted, every hop
 /// from the second on exceeds the bound.
 ///
-/// At the product's tolerance (1e-5) the hops that need assistance agree
-/// within 1 N. The first hop (1.9 kN unassisted, far under the bound) is
+/// At the product's tolerance (`ControllerConfig::default()`) the hops that
+/// need assistance agree within 1 N. The first hop (1.9 kN unassisted, far under the bound) is
 /// lowered only by the tracking term, where the cost is flat in F_ac: there
 /// each backend lands 2–4 N from the exact minimiser, so the two agree
 /// within 5 N. Solved to 1e-7, every hop agrees within 1 N.
