@@ -9,24 +9,7 @@ use std::io;
 
 /// Pins the calling thread to one CPU.
 pub fn pin_to_cpu(cpu: usize) -> io::Result<()> {
-    if cpu >= libc::CPU_SETSIZE as usize {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            format!("cpu {cpu} is out of range"),
-        ));
-    }
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET stays in bounds
-    // (checked above); pid 0 is the calling thread.
-    let rc = unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut set);
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-    };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(io::Error::last_os_error())
-    }
+    pin_to_cpus(&[cpu])
 }
 
 /// Confines the calling thread to `cpus` (threads it starts afterwards
@@ -38,7 +21,8 @@ pub fn pin_to_cpus(cpus: &[usize]) -> io::Result<()> {
             format!("cpu set {cpus:?} is empty or out of range"),
         ));
     }
-    // SAFETY: as in `pin_to_cpu`; every index was checked above.
+    // SAFETY: a zeroed cpu_set_t is the empty set; every CPU_SET index was
+    // checked above to be in bounds; pid 0 is the calling thread.
     let rc = unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         for &cpu in cpus {
