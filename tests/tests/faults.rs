@@ -10,9 +10,27 @@ use std::time::Duration;
 /// Kills of tendond in one run; host stalls may excuse up to 2 of them.
 const KILLS: usize = 3;
 
+/// Runs of the kill test at most: a host that pauses this VM many times a
+/// second can excuse every kill of a run, which then judged nothing and is
+/// run again; only the last run's share is final.
+const ATTEMPTS: usize = 3;
+
 #[test]
 fn a_killed_tendond_is_detected_the_actuator_ramps_to_zero_and_a_new_one_takes_over() {
     let _turn = exclusive();
+    for attempt in 1..=ATTEMPTS {
+        let excused = kill_and_restart_tendond();
+        if excused < KILLS || attempt == ATTEMPTS {
+            assert_excused_share(excused, KILLS, 2.0 / 3.0, "killed controller");
+            return;
+        }
+        eprintln!("run {attempt}: every kill was excused by host stalls; running again");
+    }
+}
+
+/// One plant run with `KILLS` kills and restarts of tendond; asserts every
+/// kill that no host stall overlapped and returns how many were excused.
+fn kill_and_restart_tendond() -> usize {
     let rig = Rig::new("killc");
     let names = ServiceNames::new(&rig.instance).unwrap();
     let mut tendond = rig.tendond("c0", &["--cpu", "1"]);
@@ -100,13 +118,13 @@ fn a_killed_tendond_is_detected_the_actuator_ramps_to_zero_and_a_new_one_takes_o
             "the restarted tendond took over: {e:?}"
         );
     }
-    assert_excused_share(excused, KILLS, 2.0 / 3.0, "killed controller");
     let last_cycles = rig.tendond_summary(&format!("c{KILLS}"))["counters"]["cycles"]
         .as_u64()
         .unwrap();
     assert!(last_cycles > 50, "the new tendond answered: {last_cycles}");
     assert_eq!(s.stop_reason, "duration", "the plant ran through");
     rig.finish();
+    excused
 }
 
 fn status(
