@@ -4,7 +4,10 @@
 //! prediction, the rollout and linearisation, the QP solves and the whole
 //! update, and the loop's largest tendon force.
 //!
-//! `cargo run -p control --example update_phases [PREDICTOR_DT_S [QP_ITERATIONS [QP_TOLERANCE]]]`
+//! `cargo run -p control --example update_phases [PREDICTOR_DT_S [QP_ITERATIONS [QP_TOLERANCE]]] [--riccati-only]`
+//!
+//! Also prints the interior-point iterations of each triggered update,
+//! summed over its QPs.
 
 use control::{Controller, ControllerConfig, ControllerKind, Observation, QpSolver, UpdatePhase};
 use model::{HalfSine, Model, Params};
@@ -23,7 +26,12 @@ fn main() {
         .get(1)
         .map_or(defaults.nmpc.qp_iterations, |n| *n as usize);
     let qp_tolerance = args.get(2).copied().unwrap_or(defaults.nmpc.qp_tolerance);
-    for qp_solver in [QpSolver::Riccati, QpSolver::Clarabel] {
+    let solvers: &[QpSolver] = if std::env::args().any(|a| a == "--riccati-only") {
+        &[QpSolver::Riccati]
+    } else {
+        &[QpSolver::Riccati, QpSolver::Clarabel]
+    };
+    for &qp_solver in solvers {
         let mut config = ControllerConfig {
             predictor_dt_s,
             ..ControllerConfig::default()
@@ -31,7 +39,15 @@ fn main() {
         config.nmpc.qp_iterations = qp_iterations;
         config.nmpc.qp_tolerance = qp_tolerance;
         config.nmpc.qp_solver = qp_solver;
-        let (mut times, peak_n) = closed_loop(&config);
+        let (mut times, mut iterations, peak_n) = closed_loop(&config);
+        iterations.sort_unstable();
+        let q = |p: f64| iterations[((iterations.len() - 1) as f64 * p).round() as usize];
+        println!(
+            "{qp_solver:?} interior-point iterations per update: p50 {}, p90 {}, max {}",
+            q(0.5),
+            q(0.9),
+            q(1.0)
+        );
         for (name, v) in PHASES.iter().zip(times.iter_mut()) {
             v.sort_by(f64::total_cmp);
             let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
@@ -47,14 +63,16 @@ fn main() {
     }
 }
 
-/// Phase times of the triggered updates (µs) and the largest tendon force.
-fn closed_loop(config: &ControllerConfig) -> ([Vec<f64>; 4], f64) {
+/// Phase times of the triggered updates (µs), their interior-point
+/// iterations and the largest tendon force.
+fn closed_loop(config: &ControllerConfig) -> ([Vec<f64>; 4], Vec<u32>, f64) {
     let params = Params::default();
     let plant = Model::new(&params);
     let excitation = HalfSine::new(1.0, 0.75);
     let mut controller =
         Controller::new(ControllerKind::Nmpc, config, &params, excitation).expect("valid");
     let mut times: [Vec<f64>; 4] = Default::default();
+    let mut iterations = Vec::new();
     let mut peak_n = 0.0f64;
     for round in 0..4 {
         controller.reset();
@@ -92,11 +110,12 @@ fn closed_loop(config: &ControllerConfig) -> ([Vec<f64>; 4], f64) {
                     for (v, us) in times.iter_mut().zip(phase_us) {
                         v.push(us);
                     }
+                    iterations.push(command.interior_point_iterations);
                 }
             }
             s = plant.rk4_step(&s, excitation.at(t), force_n, dt);
             peak_n = peak_n.max(plant.tendon_force_of(&s));
         }
     }
-    (times, peak_n)
+    (times, iterations, peak_n)
 }

@@ -4,15 +4,33 @@
 //! so the curves at the step's later three RK4 stages follow from their value
 //! and four derivatives at its start: no exp and no division on the step's
 //! critical path, which runs through f_L into the fibre velocity. The
-//! remainder of the degree-4 expansion, f⁽⁵⁾ Δl⁵ / 5!, stays below 1e-10 for
-//! |Δl| ≤ MAX_OFFSET (the steepest Gaussian of f_L at l = 0.6 gives the
-//! bound); beyond it, or across the passive curve's kink at l = 1, the exact
-//! curves are evaluated instead.
+//! remainder of the degree-4 expansion, f⁽⁵⁾ Δl⁵ / 5!, stays below 2e-10
+//! (relative) for |Δl| ≤ 1.5e-3, all that the 0.25 ms plant reaches, and
+//! below 3e-7 (6e-8 of f_L's unit scale) for |Δl| ≤ MAX_OFFSET, which the
+//! predictor's and the NMPC rollout's 1.25 ms steps reach (the steepest
+//! Gaussian of f_L at l = 0.6 gives both bounds): 6e-8 of F0 is a
+//! thousandth of a newton, against the predictor's 0.5 N budget. Beyond
+//! MAX_OFFSET, or across the passive curve's kink at l = 1, the exact curves
+//! are evaluated instead.
 
 use crate::curves::{ACTIVE_FORCE_LENGTH_TERMS, PassiveCurve, active_force_length};
 
-/// Largest |l − l0| served by the expansion (hopping needs at most 1.1e-3).
-pub(crate) const MAX_OFFSET: f64 = 1.5e-3;
+/// Largest |l − l0| served by the expansion: hopping reaches 1.1e-3 in a
+/// 0.25 ms step and about 5.5e-3 in a 1.25 ms one. Up to 1.5e-3 the
+/// remainder is 2e-10, up to this 3e-7 (relative); 1.5e-3 was the bound
+/// until the coarse steps of the predictor and the rollout came to use it,
+/// and left them three exps per stage.
+pub(crate) const MAX_OFFSET: f64 = 6e-3;
+
+/// c |Δl| up to which the passive curve's expansion, e^{c Δl} to degree 4,
+/// is served: remainder (c Δl)⁵ / 5! ≤ 5e-10 relative. It caps the offset
+/// for steep passive curves (c = k_PE / ε₀ is 5.7 by default, where
+/// MAX_OFFSET gives c Δl = 0.034).
+const PASSIVE_EXPONENT_OFFSET: f64 = 0.035;
+
+/// The offset up to which the remainder is 2e-10.
+#[cfg(test)]
+const PLANT_STEP_OFFSET: f64 = 1.5e-3;
 
 /// f_L and f_PE around l0 as Taylor coefficients f⁽ⁿ⁾(l0)/n!, n = 0..4.
 #[derive(Debug, Clone, Copy)]
@@ -22,6 +40,8 @@ pub(crate) struct FiberCurves {
     passive: [f64; 5],
     /// Whether l0 > 1, where the passive curve is engaged.
     stretched: bool,
+    /// Largest |l − l0| served: MAX_OFFSET, less for a steep passive curve.
+    max_offset: f64,
     /// False when l0 is outside the range the expansion is made for.
     usable: bool,
 }
@@ -46,6 +66,7 @@ impl FiberCurves {
                 active: [active_force_length(l0), f64::NAN, 0.0, 0.0, 0.0],
                 passive: [passive.force(l0), f64::NAN, 0.0, 0.0, 0.0],
                 stretched,
+                max_offset: 0.0,
                 usable: false,
             };
         }
@@ -74,8 +95,9 @@ impl FiberCurves {
             active[3] += e * h3 * (1.0 / 6.0);
             active[4] += e * h4 * (1.0 / 24.0);
         }
+        let passive_exponent = passive.exponent_per_length;
         let passive = if stretched {
-            let c = passive.exponent_per_length;
+            let c = passive_exponent;
             let x_pe = (l0 - 1.0) * c;
             let exp_pe = x_pe.exp();
             let e = exp_pe * passive.per_scale;
@@ -95,11 +117,17 @@ impl FiberCurves {
         } else {
             [0.0; 5]
         };
+        let max_offset = if stretched {
+            MAX_OFFSET.min(PASSIVE_EXPONENT_OFFSET / passive_exponent)
+        } else {
+            MAX_OFFSET
+        };
         Self {
             l0,
             active,
             passive,
             stretched,
+            max_offset,
             usable: true,
         }
     }
@@ -114,7 +142,7 @@ impl FiberCurves {
     #[inline(always)]
     pub(crate) fn near(&self, l: f64, passive: &PassiveCurve) -> (f64, f64) {
         let dl = l - self.l0;
-        if self.usable && dl.abs() <= MAX_OFFSET && (l > 1.0) == self.stretched {
+        if self.usable && dl.abs() <= self.max_offset && (l > 1.0) == self.stretched {
             (polynomial(&self.active, dl), polynomial(&self.passive, dl))
         } else {
             (active_force_length(l), passive.force(l))
@@ -130,24 +158,45 @@ mod tests {
     #[test]
     fn expansions_match_the_exact_curves_within_their_range() {
         let passive = Model::new(&Params::default()).passive();
-        let mut worst = 0.0f64;
-        for i in 0..=400 {
-            let l0 = 0.6 + i as f64 * 0.002;
-            let curves = FiberCurves::at(l0, &passive);
-            let (fl0, fpe0) = curves.at_origin();
-            assert!((fl0 - active_force_length(l0)).abs() < 1e-15);
-            assert!((fpe0 - passive.force(l0)).abs() < 1e-15);
-            for j in -10..=10 {
-                let l = l0 + j as f64 * MAX_OFFSET / 10.0;
-                let (fl, fpe) = curves.near(l, &passive);
-                let exact_fl: f64 = active_force_length(l);
-                let exact_fpe: f64 = passive.force(l);
-                worst = worst
-                    .max((fl - exact_fl).abs() / exact_fl)
-                    .max((fpe - exact_fpe).abs() / exact_fpe.max(1e-3));
+        for (offset, bound) in [(PLANT_STEP_OFFSET, 2e-10), (MAX_OFFSET, 3e-7)] {
+            let mut worst = 0.0f64;
+            for i in 0..=400 {
+                let l0 = 0.6 + i as f64 * 0.002;
+                let curves = FiberCurves::at(l0, &passive);
+                let (fl0, fpe0) = curves.at_origin();
+                assert!((fl0 - active_force_length(l0)).abs() < 1e-15);
+                assert!((fpe0 - passive.force(l0)).abs() < 1e-15);
+                for j in -10..=10 {
+                    let l = l0 + j as f64 * offset / 10.0;
+                    let (fl, fpe) = curves.near(l, &passive);
+                    let exact_fl: f64 = active_force_length(l);
+                    let exact_fpe: f64 = passive.force(l);
+                    worst = worst
+                        .max((fl - exact_fl).abs() / exact_fl)
+                        .max((fpe - exact_fpe).abs() / exact_fpe.max(1e-3));
+                }
             }
+            assert!(
+                worst < bound,
+                "|Δl| ≤ {offset}: worst relative error {worst:e}"
+            );
         }
-        assert!(worst < 2e-10, "worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn a_steep_passive_curve_narrows_the_expansion() {
+        // c = k_PE / ε₀ = 57: the expansion serves |Δl| ≤ 0.035 / 57 = 6.2e-4.
+        let passive = PassiveCurve::new(3.4, 0.06);
+        let curves = FiberCurves::at(1.05, &passive);
+        let l = 1.05 + 1e-3;
+        assert_eq!(
+            curves.near(l, &passive),
+            (active_force_length(l), passive.force(l))
+        );
+        let l = 1.05 + 5e-4;
+        let (_, fpe) = curves.near(l, &passive);
+        let exact = passive.force(l);
+        assert!((fpe - exact).abs() <= 1e-9 * exact, "{fpe} against {exact}");
     }
 
     #[test]

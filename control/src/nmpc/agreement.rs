@@ -1,5 +1,7 @@
 //! The structured solver and Clarabel answer the same QPs alike: QPs recorded
-//! from closed-loop runs over several conditions, each solved by both.
+//! from closed-loop runs over several conditions, each solved by both. The
+//! loop's own answer, whose last QP started warm from the first's slacks and
+//! multipliers, is compared with the cold re-solve of the same QP too.
 
 use super::Nmpc;
 use super::qp::QpResult;
@@ -13,7 +15,7 @@ fn solve_last_with_both(nmpc: &mut Nmpc) -> (Answer, Answer) {
     let (x0, desired_n, applied_force_n, steps) = nmpc.last_problem.take().unwrap();
     let qp_index = steps - nmpc.min_steps;
     let structured = nmpc
-        .solve_structured(&x0, &desired_n, applied_force_n, steps)
+        .solve_structured(&x0, &desired_n, applied_force_n, steps, false)
         .map(|r| (r, nmpc.guess_n[..steps].to_vec()));
     let clarabel = nmpc
         .solve_clarabel(qp_index, &x0, &desired_n, applied_force_n)
@@ -26,6 +28,8 @@ struct Differences {
     cost_relative: Vec<f64>,
     first_force_n: Vec<f64>,
     plan_force_n: Vec<f64>,
+    /// max_j |ΔF_ac,j| between the loop's warm-started plan and the cold re-solve.
+    warm_plan_force_n: Vec<f64>,
     structured_iterations: Vec<u32>,
     clarabel_iterations: Vec<u32>,
     structured_failures: usize,
@@ -58,8 +62,11 @@ fn record(amplitude: f64, period_s: f64, qp_tolerance: f64, d: &mut Differences)
             force_n = command.actuator_force_n;
             let nmpc = controller.nmpc_mut().unwrap();
             if command.triggered {
+                let warm_plan = nmpc.plan_n().to_vec();
                 match solve_last_with_both(nmpc) {
                     (Some((s, sp)), Some((c, cp))) => {
+                        let warm = warm_plan.iter().zip(&sp).map(|(a, b)| (a - b).abs());
+                        d.warm_plan_force_n.push(warm.fold(0.0, f64::max));
                         d.cost_relative
                             .push((s.cost - c.cost).abs() / c.cost.abs().max(1e-3));
                         d.first_force_n.push((sp[0] - cp[0]).abs());
@@ -93,12 +100,13 @@ fn quantiles(name: &str, v: &mut [f64]) -> (f64, f64) {
 }
 
 /// Records and compares the QPs of nine conditions solved to `qp_tolerance`;
-/// returns the largest relative cost and first-move differences.
-fn compare(qp_tolerance: f64) -> (f64, f64) {
+/// returns the largest relative cost, first-move and warm-against-cold plan differences.
+fn compare(qp_tolerance: f64) -> (f64, f64, f64) {
     let mut d = Differences {
         cost_relative: Vec::new(),
         first_force_n: Vec::new(),
         plan_force_n: Vec::new(),
+        warm_plan_force_n: Vec::new(),
         structured_iterations: Vec::new(),
         clarabel_iterations: Vec::new(),
         structured_failures: 0,
@@ -119,11 +127,15 @@ fn compare(qp_tolerance: f64) -> (f64, f64) {
     let (_, cost_max) = quantiles("relative cost difference", &mut d.cost_relative);
     let (_, first_max) = quantiles("|ΔF_ac,0| (N)", &mut d.first_force_n);
     quantiles("max_j |ΔF_ac,j| (N)", &mut d.plan_force_n);
+    let (_, warm_max) = quantiles(
+        "max_j |ΔF_ac,j| warm loop vs cold Riccati (N)",
+        &mut d.warm_plan_force_n,
+    );
     let mut its: Vec<f64> = d.structured_iterations.iter().map(|&i| i as f64).collect();
     quantiles("Riccati IP iterations", &mut its);
     let mut its: Vec<f64> = d.clarabel_iterations.iter().map(|&i| i as f64).collect();
     quantiles("Clarabel IP iterations", &mut its);
-    (cost_max, first_max)
+    (cost_max, first_max, warm_max)
 }
 
 /// At the controller's tolerance the cost is flat in F_ac (w1 = 1e-3 on
@@ -131,9 +143,15 @@ fn compare(qp_tolerance: f64) -> (f64, f64) {
 /// newtons; solved tightly, both backends must land on the same minimiser.
 #[test]
 fn riccati_and_clarabel_agree_on_recorded_closed_loop_qps() {
-    let (cost_max, _) = compare(ControllerConfig::default().nmpc.qp_tolerance);
+    let (cost_max, _, _) = compare(ControllerConfig::default().nmpc.qp_tolerance);
     assert!(cost_max <= 1e-2, "cost differs by {cost_max:.2e}");
-    let (cost_max, first_max) = compare(1e-9);
+    let (cost_max, first_max, warm_max) = compare(1e-9);
     assert!(cost_max <= 1e-6, "cost differs by {cost_max:.2e}");
     assert!(first_max <= 0.5, "F_ac,0 differs by {first_max:.3} N");
+    // The whole plan, not only its first move: as flat as the backends'
+    // plans are against each other (0.75 N at most at 1e-9).
+    assert!(
+        warm_max <= 1.0,
+        "the warm-started plan differs from the cold one by {warm_max:.3} N"
+    );
 }

@@ -65,8 +65,16 @@ pub enum NmpcError {
 
 /// The interior-point tolerance of every QP but the last (unless `qp_tolerance`
 /// is looser): its answer is only the next linearisation point, and the
-/// last QP corrects what this one leaves.
-const LINEARISATION_POINT_TOLERANCE: f64 = 1e-5;
+/// last QP corrects what this one leaves. 1e-3 (was 1e-5) saves two of the
+/// first QP's six interior-point iterations at the median and leaves the
+/// cost gap to the NLP's optimum where it was (docs/performance.md, B6).
+const LINEARISATION_POINT_TOLERANCE: f64 = 1e-3;
+
+/// A QP after the first starts its interior point from the previous QP's
+/// slacks and multipliers, each lifted to at least this (units of F0): the
+/// two QPs of an update differ by one relinearisation, so the previous
+/// active set is nearly right, and μ starts near 10⁻⁴ instead of 10⁻².
+const WARM_START_FLOOR: f64 = 1e-4;
 
 /// Which backend answered a QP: its solution is where the next one linearises.
 #[derive(Debug, Clone, Copy)]
@@ -279,7 +287,9 @@ impl Nmpc {
                 return Err(NmpcError::NonFinite);
             }
             probe(UpdatePhase::QpSolve);
-            let result = match self.solve_structured(x0, desired_n, applied_force_n, steps) {
+            // Only the structured solver's own last answer is a warm start.
+            let warm = matches!(answered_by, Some(Backend::Structured));
+            let result = match self.solve_structured(x0, desired_n, applied_force_n, steps, warm) {
                 Some(result) => {
                     answered_by = Some(Backend::Structured);
                     result
@@ -356,13 +366,15 @@ impl Nmpc {
         }
     }
 
-    /// The structured backend on the current linearisation; the new guess on success.
+    /// The structured backend on the current linearisation, warm-started from
+    /// its previous solve if `warm`; the new guess on success.
     fn solve_structured(
         &mut self,
         x0: &ForceState<f64>,
         desired_n: &[f64],
         applied_force_n: f64,
         steps: usize,
+        warm: bool,
     ) -> Option<QpResult> {
         let (stages, solver) = self.structured.as_mut()?;
         let tr = &self.transcription;
@@ -382,9 +394,11 @@ impl Nmpc {
         let margin = 0.05 * (hi - lo);
         let guess = &self.guess_n;
         let result = solver
-            .solve(stages, |j| {
-                crate::bounded(guess[j] / f0, lo + margin, hi - margin)
-            })
+            .solve(
+                stages,
+                |j| crate::bounded(guess[j] / f0, lo + margin, hi - margin),
+                warm.then_some(WARM_START_FLOOR),
+            )
             .ok()?;
         let slack_n = solver.slack() * f0;
         let finite = slack_n.is_finite() && (0..steps).all(|j| solver.input(j).is_finite());

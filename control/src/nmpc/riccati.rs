@@ -104,15 +104,22 @@ impl RiccatiSolver {
         self.y[0][SLACK]
     }
 
-    /// Solves `qp` from the inputs `initial_inputs` (units of F0).
+    /// Solves `qp` from the inputs `initial_inputs` (units of F0). With
+    /// `warm = Some(floor)`, s and λ start from the last solve's, lifted to
+    /// `floor`: for a QP with the same rows as the last one (the next QP of
+    /// the same update).
     pub fn solve(
         &mut self,
         qp: &StageQp,
         initial_inputs: impl Fn(usize) -> f64,
+        warm: Option<f64>,
     ) -> Result<RiccatiResult, RiccatiError> {
         let n = qp.stages;
         let rows = qp.row_start[n];
-        self.start(qp, initial_inputs);
+        match warm {
+            Some(floor) => self.warm_start(qp, initial_inputs, floor),
+            None => self.start(qp, initial_inputs),
+        }
         let scale = 1.0 + qp.bounds[..rows].iter().fold(0.0f64, |a, b| a.max(b.abs()));
         for iteration in 0..self.max_iterations {
             let mu = self.primal_residual(qp) / rows as f64;
@@ -164,14 +171,7 @@ impl RiccatiSolver {
 
     /// A dynamically consistent primal start and a well-centred s, λ.
     fn start(&mut self, qp: &StageQp, initial_inputs: impl Fn(usize) -> f64) {
-        let mut z = qp.initial;
-        for j in 0..qp.stages {
-            let mut y = StageVector::zeros();
-            y.fixed_rows_mut::<NZ>(0).copy_from(&z);
-            y[INPUT] = initial_inputs(j);
-            self.y[j] = y;
-            z = qp.transitions[j].apply(&y) + qp.offset[j];
-        }
+        self.consistent_primal(qp, initial_inputs);
         for j in 0..qp.stages {
             qp.rows_mul(j, &self.y[j], |r, cy| {
                 self.s[r] = (qp.bounds[r] - cy).max(START_SLACK);
@@ -184,6 +184,29 @@ impl RiccatiSolver {
         let penalty = qp.gradient[0][SLACK].max(1.0);
         self.lambda[last] = penalty;
         self.s[last] = 1.0 / penalty;
+    }
+
+    /// y from z_0 and the inputs through the dynamics, σ = 0.
+    fn consistent_primal(&mut self, qp: &StageQp, initial_inputs: impl Fn(usize) -> f64) {
+        let mut z = qp.initial;
+        for j in 0..qp.stages {
+            let mut y = StageVector::zeros();
+            y.fixed_rows_mut::<NZ>(0).copy_from(&z);
+            y[INPUT] = initial_inputs(j);
+            self.y[j] = y;
+            z = qp.transitions[j].apply(&y) + qp.offset[j];
+        }
+    }
+
+    /// The primal start of [`Self::start`], s and λ of the last solve lifted to `floor`.
+    fn warm_start(&mut self, qp: &StageQp, initial_inputs: impl Fn(usize) -> f64, floor: f64) {
+        self.consistent_primal(qp, initial_inputs);
+        for j in 0..qp.stages {
+            qp.rows_mul(j, &self.y[j], |r, cy| {
+                self.s[r] = (qp.bounds[r] - cy).max(floor);
+                self.lambda[r] = self.lambda[r].max(floor);
+            });
+        }
     }
 
     /// r_p = C y + s − d; returns sᵀλ.
