@@ -146,7 +146,9 @@ fn riccati_and_clarabel_agree_on_recorded_closed_loop_qps() {
     let (cost_max, _, _) = compare(ControllerConfig::default().nmpc.qp_tolerance);
     assert!(cost_max <= 1e-2, "cost differs by {cost_max:.2e}");
     let (cost_max, first_max, warm_max) = compare(1e-9);
-    assert!(cost_max <= 1e-6, "cost differs by {cost_max:.2e}");
+    // Each solver stops with a gap of at most 1e-9 (1 + |J|), so two answers
+    // may differ by twice that; relative to the cost floor of 1e-3 that is 2e-6.
+    assert!(cost_max <= 2e-6, "cost differs by {cost_max:.2e}");
     assert!(first_max <= 0.5, "F_ac,0 differs by {first_max:.3} N");
     // The whole plan, not only its first move: as flat as the backends'
     // plans are against each other (0.75 N at most at 1e-9).

@@ -254,15 +254,22 @@ impl RiccatiSolver {
     fn factor(&mut self, qp: &StageQp) -> Result<(), RiccatiError> {
         let mut p = StateMatrix::zeros();
         for j in (0..qp.stages).rev() {
+            // Symmetric: the upper triangle (a ≤ b) is formed, and read.
             let mut m: StageMatrix = qp.hessian[j];
-            qp.add_rows_congruence(j, &mut m, |r| self.lambda[r] / self.s[r]);
-            m += qp.transitions[j].congruence(&p);
+            qp.add_rows_congruence_upper(j, &mut m, |r| self.lambda[r] / self.s[r]);
+            qp.transitions[j].add_congruence_upper(&p, &mut m);
             let pivot = m[(INPUT, INPUT)];
             if !(pivot > 0.0 && pivot.is_finite()) {
                 return Err(RiccatiError::NotPositive);
             }
-            let gain: Gain = m.fixed_view::<1, NZ>(INPUT, 0) * (-1.0 / pivot);
-            p = m.fixed_view::<NZ, NZ>(0, 0) + m.fixed_view::<NZ, 1>(0, INPUT) * gain;
+            let coupling = m.fixed_view::<NZ, 1>(0, INPUT).into_owned();
+            let gain: Gain = coupling.transpose() * (-1.0 / pivot);
+            for b in 0..NZ {
+                for a in 0..=b {
+                    p[(a, b)] = m[(a, b)] + coupling[a] * gain[b];
+                    p[(b, a)] = p[(a, b)];
+                }
+            }
             self.gain[j] = gain;
             self.pivot[j] = pivot;
         }

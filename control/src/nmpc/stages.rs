@@ -65,7 +65,9 @@ impl Transition {
         v
     }
 
-    /// [A_j B_j]ᵀ P [A_j B_j] for a symmetric P.
+    /// [A_j B_j]ᵀ P [A_j B_j] for a symmetric P, whole: the reference of
+    /// [`Self::add_congruence_upper`].
+    #[cfg(test)]
     pub fn congruence(&self, p: &StateMatrix) -> StageMatrix {
         let q = &self.point;
         let mut m = q.tr_mul(&(p.fixed_view::<3, 3>(0, 0) * q));
@@ -82,6 +84,38 @@ impl Transition {
         m[(SLACK, INPUT)] += p[(SLACK, PREVIOUS_INPUT)];
         m[(SLACK, SLACK)] += p[(SLACK, SLACK)];
         m
+    }
+}
+
+impl Transition {
+    /// m += [A_j B_j]ᵀ P [A_j B_j] for a symmetric P, on m's upper triangle
+    /// only (a ≤ b): the factorisation mirrors it once per stage.
+    #[inline]
+    pub fn add_congruence_upper(&self, p: &StateMatrix, m: &mut StageMatrix) {
+        let q = &self.point;
+        // t = P_ξξ Q (3 × 6).
+        let t: PointMap = p.fixed_view::<3, 3>(0, 0) * q;
+        for b in 0..NY {
+            for a in 0..=b {
+                m[(a, b)] += q[(0, a)] * t[(0, b)] + q[(1, a)] * t[(1, b)] + q[(2, a)] * t[(2, b)];
+            }
+        }
+        // The shifts u_{j−1} ← u_j and σ ← σ: rows INPUT and SLACK of [A B]
+        // are unit rows, coupled to ξ through P's columns PREVIOUS_INPUT and SLACK.
+        let to_input = q.tr_mul(&p.fixed_view::<3, 1>(0, PREVIOUS_INPUT));
+        let to_slack = q.tr_mul(&p.fixed_view::<3, 1>(0, SLACK));
+        for a in 0..NY {
+            m[(a, INPUT)] += to_input[a];
+        }
+        m[(INPUT, INPUT)] += to_input[INPUT];
+        for a in 0..=SLACK {
+            m[(a, SLACK)] += to_slack[a];
+        }
+        m[(SLACK, SLACK)] += to_slack[SLACK];
+        m[(SLACK, INPUT)] += to_slack[INPUT];
+        m[(INPUT, INPUT)] += p[(PREVIOUS_INPUT, PREVIOUS_INPUT)];
+        m[(SLACK, INPUT)] += p[(PREVIOUS_INPUT, SLACK)];
+        m[(SLACK, SLACK)] += p[(SLACK, SLACK)];
     }
 }
 
@@ -240,8 +274,33 @@ impl StageQp {
         }
     }
 
-    /// m += C_jᵀ diag(w) C_j, with w_r = `w(r)` over the rows of stage j.
+    /// m += C_jᵀ diag(w) C_j on m's upper triangle only (a ≤ b), with
+    /// w_r = `w(r)` over the rows of stage j.
     #[inline]
+    pub fn add_rows_congruence_upper(
+        &self,
+        j: usize,
+        m: &mut StageMatrix,
+        w: impl Fn(usize) -> f64,
+    ) {
+        for r in self.row_start[j]..self.unit_start[j] {
+            let c = &self.rows[r];
+            let wc = c * w(r);
+            for b in 0..NY {
+                for a in 0..=b {
+                    m[(a, b)] += wc[a] * c[b];
+                }
+            }
+        }
+        for r in self.unit_start[j]..self.row_start[j + 1] {
+            let i = self.unit_rows[r].index;
+            m[(i, i)] += w(r);
+        }
+    }
+
+    /// m += C_jᵀ diag(w) C_j, with w_r = `w(r)` over the rows of stage j,
+    /// whole: the reference of [`Self::add_rows_congruence_upper`].
+    #[cfg(test)]
     pub fn add_rows_congruence(&self, j: usize, m: &mut StageMatrix, w: impl Fn(usize) -> f64) {
         for r in self.row_start[j]..self.unit_start[j] {
             let c = &self.rows[r];
@@ -314,5 +373,67 @@ impl StageQp {
         self.transitions[j] = Transition { point };
         self.offset[j] = StateVector::from([offset[0], offset[1], offset[2], 0.0, 0.0]);
         Ok(row)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic, irregular fill in [-1, 1).
+    fn fill(seed: usize) -> impl FnMut() -> f64 {
+        let mut k = seed as f64;
+        move || {
+            k += 1.0;
+            (k * 12.9898).sin() * 43_758.545_3 % 1.0
+        }
+    }
+
+    fn upper_differs(a: &StageMatrix, b: &StageMatrix) -> f64 {
+        let mut worst = 0.0f64;
+        for col in 0..NY {
+            for row in 0..=col {
+                worst = worst.max((a[(row, col)] - b[(row, col)]).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn the_upper_congruences_match_the_whole_ones() {
+        for seed in 0..20 {
+            let mut next = fill(seed * 100);
+            let transition = Transition {
+                point: PointMap::from_fn(|_, _| next()),
+            };
+            let half = StateMatrix::from_fn(|_, _| next());
+            let p = half + half.transpose();
+            let h = StageMatrix::from_fn(|_, _| next());
+            let h = h + h.transpose();
+            let mut upper = h;
+            transition.add_congruence_upper(&p, &mut upper);
+            assert!(upper_differs(&upper, &(h + transition.congruence(&p))) < 1e-13);
+
+            let mut qp = StageQp::new(&ControllerConfig::default(), 3000.0, 2);
+            qp.row_start[0] = 0;
+            qp.unit_start[0] = 4;
+            qp.row_start[1] = 6;
+            for r in 0..4 {
+                qp.rows[r] = StageVector::from_fn(|_, _| next());
+            }
+            qp.unit_rows[4] = UnitRow {
+                index: INPUT,
+                sign: 1.0,
+            };
+            qp.unit_rows[5] = UnitRow {
+                index: SLACK,
+                sign: -1.0,
+            };
+            let weights: Vec<f64> = (0..6).map(|_| next().abs() + 0.1).collect();
+            let (mut upper, mut whole) = (h, h);
+            qp.add_rows_congruence_upper(0, &mut upper, |r| weights[r]);
+            qp.add_rows_congruence(0, &mut whole, |r| weights[r]);
+            assert!(upper_differs(&upper, &whole) < 1e-13);
+        }
     }
 }
