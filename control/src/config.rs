@@ -163,10 +163,11 @@ pub struct NmpcOptions {
     /// Interior-point iteration cap of one QP solve; hitting it counts as a solver failure.
     pub max_interior_point_iterations: u32,
     /// Interior-point gap and feasibility tolerance of the last QP of an
-    /// update (the earlier one stops at 1e-5, or at this if looser: it only
-    /// sets the next linearisation point). The gap test is absolute for the
-    /// small costs of states near the bound (10⁻⁶), so 1e-5 left the
-    /// bound's slack a few newtons wide there; 1e-7 closes it.
+    /// update (the earlier one stops at 1e-3, or at this if looser: it only
+    /// sets the next linearisation point, and the last starts warm from
+    /// it). The gap test is absolute for the small costs of states near the
+    /// bound (10⁻⁶), so 1e-5 left the bound's slack a few newtons wide
+    /// there; 1e-7 closes it.
     pub qp_tolerance: f64,
     /// Largest violation of the bound (N) an answer may predict and still count as "assisting" rather than "degraded".
     pub degraded_violation_n: f64,
