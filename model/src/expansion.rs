@@ -95,9 +95,13 @@ impl FiberCurves {
             active[3] += e * h3 * (1.0 / 6.0);
             active[4] += e * h4 * (1.0 / 24.0);
         }
-        let passive_exponent = passive.exponent_per_length;
+        let max_offset = if stretched {
+            MAX_OFFSET.min(PASSIVE_EXPONENT_OFFSET / passive.exponent_per_length)
+        } else {
+            MAX_OFFSET
+        };
         let passive = if stretched {
-            let c = passive_exponent;
+            let c = passive.exponent_per_length;
             let x_pe = (l0 - 1.0) * c;
             let exp_pe = x_pe.exp();
             let e = exp_pe * passive.per_scale;
@@ -116,11 +120,6 @@ impl FiberCurves {
             ]
         } else {
             [0.0; 5]
-        };
-        let max_offset = if stretched {
-            MAX_OFFSET.min(PASSIVE_EXPONENT_OFFSET / passive_exponent)
-        } else {
-            MAX_OFFSET
         };
         Self {
             l0,

@@ -85,9 +85,7 @@ impl Transition {
         m[(SLACK, SLACK)] += p[(SLACK, SLACK)];
         m
     }
-}
 
-impl Transition {
     /// m += [A_j B_j]ᵀ P [A_j B_j] for a symmetric P, on m's upper triangle
     /// only (a ≤ b): the factorisation mirrors it once per stage.
     #[inline]
