@@ -6,6 +6,8 @@
 //! the children's logs and summaries, and children that are killed and
 //! reaped whatever happens ([`Supervised`]). [`Rig::finish`] checks that
 //! nothing of the test is left in /dev/shm or the iceoryx2 root folder.
+//! A rig has a deadline (10 min, `TENDON_IT_DEADLINE_S`): a test that hangs
+//! fails with its stacks and logs instead of holding the CI run.
 //!
 //! `cargo test --workspace` builds both binaries (for the plant-sim and
 //! service packages' own tests) into the test's profile folder before any
@@ -18,11 +20,14 @@ pub use plant_sim::run::RunSummary;
 pub use protocol::IpcSandbox;
 pub use rt::supervise::Supervised;
 
+#[path = "src/watchdog.rs"]
+mod watchdog;
+
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 /// The two binaries under test.
@@ -64,6 +69,24 @@ pub fn bins() -> Bins {
     );
 }
 
+/// The last 40 lines of every log in `dir`.
+fn logs_of(dir: &Path) -> String {
+    let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|d| d.filter_map(Result::ok).map(|e| e.path()).collect())
+        .unwrap_or_default();
+    names.sort();
+    names
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "log"))
+        .map(|p| {
+            let text = std::fs::read_to_string(p).unwrap_or_default();
+            let tail: Vec<&str> = text.lines().rev().take(40).collect();
+            let tail: Vec<&str> = tail.into_iter().rev().collect();
+            format!("--- {} ---\n{}\n", p.display(), tail.join("\n"))
+        })
+        .collect()
+}
+
 static EXCLUSIVE: Mutex<()> = Mutex::new(());
 
 /// Timing tests of one test binary take turns (they pin to the same cores).
@@ -80,6 +103,8 @@ pub struct Rig {
     pub instance: String,
     pub dir: PathBuf,
     children: AtomicUsize,
+    child_pids: Arc<Mutex<Vec<u32>>>,
+    _watchdog: watchdog::Watchdog,
 }
 
 impl Rig {
@@ -90,12 +115,24 @@ impl Rig {
         let dir = std::env::temp_dir().join(format!("tendon-it-{tag}-{pid}-{n}"));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("temp folder");
+        let instance = format!("it-{tag}-{pid}-{n}");
+        let child_pids = Arc::new(Mutex::new(Vec::new()));
+        let sandbox = IpcSandbox::new(&format!("it{tag}{n}"));
+        let subject = watchdog::Subject {
+            instance: instance.clone(),
+            dir: dir.clone(),
+            child_pids: Arc::clone(&child_pids),
+            sandbox_root: sandbox.root.clone(),
+            sandbox_prefix: sandbox.prefix.clone(),
+        };
         Self {
             bins: bins(),
-            sandbox: IpcSandbox::new(&format!("it{tag}{n}")),
-            instance: format!("it-{tag}-{pid}-{n}"),
+            sandbox,
+            instance,
             dir,
             children: AtomicUsize::new(0),
+            child_pids,
+            _watchdog: watchdog::Watchdog::arm(subject, watchdog::deadline_from_env()),
         }
     }
 
@@ -118,7 +155,11 @@ impl Rig {
             args.join(" "),
             log.display()
         );
-        Supervised::spawn(name, &mut cmd).expect("spawn")
+        let child = Supervised::spawn(name, &mut cmd).expect("spawn");
+        if let (Some(pid), Ok(mut pids)) = (child.pid(), self.child_pids.lock()) {
+            pids.push(pid);
+        }
+        child
     }
 
     /// `tendond` on this rig's instance; its JSON summary goes to `tendond-<tag>.json`.
@@ -169,20 +210,7 @@ impl Rig {
 
     /// Every child's log, for failure messages.
     pub fn logs(&self) -> String {
-        let mut names: Vec<PathBuf> = std::fs::read_dir(&self.dir)
-            .map(|d| d.filter_map(Result::ok).map(|e| e.path()).collect())
-            .unwrap_or_default();
-        names.sort();
-        names
-            .iter()
-            .filter(|p| p.extension().is_some_and(|e| e == "log"))
-            .map(|p| {
-                let text = std::fs::read_to_string(p).unwrap_or_default();
-                let tail: Vec<&str> = text.lines().rev().take(40).collect();
-                let tail: Vec<&str> = tail.into_iter().rev().collect();
-                format!("--- {} ---\n{}\n", p.display(), tail.join("\n"))
-            })
-            .collect()
+        logs_of(&self.dir)
     }
 
     /// Waits for a child to exit and checks it succeeded.
