@@ -90,20 +90,35 @@ fn give_up_on(subject: &Subject, deadline: Duration) -> ! {
         .lock()
         .map(|p| p.clone())
         .unwrap_or_default();
-    for pid in pids.into_iter().filter(|p| is_own_child(*p)) {
-        // SAFETY: kill(2) and waitpid(2) on a process whose parent is this
-        // process: an unreaped child of ours, so the pid cannot have been
-        // reused. SIGKILL cannot be caught, so the wait ends.
-        unsafe {
-            libc::kill(pid as libc::pid_t, libc::SIGKILL);
-            libc::waitpid(pid as libc::pid_t, std::ptr::null_mut(), 0);
-        }
+    let children: Vec<u32> = pids.into_iter().filter(|p| is_own_child(*p)).collect();
+    for &pid in &children {
+        // SAFETY: kill(2) on a process whose parent is this process: an
+        // unreaped child of ours, so the pid cannot have been reused.
+        unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
     }
+    reap(&children, Duration::from_secs(10));
     eprintln!("{}", crate::logs_of(&subject.dir));
     let _ = protocol::ipc::remove_prefix_leftovers(&subject.sandbox_prefix);
     let _ = std::fs::remove_dir_all(&subject.sandbox_root);
     let _ = std::fs::remove_dir_all(&subject.dir);
     std::process::exit(101);
+}
+
+/// Reaps `children` (killed), giving up after `patience`: a process stuck in
+/// the kernel must not hang the watchdog too.
+fn reap(children: &[u32], patience: Duration) {
+    let give_up = Instant::now() + patience;
+    let mut left: Vec<u32> = children.to_vec();
+    while !left.is_empty() && Instant::now() < give_up {
+        // SAFETY: waitpid(2) with WNOHANG on our own children; it never blocks.
+        left.retain(|&pid| unsafe {
+            libc::waitpid(pid as libc::pid_t, std::ptr::null_mut(), libc::WNOHANG) == 0
+        });
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    if !left.is_empty() {
+        eprintln!("children {left:?} did not die within {patience:?} of SIGKILL");
+    }
 }
 
 /// Whether `pid` is a (living or unreaped) child of this process.
