@@ -41,7 +41,15 @@ fn a_hung_test_is_ended_at_its_deadline_with_its_logs() {
     let status = run.wait_timeout(Duration::from_secs(120));
     let stderr = std::fs::read_to_string(&err_path).unwrap_or_default();
     let _ = std::fs::remove_file(&err_path);
-    let status = status.unwrap_or_else(|| panic!("the hanging test was not ended\n{stderr}"));
+    let Some(status) = status else {
+        // The watchdog failed: its tendond would outlive the killed test.
+        run.kill();
+        if let Some(pid) = read_pid(&pid_path) {
+            // SAFETY: the pid the hanging test wrote of its own tendond.
+            unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
+        }
+        panic!("the hanging test was not ended\n{stderr}");
+    };
     assert_eq!(status.code(), Some(101), "{stderr}");
     assert!(
         started.elapsed() >= Duration::from_secs(3),
@@ -52,9 +60,7 @@ fn a_hung_test_is_ended_at_its_deadline_with_its_logs() {
         stderr.contains("tendond-h-0.log"),
         "no child's log:\n{stderr}"
     );
-    let child: u32 = std::fs::read_to_string(&pid_path)
-        .ok()
-        .and_then(|s| s.trim().parse().ok())
+    let child = read_pid(&pid_path)
         .unwrap_or_else(|| panic!("no pid of the hanging test's child\n{stderr}"));
     let _ = std::fs::remove_file(&pid_path);
     // The killed child was the hanging process's; once that process exited
@@ -63,4 +69,8 @@ fn a_hung_test_is_ended_at_its_deadline_with_its_logs() {
         (unsafe { libc::kill(child as libc::pid_t, 0) } != 0).then_some(())
     });
     assert!(gone.is_some(), "tendond {child} still runs\n{stderr}");
+}
+
+fn read_pid(path: &std::path::Path) -> Option<u32> {
+    std::fs::read_to_string(path).ok()?.trim().parse().ok()
 }
