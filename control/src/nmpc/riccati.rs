@@ -57,6 +57,13 @@ pub struct RiccatiSolver {
     ds_aff: Vec<f64>,
     dlambda_aff: Vec<f64>,
     target: Vec<f64>,
+    /// 1 / s and 1 / λ, once per iteration: the rows' only divisions.
+    inverse_s: Vec<f64>,
+    inverse_lambda: Vec<f64>,
+    /// λ / s, the weights of C_jᵀ Λ S⁻¹ C_j.
+    weight: Vec<f64>,
+    /// A per-row scratch: C y, or the weights of a right side's Cᵀ w.
+    scratch: Vec<f64>,
     /// H y + h + Cᵀ (λ∘r_p / s): the Newton right side without the target,
     /// the same for the predictor and the corrector.
     g: Vec<StageVector>,
@@ -81,6 +88,10 @@ impl RiccatiSolver {
             ds_aff: vec![0.0; max_rows],
             dlambda_aff: vec![0.0; max_rows],
             target: vec![0.0; max_rows],
+            inverse_s: vec![0.0; max_rows],
+            inverse_lambda: vec![0.0; max_rows],
+            weight: vec![0.0; max_rows],
+            scratch: vec![0.0; max_rows],
             g: vec![StageVector::zeros(); max_steps],
             gain: vec![Gain::zeros(); max_steps],
             pivot: vec![0.0; max_steps],
@@ -136,6 +147,13 @@ impl RiccatiSolver {
                     cost: self.cost(qp),
                 });
             }
+            for r in 0..rows {
+                // One division for both reciprocals.
+                let inverse_product = 1.0 / (self.s[r] * self.lambda[r]);
+                self.inverse_s[r] = self.lambda[r] * inverse_product;
+                self.inverse_lambda[r] = self.s[r] * inverse_product;
+                self.weight[r] = self.lambda[r] * self.inverse_s[r];
+            }
             self.factor(qp)?;
             self.base_gradient(qp);
             // Predictor: the affine-scaling direction.
@@ -155,6 +173,7 @@ impl RiccatiSolver {
                 self.ds_aff[r] = self.ds[r];
                 self.dlambda_aff[r] = self.dlambda[r];
                 self.target[r] = centering * mu - self.ds_aff[r] * self.dlambda_aff[r];
+                self.scratch[r] = self.target[r] * self.inverse_s[r];
             }
             self.newton_step(qp, true);
             let alpha = self.step_length(rows, 0.99);
@@ -172,11 +191,10 @@ impl RiccatiSolver {
     /// A dynamically consistent primal start and a well-centred s, λ.
     fn start(&mut self, qp: &StageQp, initial_inputs: impl Fn(usize) -> f64) {
         self.consistent_primal(qp, initial_inputs);
-        for j in 0..qp.stages {
-            qp.rows_mul(j, &self.y[j], |r, cy| {
-                self.s[r] = (qp.bounds[r] - cy).max(START_SLACK);
-                self.lambda[r] = START_MULTIPLIER;
-            });
+        self.rows_mul_y(qp);
+        for r in 0..qp.row_start[qp.stages] {
+            self.s[r] = (qp.bounds[r] - self.scratch[r]).max(START_SLACK);
+            self.lambda[r] = START_MULTIPLIER;
         }
         // The slack's own bound carries the slack's penalty at the solution
         // whenever the tendon-force bounds can be met: start it there.
@@ -201,22 +219,27 @@ impl RiccatiSolver {
     /// The primal start of [`Self::start`], s and λ of the last solve lifted to `floor`.
     fn warm_start(&mut self, qp: &StageQp, initial_inputs: impl Fn(usize) -> f64, floor: f64) {
         self.consistent_primal(qp, initial_inputs);
+        self.rows_mul_y(qp);
+        for r in 0..qp.row_start[qp.stages] {
+            self.s[r] = (qp.bounds[r] - self.scratch[r]).max(floor);
+            self.lambda[r] = self.lambda[r].max(floor);
+        }
+    }
+
+    /// scratch = C y.
+    fn rows_mul_y(&mut self, qp: &StageQp) {
         for j in 0..qp.stages {
-            qp.rows_mul(j, &self.y[j], |r, cy| {
-                self.s[r] = (qp.bounds[r] - cy).max(floor);
-                self.lambda[r] = self.lambda[r].max(floor);
-            });
+            qp.rows_mul(j, &self.y[j], &mut self.scratch);
         }
     }
 
     /// r_p = C y + s − d; returns sᵀλ.
     fn primal_residual(&mut self, qp: &StageQp) -> f64 {
-        for j in 0..qp.stages {
-            qp.rows_mul(j, &self.y[j], |r, cy| {
-                self.residual[r] = cy + self.s[r] - qp.bounds[r];
-            });
-        }
+        self.rows_mul_y(qp);
         let rows = qp.row_start[qp.stages];
+        for r in 0..rows {
+            self.residual[r] = self.scratch[r] + self.s[r] - qp.bounds[r];
+        }
         self.s[..rows]
             .iter()
             .zip(&self.lambda[..rows])
@@ -231,7 +254,7 @@ impl RiccatiSolver {
         let mut worst = 0.0f64;
         for j in (0..qp.stages).rev() {
             let mut grad = qp.hessian[j] * self.y[j] + qp.gradient[j];
-            qp.add_rows_tr_mul(j, &mut grad, |r| self.lambda[r]);
+            qp.add_rows_tr_mul(j, &mut grad, &self.lambda);
             let full = grad + qp.transitions[j].tr_mul(&pi);
             worst = worst.max(full[INPUT].abs());
             pi = full.fixed_rows::<NZ>(0).into_owned();
@@ -256,7 +279,7 @@ impl RiccatiSolver {
         for j in (0..qp.stages).rev() {
             // Symmetric: the upper triangle (a ≤ b) is formed, and read.
             let mut m: StageMatrix = qp.hessian[j];
-            qp.add_rows_congruence_upper(j, &mut m, |r| self.lambda[r] / self.s[r]);
+            qp.add_rows_congruence_upper(j, &mut m, &self.weight);
             qp.transitions[j].add_congruence_upper(&p, &mut m);
             let pivot = m[(INPUT, INPUT)];
             if !(pivot > 0.0 && pivot.is_finite()) {
@@ -282,22 +305,26 @@ impl RiccatiSolver {
 
     /// The Newton right side without the target, H y + h + Cᵀ (λ∘r_p / s).
     fn base_gradient(&mut self, qp: &StageQp) {
+        let rows = qp.row_start[qp.stages];
+        for r in 0..rows {
+            self.scratch[r] = self.weight[r] * self.residual[r];
+        }
         for j in 0..qp.stages {
             let mut g = qp.hessian[j] * self.y[j] + qp.gradient[j];
-            qp.add_rows_tr_mul(j, &mut g, |r| self.lambda[r] * self.residual[r] / self.s[r]);
+            qp.add_rows_tr_mul(j, &mut g, &self.scratch);
             self.g[j] = g;
         }
     }
 
     /// One Newton direction (dy, ds, dλ) for the complementarity target t
-    /// (zero unless `corrector`).
+    /// (zero unless `corrector`, whose t / s is in `scratch`).
     fn newton_step(&mut self, qp: &StageQp, corrector: bool) {
         let n = qp.stages;
         let mut p = StateVector::zeros();
         for j in (0..n).rev() {
             let mut m = self.g[j] + qp.transitions[j].tr_mul(&p);
             if corrector {
-                qp.add_rows_tr_mul(j, &mut m, |r| self.target[r] / self.s[r]);
+                qp.add_rows_tr_mul(j, &mut m, &self.scratch);
             }
             self.feedforward[j] = -m[INPUT] / self.pivot[j];
             p = m.fixed_rows::<NZ>(0) + self.gain[j].transpose() * m[INPUT];
@@ -311,27 +338,31 @@ impl RiccatiSolver {
             dy[INPUT] = du;
             self.dy[j] = dy;
             dz = qp.transitions[j].apply(&dy);
-            qp.rows_mul(j, &dy, |r, c_dy| {
-                let ds = -self.residual[r] - c_dy;
-                self.ds[r] = ds;
-                self.dlambda[r] =
-                    -self.lambda[r] + (self.target[r] - self.lambda[r] * ds) / self.s[r];
-            });
+            qp.rows_mul(j, &dy, &mut self.ds);
+        }
+        // Δs = −r_p − C Δy, Δλ = −λ + (t − λ∘Δs) / s.
+        for r in 0..qp.row_start[n] {
+            let ds = -self.residual[r] - self.ds[r];
+            self.ds[r] = ds;
+            self.dlambda[r] =
+                -self.lambda[r] + self.target[r] * self.inverse_s[r] - self.weight[r] * ds;
         }
     }
 
-    /// The largest α ≤ 1 with s + α Δs ≥ (1 − fraction) s, likewise λ.
+    /// The largest α ≤ 1 with s + α Δs ≥ (1 − fraction) s, likewise λ:
+    /// fraction over the fastest relative decrease −Δs/s or −Δλ/λ.
     fn step_length(&self, rows: usize, fraction: f64) -> f64 {
-        let mut alpha = 1.0f64;
+        let mut fastest = 0.0f64;
         for r in 0..rows {
-            if self.ds[r] < 0.0 {
-                alpha = alpha.min(-fraction * self.s[r] / self.ds[r]);
-            }
-            if self.dlambda[r] < 0.0 {
-                alpha = alpha.min(-fraction * self.lambda[r] / self.dlambda[r]);
-            }
+            fastest = fastest
+                .max(-self.ds[r] * self.inverse_s[r])
+                .max(-self.dlambda[r] * self.inverse_lambda[r]);
         }
-        alpha
+        if fastest > fraction {
+            fraction / fastest
+        } else {
+            1.0
+        }
     }
 }
 

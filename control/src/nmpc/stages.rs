@@ -15,8 +15,10 @@
 //! The solver's work per interior-point iteration is in products with these
 //! blocks, so their known zeros are kept out of them: the actuator box and
 //! σ ≥ 0 are [`UnitRow`]s (a diagonal entry of C_jᵀ Λ S⁻¹ C_j, not a rank-one
-//! update), and [`Transition`] holds only the three rows of A_j that are not
-//! the shifts u_{j−1} ← u_j and σ ← σ.
+//! update), a tendon-force row is stored as the four coefficients it can have
+//! ([`DENSE_VARIABLES`], column by column over the rows, so the solver's sums
+//! run down contiguous memory), and [`Transition`] holds only the three rows
+//! of A_j that are not the shifts u_{j−1} ← u_j and σ ← σ.
 //!
 //! This is the same QP as Clarabel's (same variables after elimination, same
 //! constraints, same cost); the elimination is exact up to rounding.
@@ -36,6 +38,12 @@ pub const PREVIOUS_INPUT: usize = 3;
 pub const SLACK: usize = 4;
 pub const INPUT: usize = 5;
 
+/// The variables a tendon-force row reads: ξ_F, ξ_L, ξ_V and u_j. Its σ
+/// coefficient is −1 (the bound is softened by σ) and its u_{j−1}
+/// coefficient 0 (no inner point depends on the force held over the
+/// previous period), so these four are all it stores.
+pub const DENSE_VARIABLES: [usize; 4] = [0, 1, 2, INPUT];
+
 pub type StageVector = SVector<f64, NY>;
 pub type StageMatrix = SMatrix<f64, NY, NY>;
 pub type StateVector = SVector<f64, NZ>;
@@ -47,19 +55,47 @@ type PointMap = SMatrix<f64, 3, NY>;
 /// u_{j−1}, σ ← σ. Only Q_j is stored; the products skip the shifts' zeros.
 #[derive(Debug, Clone, Copy)]
 pub struct Transition {
-    point: PointMap,
+    /// Q_j's columns of [`DENSE_VARIABLES`]: its u_{j−1} and σ columns are
+    /// zero, as for every inner point.
+    columns: [Vector3<f64>; 4],
 }
 
 impl Transition {
+    /// From Q_j, whose u_{j−1} and σ columns must be zero.
+    pub fn new(point: &PointMap) -> Self {
+        debug_assert!(point.column(PREVIOUS_INPUT).iter().all(|q| *q == 0.0));
+        debug_assert!(point.column(SLACK).iter().all(|q| *q == 0.0));
+        Self {
+            columns: DENSE_VARIABLES.map(|k| point.column(k).into_owned()),
+        }
+    }
+
+    /// Q_j, whole.
+    #[cfg(test)]
+    fn point(&self) -> PointMap {
+        let mut q = PointMap::zeros();
+        for (column, &k) in self.columns.iter().zip(&DENSE_VARIABLES) {
+            q.set_column(k, column);
+        }
+        q
+    }
+
     /// [A_j B_j] y.
+    #[inline]
     pub fn apply(&self, y: &StageVector) -> StateVector {
-        let xi = self.point * y;
+        let [c0, c1, c2, cu] = &self.columns;
+        let xi = c0 * y[0] + c1 * y[1] + c2 * y[2] + cu * y[INPUT];
         StateVector::from([xi[0], xi[1], xi[2], y[INPUT], y[SLACK]])
     }
 
     /// [A_j B_j]ᵀ p.
+    #[inline]
     pub fn tr_mul(&self, p: &StateVector) -> StageVector {
-        let mut v = self.point.tr_mul(&p.fixed_rows::<3>(0));
+        let xi = p.fixed_rows::<3>(0);
+        let mut v = StageVector::zeros();
+        for (column, &k) in self.columns.iter().zip(&DENSE_VARIABLES) {
+            v[k] = column.dot(&xi);
+        }
         v[INPUT] += p[PREVIOUS_INPUT];
         v[SLACK] += p[SLACK];
         v
@@ -69,7 +105,7 @@ impl Transition {
     /// [`Self::add_congruence_upper`].
     #[cfg(test)]
     pub fn congruence(&self, p: &StateMatrix) -> StageMatrix {
-        let q = &self.point;
+        let q = &self.point();
         let mut m = q.tr_mul(&(p.fixed_view::<3, 3>(0, 0) * q));
         let to_input = q.tr_mul(&p.fixed_view::<3, 1>(0, PREVIOUS_INPUT));
         let to_slack = q.tr_mul(&p.fixed_view::<3, 1>(0, SLACK));
@@ -90,27 +126,29 @@ impl Transition {
     /// only (a ≤ b): the factorisation mirrors it once per stage.
     #[inline]
     pub fn add_congruence_upper(&self, p: &StateMatrix, m: &mut StageMatrix) {
-        let q = &self.point;
-        // t = P_ξξ Q (3 × 6).
-        let t: PointMap = p.fixed_view::<3, 3>(0, 0) * q;
-        for b in 0..NY {
-            for a in 0..=b {
-                m[(a, b)] += q[(0, a)] * t[(0, b)] + q[(1, a)] * t[(1, b)] + q[(2, a)] * t[(2, b)];
+        let q = &self.columns;
+        // Qᵀ P_ξξ Q over Q's four non-zero columns (indices in DENSE_VARIABLES
+        // ascend, so a ≤ b is k_a ≤ k_b).
+        let p_xi = p.fixed_view::<3, 3>(0, 0);
+        let t: [Vector3<f64>; 4] = std::array::from_fn(|k| p_xi * q[k]);
+        for (kb, &b) in DENSE_VARIABLES.iter().enumerate() {
+            for (ka, &a) in DENSE_VARIABLES[..=kb].iter().enumerate() {
+                m[(a, b)] += q[ka].dot(&t[kb]);
             }
         }
         // The shifts u_{j−1} ← u_j and σ ← σ: rows INPUT and SLACK of [A B]
         // are unit rows, coupled to ξ through P's columns PREVIOUS_INPUT and SLACK.
-        let to_input = q.tr_mul(&p.fixed_view::<3, 1>(0, PREVIOUS_INPUT));
-        let to_slack = q.tr_mul(&p.fixed_view::<3, 1>(0, SLACK));
-        for a in 0..NY {
-            m[(a, INPUT)] += to_input[a];
+        let p_input = p.fixed_view::<3, 1>(0, PREVIOUS_INPUT);
+        let p_slack = p.fixed_view::<3, 1>(0, SLACK);
+        for (column, &a) in q.iter().zip(&DENSE_VARIABLES) {
+            m[(a, INPUT)] += column.dot(&p_input);
         }
-        m[(INPUT, INPUT)] += to_input[INPUT];
-        for a in 0..=SLACK {
-            m[(a, SLACK)] += to_slack[a];
+        let [.., q_input] = q;
+        m[(INPUT, INPUT)] += q_input.dot(&p_input);
+        for (column, &a) in q[..3].iter().zip(&DENSE_VARIABLES) {
+            m[(a, SLACK)] += column.dot(&p_slack);
         }
-        m[(SLACK, SLACK)] += to_slack[SLACK];
-        m[(SLACK, INPUT)] += to_slack[INPUT];
+        m[(SLACK, INPUT)] += q_input.dot(&p_slack);
         m[(INPUT, INPUT)] += p[(PREVIOUS_INPUT, PREVIOUS_INPUT)];
         m[(SLACK, INPUT)] += p[(PREVIOUS_INPUT, SLACK)];
         m[(SLACK, SLACK)] += p[(SLACK, SLACK)];
@@ -137,9 +175,13 @@ pub struct StageQp {
     pub gradient: Vec<StageVector>,
     pub transitions: Vec<Transition>,
     pub offset: Vec<StateVector>,
-    /// Every row as a dense vector; the solver reads the unit rows from
-    /// `unit_rows` instead, and these only where speed does not matter.
+    /// Every row as a dense vector; the solver reads the tendon-force rows
+    /// from `dense` and the unit rows from `unit_rows` instead, and these
+    /// only where speed does not matter.
     pub rows: Vec<StageVector>,
+    /// dense[k][r]: row r's coefficient of y[DENSE_VARIABLES[k]], for the
+    /// tendon-force rows.
+    dense: [Vec<f64>; 4],
     /// The unit rows' variable and sign, at their row numbers.
     pub unit_rows: Vec<UnitRow>,
     pub bounds: Vec<f64>,
@@ -171,14 +213,10 @@ impl StageQp {
             stages: 0,
             hessian: vec![StageMatrix::zeros(); max_steps],
             gradient: vec![StageVector::zeros(); max_steps],
-            transitions: vec![
-                Transition {
-                    point: PointMap::zeros()
-                };
-                max_steps
-            ],
+            transitions: vec![Transition::new(&PointMap::zeros()); max_steps],
             offset: vec![StateVector::zeros(); max_steps],
             rows: vec![StageVector::zeros(); rows],
+            dense: std::array::from_fn(|_| vec![0.0; rows]),
             unit_rows: vec![UnitRow::default(); rows],
             bounds: vec![0.0; rows],
             row_start: vec![0; max_steps + 1],
@@ -236,7 +274,13 @@ impl StageQp {
         Ok(())
     }
 
+    /// A tendon-force row c y ≤ d, which must have the shape of
+    /// [`DENSE_VARIABLES`]: c[u_{j−1}] = 0 and c[σ] = −1.
     fn push_row(&mut self, row: usize, c: StageVector, d: f64) -> usize {
+        debug_assert!(c[PREVIOUS_INPUT] == 0.0 && c[SLACK] == -1.0);
+        for (column, &k) in self.dense.iter_mut().zip(&DENSE_VARIABLES) {
+            column[row] = c[k];
+        }
         self.rows[row] = c;
         self.bounds[row] = d;
         row + 1
@@ -245,68 +289,109 @@ impl StageQp {
     /// sign · y[index] ≤ d; pushed after the stage's dense rows.
     fn push_unit_row(&mut self, row: usize, index: usize, sign: f64, d: f64) -> usize {
         self.unit_rows[row] = UnitRow { index, sign };
-        self.push_row(row, StageVector::ith(index, sign), d)
+        self.rows[row] = StageVector::ith(index, sign);
+        self.bounds[row] = d;
+        row + 1
     }
 
-    /// (C_j y)_r for every row r of stage j, handed to `f(r, value)`.
+    /// The tendon-force rows of stage j: their four coefficient columns and
+    /// the row range, to index a per-row vector with.
     #[inline]
-    pub fn rows_mul(&self, j: usize, y: &StageVector, mut f: impl FnMut(usize, f64)) {
-        for r in self.row_start[j]..self.unit_start[j] {
-            f(r, self.rows[r].dot(y));
+    fn dense_rows(&self, j: usize) -> ([&[f64]; 4], std::ops::Range<usize>) {
+        let rows = self.row_start[j]..self.unit_start[j];
+        (std::array::from_fn(|k| &self.dense[k][rows.clone()]), rows)
+    }
+
+    /// out_r = (C_j y)_r for every row r of stage j (`out` indexed by row number).
+    #[inline]
+    pub fn rows_mul(&self, j: usize, y: &StageVector, out: &mut [f64]) {
+        let ([c0, c1, c2, cu], rows) = self.dense_rows(j);
+        let (y0, y1, y2, yu, sigma) = (y[0], y[1], y[2], y[INPUT], y[SLACK]);
+        for ((((o, x0), x1), x2), xu) in out[rows].iter_mut().zip(c0).zip(c1).zip(c2).zip(cu) {
+            *o = x0 * y0 + x1 * y1 + x2 * y2 + xu * yu - sigma;
         }
-        for r in self.unit_start[j]..self.row_start[j + 1] {
-            let u = self.unit_rows[r];
-            f(r, u.sign * y[u.index]);
+        let units = self.unit_start[j]..self.row_start[j + 1];
+        for (o, u) in out[units.clone()].iter_mut().zip(&self.unit_rows[units]) {
+            *o = u.sign * y[u.index];
         }
     }
 
-    /// g += C_jᵀ w, with w_r = `w(r)` over the rows of stage j.
+    /// g += C_jᵀ w over the rows of stage j (`w` indexed by row number).
     #[inline]
-    pub fn add_rows_tr_mul(&self, j: usize, g: &mut StageVector, w: impl Fn(usize) -> f64) {
-        for r in self.row_start[j]..self.unit_start[j] {
-            g.axpy(w(r), &self.rows[r], 1.0);
+    pub fn add_rows_tr_mul(&self, j: usize, g: &mut StageVector, w: &[f64]) {
+        let ([c0, c1, c2, cu], rows) = self.dense_rows(j);
+        let mut sum = [0.0f64; 5];
+        for ((((w, x0), x1), x2), xu) in w[rows].iter().zip(c0).zip(c1).zip(c2).zip(cu) {
+            sum[0] += w * x0;
+            sum[1] += w * x1;
+            sum[2] += w * x2;
+            sum[3] += w * xu;
+            sum[4] += w;
         }
-        for r in self.unit_start[j]..self.row_start[j + 1] {
-            let u = self.unit_rows[r];
-            g[u.index] += u.sign * w(r);
+        for (k, &a) in DENSE_VARIABLES.iter().enumerate() {
+            g[a] += sum[k];
+        }
+        g[SLACK] -= sum[4];
+        let units = self.unit_start[j]..self.row_start[j + 1];
+        for (w, u) in w[units.clone()].iter().zip(&self.unit_rows[units]) {
+            g[u.index] += u.sign * w;
         }
     }
 
-    /// m += C_jᵀ diag(w) C_j on m's upper triangle only (a ≤ b), with
-    /// w_r = `w(r)` over the rows of stage j.
+    /// m += C_jᵀ diag(w) C_j on m's upper triangle only (a ≤ b), over the
+    /// rows of stage j (`w` indexed by row number).
     #[inline]
-    pub fn add_rows_congruence_upper(
-        &self,
-        j: usize,
-        m: &mut StageMatrix,
-        w: impl Fn(usize) -> f64,
-    ) {
-        for r in self.row_start[j]..self.unit_start[j] {
-            let c = &self.rows[r];
-            let wc = c * w(r);
-            for b in 0..NY {
-                for a in 0..=b {
-                    m[(a, b)] += wc[a] * c[b];
-                }
+    pub fn add_rows_congruence_upper(&self, j: usize, m: &mut StageMatrix, w: &[f64]) {
+        let ([c0, c1, c2, cu], rows) = self.dense_rows(j);
+        // Σ w cₐ c_b over the ten pairs of the four stored coefficients, then
+        // Σ w cₐ (the σ column, coefficient −1) and Σ w (σ with itself).
+        let mut pair = [0.0f64; 10];
+        let mut single = [0.0f64; 5];
+        for ((((&w, &x0), &x1), &x2), &xu) in w[rows].iter().zip(c0).zip(c1).zip(c2).zip(cu) {
+            let (w0, w1, w2, wu) = (w * x0, w * x1, w * x2, w * xu);
+            pair[0] += w0 * x0;
+            pair[1] += w0 * x1;
+            pair[2] += w0 * x2;
+            pair[3] += w0 * xu;
+            pair[4] += w1 * x1;
+            pair[5] += w1 * x2;
+            pair[6] += w1 * xu;
+            pair[7] += w2 * x2;
+            pair[8] += w2 * xu;
+            pair[9] += wu * xu;
+            single[0] += w0;
+            single[1] += w1;
+            single[2] += w2;
+            single[3] += wu;
+            single[4] += w;
+        }
+        let mut k = 0;
+        for (i, &a) in DENSE_VARIABLES.iter().enumerate() {
+            for &b in &DENSE_VARIABLES[i..] {
+                m[(a, b)] += pair[k];
+                k += 1;
             }
         }
-        for r in self.unit_start[j]..self.row_start[j + 1] {
-            let i = self.unit_rows[r].index;
-            m[(i, i)] += w(r);
+        // SLACK lies between ξ_V and u_j: above the diagonal it is the
+        // column of ξ's entries and the row of u_j's.
+        for (a, sum) in [0, 1, 2].into_iter().zip(single) {
+            m[(a, SLACK)] -= sum;
+        }
+        m[(SLACK, INPUT)] -= single[3];
+        m[(SLACK, SLACK)] += single[4];
+        let units = self.unit_start[j]..self.row_start[j + 1];
+        for (w, u) in w[units.clone()].iter().zip(&self.unit_rows[units]) {
+            m[(u.index, u.index)] += w;
         }
     }
 
-    /// m += C_jᵀ diag(w) C_j, with w_r = `w(r)` over the rows of stage j,
-    /// whole: the reference of [`Self::add_rows_congruence_upper`].
+    /// m += C_jᵀ diag(w) C_j from the dense rows, whole: the reference of
+    /// [`Self::add_rows_congruence_upper`].
     #[cfg(test)]
-    pub fn add_rows_congruence(&self, j: usize, m: &mut StageMatrix, w: impl Fn(usize) -> f64) {
-        for r in self.row_start[j]..self.unit_start[j] {
-            let c = &self.rows[r];
-            m.ger(w(r), c, c, 1.0);
-        }
-        for r in self.unit_start[j]..self.row_start[j + 1] {
-            let i = self.unit_rows[r].index;
-            m[(i, i)] += w(r);
+    pub fn add_rows_congruence(&self, j: usize, m: &mut StageMatrix, w: &[f64]) {
+        let rows = self.row_start[j]..self.row_start[j + 1];
+        for (w, c) in w[rows.clone()].iter().zip(&self.rows[rows]) {
+            m.ger(*w, c, c, 1.0);
         }
     }
 
@@ -368,7 +453,7 @@ impl StageQp {
         }
         self.hessian[j] = h;
         self.gradient[j] = g;
-        self.transitions[j] = Transition { point };
+        self.transitions[j] = Transition::new(&point);
         self.offset[j] = StateVector::from([offset[0], offset[1], offset[2], 0.0, 0.0]);
         Ok(row)
     }
@@ -398,12 +483,22 @@ mod tests {
     }
 
     #[test]
-    fn the_upper_congruences_match_the_whole_ones() {
+    fn the_stage_kernels_match_the_whole_rows() {
         for seed in 0..20 {
             let mut next = fill(seed * 100);
-            let transition = Transition {
-                point: PointMap::from_fn(|_, _| next()),
-            };
+            let mut point = PointMap::from_fn(|_, _| next());
+            point.column_mut(PREVIOUS_INPUT).fill(0.0);
+            point.column_mut(SLACK).fill(0.0);
+            let transition = Transition::new(&point);
+            let y = StageVector::from_fn(|_, _| next());
+            let xi = point * y;
+            let applied = StateVector::from([xi[0], xi[1], xi[2], y[INPUT], y[SLACK]]);
+            assert!((transition.apply(&y) - applied).amax() < 1e-13);
+            let z = StateVector::from_fn(|_, _| next());
+            let mut shifted = point.tr_mul(&z.fixed_rows::<3>(0));
+            shifted[INPUT] += z[PREVIOUS_INPUT];
+            shifted[SLACK] += z[SLACK];
+            assert!((transition.tr_mul(&z) - shifted).amax() < 1e-13);
             let half = StateMatrix::from_fn(|_, _| next());
             let p = half + half.transpose();
             let h = StageMatrix::from_fn(|_, _| next());
@@ -414,23 +509,34 @@ mod tests {
 
             let mut qp = StageQp::new(&ControllerConfig::default(), 3000.0, 2);
             qp.row_start[0] = 0;
-            qp.unit_start[0] = 4;
-            qp.row_start[1] = 6;
-            for r in 0..4 {
-                qp.rows[r] = StageVector::from_fn(|_, _| next());
+            let mut row = 0;
+            for _ in 0..5 {
+                let mut c = StageVector::from_fn(|_, _| next());
+                c[PREVIOUS_INPUT] = 0.0;
+                c[SLACK] = -1.0;
+                row = qp.push_row(row, c, next());
             }
-            qp.unit_rows[4] = UnitRow {
-                index: INPUT,
-                sign: 1.0,
-            };
-            qp.unit_rows[5] = UnitRow {
-                index: SLACK,
-                sign: -1.0,
-            };
-            let weights: Vec<f64> = (0..6).map(|_| next().abs() + 0.1).collect();
+            qp.unit_start[0] = row;
+            row = qp.push_unit_row(row, INPUT, 1.0, next());
+            row = qp.push_unit_row(row, SLACK, -1.0, 0.0);
+            qp.row_start[1] = row;
+            let weights: Vec<f64> = (0..row).map(|_| next().abs() + 0.1).collect();
             let (mut upper, mut whole) = (h, h);
-            qp.add_rows_congruence_upper(0, &mut upper, |r| weights[r]);
-            qp.add_rows_congruence(0, &mut whole, |r| weights[r]);
+            qp.add_rows_congruence_upper(0, &mut upper, &weights);
+            qp.add_rows_congruence(0, &mut whole, &weights);
+            assert!(upper_differs(&upper, &whole) < 1e-13);
+
+            let y = StageVector::from_fn(|_, _| next());
+            let mut product = vec![0.0; row];
+            qp.rows_mul(0, &y, &mut product);
+            let mut transposed = y;
+            qp.add_rows_tr_mul(0, &mut transposed, &weights);
+            let mut reference = y;
+            for r in 0..row {
+                assert!((product[r] - qp.rows[r].dot(&y)).abs() < 1e-13);
+                reference += qp.rows[r] * weights[r];
+            }
+            assert!((transposed - reference).amax() < 1e-13);
             assert!(upper_differs(&upper, &whole) < 1e-13);
         }
     }
