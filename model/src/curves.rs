@@ -203,6 +203,21 @@ impl TendonCurve {
         }
     }
 
+    /// `stiffness_and_slope` at the strain f_T⁻¹(force), from the force
+    /// itself: f_T = A (e^{kε} − 1) gives df_T/dε = k (A + f_T) in the toe,
+    /// with no exp.
+    #[inline]
+    pub fn stiffness_and_slope_at_force(&self, force: f64) -> (f64, f64) {
+        if force <= 0.0 {
+            (self.toe_scale * self.toe_exponent, 0.0)
+        } else if force < self.toe_force {
+            let k = self.toe_exponent * (self.toe_scale + force);
+            (k, k * self.toe_exponent)
+        } else {
+            (self.linear_stiffness, 0.0)
+        }
+    }
+
     /// f_T⁻¹(f) and its derivative dε/df, as `strain`.
     #[inline]
     pub fn strain_and_slope(&self, force: f64) -> (f64, f64) {

@@ -148,7 +148,9 @@ impl Model {
         let dcos_dp = self.fiber_width_m() * self.fiber_width_m() / (fiber * fiber * fiber);
         let dq_dp = dv_dp * per_cos - q * per_cos * dcos_dp;
         let dq_df = dv_df * per_cos + dq_dp * dp_df;
-        let (stiffness, dstiffness) = self.tendon().stiffness_and_slope(strain);
+        let (stiffness, dstiffness) = self
+            .tendon()
+            .stiffness_and_slope_at_force(force * (1.0 / f0));
         let k_scale = f0 / lts;
         let k_t = stiffness * k_scale;
         let rate = [
@@ -230,13 +232,7 @@ impl Model {
         let force = x.tendon_force_n * (1.0 / f0);
         let t = self.tendon();
         let strain = t.strain(force);
-        let stiffness = if force <= 0.0 {
-            t.toe_scale * t.toe_exponent
-        } else if force < t.toe_force {
-            t.toe_exponent * (t.toe_scale + force)
-        } else {
-            t.linear_stiffness
-        };
+        let (stiffness, _) = t.stiffness_and_slope_at_force(force);
         let projected = x.mtu_length_m - (strain + 1.0) * self.tendon_slack_length_m();
         let fiber = (projected * projected + self.fiber_width_m() * self.fiber_width_m()).sqrt();
         let ((f_l, f_pe), kept) = curves(fiber * self.per_optimal_fiber_length());

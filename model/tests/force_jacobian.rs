@@ -95,3 +95,19 @@ fn the_hand_jacobian_matches_finite_differences() {
         }
     }
 }
+
+#[test]
+fn the_toe_stiffness_from_the_force_matches_the_one_from_the_strain() {
+    let tendon = Model::new(&Params::default()).tendon();
+    for i in -10..=200 {
+        let strain = i as f64 * tendon.toe_strain / 100.0;
+        let force = tendon.force(strain);
+        let (k, dk) = tendon.stiffness_and_slope_at_force(force);
+        let (k_strain, dk_strain) = tendon.stiffness_and_slope(strain);
+        assert!((k - k_strain).abs() <= 1e-12 * k_strain, "ε = {strain}");
+        assert!(
+            (dk - dk_strain).abs() <= 1e-10 * dk_strain.abs().max(k_strain),
+            "ε = {strain}"
+        );
+    }
+}

@@ -47,6 +47,9 @@ impl Transcription {
         let j_right = block(|r, c| {
             identity(r, c) - h / 6.0 * (right.jacobian[r][c] + 4.0 * a_mid_right[r][c])
         });
+        // Three divisions, not one per coefficient: an update builds about
+        // 240 intervals, and a division costs several multiplications.
+        let per_scale = s.map(|s| 1.0 / s);
         let mut d = IntervalDefect::default();
         for r in 0..3 {
             // RHS = x̄_i − x̄_{i+1} + h/6 (f̄_i + 4 f̄_mid + f̄_{i+1}) + J_i x̄_i + J_{i+1} x̄_{i+1}
@@ -55,20 +58,21 @@ impl Transcription {
             for c in 0..3 {
                 rhs += j_left[r][c] * left.state[c] + j_right[r][c] * right.state[c];
                 // Scaled coefficient S_r⁻¹ J S_c.
-                d.left[r][c] = j_left[r][c] * s[c] / s[r];
-                d.right[r][c] = j_right[r][c] * s[c] / s[r];
+                let ratio = s[c] * per_scale[r];
+                d.left[r][c] = j_left[r][c] * ratio;
+                d.right[r][c] = j_right[r][c] * ratio;
             }
-            d.rhs[r] = rhs / s[r];
+            d.rhs[r] = rhs * per_scale[r];
         }
         // G_i x_i + G_{i+1} x_{i+1} − σ ≤ F_th − F̄_mid + G_i x̄_i + G_{i+1} x̄_{i+1}.
-        let f0 = self.f0_n();
+        let per_f0 = per_scale[0];
         let mut rhs = self.threshold_n - mid.state[0];
         for c in 0..3 {
             rhs += dmid_left[0][c] * left.state[c] + dmid_right[0][c] * right.state[c];
-            d.mid_left[c] = dmid_left[0][c] * s[c] / f0;
-            d.mid_right[c] = dmid_right[0][c] * s[c] / f0;
+            d.mid_left[c] = dmid_left[0][c] * s[c] * per_f0;
+            d.mid_right[c] = dmid_right[0][c] * s[c] * per_f0;
         }
-        d.mid_rhs = rhs / f0;
+        d.mid_rhs = rhs * per_f0;
         d
     }
 }

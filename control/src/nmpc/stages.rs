@@ -404,7 +404,8 @@ impl StageQp {
         j: usize,
         mut row: usize,
     ) -> Result<usize, SingularDefect> {
-        let f0 = tr.f0_n();
+        let per_f0 = 1.0 / tr.f0_n();
+        let threshold = tr.threshold_n * per_f0;
         let m = self.collocation_per_zoh;
         let tw = self.tracking_weight;
         let mut h = StageMatrix::zeros();
@@ -429,9 +430,9 @@ impl StageQp {
             let mid = point.tr_mul(&gl) + next.tr_mul(&gr) - slack;
             row = self.push_row(row, mid, d.mid_rhs - gl.dot(&offset) - gr.dot(&next_offset));
             let force: StageVector = next.row(0).transpose();
-            row = self.push_row(row, force - slack, tr.threshold_n / f0 - next_offset[0]);
+            row = self.push_row(row, force - slack, threshold - next_offset[0]);
             // tw (ξ_F − F_des/F0)², eq. (8)'s tracking term.
-            let miss = next_offset[0] - desired_n[i + 1] / f0;
+            let miss = next_offset[0] - desired_n[i + 1] * per_f0;
             h += force * force.transpose() * (2.0 * tw);
             g += force * (2.0 * tw * miss);
             self.constant += tw * miss * miss;
