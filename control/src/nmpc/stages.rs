@@ -27,7 +27,7 @@ use super::defects::Transcription;
 use super::trajectory::Linearisation;
 use crate::ControllerConfig;
 use model::ForceState;
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
 
 /// Stage state size: ξ (3), u_{j−1}, σ.
 pub const NZ: usize = 5;
@@ -48,8 +48,24 @@ pub type StageVector = SVector<f64, NY>;
 pub type StageMatrix = SMatrix<f64, NY, NY>;
 pub type StateVector = SVector<f64, NZ>;
 pub type StateMatrix = SMatrix<f64, NZ, NZ>;
-/// An inner point ξ_i as a function of y_j.
+/// An inner point ξ_i as a function of y_j, whole (for the tests' references).
+#[cfg(test)]
 type PointMap = SMatrix<f64, 3, NY>;
+/// An inner point ξ_i as a function of the entries of y_j it depends on, its
+/// [`DENSE_VARIABLES`] (it depends on neither u_{j−1} nor σ).
+type DenseMap = SMatrix<f64, 3, 4>;
+
+/// The entries of y of [`DENSE_VARIABLES`].
+#[inline]
+fn dense_part(y: &StageVector) -> Vector4<f64> {
+    Vector4::new(y[0], y[1], y[2], y[INPUT])
+}
+
+/// The stage vector with `v` at [`DENSE_VARIABLES`], `slack` at σ and 0 at u_{j−1}.
+#[inline]
+fn stage_vector(v: &Vector4<f64>, slack: f64) -> StageVector {
+    StageVector::from([v[0], v[1], v[2], 0.0, slack, v[3]])
+}
 
 /// [A_j B_j]: ξ_{j+1} = Q_j y_j (+ c_j), u_j ← u_j as the next stage's
 /// u_{j−1}, σ ← σ. Only Q_j is stored; the products skip the shifts' zeros.
@@ -61,12 +77,10 @@ pub struct Transition {
 }
 
 impl Transition {
-    /// From Q_j, whose u_{j−1} and σ columns must be zero.
-    pub fn new(point: &PointMap) -> Self {
-        debug_assert!(point.column(PREVIOUS_INPUT).iter().all(|q| *q == 0.0));
-        debug_assert!(point.column(SLACK).iter().all(|q| *q == 0.0));
+    /// From Q_j's columns of [`DENSE_VARIABLES`].
+    fn new(point: &DenseMap) -> Self {
         Self {
-            columns: DENSE_VARIABLES.map(|k| point.column(k).into_owned()),
+            columns: std::array::from_fn(|k| point.column(k).into_owned()),
         }
     }
 
@@ -194,7 +208,7 @@ pub struct StageQp {
     /// The cost's constant, so that [`StageQp`] and Clarabel report the same cost.
     pub constant: f64,
     /// ξ_i = P_i y_j + p_i for the points i = 1..=K (index i), j = (i − 1) / M.
-    points: Vec<(PointMap, Vector3<f64>)>,
+    points: Vec<(DenseMap, Vector3<f64>)>,
     collocation_per_zoh: usize,
     tracking_weight: f64,
     actuator_weight: f64,
@@ -213,7 +227,7 @@ impl StageQp {
             stages: 0,
             hessian: vec![StageMatrix::zeros(); max_steps],
             gradient: vec![StageVector::zeros(); max_steps],
-            transitions: vec![Transition::new(&PointMap::zeros()); max_steps],
+            transitions: vec![Transition::new(&DenseMap::zeros()); max_steps],
             offset: vec![StateVector::zeros(); max_steps],
             rows: vec![StageVector::zeros(); rows],
             dense: std::array::from_fn(|_| vec![0.0; rows]),
@@ -223,7 +237,7 @@ impl StageQp {
             unit_start: vec![0; max_steps],
             initial: StateVector::zeros(),
             constant: 0.0,
-            points: vec![(PointMap::zeros(), Vector3::zeros()); max_steps * m + 1],
+            points: vec![(DenseMap::zeros(), Vector3::zeros()); max_steps * m + 1],
             collocation_per_zoh: m,
             tracking_weight: config.weights.tracking / m as f64,
             actuator_weight: config.weights.actuator,
@@ -241,7 +255,7 @@ impl StageQp {
     /// The scaled state ξ_i (1 ≤ i ≤ K) of the stage variables `y`.
     pub fn point(&self, i: usize, y: &[StageVector]) -> Vector3<f64> {
         let (map, offset) = &self.points[i];
-        map * y[(i - 1) / self.collocation_per_zoh] + offset
+        map * dense_part(&y[(i - 1) / self.collocation_per_zoh]) + offset
     }
 
     /// Condenses the transcription at `lin` into `steps` stages.
@@ -408,12 +422,12 @@ impl StageQp {
         let threshold = tr.threshold_n * per_f0;
         let m = self.collocation_per_zoh;
         let tw = self.tracking_weight;
-        let mut h = StageMatrix::zeros();
-        let mut g = StageVector::zeros();
-        let mut point = PointMap::zeros();
+        // The tracking terms' Hessian and gradient over DENSE_VARIABLES.
+        let mut tracking_h = Matrix4::zeros();
+        let mut tracking_g = Vector4::zeros();
+        let mut point = DenseMap::zeros();
         point.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
         let mut offset = Vector3::zeros();
-        let slack = StageVector::ith(SLACK, 1.0);
         for q in 0..m {
             let i = j * m + q;
             let d = tr.interval(lin, i);
@@ -423,22 +437,31 @@ impl StageQp {
                 .ok_or(SingularDefect)?;
             // ξ_{i+1} = J_{i+1}⁻¹ (rhs − J_i ξ_i − g e_V u).
             let mut driven = -left * point;
-            driven[(2, INPUT)] -= tr.input_gain;
+            driven[(2, 3)] -= tr.input_gain;
             let next = right_inv * driven;
             let next_offset = right_inv * (Vector3::from(d.rhs) - left * offset);
             let (gl, gr) = (Vector3::from(d.mid_left), Vector3::from(d.mid_right));
-            let mid = point.tr_mul(&gl) + next.tr_mul(&gr) - slack;
-            row = self.push_row(row, mid, d.mid_rhs - gl.dot(&offset) - gr.dot(&next_offset));
-            let force: StageVector = next.row(0).transpose();
-            row = self.push_row(row, force - slack, threshold - next_offset[0]);
+            let mid = point.tr_mul(&gl) + next.tr_mul(&gr);
+            let mid_bound = d.mid_rhs - gl.dot(&offset) - gr.dot(&next_offset);
+            row = self.push_row(row, stage_vector(&mid, -1.0), mid_bound);
+            let force: Vector4<f64> = next.row(0).transpose();
+            row = self.push_row(row, stage_vector(&force, -1.0), threshold - next_offset[0]);
             // tw (ξ_F − F_des/F0)², eq. (8)'s tracking term.
             let miss = next_offset[0] - desired_n[i + 1] * per_f0;
-            h += force * force.transpose() * (2.0 * tw);
-            g += force * (2.0 * tw * miss);
+            tracking_h.ger(2.0 * tw, &force, &force, 1.0);
+            tracking_g.axpy(2.0 * tw * miss, &force, 1.0);
             self.constant += tw * miss * miss;
             self.points[i + 1] = (next, next_offset);
             point = next;
             offset = next_offset;
+        }
+        let mut h = StageMatrix::zeros();
+        let mut g = StageVector::zeros();
+        for (a, &ya) in DENSE_VARIABLES.iter().enumerate() {
+            g[ya] = tracking_g[a];
+            for (b, &yb) in DENSE_VARIABLES.iter().enumerate() {
+                h[(ya, yb)] = tracking_h[(a, b)];
+            }
         }
         let (w1, w2) = (self.actuator_weight, self.rate_weight);
         h[(INPUT, INPUT)] += 2.0 * (w1 + w2);
@@ -487,10 +510,8 @@ mod tests {
     fn the_stage_kernels_match_the_whole_rows() {
         for seed in 0..20 {
             let mut next = fill(seed * 100);
-            let mut point = PointMap::from_fn(|_, _| next());
-            point.column_mut(PREVIOUS_INPUT).fill(0.0);
-            point.column_mut(SLACK).fill(0.0);
-            let transition = Transition::new(&point);
+            let transition = Transition::new(&DenseMap::from_fn(|_, _| next()));
+            let point = transition.point();
             let y = StageVector::from_fn(|_, _| next());
             let xi = point * y;
             let applied = StateVector::from([xi[0], xi[1], xi[2], y[INPUT], y[SLACK]]);
