@@ -67,6 +67,9 @@ pub struct RiccatiSolver {
     /// H y + h + Cᵀ (λ∘r_p / s): the Newton right side without the target,
     /// the same for the predictor and the corrector.
     g: Vec<StageVector>,
+    /// H_j y_j + h_j at the current y: the cost's, the dual residual's and
+    /// the Newton right side's common part.
+    cost_gradient: Vec<StageVector>,
     gain: Vec<Gain>,
     pivot: Vec<f64>,
     feedforward: Vec<f64>,
@@ -93,6 +96,7 @@ impl RiccatiSolver {
             weight: vec![0.0; max_rows],
             scratch: vec![0.0; max_rows],
             g: vec![StageVector::zeros(); max_steps],
+            cost_gradient: vec![StageVector::zeros(); max_steps],
             gain: vec![Gain::zeros(); max_steps],
             pivot: vec![0.0; max_steps],
             feedforward: vec![0.0; max_steps],
@@ -134,6 +138,9 @@ impl RiccatiSolver {
         let scale = 1.0 + qp.bounds[..rows].iter().fold(0.0f64, |a, b| a.max(b.abs()));
         for iteration in 0..self.max_iterations {
             let mu = self.primal_residual(qp) / rows as f64;
+            for j in 0..n {
+                self.cost_gradient[j] = qp.hessian[j] * self.y[j] + qp.gradient[j];
+            }
             let primal = self.residual[..rows]
                 .iter()
                 .fold(0.0f64, |a, r| a.max(r.abs()));
@@ -253,7 +260,7 @@ impl RiccatiSolver {
         let mut pi = StateVector::zeros();
         let mut worst = 0.0f64;
         for j in (0..qp.stages).rev() {
-            let mut grad = qp.hessian[j] * self.y[j] + qp.gradient[j];
+            let mut grad = self.cost_gradient[j];
             qp.add_rows_tr_mul(j, &mut grad, &self.lambda);
             let full = grad + qp.transitions[j].tr_mul(&pi);
             worst = worst.max(full[INPUT].abs());
@@ -262,13 +269,10 @@ impl RiccatiSolver {
         worst.max(pi[SLACK].abs())
     }
 
-    /// Eq. (8)'s cost at y.
+    /// Eq. (8)'s cost at y, ½ yᵀ H y + hᵀ y = ½ yᵀ ((H y + h) + h).
     fn cost(&self, qp: &StageQp) -> f64 {
         (0..qp.stages)
-            .map(|j| {
-                let y = &self.y[j];
-                0.5 * y.dot(&(qp.hessian[j] * y)) + qp.gradient[j].dot(y)
-            })
+            .map(|j| 0.5 * self.y[j].dot(&(self.cost_gradient[j] + qp.gradient[j])))
             .sum::<f64>()
             + qp.constant
     }
@@ -310,7 +314,7 @@ impl RiccatiSolver {
             self.scratch[r] = self.weight[r] * self.residual[r];
         }
         for j in 0..qp.stages {
-            let mut g = qp.hessian[j] * self.y[j] + qp.gradient[j];
+            let mut g = self.cost_gradient[j];
             qp.add_rows_tr_mul(j, &mut g, &self.scratch);
             self.g[j] = g;
         }
