@@ -425,7 +425,16 @@ fn only_the_control_thread_runs_on_the_control_core() {
     let mut plant = Plant::new(&d.opts, "core");
     plant.until_connected();
     let pid = d.child.as_ref().unwrap().id();
-    let threads = thread_cpus(pid);
+    // A Rust thread names itself once it runs: until then /proc shows it
+    // under the process's name, so wait for the telemetry thread's own.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    let mut threads = thread_cpus(pid);
+    while !threads.iter().any(|(n, _)| n == "tendond-telemet")
+        && std::time::Instant::now() < deadline
+    {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        threads = thread_cpus(pid);
+    }
     let control: Vec<_> = threads.iter().filter(|(n, _)| n == "tendond-rt").collect();
     assert_eq!(control.len(), 1, "{threads:?}");
     assert_eq!(control[0].1, vec![core], "{threads:?}");
