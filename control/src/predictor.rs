@@ -57,6 +57,15 @@ impl Prediction {
         self.peak_index as f64 * self.dt_s
     }
 
+    /// F_T of step k, which moves the peak when it is the largest yet.
+    #[inline]
+    fn record_force(&mut self, k: usize, force_n: f64) {
+        self.tendon_force_n[k] = force_n;
+        if force_n > self.tendon_force_n[self.peak_index] {
+            self.peak_index = k;
+        }
+    }
+
     /// Whether every predicted value is finite.
     pub fn is_finite(&self) -> bool {
         self.tendon_force_n.iter().all(|f| f.is_finite())
@@ -157,16 +166,21 @@ impl TendonForcePredictor {
         p.activation[0] = state.activation;
         p.peak_index = 0;
         let mut u_next = excitation_at_step(0).unwrap_or(0.0);
-        for k in 1..p.tendon_force_n.len() {
+        let last = p.tendon_force_n.len() - 1;
+        for k in 1..=last {
             let u = u_next;
             u_next = excitation_at_step(k).unwrap_or(u);
-            state = m.rk4_step(&state, u + held * (u_next - u), 0.0, p.dt_s);
-            let force = m.tendon_force_of(&state);
-            p.tendon_force_n[k] = force;
-            p.activation[k] = state.activation;
-            if force > p.tendon_force_n[p.peak_index] {
-                p.peak_index = k;
+            // The step from state k − 1 gives F_T of that state on the way.
+            let (next, force_before) =
+                m.rk4_step_and_tendon_force(&state, u + held * (u_next - u), 0.0, p.dt_s);
+            if k >= 2 {
+                p.record_force(k - 1, force_before);
             }
+            state = next;
+            p.activation[k] = state.activation;
+        }
+        if last >= 1 {
+            p.record_force(last, m.tendon_force_of(&state));
         }
         p
     }

@@ -123,7 +123,7 @@ impl Model {
         let per_lopt = self.per_optimal_fiber_length();
         let l = fiber * per_lopt;
         let dl_dp = cos * per_lopt;
-        let (f_l, df_l) = crate::curves::active_force_length_and_slope(l);
+        let (f_l, df_l) = crate::force_length_table::active_force_length_and_slope_tabulated(l);
         let (f_pe, df_pe) = self.passive().force_and_slope(l);
         // eq. (5) times p: v = c (F L_M − p G F0) / (p H).
         let g = f_pe + activation * f_l * k2;

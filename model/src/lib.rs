@@ -15,6 +15,7 @@ pub mod equilibrium;
 pub mod excitation;
 mod expansion;
 pub mod force_form;
+mod force_length_table;
 pub mod hop_record;
 pub mod musculotendon;
 pub mod params;

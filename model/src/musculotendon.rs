@@ -80,6 +80,7 @@ impl Derived {
 impl Model {
     /// The model of a parameter set, with the paper's linearised force-velocity relation.
     pub fn new(params: &Params) -> Self {
+        crate::force_length_table::prepare();
         let m = &params.muscle;
         let alpha0 = m.pennation_at_optimal_deg.to_radians();
         let width = m.optimal_fiber_length_m * alpha0.sin();

@@ -78,9 +78,11 @@ impl Model {
         let l = s.fiber_length_m * self.per_optimal_fiber_length();
         let curves = (active_force_length(l), self.passive().force(l));
         self.derivative_with_curves(s, excitation, actuator_force_n, curves)
+            .0
     }
 
-    /// ṡ with f_L and f_PE at the state's fibre length given.
+    /// ṡ with f_L and f_PE at the state's fibre length given, and F_T of
+    /// the state, which it computes on the way.
     // Always inlined: RK4 chains four of these, and a call returns the
     // derivative through memory, which adds to every stage's latency.
     #[inline(always)]
@@ -90,11 +92,11 @@ impl Model {
         excitation: f64,
         actuator_force_n: f64,
         (f_l, f_pe): (f64, f64),
-    ) -> PlantState {
+    ) -> (PlantState, f64) {
         // `outputs` without cos α: the fibre velocity uses x directly.
         let x = self.projected_fiber_length(s.fiber_length_m);
         let tendon_force_n = self.tendon_force_n(self.tendon_strain(s.mtu_length_m, x));
-        PlantState {
+        let derivative = PlantState {
             activation: self.activation_rate(excitation, s.activation),
             fiber_length_m: self.fiber_velocity_from_curves(
                 s.activation,
@@ -106,7 +108,8 @@ impl Model {
             ),
             mtu_length_m: s.mtu_velocity_mps,
             mtu_velocity_mps: self.mtu_acceleration_mps2(tendon_force_n, actuator_force_n),
-        }
+        };
+        (derivative, tendon_force_n)
     }
 
     /// One classic RK4 step of length h with u and F_ac held over the step.
@@ -118,9 +121,24 @@ impl Model {
         actuator_force_n: f64,
         h: f64,
     ) -> PlantState {
-        // The fibre curves of stages 2 to 4 come from their expansion at the
-        // step's start (see `expansion`): the same values to 1e-10, at a
-        // fraction of the cost.
+        self.rk4_step_and_tendon_force(s, excitation, actuator_force_n, h)
+            .0
+    }
+
+    /// `rk4_step`, and F_T of the step's start state, which its first stage
+    /// computes anyway: a predictor that records F_T at every state takes it
+    /// from the next step instead of evaluating the state's outputs again.
+    #[inline]
+    pub fn rk4_step_and_tendon_force(
+        &self,
+        s: &PlantState,
+        excitation: f64,
+        actuator_force_n: f64,
+        h: f64,
+    ) -> (PlantState, f64) {
+        // f_L comes from its table at every stage; f_PE of stages 2 to 4
+        // from its expansion at the step's start (see `expansion`): the
+        // same values to 5e-10, at a fraction of the cost.
         let per_l_opt = self.per_optimal_fiber_length();
         let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive());
         let stage = |state: &PlantState, curves_at_state: (f64, f64)| {
@@ -128,13 +146,13 @@ impl Model {
         };
         let near =
             |state: &PlantState| curves.near(state.fiber_length_m * per_l_opt, &self.passive());
-        let k1 = stage(s, curves.at_origin());
+        let (k1, tendon_force_n) = stage(s, curves.at_origin());
         let s2 = s.axpy(0.5 * h, &k1);
-        let k2 = stage(&s2, near(&s2));
+        let (k2, _) = stage(&s2, near(&s2));
         let s3 = s.axpy(0.5 * h, &k2);
-        let k3 = stage(&s3, near(&s3));
+        let (k3, _) = stage(&s3, near(&s3));
         let s4 = s.axpy(h, &k3);
-        let k4 = stage(&s4, near(&s4));
+        let (k4, _) = stage(&s4, near(&s4));
         let mut next = s.axpy(h / 6.0, &k1);
         next = next.axpy(h / 3.0, &k2);
         next = next.axpy(h / 3.0, &k3);
@@ -142,6 +160,6 @@ impl Model {
         // The floor of fibre_velocity_mps acts on derivatives; a step can still
         // land a hair below it.
         next.fiber_length_m = next.fiber_length_m.max(self.min_fiber_length_m());
-        next
+        (next, tendon_force_n)
     }
 }
