@@ -1,6 +1,7 @@
 //! The fibre's force-length curves within one RK4 step.
 //!
-//! f_L comes from its table (`force_length_table`) at every stage. The
+//! f_L comes from its table (`force_length_table`): at the step's start by
+//! a lookup, at the later stages from the same interval's polynomial. The
 //! passive curve f_PE depends on the subject's k_PE and ε₀, so it cannot be
 //! tabulated once; within a step the normalised fibre length l moves by
 //! about 1e-3 (0.25 ms, the plant) to 5.5e-3 (1.25 ms, the predictor and
@@ -11,7 +12,7 @@
 //! the curve's kink at l = 1, the exact curve is evaluated instead.
 
 use crate::curves::PassiveCurve;
-use crate::force_length_table::active_force_length_tabulated;
+use crate::force_length_table::ActiveNear;
 
 /// c |Δl| up to which the passive curve's expansion, e^{c Δl} to degree 4,
 /// is served: remainder (c Δl)⁵ / 5! ≤ 5e-10 relative. With the default
@@ -22,6 +23,7 @@ const PASSIVE_EXPONENT_OFFSET: f64 = 0.035;
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FiberCurves {
     l0: f64,
+    active: ActiveNear,
     active_at_origin: f64,
     passive: [f64; 5],
     /// Whether l0 > 1, where the passive curve is engaged (and expanded).
@@ -38,7 +40,7 @@ fn polynomial(c: &[f64; 5], x: f64) -> f64 {
 }
 
 impl FiberCurves {
-    /// f_L at l0 and the passive expansion there, from one exp.
+    /// f_L at l0 with its interval, and the passive expansion there, from one exp.
     #[inline(always)]
     pub(crate) fn at(l0: f64, passive: &PassiveCurve) -> Self {
         // NaN is not stretched: `near` then evaluates the exact curve.
@@ -64,9 +66,11 @@ impl FiberCurves {
         } else {
             [0.0; 5]
         };
+        let (active, active_at_origin) = ActiveNear::at(l0);
         Self {
             l0,
-            active_at_origin: active_force_length_tabulated(l0),
+            active,
+            active_at_origin,
             passive: passive_coefficients,
             stretched,
             max_offset: PASSIVE_EXPONENT_OFFSET / c,
@@ -89,7 +93,7 @@ impl FiberCurves {
         } else {
             passive.force(l)
         };
-        (active_force_length_tabulated(l), f_pe)
+        (self.active.value(l), f_pe)
     }
 }
 
@@ -124,7 +128,7 @@ mod tests {
                 worst_passive = worst_passive.max((fpe - exact_fpe).abs() / exponential);
             }
         }
-        assert!(worst_active < 5e-15, "worst |Δf_L| {worst_active:e}");
+        assert!(worst_active < 2e-13, "worst |Δf_L| {worst_active:e}");
         assert!(
             worst_passive < 5e-10,
             "worst relative Δf_PE {worst_passive:e}"

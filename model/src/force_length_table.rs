@@ -97,6 +97,62 @@ impl Table {
     }
 }
 
+/// How far beyond its interval (|r| ≤ REACH) an interval's polynomial is
+/// still read by `ActiveNear`: the interpolation error grows as T_8(r),
+/// 128 times its size inside at r = 1.25, and stays below 2e-13 (absolute,
+/// on f_L's scale of 1: 6e-10 N of a 3 kN muscle).
+const REACH: f64 = 1.25;
+
+/// f_L near one fibre length l0, for the later stages of an RK4 step that
+/// starts there: the polynomial of l0's interval, located once, serves
+/// every l within REACH of its centre. Reading it is a subtraction, a
+/// multiplication and the polynomial, where a lookup also rounds l to an
+/// interval and loads it: on the step's critical path, which runs through
+/// f_L into the fibre velocity, that is about half the latency.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ActiveNear {
+    /// None when l0 is outside the table (or NaN).
+    coefficients: Option<&'static [f64; COEFFICIENTS]>,
+    centre: f64,
+}
+
+impl ActiveNear {
+    /// The polynomial around l0, and f_L(l0).
+    #[inline(always)]
+    pub(crate) fn at(l0: f64) -> (Self, f64) {
+        let table: &'static Table = &TABLE;
+        match table.locate(l0) {
+            Some((c, r)) => {
+                let centre = l0 - r * (0.5 / INTERVALS_PER_UNIT);
+                let near = Self {
+                    coefficients: Some(c),
+                    centre,
+                };
+                (near, evaluate(c, r))
+            }
+            None => {
+                let near = Self {
+                    coefficients: None,
+                    centre: l0,
+                };
+                (near, active_force_length(l0))
+            }
+        }
+    }
+
+    /// f_L(l): l0's polynomial within its reach, a lookup elsewhere.
+    #[inline(always)]
+    pub(crate) fn value(&self, l: f64) -> f64 {
+        if let Some(c) = self.coefficients {
+            let r = (l - self.centre) * (2.0 * INTERVALS_PER_UNIT);
+            if r.abs() <= REACH {
+                return evaluate(c, r);
+            }
+        }
+        active_force_length_tabulated(l)
+    }
+}
+
 /// T_0 … T_DEGREE as monomial coefficients, by T_{k+1} = 2r T_k − T_{k−1}.
 fn chebyshev_monomials() -> [[f64; COEFFICIENTS]; COEFFICIENTS] {
     let mut t = [[0.0; COEFFICIENTS]; COEFFICIENTS];
@@ -173,7 +229,26 @@ mod tests {
     }
 
     #[test]
+    fn an_interval_read_within_its_reach_matches_the_closed_form() {
+        let mut worst = 0.0f64;
+        for i in 0..=4000 {
+            let l0 = 0.5 + i as f64 * 2.5e-4;
+            let (near, at_l0) = ActiveNear::at(l0);
+            assert_eq!(at_l0, active_force_length_tabulated(l0));
+            for j in -40..=40 {
+                let l = l0 + j as f64 * 2.5e-4;
+                let value = near.value(l);
+                worst = worst.max((value - active_force_length(l)).abs());
+            }
+        }
+        assert!(worst < 2e-13, "worst |Δf_L| {worst:e}");
+    }
+
+    #[test]
     fn outside_the_table_the_closed_form_answers() {
+        let (near, at) = ActiveNear::at(0.2);
+        assert_eq!(at, active_force_length(0.2));
+        assert_eq!(near.value(0.2001), active_force_length(0.2001));
         for l in [0.1, 0.2499, 3.0, 4.0, -1.0] {
             assert_eq!(active_force_length_tabulated(l), active_force_length(l));
         }

@@ -136,9 +136,10 @@ impl Model {
         actuator_force_n: f64,
         h: f64,
     ) -> (PlantState, f64) {
-        // f_L comes from its table at every stage; f_PE of stages 2 to 4
-        // from its expansion at the step's start (see `expansion`): the
-        // same values to 5e-10, at a fraction of the cost.
+        // f_L comes from its table: a lookup at the step's start, the same
+        // interval's polynomial at stages 2 to 4; f_PE of stages 2 to 4 from
+        // its expansion at the start (see `expansion`). The same values to
+        // 2e-13 (f_L) and 5e-10 (f_PE), at a fraction of the cost.
         let per_l_opt = self.per_optimal_fiber_length();
         let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive());
         let stage = |state: &PlantState, curves_at_state: (f64, f64)| {
