@@ -160,7 +160,7 @@ impl Nmpc {
                 let stages = StageQp::new(config, f0, max_steps);
                 let solver = RiccatiSolver::new(
                     max_steps,
-                    stages.rows.len(),
+                    stages.max_rows(),
                     config.nmpc.max_interior_point_iterations,
                     config.nmpc.qp_tolerance,
                 );

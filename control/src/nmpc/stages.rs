@@ -189,9 +189,10 @@ pub struct StageQp {
     pub gradient: Vec<StageVector>,
     pub transitions: Vec<Transition>,
     pub offset: Vec<StateVector>,
-    /// Every row as a dense vector; the solver reads the tendon-force rows
-    /// from `dense` and the unit rows from `unit_rows` instead, and these
-    /// only where speed does not matter.
+    /// Every row as a dense vector, for the tests' reference kernels: the
+    /// solver reads the tendon-force rows from `dense` and the unit rows
+    /// from `unit_rows`, and an update does not write these.
+    #[cfg(test)]
     pub rows: Vec<StageVector>,
     /// dense[k][r]: row r's coefficient of y[DENSE_VARIABLES[k]], for the
     /// tendon-force rows.
@@ -229,6 +230,7 @@ impl StageQp {
             gradient: vec![StageVector::zeros(); max_steps],
             transitions: vec![Transition::new(&DenseMap::zeros()); max_steps],
             offset: vec![StateVector::zeros(); max_steps],
+            #[cfg(test)]
             rows: vec![StageVector::zeros(); rows],
             dense: std::array::from_fn(|_| vec![0.0; rows]),
             unit_rows: vec![UnitRow::default(); rows],
@@ -250,6 +252,11 @@ impl StageQp {
 
     pub fn max_steps(&self) -> usize {
         self.hessian.len()
+    }
+
+    /// Rows the storage holds: the solver's size.
+    pub fn max_rows(&self) -> usize {
+        self.bounds.len()
     }
 
     /// The scaled state ξ_i (1 ≤ i ≤ K) of the stage variables `y`.
@@ -295,7 +302,10 @@ impl StageQp {
         for (column, &k) in self.dense.iter_mut().zip(&DENSE_VARIABLES) {
             column[row] = c[k];
         }
-        self.rows[row] = c;
+        #[cfg(test)]
+        {
+            self.rows[row] = c;
+        }
         self.bounds[row] = d;
         row + 1
     }
@@ -303,7 +313,10 @@ impl StageQp {
     /// sign · y[index] ≤ d; pushed after the stage's dense rows.
     fn push_unit_row(&mut self, row: usize, index: usize, sign: f64, d: f64) -> usize {
         self.unit_rows[row] = UnitRow { index, sign };
-        self.rows[row] = StageVector::ith(index, sign);
+        #[cfg(test)]
+        {
+            self.rows[row] = StageVector::ith(index, sign);
+        }
         self.bounds[row] = d;
         row + 1
     }
