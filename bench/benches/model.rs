@@ -1,7 +1,7 @@
 //! The model's cost on the control path: one RK4 step of the plant form, and
 //! a 150 ms rollout of it at the plant's step (600 steps of 0.25 ms). The
-//! controller's predictor takes 0.5 ms steps (300); its cost is in the
-//! control bench's PD update.
+//! controller's predictor takes 1.25 ms steps (120, `predictor_dt_s`); its
+//! cost is the control bench's "prediction" phase.
 //! Target: at most 100 ns per RK4 step.
 //!
 //! `cargo bench -p bench --bench model`
