@@ -16,9 +16,9 @@
 use crate::curves::active_force_length;
 use std::sync::LazyLock;
 
-/// The table's range of normalised fibre length: hopping keeps l within
-/// about 0.6–1.4, and the pennation floor is far below L_MIN only for
-/// fibres that no valid parameter file describes.
+/// The table's range of normalised fibre length, wide around the 0.6–1.4
+/// that hopping reaches; below it the second Gaussian's width nears zero
+/// (at l ≈ 0.15), and the closed form answers outside it.
 const L_MIN: f64 = 0.25;
 const L_MAX: f64 = 3.0;
 const INTERVALS_PER_UNIT: f64 = 128.0;
