@@ -6,9 +6,10 @@
 //! the intervals of width 1/INTERVALS_PER_UNIT, interpolated at the
 //! interval's Chebyshev nodes from the closed form itself: within 3.1e-15
 //! of it (absolute, on a scale of 1: a few ulp of the closed form's own
-//! rounding), and its slope within 3e-11. An evaluation is a bounds test, one cache line of eight coefficients
-//! and seven multiply-adds, instead of three exps and a division: the RK4
-//! step takes four, the linearisation one per point.
+//! rounding), and its slope within 3e-11. A lookup is a bounds test, one
+//! cache line of eight coefficients and seven multiply-adds, instead of
+//! three exps and a division; the linearisation takes one per point, and
+//! an RK4 step one at its start and `ActiveNear` reads at its later stages.
 //!
 //! The dual-number paths keep the closed form (`curves::active_force_length`),
 //! and so does any l outside the table (or NaN).
@@ -41,7 +42,7 @@ struct Table {
 }
 
 /// Built once, on the first model made (`prepare`): 2816 closed-form
-/// evaluations, tens of microseconds, and no heap.
+/// evaluations (about half a million instructions) and no heap.
 static TABLE: LazyLock<Table> = LazyLock::new(Table::fit);
 
 /// Builds the table now, so that no update on the real-time path pays for it.
