@@ -54,6 +54,34 @@ fn run(
     (s, t)
 }
 
+/// Runs of one configuration at most. Lockstep keeps the host's stalls out
+/// of the peaks only while tendond answers within the deadline; a run in
+/// which the processes were starved (a loaded CI host once gave 217 missed
+/// ticks of 600, each a tick of the actuator's safe state) judges nothing
+/// about the controller and is run again. Only the last run is final, so
+/// misses that persist still fail the bound.
+const ATTEMPTS: usize = 3;
+
+/// `run` until a run has no deadline miss, at most `ATTEMPTS` times.
+fn run_on_time(
+    tag: &str,
+    tendond_config: &str,
+    plant_extra: &[&str],
+) -> (integration_tests::RunSummary, serde_json::Value) {
+    let mut attempt = 1;
+    loop {
+        let (s, t) = run(tag, tendond_config, plant_extra);
+        if s.deadline_misses == 0 || attempt == ATTEMPTS {
+            return (s, t);
+        }
+        eprintln!(
+            "{tag}, run {attempt}: {} deadline misses; running again",
+            s.deadline_misses
+        );
+        attempt += 1;
+    }
+}
+
 fn max_from_third_hop_n(s: &integration_tests::RunSummary) -> f64 {
     s.hop_peaks_n[2..].iter().copied().fold(0.0, f64::max)
 }
@@ -61,7 +89,7 @@ fn max_from_third_hop_n(s: &integration_tests::RunSummary) -> f64 {
 #[test]
 fn predicted_and_oracle_keep_the_bound_of_a_varying_person() {
     // tendond's defaults: predicted, estimated. The plant publishes no profile.
-    let (predicted, t) = run("ppred", "", &[]);
+    let (predicted, t) = run_on_time("ppred", "", &[]);
     assert_eq!(predicted.excitation_source, "predicted");
     assert!(predicted.hop_peaks_n.len() >= 12);
     assert_eq!(t["counters"]["profiles_applied"], 0);
@@ -79,7 +107,7 @@ fn predicted_and_oracle_keep_the_bound_of_a_varying_person() {
     assert!(min_n >= 0.0 && max_n <= 1500.0, "{min_n}..{max_n}");
     assert!(max_n > 0.0, "the controller assisted");
 
-    let (oracle, t) = run(
+    let (oracle, t) = run_on_time(
         "poracle",
         "[controller]\nexcitation_source = \"oracle\"\n",
         &["--excitation-source", "oracle"],
