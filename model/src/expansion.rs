@@ -83,6 +83,19 @@ impl FiberCurves {
         (self.active_at_origin, self.passive[0])
     }
 
+    /// `near` at l = l0 + dl, with dl given: a stage takes it straight from
+    /// the previous stage's fibre velocity, a step shorter on the critical
+    /// path than l − l0.
+    #[inline(always)]
+    pub(crate) fn near_offset(&self, dl: f64, l: f64, passive: &PassiveCurve) -> (f64, f64) {
+        let f_pe = if self.stretched && l > 1.0 && dl.abs() <= self.max_offset {
+            polynomial(&self.passive, dl)
+        } else {
+            passive.force(l)
+        };
+        (self.active.at_offset(dl, l), f_pe)
+    }
+
     /// (f_L, f_PE) at l: f_PE from the expansion near l0 on the same side
     /// of the kink, the exact curve elsewhere.
     #[inline(always)]
@@ -133,6 +146,28 @@ mod tests {
             worst_passive < 5e-10,
             "worst relative Δf_PE {worst_passive:e}"
         );
+    }
+
+    #[test]
+    fn an_offset_reads_the_same_curves_as_its_fibre_length() {
+        // The plant's stages pass Δl from the fibre velocity and l from the
+        // stage state; the two agree to rounding, and so must the curves.
+        let passive = Model::new(&Params::default()).passive();
+        let mut worst = 0.0f64;
+        for i in 0..=400 {
+            let l0 = 0.6 + i as f64 * 0.002;
+            let curves = FiberCurves::at(l0, &passive);
+            for j in -10..=10 {
+                let dl = j as f64 * COARSE_STEP_OFFSET / 10.0;
+                let l = l0 + dl;
+                let (fl, fpe) = curves.near_offset(dl, l, &passive);
+                let (fl_at_l, fpe_at_l) = curves.near(l, &passive);
+                worst = worst.max((fl - fl_at_l).abs()).max((fpe - fpe_at_l).abs());
+                let exact_fl: f64 = active_force_length(l);
+                assert!((fl - exact_fl).abs() < 2e-13, "l0 {l0} dl {dl}");
+            }
+        }
+        assert!(worst < 1e-13, "worst offset against length {worst:e}");
     }
 
     #[test]

@@ -115,6 +115,8 @@ pub(crate) struct ActiveNear {
     /// None when l0 is outside the table (or NaN).
     coefficients: Option<&'static [f64; COEFFICIENTS]>,
     centre: f64,
+    /// Where l0 lies in its interval, r ∈ [−1, 1].
+    r0: f64,
 }
 
 impl ActiveNear {
@@ -128,6 +130,7 @@ impl ActiveNear {
                 let near = Self {
                     coefficients: Some(c),
                     centre,
+                    r0: r,
                 };
                 (near, evaluate(c, r))
             }
@@ -135,10 +138,26 @@ impl ActiveNear {
                 let near = Self {
                     coefficients: None,
                     centre: l0,
+                    r0: 0.0,
                 };
                 (near, active_force_length(l0))
             }
         }
+    }
+
+    /// f_L(l) at l = l0 + dl, from dl: the offset reaches the polynomial
+    /// with one multiply-add, where l itself is a further multiplication
+    /// and subtraction away from the step's previous stage (l serves the
+    /// lookup beyond the reach).
+    #[inline(always)]
+    pub(crate) fn at_offset(&self, dl: f64, l: f64) -> f64 {
+        if let Some(c) = self.coefficients {
+            let r = self.r0 + dl * (2.0 * INTERVALS_PER_UNIT);
+            if r.abs() <= REACH {
+                return evaluate(c, r);
+            }
+        }
+        active_force_length_tabulated(l)
     }
 
     /// f_L(l): l0's polynomial within its reach, a lookup elsewhere.

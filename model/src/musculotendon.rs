@@ -350,11 +350,15 @@ impl Model {
         let velocity = match self.force_velocity {
             // eq. (5), numerator and denominator both multiplied by x.
             ForceVelocity::Linear { slope, offset } => {
-                let numerator = tendon_force_n * fiber_length_m
-                    - projected_fiber_m * (f_pe + activation * f_l * offset) * f0;
-                let denominator = projected_fiber_m * (activation * f_l * slope + self.damping);
-                // The reciprocal can start before the numerator is ready.
-                numerator * (denominator.recip() * self.derived.velocity_per_force)
+                // f_L arrives last (the fibre length's curve), so a slope and
+                // offset wait for it already multiplied by the activation,
+                // and V_max / F0 scales the numerator, which is ready before
+                // the reciprocal: one multiplication after the division.
+                let numerator = (tendon_force_n * fiber_length_m
+                    - projected_fiber_m * (f_pe + f_l * (activation * offset)) * f0)
+                    * self.derived.velocity_per_force;
+                let denominator = projected_fiber_m * (f_l * (activation * slope) + self.damping);
+                numerator * denominator.recip()
             }
             nonlinear => {
                 let target = (tendon_force_n * fiber_length_m / projected_fiber_m).re() / f0;

@@ -112,6 +112,22 @@ impl Model {
         (derivative, tendon_force_n)
     }
 
+    /// ṡ at a later stage of a step, Δl = `fiber_offset` from its start.
+    // A method rather than a closure: a closure here was not inlined, and
+    // each stage became a call.
+    #[inline(always)]
+    fn later_stage(
+        &self,
+        (curves, excitation, actuator_force_n): (&FiberCurves, f64, f64),
+        s: &PlantState,
+        fiber_offset: f64,
+    ) -> PlantState {
+        let l = s.fiber_length_m * self.per_optimal_fiber_length();
+        let at_fiber = curves.near_offset(fiber_offset, l, &self.passive());
+        self.derivative_with_curves(s, excitation, actuator_force_n, at_fiber)
+            .0
+    }
+
     /// One classic RK4 step of length h with u and F_ac held over the step.
     #[inline]
     pub fn rk4_step(
@@ -142,18 +158,18 @@ impl Model {
         // 2e-13 (f_L) and 5e-10 (f_PE), at a fraction of the cost.
         let per_l_opt = self.per_optimal_fiber_length();
         let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive());
-        let stage = |state: &PlantState, curves_at_state: (f64, f64)| {
-            self.derivative_with_curves(state, excitation, actuator_force_n, curves_at_state)
-        };
-        let near =
-            |state: &PlantState| curves.near(state.fiber_length_m * per_l_opt, &self.passive());
-        let (k1, tendon_force_n) = stage(s, curves.at_origin());
+        let (k1, tendon_force_n) =
+            self.derivative_with_curves(s, excitation, actuator_force_n, curves.at_origin());
+        // Each later stage's offset Δl from the start, from the previous
+        // stage's fibre velocity.
+        let (half, whole) = (0.5 * h * per_l_opt, h * per_l_opt);
+        let stage = (&curves, excitation, actuator_force_n);
         let s2 = s.axpy(0.5 * h, &k1);
-        let (k2, _) = stage(&s2, near(&s2));
+        let k2 = self.later_stage(stage, &s2, half * k1.fiber_length_m);
         let s3 = s.axpy(0.5 * h, &k2);
-        let (k3, _) = stage(&s3, near(&s3));
+        let k3 = self.later_stage(stage, &s3, half * k2.fiber_length_m);
         let s4 = s.axpy(h, &k3);
-        let (k4, _) = stage(&s4, near(&s4));
+        let k4 = self.later_stage(stage, &s4, whole * k3.fiber_length_m);
         let mut next = s.axpy(h / 6.0, &k1);
         next = next.axpy(h / 3.0, &k2);
         next = next.axpy(h / 3.0, &k3);
