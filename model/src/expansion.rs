@@ -88,25 +88,31 @@ impl FiberCurves {
     /// path than l − l0.
     #[inline(always)]
     pub(crate) fn near_offset(&self, dl: f64, l: f64, passive: &PassiveCurve) -> (f64, f64) {
-        let f_pe = if self.stretched && l > 1.0 && dl.abs() <= self.max_offset {
-            polynomial(&self.passive, dl)
-        } else {
-            passive.force(l)
-        };
-        (self.active.at_offset(dl, l), f_pe)
+        (
+            self.active.at_offset(dl, l),
+            self.passive_near(dl, l, passive),
+        )
     }
 
     /// (f_L, f_PE) at l: f_PE from the expansion near l0 on the same side
     /// of the kink, the exact curve elsewhere.
     #[inline(always)]
     pub(crate) fn near(&self, l: f64, passive: &PassiveCurve) -> (f64, f64) {
-        let dl = l - self.l0;
-        let f_pe = if self.stretched && l > 1.0 && dl.abs() <= self.max_offset {
+        (
+            self.active.value(l),
+            self.passive_near(l - self.l0, l, passive),
+        )
+    }
+
+    /// f_PE at l = l0 + dl: the expansion on l0's side of the kink and
+    /// within its reach, the exact curve elsewhere.
+    #[inline(always)]
+    fn passive_near(&self, dl: f64, l: f64, passive: &PassiveCurve) -> f64 {
+        if self.stretched && l > 1.0 && dl.abs() <= self.max_offset {
             polynomial(&self.passive, dl)
         } else {
             passive.force(l)
-        };
-        (self.active.value(l), f_pe)
+        }
     }
 }
 
