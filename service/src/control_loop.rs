@@ -29,6 +29,8 @@ use rt::{Outcome, RtReport, signals};
 #[cfg(test)]
 mod no_allocation;
 #[cfg(test)]
+mod wakeups;
+#[cfg(test)]
 pub use no_allocation::counted_allocations;
 pub mod recycling;
 mod wait;
@@ -140,6 +142,11 @@ const OWN_STALL_NS: u64 = 10_000_000;
 /// Consecutive wake-ups with nothing to do before the loop brakes (never spin under FIFO).
 const EMPTY_WAKEUPS_BEFORE_BRAKE: u32 = 64;
 const BRAKE_NS: u64 = 1_000_000;
+/// After this long without a sensor notification the loop reads the
+/// subscriber itself (a lost wake-up). Half a 10 ms ZOH period: a decision
+/// sample whose wake-up was lost is still answered within its period, and
+/// at the plant's 1 kHz the recheck never fires.
+pub(crate) const SENSOR_RECHECK: Duration = Duration::from_millis(5);
 
 struct Ports {
     sensor: LatestSubscriber<SensorSample>,
@@ -226,8 +233,15 @@ impl<'a> Cycle<'a> {
             self.apply_live_change(None);
         }
         let mut worked = false;
-        if wakeup.sensor {
-            worked |= self.on_sensor(ports, woke);
+        // A timer's wake-up looks at the subscriber too: its sample's
+        // notification may have been lost (see `wait`).
+        if wakeup.sensor || wakeup.recheck || wakeup.missed_deadline {
+            let took = self.on_sensor(ports, woke);
+            if took && !wakeup.sensor {
+                SharedCounters::bump(&self.counters.unnotified_samples);
+            }
+            // A recheck is the timer's work, not an empty wake-up to brake.
+            worked |= took || wakeup.recheck;
         }
         // A sample taken in this wake-up outranks a deadline reported with it.
         if wakeup.missed_deadline && !worked {
@@ -316,6 +330,12 @@ impl<'a> Cycle<'a> {
 
     fn on_profile(&mut self, ports: &Ports) {
         let _ = ports.profile.drain_wakeups();
+        self.take_profile(ports);
+    }
+
+    /// Applies the newest profile, if one arrived. A shared-memory read, no
+    /// system call: cheap enough to do before every decision tick too.
+    fn take_profile(&mut self, ports: &Ports) {
         let Ok(Some(p)) = ports.profile.take_newest() else {
             return;
         };
@@ -351,11 +371,24 @@ impl<'a> Cycle<'a> {
         let _ = ports.sensor.drain_wakeups();
         let sample = match ports.sensor.take_newest() {
             Ok(Some(s)) => s,
-            _ => return false,
+            Ok(None) => return false,
+            Err(_) => {
+                SharedCounters::bump(&self.counters.receive_errors);
+                return false;
+            }
+        };
+        // A sample published after this wake-up (the wake-up was an earlier
+        // sample's, and this thread was preempted before the read) is
+        // received when it is read: measured from the wake-up, its age would
+        // be negative and a fresh sample rejected as from the future.
+        let received_ns = if sample.publish_mono_ns > woke_ns {
+            monotonic_ns()
+        } else {
+            woke_ns
         };
         let c = self.counters;
         SharedCounters::bump(&c.samples_received);
-        self.last_sample_ns = woke_ns;
+        self.last_sample_ns = received_ns;
         self.grace_used = false;
         if self.plant != PlantLink::Connected {
             // Samples are back (or first): whatever came before is another plant.
@@ -366,7 +399,7 @@ impl<'a> Cycle<'a> {
             &sample,
             &self.settings.sample_limits,
             &mut self.tracker,
-            woke_ns,
+            received_ns,
         );
         match verdict {
             Ok(event) => {
@@ -410,8 +443,12 @@ impl<'a> Cycle<'a> {
         if catch_up {
             SharedCounters::bump(&c.catch_up_answers);
         }
+        // The plant publishes a tick's profile before its sample. A late
+        // wake-up can bring both at once, and this one was taken first: the
+        // profile still holds for the sample that follows it.
+        self.take_profile(ports);
         let rejected = verdict.err().map(|e| reject_code(&e));
-        self.answer(ports, &sample, rejected, catch_up, woke_ns);
+        self.answer(ports, &sample, rejected, catch_up, received_ns);
         true
     }
 
@@ -422,13 +459,13 @@ impl<'a> Cycle<'a> {
         sample: &SensorSample,
         rejected: Option<u8>,
         catch_up: bool,
-        woke_ns: u64,
+        received_ns: u64,
     ) {
         let c = self.counters;
         SharedCounters::bump(&c.cycles);
         self.hist.record(
             Stage::Wakeup,
-            woke_ns.saturating_sub(sample.publish_mono_ns),
+            received_ns.saturating_sub(sample.publish_mono_ns),
         );
         let (command, update_ns) = self.run_controller(sample, rejected);
         let (force_n, clamped) = final_clamp(
@@ -457,7 +494,7 @@ impl<'a> Cycle<'a> {
             plant_session: sample.plant_session,
             tick: sample.tick,
             sample_publish_mono_ns: sample.publish_mono_ns,
-            received_mono_ns: woke_ns,
+            received_mono_ns: received_ns,
             actuator_force_n: force_n,
             predicted_peak_n: finite_or_zero(command.predicted_peak_n),
             predicted_peak_after_s: finite_or_zero(command.predicted_peak_after_s),
@@ -476,7 +513,7 @@ impl<'a> Cycle<'a> {
         let missed = self.record_command_latency(sample, out.publish_mono_ns);
         self.last_answered = Some(*sample);
         let cycle = CycleRecord {
-            wake_mono_ns: woke_ns,
+            wake_mono_ns: received_ns,
             sample: *sample,
             rejected: rejected.unwrap_or(0),
             reset_before: std::mem::take(&mut self.reset_pending),
@@ -664,6 +701,7 @@ pub fn run(
         ports.profile.listener(),
         settings.sensor_deadline,
         settings.handoff_period,
+        SENSOR_RECHECK,
     );
     let run_for_ns = settings.run_for_ns;
     let mut cycle = Cycle::new(settings, &counters, first);

@@ -201,6 +201,18 @@ fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
     if d(a.profiles_rejected, b.profiles_rejected) > 0 {
         warn!("excitation profile rejected");
     }
+    if d(a.unnotified_samples, b.unnotified_samples) > 0 {
+        warn!(
+            samples = d(a.unnotified_samples, b.unnotified_samples),
+            "samples found without their wake-up (read by the recheck instead)"
+        );
+    }
+    if d(a.receive_errors, b.receive_errors) > 0 {
+        warn!(
+            errors = d(a.receive_errors, b.receive_errors),
+            "the sensor subscriber could not be read"
+        );
+    }
     if d(a.anti_spin_sleeps, b.anti_spin_sleeps) > 0 || d(a.wait_errors, b.wait_errors) > 0 {
         warn!(
             brakes = d(a.anti_spin_sleeps, b.anti_spin_sleeps),

@@ -32,6 +32,11 @@ pub struct SharedCounters {
     pub profiles_rejected: AtomicU64,
     pub wait_errors: AtomicU64,
     pub anti_spin_sleeps: AtomicU64,
+    /// Samples found in shared memory by a recheck or a deadline's wake-up
+    /// rather than by their own notification (a lost wake-up).
+    pub unnotified_samples: AtomicU64,
+    /// Reads of the sensor subscriber that failed (iceoryx2's receive).
+    pub receive_errors: AtomicU64,
     /// Telemetry records the control thread could not hand off (its ring
     /// to the publisher thread was full).
     pub telemetry_dropped: AtomicU64,
@@ -67,18 +72,29 @@ pub struct CounterSnapshot {
     pub profiles_rejected: u64,
     pub wait_errors: u64,
     pub anti_spin_sleeps: u64,
+    pub unnotified_samples: u64,
+    pub receive_errors: u64,
     pub telemetry_dropped: u64,
     #[serde(skip)]
     pub plant_state: u8,
     #[serde(skip)]
     pub last_mode: u8,
-    #[serde(skip)]
+    /// Why the newest rejected sample was rejected (its kind, as in the
+    /// log and the recording; null while none was).
+    #[serde(rename = "last_reject_reason", serialize_with = "reject_reason")]
     pub last_reject: u8,
     /// The controller's body mass now (its estimate, or the configured mass).
     pub mass_estimate_kg: f64,
     /// RMS error of the excitation predictions against the measured
     /// excitation as it arrived (null before any hop was scored).
     pub excitation_prediction_rmse: Option<f64>,
+}
+
+fn reject_reason<S: serde::Serializer>(code: &u8, s: S) -> Result<S::Ok, S::Error> {
+    match crate::record::reject_name(*code) {
+        "" => s.serialize_none(),
+        kind => s.serialize_some(kind),
+    }
 }
 
 impl SharedCounters {
@@ -115,6 +131,8 @@ impl SharedCounters {
             profiles_rejected: self.profiles_rejected.load(Relaxed),
             wait_errors: self.wait_errors.load(Relaxed),
             anti_spin_sleeps: self.anti_spin_sleeps.load(Relaxed),
+            unnotified_samples: self.unnotified_samples.load(Relaxed),
+            receive_errors: self.receive_errors.load(Relaxed),
             telemetry_dropped: self.telemetry_dropped.load(Relaxed),
             plant_state: self.plant_state.load(Relaxed),
             last_mode: self.last_mode.load(Relaxed),

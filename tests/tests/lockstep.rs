@@ -43,9 +43,15 @@ fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64
 fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize) {
     let rig = Rig::new(tag);
     let config = rig.path("tendond.toml");
+    // Lockstep has no time: a sample is as fresh as the plant's wait for its
+    // answer. The freshness limit of a device (5 ms) would reject a sample
+    // whenever a loaded host wakes tendond late, and the fallback command
+    // would then differ from the offline loop's for a reason that is not the
+    // one under test.
     std::fs::write(
         &config,
-        "[controller]\nexcitation_source = \"oracle\"\nmass_source = \"configured\"\n",
+        "[controller]\nexcitation_source = \"oracle\"\nmass_source = \"configured\"\n\
+         [service]\nmax_sample_age_ms = 10000.0\n",
     )
     .unwrap();
     let mut tendond = rig.tendond(
@@ -80,6 +86,15 @@ fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize
     rig.expect_success(&mut plant, Duration::from_secs(120));
     let s = rig.plant_summary("p");
     eprintln!("lockstep A={amplitude} T={period_s}: {}", describe(&s));
+    rig.stop_ok(&mut tendond);
+    let counters = rig.tendond_summary("c")["counters"].clone();
+    assert_eq!(
+        counters["rejected_samples"],
+        0,
+        "{counters}\n{}",
+        rig.logs()
+    );
+    assert_eq!(counters["fallbacks"], 0, "{counters}\n{}", rig.logs());
 
     let (offline_csv, offline_peaks) = offline_trace(amplitude, period_s, hops);
     assert_eq!(
@@ -100,7 +115,6 @@ fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize
     assert_eq!(online_csv.lines().count(), offline_csv.lines().count());
     assert_eq!(s.decision_ticks, s.ticks_on_time, "lockstep never misses");
     assert!(s.max_actuator_force_n > 0.0, "the controller assisted");
-    rig.stop_ok(&mut tendond);
     rig.finish();
 }
 

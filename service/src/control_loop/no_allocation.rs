@@ -121,7 +121,11 @@ const REJECTED_EVERY: u64 = 37;
 const SENSOR_DEADLINE: Duration = Duration::from_millis(40);
 const ZOH: Duration = Duration::from_millis(10);
 
-fn settings(kind: ControllerKind, names: &ServiceNames, ipc: &IpcOptions) -> LoopSettings {
+pub(super) fn settings(
+    kind: ControllerKind,
+    names: &ServiceNames,
+    ipc: &IpcOptions,
+) -> LoopSettings {
     let excitation = HalfSine::new(1.0, 0.4);
     let controller = Controller::new(
         kind,
@@ -195,7 +199,7 @@ fn replayed_update_allocations(
     excused
 }
 
-struct Plant {
+pub(super) struct Plant {
     model: Model,
     state: model::PlantState,
     excitation: HalfSine,
@@ -205,7 +209,20 @@ struct Plant {
 }
 
 impl Plant {
-    fn sample(&mut self, tick: u64) -> SensorSample {
+    /// Standing at rest, before hops of amplitude 1 and period 0.4 s.
+    pub(super) fn at_rest() -> Self {
+        let model = Model::new(&Params::default());
+        Plant {
+            state: model.static_equilibrium(),
+            model,
+            excitation: HalfSine::new(1.0, 0.4),
+            force_n: 0.0,
+            sequence: 0,
+            t_s: 0.0,
+        }
+    }
+
+    pub(super) fn sample(&mut self, tick: u64) -> SensorSample {
         self.sequence += 1;
         let now = monotonic_ns();
         SensorSample {
@@ -282,17 +299,10 @@ fn run_cycles(kind: ControllerKind, tag: &str) -> Run {
         ports.profile.listener(),
         s.sensor_deadline,
         s.handoff_period,
+        SENSOR_RECHECK,
     );
     let mut cycle = Cycle::new(s, &counters, new_set());
-    let model = Model::new(&Params::default());
-    let mut plant = Plant {
-        state: model.static_equilibrium(),
-        model,
-        excitation: HalfSine::new(1.0, 0.4),
-        force_n: 0.0,
-        sequence: 0,
-        t_s: 0.0,
-    };
+    let mut plant = Plant::at_rest();
 
     let mut after_warm_up = Allocations::default();
     let (mut records_at_warm_up, mut commands_at_warm_up, mut triggered) = (0, 0, 0);

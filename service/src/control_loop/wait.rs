@@ -1,8 +1,16 @@
 //! The control thread's wait: `ppoll` on the two listeners' file descriptors
-//! with a timeout at the earlier of the sensor deadline and the hand-off
-//! interval. iceoryx2 0.10's `WaitSet::wait_and_process_once` builds small
-//! vectors on every wake-up; this does the same multiplexing with two
-//! `pollfd`s on the stack and allocates nothing.
+//! with a timeout at the earliest of the sensor deadline, the hand-off
+//! interval and the sensor recheck. iceoryx2 0.10's
+//! `WaitSet::wait_and_process_once` builds small vectors on every wake-up;
+//! this does the same multiplexing with two `pollfd`s on the stack and
+//! allocates nothing.
+//!
+//! The recheck is there because a wake-up can be lost: the sample is in
+//! shared memory, but its notification never makes the descriptor readable
+//! (a notifier's error is only logged by iceoryx2; a lockstep run once
+//! waited a whole sensor deadline on a sample that had been published).
+//! After a silence of one recheck period the loop looks at the subscriber
+//! itself, so a lost wake-up costs at most that period, not the plant.
 
 use std::os::fd::RawFd;
 use std::time::Duration;
@@ -23,6 +31,9 @@ pub struct Wakeup {
     pub profile: bool,
     /// The hand-off interval elapsed.
     pub interval: bool,
+    /// No sensor notification for one recheck period: look at the
+    /// subscriber anyway.
+    pub recheck: bool,
 }
 
 /// Waits on the sensor and profile listeners, with a deadline on the sensor
@@ -32,8 +43,10 @@ pub struct Waiter {
     fds: [libc::pollfd; 2],
     sensor_deadline_ns: u64,
     interval_ns: u64,
+    recheck_ns: u64,
     sensor_due_ns: u64,
     interval_due_ns: u64,
+    recheck_due_ns: u64,
 }
 
 fn fd_of(listener: &Listener<ipc::Service>) -> RawFd {
@@ -55,21 +68,27 @@ fn pollfd(fd: RawFd) -> libc::pollfd {
 
 impl Waiter {
     /// The listeners must outlive the waiter (they own the descriptors).
+    /// A `recheck` at or beyond the sensor deadline never fires: the
+    /// deadline's own wake-up looks at the subscriber.
     pub fn new(
         sensor: &Listener<ipc::Service>,
         profile: &Listener<ipc::Service>,
         sensor_deadline: Duration,
         interval: Duration,
+        recheck: Duration,
     ) -> Self {
         let now = monotonic_ns();
         let sensor_deadline_ns = (sensor_deadline.as_nanos() as u64).max(1);
         let interval_ns = (interval.as_nanos() as u64).max(1);
+        let recheck_ns = (recheck.as_nanos() as u64).max(1);
         Self {
             fds: [pollfd(fd_of(sensor)), pollfd(fd_of(profile))],
             sensor_deadline_ns,
             interval_ns,
+            recheck_ns,
             sensor_due_ns: now + sensor_deadline_ns,
             interval_due_ns: now + interval_ns,
+            recheck_due_ns: now + recheck_ns,
         }
     }
 
@@ -78,7 +97,10 @@ impl Waiter {
     /// stop flag after every wake-up, as it would after a WaitSet's.
     pub fn wait(&mut self) -> std::io::Result<Wakeup> {
         let now = monotonic_ns();
-        let due = self.sensor_due_ns.min(self.interval_due_ns);
+        let due = self
+            .sensor_due_ns
+            .min(self.interval_due_ns)
+            .min(self.recheck_due_ns);
         let left = due.saturating_sub(now);
         let timeout = libc::timespec {
             tv_sec: (left / 1_000_000_000) as libc::time_t,
@@ -117,9 +139,14 @@ impl Waiter {
         };
         if w.sensor {
             self.sensor_due_ns = woke + self.sensor_deadline_ns;
+            self.recheck_due_ns = woke + self.recheck_ns;
         } else if woke >= self.sensor_due_ns {
             w.missed_deadline = true;
             self.sensor_due_ns = woke + self.sensor_deadline_ns;
+            self.recheck_due_ns = woke + self.recheck_ns;
+        } else if woke >= self.recheck_due_ns {
+            w.recheck = true;
+            self.recheck_due_ns = woke + self.recheck_ns;
         }
         if woke >= self.interval_due_ns {
             w.interval = true;
