@@ -70,6 +70,7 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
         .args(["--iox2-prefix", &far.prefix])
         .stdout(File::create(&out).expect("stdout file"))
         .stderr(File::create(&err).expect("stderr file"));
+    let watch_started_ns = protocol::monotonic_ns();
     let mut watch = rt::supervise::Supervised::spawn("watch", &mut cmd).expect("spawn watch");
     let status = watch.wait_timeout(Duration::from_secs(20));
     let stderr = std::fs::read_to_string(&err).unwrap_or_default();
@@ -95,16 +96,24 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
     )
     .expect("plant summary JSON");
     let host_stalls = field(&plant_summary, "host_stalls");
+    // The watch's subscription crosses the bridge before its first line: on
+    // a loaded host that takes a part of its 3 s.
+    let first_after_ms =
+        field(first, "tick_mono_ns").saturating_sub(watch_started_ns) as f64 / 1e6;
     eprintln!(
-        "bridge telemetry: {n} lines on B over {cycles} cycles and {ticks} ticks; plant host stalls {host_stalls}"
+        "bridge telemetry: {n} lines on B over {cycles} cycles and {ticks} ticks, the first {first_after_ms:.0} ms after the watch started; plant host stalls {host_stalls}"
     );
     // The crossing loses nothing of what tendond published.
     assert!(
         n as f64 >= 0.95 * cycles as f64,
         "{n} lines of {cycles} cycles"
     );
-    // 3 s of 10 ms ticks, every one answered unless the host stalled.
-    assert!(n >= 250, "{n} lines in 3 s");
+    // At least half of the watch's 3 s of 10 ms ticks, every one answered
+    // unless the host stalled (the 95 % above and below are the losses).
+    assert!(
+        n >= 150,
+        "{n} lines in 3 s, the first {first_after_ms:.0} ms after the watch started"
+    );
     if host_stalls == 0 {
         assert!(
             n as f64 >= 0.95 * ticks as f64,

@@ -239,6 +239,7 @@ impl<'a> Cycle<'a> {
             let took = self.on_sensor(ports, woke);
             if took && !wakeup.sensor {
                 SharedCounters::bump(&self.counters.unnotified_samples);
+                waiter.sample_read(woke);
             }
             // A recheck is the timer's work, not an empty wake-up to brake.
             worked |= took || wakeup.recheck;

@@ -158,4 +158,11 @@ impl Waiter {
         }
         Ok(w)
     }
+
+    /// A sample was read without its notification (by a recheck): the
+    /// sensor deadline restarts as a notification would have restarted it,
+    /// so that samples whose wake-ups keep failing do not lose the plant.
+    pub fn sample_read(&mut self, at_ns: u64) {
+        self.sensor_due_ns = at_ns + self.sensor_deadline_ns;
+    }
 }

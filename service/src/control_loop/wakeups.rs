@@ -5,7 +5,9 @@
 //!   [`SENSOR_RECHECK`] of silence, and counted in `unnotified_samples`;
 //! - a sample published after the wake-up that reads it (the thread was
 //!   preempted between the two) is received when it is read, not rejected as
-//!   from the future.
+//!   from the future;
+//! - samples whose wake-ups keep failing restart the sensor deadline as
+//!   their notifications would have: the plant is not lost.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -148,5 +150,34 @@ fn a_sample_published_after_its_reading_wake_up_is_not_from_the_future() {
     assert_eq!(command.answers_sequence, sample.sequence);
     assert_eq!(command.flags & protocol::command_flags::SAMPLE_REJECTED, 0);
     assert!(command.received_mono_ns >= sample.publish_mono_ns);
+    rig.clean();
+}
+
+#[test]
+fn samples_whose_wake_ups_keep_failing_keep_the_plant() {
+    let mut rig = Rig::new("keepwk");
+    let mut plant = Plant::at_rest();
+    // A sample every 5/8 of the sensor deadline: each is read by a recheck,
+    // and between two of them the deadline would fall where none is waiting.
+    let period = rig.sensor_deadline * 5 / 8;
+    let start = Instant::now();
+    let mut sent = 0;
+    while sent < 8 {
+        rig.send_without_wakeup(plant.sample(sent));
+        sent += 1;
+        let next = start + period * sent as u32;
+        while Instant::now() < next {
+            rig.cycle.turn(&rig.ports, &mut rig.waiter, &rig.channel);
+        }
+    }
+    let c = rig.counters();
+    eprintln!(
+        "{sent} samples without wake-up, one per {period:?}: {} read by rechecks",
+        c.unnotified_samples
+    );
+    assert_eq!(c.sensor_timeouts, 0, "{c:?}");
+    assert_eq!(c.plant_lost_events, 0, "{c:?}");
+    assert_eq!(c.unnotified_samples, sent, "{c:?}");
+    assert_eq!(c.commands_published, sent, "{c:?}");
     rig.clean();
 }
