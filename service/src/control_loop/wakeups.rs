@@ -9,15 +9,14 @@
 //! - samples whose wake-ups keep failing restart the sensor deadline as
 //!   their notifications would have: the plant is not lost.
 
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use control::ControllerKind;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{SignalHandlingMode, ipc};
 use protocol::{
-    ActuatorCommand, IpcOptions, LatestSubscriber, SensorSample, ServiceNames, create_node,
-    open_latest_subscriber,
+    ActuatorCommand, IpcOptions, IpcSandbox, LatestSubscriber, SensorSample, ServiceNames,
+    create_node, open_latest_subscriber,
 };
 
 use super::no_allocation::{Plant, settings};
@@ -33,8 +32,7 @@ struct Rig {
     silent: Publisher<ipc::Service, SensorSample, ()>,
     commands: LatestSubscriber<ActuatorCommand>,
     sensor_deadline: Duration,
-    root: PathBuf,
-    prefix: String,
+    sandbox: IpcSandbox,
     /// The plant's node, its service and the histogram channel's other
     /// ends: dropped last, after the ports that use them.
     _rest: Box<dyn std::any::Any>,
@@ -42,13 +40,10 @@ struct Rig {
 
 impl Rig {
     fn new(tag: &str) -> Self {
-        let pid = std::process::id();
-        let root = std::env::temp_dir().join(format!("tendond-{tag}-{pid}"));
-        let prefix = format!("iox2_{tag}{pid}_");
+        let sandbox = IpcSandbox::new(tag);
         let ipc = IpcOptions {
-            root_path: Some(root.to_string_lossy().into_owned()),
-            prefix: Some(prefix.clone()),
             signal_handling: SignalHandlingMode::Disabled,
+            ..sandbox.options()
         };
         let names = ServiceNames::new(tag).unwrap();
         let plant_node = create_node("plant", &ipc).unwrap();
@@ -82,8 +77,7 @@ impl Rig {
             silent,
             commands,
             sensor_deadline,
-            root,
-            prefix,
+            sandbox,
             _rest: Box::new((full_rx, empty_tx, data, plant_node)),
         }
     }
@@ -97,11 +91,21 @@ impl Rig {
         self.cycle.counters.snapshot()
     }
 
+    /// Closes every port, then removes the sandbox's files.
     fn clean(self) {
-        let (root, prefix) = (self.root.clone(), self.prefix.clone());
-        drop(self);
-        let _ = std::fs::remove_dir_all(&root);
-        let _ = protocol::ipc::remove_prefix_leftovers(&prefix);
+        let Rig {
+            cycle,
+            waiter,
+            ports,
+            channel,
+            silent,
+            commands,
+            sandbox,
+            _rest,
+            ..
+        } = self;
+        drop((cycle, waiter, ports, channel, silent, commands, _rest));
+        sandbox.clean();
     }
 }
 
