@@ -98,8 +98,7 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
     let host_stalls = field(&plant_summary, "host_stalls");
     // The watch's subscription crosses the bridge before its first line: on
     // a loaded host that takes a part of its 3 s.
-    let first_after_ms =
-        field(first, "tick_mono_ns").saturating_sub(watch_started_ns) as f64 / 1e6;
+    let first_after_ms = field(first, "tick_mono_ns").saturating_sub(watch_started_ns) as f64 / 1e6;
     eprintln!(
         "bridge telemetry: {n} lines on B over {cycles} cycles and {ticks} ticks, the first {first_after_ms:.0} ms after the watch started; plant host stalls {host_stalls}"
     );
