@@ -13,6 +13,8 @@
 
 use crate::curves::PassiveCurve;
 use crate::force_length_table::ActiveNear;
+#[cfg(test)]
+use crate::force_length_table::R_PER_LENGTH;
 
 /// c |Δl| up to which the passive curve's expansion, e^{c Δl} to degree 4,
 /// is served: remainder (c Δl)⁵ / 5! ≤ 5e-10 relative. With the default
@@ -83,13 +85,18 @@ impl FiberCurves {
         (self.active_at_origin, self.passive[0])
     }
 
-    /// `near` at l = l0 + dl, with dl given: a stage takes it straight from
-    /// the previous stage's fibre velocity, a step shorter on the critical
-    /// path than l − l0.
+    /// `near` at l = l0 + dl, with dl and dr = dl · R_PER_LENGTH given: a
+    /// stage takes both straight from the previous stage's fibre velocity,
+    /// a step shorter on the critical path than l − l0.
     #[inline(always)]
-    pub(crate) fn near_offset(&self, dl: f64, l: f64, passive: &PassiveCurve) -> (f64, f64) {
+    pub(crate) fn near_offset(
+        &self,
+        (dl, dr): (f64, f64),
+        l: f64,
+        passive: &PassiveCurve,
+    ) -> (f64, f64) {
         (
-            self.active.at_offset(dl, l),
+            self.active.at_offset(dr, l),
             self.passive_near(dl, l, passive),
         )
     }
@@ -166,7 +173,7 @@ mod tests {
             for j in -10..=10 {
                 let dl = j as f64 * COARSE_STEP_OFFSET / 10.0;
                 let l = l0 + dl;
-                let (fl, fpe) = curves.near_offset(dl, l, &passive);
+                let (fl, fpe) = curves.near_offset((dl, dl * R_PER_LENGTH), l, &passive);
                 let (fl_at_l, fpe_at_l) = curves.near(l, &passive);
                 worst = worst.max((fl - fl_at_l).abs()).max((fpe - fpe_at_l).abs());
                 let exact_fl: f64 = active_force_length(l);

@@ -98,6 +98,9 @@ impl Table {
     }
 }
 
+/// dr/dl: an interval's r ∈ [−1, 1] spans 1/INTERVALS_PER_UNIT of l.
+pub(crate) const R_PER_LENGTH: f64 = 2.0 * INTERVALS_PER_UNIT;
+
 /// How far beyond its interval (|r| ≤ REACH) an interval's polynomial is
 /// still read by `ActiveNear`: the interpolation error grows as T_8(r),
 /// 128 times its size inside at r = 1.25, and stays below 2e-13 (absolute,
@@ -145,14 +148,14 @@ impl ActiveNear {
         }
     }
 
-    /// f_L(l) at l = l0 + dl, from dl: the offset reaches the polynomial
-    /// with one multiply-add, where l itself is a further multiplication
-    /// and subtraction away from the step's previous stage (l serves the
-    /// lookup beyond the reach).
+    /// f_L(l) at l = l0 + dl, from dr = dl · R_PER_LENGTH: the offset
+    /// reaches the polynomial with one addition, where l itself is a further
+    /// multiplication and subtraction away from the step's previous stage
+    /// (l serves the lookup beyond the reach).
     #[inline(always)]
-    pub(crate) fn at_offset(&self, dl: f64, l: f64) -> f64 {
+    pub(crate) fn at_offset(&self, dr: f64, l: f64) -> f64 {
         if let Some(c) = self.coefficients {
-            let r = self.r0 + dl * (2.0 * INTERVALS_PER_UNIT);
+            let r = self.r0 + dr;
             if r.abs() <= REACH {
                 return evaluate(c, r);
             }

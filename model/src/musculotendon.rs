@@ -3,7 +3,7 @@
 //! equations use.
 
 use crate::Scalar;
-use crate::curves::{ForceVelocity, PassiveCurve, TendonCurve, active_force_length};
+use crate::curves::{ForceVelocity, PassiveCurve, TendonCurve, active_force_length, exp_minus_one};
 use crate::params::Params;
 
 /// Fibres never shorten past the length at which their pennation would reach
@@ -62,6 +62,32 @@ pub(crate) struct Derived {
     gravity_on_lever: f64,
     /// 1 / τ_deact.
     per_tau_deactivation: f64,
+    /// The tendon curve in lengths (see `tendon_force_of_geometry`).
+    tendon: TendonInLengths,
+}
+
+/// f_T written in the tendon's length L_T = L_MT − x rather than its strain:
+/// in the linear region F_T = (L_MT S + B) − x S, in the toe
+/// F_T = A F0 (exp(L_MT K − k_T − x K) − 1), with the part in L_MT ready
+/// before x. From the square root that gives x to F_T that is a
+/// multiplication and a subtraction, where the strain's form chains six
+/// operations: the plant's RK4 stage runs along that path.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct TendonInLengths {
+    /// L_ts: slack at and below it.
+    slack_length_m: f64,
+    /// L_ts (1 + ε_toe): linear from it on.
+    toe_end_length_m: f64,
+    /// S = F0 k_lin / L_ts.
+    linear_force_per_length: f64,
+    /// B = F0 (f_toe − k_lin (1 + ε_toe)).
+    linear_force_offset_n: f64,
+    /// K = k_T / L_ts.
+    toe_exponent_per_length: f64,
+    /// k_T.
+    toe_exponent: f64,
+    /// A_T F0.
+    toe_force_scale_n: f64,
 }
 
 impl Derived {
@@ -73,6 +99,22 @@ impl Derived {
             acceleration_per_force: -m.lever_ratio * m.lever_ratio / m.mass_kg,
             gravity_on_lever: m.gravity_mps2 * m.lever_ratio,
             per_tau_deactivation: 1.0 / m.tau_deactivation_s,
+            tendon: TendonInLengths::of(m),
+        }
+    }
+}
+
+impl TendonInLengths {
+    fn of(m: &Model) -> Self {
+        let (t, f0, slack) = (m.tendon, m.max_isometric_force_n, m.tendon_slack_length_m);
+        Self {
+            slack_length_m: slack,
+            toe_end_length_m: slack * (1.0 + t.toe_strain),
+            linear_force_per_length: f0 * t.linear_stiffness / slack,
+            linear_force_offset_n: f0 * (t.toe_force - t.linear_stiffness * (1.0 + t.toe_strain)),
+            toe_exponent_per_length: t.toe_exponent / slack,
+            toe_exponent: t.toe_exponent,
+            toe_force_scale_n: f0 * t.toe_scale,
         }
     }
 }
@@ -347,31 +389,86 @@ impl Model {
         f_pe: D,
     ) -> D {
         let f0 = self.max_isometric_force_n;
-        let velocity = match self.force_velocity {
-            // eq. (5), numerator and denominator both multiplied by x.
-            ForceVelocity::Linear { slope, offset } => {
-                // f_L arrives last (the fibre length's curve), so a slope and
-                // offset wait for it already multiplied by the activation,
-                // and V_max / F0 scales the numerator, which is ready before
-                // the reciprocal: one multiplication after the division.
-                let numerator = (tendon_force_n * fiber_length_m
-                    - projected_fiber_m * (f_pe + f_l * (activation * offset)) * f0)
-                    * self.derived.velocity_per_force;
-                let denominator = projected_fiber_m * (f_l * (activation * slope) + self.damping);
-                numerator * denominator.recip()
-            }
+        match self.force_velocity {
+            ForceVelocity::Linear { slope, offset } => self.linear_fiber_velocity(
+                (slope, offset),
+                activation,
+                fiber_length_m,
+                projected_fiber_m,
+                tendon_force_n * self.derived.velocity_per_force,
+                f_l,
+                f_pe,
+            ),
             nonlinear => {
                 let target = (tendon_force_n * fiber_length_m / projected_fiber_m).re() / f0;
                 let active = activation.re() * f_l.re();
                 let v = solve_force_balance(nonlinear, active, f_pe.re(), self.damping, target);
-                D::from(v * self.max_velocity_mps)
+                self.above_pennation_limit(fiber_length_m, D::from(v * self.max_velocity_mps))
             }
-        };
-        // The fibre cannot shorten past its pennation limit.
+        }
+    }
+
+    /// The paper's eq. (5), numerator and denominator both multiplied by x,
+    /// with F_T given already scaled by V_max / F0: the scaling then waits
+    /// for neither F_T nor the reciprocal.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)] // eq. (5)'s own operands, each on its path
+    pub(crate) fn linear_fiber_velocity<D: Scalar>(
+        &self,
+        (slope, offset): (f64, f64),
+        activation: D,
+        fiber_length_m: D,
+        projected_fiber_m: D,
+        velocity_scaled_tendon_force: D,
+        f_l: D,
+        f_pe: D,
+    ) -> D {
+        // f_L arrives last (the fibre length's curve), so a slope and offset
+        // wait for it already multiplied by the activation.
+        let numerator = velocity_scaled_tendon_force * fiber_length_m
+            - projected_fiber_m * (f_pe + f_l * (activation * offset)) * self.max_velocity_mps;
+        let denominator = projected_fiber_m * (f_l * (activation * slope) + self.damping);
+        self.above_pennation_limit(fiber_length_m, numerator * denominator.recip())
+    }
+
+    /// The fibre cannot shorten past its pennation limit.
+    #[inline(always)]
+    fn above_pennation_limit<D: Scalar>(&self, fiber_length_m: D, velocity: D) -> D {
         if fiber_length_m.re() <= self.min_fiber_length_m && velocity.re() < 0.0 {
             D::from(0.0)
         } else {
             velocity
+        }
+    }
+
+    /// F_T, and F_T V_max / F0 for eq. (5), from L_MT and x: the strain's
+    /// `tendon_force_n` to rounding (see `TendonInLengths`).
+    #[inline(always)]
+    pub(crate) fn tendon_force_of_geometry(
+        &self,
+        mtu_length_m: f64,
+        projected_fiber_m: f64,
+    ) -> (f64, f64) {
+        let t = &self.derived.tendon;
+        let per_force = self.derived.velocity_per_force;
+        // Only the branch reads L_T; the forces take x last.
+        let tendon_length_m = mtu_length_m - projected_fiber_m;
+        if tendon_length_m <= t.slack_length_m {
+            (0.0, 0.0)
+        } else if tendon_length_m < t.toe_end_length_m {
+            let at_mtu = mtu_length_m * t.toe_exponent_per_length - t.toe_exponent;
+            let e = exp_minus_one(at_mtu - projected_fiber_m * t.toe_exponent_per_length);
+            (
+                e * t.toe_force_scale_n,
+                e * (t.toe_force_scale_n * per_force),
+            )
+        } else {
+            let s = t.linear_force_per_length;
+            let at_mtu = mtu_length_m * s + t.linear_force_offset_n;
+            (
+                at_mtu - projected_fiber_m * s,
+                at_mtu * per_force - projected_fiber_m * (s * per_force),
+            )
         }
     }
 
@@ -437,4 +534,37 @@ fn solve_force_balance(
         }
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tendon_in_lengths_is_the_strain_form_to_rounding() {
+        let m = Model::new(&Params::default());
+        let x = 0.045;
+        let toe_end = m.tendon_slack_length_m * (1.0 + m.tendon.toe_strain);
+        // Slack, toe, across its end and deep into the linear region.
+        for i in 0..=6000 {
+            let tendon_length_m = m.tendon_slack_length_m * (0.99 + i as f64 * 1e-5);
+            let mtu_length_m = tendon_length_m + x;
+            let strain_form = m.tendon_force_n(m.tendon_strain(mtu_length_m, x));
+            let (force_n, scaled) = m.tendon_force_of_geometry(mtu_length_m, x);
+            let tolerance_n = 1e-9 * m.max_isometric_force_n;
+            assert!(
+                (force_n - strain_form).abs() < tolerance_n,
+                "L_T / L_ts = {}: {force_n} N against {strain_form} N",
+                tendon_length_m / m.tendon_slack_length_m,
+            );
+            let expected = force_n * m.derived.velocity_per_force;
+            assert!((scaled - expected).abs() <= 1e-12 * expected.abs().max(1.0));
+            if tendon_length_m <= m.tendon_slack_length_m {
+                assert_eq!(force_n, 0.0);
+            }
+            if tendon_length_m > toe_end {
+                assert!(force_n > m.max_isometric_force_n * m.tendon.toe_force);
+            }
+        }
+    }
 }

@@ -4,8 +4,9 @@
 //! defined when the tendon goes slack (F_T = 0, where a force state would stick).
 
 use crate::Model;
-use crate::curves::active_force_length;
+use crate::curves::{ForceVelocity, active_force_length};
 use crate::expansion::FiberCurves;
+use crate::force_length_table::R_PER_LENGTH;
 
 /// State of the hopping plant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -46,6 +47,25 @@ pub struct PlantOutputs {
     pub tendon_force_n: f64,
     pub tendon_strain: f64,
     pub cos_pennation: f64,
+}
+
+/// A later stage's offset from its step's start per unit of fibre velocity:
+/// in normalised fibre length (f_PE's expansion) and in f_L's interval
+/// coordinate r, each one multiplication from the velocity.
+#[derive(Debug, Clone, Copy)]
+struct StageOffset {
+    length: f64,
+    interval: f64,
+}
+
+impl StageOffset {
+    #[inline(always)]
+    fn of(length_per_velocity: f64) -> Self {
+        Self {
+            length: length_per_velocity,
+            interval: length_per_velocity * R_PER_LENGTH,
+        }
+    }
 }
 
 impl Model {
@@ -93,12 +113,22 @@ impl Model {
         actuator_force_n: f64,
         (f_l, f_pe): (f64, f64),
     ) -> (PlantState, f64) {
-        // `outputs` without cos α: the fibre velocity uses x directly.
+        // `outputs` without cos α: the fibre velocity uses x directly, and
+        // F_T comes from the tendon's length, not its strain.
         let x = self.projected_fiber_length(s.fiber_length_m);
-        let tendon_force_n = self.tendon_force_n(self.tendon_strain(s.mtu_length_m, x));
-        let derivative = PlantState {
-            activation: self.activation_rate(excitation, s.activation),
-            fiber_length_m: self.fiber_velocity_from_curves(
+        let (tendon_force_n, velocity_scaled_tendon_force) =
+            self.tendon_force_of_geometry(s.mtu_length_m, x);
+        let fiber_velocity = match self.force_velocity() {
+            ForceVelocity::Linear { slope, offset } => self.linear_fiber_velocity(
+                (slope, offset),
+                s.activation,
+                s.fiber_length_m,
+                x,
+                velocity_scaled_tendon_force,
+                f_l,
+                f_pe,
+            ),
+            _ => self.fiber_velocity_from_curves(
                 s.activation,
                 s.fiber_length_m,
                 x,
@@ -106,13 +136,18 @@ impl Model {
                 f_l,
                 f_pe,
             ),
+        };
+        let derivative = PlantState {
+            activation: self.activation_rate(excitation, s.activation),
+            fiber_length_m: fiber_velocity,
             mtu_length_m: s.mtu_velocity_mps,
             mtu_velocity_mps: self.mtu_acceleration_mps2(tendon_force_n, actuator_force_n),
         };
         (derivative, tendon_force_n)
     }
 
-    /// ṡ at a later stage of a step, Δl = `fiber_offset` from its start.
+    /// ṡ at a later stage of a step, `fiber_velocity_mps` × (Δl, Δr) per
+    /// unit of it from the step's start (`StageOffset`).
     // A method rather than a closure: a closure here was not inlined, and
     // each stage became a call.
     #[inline(always)]
@@ -120,10 +155,14 @@ impl Model {
         &self,
         (curves, excitation, actuator_force_n): (&FiberCurves, f64, f64),
         s: &PlantState,
-        fiber_offset: f64,
+        (fiber_velocity_mps, offset): (f64, StageOffset),
     ) -> PlantState {
         let l = s.fiber_length_m * self.per_optimal_fiber_length();
-        let at_fiber = curves.near_offset(fiber_offset, l, &self.passive());
+        let offsets = (
+            fiber_velocity_mps * offset.length,
+            fiber_velocity_mps * offset.interval,
+        );
+        let at_fiber = curves.near_offset(offsets, l, &self.passive());
         self.derivative_with_curves(s, excitation, actuator_force_n, at_fiber)
             .0
     }
@@ -160,16 +199,19 @@ impl Model {
         let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive());
         let (k1, tendon_force_n) =
             self.derivative_with_curves(s, excitation, actuator_force_n, curves.at_origin());
-        // Each later stage's offset Δl from the start, from the previous
+        // Each later stage's offset from the start, from the previous
         // stage's fibre velocity.
-        let (half, whole) = (0.5 * h * per_l_opt, h * per_l_opt);
+        let (half, whole) = (
+            StageOffset::of(0.5 * h * per_l_opt),
+            StageOffset::of(h * per_l_opt),
+        );
         let stage = (&curves, excitation, actuator_force_n);
         let s2 = s.axpy(0.5 * h, &k1);
-        let k2 = self.later_stage(stage, &s2, half * k1.fiber_length_m);
+        let k2 = self.later_stage(stage, &s2, (k1.fiber_length_m, half));
         let s3 = s.axpy(0.5 * h, &k2);
-        let k3 = self.later_stage(stage, &s3, half * k2.fiber_length_m);
+        let k3 = self.later_stage(stage, &s3, (k2.fiber_length_m, half));
         let s4 = s.axpy(h, &k3);
-        let k4 = self.later_stage(stage, &s4, whole * k3.fiber_length_m);
+        let k4 = self.later_stage(stage, &s4, (k3.fiber_length_m, whole));
         let mut next = s.axpy(h / 6.0, &k1);
         next = next.axpy(h / 3.0, &k2);
         next = next.axpy(h / 3.0, &k3);
