@@ -75,7 +75,7 @@ const THIRD_TERM_EXPONENT: f64 =
 /// exp(x) − 1. `exp_m1` is several times slower than `exp` in glibc, and
 /// only needed where x is small enough for exp(x) − 1 to lose digits.
 #[inline]
-pub(crate) fn exp_minus_one<D: Scalar>(x: D) -> D {
+fn exp_minus_one<D: Scalar>(x: D) -> D {
     if x.re().abs() > 1e-2 {
         // Relative error of the subtraction stays below 1e-13 here.
         x.exp() - 1.0

@@ -3,7 +3,7 @@
 //! equations use.
 
 use crate::Scalar;
-use crate::curves::{ForceVelocity, PassiveCurve, TendonCurve, active_force_length, exp_minus_one};
+use crate::curves::{ForceVelocity, PassiveCurve, TendonCurve, active_force_length};
 use crate::params::Params;
 
 /// Fibres never shorten past the length at which their pennation would reach
@@ -100,6 +100,27 @@ impl Derived {
             gravity_on_lever: m.gravity_mps2 * m.lever_ratio,
             per_tau_deactivation: 1.0 / m.tau_deactivation_s,
             tendon: TendonInLengths::of(m),
+        }
+    }
+}
+
+/// F_T V_max / F0 = value · factor + offset, for eq. (5): in the toe value
+/// is the exponential, so that the scaling waits for nothing after it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ScaledTendonForce<D> {
+    pub(crate) value: D,
+    pub(crate) factor: f64,
+    pub(crate) offset: f64,
+}
+
+impl<D> ScaledTendonForce<D> {
+    /// The scaled force itself.
+    #[inline(always)]
+    pub(crate) fn of(value: D) -> Self {
+        Self {
+            value,
+            factor: 1.0,
+            offset: 0.0,
         }
     }
 }
@@ -395,7 +416,7 @@ impl Model {
                 activation,
                 fiber_length_m,
                 projected_fiber_m,
-                tendon_force_n * self.derived.velocity_per_force,
+                ScaledTendonForce::of(tendon_force_n * self.derived.velocity_per_force),
                 f_l,
                 f_pe,
             ),
@@ -409,8 +430,8 @@ impl Model {
     }
 
     /// The paper's eq. (5), numerator and denominator both multiplied by x,
-    /// with F_T given already scaled by V_max / F0: the scaling then waits
-    /// for neither F_T nor the reciprocal.
+    /// with F_T given already scaled by V_max / F0 (`ScaledTendonForce`):
+    /// the scaling then waits for neither F_T nor the reciprocal.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // eq. (5)'s own operands, each on its path
     pub(crate) fn linear_fiber_velocity<D: Scalar>(
@@ -419,14 +440,16 @@ impl Model {
         activation: D,
         fiber_length_m: D,
         projected_fiber_m: D,
-        velocity_scaled_tendon_force: D,
+        tendon: ScaledTendonForce<D>,
         f_l: D,
         f_pe: D,
     ) -> D {
         // f_L arrives last (the fibre length's curve), so a slope and offset
-        // wait for it already multiplied by the activation.
-        let numerator = velocity_scaled_tendon_force * fiber_length_m
-            - projected_fiber_m * (f_pe + f_l * (activation * offset)) * self.max_velocity_mps;
+        // wait for it already multiplied by the activation; F_T's own last
+        // value meets L_M already multiplied by its factor.
+        let numerator = tendon.value * (fiber_length_m * tendon.factor)
+            + (fiber_length_m * tendon.offset
+                - projected_fiber_m * (f_pe + f_l * (activation * offset)) * self.max_velocity_mps);
         let denominator = projected_fiber_m * (f_l * (activation * slope) + self.damping);
         self.above_pennation_limit(fiber_length_m, numerator * denominator.recip())
     }
@@ -448,26 +471,34 @@ impl Model {
         &self,
         mtu_length_m: f64,
         projected_fiber_m: f64,
-    ) -> (f64, f64) {
+    ) -> (f64, ScaledTendonForce<f64>) {
         let t = &self.derived.tendon;
         let per_force = self.derived.velocity_per_force;
         // Only the branch reads L_T; the forces take x last.
         let tendon_length_m = mtu_length_m - projected_fiber_m;
         if tendon_length_m <= t.slack_length_m {
-            (0.0, 0.0)
+            (0.0, ScaledTendonForce::of(0.0))
         } else if tendon_length_m < t.toe_end_length_m {
             let at_mtu = mtu_length_m * t.toe_exponent_per_length - t.toe_exponent;
-            let e = exp_minus_one(at_mtu - projected_fiber_m * t.toe_exponent_per_length);
+            let e = (at_mtu - projected_fiber_m * t.toe_exponent_per_length).exp();
+            // A_T F0 (e − 1) V_max / F0 with the − 1 left to eq. (5), where
+            // it joins the terms that are ready before e: F_T's absolute
+            // error stays at 1e-16 F0 where exp_m1 would keep it relative.
+            let scale = t.toe_force_scale_n * per_force;
             (
-                e * t.toe_force_scale_n,
-                e * (t.toe_force_scale_n * per_force),
+                (e - 1.0) * t.toe_force_scale_n,
+                ScaledTendonForce {
+                    value: e,
+                    factor: scale,
+                    offset: -scale,
+                },
             )
         } else {
             let s = t.linear_force_per_length;
             let at_mtu = mtu_length_m * s + t.linear_force_offset_n;
             (
                 at_mtu - projected_fiber_m * s,
-                at_mtu * per_force - projected_fiber_m * (s * per_force),
+                ScaledTendonForce::of(at_mtu * per_force - projected_fiber_m * (s * per_force)),
             )
         }
     }
@@ -557,8 +588,9 @@ mod tests {
                 "L_T / L_ts = {}: {force_n} N against {strain_form} N",
                 tendon_length_m / m.tendon_slack_length_m,
             );
+            let scaled = scaled.value * scaled.factor + scaled.offset;
             let expected = force_n * m.derived.velocity_per_force;
-            assert!((scaled - expected).abs() <= 1e-12 * expected.abs().max(1.0));
+            assert!((scaled - expected).abs() <= 1e-12 * m.max_velocity_mps);
             if tendon_length_m <= m.tendon_slack_length_m {
                 assert_eq!(force_n, 0.0);
             }

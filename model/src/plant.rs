@@ -116,7 +116,7 @@ impl Model {
         // `outputs` without cos α: the fibre velocity uses x directly, and
         // F_T comes from the tendon's length, not its strain.
         let x = self.projected_fiber_length(s.fiber_length_m);
-        let (tendon_force_n, velocity_scaled_tendon_force) =
+        let (tendon_force_n, scaled_tendon_force) =
             self.tendon_force_of_geometry(s.mtu_length_m, x);
         let fiber_velocity = match self.force_velocity() {
             ForceVelocity::Linear { slope, offset } => self.linear_fiber_velocity(
@@ -124,7 +124,7 @@ impl Model {
                 s.activation,
                 s.fiber_length_m,
                 x,
-                velocity_scaled_tendon_force,
+                scaled_tendon_force,
                 f_l,
                 f_pe,
             ),

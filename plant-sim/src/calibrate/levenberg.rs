@@ -170,18 +170,32 @@ pub fn minimise(
             for ((t, p), d) in trial.iter_mut().zip(&p).zip(&step) {
                 *t = p + d;
             }
-            if evaluate(&trial, &mut r_trial) && half_square(&r_trial) < cost {
+            let evaluated = evaluate(&trial, &mut r_trial);
+            if evaluated && half_square(&r_trial) < cost {
                 lambda = (lambda / 3.0).max(1e-12);
-                break Some(step);
+                break Ok(step);
+            }
+            // Damping shrank the step below the step tolerance, the trial
+            // could be evaluated and it still does not lower the cost: p is
+            // a minimum to the resolution of the cost's own rounding
+            // (MINPACK's test on a trust region that has shrunk below xtol),
+            // not a failure to descend.
+            let negligible =
+                norm(&step) <= settings.step_tolerance * (norm(&p) + settings.step_tolerance);
+            if evaluated && negligible {
+                break Err(Convergence::SmallStep);
             }
             lambda *= 4.0;
             if lambda > 1e12 {
-                break None;
+                break Err(Convergence::NoDescent);
             }
         };
-        let Some(step) = accepted else {
-            convergence = Convergence::NoDescent;
-            break;
+        let step = match accepted {
+            Ok(step) => step,
+            Err(stop) => {
+                convergence = stop;
+                break;
+            }
         };
         let new_cost = half_square(&r_trial);
         let cost_change = (cost - new_cost) / cost.max(1e-300);
@@ -315,6 +329,24 @@ mod tests {
         let sd_a = covariance[(0, 0)].sqrt();
         assert!(sd_a > 1e-5 && sd_a < 5e-3, "{sd_a}");
         assert!((p[0] - 2.0).abs() < 4.0 * sd_a, "{p:?} ± {sd_a}");
+    }
+
+    /// A cost that only a grid of parameter values resolves, as a
+    /// simulation's last digits are: from a grid point next to the minimum
+    /// no step lowers the cost, and that is convergence, not a failure.
+    #[test]
+    fn a_minimum_at_the_costs_resolution_is_converged_not_stuck() {
+        let on_grid = |p: f64| ((p * 1e7) - (p * 1e7).round()).abs() < 1e-3;
+        let solution = minimise(&[2.0], 10, &Settings::default(), |p, r| {
+            let off_grid = if on_grid(p[0]) { 0.0 } else { 1e-6 };
+            for r in r.iter_mut() {
+                *r = (p[0] - 2.000_000_03) + off_grid;
+            }
+            true
+        })
+        .unwrap();
+        assert_eq!(solution.convergence, Convergence::SmallStep);
+        assert_eq!(solution.parameters[0], 2.0);
     }
 
     #[test]
