@@ -74,8 +74,6 @@ pub(crate) struct Derived {
 /// operations: the plant's RK4 stage runs along that path.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct TendonInLengths {
-    /// L_ts: slack at and below it.
-    slack_length_m: f64,
     /// L_ts (1 + ε_toe): linear from it on.
     toe_end_length_m: f64,
     /// S = F0 k_lin / L_ts.
@@ -84,8 +82,6 @@ struct TendonInLengths {
     linear_force_offset_n: f64,
     /// K = k_T / L_ts.
     toe_exponent_per_length: f64,
-    /// k_T.
-    toe_exponent: f64,
     /// A_T F0.
     toe_force_scale_n: f64,
 }
@@ -129,12 +125,10 @@ impl TendonInLengths {
     fn of(m: &Model) -> Self {
         let (t, f0, slack) = (m.tendon, m.max_isometric_force_n, m.tendon_slack_length_m);
         Self {
-            slack_length_m: slack,
             toe_end_length_m: slack * (1.0 + t.toe_strain),
             linear_force_per_length: f0 * t.linear_stiffness / slack,
             linear_force_offset_n: f0 * (t.toe_force - t.linear_stiffness * (1.0 + t.toe_strain)),
             toe_exponent_per_length: t.toe_exponent / slack,
-            toe_exponent: t.toe_exponent,
             toe_force_scale_n: f0 * t.toe_scale,
         }
     }
@@ -476,10 +470,10 @@ impl Model {
         let per_force = self.derived.velocity_per_force;
         // Only the branch reads L_T; the forces take x last.
         let tendon_length_m = mtu_length_m - projected_fiber_m;
-        if tendon_length_m <= t.slack_length_m {
+        if tendon_length_m <= self.tendon_slack_length_m {
             (0.0, ScaledTendonForce::of(0.0))
         } else if tendon_length_m < t.toe_end_length_m {
-            let at_mtu = mtu_length_m * t.toe_exponent_per_length - t.toe_exponent;
+            let at_mtu = mtu_length_m * t.toe_exponent_per_length - self.tendon.toe_exponent;
             let e = (at_mtu - projected_fiber_m * t.toe_exponent_per_length).exp();
             // A_T F0 (e − 1) V_max / F0 with the − 1 left to eq. (5), where
             // it joins the terms that are ready before e: F_T's absolute
