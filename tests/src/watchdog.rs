@@ -80,11 +80,11 @@ impl Drop for Watchdog {
 }
 
 fn give_up_on(subject: &Subject, deadline: Duration) -> ! {
-    eprintln!(
+    report(&format!(
         "\n[{}] the test is still running after {deadline:?}: it hangs. Its stacks and its children's logs follow; the test binary exits.",
         subject.instance
-    );
-    eprintln!("{}", own_stacks(&subject.dir));
+    ));
+    report(&own_stacks(&subject.dir));
     let pids = subject
         .child_pids
         .lock()
@@ -97,11 +97,21 @@ fn give_up_on(subject: &Subject, deadline: Duration) -> ! {
         unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
     }
     reap(&children, Duration::from_secs(10));
-    eprintln!("{}", crate::logs_of(&subject.dir));
+    report(&crate::logs_of(&subject.dir));
     let _ = protocol::ipc::remove_prefix_leftovers(&subject.sandbox_prefix);
     let _ = std::fs::remove_dir_all(&subject.sandbox_root);
     let _ = std::fs::remove_dir_all(&subject.dir);
     std::process::exit(101);
+}
+
+/// Straight to file descriptor 2. The test harness captures `eprintln!` of
+/// a test's threads, this one included, and prints it only when the test
+/// ends; the process exits first, so a report by `eprintln!` is lost.
+fn report(text: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "{text}");
+    let _ = err.flush();
 }
 
 /// Reaps `children` (killed), giving up after `patience`: a process stuck in
@@ -117,7 +127,9 @@ fn reap(children: &[u32], patience: Duration) {
         std::thread::sleep(Duration::from_millis(20));
     }
     if !left.is_empty() {
-        eprintln!("children {left:?} did not die within {patience:?} of SIGKILL");
+        report(&format!(
+            "children {left:?} did not die within {patience:?} of SIGKILL"
+        ));
     }
 }
 

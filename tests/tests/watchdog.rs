@@ -31,7 +31,10 @@ fn a_hung_test_is_ended_at_its_deadline_with_its_logs() {
     let mut run = Supervised::spawn(
         "hanging test",
         Command::new(exe)
-            .args(["--ignored", "--exact", "hangs_with_a_child", "--nocapture"])
+            // Captured, as in `cargo test`: the harness holds back what a
+            // test's threads print with `eprintln!` until the test ends,
+            // which a hung test never does; the report must not depend on it.
+            .args(["--ignored", "--exact", "hangs_with_a_child"])
             .env("TENDON_IT_DEADLINE_S", "3")
             .env("TENDON_IT_HANG_PID_FILE", &pid_path)
             .stdout(err.try_clone().expect("stderr file"))
