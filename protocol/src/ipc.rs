@@ -142,16 +142,29 @@ pub enum OpenError {
 }
 
 /// A node named `name` (e.g. `tendond`, `plant-sim`) with `options`. Creating
-/// it removes the leftovers of dead nodes with the same root and prefix.
+/// it removes the leftovers of dead nodes with the same root and prefix,
+/// after the segments a kill left empty, on which that cleanup would hang
+/// ([`crate::orphans`]; this may wait up to
+/// [`crate::orphans::EMPTY_SEGMENT_GRACE`]).
 pub fn create_node(name: &str, options: &IpcOptions) -> Result<Node<ipc::Service>, OpenError> {
     let config = iceoryx2_config(options)?;
     let node_name = NodeName::new(name).map_err(|_| OpenError::NodeName(name.to_owned()))?;
+    crate::orphans::remove_empty_segments(&prefix_of(&config), crate::orphans::EMPTY_SEGMENT_GRACE);
     NodeBuilder::new()
         .name(&node_name)
         .config(&config)
         .signal_handling_mode(options.signal_handling)
         .create::<ipc::Service>()
         .map_err(OpenError::Node)
+}
+
+/// The file prefix of `options` in /dev/shm (iceoryx2's `iox2_` by default).
+pub fn shm_prefix(options: &IpcOptions) -> Result<String, IpcConfigError> {
+    iceoryx2_config(options).map(|c| prefix_of(&c))
+}
+
+fn prefix_of(config: &Config) -> String {
+    String::from_utf8_lossy(config.global.prefix.as_bytes()).into_owned()
 }
 
 /// Removes the stale resources of every dead node this node can see; returns

@@ -28,6 +28,7 @@ pub mod fuzzing;
 pub mod ipc;
 pub mod messages;
 pub mod names;
+pub mod orphans;
 pub mod peer;
 pub mod sandbox;
 pub mod stream;
@@ -36,7 +37,7 @@ pub mod validate;
 pub use ipc::{
     IpcConfigError, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
     WaitError, cleanup_dead_nodes, create_node, iceoryx2_config, open_latest_publisher,
-    open_latest_subscriber,
+    open_latest_subscriber, shm_prefix,
 };
 pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, ProfileHop,

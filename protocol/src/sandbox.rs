@@ -62,8 +62,10 @@ impl IpcSandbox {
 
     /// Removes what dead nodes left behind (via a fresh node, as iceoryx2
     /// does on creation), then the prefix's files and the root folder.
-    /// Call it once every child has been reaped.
+    /// Call it once every child has been reaped: then every empty segment
+    /// is abandoned, and goes first without a grace ([`crate::orphans`]).
     pub fn clean(&self) {
+        crate::orphans::remove_empty_segments(&self.prefix, std::time::Duration::ZERO);
         if self.root.exists()
             && let Ok(node) = crate::create_node("sandbox-cleaner", &self.options())
         {

@@ -452,6 +452,25 @@ fn loop_settings(
     }
 }
 
+/// Segments that a predecessor or peer, killed while creating them, left
+/// empty would hang the control thread's node creation for ever
+/// (`protocol::orphans`): they are removed here first, and named.
+fn remove_abandoned_segments(ipc: &IpcOptions) {
+    // A prefix that is not a file name is the control thread's error to report.
+    let Ok(prefix) = protocol::shm_prefix(ipc) else {
+        return;
+    };
+    let removed =
+        protocol::orphans::remove_empty_segments(&prefix, protocol::orphans::EMPTY_SEGMENT_GRACE);
+    if !removed.is_empty() {
+        warn!(
+            segments = ?removed,
+            "removed {} shared-memory segments that a killed process left empty",
+            removed.len()
+        );
+    }
+}
+
 /// Starts the control thread and waits until it reports its real-time setup.
 fn start_control_thread(
     settings: LoopSettings,
@@ -515,6 +534,7 @@ fn run_daemon(
         in_force,
         ends: server_end,
     };
+    remove_abandoned_segments(&ipc);
     let (handle, rt_report) =
         match start_control_thread(settings, s.stack_bytes, &counters, first, channel) {
             Ok(v) => v,

@@ -1,6 +1,7 @@
 //! Nothing of a run is left in /dev/shm or the iceoryx2 root folder: after a
 //! clean stop, and after both processes were killed (the next node, here the
-//! cleaner, removes a dead node's leftovers).
+//! cleaner, removes a dead node's leftovers). A kill between creating a
+//! segment and sizing it does not stop the next tendond from starting.
 
 use integration_tests::{Rig, exclusive};
 use std::time::Duration;
@@ -46,4 +47,50 @@ fn after_both_are_killed_the_next_node_cleans_up() {
         "killed processes leave their shared memory behind"
     );
     rig.finish(); // asserts that cleaning removed every file
+}
+
+/// A process killed between `shm_open` and `ftruncate` leaves a segment of
+/// zero bytes; iceoryx2 0.10.0's dead-node cleanup waits on it for ever, so
+/// the next tendond would hang in its node creation, deaf to SIGINT. Here
+/// one segment of the killed pair is emptied as that kill would leave it.
+#[test]
+fn a_segment_left_empty_by_a_kill_does_not_hang_the_next_tendond() {
+    let _turn = exclusive();
+    let rig = Rig::new("emptied");
+    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
+    let mut plant = rig.plant("p", &["--pacing", "realtime", "--duration-s", "30"]);
+    assert!(
+        rig.wait_until_served(Duration::from_secs(30)),
+        "tendond never answered\n{}",
+        rig.logs()
+    );
+    plant.kill();
+    tendond.kill();
+    let mut segments = rig.sandbox.shm_files();
+    segments.sort_by_key(|f| !f.ends_with(".connection"));
+    let emptied = segments
+        .iter()
+        .find(|f| !f.ends_with("global_mgmt"))
+        .expect("the killed pair left segments");
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(format!("/dev/shm/{emptied}"))
+        .and_then(|f| f.set_len(0))
+        .expect("empty a segment");
+
+    let mut next = rig.tendond(
+        "next",
+        &["--no-realtime", "--cpu", "-1", "--duration-s", "1"],
+    );
+    rig.expect_success(&mut next, Duration::from_secs(30));
+    let log = rig.logs();
+    assert!(
+        log.contains("left empty") && log.contains(emptied.as_str()),
+        "the removal of {emptied} is not reported\n{log}"
+    );
+    assert!(
+        !rig.sandbox.shm_files().contains(emptied),
+        "{emptied} is still there"
+    );
+    rig.finish();
 }
