@@ -464,9 +464,9 @@ fn remove_abandoned_segments(ipc: &IpcOptions) {
         protocol::orphans::remove_empty_segments(&prefix, protocol::orphans::EMPTY_SEGMENT_GRACE);
     if !removed.is_empty() {
         warn!(
+            count = removed.len(),
             segments = ?removed,
-            "removed {} shared-memory segments that a killed process left empty",
-            removed.len()
+            "removed the shared-memory segments that a killed process left empty"
         );
     }
 }
