@@ -29,10 +29,8 @@ fn a_clean_stop_leaves_nothing_but_the_prefix_marker() {
     rig.finish();
 }
 
-#[test]
-fn after_both_are_killed_the_next_node_cleans_up() {
-    let _turn = exclusive();
-    let rig = Rig::new("killed");
+/// tendond and plant-sim, both SIGKILLed once tendond has answered a tick.
+fn kill_a_serving_pair(rig: &Rig) {
     let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
     let mut plant = rig.plant("p", &["--pacing", "realtime", "--duration-s", "30"]);
     assert!(
@@ -42,6 +40,13 @@ fn after_both_are_killed_the_next_node_cleans_up() {
     );
     plant.kill();
     tendond.kill();
+}
+
+#[test]
+fn after_both_are_killed_the_next_node_cleans_up() {
+    let _turn = exclusive();
+    let rig = Rig::new("killed");
+    kill_a_serving_pair(&rig);
     assert!(
         !rig.sandbox.shm_files().is_empty(),
         "killed processes leave their shared memory behind"
@@ -57,15 +62,7 @@ fn after_both_are_killed_the_next_node_cleans_up() {
 fn a_segment_left_empty_by_a_kill_does_not_hang_the_next_tendond() {
     let _turn = exclusive();
     let rig = Rig::new("emptied");
-    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
-    let mut plant = rig.plant("p", &["--pacing", "realtime", "--duration-s", "30"]);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "tendond never answered\n{}",
-        rig.logs()
-    );
-    plant.kill();
-    tendond.kill();
+    kill_a_serving_pair(&rig);
     let mut segments = rig.sandbox.shm_files();
     segments.sort_by_key(|f| !f.ends_with(".connection"));
     let emptied = segments
