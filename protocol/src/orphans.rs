@@ -34,20 +34,18 @@ pub fn remove_empty_segments(prefix: &str, grace: Duration) -> Vec<String> {
     let mut removed = Vec::new();
     let watch_from = Instant::now();
     loop {
-        let young: Vec<String> = empty_segments(prefix, uid)
-            .into_iter()
-            .filter_map(|(name, age)| {
-                if age >= grace || watch_from.elapsed() >= grace {
-                    if std::fs::remove_file(format!("{SHM_DIR}/{name}")).is_ok() {
-                        removed.push(name);
-                    }
-                    None
-                } else {
-                    Some(name)
+        let watched_for_the_grace = watch_from.elapsed() >= grace;
+        let mut any_young = false;
+        for (name, age) in empty_segments(prefix, uid) {
+            if age >= grace || watched_for_the_grace {
+                if std::fs::remove_file(format!("{SHM_DIR}/{name}")).is_ok() {
+                    removed.push(name);
                 }
-            })
-            .collect();
-        if young.is_empty() {
+            } else {
+                any_young = true;
+            }
+        }
+        if !any_young {
             return removed;
         }
         std::thread::sleep(POLL);
