@@ -6,9 +6,9 @@
 //!
 //! Besides criterion's step of one mid-hop state (its tendon in the linear
 //! region), it prints the mean step along a hopping trajectory, that mean by
-//! the tendon's region at each step's start (the toe puts an exp on every
-//! stage's critical path), and one step from each of the hop's states taken
-//! independently.
+//! the tendon's region at each step's start (the toe puts an exp on the
+//! first stage's critical path; the later stages take a series from it),
+//! and one step from each of the hop's states taken independently.
 //!
 //! `cargo bench -p bench --bench model`
 
@@ -62,7 +62,7 @@ fn ns_per_step_on_a_trajectory(model: &Model, hop: &[f64]) -> f64 {
 }
 
 /// Where a state's tendon is on its force-strain curve: the toe's exp is on
-/// every stage's critical path, the linear region's multiply-add is not.
+/// the first stage's critical path, the linear region's multiply-add is not.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum TendonRegion {
     Slack,

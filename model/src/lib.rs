@@ -24,6 +24,7 @@ pub mod plant;
 pub mod ranges;
 pub mod rules;
 mod stability;
+mod stage_near;
 pub mod stepper;
 
 pub use curves::{ForceVelocity, PassiveCurve, TendonCurve};

@@ -5,6 +5,7 @@
 use crate::Scalar;
 use crate::curves::{ForceVelocity, PassiveCurve, TendonCurve, active_force_length};
 use crate::params::Params;
+use crate::stage_near::{ToeNear, ToeSeries};
 
 /// Fibres never shorten past the length at which their pennation would reach
 /// this angle: the constant-width geometry has no solution beyond 90°, and a
@@ -62,7 +63,7 @@ pub(crate) struct Derived {
     gravity_on_lever: f64,
     /// 1 / τ_deact.
     per_tau_deactivation: f64,
-    /// The tendon curve in lengths (see `tendon_force_of_geometry`).
+    /// The tendon curve in lengths (see `tendon_force_near`).
     tendon: TendonInLengths,
 }
 
@@ -84,6 +85,8 @@ struct TendonInLengths {
     toe_exponent_per_length: f64,
     /// A_T F0.
     toe_force_scale_n: f64,
+    /// e^{K ΔL_T}'s series for a step's later stages.
+    toe_series: ToeSeries,
 }
 
 impl Derived {
@@ -130,6 +133,7 @@ impl TendonInLengths {
             linear_force_offset_n: f0 * (t.toe_force - t.linear_stiffness * (1.0 + t.toe_strain)),
             toe_exponent_per_length: t.toe_exponent / slack,
             toe_force_scale_n: f0 * t.toe_scale,
+            toe_series: ToeSeries::new(t.toe_exponent / slack),
         }
     }
 }
@@ -332,6 +336,12 @@ impl Model {
         self.mass_kg * self.gravity_mps2 / self.lever_ratio
     }
 
+    /// w², the square of the fibres' width (their height above the tendon line).
+    #[inline(always)]
+    pub(crate) fn fiber_width_squared(&self) -> f64 {
+        self.fiber_width_m * self.fiber_width_m
+    }
+
     /// x = sqrt(L_M² − w²): fibre length projected on the tendon line.
     #[inline]
     pub fn projected_fiber_length<D: Scalar>(&self, fiber_length_m: D) -> D {
@@ -459,40 +469,52 @@ impl Model {
     }
 
     /// F_T, and F_T V_max / F0 for eq. (5), from L_MT and x: the strain's
-    /// `tendon_force_n` to rounding (see `TendonInLengths`).
+    /// `tendon_force_n` to rounding (see `TendonInLengths`). In the toe the
+    /// exponential comes from `toe`'s series where it serves, given ΔL_T
+    /// from the state `toe` expands at (NaN and NONE for none: the exp);
+    /// the toe's expansion at this state (NONE outside the toe) is returned
+    /// for a step's later stages.
     #[inline(always)]
-    pub(crate) fn tendon_force_of_geometry(
+    pub(crate) fn tendon_force_near(
         &self,
         mtu_length_m: f64,
         projected_fiber_m: f64,
-    ) -> (f64, ScaledTendonForce<f64>) {
+        (toe, tendon_offset_m): (&ToeNear, f64),
+    ) -> ((f64, ScaledTendonForce<f64>), ToeNear) {
         let t = &self.derived.tendon;
         let per_force = self.derived.velocity_per_force;
         // Only the branch reads L_T; the forces take x last.
         let tendon_length_m = mtu_length_m - projected_fiber_m;
         if tendon_length_m <= self.tendon_slack_length_m {
-            (0.0, ScaledTendonForce::of(0.0))
+            ((0.0, ScaledTendonForce::of(0.0)), ToeNear::NONE)
         } else if tendon_length_m < t.toe_end_length_m {
             let at_mtu = mtu_length_m * t.toe_exponent_per_length - self.tendon.toe_exponent;
-            let e = (at_mtu - projected_fiber_m * t.toe_exponent_per_length).exp();
+            let y = at_mtu - projected_fiber_m * t.toe_exponent_per_length;
+            let e = toe.exp(y, tendon_offset_m);
             // A_T F0 (e − 1) V_max / F0 with the − 1 left to eq. (5), where
             // it joins the terms that are ready before e: F_T's absolute
             // error stays at 1e-16 F0 where exp_m1 would keep it relative.
             let scale = t.toe_force_scale_n * per_force;
             (
-                (e - 1.0) * t.toe_force_scale_n,
-                ScaledTendonForce {
-                    value: e,
-                    factor: scale,
-                    offset: -scale,
-                },
+                (
+                    (e - 1.0) * t.toe_force_scale_n,
+                    ScaledTendonForce {
+                        value: e,
+                        factor: scale,
+                        offset: -scale,
+                    },
+                ),
+                ToeNear::at(e, &t.toe_series),
             )
         } else {
             let s = t.linear_force_per_length;
             let at_mtu = mtu_length_m * s + t.linear_force_offset_n;
             (
-                at_mtu - projected_fiber_m * s,
-                ScaledTendonForce::of(at_mtu * per_force - projected_fiber_m * (s * per_force)),
+                (
+                    at_mtu - projected_fiber_m * s,
+                    ScaledTendonForce::of(at_mtu * per_force - projected_fiber_m * (s * per_force)),
+                ),
+                ToeNear::NONE,
             )
         }
     }
@@ -575,7 +597,8 @@ mod tests {
             let tendon_length_m = m.tendon_slack_length_m * (0.99 + i as f64 * 1e-5);
             let mtu_length_m = tendon_length_m + x;
             let strain_form = m.tendon_force_n(m.tendon_strain(mtu_length_m, x));
-            let (force_n, scaled) = m.tendon_force_of_geometry(mtu_length_m, x);
+            let ((force_n, scaled), _) =
+                m.tendon_force_near(mtu_length_m, x, (&ToeNear::NONE, f64::NAN));
             let tolerance_n = 1e-9 * m.max_isometric_force_n;
             assert!(
                 (force_n - strain_form).abs() < tolerance_n,

@@ -7,6 +7,7 @@ use crate::Model;
 use crate::curves::{ForceVelocity, active_force_length};
 use crate::expansion::FiberCurves;
 use crate::force_length_table::R_PER_LENGTH;
+use crate::stage_near::{ProjectionNear, ToeNear};
 
 /// State of the hopping plant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -49,19 +50,24 @@ pub struct PlantOutputs {
     pub cos_pennation: f64,
 }
 
-/// A later stage's offset from its step's start per unit of fibre velocity:
-/// in normalised fibre length (f_PE's expansion) and in f_L's interval
-/// coordinate r, each one multiplication from the velocity.
+/// A later stage's offset from its step's start per unit of velocity: in
+/// metres, in normalised fibre length (f_PE's expansion) and in f_L's
+/// interval coordinate r, each one multiplication from the velocity.
 #[derive(Debug, Clone, Copy)]
 struct StageOffset {
+    /// c h, the stage's offset in metres per m/s of L̇_M or L̇_MT (x's cubic
+    /// and ΔL_T, see `stage_near`).
+    step_s: f64,
     length: f64,
     interval: f64,
 }
 
 impl StageOffset {
     #[inline(always)]
-    fn of(length_per_velocity: f64) -> Self {
+    fn of(step_s: f64, per_optimal_fiber_length: f64) -> Self {
+        let length_per_velocity = step_s * per_optimal_fiber_length;
         Self {
+            step_s,
             length: length_per_velocity,
             interval: length_per_velocity * R_PER_LENGTH,
         }
@@ -97,12 +103,14 @@ impl Model {
     ) -> PlantState {
         let l = s.fiber_length_m * self.per_optimal_fiber_length();
         let curves = (active_force_length(l), self.passive().force(l));
-        self.derivative_with_curves(s, excitation, actuator_force_n, curves)
+        let x = self.projected_fiber_length(s.fiber_length_m);
+        let toe = (&ToeNear::NONE, f64::NAN);
+        self.derivative_with_curves(s, excitation, actuator_force_n, curves, (x, toe))
             .0
     }
 
-    /// ṡ with f_L and f_PE at the state's fibre length given, and F_T of
-    /// the state, which it computes on the way.
+    /// ṡ with f_L, f_PE and x at the state's fibre length given, F_T of the
+    /// state, which it computes on the way, and the toe's expansion there.
     // Always inlined: RK4 chains four of these, and a call returns the
     // derivative through memory, which adds to every stage's latency.
     #[inline(always)]
@@ -112,12 +120,12 @@ impl Model {
         excitation: f64,
         actuator_force_n: f64,
         (f_l, f_pe): (f64, f64),
-    ) -> (PlantState, f64) {
+        (x, toe): (f64, (&ToeNear, f64)),
+    ) -> (PlantState, f64, ToeNear) {
         // `outputs` without cos α: the fibre velocity uses x directly, and
         // F_T comes from the tendon's length, not its strain.
-        let x = self.projected_fiber_length(s.fiber_length_m);
-        let (tendon_force_n, scaled_tendon_force) =
-            self.tendon_force_of_geometry(s.mtu_length_m, x);
+        let ((tendon_force_n, scaled_tendon_force), toe_here) =
+            self.tendon_force_near(s.mtu_length_m, x, toe);
         let fiber_velocity = match self.force_velocity() {
             ForceVelocity::Linear { slope, offset } => self.linear_fiber_velocity(
                 (slope, offset),
@@ -143,7 +151,7 @@ impl Model {
             mtu_length_m: s.mtu_velocity_mps,
             mtu_velocity_mps: self.mtu_acceleration_mps2(tendon_force_n, actuator_force_n),
         };
-        (derivative, tendon_force_n)
+        (derivative, tendon_force_n, toe_here)
     }
 
     /// ṡ at a later stage of a step, `fiber_velocity_mps` × (Δl, Δr) per
@@ -153,9 +161,16 @@ impl Model {
     #[inline(always)]
     fn later_stage(
         &self,
-        (curves, excitation, actuator_force_n): (&FiberCurves, f64, f64),
+        (curves, projection, toe, excitation, actuator_force_n): (
+            &FiberCurves,
+            &ProjectionNear,
+            &ToeNear,
+            f64,
+            f64,
+        ),
         s: &PlantState,
         (fiber_velocity_mps, offset): (f64, StageOffset),
+        mtu_velocity_mps: f64,
     ) -> PlantState {
         let l = s.fiber_length_m * self.per_optimal_fiber_length();
         let offsets = (
@@ -163,8 +178,24 @@ impl Model {
             fiber_velocity_mps * offset.interval,
         );
         let at_fiber = curves.near_offset(offsets, l, &self.passive());
-        self.derivative_with_curves(s, excitation, actuator_force_n, at_fiber)
-            .0
+        let x0 = projection.origin_m();
+        let (x, projection_offset_m) =
+            match projection.offset_at(fiber_velocity_mps * offset.step_s) {
+                Some(dx) => (x0 + dx, dx),
+                None => {
+                    let x = self.projected_fiber_length(s.fiber_length_m);
+                    (x, x - x0)
+                }
+            };
+        let tendon_offset_m = mtu_velocity_mps * offset.step_s - projection_offset_m;
+        self.derivative_with_curves(
+            s,
+            excitation,
+            actuator_force_n,
+            at_fiber,
+            (x, (toe, tendon_offset_m)),
+        )
+        .0
     }
 
     /// One classic RK4 step of length h with u and F_ac held over the step.
@@ -194,24 +225,33 @@ impl Model {
         // f_L comes from its table: a lookup at the step's start, the same
         // interval's polynomial at stages 2 to 4; f_PE of stages 2 to 4 from
         // its expansion at the start (see `expansion`). The same values to
-        // 2e-13 (f_L) and 5e-10 (f_PE), at a fraction of the cost.
+        // 2e-13 (f_L) and 5e-10 (f_PE), at a fraction of the cost. x and the
+        // toe's exponential of stages 2 to 4 come from the first stage's
+        // (`stage_near`), to 1e-12.
         let per_l_opt = self.per_optimal_fiber_length();
         let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive());
-        let (k1, tendon_force_n) =
-            self.derivative_with_curves(s, excitation, actuator_force_n, curves.at_origin());
+        let x0 = self.projected_fiber_length(s.fiber_length_m);
+        let (k1, tendon_force_n, toe) = self.derivative_with_curves(
+            s,
+            excitation,
+            actuator_force_n,
+            curves.at_origin(),
+            (x0, (&ToeNear::NONE, f64::NAN)),
+        );
+        let projection = ProjectionNear::at(s.fiber_length_m, x0, self.fiber_width_squared());
         // Each later stage's offset from the start, from the previous
         // stage's fibre velocity.
         let (half, whole) = (
-            StageOffset::of(0.5 * h * per_l_opt),
-            StageOffset::of(h * per_l_opt),
+            StageOffset::of(0.5 * h, per_l_opt),
+            StageOffset::of(h, per_l_opt),
         );
-        let stage = (&curves, excitation, actuator_force_n);
+        let stage = (&curves, &projection, &toe, excitation, actuator_force_n);
         let s2 = s.axpy(0.5 * h, &k1);
-        let k2 = self.later_stage(stage, &s2, (k1.fiber_length_m, half));
+        let k2 = self.later_stage(stage, &s2, (k1.fiber_length_m, half), k1.mtu_length_m);
         let s3 = s.axpy(0.5 * h, &k2);
-        let k3 = self.later_stage(stage, &s3, (k2.fiber_length_m, half));
+        let k3 = self.later_stage(stage, &s3, (k2.fiber_length_m, half), k2.mtu_length_m);
         let s4 = s.axpy(h, &k3);
-        let k4 = self.later_stage(stage, &s4, (k3.fiber_length_m, whole));
+        let k4 = self.later_stage(stage, &s4, (k3.fiber_length_m, whole), k3.mtu_length_m);
         let mut next = s.axpy(h / 6.0, &k1);
         next = next.axpy(h / 3.0, &k2);
         next = next.axpy(h / 3.0, &k3);
