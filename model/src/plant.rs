@@ -72,6 +72,36 @@ impl StageOffset {
             interval: length_per_velocity * R_PER_LENGTH,
         }
     }
+
+    /// The stage's displacement for the previous stage's L̇_M and L̇_MT.
+    #[inline(always)]
+    fn displacement(&self, fiber_velocity_mps: f64, mtu_velocity_mps: f64) -> Displacement {
+        Displacement {
+            fiber_m: fiber_velocity_mps * self.step_s,
+            length: fiber_velocity_mps * self.length,
+            interval: fiber_velocity_mps * self.interval,
+            mtu_m: mtu_velocity_mps * self.step_s,
+        }
+    }
+}
+
+/// How far a state is from the one its step's expansions are at: ΔL_M in
+/// metres, in normalised fibre length and in f_L's interval coordinate,
+/// and ΔL_MT.
+#[derive(Debug, Clone, Copy)]
+struct Displacement {
+    fiber_m: f64,
+    length: f64,
+    interval: f64,
+    mtu_m: f64,
+}
+
+/// A step's expansions at its start state, which its later stages read.
+#[derive(Debug, Clone, Copy)]
+struct StepOrigin {
+    curves: FiberCurves,
+    projection: ProjectionNear,
+    toe: ToeNear,
 }
 
 impl Model {
@@ -154,48 +184,109 @@ impl Model {
         (derivative, tendon_force_n, toe_here)
     }
 
-    /// ṡ at a later stage of a step, `fiber_velocity_mps` × (Δl, Δr) per
-    /// unit of it from the step's start (`StageOffset`).
+    /// ṡ at a later stage of a step, `displacement` from the step's start.
     // A method rather than a closure: a closure here was not inlined, and
     // each stage became a call.
     #[inline(always)]
     fn later_stage(
         &self,
-        (curves, projection, toe, excitation, actuator_force_n): (
-            &FiberCurves,
-            &ProjectionNear,
-            &ToeNear,
-            f64,
-            f64,
-        ),
+        (origin, excitation, actuator_force_n): (&StepOrigin, f64, f64),
         s: &PlantState,
-        (fiber_velocity_mps, offset): (f64, StageOffset),
-        mtu_velocity_mps: f64,
+        displacement: Displacement,
     ) -> PlantState {
         let l = s.fiber_length_m * self.per_optimal_fiber_length();
-        let offsets = (
-            fiber_velocity_mps * offset.length,
-            fiber_velocity_mps * offset.interval,
-        );
-        let at_fiber = curves.near_offset(offsets, l, &self.passive());
-        let x0 = projection.origin_m();
-        let (x, projection_offset_m) =
-            match projection.offset_at(fiber_velocity_mps * offset.step_s) {
-                Some(dx) => (x0 + dx, dx),
-                None => {
-                    let x = self.projected_fiber_length(s.fiber_length_m);
-                    (x, x - x0)
-                }
-            };
-        let tendon_offset_m = mtu_velocity_mps * offset.step_s - projection_offset_m;
+        let offsets = (displacement.length, displacement.interval);
+        let at_fiber = origin.curves.near_offset(offsets, l, &self.passive());
+        let x0 = origin.projection.origin_m();
+        let (x, projection_offset_m) = match origin.projection.offset_at(displacement.fiber_m) {
+            Some(dx) => (x0 + dx, dx),
+            None => {
+                let x = self.projected_fiber_length(s.fiber_length_m);
+                (x, x - x0)
+            }
+        };
+        let tendon_offset_m = displacement.mtu_m - projection_offset_m;
         self.derivative_with_curves(
             s,
             excitation,
             actuator_force_n,
             at_fiber,
-            (x, (toe, tendon_offset_m)),
+            (x, (&origin.toe, tendon_offset_m)),
         )
         .0
+    }
+
+    /// A step's first stage from the exact curves at s: k1, the step's
+    /// expansions at s and F_T of s.
+    #[inline(always)]
+    fn first_stage(
+        &self,
+        s: &PlantState,
+        (excitation, actuator_force_n): (f64, f64),
+    ) -> (PlantState, StepOrigin, f64) {
+        let curves = FiberCurves::at(
+            s.fiber_length_m * self.per_optimal_fiber_length(),
+            &self.passive(),
+        );
+        let x0 = self.projected_fiber_length(s.fiber_length_m);
+        let (k1, tendon_force_n, toe) = self.derivative_with_curves(
+            s,
+            excitation,
+            actuator_force_n,
+            curves.at_origin(),
+            (x0, (&ToeNear::NONE, f64::NAN)),
+        );
+        let origin = StepOrigin {
+            curves,
+            projection: ProjectionNear::at(s.fiber_length_m, x0, self.fiber_width_squared()),
+            toe,
+        };
+        (k1, origin, tendon_force_n)
+    }
+
+    /// Stages 2 to 4 of a step from s and its k1, and the step's sum.
+    #[inline(always)]
+    fn later_stages(
+        &self,
+        (s, k1): (&PlantState, &PlantState),
+        origin: &StepOrigin,
+        (excitation, actuator_force_n): (f64, f64),
+        h: f64,
+    ) -> PlantState {
+        // Each later stage's offset from the start, from the previous
+        // stage's velocities.
+        let per_l_opt = self.per_optimal_fiber_length();
+        let (half, whole) = (
+            StageOffset::of(0.5 * h, per_l_opt),
+            StageOffset::of(h, per_l_opt),
+        );
+        let stage = (origin, excitation, actuator_force_n);
+        let s2 = s.axpy(0.5 * h, k1);
+        let k2 = self.later_stage(
+            stage,
+            &s2,
+            half.displacement(k1.fiber_length_m, k1.mtu_length_m),
+        );
+        let s3 = s.axpy(0.5 * h, &k2);
+        let k3 = self.later_stage(
+            stage,
+            &s3,
+            half.displacement(k2.fiber_length_m, k2.mtu_length_m),
+        );
+        let s4 = s.axpy(h, &k3);
+        let k4 = self.later_stage(
+            stage,
+            &s4,
+            whole.displacement(k3.fiber_length_m, k3.mtu_length_m),
+        );
+        let mut next = s.axpy(h / 6.0, k1);
+        next = next.axpy(h / 3.0, &k2);
+        next = next.axpy(h / 3.0, &k3);
+        next = next.axpy(h / 6.0, &k4);
+        // The floor of fibre_velocity_mps acts on derivatives; a step can still
+        // land a hair below it.
+        next.fiber_length_m = next.fiber_length_m.max(self.min_fiber_length_m());
+        next
     }
 
     /// One classic RK4 step of length h with u and F_ac held over the step.
@@ -228,37 +319,9 @@ impl Model {
         // 2e-13 (f_L) and 5e-10 (f_PE), at a fraction of the cost. x and the
         // toe's exponential of stages 2 to 4 come from the first stage's
         // (`stage_near`), to 1e-12.
-        let per_l_opt = self.per_optimal_fiber_length();
-        let curves = FiberCurves::at(s.fiber_length_m * per_l_opt, &self.passive());
-        let x0 = self.projected_fiber_length(s.fiber_length_m);
-        let (k1, tendon_force_n, toe) = self.derivative_with_curves(
-            s,
-            excitation,
-            actuator_force_n,
-            curves.at_origin(),
-            (x0, (&ToeNear::NONE, f64::NAN)),
-        );
-        let projection = ProjectionNear::at(s.fiber_length_m, x0, self.fiber_width_squared());
-        // Each later stage's offset from the start, from the previous
-        // stage's fibre velocity.
-        let (half, whole) = (
-            StageOffset::of(0.5 * h, per_l_opt),
-            StageOffset::of(h, per_l_opt),
-        );
-        let stage = (&curves, &projection, &toe, excitation, actuator_force_n);
-        let s2 = s.axpy(0.5 * h, &k1);
-        let k2 = self.later_stage(stage, &s2, (k1.fiber_length_m, half), k1.mtu_length_m);
-        let s3 = s.axpy(0.5 * h, &k2);
-        let k3 = self.later_stage(stage, &s3, (k2.fiber_length_m, half), k2.mtu_length_m);
-        let s4 = s.axpy(h, &k3);
-        let k4 = self.later_stage(stage, &s4, (k3.fiber_length_m, whole), k3.mtu_length_m);
-        let mut next = s.axpy(h / 6.0, &k1);
-        next = next.axpy(h / 3.0, &k2);
-        next = next.axpy(h / 3.0, &k3);
-        next = next.axpy(h / 6.0, &k4);
-        // The floor of fibre_velocity_mps acts on derivatives; a step can still
-        // land a hair below it.
-        next.fiber_length_m = next.fiber_length_m.max(self.min_fiber_length_m());
+        let inputs = (excitation, actuator_force_n);
+        let (k1, origin, tendon_force_n) = self.first_stage(s, inputs);
+        let next = self.later_stages((s, &k1), &origin, inputs, h);
         (next, tendon_force_n)
     }
 }
