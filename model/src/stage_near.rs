@@ -5,12 +5,13 @@
 //! previous stage: the plant's 0.25 ms step moves it by at most 1.3e-3 of
 //! x0 and the toe's exponent y = k_T ε by at most 0.0103 (hops at
 //! A = 0.6–1.2, T = 0.3–0.5 s; the cubic serves every such stage, the
-//! series all but a few). In the toe each stage's square root and exp are on the
-//! step's critical path one after the other; here x comes from its cubic in
-//! δ and e^y from e^{y1} times the degree-4 series in y − y1, both in
-//! Estrin's scheme. Each serves only where its remainder stays below
-//! 1e-12 of the value; the exact function answers elsewhere (much of the
-//! predictor's 1.25 ms steps, a tendon entering the toe mid-step).
+//! series all but a few). In the toe each stage's square root and exp are
+//! on the step's critical path one after the other; here x comes from its
+//! cubic in δ and e^y from e^{y1} times the degree-4 series in
+//! y − y1 = K ΔL_T, both in Estrin's scheme. Each serves only where its
+//! remainder stays below 1e-12 of the value; the exact function answers
+//! elsewhere (much of the predictor's 1.25 ms steps, a tendon entering the
+//! toe mid-step).
 
 /// Relative remainder each series is allowed.
 const RELATIVE_REMAINDER: f64 = 1e-12;
@@ -19,7 +20,7 @@ const RELATIVE_REMAINDER: f64 = 1e-12;
 /// (0.01)⁵ / 5! e^{0.01} = 8.4e-13. A degree-5 series reaching 0.03 serves
 /// more of the predictor's stages but costs the plant's step a level of
 /// its chain (1 ns, docs/performance.md B12).
-pub(crate) const TOE_EXPONENT_REACH: f64 = 0.01;
+const TOE_EXPONENT_REACH: f64 = 0.01;
 
 /// x = √(L_M² − w²) near L0 as x0 + δ (c1 + c2 δ + c3 δ²).
 #[derive(Debug, Clone, Copy)]
