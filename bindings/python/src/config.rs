@@ -1,0 +1,160 @@
+//! `LinkConfig`: `device::LinkConfig` with its command limits flattened,
+//! every field checked when it is made.
+
+use device::LinkConfig;
+use protocol::CommandLimits;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// The largest actuator force a command limit may name [N]: what tendond
+/// accepts as an applied force (`model::PHYSICAL_RANGES`).
+const ACTUATOR_BOUND_N: f64 = 20_000.0;
+const SECOND_NS: u64 = 1_000_000_000;
+
+/// How the device samples and how strict it is with its controller.
+#[pyclass(module = "tendon_device", name = "LinkConfig", frozen, eq, from_py_object)]
+#[derive(Clone, Copy, PartialEq)]
+pub struct PyLinkConfig {
+    pub inner: LinkConfig,
+}
+
+fn int_in(name: &str, v: Option<&Bound<'_, PyAny>>, default: u64, min: u64, max: u64) -> PyResult<u64> {
+    let Some(v) = v else { return Ok(default) };
+    // A float that is a whole number would pass silently as an int elsewhere;
+    // here a count or a time in ns is an int.
+    match v.extract::<u64>() {
+        Ok(n) if (min..=max).contains(&n) => Ok(n),
+        _ => Err(PyValueError::new_err(format!(
+            "`{name}` must be an integer in [{min}, {max}], got {}",
+            v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+        ))),
+    }
+}
+
+fn force_in(name: &str, v: Option<&Bound<'_, PyAny>>, default: f64) -> PyResult<f64> {
+    let Some(v) = v else { return Ok(default) };
+    match v.extract::<f64>() {
+        Ok(f) if f.is_finite() && f.abs() <= ACTUATOR_BOUND_N => Ok(f),
+        _ => Err(PyValueError::new_err(format!(
+            "`{name}` must be a finite force in [-{ACTUATOR_BOUND_N}, {ACTUATOR_BOUND_N}] N, got {}",
+            v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+        ))),
+    }
+}
+
+#[pymethods]
+impl PyLinkConfig {
+    /// Every argument defaults to `device::LinkConfig::default()` (1 kHz,
+    /// a tick every 10 samples, lost after 3 misses, a 50 ms ramp, the
+    /// reference actuator limits 0 … 1500 N, commands at most 20 ms old).
+    #[new]
+    #[pyo3(signature = (*, sample_period_ns=None, samples_per_tick=None, lost_after_misses=None,
+                        ramp_ns=None, actuator_min_n=None, actuator_max_n=None, max_status=None,
+                        command_max_age_ns=None, command_max_future_ns=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        sample_period_ns: Option<&Bound<'_, PyAny>>,
+        samples_per_tick: Option<&Bound<'_, PyAny>>,
+        lost_after_misses: Option<&Bound<'_, PyAny>>,
+        ramp_ns: Option<&Bound<'_, PyAny>>,
+        actuator_min_n: Option<&Bound<'_, PyAny>>,
+        actuator_max_n: Option<&Bound<'_, PyAny>>,
+        max_status: Option<&Bound<'_, PyAny>>,
+        command_max_age_ns: Option<&Bound<'_, PyAny>>,
+        command_max_future_ns: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let d = LinkConfig::default();
+        let dl = d.command_limits;
+        let inner = LinkConfig {
+            // 1 µs … 1 s: beyond either end no device samples, and the hold
+            // period (period × samples per tick) stays far from overflow.
+            sample_period_ns: int_in("sample_period_ns", sample_period_ns, d.sample_period_ns, 1_000, SECOND_NS)?,
+            samples_per_tick: int_in("samples_per_tick", samples_per_tick, d.samples_per_tick, 1, 1_000)?,
+            lost_after_misses: int_in("lost_after_misses", lost_after_misses, d.lost_after_misses.into(), 1, 1_000)?
+                as u32,
+            ramp_ns: int_in("ramp_ns", ramp_ns, d.ramp_ns, 0, 60 * SECOND_NS)?,
+            command_limits: CommandLimits {
+                actuator_min_n: force_in("actuator_min_n", actuator_min_n, dl.actuator_min_n)?,
+                actuator_max_n: force_in("actuator_max_n", actuator_max_n, dl.actuator_max_n)?,
+                max_status: int_in("max_status", max_status, dl.max_status.into(), 0, u8::MAX.into())? as u8,
+                max_age_ns: int_in("command_max_age_ns", command_max_age_ns, dl.max_age_ns, 1, 10 * SECOND_NS)?,
+                max_future_ns: int_in(
+                    "command_max_future_ns",
+                    command_max_future_ns,
+                    dl.max_future_ns,
+                    0,
+                    10 * SECOND_NS,
+                )?,
+            },
+        };
+        let l = &inner.command_limits;
+        if l.actuator_min_n >= l.actuator_max_n {
+            return Err(PyValueError::new_err(format!(
+                "`actuator_max_n` = {} must be greater than `actuator_min_n` = {}",
+                l.actuator_max_n, l.actuator_min_n
+            )));
+        }
+        Ok(Self { inner })
+    }
+
+    #[getter]
+    fn sample_period_ns(&self) -> u64 {
+        self.inner.sample_period_ns
+    }
+    #[getter]
+    fn samples_per_tick(&self) -> u64 {
+        self.inner.samples_per_tick
+    }
+    #[getter]
+    fn lost_after_misses(&self) -> u32 {
+        self.inner.lost_after_misses
+    }
+    #[getter]
+    fn ramp_ns(&self) -> u64 {
+        self.inner.ramp_ns
+    }
+    #[getter]
+    fn actuator_min_n(&self) -> f64 {
+        self.inner.command_limits.actuator_min_n
+    }
+    #[getter]
+    fn actuator_max_n(&self) -> f64 {
+        self.inner.command_limits.actuator_max_n
+    }
+    #[getter]
+    fn max_status(&self) -> u8 {
+        self.inner.command_limits.max_status
+    }
+    #[getter]
+    fn command_max_age_ns(&self) -> u64 {
+        self.inner.command_limits.max_age_ns
+    }
+    #[getter]
+    fn command_max_future_ns(&self) -> u64 {
+        self.inner.command_limits.max_future_ns
+    }
+    /// The hold period, which is also each tick's deadline after t_k [ns].
+    #[getter]
+    fn zoh_ns(&self) -> u64 {
+        self.inner.zoh_ns()
+    }
+
+    fn __repr__(&self) -> String {
+        let c = &self.inner;
+        let l = &c.command_limits;
+        format!(
+            "LinkConfig(sample_period_ns={}, samples_per_tick={}, lost_after_misses={}, ramp_ns={}, \
+             actuator_min_n={:?}, actuator_max_n={:?}, max_status={}, command_max_age_ns={}, \
+             command_max_future_ns={})",
+            c.sample_period_ns,
+            c.samples_per_tick,
+            c.lost_after_misses,
+            c.ramp_ns,
+            l.actuator_min_n,
+            l.actuator_max_n,
+            l.max_status,
+            l.max_age_ns,
+            l.max_future_ns
+        )
+    }
+}
