@@ -238,6 +238,9 @@ pub struct DeviceCore {
     /// Samples stamped so far; the next sample's sequence is this + 1.
     stamped: u64,
     newest_sent_seq: u64,
+    /// The samples run on the device's own timeline (lockstep): they say so,
+    /// and commands are not judged by their age on the wall clock.
+    device_timeline: bool,
 }
 
 impl DeviceCore {
@@ -251,7 +254,21 @@ impl DeviceCore {
             events: EventQueue::new(),
             stamped: 0,
             newest_sent_seq: 0,
+            device_timeline: false,
         }
+    }
+
+    /// From now on the samples are on the device's own timeline: each says
+    /// so ([`protocol::timeline::DEVICE`]), and a command's age on the wall
+    /// clock is not judged (the device waits for it, whatever a host stall
+    /// makes of the wall clock).
+    pub fn use_device_timeline(&mut self) {
+        self.device_timeline = true;
+    }
+
+    /// Whether the samples are on the device's own timeline.
+    pub fn on_device_timeline(&self) -> bool {
+        self.device_timeline
     }
 
     pub fn config(&self) -> &LinkConfig {
@@ -321,7 +338,12 @@ impl DeviceCore {
         SensorSample {
             version: PROTOCOL_VERSION,
             is_decision_tick: is_tick as u8,
-            _reserved: [0; 3],
+            timeline: if self.device_timeline {
+                protocol::timeline::DEVICE
+            } else {
+                protocol::timeline::MONOTONIC
+            },
+            _reserved: [0; 2],
             sequence,
             plant_session: self.session,
             tick: self.tick_of(sequence),
@@ -375,7 +397,20 @@ impl DeviceCore {
     ) -> CommandOutcome {
         self.counters.commands_received += 1;
         let limits = &self.config.command_limits;
-        if let Err(e) = validate_command(cmd, limits, self.session, self.newest_sent_seq, wall_ns) {
+        // On the device's own timeline a command is as old as the wait for
+        // it, which the device chose: its age is judged as zero.
+        let judged_at_ns = if self.device_timeline {
+            cmd.publish_mono_ns
+        } else {
+            wall_ns
+        };
+        if let Err(e) = validate_command(
+            cmd,
+            limits,
+            self.session,
+            self.newest_sent_seq,
+            judged_at_ns,
+        ) {
             self.counters.commands_rejected += 1;
             self.counters.rejected_by_reason[reject_index(&e)] += 1;
             if is_refusal(&e) {

@@ -36,6 +36,10 @@ pub struct DeviceLink {
     tick_due_ns: u64,
     gate: PublisherGate,
     last_refusal: Option<Refusal>,
+    /// The command that answered the open (or last) decision tick.
+    answer: Option<ActuatorCommand>,
+    /// A command was refused since the open tick began: zero is applied.
+    refused_since_tick: bool,
     node: Node<ipc::Service>,
 }
 
@@ -64,6 +68,8 @@ impl DeviceLink {
             tick_due_ns: 0,
             gate: PublisherGate::new(Some(policy)),
             last_refusal: None,
+            answer: None,
+            refused_since_tick: false,
             node,
         })
     }
@@ -158,8 +164,62 @@ impl DeviceLink {
             .sent(&sample, result.is_ok(), intended_ns, device_late);
         if sample.is_decision_tick() {
             self.tick_due_ns = tick_mono_ns;
+            self.answer = None;
+            self.refused_since_tick = false;
         }
         result.map(|_| sample)
+    }
+
+    /// Publishes `m` as the sample at `device_ns` on the device's own
+    /// timeline, as a simulation or a replay does: a decision sample first
+    /// ends the previous tick at `device_ns`. The sample says it is on the
+    /// device's timeline, so tendond judges nothing of it by its wall clock,
+    /// and from now on this link does not judge its commands' age either: a
+    /// device that waits for every answer ([`Self::wait_command`]) gives the
+    /// same commands for the same samples, host stalls or not.
+    pub fn publish_at(
+        &mut self,
+        m: &Measurement,
+        device_ns: u64,
+    ) -> Result<SensorSample, PublishError> {
+        self.core.use_device_timeline();
+        self.take_commands(device_ns);
+        if self.core.next_is_decision_tick() {
+            self.core.resolve(device_ns, monotonic_ns());
+        }
+        self.publish_with(m, device_ns, TickStamp::Publish, false, |_| {})
+    }
+
+    /// Waits at most `timeout` for the command that answers the open
+    /// decision tick, taking every command that arrives meanwhile as
+    /// received at the tick's own time (a lockstep device's time stands
+    /// still while it waits). True once the tick is answered, or once a
+    /// refused command put the actuator to zero; false on timeout or when no
+    /// tick is open.
+    pub fn wait_command(&mut self, timeout: std::time::Duration) -> bool {
+        let give_up = std::time::Instant::now() + timeout;
+        loop {
+            let Some(tick) = self.core.watchdog().outstanding() else {
+                return false;
+            };
+            self.take_commands(tick.intended_ns);
+            if self.core.watchdog().outstanding_answered() || self.refused_since_tick {
+                return true;
+            }
+            let left = give_up.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                return false;
+            }
+            // A bounded slice, so a wake-up lost between the take and the
+            // wait costs at most 10 ms, never the whole timeout.
+            let slice = left.min(std::time::Duration::from_millis(10));
+            let _ = self.command.listener().timed_wait(|_| {}, slice);
+        }
+    }
+
+    /// The command that answered the open (or last) decision tick, if one did.
+    pub fn answer(&self) -> Option<ActuatorCommand> {
+        self.answer
     }
 
     /// The force to apply now: takes any new command, ends the open tick if
@@ -183,6 +243,13 @@ impl DeviceLink {
                     return None;
                 }
                 let outcome = self.core.on_command(&cmd, device_ns, monotonic_ns());
+                match outcome {
+                    CommandOutcome::Accepted {
+                        answered_tick: true,
+                    } => self.answer = Some(cmd),
+                    CommandOutcome::Refused(_) => self.refused_since_tick = true,
+                    _ => {}
+                }
                 Some((cmd, outcome))
             }
             Ok(None) => None,

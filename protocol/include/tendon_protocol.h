@@ -51,6 +51,11 @@ extern "C" {
 #define TENDON_MODE_PD 4u
 #define TENDON_MODE_ZERO 5u
 
+/* tendon_sensor_sample.timeline: paced by CLOCK_MONOTONIC (judged by age),
+   or the device's own timeline (lockstep: never judged by the wall clock). */
+#define TENDON_TIMELINE_MONOTONIC 0u
+#define TENDON_TIMELINE_DEVICE 1u
+
 /* tendon_service_status.plant_state. */
 #define TENDON_PLANT_WAITING 0u
 #define TENDON_PLANT_CONNECTED 1u
@@ -60,7 +65,8 @@ extern "C" {
 typedef struct tendon_sensor_sample {
     uint32_t version;
     uint8_t is_decision_tick; /* 1 on the first sample of each 10 ms tick */
-    uint8_t _reserved[3];
+    uint8_t timeline;         /* TENDON_TIMELINE_MONOTONIC or TENDON_TIMELINE_DEVICE */
+    uint8_t _reserved[2];
     uint64_t sequence;        /* 1, 2, 3, ... within one session */
     uint64_t plant_session;   /* new value for every device session, non-zero */
     uint64_t tick;            /* (sequence - 1) / samples_per_tick */

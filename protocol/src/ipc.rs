@@ -1,7 +1,10 @@
 //! How both processes open the services, so that they open them identically:
-//! publish-subscribe with "latest value" semantics (history 0, subscriber
-//! buffer 1, safe overflow, one publisher), each paired with an event service
-//! of the same name for wake-up.
+//! publish-subscribe with one publisher, no history and safe overflow, each
+//! paired with an event service of the same name for wake-up. Commands,
+//! status and profiles have "latest value" semantics (subscriber buffer 1);
+//! the sensor service lets a subscriber queue [`SENSOR_BUFFER`] samples, so
+//! that tendond (and a recorder) can read every sample in order, even the
+//! catch-up after a host stall.
 //!
 //! Ports of `ipc::Service` cannot move between threads: open them on the
 //! thread that uses them.
@@ -30,6 +33,23 @@ pub const MAX_SUBSCRIBERS: usize = 8;
 pub const MAX_LISTENERS: usize = 8;
 /// Most nodes that may open one service.
 pub const MAX_NODES: usize = 16;
+
+/// Samples a subscriber of the sensor service may queue: a host stall of
+/// half a second at the protocol's 1 kHz. Host stalls of 20-250 ms are
+/// common; a queue that overflows loses its oldest samples, which the
+/// receiver's sequence check counts.
+pub const SENSOR_BUFFER: usize = 512;
+
+/// The largest subscriber buffer the service of payload `T` allows: every
+/// opener of a service must ask for the same, so it is a property of the
+/// payload, decided here once.
+fn subscriber_max_buffer<T: 'static>() -> usize {
+    if core::any::TypeId::of::<T>() == core::any::TypeId::of::<crate::SensorSample>() {
+        SENSOR_BUFFER
+    } else {
+        1
+    }
+}
 
 /// Environment variable for the iceoryx2 root folder (static service and node files).
 pub const ENV_ROOT_PATH: &str = "TENDON_IOX2_ROOT";
@@ -197,12 +217,13 @@ pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
     Ok(removed)
 }
 
-/// Opens (or creates) the "latest value" publish-subscribe service `name`.
+/// Opens (or creates) the publish-subscribe service `name` of payload `T`
+/// (subscriber buffers as [`subscriber_max_buffer`] decides).
 pub fn open_data_service<T: Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     name: &str,
 ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, OpenError> {
-    open_publish_subscribe::<T>(node, name, 1)
+    open_publish_subscribe::<T>(node, name, subscriber_max_buffer::<T>())
 }
 
 /// Opens (or creates) the publish-subscribe service `name` as every service
@@ -350,7 +371,9 @@ pub fn open_latest_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
     })
 }
 
-/// The receiving end of one service: subscriber (buffer 1) plus wake-up listener.
+/// The receiving end of one service: subscriber plus wake-up listener. Its
+/// buffer is 1 ([`open_latest_subscriber`]: the newest value) or a queue
+/// ([`open_queue_subscriber`]: every sample, oldest first).
 pub struct LatestSubscriber<T: Debug + ZeroCopySend + 'static> {
     name: String,
     subscriber: Subscriber<ipc::Service, T, ()>,
@@ -383,6 +406,13 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> LatestSubscriber<T> {
     /// the next wait blocks again. Returns how many there were.
     pub fn drain_wakeups(&self) -> Result<u64, ListenerWaitError> {
         self.listener.try_wait(|_| {})
+    }
+
+    /// The oldest sample not yet taken, if any: a queue subscriber reads
+    /// every sample in order with it. Copies it out so no shared-memory
+    /// sample is held.
+    pub fn take_next(&self) -> Result<Option<T>, ReceiveError> {
+        Ok(self.subscriber.receive()?.map(|sample| *sample.payload()))
     }
 
     /// The newest sample, if any arrived since the last call; older ones still
@@ -425,14 +455,33 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> LatestSubscriber<T> {
     }
 }
 
-/// Opens the receiving end of the service `name` (data + wake-up).
+/// Opens the receiving end of the service `name` (data + wake-up) for its
+/// newest value.
 pub fn open_latest_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
     node: &Node<ipc::Service>,
     name: &str,
 ) -> Result<LatestSubscriber<T>, OpenError> {
+    open_subscriber(node, name, 1)
+}
+
+/// Opens the receiving end of the service `name` with the largest queue its
+/// payload allows ([`SENSOR_BUFFER`] for samples), to read with
+/// [`LatestSubscriber::take_next`].
+pub fn open_queue_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<LatestSubscriber<T>, OpenError> {
+    open_subscriber(node, name, subscriber_max_buffer::<T>())
+}
+
+fn open_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    buffer: usize,
+) -> Result<LatestSubscriber<T>, OpenError> {
     let data = open_data_service::<T>(node, name)?;
     let wakeup = open_wakeup_service(node, name)?;
-    let subscriber = create_subscriber(&data, name, 1)?;
+    let subscriber = create_subscriber(&data, name, buffer)?;
     let listener = wakeup
         .listener_builder()
         .create()

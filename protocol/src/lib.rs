@@ -36,12 +36,13 @@ pub mod validate;
 
 pub use ipc::{
     IpcConfigError, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
-    WaitError, cleanup_dead_nodes, create_node, iceoryx2_config, open_latest_publisher,
-    open_latest_subscriber, shm_prefix,
+    SENSOR_BUFFER, WaitError, cleanup_dead_nodes, create_node, iceoryx2_config,
+    open_latest_publisher, open_latest_subscriber, open_queue_subscriber, shm_prefix,
 };
 pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, ProfileHop,
     SensorSample, ServiceStatus, TELEMETRY_PREDICTION_POINTS, TelemetryRecord, command_flags,
+    timeline,
 };
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
 pub use peer::{IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, identify_publisher};

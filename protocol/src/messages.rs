@@ -15,7 +15,12 @@ pub struct SensorSample {
     pub version: u32,
     /// 1 if the controller must answer this sample (the start of ZOH tick `tick`), else 0.
     pub is_decision_tick: u8,
-    pub _reserved: [u8; 3],
+    /// Whose clock the sample's time runs on: [`timeline::MONOTONIC`] (a
+    /// device paced by CLOCK_MONOTONIC, the default and 0 on older devices)
+    /// or [`timeline::DEVICE`] (a lockstep device or a replay on a timeline of
+    /// its own, which the receiver must not judge by its wall clock).
+    pub timeline: u8,
+    pub _reserved: [u8; 2],
     /// Counts every published sample of this plant session, starting at 1
     /// (a 1 after anything else means a restarted plant).
     pub sequence: u64,
@@ -39,6 +44,17 @@ pub struct SensorSample {
     pub excitation: f64,
     /// The actuator force the plant applies now (F_ac,−1).
     pub applied_actuator_force_n: f64,
+}
+
+/// Values of [`SensorSample::timeline`].
+pub mod timeline {
+    /// Paced by CLOCK_MONOTONIC: a sample is stale once it is older than the
+    /// receiver allows.
+    pub const MONOTONIC: u8 = 0;
+    /// The device's own timeline (lockstep, replay): it waits for every
+    /// decision tick's answer, so no decision about it may depend on the
+    /// wall clock.
+    pub const DEVICE: u8 = 1;
 }
 
 /// Bits of [`ActuatorCommand::flags`].
@@ -296,6 +312,11 @@ impl SensorSample {
     /// Whether the controller must answer this sample.
     pub fn is_decision_tick(&self) -> bool {
         self.is_decision_tick != 0
+    }
+
+    /// Whether the sample is on the device's own timeline (lockstep).
+    pub fn on_device_timeline(&self) -> bool {
+        self.timeline == timeline::DEVICE
     }
 }
 

@@ -117,7 +117,8 @@ fn check_age(
     }
 }
 
-/// Version, finiteness, physical ranges and age of one sample; no history.
+/// Version, finiteness, physical ranges and age of one sample (its age
+/// only on CLOCK_MONOTONIC's timeline); no history.
 pub fn check_sample_contents(
     s: &SensorSample,
     limits: &SampleLimits,
@@ -158,22 +159,26 @@ pub fn check_sample_contents(
         s.applied_actuator_force_n,
         r.applied_actuator_force_n,
     )?;
-    check_age(
-        s.publish_mono_ns,
-        now_ns,
-        limits.max_age_ns,
-        limits.max_future_ns,
-    )
-    .map_err(|(ns, future)| {
-        if future {
-            SampleError::FromTheFuture { ahead_ns: ns }
-        } else {
-            SampleError::Stale {
-                age_ns: ns,
-                max_ns: limits.max_age_ns,
+    // A sample on the device's own timeline waits for its answer however
+    // long the receiver takes (a host stall included): its age says nothing
+    // of the device, and a decision on it must not depend on the wall clock.
+    let max_age_ns = if s.on_device_timeline() {
+        u64::MAX
+    } else {
+        limits.max_age_ns
+    };
+    check_age(s.publish_mono_ns, now_ns, max_age_ns, limits.max_future_ns).map_err(
+        |(ns, future)| {
+            if future {
+                SampleError::FromTheFuture { ahead_ns: ns }
+            } else {
+                SampleError::Stale {
+                    age_ns: ns,
+                    max_ns: limits.max_age_ns,
+                }
             }
-        }
-    })
+        },
+    )
 }
 
 /// How an accepted sample continues the stream.
@@ -621,6 +626,27 @@ mod tests {
         // A little clock skew between two reads on different cores is fine.
         s.publish_mono_ns = NOW + 1000;
         assert!(check_sample_contents(&s, &l, NOW).is_ok());
+    }
+
+    #[test]
+    fn a_sample_on_the_device_timeline_is_never_stale_but_never_from_the_future() {
+        let l = SampleLimits::default();
+        let mut s = sample(1);
+        s.timeline = crate::timeline::DEVICE;
+        s.publish_mono_ns = NOW - 10_000_000_000;
+        assert!(check_sample_contents(&s, &l, NOW).is_ok());
+        s.publish_mono_ns = NOW + 2_000_000;
+        assert!(matches!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::FromTheFuture { .. })
+        ));
+        // Any other value is judged as CLOCK_MONOTONIC's, the strict reading.
+        s.timeline = 7;
+        s.publish_mono_ns = NOW - 6_000_000;
+        assert!(matches!(
+            check_sample_contents(&s, &l, NOW),
+            Err(SampleError::Stale { .. })
+        ));
     }
 
     #[test]

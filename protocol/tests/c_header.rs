@@ -34,6 +34,7 @@ fn layouts() -> Vec<Layout> {
             [
                 version,
                 is_decision_tick,
+                timeline,
                 _reserved,
                 sequence,
                 plant_session,
@@ -183,7 +184,9 @@ fn type_names() -> [(&'static str, &'static str); 5] {
     }
 }
 
-const FLAGS: [(&str, u8); 5] = [
+const FLAGS: [(&str, u8); 7] = [
+    ("TENDON_TIMELINE_MONOTONIC", protocol::timeline::MONOTONIC),
+    ("TENDON_TIMELINE_DEVICE", protocol::timeline::DEVICE),
     ("TENDON_COMMAND_TRIGGERED", command_flags::TRIGGERED),
     (
         "TENDON_COMMAND_SAMPLE_REJECTED",

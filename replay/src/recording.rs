@@ -237,7 +237,9 @@ impl<'a> Resampled<'a> {
             self.cursor += 1;
         }
         let mut m = self.rows[self.cursor].measurement;
-        m.time_s = t - first;
+        // The device's sample clock, n periods: what a driver in any
+        // language computes as `n * period` for the same sample.
+        m.time_s = n as f64 * self.period_s;
         m
     }
 }

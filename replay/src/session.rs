@@ -45,6 +45,65 @@ pub struct Replayed {
 
 /// Publishes every sample of `rows` through `link`.
 pub fn replay(link: &mut DeviceLink, rows: &[Row], pacing: Pacing) -> Replayed {
+    match pacing {
+        Pacing::Lockstep => replay_lockstep(link, rows),
+        Pacing::Realtime => replay_realtime(link, rows),
+    }
+}
+
+/// Lockstep on the device's own timeline: sample n at n sample periods,
+/// every decision tick waiting for its answer, through the same link calls
+/// a C, C++ or Python driver makes (`publish_at`, `wait_command`,
+/// `force_at`). Nothing depends on the wall clock but the give-up time, so
+/// the same recording gives the same commands.
+fn replay_lockstep(link: &mut DeviceLink, rows: &[Row]) -> Replayed {
+    let period_ns = link.core().config().sample_period_ns;
+    let mut recording = Resampled::new(rows, period_ns as f64 / 1e9);
+    let total = recording.samples();
+    let spt = link.core().config().samples_per_tick.max(1);
+    let mut ticks = Vec::with_capacity((total / spt + 1) as usize);
+    for n in 0..total {
+        let device_ns = n * period_ns;
+        let m = recording.at(n);
+        let is_tick = link.core().next_is_decision_tick();
+        let misses = link.counters().misses;
+        let published = link.publish_at(&m, device_ns);
+        mark_late_if_missed(link.counters().misses > misses, &mut ticks);
+        while link.next_event().is_some() {}
+        let Ok(s) = published else {
+            continue;
+        };
+        if is_tick {
+            let answered = link.wait_command(LOCKSTEP_TIMEOUT);
+            let command = link.answer().filter(|_| answered);
+            ticks.push(TickRecord {
+                tick: s.tick,
+                t_s: m.time_s,
+                command,
+                late: false,
+                refused: answered && command.is_none(),
+            });
+        }
+    }
+    let misses = link.counters().misses;
+    link.resolve(total * period_ns);
+    mark_late_if_missed(link.counters().misses > misses, &mut ticks);
+    while link.next_event().is_some() {}
+    Replayed {
+        ticks,
+        samples: total,
+    }
+}
+
+/// The last tick, ended as a miss although it has its command, was answered late.
+fn mark_late_if_missed(missed: bool, ticks: &mut [TickRecord]) {
+    if let (true, Some(last)) = (missed, ticks.last_mut()) {
+        last.late = last.command.is_some();
+    }
+}
+
+/// One sample per sample period of CLOCK_MONOTONIC, commands taken as they arrive.
+fn replay_realtime(link: &mut DeviceLink, rows: &[Row]) -> Replayed {
     let period_ns = link.core().config().sample_period_ns;
     let mut recording = Resampled::new(rows, period_ns as f64 / 1e9);
     let total = recording.samples();
@@ -53,22 +112,14 @@ pub fn replay(link: &mut DeviceLink, rows: &[Row], pacing: Pacing) -> Replayed {
     let mut open: Option<TickRecord> = None;
     let t0 = monotonic_ns() + 2_000_000;
     for n in 0..total {
-        let intended = if pacing == Pacing::Realtime {
-            wait_until(link, t0 + n * period_ns, &mut open);
-            t0 + n * period_ns
-        } else {
-            n * period_ns
-        };
+        let intended = t0 + n * period_ns;
+        wait_until(link, intended, &mut open);
         let m = recording.at(n);
         let is_tick = link.core().next_is_decision_tick();
         if is_tick {
             close(link, intended, &mut open, &mut ticks);
         }
-        let stamp = match pacing {
-            Pacing::Lockstep => TickStamp::Publish,
-            Pacing::Realtime => TickStamp::DueAt(intended),
-        };
-        let published = link.publish_with(&m, intended, stamp, false, |_| {});
+        let published = link.publish_with(&m, intended, TickStamp::DueAt(intended), false, |_| {});
         if let Ok(s) = published
             && is_tick
         {
@@ -79,18 +130,10 @@ pub fn replay(link: &mut DeviceLink, rows: &[Row], pacing: Pacing) -> Replayed {
                 late: false,
                 refused: false,
             });
-            if pacing == Pacing::Lockstep {
-                wait_for_answer(link, intended, &mut open);
-            }
         }
     }
-    let end = if pacing == Pacing::Realtime {
-        wait_until(link, t0 + total * period_ns, &mut open);
-        monotonic_ns()
-    } else {
-        total * period_ns
-    };
-    close(link, end, &mut open, &mut ticks);
+    wait_until(link, t0 + total * period_ns, &mut open);
+    close(link, monotonic_ns(), &mut open, &mut ticks);
     Replayed {
         ticks,
         samples: total,
@@ -129,23 +172,6 @@ fn close(
     }
 }
 
-fn wait_for_answer(link: &mut DeviceLink, device_ns: u64, open: &mut Option<TickRecord>) {
-    let give_up = std::time::Instant::now() + LOCKSTEP_TIMEOUT;
-    loop {
-        take(link, device_ns, open);
-        if open.is_some_and(|r| r.command.is_some() || r.refused) {
-            return;
-        }
-        let left = give_up.saturating_duration_since(std::time::Instant::now());
-        if left.is_zero() {
-            return;
-        }
-        let _ = link
-            .command_listener()
-            .timed_wait(|_| {}, left.min(Duration::from_millis(10)));
-    }
-}
-
 /// Realtime: takes commands as they arrive until `target_ns`, then sleeps
 /// to it exactly.
 fn wait_until(link: &mut DeviceLink, target_ns: u64, open: &mut Option<TickRecord>) {
@@ -160,7 +186,10 @@ fn wait_until(link: &mut DeviceLink, target_ns: u64, open: &mut Option<TickRecor
     sleep_until_ns(target_ns);
 }
 
-/// The CSV of what tendond commanded, one line per decision tick.
+/// The CSV of what tendond commanded, one line per decision tick. The
+/// force is written in the shortest form that reads back to the same
+/// double, so two replays (or a driver in another language) compare bit
+/// for bit.
 pub fn write_commands(out: &mut impl std::io::Write, ticks: &[TickRecord]) -> std::io::Result<()> {
     writeln!(
         out,
@@ -170,7 +199,7 @@ pub fn write_commands(out: &mut impl std::io::Write, ticks: &[TickRecord]) -> st
         match r.command {
             Some(c) => writeln!(
                 out,
-                "{:.6},{},1,{},0,{:.6},{},{},{:.6},{:.6}",
+                "{:.6},{},1,{},0,{},{},{},{:.6},{:.6}",
                 r.t_s,
                 r.tick,
                 r.late as u8,

@@ -247,3 +247,135 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
         );
     }
 }
+
+fn tendond() -> PathBuf {
+    bin_dirs()
+        .into_iter()
+        .map(|d| d.join("tendond"))
+        .find(|p| p.is_file())
+        .unwrap_or_else(|| panic!("tendond not found in {:?}", bin_dirs()))
+}
+
+/// An unassisted recording of `hops` hops (the 4 kHz trace of `simulate`).
+fn record_unassisted(s: &Scratch, hops: &str) -> PathBuf {
+    let trace = s.dir().join("unassisted.csv");
+    let run = Command::new(plant_sim())
+        .args(["simulate", "--amplitude", "0.95", "--period", "0.45"])
+        .args(["--controller", "none", "--hops", hops, "--seed", "3"])
+        .args(["--amplitude-cv", "0.1", "--period-cv", "0.05"])
+        .args(["--emg-noise", "0.05"])
+        .arg("--trace")
+        .arg(&trace)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    trace
+}
+
+/// SIGSTOP then SIGCONT, `times` times, `stopped_ms` each, every 400 ms.
+fn stall_repeatedly(pid: u32, times: u32, stopped_ms: u64) -> std::thread::JoinHandle<()> {
+    let pid = i32::try_from(pid).unwrap();
+    std::thread::spawn(move || {
+        for _ in 0..times {
+            std::thread::sleep(std::time::Duration::from_millis(400));
+            // SAFETY: signalling a child of this test that has not been reaped.
+            #[allow(unsafe_code)]
+            unsafe {
+                libc::kill(pid, libc::SIGSTOP);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(stopped_ms));
+            #[allow(unsafe_code)]
+            unsafe {
+                libc::kill(pid, libc::SIGCONT);
+            }
+        }
+    })
+}
+
+/// One lockstep replay of `trace` against a tendond of its own on
+/// `instance` (predicted excitation, estimated mass: the defaults), with
+/// host-stall-like pauses of the replay (`stall_replay`) or of tendond
+/// (`stall_tendond`); returns the commands file's text.
+fn replay_predicted(
+    s: &Scratch,
+    trace: &Path,
+    instance: &str,
+    stall_replay: bool,
+    stall_tendond: bool,
+) -> String {
+    let out = s.dir().join(format!("{instance}.csv"));
+    let mut daemon = Command::new(tendond())
+        .args(["--instance", instance, "--no-realtime", "--cpu", "-1"])
+        .env("TENDON_IOX2_ROOT", s.dir().join("iox2"))
+        .env("TENDON_IOX2_PREFIX", &s.prefix)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start tendond");
+    let replay = Command::new(REPLAY)
+        .args(["--trace", trace.to_str().unwrap()])
+        .args(["--out", out.to_str().unwrap(), "--instance", instance])
+        .env("TENDON_IOX2_ROOT", s.dir().join("iox2"))
+        .env("TENDON_IOX2_PREFIX", &s.prefix)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start tendon-replay");
+    // Pauses past tendond's 100 ms sensor deadline and a sample's 5 ms age.
+    let stalls = [
+        stall_replay.then(|| stall_repeatedly(replay.id(), 4, 250)),
+        stall_tendond.then(|| stall_repeatedly(daemon.id(), 4, 250)),
+    ];
+    let done = replay.wait_with_output().expect("tendon-replay ends");
+    for s in stalls.into_iter().flatten() {
+        s.join().unwrap();
+    }
+    // SAFETY: our own, unreaped child.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::kill(i32::try_from(daemon.id()).unwrap(), libc::SIGCONT);
+        libc::kill(i32::try_from(daemon.id()).unwrap(), libc::SIGTERM);
+    }
+    let _ = daemon.wait();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    std::fs::read_to_string(&out).unwrap()
+}
+
+#[test]
+fn a_lockstep_replay_in_predicted_mode_gives_the_same_commands_every_time() {
+    let s = Scratch::new("determinism");
+    let trace = record_unassisted(&s, "6");
+    let first = replay_predicted(&s, &trace, "det1", false, false);
+    let lines = first.lines().count();
+    assert!(lines > 200, "{lines} lines");
+    let assisted = first
+        .lines()
+        .skip(1)
+        .filter(|l| {
+            l.split(',')
+                .nth(5)
+                .is_some_and(|f| f.parse::<f64>().is_ok_and(|f| f > 0.0))
+        })
+        .count();
+    assert!(assisted > 10, "predicted mode assisted at {assisted} ticks");
+    let again = replay_predicted(&s, &trace, "det2", false, false);
+    assert_eq!(first, again, "two replays of one recording differ");
+    // Host stalls of either process change nothing a lockstep replay decides.
+    let replay_stalled = replay_predicted(&s, &trace, "det3", true, false);
+    assert_eq!(
+        first, replay_stalled,
+        "a stalled replay changed the commands"
+    );
+    let tendond_stalled = replay_predicted(&s, &trace, "det4", false, true);
+    assert_eq!(
+        first, tendond_stalled,
+        "a stalled tendond changed the commands"
+    );
+}

@@ -1,6 +1,7 @@
 //! The control thread: wait (ppoll on the sensor and profile listeners, with
-//! the sensor deadline and the hand-off interval as its timeout) → read the newest sample → validate → update →
-//! write, on every decision tick. Nothing in the loop allocates, locks, or
+//! the sensor deadline and the hand-off interval as its timeout) → read every
+//! pending sample in order → validate → observe → update → write, on every
+//! decision tick. Nothing in the loop allocates, locks, or
 //! logs; counts go out through atomics and histograms through a channel of
 //! preallocated sets.
 
@@ -16,7 +17,7 @@ use protocol::{
     ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
     PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, SequenceEvent,
     SequenceTracker, ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
-    open_latest_subscriber, validate_profile, validate_sample,
+    open_latest_subscriber, open_queue_subscriber, validate_profile, validate_sample,
 };
 
 use crate::histograms::{Stage, StageHistograms};
@@ -160,7 +161,7 @@ fn open_ports(names: &ServiceNames, ipc: &IpcOptions) -> Result<Ports, protocol:
     // Leftovers of a crashed predecessor or peer (node creation does this too).
     protocol::cleanup_dead_nodes(&node);
     Ok(Ports {
-        sensor: open_latest_subscriber(&node, &names.sensor)?,
+        sensor: open_queue_subscriber(&node, &names.sensor)?,
         profile: open_latest_subscriber(&node, &names.profile)?,
         command: open_latest_publisher(&node, &names.command)?,
         _node: node,
@@ -325,7 +326,11 @@ impl<'a> Cycle<'a> {
         if self.plant == PlantLink::Connected {
             SharedCounters::bump(&self.counters.plant_lost_events);
             self.set_plant(PlantLink::Lost);
-            self.forget_plant();
+            // A lockstep device is forgotten only if it does not continue
+            // when it returns (`on_sample`): its silence is its own pause.
+            if !self.last_accepted.is_some_and(|l| l.on_device_timeline()) {
+                self.forget_plant();
+            }
         }
     }
 
@@ -367,40 +372,89 @@ impl<'a> Cycle<'a> {
         }
     }
 
-    /// Returns whether the wake-up had work (a sample).
+    /// Reads every pending sample in order, oldest first, so that every
+    /// sample feeds the controller whatever the wake-ups did; returns
+    /// whether there was one. At most a queue's depth per wake-up, so a
+    /// flood cannot hold the thread from its other work.
     fn on_sensor(&mut self, ports: &Ports, woke_ns: u64) -> bool {
         let _ = ports.sensor.drain_wakeups();
-        let sample = match ports.sensor.take_newest() {
-            Ok(Some(s)) => s,
-            Ok(None) => return false,
-            Err(_) => {
-                SharedCounters::bump(&self.counters.receive_errors);
-                return false;
+        // Held back one read: the newest of the wake-up is the one answered
+        // on CLOCK_MONOTONIC's timeline.
+        let mut held: Option<(SensorSample, u64)> = None;
+        for _ in 0..protocol::SENSOR_BUFFER {
+            let sample = match ports.sensor.take_next() {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(_) => {
+                    SharedCounters::bump(&self.counters.receive_errors);
+                    break;
+                }
+            };
+            // A sample published after this wake-up (the wake-up was an
+            // earlier sample's, and this thread was preempted before the
+            // read) is received when it is read: measured from the wake-up,
+            // its age would be negative and a fresh sample rejected as from
+            // the future.
+            let received_ns = if sample.publish_mono_ns > woke_ns {
+                monotonic_ns()
+            } else {
+                woke_ns
+            };
+            if let Some((older, at)) = held.replace((sample, received_ns)) {
+                self.on_sample(ports, &older, at, false);
             }
+        }
+        let Some((newest, at)) = held else {
+            return false;
         };
-        // A sample published after this wake-up (the wake-up was an earlier
-        // sample's, and this thread was preempted before the read) is
-        // received when it is read: measured from the wake-up, its age would
-        // be negative and a fresh sample rejected as from the future.
-        let received_ns = if sample.publish_mono_ns > woke_ns {
-            monotonic_ns()
-        } else {
-            woke_ns
-        };
+        self.on_sample(ports, &newest, at, true);
+        true
+    }
+
+    /// Whether `sample` continues, sample for sample, the device-timeline
+    /// session that fell silent: a lockstep device that paused (a host
+    /// stall, a slow driver) is the same device, its controller state intact.
+    fn resumes_device_timeline(&self, sample: &SensorSample) -> bool {
+        sample.on_device_timeline()
+            && self.last_accepted.is_some_and(|l| {
+                l.on_device_timeline()
+                    && l.plant_session == sample.plant_session
+                    && sample.sequence == l.sequence + 1
+            })
+    }
+
+    /// One sample, in its order: liveness, validation, session counting,
+    /// the controller's observation, and the answer if this sample is the
+    /// one to answer. On the device's own timeline every decision sample is
+    /// answered where it stands, so the commands depend on the samples
+    /// alone; on CLOCK_MONOTONIC's only the `newest` of a wake-up is (a
+    /// decision sample, or a later sample of an unanswered tick), as fresh
+    /// as the wake-up allows. Only the answered sample's age is judged.
+    fn on_sample(&mut self, ports: &Ports, sample: &SensorSample, received_ns: u64, newest: bool) {
+        let sample = *sample;
         let c = self.counters;
         SharedCounters::bump(&c.samples_received);
         self.last_sample_ns = received_ns;
         self.grace_used = false;
         if self.plant != PlantLink::Connected {
-            // Samples are back (or first): whatever came before is another plant.
-            self.forget_plant();
+            // Samples are back (or first): whatever came before is another
+            // plant, unless a lockstep device simply continues.
+            if !self.resumes_device_timeline(&sample) {
+                self.forget_plant();
+            }
             self.set_plant(PlantLink::Connected);
         }
+        let answers = sample.on_device_timeline() || newest;
+        let judged_at_ns = if answers {
+            received_ns
+        } else {
+            sample.publish_mono_ns
+        };
         let verdict = validate_sample(
             &sample,
             &self.settings.sample_limits,
             &mut self.tracker,
-            received_ns,
+            judged_at_ns,
         );
         match verdict {
             Ok(event) => {
@@ -422,9 +476,6 @@ impl<'a> Cycle<'a> {
                     .store(reject_code(&e), std::sync::atomic::Ordering::Relaxed);
             }
         }
-        // Latest-value semantics: after a late wake-up the tick's decision
-        // sample may have been overwritten by a later one of the same tick.
-        // Answer that one rather than leave the tick unanswered.
         if verdict.is_ok() {
             // Every sample feeds the predictor, the activation and the mass
             // estimate, and scores the predictions that cover its time.
@@ -433,13 +484,20 @@ impl<'a> Cycle<'a> {
             self.score
                 .measured(observation.t_s, observation.measured_excitation);
         }
-        let catch_up = !sample.is_decision_tick()
+        if !answers {
+            return;
+        }
+        // A queue that overflowed (a host stall longer than the queue) may
+        // have lost a tick's decision sample: answer the tick with the
+        // newest sample of it rather than leave it unanswered.
+        let catch_up = newest
+            && !sample.is_decision_tick()
             && verdict.is_ok()
             && self
                 .last_answered
                 .is_some_and(|l| l.plant_session == sample.plant_session && sample.tick > l.tick);
         if !sample.is_decision_tick() && !catch_up {
-            return true;
+            return;
         }
         if catch_up {
             SharedCounters::bump(&c.catch_up_answers);
@@ -450,7 +508,6 @@ impl<'a> Cycle<'a> {
         self.take_profile(ports);
         let rejected = verdict.err().map(|e| reject_code(&e));
         self.answer(ports, &sample, rejected, catch_up, received_ns);
-        true
     }
 
     /// Runs the controller for one decision-tick sample and publishes its command.

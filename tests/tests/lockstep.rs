@@ -1,11 +1,10 @@
 //! A lockstep run through shared memory is the offline closed loop, bit for
 //! bit: same plant steps, same controller, same observations, same commands.
 //!
-//! Both run on the oracle (the plant's profile of the true hops) with the
-//! configured mass: lockstep makes tendond answer every decision tick, but
-//! the samples between ticks are latest-value and it may not see each one,
-//! so what it learns from them (the predicted excitation, the mass
-//! estimate) is not bit for bit the offline loop's.
+//! tendond reads every sample in order and a lockstep plant is on its own
+//! timeline, so this holds on the oracle (the plant's profile of the true
+//! hops) with the configured mass, and on measurements alone (the predicted
+//! excitation and the estimated mass, which learn from every sample).
 
 use control::{ControllerKind, ExcitationSource, MassSource};
 use integration_tests::{Rig, describe};
@@ -15,7 +14,21 @@ use plant_sim::simulate::{Condition, Timing};
 use plant_sim::trace::TraceWriter;
 use std::time::Duration;
 
-fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64>) {
+/// What the controller works from in both runs.
+#[derive(Clone, Copy)]
+enum Sources {
+    /// The plant's profile of the true hops, the configured mass.
+    Oracle,
+    /// The samples alone: predicted excitation, estimated mass.
+    Measured,
+}
+
+fn offline_trace(
+    sources: Sources,
+    amplitude: f64,
+    period_s: f64,
+    hops: usize,
+) -> (String, Vec<f64>) {
     let params = Params::default();
     let model = Model::new(&params);
     let timing = Timing {
@@ -25,8 +38,13 @@ fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64
     let mut csv = Vec::new();
     let mut trace = TraceWriter::new(&mut csv, 1).unwrap();
     let mut setup = ControllerSetup::reference(ControllerKind::Nmpc);
-    setup.config.excitation_source = ExcitationSource::Oracle;
-    setup.config.mass_source = MassSource::Configured;
+    if let Sources::Oracle = sources {
+        setup.config.excitation_source = ExcitationSource::Oracle;
+        setup.config.mass_source = MassSource::Configured;
+    } else {
+        setup.config.excitation_source = ExcitationSource::Predicted;
+        setup.config.mass_source = MassSource::Estimated;
+    }
     let run = run_closed_loop(
         &model,
         Condition::new(amplitude, period_s, hops),
@@ -40,18 +58,24 @@ fn offline_trace(amplitude: f64, period_s: f64, hops: usize) -> (String, Vec<f64
     (String::from_utf8(csv).unwrap(), run.summary.hop_peaks_n)
 }
 
-fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize) {
+fn lockstep_equals_offline(
+    tag: &str,
+    sources: Sources,
+    amplitude: f64,
+    period_s: f64,
+    hops: usize,
+) {
     let rig = Rig::new(tag);
     let config = rig.path("tendond.toml");
-    // Lockstep has no time: a sample is as fresh as the plant's wait for its
-    // answer. The freshness limit of a device (5 ms) would reject a sample
-    // whenever a loaded host wakes tendond late, and the fallback command
-    // would then differ from the offline loop's for a reason that is not the
-    // one under test.
+    // No freshness limit is relaxed: a lockstep plant's samples are on its
+    // own timeline, which tendond never judges by the wall clock.
+    let (excitation, mass, plant_source) = match sources {
+        Sources::Oracle => ("oracle", "configured", "oracle"),
+        Sources::Measured => ("predicted", "estimated", "predicted"),
+    };
     std::fs::write(
         &config,
-        "[controller]\nexcitation_source = \"oracle\"\nmass_source = \"configured\"\n\
-         [service]\nmax_sample_age_ms = 10000.0\n",
+        format!("[controller]\nexcitation_source = \"{excitation}\"\nmass_source = \"{mass}\"\n"),
     )
     .unwrap();
     let mut tendond = rig.tendond(
@@ -80,7 +104,7 @@ fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize
             "--trace",
             trace.to_str().unwrap(),
             "--excitation-source",
-            "oracle",
+            plant_source,
         ],
     );
     rig.expect_success(&mut plant, Duration::from_secs(120));
@@ -96,7 +120,7 @@ fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize
     );
     assert_eq!(counters["fallbacks"], 0, "{counters}\n{}", rig.logs());
 
-    let (offline_csv, offline_peaks) = offline_trace(amplitude, period_s, hops);
+    let (offline_csv, offline_peaks) = offline_trace(sources, amplitude, period_s, hops);
     assert_eq!(
         s.hop_peaks_n,
         offline_peaks,
@@ -120,12 +144,19 @@ fn lockstep_equals_offline(tag: &str, amplitude: f64, period_s: f64, hops: usize
 
 #[test]
 fn lockstep_through_shared_memory_equals_the_offline_closed_loop() {
-    lockstep_equals_offline("lockref", 1.0, 0.4, 5);
+    lockstep_equals_offline("lockref", Sources::Oracle, 1.0, 0.4, 5);
 }
 
 #[test]
 fn lockstep_takes_the_excitation_profile_of_the_plant() {
     // Not tendond's configured default (A = 1, T = 0.4): only the profile
     // published by the plant makes the two runs agree.
-    lockstep_equals_offline("lockprof", 0.95, 0.45, 4);
+    lockstep_equals_offline("lockprof", Sources::Oracle, 0.95, 0.45, 4);
+}
+
+#[test]
+fn lockstep_on_measurements_alone_equals_the_offline_closed_loop() {
+    // The predictor, the integrated activation and the mass estimate see
+    // every sample in order, as offline: the commands agree bit for bit.
+    lockstep_equals_offline("lockmeas", Sources::Measured, 1.0, 0.4, 5);
 }

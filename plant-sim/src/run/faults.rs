@@ -21,7 +21,7 @@ pub enum FaultKind {
     OutOfRange,
     /// The sequence number goes back by 100 (to 1 at least).
     SequenceJump,
-    /// The publish stamp is 50 ms old.
+    /// The publish stamp is 50 ms old, on CLOCK_MONOTONIC's timeline.
     Stale,
 }
 
@@ -51,7 +51,12 @@ impl FaultKind {
             FaultKind::Inf => s.tendon_force_n = f64::INFINITY,
             FaultKind::OutOfRange => s.tendon_force_n = 1.0e6,
             FaultKind::SequenceJump => s.sequence = s.sequence.saturating_sub(100).max(1),
-            FaultKind::Stale => s.publish_mono_ns = s.publish_mono_ns.saturating_sub(50_000_000),
+            // Old on the wall clock, and saying it is paced by it (a sample
+            // on the device's own timeline is never stale).
+            FaultKind::Stale => {
+                s.publish_mono_ns = s.publish_mono_ns.saturating_sub(50_000_000);
+                s.timeline = protocol::timeline::MONOTONIC;
+            }
         }
     }
 }

@@ -344,6 +344,11 @@ impl Plant<'_> {
         let period = plan.sample_period_ns;
         // Realtime starts 2 ms from now so that the first sample is on time.
         self.t0_ns = now_ns() + if self.lockstep { 0 } else { 2 * MS };
+        if self.lockstep {
+            // The plant's time stands still while it waits for each answer:
+            // nothing tendond or the link decides may read the wall clock.
+            self.ports.link.core_mut().use_device_timeline();
+        }
         self.sink.start_ns = self.t0_ns;
         self.publish_profile();
         if !self.lockstep {
