@@ -3,17 +3,18 @@
 # lints of its Rust layer, then a fresh venv with the pinned test tools, the
 # package installed from this folder as a lab installs it, and pytest (the
 # envelope against SciPy, hostile use, both examples driving a real tendond
-# against tendon-replay). Builds into the main workspace's target folder
-# with the dev profile, which matches the main workspace's, so that iceoryx2
-# and the protocol compiled by `cargo test --workspace` are reused.
+# against tendon-replay). Nothing of the main workspace's build can be
+# reused (PyO3's macros need other features of syn, which every derive
+# macro and so iceoryx2 depend on), so the package is built once, as a lab
+# builds it: the release profile of bindings/python/Cargo.toml, into
+# bindings/python/target.
 # Usage: bindings/python/ci.sh   (after `cargo test --workspace`, or
 #        `cargo build -p service -p tendon-replay`; TENDON_BIN_DIR, default
 #        target/debug, holds tendond and tendon-replay)
 set -euo pipefail
 cd "$(dirname "$0")"
 repo=$(realpath ../..)
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target}"
-export TENDON_BIN_DIR="${TENDON_BIN_DIR:-$CARGO_TARGET_DIR/debug}"
+export TENDON_BIN_DIR="${TENDON_BIN_DIR:-$repo/target/debug}"
 step() { printf '\n== python: %s (%s)\n' "$1" "$(date +%H:%M:%S)"; }
 started=$(date +%s)
 
@@ -62,6 +63,7 @@ step "venv and pinned tools (requirements-ci.txt)"
 t=$(date +%s)
 python3 -m venv "$work/venv"
 py="$work/venv/bin/python"
+export PATH="$work/venv/bin:$PATH"  # maturin, for pip without build isolation
 "$py" -m pip install --quiet --disable-pip-version-check -r requirements-ci.txt
 tools_s=$(( $(date +%s) - t ))
 export PYO3_PYTHON="$py"
@@ -71,12 +73,10 @@ cargo fmt --check
 step "cargo clippy --all-targets -- -D warnings"
 cargo clippy --all-targets -- -D warnings
 
-# The lab's command, with the venv's pinned maturin (no build isolation)
-# and the dev profile (see above); a lab's install builds the release one.
+# The lab's command, with the venv's pinned maturin (no build isolation).
 step "pip install ./bindings/python"
 t=$(date +%s)
-MATURIN_PEP517_ARGS="--profile dev" \
-  "$py" -m pip install --quiet --disable-pip-version-check --no-build-isolation .
+"$py" -m pip install --quiet --disable-pip-version-check --no-build-isolation .
 build_s=$(( $(date +%s) - t ))
 
 step "pytest"

@@ -12,13 +12,25 @@ const ACTUATOR_BOUND_N: f64 = 20_000.0;
 const SECOND_NS: u64 = 1_000_000_000;
 
 /// How the device samples and how strict it is with its controller.
-#[pyclass(module = "tendon_device", name = "LinkConfig", frozen, eq, from_py_object)]
+#[pyclass(
+    module = "tendon_device",
+    name = "LinkConfig",
+    frozen,
+    eq,
+    from_py_object
+)]
 #[derive(Clone, Copy, PartialEq)]
 pub struct PyLinkConfig {
     pub inner: LinkConfig,
 }
 
-fn int_in(name: &str, v: Option<&Bound<'_, PyAny>>, default: u64, min: u64, max: u64) -> PyResult<u64> {
+fn int_in(
+    name: &str,
+    v: Option<&Bound<'_, PyAny>>,
+    default: u64,
+    min: u64,
+    max: u64,
+) -> PyResult<u64> {
     let Some(v) = v else { return Ok(default) };
     // A float that is a whole number would pass silently as an int elsewhere;
     // here a count or a time in ns is an int.
@@ -68,16 +80,45 @@ impl PyLinkConfig {
         let inner = LinkConfig {
             // 1 µs … 1 s: beyond either end no device samples, and the hold
             // period (period × samples per tick) stays far from overflow.
-            sample_period_ns: int_in("sample_period_ns", sample_period_ns, d.sample_period_ns, 1_000, SECOND_NS)?,
-            samples_per_tick: int_in("samples_per_tick", samples_per_tick, d.samples_per_tick, 1, 1_000)?,
-            lost_after_misses: int_in("lost_after_misses", lost_after_misses, d.lost_after_misses.into(), 1, 1_000)?
-                as u32,
+            sample_period_ns: int_in(
+                "sample_period_ns",
+                sample_period_ns,
+                d.sample_period_ns,
+                1_000,
+                SECOND_NS,
+            )?,
+            samples_per_tick: int_in(
+                "samples_per_tick",
+                samples_per_tick,
+                d.samples_per_tick,
+                1,
+                1_000,
+            )?,
+            lost_after_misses: int_in(
+                "lost_after_misses",
+                lost_after_misses,
+                d.lost_after_misses.into(),
+                1,
+                1_000,
+            )? as u32,
             ramp_ns: int_in("ramp_ns", ramp_ns, d.ramp_ns, 0, 60 * SECOND_NS)?,
             command_limits: CommandLimits {
                 actuator_min_n: force_in("actuator_min_n", actuator_min_n, dl.actuator_min_n)?,
                 actuator_max_n: force_in("actuator_max_n", actuator_max_n, dl.actuator_max_n)?,
-                max_status: int_in("max_status", max_status, dl.max_status.into(), 0, u8::MAX.into())? as u8,
-                max_age_ns: int_in("command_max_age_ns", command_max_age_ns, dl.max_age_ns, 1, 10 * SECOND_NS)?,
+                max_status: int_in(
+                    "max_status",
+                    max_status,
+                    dl.max_status.into(),
+                    0,
+                    u8::MAX.into(),
+                )? as u8,
+                max_age_ns: int_in(
+                    "command_max_age_ns",
+                    command_max_age_ns,
+                    dl.max_age_ns,
+                    1,
+                    10 * SECOND_NS,
+                )?,
                 max_future_ns: int_in(
                     "command_max_future_ns",
                     command_max_future_ns,

@@ -43,7 +43,8 @@ impl PyEmgEnvelope {
             out.push(item.extract::<f64>().map_err(|_| {
                 PyValueError::new_err(format!(
                     "raw_mv[{i}] must be a number, got {}",
-                    item.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+                    item.repr()
+                        .map_or_else(|_| "?".to_owned(), |r| r.to_string())
                 ))
             })?);
         }
@@ -55,7 +56,12 @@ impl PyEmgEnvelope {
 impl PyEmgEnvelope {
     #[new]
     #[pyo3(signature = (sample_rate_hz, high_pass_hz=20.0, low_pass_hz=6.0, mvc_mv=0.798))]
-    fn new(sample_rate_hz: f64, high_pass_hz: f64, low_pass_hz: f64, mvc_mv: f64) -> PyResult<Self> {
+    fn new(
+        sample_rate_hz: f64,
+        high_pass_hz: f64,
+        low_pass_hz: f64,
+        mvc_mv: f64,
+    ) -> PyResult<Self> {
         let settings = EnvelopeSettings {
             high_pass_hz,
             low_pass_hz,
@@ -73,7 +79,9 @@ impl PyEmgEnvelope {
         let raw_mv = raw_mv.extract::<f64>().map_err(|_| {
             PyValueError::new_err(format!(
                 "`raw_mv` must be a number, got {}",
-                raw_mv.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+                raw_mv
+                    .repr()
+                    .map_or_else(|_| "?".to_owned(), |r| r.to_string())
             ))
         })?;
         self.inner.try_push(raw_mv).map_err(value_error)

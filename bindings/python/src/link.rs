@@ -68,13 +68,18 @@ fn wrong_thread() -> PyErr {
     )
 }
 
+/// The latest device time a link takes [ns]: 1e7 s, the protocol's
+/// largest plant time; a deadline after it stays far from overflow.
+const MAX_DEVICE_NS: u64 = 10_000_000 * 1_000_000_000;
+
 fn device_ns_of(v: &Bound<'_, PyAny>) -> PyResult<u64> {
-    v.extract::<u64>().map_err(|_| {
-        PyValueError::new_err(format!(
-            "`device_ns` must be an integer in [0, 2**64), got {}",
+    match v.extract::<u64>() {
+        Ok(ns) if ns <= MAX_DEVICE_NS => Ok(ns),
+        _ => Err(PyValueError::new_err(format!(
+            "`device_ns` must be an integer in [0, {MAX_DEVICE_NS}] (1e7 s), got {}",
             v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
-        ))
-    })
+        ))),
+    }
 }
 
 #[pymethods]
@@ -103,7 +108,10 @@ impl PyDeviceLink {
     #[pyo3(signature = (**measurement))]
     fn publish(&mut self, measurement: Option<&Bound<'_, PyDict>>) -> PyResult<view::Published> {
         let m = measurement::from_kwargs(measurement, &self.limits)?;
-        let sample = self.link()?.publish(&m).map_err(|e| IpcError::new_err(e.to_string()))?;
+        let sample = self
+            .link()?
+            .publish(&m)
+            .map_err(|e| IpcError::new_err(e.to_string()))?;
         Ok(view::Published::of(&sample))
     }
 
@@ -170,7 +178,10 @@ impl PyDeviceLink {
     /// The oldest event not yet collected, as a dict with a "kind"
     /// ("first_command", "lost", "reached_zero", "regained") and its
     /// fields, or None.
-    pub(crate) fn next_event<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+    pub(crate) fn next_event<'py>(
+        &mut self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
         let event = self.link()?.next_event();
         event.map(|e| view::event(py, &e)).transpose()
     }
@@ -247,7 +258,11 @@ impl PyDeviceLink {
     }
 
     fn __repr__(&self) -> String {
-        let state = if self.link.is_none() { "closed" } else { "open" };
+        let state = if self.link.is_none() {
+            "closed"
+        } else {
+            "open"
+        };
         format!("DeviceLink(instance={:?}, {state})", self.instance)
     }
 }

@@ -3,8 +3,7 @@
 //! accepts, or a `ValueError` that names the field.
 
 use device::Measurement;
-use protocol::validate::{SampleError, SampleLimits, check_sample_contents};
-use protocol::{PROTOCOL_VERSION, SensorSample};
+use protocol::validate::SampleLimits;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -32,9 +31,13 @@ fn slot(m: &mut Measurement, i: usize) -> &mut f64 {
     }
 }
 
-/// The measurement the keyword arguments give, checked against `limits`.
+/// The measurement the keyword arguments give, checked against `limits` by
+/// `Measurement::check` (the protocol's own check of a sample's contents).
 /// Nothing is allocated unless an argument is refused.
-pub fn from_kwargs(kwargs: Option<&Bound<'_, PyDict>>, limits: &SampleLimits) -> PyResult<Measurement> {
+pub fn from_kwargs(
+    kwargs: Option<&Bound<'_, PyDict>>,
+    limits: &SampleLimits,
+) -> PyResult<Measurement> {
     let mut m = Measurement::default();
     let mut seen = [false; FIELDS.len()];
     if let Some(kwargs) = kwargs {
@@ -70,38 +73,7 @@ pub fn from_kwargs(kwargs: Option<&Bound<'_, PyDict>>, limits: &SampleLimits) ->
             missing.join(", ")
         )));
     }
-    check(&m, limits).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    m.check(limits)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(m)
-}
-
-/// Whether tendond would accept `m`'s values: protocol's own check of a
-/// sample's contents (finite, within [`SampleLimits`]), on a sample that
-/// carries `m` and nothing else to refuse. The error names the
-/// `Measurement` field (`time_s`, where the sample says `plant_time_s`).
-/// Meant to become `device::Measurement::check`, which the C ABI shares.
-pub fn check(m: &Measurement, limits: &SampleLimits) -> Result<(), SampleError> {
-    let sample = SensorSample {
-        version: PROTOCOL_VERSION,
-        sequence: 1,
-        plant_time_s: m.time_s,
-        tendon_force_n: m.tendon_force_n,
-        mtu_length_m: m.mtu_length_m,
-        mtu_velocity_mps: m.mtu_velocity_mps,
-        activation: m.activation,
-        excitation: m.excitation,
-        applied_actuator_force_n: m.applied_actuator_force_n,
-        ..SensorSample::default()
-    };
-    let rename = |field: &'static str| if field == "plant_time_s" { "time_s" } else { field };
-    // Stamped "now" (0 = 0): no age to refuse.
-    check_sample_contents(&sample, limits, 0).map_err(|e| match e {
-        SampleError::NotFinite { field } => SampleError::NotFinite { field: rename(field) },
-        SampleError::OutOfRange { field, value, min, max } => SampleError::OutOfRange {
-            field: rename(field),
-            value,
-            min,
-            max,
-        },
-        other => other,
-    })
 }

@@ -41,7 +41,11 @@ impl Published {
             "Published(sequence={}, tick={}, is_decision_tick={}, tick_mono_ns={}, publish_mono_ns={})",
             self.sequence,
             self.tick,
-            if self.is_decision_tick { "True" } else { "False" },
+            if self.is_decision_tick {
+                "True"
+            } else {
+                "False"
+            },
             self.tick_mono_ns,
             self.publish_mono_ns
         )
@@ -103,7 +107,11 @@ pub fn event<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-fn by_reason<'py>(py: Python<'py>, labels: &[&str], counts: &[u64]) -> PyResult<Bound<'py, PyDict>> {
+fn by_reason<'py>(
+    py: Python<'py>,
+    labels: &[&str],
+    counts: &[u64],
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (label, count) in labels.iter().zip(counts) {
         d.set_item(*label, *count)?;
@@ -161,10 +169,17 @@ pub fn counters<'py>(py: Python<'py>, c: &LinkCounters) -> PyResult<Bound<'py, P
     ] {
         d.set_item(name, value)?;
     }
-    d.set_item("rejected_by_reason", by_reason(py, &REJECT_REASONS, &rejected_by_reason)?)?;
+    d.set_item(
+        "rejected_by_reason",
+        by_reason(py, &REJECT_REASONS, &rejected_by_reason)?,
+    )?;
     d.set_item(
         "publishers_refused_by_reason",
-        by_reason(py, &PUBLISHER_REFUSAL_REASONS, &publishers_refused_by_reason)?,
+        by_reason(
+            py,
+            &PUBLISHER_REFUSAL_REASONS,
+            &publishers_refused_by_reason,
+        )?,
     )?;
     d.set_item("command_force_min_n", command_force_min_n)?;
     d.set_item("command_force_max_n", command_force_max_n)?;

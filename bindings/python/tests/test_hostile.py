@@ -62,7 +62,7 @@ def test_a_good_measurement_is_published(link):
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_a_non_finite_value_raises_value_error_naming_the_field(link, field, bad):
     for publish in (link.publish, lambda **m: link.publish_at(0, **m)):
-        with pytest.raises(ValueError, match=f"`{field}` is not finite"):
+        with pytest.raises(ValueError, match=f"`{field}` = .* is not finite"):
             publish(**dict(GOOD, **{field: bad}))
     assert link.counters()["samples_published"] == 0
 
@@ -109,7 +109,7 @@ def test_ints_and_numpy_floats_are_numbers(link):
     link.publish(**dict(GOOD, time_s=0, tendon_force_n=np.float64(900.0), excitation=np.float32(0.25)))
 
 
-@pytest.mark.parametrize("bad", [-1, 2**64, 1.5, "0", None])
+@pytest.mark.parametrize("bad", [-1, 10**16 + 1, 2**64 - 1, 2**64, 1.5, "0", None])
 def test_a_bad_device_ns_raises_value_error(link, bad):
     with pytest.raises(ValueError, match="device_ns"):
         link.publish_at(bad, **GOOD)
@@ -202,10 +202,16 @@ def test_a_second_device_on_one_instance_is_refused_with_ipc_error(link, sandbox
 
 @pytest.mark.parametrize(
     "node,instance,field",
-    [("ok", "", "instance"), ("ok", "a/b", "instance"), ("ok", "x" * 300, "instance"), ("", "ok", "node")],
+    [
+        ("ok", "", "instance name"),
+        ("ok", "a/b", "instance name"),
+        ("ok", "x" * 300, "instance name"),
+        ("x" * 300, "ok", "node name"),
+        ("a\x00b", "ok", "node name"),
+    ],
 )
 def test_bad_names_raise_value_error(sandbox, node, instance, field):
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=field):
         tendon_device.DeviceLink(node, instance)
 
 
