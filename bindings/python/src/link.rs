@@ -188,7 +188,7 @@ impl PyDeviceLink {
 
     /// An iterator over the events not yet collected (see `next_event`).
     fn events(slf: Bound<'_, Self>) -> PyResult<view::Events> {
-        slf.borrow().link_ref()?;
+        slf.try_borrow()?.link_ref()?;
         Ok(view::Events { link: slf.unbind() })
     }
 
@@ -247,7 +247,7 @@ impl PyDeviceLink {
     }
 
     fn __enter__(slf: Bound<'_, Self>) -> PyResult<Bound<'_, Self>> {
-        slf.borrow().link_ref()?;
+        slf.try_borrow()?.link_ref()?;
         Ok(slf)
     }
 

@@ -200,6 +200,7 @@ impl Events {
     }
 
     fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        self.link.bind(py).borrow_mut().next_event(py)
+        // A link busy on its own thread (in wait_command) is a RuntimeError, not a panic.
+        self.link.bind(py).try_borrow_mut()?.next_event(py)
     }
 }

@@ -6,6 +6,7 @@ import math
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 
@@ -299,3 +300,32 @@ def test_a_link_dropped_on_another_thread_does_not_abort_the_interpreter(sandbox
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "survived"
+
+
+def test_a_call_while_the_owner_waits_for_a_command_is_a_runtime_error(link):
+    """wait_command releases the interpreter: another thread runs meanwhile,
+    and its calls on the busy link are refused, never a panic."""
+    link.publish_at(0, **GOOD)  # a decision tick that no tendond answers
+    events = link.events()
+    outcomes = []
+    started = threading.Event()
+
+    def meddle():
+        started.wait()
+        time.sleep(0.3)  # well inside the owner's wait
+        for call in (link.status, link.force_now, lambda: next(events), lambda: list(link.events())):
+            try:
+                call()
+                outcomes.append("returned")
+            except RuntimeError as e:
+                outcomes.append(str(e))
+            except BaseException as e:
+                outcomes.append(f"{type(e).__name__}: {e}")
+
+    t = threading.Thread(target=meddle)
+    t.start()
+    started.set()
+    assert link.wait_command(3.0) is False
+    t.join()
+    # Ran during the wait (the interpreter was released), refused as busy.
+    assert len(outcomes) == 4 and all("borrowed" in o for o in outcomes), outcomes
