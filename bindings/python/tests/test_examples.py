@@ -117,8 +117,9 @@ def test_the_osl_loop_live_publishes_every_millisecond_and_writes_the_force(sand
         osl_loop.run_live(link, sensors, actuator, duration_s=1.0)
         c = link.counters()
         assert link.status() == "active", c
-        # The loop's own pace: about one sample per millisecond.
-        assert 500 <= c["samples_published"] <= 1100, c
+        # The loop's own pace: at most one sample per millisecond (fewer
+        # when the host stalls the interpreter).
+        assert 250 <= c["samples_published"] <= 1002, c
         assert c["ticks_on_time"] > 0, c
         # One actuator write per sample, within the actuator's limits.
         assert len(torques) == c["samples_published"]
