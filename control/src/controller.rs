@@ -243,6 +243,12 @@ impl Controller {
         self.predictor.model()
     }
 
+    /// The half sine the controller expects (configured, or the newest
+    /// profile it was told).
+    pub fn expected_excitation(&self) -> HalfSine {
+        self.excitation.profile
+    }
+
     /// The excitation the controller is told to expect from now on.
     pub fn set_expected_excitation(&mut self, profile: HalfSine) {
         self.excitation.profile = profile;

@@ -25,6 +25,6 @@ pub mod thread;
 
 pub use cpu_latency::{CpuLatencyRequest, request_cpu_latency};
 pub use thread::{
-    Outcome, RtReport, block_process_signals, lock_all_memory, pin_current_thread, prefault_stack,
-    set_fifo, set_timer_slack, sleep_ns,
+    Outcome, RtReport, ThreadSetup, block_process_signals, lock_all_memory, pin_current_thread,
+    prefault_stack, set_fifo, set_timer_slack, sleep_ns,
 };

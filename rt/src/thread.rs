@@ -27,6 +27,38 @@ pub struct RtReport {
     pub prefaulted_stack_bytes: usize,
 }
 
+/// What a real-time thread asks of the OS for itself when it starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ThreadSetup {
+    /// The core to pin to; `None` leaves the thread where the scheduler puts it.
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority; 0 or less keeps the default scheduler.
+    pub fifo_priority: i32,
+    /// Timer slack; 0 keeps the kernel's default.
+    pub timer_slack_ns: u64,
+    /// Stack touched up front, so the loop never page-faults on it.
+    pub prefault_stack_bytes: usize,
+}
+
+impl ThreadSetup {
+    /// Applies every step to the calling thread, in order, and says what
+    /// each got; nothing here fails.
+    pub fn apply_to_current_thread(&self) -> RtReport {
+        let pinned = match self.cpu {
+            Some(cpu) => pin_current_thread(cpu),
+            None => Outcome::Skipped,
+        };
+        RtReport {
+            cpu: self.cpu,
+            pinned,
+            fifo_priority: self.fifo_priority,
+            fifo: set_fifo(self.fifo_priority),
+            timer_slack: set_timer_slack(self.timer_slack_ns),
+            prefaulted_stack_bytes: prefault_stack(self.prefault_stack_bytes),
+        }
+    }
+}
+
 /// Pins the calling thread to `cpu`, if this process may run there.
 pub fn pin_current_thread(cpu: usize) -> Outcome {
     if !os::allowed_cpus().contains(&cpu) {

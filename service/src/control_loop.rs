@@ -13,11 +13,12 @@ use control::{Command, Controller, ExcitationSource, Mode, Observation};
 use iceoryx2::prelude::*;
 use model::HalfSine;
 use model::person::Hop;
+use plant_watch::{PlantWatch, Silence};
 use protocol::{
     ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
-    PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, SequenceEvent,
-    SequenceTracker, ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
-    open_latest_subscriber, open_queue_subscriber, validate_profile, validate_sample,
+    PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, ServiceNames,
+    command_flags, create_node, monotonic_ns, open_latest_publisher, open_latest_subscriber,
+    open_queue_subscriber, validate_profile,
 };
 
 use crate::histograms::{Stage, StageHistograms};
@@ -25,7 +26,7 @@ use crate::prediction_score::MeasuredPredictionScore;
 use crate::record::{CycleRecord, Recorder, reject_code};
 use crate::status::SharedCounters;
 use crate::telemetry::{Beliefs, TelemetryTap};
-use rt::{Outcome, RtReport, signals};
+use rt::{RtReport, signals};
 
 #[cfg(test)]
 mod no_allocation;
@@ -33,25 +34,19 @@ mod no_allocation;
 mod wakeups;
 #[cfg(test)]
 pub use no_allocation::counted_allocations;
+mod plant_watch;
 pub mod recycling;
 mod wait;
 
 use wait::{Waiter, Wakeup};
 
-/// Everything the control thread needs, decided before it starts.
+/// What the loop itself needs, decided before it starts: names, pinning,
+/// deadlines, taps. The controller, which owns the control limits, the
+/// excitation belief and the oracle's hops, is handed over beside it.
 pub struct LoopSettings {
     pub names: ServiceNames,
     pub ipc: IpcOptions,
-    pub controller: Controller,
-    pub expected: HalfSine,
-    pub excitation_belief: f64,
-    pub actuator_min_n: f64,
-    pub actuator_max_n: f64,
-    pub zoh_ns: u64,
-    pub cpu: Option<usize>,
-    pub fifo_priority: i32,
-    pub timer_slack_ns: u64,
-    pub prefault_stack_bytes: usize,
+    pub thread: rt::ThreadSetup,
     pub sensor_deadline: Duration,
     pub handoff_period: Duration,
     pub sample_limits: SampleLimits,
@@ -101,14 +96,26 @@ pub fn expected_from_profile(p: &ExcitationProfile, excitation_belief: f64) -> H
     HalfSine::new(amplitude, p.period_s)
 }
 
+/// The limits the controller was built with: the one owner of them.
+fn actuator_limits(controller: &Controller) -> (f64, f64) {
+    let l = &controller.config().limits;
+    (l.actuator_min_n, l.actuator_max_n)
+}
+
+/// The ZOH period, each tick's deadline, from the controller's configuration.
+fn zoh_ns(controller: &Controller) -> u64 {
+    (controller.config().limits.zoh_s * 1e9).round() as u64
+}
+
 /// A rejected sample's stand-in: `Controller::update` answers with its
 /// fallback (shifted plan, else zero) and never runs a solver on it.
 const REJECTED: Observation = Observation::REJECTED;
 
-/// The sample as the controller sees it; `t_s` on the profile's clock.
-fn observation_of(sample: &SensorSample, profile_start_s: f64) -> Observation {
+/// The sample as the controller sees it; an oracle profile's hops are on
+/// the plant's clock, so no offset.
+fn observation_of(sample: &SensorSample) -> Observation {
     Observation {
-        t_s: sample.plant_time_s - profile_start_s,
+        t_s: sample.plant_time_s,
         tendon_force_n: sample.tendon_force_n,
         mtu_length_m: sample.mtu_length_m,
         mtu_velocity_mps: sample.mtu_velocity_mps,
@@ -136,9 +143,6 @@ fn oracle_hops_of(p: &ExcitationProfile, out: &mut [Hop; PROFILE_HOPS]) -> usize
     }
     p.hops().len()
 }
-
-/// A deadline wake-up this late means the whole guest was paused, not only the plant.
-const OWN_STALL_NS: u64 = 10_000_000;
 
 /// Consecutive wake-ups with nothing to do before the loop brakes (never spin under FIFO).
 const EMPTY_WAKEUPS_BEFORE_BRAKE: u32 = 64;
@@ -171,48 +175,36 @@ fn open_ports(names: &ServiceNames, ipc: &IpcOptions) -> Result<Ports, protocol:
 /// State of the loop between cycles.
 struct Cycle<'a> {
     settings: LoopSettings,
+    controller: Controller,
     counters: &'a SharedCounters,
     hist: Box<StageHistograms>,
     recorder: Option<Recorder>,
-    tracker: SequenceTracker,
-    plant: PlantLink,
+    plant: PlantWatch,
+    /// The generation of the oracle profile applied last.
     profile_generation: Option<u64>,
-    profile_start_s: f64,
-    /// The oracle's coming hops, from the newest profile.
-    oracle_hops: [Hop; PROFILE_HOPS],
-    oracle_count: usize,
     score: MeasuredPredictionScore,
-    /// The last answered sample, and the newest accepted one (for the final zero command).
-    last_answered: Option<SensorSample>,
-    last_accepted: Option<SensorSample>,
-    /// When the last sample was taken, and whether the current silence has
-    /// already had its one grace period for a late wake-up of our own.
-    last_sample_ns: u64,
-    grace_used: bool,
     /// The controller was reset since the last recorded cycle.
     reset_pending: bool,
 }
 
 impl<'a> Cycle<'a> {
-    fn new(s: LoopSettings, counters: &'a SharedCounters, hist: Box<StageHistograms>) -> Self {
+    fn new(
+        s: LoopSettings,
+        controller: Controller,
+        counters: &'a SharedCounters,
+        hist: Box<StageHistograms>,
+    ) -> Self {
         let record_capacity = s.record_capacity;
-        let score = prediction_score_for(&s.controller);
+        let score = prediction_score_for(&controller);
         Cycle {
             settings: s,
+            controller,
             counters,
             hist,
             recorder: record_capacity.map(Recorder::with_capacity),
-            tracker: SequenceTracker::new(),
-            plant: PlantLink::Waiting,
+            plant: PlantWatch::default(),
             profile_generation: None,
-            profile_start_s: 0.0,
-            oracle_hops: [Hop::default(); PROFILE_HOPS],
-            oracle_count: 0,
             score,
-            last_answered: None,
-            last_accepted: None,
-            last_sample_ns: 0,
-            grace_used: false,
             reset_pending: false,
         }
     }
@@ -229,7 +221,7 @@ impl<'a> Cycle<'a> {
             }
         };
         let woke = monotonic_ns();
-        if self.plant != PlantLink::Connected {
+        if self.plant.state() != PlantLink::Connected {
             // No tick to wait for: a change holds from the next plant's first one.
             self.apply_live_change(None);
         }
@@ -264,72 +256,53 @@ impl<'a> Cycle<'a> {
         }
     }
 
-    fn set_plant(&mut self, p: PlantLink) {
-        self.plant = p;
-        self.counters
-            .plant_state
-            .store(p as u8, std::sync::atomic::Ordering::Relaxed);
+    /// Shows the plant's state in the status.
+    fn publish_plant_state(&self) {
+        self.counters.plant_state.store(
+            self.plant.state() as u8,
+            std::sync::atomic::Ordering::Relaxed,
+        );
     }
 
     /// A live change waiting, swapped in now: `tick` is the decision tick
-    /// whose update is the first with it. Moves pointers only.
+    /// whose update is the first with it. Moves pointers only; the new
+    /// controller brings its own limits and belief.
     fn apply_live_change(&mut self, tick: Option<u64>) {
-        let s = &mut self.settings;
-        let Some(live) = s.live.as_mut() else {
-            return;
-        };
-        let mut limits = crate::live_params::LoopLimits {
-            actuator_min_n: s.actuator_min_n,
-            actuator_max_n: s.actuator_max_n,
-            excitation_belief: s.excitation_belief,
-        };
-        if live.apply(&mut s.controller, &mut limits, tick) {
-            s.actuator_min_n = limits.actuator_min_n;
-            s.actuator_max_n = limits.actuator_max_n;
-            s.excitation_belief = limits.excitation_belief;
+        if let Some(live) = self.settings.live.as_mut() {
+            live.apply(&mut self.controller, tick);
         }
     }
 
     /// `Controller::reset`, noted for the record so a replay resets too.
     fn reset_controller(&mut self) {
-        self.settings.controller.reset();
+        self.controller.reset();
         self.reset_pending = true;
     }
 
-    /// The plant is gone or new: forget plans, the sequence and the profile
-    /// generation (a new plant's first profile is applied whatever its number).
+    /// The plant is gone or new: forget plans, the oracle's hops and the
+    /// profile generation (a new plant's first profile is applied whatever
+    /// its number).
     fn forget_plant(&mut self) {
         self.reset_controller();
-        self.tracker.reset();
+        self.controller.set_oracle_hops(&[]);
         self.profile_generation = None;
-        self.oracle_count = 0;
         self.score.forget_predictions();
     }
 
     fn on_sensor_deadline(&mut self, woke_ns: u64) {
-        if self.plant == PlantLink::Waiting {
-            return;
-        }
-        // Woken well after the deadline was due: this thread was frozen too
-        // (the VM's host stalls it, 20–250 ms), so the plant has not had its
-        // chance to publish yet. Give it one more deadline before calling it lost.
-        let due = self.last_sample_ns + self.settings.sensor_deadline.as_nanos() as u64;
-        if self.plant == PlantLink::Connected
-            && !self.grace_used
-            && woke_ns.saturating_sub(due) > OWN_STALL_NS
-        {
-            self.grace_used = true;
-            SharedCounters::bump(&self.counters.deadline_graces);
-            return;
-        }
-        SharedCounters::bump(&self.counters.sensor_timeouts);
-        if self.plant == PlantLink::Connected {
-            SharedCounters::bump(&self.counters.plant_lost_events);
-            self.set_plant(PlantLink::Lost);
-            // A lockstep device is forgotten only if it does not continue
-            // when it returns (`on_sample`): its silence is its own pause.
-            if !self.last_accepted.is_some_and(|l| l.on_device_timeline()) {
-                self.forget_plant();
+        let deadline_ns = self.settings.sensor_deadline.as_nanos() as u64;
+        let c = self.counters;
+        match self.plant.silence(woke_ns, deadline_ns) {
+            Silence::NoPlant => {}
+            Silence::Grace => SharedCounters::bump(&c.deadline_graces),
+            Silence::StillLost => SharedCounters::bump(&c.sensor_timeouts),
+            Silence::Lost { forget } => {
+                SharedCounters::bump(&c.sensor_timeouts);
+                SharedCounters::bump(&c.plant_lost_events);
+                self.publish_plant_state();
+                if forget {
+                    self.forget_plant();
+                }
             }
         }
     }
@@ -348,20 +321,13 @@ impl<'a> Cycle<'a> {
         match validate_profile(&p, self.profile_generation) {
             // Only the oracle source takes what the plant says of the person;
             // the others keep to their configuration and the samples.
-            Ok(())
-                if self.settings.controller.config().excitation_source
-                    == ExcitationSource::Oracle =>
-            {
-                self.settings
-                    .controller
-                    .set_expected_excitation(expected_from_profile(
-                        &p,
-                        self.settings.excitation_belief,
-                    ));
-                self.settings.expected = expected_from_profile(&p, self.settings.excitation_belief);
-                // The hops are on the plant's clock: no phase offset.
-                self.profile_start_s = 0.0;
-                self.oracle_count = oracle_hops_of(&p, &mut self.oracle_hops);
+            Ok(()) if self.controller.config().excitation_source == ExcitationSource::Oracle => {
+                let belief = self.controller.config().excitation_belief;
+                self.controller
+                    .set_expected_excitation(expected_from_profile(&p, belief));
+                let mut hops = [Hop::default(); PROFILE_HOPS];
+                let count = oracle_hops_of(&p, &mut hops);
+                self.controller.set_oracle_hops(&hops[..count]);
                 self.profile_generation = Some(p.generation);
                 SharedCounters::bump(&self.counters.profiles_applied);
             }
@@ -411,18 +377,6 @@ impl<'a> Cycle<'a> {
         true
     }
 
-    /// Whether `sample` continues, sample for sample, the device-timeline
-    /// session that fell silent: a lockstep device that paused (a host
-    /// stall, a slow driver) is the same device, its controller state intact.
-    fn resumes_device_timeline(&self, sample: &SensorSample) -> bool {
-        sample.on_device_timeline()
-            && self.last_accepted.is_some_and(|l| {
-                l.on_device_timeline()
-                    && l.plant_session == sample.plant_session
-                    && sample.sequence == l.sequence + 1
-            })
-    }
-
     /// One sample, in its order: liveness, validation, session counting,
     /// the controller's observation, and the answer if this sample is the
     /// one to answer. On the device's own timeline every decision sample is
@@ -434,39 +388,26 @@ impl<'a> Cycle<'a> {
         let sample = *sample;
         let c = self.counters;
         SharedCounters::bump(&c.samples_received);
-        self.last_sample_ns = received_ns;
-        self.grace_used = false;
-        if self.plant != PlantLink::Connected {
-            // Samples are back (or first): whatever came before is another
-            // plant, unless a lockstep device simply continues.
-            if !self.resumes_device_timeline(&sample) {
-                self.forget_plant();
-            }
-            self.set_plant(PlantLink::Connected);
+        let arrival = self.plant.arrive(&sample, received_ns);
+        if arrival.forget {
+            self.forget_plant();
         }
+        self.publish_plant_state();
         let answers = sample.on_device_timeline() || newest;
         let judged_at_ns = if answers {
             received_ns
         } else {
             sample.publish_mono_ns
         };
-        let verdict = validate_sample(
-            &sample,
-            &self.settings.sample_limits,
-            &mut self.tracker,
-            judged_at_ns,
-        );
+        let verdict = self
+            .plant
+            .accept(&sample, &self.settings.sample_limits, judged_at_ns);
         match verdict {
-            Ok(event) => {
-                let previous_session = self.last_accepted.map(|s| s.plant_session);
-                self.last_accepted = Some(sample);
-                if event == SequenceEvent::NewSession {
+            Ok(accepted) => {
+                if accepted.new_session {
                     self.reset_controller();
                 }
-                // A plant that was only silent (a host stall) keeps its session.
-                if previous_session != Some(sample.plant_session)
-                    || event == SequenceEvent::NewSession
-                {
+                if accepted.counts_as_session {
                     SharedCounters::bump(&c.plant_sessions);
                 }
             }
@@ -479,8 +420,8 @@ impl<'a> Cycle<'a> {
         if verdict.is_ok() {
             // Every sample feeds the predictor, the activation and the mass
             // estimate, and scores the predictions that cover its time.
-            let observation = observation_of(&sample, self.profile_start_s);
-            self.settings.controller.observe(&observation);
+            let observation = observation_of(&sample);
+            self.controller.observe(&observation);
             self.score
                 .measured(observation.t_s, observation.measured_excitation);
         }
@@ -490,12 +431,7 @@ impl<'a> Cycle<'a> {
         // A queue that overflowed (a host stall longer than the queue) may
         // have lost a tick's decision sample: answer the tick with the
         // newest sample of it rather than leave it unanswered.
-        let catch_up = newest
-            && !sample.is_decision_tick()
-            && verdict.is_ok()
-            && self
-                .last_answered
-                .is_some_and(|l| l.plant_session == sample.plant_session && sample.tick > l.tick);
+        let catch_up = newest && verdict.is_ok() && self.plant.catches_up(&sample);
         if !sample.is_decision_tick() && !catch_up {
             return;
         }
@@ -526,11 +462,8 @@ impl<'a> Cycle<'a> {
             received_ns.saturating_sub(sample.publish_mono_ns),
         );
         let (command, update_ns) = self.run_controller(sample, rejected);
-        let (force_n, clamped) = final_clamp(
-            command.actuator_force_n,
-            self.settings.actuator_min_n,
-            self.settings.actuator_max_n,
-        );
+        let (min_n, max_n) = actuator_limits(&self.controller);
+        let (force_n, clamped) = final_clamp(command.actuator_force_n, min_n, max_n);
         let mut flags = 0;
         if command.triggered {
             flags |= command_flags::TRIGGERED;
@@ -569,15 +502,16 @@ impl<'a> Cycle<'a> {
         c.last_mode
             .store(command.mode as u8, std::sync::atomic::Ordering::Relaxed);
         let missed = self.record_command_latency(sample, out.publish_mono_ns);
-        self.last_answered = Some(*sample);
+        self.plant.answered(sample);
+        let expected = self.controller.expected_excitation();
         let cycle = CycleRecord {
             wake_mono_ns: received_ns,
             sample: *sample,
             rejected: rejected.unwrap_or(0),
             reset_before: std::mem::take(&mut self.reset_pending),
-            expected_amplitude: self.settings.expected.amplitude,
-            expected_period_s: self.settings.expected.period_s,
-            expected_start_s: self.profile_start_s,
+            expected_amplitude: expected.amplitude,
+            expected_period_s: expected.period_s,
+            expected_start_s: 0.0,
             controller_force_n: command.actuator_force_n,
             command: out,
         };
@@ -593,30 +527,22 @@ impl<'a> Cycle<'a> {
     fn run_controller(&mut self, sample: &SensorSample, rejected: Option<u8>) -> (Command, u64) {
         let c = self.counters;
         let observation = match rejected {
-            None => observation_of(sample, self.profile_start_s),
+            None => observation_of(sample),
             Some(_) => REJECTED,
         };
         self.apply_live_change(Some(sample.tick));
-        let before = self.settings.controller.counters().solver_failures;
+        let before = self.controller.counters().solver_failures;
         let t0 = monotonic_ns();
-        if self.settings.controller.config().excitation_source == ExcitationSource::Oracle {
-            self.settings
-                .controller
-                .set_oracle_hops(&self.oracle_hops[..self.oracle_count]);
-        }
-        let command: Command = self.settings.controller.update(&observation);
+        let command: Command = self.controller.update(&observation);
         let t1 = monotonic_ns();
         if rejected.is_none() {
             self.score
-                .predicted(self.settings.controller.excitation_prediction());
+                .predicted(self.controller.excitation_prediction());
         }
-        c.set_person_estimates(
-            self.settings.controller.mass_estimate_kg(),
-            self.score.rmse(),
-        );
+        c.set_person_estimates(self.controller.mass_estimate_kg(), self.score.rmse());
         let update_ns = t1.saturating_sub(t0);
         self.hist.record(Stage::Update, update_ns);
-        if self.settings.controller.counters().solver_failures > before {
+        if self.controller.counters().solver_failures > before {
             SharedCounters::bump(&c.solver_failures);
         }
         if matches!(
@@ -642,7 +568,7 @@ impl<'a> Cycle<'a> {
         };
         let since_tick = published_ns.saturating_sub(tick_ns);
         self.hist.record(Stage::TickToCommand, since_tick);
-        let missed = since_tick > self.settings.zoh_ns;
+        let missed = since_tick > zoh_ns(&self.controller);
         if missed {
             SharedCounters::bump(&self.counters.deadline_misses);
         }
@@ -654,7 +580,7 @@ impl<'a> Cycle<'a> {
         let Some(tap) = self.settings.telemetry.as_mut() else {
             return;
         };
-        let controller = &self.settings.controller;
+        let controller = &self.controller;
         let beliefs = Beliefs {
             threshold_n: controller.config().limits.threshold_n,
             mass_estimate_kg: controller.mass_estimate_kg(),
@@ -675,20 +601,9 @@ impl<'a> Cycle<'a> {
 
     /// The last word: zero assistance (clamped into the limits), answering the last sample.
     fn publish_zero(&mut self, ports: &Ports) {
-        let (force_n, _) = final_clamp(
-            0.0,
-            self.settings.actuator_min_n,
-            self.settings.actuator_max_n,
-        );
-        // The plant holds only commands newer than the last it took, so answer
-        // the newest accepted sample when it is newer than the last answered.
-        let last = match (self.last_accepted, self.last_answered) {
-            (Some(a), Some(b)) if a.plant_session == b.plant_session && a.sequence > b.sequence => {
-                a
-            }
-            (_, Some(b)) => b,
-            (a, None) => a.unwrap_or_default(),
-        };
+        let (min_n, max_n) = actuator_limits(&self.controller);
+        let (force_n, _) = final_clamp(0.0, min_n, max_n);
+        let last = self.plant.final_answer();
         let out = ActuatorCommand {
             version: PROTOCOL_VERSION,
             status: Mode::FallbackZero as u8,
@@ -714,27 +629,14 @@ fn finite_or_zero(v: f64) -> f64 {
 /// The real-time part of the thread's setup, in order; nothing here fails.
 fn prepare_thread(s: &LoopSettings) -> RtReport {
     let _ = rt::block_process_signals();
-    let pinned = match s.cpu {
-        Some(cpu) => rt::pin_current_thread(cpu),
-        None => Outcome::Skipped,
-    };
-    let fifo = rt::set_fifo(s.fifo_priority);
-    let timer_slack = rt::set_timer_slack(s.timer_slack_ns);
-    let prefaulted_stack_bytes = rt::prefault_stack(s.prefault_stack_bytes);
-    RtReport {
-        cpu: s.cpu,
-        pinned,
-        fifo_priority: s.fifo_priority,
-        fifo,
-        timer_slack,
-        prefaulted_stack_bytes,
-    }
+    s.thread.apply_to_current_thread()
 }
 
-/// Runs the control thread to its end. `ready` gets the real-time report
-/// once the ports are open (or the reason they are not).
+/// Runs the control thread with `controller` to its end. `ready` gets the
+/// real-time report once the ports are open (or the reason they are not).
 pub fn run(
     settings: LoopSettings,
+    controller: Controller,
     counters: Arc<SharedCounters>,
     first: Box<StageHistograms>,
     channel: HistogramChannel,
@@ -762,7 +664,7 @@ pub fn run(
         SENSOR_RECHECK,
     );
     let run_for_ns = settings.run_for_ns;
-    let mut cycle = Cycle::new(settings, &counters, first);
+    let mut cycle = Cycle::new(settings, controller, &counters, first);
     let _ = ready.send(Ok(report));
 
     let started = monotonic_ns();

@@ -189,12 +189,12 @@ fn main() -> ExitCode {
             live_params::client::get_command(&names.instance, &ipc, &keys, timeout(timeout_s), json)
         }
         None => match build_controller(cli.config.as_deref(), &cfg, &text, &file) {
-            Ok((controller, expected, params)) => {
+            Ok((controller, params)) => {
                 let in_force = live_params::InForce {
                     cfg: cfg.clone(),
                     params,
                 };
-                run_daemon(&cli, in_force, controller, expected, names, ipc)
+                run_daemon(&cli, in_force, controller, names, ipc)
             }
             Err(e) => config_error(&e),
         },
@@ -229,14 +229,14 @@ fn build_controller(
     cfg: &TendondConfig,
     text: &str,
     file: &str,
-) -> Result<(Controller, HalfSine, model::Params), ConfigError> {
+) -> Result<(Controller, model::Params), ConfigError> {
     let params = cfg.model_params(config_path, file)?;
     let expected = HalfSine::new(
         cfg.expected_excitation.amplitude,
         cfg.expected_excitation.period_s,
     );
     Controller::new(cfg.service.controller, &cfg.controller, &params, expected)
-        .map(|c| (c, expected, params))
+        .map(|c| (c, params))
         .map_err(|e| TendondConfig::controller_error(text, file, &e))
 }
 
@@ -419,26 +419,20 @@ fn histograms(histogram_max_ms: f64) -> Result<Histograms, String> {
 fn loop_settings(
     cli: &Cli,
     cfg: &TendondConfig,
-    (controller, live): (Controller, live_params::LoopEnd),
-    expected: HalfSine,
+    live: live_params::LoopEnd,
     names: &ServiceNames,
     ipc: &IpcOptions,
 ) -> LoopSettings {
     let s = &cfg.service;
-    let limits = &cfg.controller.limits;
     LoopSettings {
         names: names.clone(),
         ipc: ipc.clone(),
-        controller,
-        expected,
-        excitation_belief: cfg.controller.excitation_belief,
-        actuator_min_n: limits.actuator_min_n,
-        actuator_max_n: limits.actuator_max_n,
-        zoh_ns: (limits.zoh_s * 1e9).round() as u64,
-        cpu: usize::try_from(s.cpu).ok(),
-        fifo_priority: s.realtime_priority,
-        timer_slack_ns: s.timer_slack_ns,
-        prefault_stack_bytes: s.prefault_stack_bytes,
+        thread: rt::ThreadSetup {
+            cpu: usize::try_from(s.cpu).ok(),
+            fifo_priority: s.realtime_priority,
+            timer_slack_ns: s.timer_slack_ns,
+            prefault_stack_bytes: s.prefault_stack_bytes,
+        },
         sensor_deadline: Duration::from_secs_f64(s.sensor_deadline_ms / 1e3),
         handoff_period: Duration::from_secs_f64(s.status_period_ms / 1e3),
         sample_limits: SampleLimits {
@@ -473,7 +467,7 @@ fn remove_abandoned_segments(ipc: &IpcOptions) {
 
 /// Starts the control thread and waits until it reports its real-time setup.
 fn start_control_thread(
-    settings: LoopSettings,
+    (settings, controller): (LoopSettings, Controller),
     stack_bytes: usize,
     counters: &Arc<SharedCounters>,
     first: Box<StageHistograms>,
@@ -484,7 +478,16 @@ fn start_control_thread(
     let handle = std::thread::Builder::new()
         .name("tendond-rt".to_owned())
         .stack_size(stack_bytes)
-        .spawn(move || control_loop::run(settings, thread_counters, first, channel, ready_tx))
+        .spawn(move || {
+            control_loop::run(
+                settings,
+                controller,
+                thread_counters,
+                first,
+                channel,
+                ready_tx,
+            )
+        })
         .map_err(|e| {
             error!("cannot start the control thread: {e}");
             ExitCode::FAILURE
@@ -509,7 +512,6 @@ fn run_daemon(
     cli: &Cli,
     in_force: live_params::InForce,
     controller: Controller,
-    expected: HalfSine,
     names: ServiceNames,
     ipc: IpcOptions,
 ) -> ExitCode {
@@ -527,7 +529,7 @@ fn run_daemon(
     let (channel, (full_rx, empty_tx)) = histogram_pool(spare);
     let (tap, drain) = telemetry::telemetry_ring(telemetry::TELEMETRY_RING);
     let (server_end, loop_end) = live_params::handoff::channel();
-    let mut settings = loop_settings(cli, cfg, (controller, loop_end), expected, &names, &ipc);
+    let mut settings = loop_settings(cli, cfg, loop_end, &names, &ipc);
     settings.telemetry = Some(tap);
     let counters = Arc::new(SharedCounters::default());
     let live = live_params::ServerSetup {
@@ -535,11 +537,16 @@ fn run_daemon(
         ends: server_end,
     };
     remove_abandoned_segments(&ipc);
-    let (handle, rt_report) =
-        match start_control_thread(settings, s.stack_bytes, &counters, first, channel) {
-            Ok(v) => v,
-            Err(code) => return code,
-        };
+    let (handle, rt_report) = match start_control_thread(
+        (settings, controller),
+        s.stack_bytes,
+        &counters,
+        first,
+        channel,
+    ) {
+        Ok(v) => v,
+        Err(code) => return code,
+    };
     log_rt_report(&rt_report);
     keep_other_threads_off_the_control_core(&rt_report);
     // Started after the move, so that it inherits the other cores; the ring

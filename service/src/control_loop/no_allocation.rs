@@ -121,32 +121,30 @@ const REJECTED_EVERY: u64 = 37;
 const SENSOR_DEADLINE: Duration = Duration::from_millis(40);
 const ZOH: Duration = Duration::from_millis(10);
 
+/// The controller of the test loop, and of its replay: actuator limits
+/// below the default, so the loop's clamp is seen to be the controller's.
+fn controller_of(kind: ControllerKind) -> Controller {
+    let mut config = ControllerConfig::default();
+    config.limits.actuator_max_n = 1000.0;
+    config.limits.zoh_s = ZOH.as_secs_f64();
+    Controller::new(kind, &config, &Params::default(), HalfSine::new(1.0, 0.4)).unwrap()
+}
+
 pub(super) fn settings(
     kind: ControllerKind,
     names: &ServiceNames,
     ipc: &IpcOptions,
-) -> LoopSettings {
-    let excitation = HalfSine::new(1.0, 0.4);
-    let controller = Controller::new(
-        kind,
-        &ControllerConfig::default(),
-        &Params::default(),
-        excitation,
-    )
-    .unwrap();
-    LoopSettings {
+) -> (LoopSettings, Controller) {
+    let controller = controller_of(kind);
+    let settings = LoopSettings {
         names: names.clone(),
         ipc: ipc.clone(),
-        controller,
-        expected: excitation,
-        excitation_belief: 0.0,
-        actuator_min_n: 0.0,
-        actuator_max_n: 1000.0,
-        zoh_ns: ZOH.as_nanos() as u64,
-        cpu: None,
-        fifo_priority: 0,
-        timer_slack_ns: 0,
-        prefault_stack_bytes: 0,
+        thread: rt::ThreadSetup {
+            cpu: None,
+            fifo_priority: 0,
+            timer_slack_ns: 0,
+            prefault_stack_bytes: 0,
+        },
         sensor_deadline: SENSOR_DEADLINE,
         handoff_period: Duration::from_millis(25),
         sample_limits: SampleLimits {
@@ -159,7 +157,8 @@ pub(super) fn settings(
         // drops, and neither may allocate.
         telemetry: Some(crate::telemetry::telemetry_ring(64).0),
         live: None,
-    }
+    };
+    (settings, controller)
 }
 
 /// The recorded cycles from `from` on, replayed through a fresh controller
@@ -169,20 +168,14 @@ fn replayed_update_allocations(
     recorder: &Recorder,
     from: usize,
 ) -> Allocations {
-    let mut twin = Controller::new(
-        kind,
-        &ControllerConfig::default(),
-        &Params::default(),
-        HalfSine::new(1.0, 0.4),
-    )
-    .unwrap();
+    let mut twin = controller_of(kind);
     let mut excused = Allocations::default();
     for (i, r) in recorder.iter().enumerate() {
         if r.reset_before {
             twin.reset();
         }
         let o = if r.rejected == 0 {
-            observation_of(&r.sample, r.expected_start_s)
+            observation_of(&r.sample)
         } else {
             REJECTED
         };
@@ -293,7 +286,7 @@ fn run_cycles(kind: ControllerKind, tag: &str) -> Run {
         empty: empty_rx,
     };
     let ports = open_ports(&names, &ipc).unwrap();
-    let s = settings(kind, &names, &ipc);
+    let (s, controller) = settings(kind, &names, &ipc);
     let mut waiter = Waiter::new(
         ports.sensor.listener(),
         ports.profile.listener(),
@@ -301,7 +294,7 @@ fn run_cycles(kind: ControllerKind, tag: &str) -> Run {
         s.handoff_period,
         SENSOR_RECHECK,
     );
-    let mut cycle = Cycle::new(s, &counters, new_set());
+    let mut cycle = Cycle::new(s, controller, &counters, new_set());
     let mut plant = Plant::at_rest();
 
     let mut after_warm_up = Allocations::default();

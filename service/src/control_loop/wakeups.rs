@@ -53,7 +53,7 @@ impl Rig {
         let commands =
             open_latest_subscriber::<ActuatorCommand>(&plant_node, &names.command).unwrap();
         let ports = open_ports(&names, &ipc).unwrap();
-        let s = settings(ControllerKind::Pd, &names, &ipc);
+        let (s, controller) = settings(ControllerKind::Pd, &names, &ipc);
         let sensor_deadline = s.sensor_deadline;
         // The hand-off interval is an hour away: its channel is never used.
         let waiter = Waiter::new(
@@ -70,7 +70,7 @@ impl Rig {
         let counters: &'static SharedCounters = Box::leak(Box::default());
         let hist = Box::new(StageHistograms::new(1_000_000_000).unwrap());
         Rig {
-            cycle: Cycle::new(s, counters, hist),
+            cycle: Cycle::new(s, controller, counters, hist),
             waiter,
             ports,
             channel: HistogramChannel { full, empty },

@@ -8,19 +8,11 @@
 use control::Controller;
 use rtrb::{Consumer, Producer, RingBuffer};
 
-/// The loop's own settings a change may alter besides the controller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoopLimits {
-    pub actuator_min_n: f64,
-    pub actuator_max_n: f64,
-    pub excitation_belief: f64,
-}
-
 /// A change on its way in.
 pub struct Change {
     pub id: u64,
+    /// Built with the changed settings: it owns the limits and the belief.
     pub controller: Box<Controller>,
-    pub limits: LoopLimits,
     /// Carry the running mass estimate over (the mass believed is unchanged).
     pub keeps_mass: bool,
 }
@@ -68,15 +60,10 @@ pub fn channel() -> (ServerEnd, LoopEnd) {
 
 impl LoopEnd {
     /// Swaps in a waiting change, if any: `controller` becomes the new one
-    /// (having taken over the person's state) and `limits` its limits; the
-    /// old controller goes back. Returns whether a change was applied.
+    /// (having taken over the person's state), with its own limits; the old
+    /// controller goes back. Returns whether a change was applied.
     #[inline]
-    pub fn apply(
-        &mut self,
-        controller: &mut Controller,
-        limits: &mut LoopLimits,
-        tick: Option<u64>,
-    ) -> bool {
+    pub fn apply(&mut self, controller: &mut Controller, tick: Option<u64>) -> bool {
         self.send_unsent();
         if self.unsent.is_some() {
             return false;
@@ -86,7 +73,6 @@ impl LoopEnd {
         };
         std::mem::swap(controller, &mut *change.controller);
         controller.take_over_from(&mut change.controller, change.keeps_mass);
-        *limits = change.limits;
         self.unsent = Some(Retired {
             id: change.id,
             tick,
@@ -119,74 +105,69 @@ mod tests {
         Controller::new(kind, &config, &Params::default(), HalfSine::new(1.0, 0.4)).unwrap()
     }
 
-    const LIMITS: LoopLimits = LoopLimits {
-        actuator_min_n: 0.0,
-        actuator_max_n: 1500.0,
-        excitation_belief: 0.0,
-    };
-
     #[test]
     fn a_change_is_swapped_in_without_allocating_and_the_old_one_comes_back() {
         let (mut server, mut lp) = channel();
         let mut in_force = controller(ControllerKind::Nmpc, 3000.0);
-        let mut limits = LIMITS;
         // Nothing waiting: nothing changes.
-        assert!(!lp.apply(&mut in_force, &mut limits, Some(1)));
-        let new_limits = LoopLimits {
-            actuator_max_n: 900.0,
-            ..LIMITS
-        };
+        assert!(!lp.apply(&mut in_force, Some(1)));
+        let mut changed = controller(ControllerKind::Pd, 2800.0);
+        let mut config = changed.config().clone();
+        config.limits.actuator_max_n = 900.0;
+        changed = Controller::new(
+            ControllerKind::Pd,
+            &config,
+            &Params::default(),
+            HalfSine::new(1.0, 0.4),
+        )
+        .unwrap();
         let change = Change {
             id: 7,
-            controller: Box::new(controller(ControllerKind::Pd, 2800.0)),
-            limits: new_limits,
+            controller: Box::new(changed),
             keeps_mass: true,
         };
         assert!(server.changes.push(change).is_ok());
-        let (applied, allocations) = crate::control_loop::counted_allocations(|| {
-            lp.apply(&mut in_force, &mut limits, Some(42))
-        });
+        let (applied, allocations) =
+            crate::control_loop::counted_allocations(|| lp.apply(&mut in_force, Some(42)));
         assert!(applied);
         assert_eq!(allocations, 0, "the control thread's side allocated");
         assert_eq!(in_force.kind(), ControllerKind::Pd);
         assert_eq!(in_force.config().limits.threshold_n, 2800.0);
-        assert_eq!(limits, new_limits);
+        // The limits came with the controller that owns them.
+        assert_eq!(in_force.config().limits.actuator_max_n, 900.0);
         let Ok(back) = server.retired.pop() else {
             panic!("the old controller comes back")
         };
         assert_eq!((back.id, back.tick), (7, Some(42)));
         assert_eq!(back.controller.kind(), ControllerKind::Nmpc);
-        assert!(!lp.apply(&mut in_force, &mut limits, Some(43)));
+        assert!(!lp.apply(&mut in_force, Some(43)));
     }
 
     #[test]
     fn a_full_return_ring_holds_the_next_change_back() {
         let (mut server, mut lp) = channel();
         let mut in_force = controller(ControllerKind::Nmpc, 3000.0);
-        let mut limits = LIMITS;
         for (id, threshold_n) in [(1, 2900.0), (2, 2800.0)] {
             let change = Change {
                 id,
                 controller: Box::new(controller(ControllerKind::Nmpc, threshold_n)),
-                limits: LIMITS,
                 keeps_mass: true,
             };
             assert!(server.changes.push(change).is_ok());
-            assert!(lp.apply(&mut in_force, &mut limits, None));
+            assert!(lp.apply(&mut in_force, None));
         }
         // The first retired controller was never collected: the second
         // waits in the loop's slot, and no third change is taken.
         let third = Change {
             id: 3,
             controller: Box::new(controller(ControllerKind::Nmpc, 2700.0)),
-            limits: LIMITS,
             keeps_mass: true,
         };
         assert!(server.changes.push(third).is_ok());
-        assert!(!lp.apply(&mut in_force, &mut limits, None));
+        assert!(!lp.apply(&mut in_force, None));
         assert_eq!(in_force.config().limits.threshold_n, 2800.0);
         assert_eq!(server.retired.pop().ok().map(|r| r.id), Some(1));
-        assert!(lp.apply(&mut in_force, &mut limits, None));
+        assert!(lp.apply(&mut in_force, None));
         assert_eq!(server.retired.pop().ok().map(|r| r.id), Some(2));
         assert_eq!(in_force.config().limits.threshold_n, 2700.0);
     }

@@ -19,7 +19,7 @@ use iceoryx2::prelude::{Node, ipc};
 use iceoryx2::service::port_factory::request_response::PortFactory;
 use protocol::IpcOptions;
 
-pub use handoff::{LoopEnd, LoopLimits};
+pub use handoff::LoopEnd;
 pub use keys::InForce;
 pub use server::{Server, ServerSetup};
 

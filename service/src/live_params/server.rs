@@ -13,7 +13,7 @@ use protocol::IpcOptions;
 use serde_json::{Map, Value, json};
 use tracing::{info, warn};
 
-use super::handoff::{Change, LoopLimits, ServerEnd};
+use super::handoff::{Change, ServerEnd};
 use super::keys::{Assignment, InForce, Refusal, SETTABLE, parse_change};
 use super::messages::{LiveRequest, LiveResponse, Op, Outcome};
 
@@ -191,17 +191,11 @@ impl Server {
     fn set(&mut self, items: &[String]) -> Result<(u64, InForce, Vec<String>), Refusal> {
         let change: Vec<Assignment> = parse_change(items.iter().map(String::as_str))?;
         let prepared = self.in_force.prepare(&change)?;
-        let limits = &prepared.next.cfg.controller.limits;
         let id = self.next_id;
         self.next_id += 1;
         let handed = Change {
             id,
             controller: prepared.controller,
-            limits: LoopLimits {
-                actuator_min_n: limits.actuator_min_n,
-                actuator_max_n: limits.actuator_max_n,
-                excitation_belief: prepared.next.cfg.controller.excitation_belief,
-            },
             keeps_mass: prepared.keeps_mass,
         };
         if self.ends.changes.push(handed).is_err() {
