@@ -3,6 +3,7 @@ naming its field, a foreign thread or a closed link a RuntimeError, and
 nothing aborts the interpreter."""
 
 import math
+import signal
 import subprocess
 import sys
 import threading
@@ -329,3 +330,37 @@ def test_a_call_while_the_owner_waits_for_a_command_is_a_runtime_error(link):
     t.join()
     # Ran during the wait (the interpreter was released), refused as busy.
     assert len(outcomes) == 4 and all("borrowed" in o for o in outcomes), outcomes
+
+
+WAITING_PROGRAM = r"""
+import sys, tendon_device
+link = tendon_device.DeviceLink("sigint-py", sys.argv[1])
+link.publish_at(0, time_s=0.0, tendon_force_n=1000.0, mtu_length_m=0.366, mtu_velocity_mps=0.0,
+                activation=0.1, excitation=0.1, applied_actuator_force_n=0.0)
+print("waiting", flush=True)
+link.wait_command(60.0)
+"""
+
+
+def test_ctrl_c_interrupts_wait_command(sandbox):
+    child = subprocess.Popen(
+        [sys.executable, "-c", WAITING_PROGRAM, sandbox.instance],
+        env=sandbox.env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert child.stdout.readline().strip() == "waiting"
+        time.sleep(0.2)
+        sent = time.monotonic()
+        child.send_signal(signal.SIGINT)
+        _, err = child.communicate(timeout=20)
+        assert time.monotonic() - sent < 10.0
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert "KeyboardInterrupt" in err, err
+    # Python ends on an uncaught KeyboardInterrupt by SIGINT itself: no abort.
+    assert child.returncode == -signal.SIGINT, (child.returncode, err)
