@@ -34,6 +34,7 @@
 #![deny(unsafe_code)]
 
 pub mod core;
+pub mod emg;
 pub mod gate;
 pub mod link;
 pub mod watchdog;
@@ -42,6 +43,7 @@ pub use crate::core::{
     CommandOutcome, DeviceCore, Ignored, LinkConfig, LinkCounters, LinkStatus, Measurement,
     REJECT_REASONS,
 };
+pub use emg::{Envelope, EnvelopeError, EnvelopeSettings};
 pub use gate::{PUBLISHER_REFUSAL_REASONS, PublisherGate, Refusal, Verdict};
 pub use link::{DeviceLink, TickStamp};
 pub use watchdog::{Event, Miss, Resolution, Tick, WatchConfig, Watchdog};
