@@ -33,6 +33,7 @@
 //! ```
 #![deny(unsafe_code)]
 
+pub mod check;
 pub mod core;
 pub mod emg;
 pub mod gate;
@@ -43,6 +44,7 @@ pub use crate::core::{
     CommandOutcome, DeviceCore, Ignored, LinkConfig, LinkCounters, LinkStatus, Measurement,
     REJECT_REASONS,
 };
+pub use check::MeasurementError;
 pub use emg::{Envelope, EnvelopeError, EnvelopeSettings};
 pub use gate::{PUBLISHER_REFUSAL_REASONS, PublisherGate, Refusal, Verdict};
 pub use link::{DeviceLink, TickStamp};

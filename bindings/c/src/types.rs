@@ -1,0 +1,467 @@
+//! The C structs, each the mirror of one Rust type of the device crate,
+//! field for field in the same order, and their conversions. Destructuring
+//! without `..` below makes a field added on the Rust side a compile error
+//! here, so the mirrors cannot drift.
+#![allow(non_camel_case_types)]
+
+use device::{Event, LinkConfig, LinkCounters, LinkStatus, Measurement, Tick};
+
+/// Version of `tendon_device_config` this library reads.
+pub const TENDON_DEVICE_CONFIG_VERSION: u32 = 1;
+/// Version of `tendon_emg_settings` this library reads.
+pub const TENDON_EMG_SETTINGS_VERSION: u32 = 1;
+/// Entries of `tendon_counters::rejected_by_reason` (see tendon_reject_reason_name).
+pub const TENDON_REJECT_REASONS: usize = 8;
+/// Entries of `tendon_counters::publishers_refused_by_reason`.
+pub const TENDON_PUBLISHER_REFUSAL_REASONS: usize = 4;
+
+const _: () = assert!(TENDON_REJECT_REASONS == device::REJECT_REASONS.len());
+const _: () = assert!(TENDON_PUBLISHER_REFUSAL_REASONS == device::PUBLISHER_REFUSAL_REASONS.len());
+
+/// What the device measured at one sample (device::Measurement); the link
+/// adds every stamp. Checked before it is published: a field that is not
+/// finite or outside what tendond accepts is refused by name.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct tendon_measurement {
+    /// Device time of the measurement [s] (since the start of the session).
+    pub time_s: f64,
+    pub tendon_force_n: f64,
+    pub mtu_length_m: f64,
+    pub mtu_velocity_mps: f64,
+    /// Estimated activation in [0, 1]; without an estimate, the excitation.
+    pub activation: f64,
+    /// Measured excitation in [0, 1]: the normalised EMG envelope.
+    pub excitation: f64,
+    /// The actuator force the device applies now.
+    pub applied_actuator_force_n: f64,
+}
+
+impl From<&tendon_measurement> for Measurement {
+    fn from(m: &tendon_measurement) -> Self {
+        let tendon_measurement {
+            time_s,
+            tendon_force_n,
+            mtu_length_m,
+            mtu_velocity_mps,
+            activation,
+            excitation,
+            applied_actuator_force_n,
+        } = *m;
+        Measurement {
+            time_s,
+            tendon_force_n,
+            mtu_length_m,
+            mtu_velocity_mps,
+            activation,
+            excitation,
+            applied_actuator_force_n,
+        }
+    }
+}
+
+/// What a command may say (protocol::CommandLimits).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct tendon_command_limits {
+    pub actuator_min_n: f64,
+    pub actuator_max_n: f64,
+    /// Largest known controller status (mode).
+    pub max_status: u8,
+    /// Oldest acceptable command on the wall clock [ns] (not judged on the
+    /// device's own timeline, see tendon_device_publish_at).
+    pub max_age_ns: u64,
+    pub max_future_ns: u64,
+}
+
+/// How the device samples and how strict it is with its controller
+/// (device::LinkConfig). Fill it with tendon_device_config_default, then
+/// change fields: `struct_size` and `version` say which layout the caller
+/// was compiled against.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct tendon_device_config {
+    /// sizeof(tendon_device_config) of the caller.
+    pub struct_size: u32,
+    /// TENDON_DEVICE_CONFIG_VERSION of the caller.
+    pub version: u32,
+    /// Time between two samples [ns] (1 000 000 at the protocol's 1 kHz).
+    pub sample_period_ns: u64,
+    /// Samples per hold period; the first of each is the decision tick (10).
+    pub samples_per_tick: u64,
+    /// Consecutive misses after which the controller is lost (3).
+    pub lost_after_misses: u32,
+    /// Time for the actuator to ramp from the held force to zero once lost [ns].
+    pub ramp_ns: u64,
+    pub command_limits: tendon_command_limits,
+}
+
+impl From<&LinkConfig> for tendon_device_config {
+    fn from(c: &LinkConfig) -> Self {
+        let LinkConfig {
+            sample_period_ns,
+            samples_per_tick,
+            lost_after_misses,
+            ramp_ns,
+            command_limits,
+        } = *c;
+        let protocol::CommandLimits {
+            actuator_min_n,
+            actuator_max_n,
+            max_status,
+            max_age_ns,
+            max_future_ns,
+        } = command_limits;
+        Self {
+            struct_size: size_of::<Self>() as u32,
+            version: TENDON_DEVICE_CONFIG_VERSION,
+            sample_period_ns,
+            samples_per_tick,
+            lost_after_misses,
+            ramp_ns,
+            command_limits: tendon_command_limits {
+                actuator_min_n,
+                actuator_max_n,
+                max_status,
+                max_age_ns,
+                max_future_ns,
+            },
+        }
+    }
+}
+
+/// The longest hold period a config may ask for [ns] (1 min): far beyond a
+/// device loop, and small enough that no deadline sum can overflow.
+const MAX_ZOH_NS: u64 = 60_000_000_000;
+
+impl tendon_device_config {
+    /// The Rust config, or the name of the first field that cannot be one
+    /// and why.
+    pub fn to_link_config(&self) -> Result<LinkConfig, (&'static str, &'static str)> {
+        let l = &self.command_limits;
+        if self.sample_period_ns == 0 {
+            return Err(("sample_period_ns", "must be > 0"));
+        }
+        if self.samples_per_tick == 0 {
+            return Err(("samples_per_tick", "must be > 0"));
+        }
+        match self.sample_period_ns.checked_mul(self.samples_per_tick) {
+            Some(zoh) if zoh <= MAX_ZOH_NS => {}
+            _ => {
+                return Err((
+                    "samples_per_tick",
+                    "sample_period_ns * samples_per_tick must be at most 60 s",
+                ));
+            }
+        }
+        if self.lost_after_misses == 0 {
+            return Err(("lost_after_misses", "must be > 0"));
+        }
+        if self.ramp_ns > MAX_ZOH_NS {
+            return Err(("ramp_ns", "must be at most 60 s"));
+        }
+        if !l.actuator_min_n.is_finite() {
+            return Err(("command_limits.actuator_min_n", "must be finite"));
+        }
+        if !(l.actuator_max_n.is_finite() && l.actuator_max_n > l.actuator_min_n) {
+            return Err((
+                "command_limits.actuator_max_n",
+                "must be finite and greater than actuator_min_n",
+            ));
+        }
+        if l.max_age_ns > MAX_ZOH_NS || l.max_future_ns > MAX_ZOH_NS {
+            return Err(("command_limits.max_age_ns", "ages must be at most 60 s"));
+        }
+        Ok(LinkConfig {
+            sample_period_ns: self.sample_period_ns,
+            samples_per_tick: self.samples_per_tick,
+            lost_after_misses: self.lost_after_misses,
+            ramp_ns: self.ramp_ns,
+            command_limits: protocol::CommandLimits {
+                actuator_min_n: l.actuator_min_n,
+                actuator_max_n: l.actuator_max_n,
+                max_status: l.max_status,
+                max_age_ns: l.max_age_ns,
+                max_future_ns: l.max_future_ns,
+            },
+        })
+    }
+}
+
+/// What the link counted since it opened (device::LinkCounters).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct tendon_counters {
+    pub samples_published: u64,
+    pub publish_failures: u64,
+    pub decision_ticks: u64,
+    pub ticks_on_time: u64,
+    pub ticks_before_controller: u64,
+    pub misses: u64,
+    /// Misses whose command did arrive, after the deadline (and was held).
+    pub late_commands: u64,
+    pub commands_received: u64,
+    /// Commands rejected or refused, by tendon_reject_reason_name(i).
+    pub commands_rejected: u64,
+    pub rejected_by_reason: [u64; TENDON_REJECT_REASONS],
+    pub commands_refused: u64,
+    pub commands_out_of_order: u64,
+    pub commands_wrong_tick: u64,
+    pub receive_errors: u64,
+    /// Commands dropped unread because their publisher was refused.
+    pub commands_unauthorized: u64,
+    /// Command publishers refused, by tendon_publisher_refusal_reason_name(i).
+    pub publishers_refused: u64,
+    pub publishers_refused_by_reason: [u64; TENDON_PUBLISHER_REFUSAL_REASONS],
+    /// Smallest commanded force so far [N]; NaN before the first command.
+    pub command_force_min_n: f64,
+    /// Largest commanded force so far [N]; NaN before the first command.
+    pub command_force_max_n: f64,
+    pub controller_lost_events: u64,
+    pub controller_resumed_events: u64,
+    /// Events the caller did not collect before the queue filled.
+    pub events_dropped: u64,
+}
+
+impl From<&LinkCounters> for tendon_counters {
+    fn from(c: &LinkCounters) -> Self {
+        let LinkCounters {
+            samples_published,
+            publish_failures,
+            decision_ticks,
+            ticks_on_time,
+            ticks_before_controller,
+            misses,
+            late_commands,
+            commands_received,
+            commands_rejected,
+            rejected_by_reason,
+            commands_refused,
+            commands_out_of_order,
+            commands_wrong_tick,
+            receive_errors,
+            commands_unauthorized,
+            publishers_refused,
+            publishers_refused_by_reason,
+            command_force_min_n,
+            command_force_max_n,
+            controller_lost_events,
+            controller_resumed_events,
+            events_dropped,
+        } = *c;
+        Self {
+            samples_published,
+            publish_failures,
+            decision_ticks,
+            ticks_on_time,
+            ticks_before_controller,
+            misses,
+            late_commands,
+            commands_received,
+            commands_rejected,
+            rejected_by_reason,
+            commands_refused,
+            commands_out_of_order,
+            commands_wrong_tick,
+            receive_errors,
+            commands_unauthorized,
+            publishers_refused,
+            publishers_refused_by_reason,
+            command_force_min_n: command_force_min_n.unwrap_or(f64::NAN),
+            command_force_max_n: command_force_max_n.unwrap_or(f64::NAN),
+            controller_lost_events,
+            controller_resumed_events,
+            events_dropped,
+        }
+    }
+}
+
+/// Which of device::LinkStatus's variants.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum tendon_link_state {
+    /// No controller has answered yet: zero is applied.
+    TENDON_LINK_WAITING_FOR_CONTROLLER = 0,
+    /// Commands arrive; the newest is held.
+    TENDON_LINK_ACTIVE = 1,
+    /// Too many misses: the actuator ramps to zero (`at_zero` once there).
+    TENDON_LINK_LOST = 2,
+}
+
+/// The device's view of its controller (device::LinkStatus).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct tendon_link_status {
+    pub state: tendon_link_state,
+    /// TENDON_LINK_LOST only: the ramp has reached zero.
+    pub at_zero: bool,
+}
+
+impl From<LinkStatus> for tendon_link_status {
+    fn from(s: LinkStatus) -> Self {
+        use tendon_link_state::*;
+        let (state, at_zero) = match s {
+            LinkStatus::WaitingForController => (TENDON_LINK_WAITING_FOR_CONTROLLER, false),
+            LinkStatus::Active => (TENDON_LINK_ACTIVE, false),
+            LinkStatus::Lost { at_zero } => (TENDON_LINK_LOST, at_zero),
+        };
+        Self { state, at_zero }
+    }
+}
+
+/// One decision tick the device published (device::Tick).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct tendon_tick {
+    /// k: the tick's number since the start of the session.
+    pub index: u64,
+    /// Sequence number of the sample that carries the tick.
+    pub seq: u64,
+    /// t_k on the device timeline [ns].
+    pub intended_ns: u64,
+    /// The device itself published the tick late (its own stall).
+    pub plant_late: bool,
+}
+
+impl From<Tick> for tendon_tick {
+    fn from(t: Tick) -> Self {
+        let Tick {
+            index,
+            seq,
+            intended_ns,
+            plant_late,
+        } = t;
+        Self {
+            index,
+            seq,
+            intended_ns,
+            plant_late,
+        }
+    }
+}
+
+/// Which of device::Event's variants.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum tendon_event_kind {
+    /// The first command of the session arrived (`seq`, `wall_ns`).
+    TENDON_EVENT_FIRST_COMMAND = 0,
+    /// Too many consecutive misses: ramping to zero (`first_missed`,
+    /// `force_n` the force ramped from, `plant_ns`, `wall_ns`).
+    TENDON_EVENT_LOST = 1,
+    /// The ramp reached zero (`plant_ns`, `wall_ns`).
+    TENDON_EVENT_REACHED_ZERO = 2,
+    /// Fresh commands again after a loss (`seq`, `plant_ns`, `wall_ns`).
+    TENDON_EVENT_REGAINED = 3,
+}
+
+/// What changed in the device's view of its controller (device::Event).
+/// The fields a kind does not carry are zero.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct tendon_event {
+    pub kind: tendon_event_kind,
+    pub seq: u64,
+    pub first_missed: tendon_tick,
+    pub force_n: f64,
+    /// On the device timeline [ns].
+    pub plant_ns: u64,
+    /// On CLOCK_MONOTONIC [ns].
+    pub wall_ns: u64,
+}
+
+impl From<Event> for tendon_event {
+    fn from(e: Event) -> Self {
+        use tendon_event_kind::*;
+        let none = Self {
+            kind: TENDON_EVENT_FIRST_COMMAND,
+            seq: 0,
+            first_missed: tendon_tick::default(),
+            force_n: 0.0,
+            plant_ns: 0,
+            wall_ns: 0,
+        };
+        match e {
+            Event::FirstCommand { seq, wall_ns } => Self {
+                kind: TENDON_EVENT_FIRST_COMMAND,
+                seq,
+                wall_ns,
+                ..none
+            },
+            Event::Lost {
+                first_missed,
+                force_n,
+                plant_ns,
+                wall_ns,
+            } => Self {
+                kind: TENDON_EVENT_LOST,
+                first_missed: first_missed.into(),
+                force_n,
+                plant_ns,
+                wall_ns,
+                ..none
+            },
+            Event::ReachedZero { plant_ns, wall_ns } => Self {
+                kind: TENDON_EVENT_REACHED_ZERO,
+                plant_ns,
+                wall_ns,
+                ..none
+            },
+            Event::Regained {
+                seq,
+                plant_ns,
+                wall_ns,
+            } => Self {
+                kind: TENDON_EVENT_REGAINED,
+                seq,
+                plant_ns,
+                wall_ns,
+                ..none
+            },
+        }
+    }
+}
+
+/// The EMG envelope's settings (device::emg::EnvelopeSettings). Fill it
+/// with tendon_emg_settings_default, then change fields.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct tendon_emg_settings {
+    /// sizeof(tendon_emg_settings) of the caller.
+    pub struct_size: u32,
+    /// TENDON_EMG_SETTINGS_VERSION of the caller.
+    pub version: u32,
+    /// Cut-off of the order-4 Butterworth high-pass [Hz] (20).
+    pub high_pass_hz: f64,
+    /// Cut-off of the order-2 Butterworth low-pass of the rectified signal [Hz] (6).
+    pub low_pass_hz: f64,
+    /// Envelope of a maximal voluntary contraction [mV] (0.798).
+    pub mvc_mv: f64,
+}
+
+impl From<&device::EnvelopeSettings> for tendon_emg_settings {
+    fn from(s: &device::EnvelopeSettings) -> Self {
+        let device::EnvelopeSettings {
+            high_pass_hz,
+            low_pass_hz,
+            mvc_mv,
+        } = *s;
+        Self {
+            struct_size: size_of::<Self>() as u32,
+            version: TENDON_EMG_SETTINGS_VERSION,
+            high_pass_hz,
+            low_pass_hz,
+            mvc_mv,
+        }
+    }
+}
+
+impl From<&tendon_emg_settings> for device::EnvelopeSettings {
+    fn from(s: &tendon_emg_settings) -> Self {
+        Self {
+            high_pass_hz: s.high_pass_hz,
+            low_pass_hz: s.low_pass_hz,
+            mvc_mv: s.mvc_mv,
+        }
+    }
+}
