@@ -12,7 +12,6 @@ use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_CLOSED, TENDON_E_EMPTY, TENDON_E_IPC, TENDON_E_TIMEOUT,
     TENDON_E_VERSION, TENDON_E_WRONG_THREAD, boundary, fail, tendon_result,
 };
-use crate::shim::Lockstep as _;
 use crate::types::{
     TENDON_DEVICE_CONFIG_VERSION, tendon_counters, tendon_device_config, tendon_event,
     tendon_link_status, tendon_measurement,

@@ -15,7 +15,6 @@ pub mod device;
 pub mod emg;
 pub mod error;
 mod reasons;
-mod shim;
 pub mod types;
 
 pub use device::*;
