@@ -54,6 +54,7 @@ mkdir -p "$scratch/bin"
 cflags=(-std=c11 -O2 -Wall -Wextra -Werror)
 read -r -a pc <<<"$(pkg-config --cflags --libs tendon_device)"
 gcc "${cflags[@]}" bindings/c/examples/replay.c "${pc[@]}" -o "$scratch/bin/replay_c"
+gcc "${cflags[@]}" bindings/c/examples/fake_bus.c "${pc[@]}" -lm -o "$scratch/bin/fake_bus"
 gcc "${cflags[@]}" bindings/c/tests/hostile.c "${pc[@]}" -pthread -lm -o "$scratch/bin/hostile"
 gcc "${cflags[@]}" bindings/c/tests/same_commands.c -o "$scratch/bin/same_commands"
 g++ -std=c++17 -O2 -Wall -Wextra -Werror bindings/cpp/examples/replay.cpp "${pc[@]}" -o "$scratch/bin/replay_cpp"
@@ -91,5 +92,10 @@ for example in replay_c replay_cpp; do
   run_example "$example"
   "$scratch/bin/same_commands" "$scratch/tendon-replay.csv" "$scratch/$example.csv"
 done
+
+step "fake_bus (paced at 1 kHz, raw EMG through the envelope) for 2 s against tendond"
+"$bin_dir/tendond" --instance "bind-bus-$$" --no-realtime --cpu -1 >"$scratch/tendond-bus.log" 2>&1 &
+pids+=("$!")
+"$scratch/bin/fake_bus" "bind-bus-$$" 2
 
 step "passed"
