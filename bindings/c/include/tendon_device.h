@@ -323,7 +323,7 @@ enum tendon_result tendon_device_status(const struct tendon_device *device,
 
 // Closes the link (its iceoryx2 node and ports), from the thread that
 // opened it. NULL is allowed (TENDON_OK). The handle stays refused from
-// then on (TENDON_E_CLOSED), a second close included; its 32 bytes are
+// then on (TENDON_E_CLOSED), a second close included; its 24 bytes are
 // never freed, so a stale handle is never a use after free.
 //
 // # Safety

@@ -6,7 +6,7 @@
 //! drops the link but keeps the handle's few bytes (a tombstone), so a call
 //! on a closed handle reads valid memory and is refused (`TENDON_E_CLOSED`)
 //! instead of being a use after free. The cost is a bounded leak of
-//! `sizeof` the handle (32 bytes) per link ever opened.
+//! the handle's 24 bytes per link ever opened.
 
 use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_CLOSED, TENDON_E_EMPTY, TENDON_E_IPC, TENDON_E_TIMEOUT,
@@ -38,6 +38,10 @@ pub struct tendon_device {
     /// Only ever touched by `owner`; `None` once closed.
     link: UnsafeCell<Option<Box<DeviceLink>>>,
 }
+
+// The tombstone that docs/drivers.md and tendon_device_close promise.
+#[cfg(target_pointer_width = "64")]
+const _: () = assert!(size_of::<tendon_device>() == 24);
 
 fn this_thread() -> ThreadId {
     std::thread::current().id()
@@ -493,7 +497,7 @@ pub unsafe extern "C" fn tendon_device_status(
 
 /// Closes the link (its iceoryx2 node and ports), from the thread that
 /// opened it. NULL is allowed (TENDON_OK). The handle stays refused from
-/// then on (TENDON_E_CLOSED), a second close included; its 32 bytes are
+/// then on (TENDON_E_CLOSED), a second close included; its 24 bytes are
 /// never freed, so a stale handle is never a use after free.
 ///
 /// # Safety
