@@ -31,7 +31,10 @@ fn every_c_and_cpp_excerpt_on_drivers_md_is_in_a_compiled_example() {
             "```cpp" => &cpp,
             _ => continue,
         };
-        let block: Vec<&str> = lines.by_ref().take_while(|l| l.trim_end() != "```").collect();
+        let block: Vec<&str> = lines
+            .by_ref()
+            .take_while(|l| l.trim_end() != "```")
+            .collect();
         let excerpt = block.join("\n");
         assert!(
             examples.iter().any(|s| s.contains(&excerpt)),
@@ -39,5 +42,8 @@ fn every_c_and_cpp_excerpt_on_drivers_md_is_in_a_compiled_example() {
         );
         checked += 1;
     }
-    assert!(checked >= 3, "only {checked} C/C++ excerpts found on docs/drivers.md");
+    assert!(
+        checked >= 3,
+        "only {checked} C/C++ excerpts found on docs/drivers.md"
+    );
 }
