@@ -288,7 +288,7 @@ impl Rig {
     }
 }
 
-/// Host stalls of this VM may excuse some cases of a test, never most of
+/// Host stalls may excuse some cases of a test, never most of
 /// them: a test whose cases are mostly excused has judged nothing, and fails.
 /// `excused` of `total` cases may be at most `max_share` of them.
 pub fn assert_excused_share(excused: usize, total: usize, max_share: f64, what: &str) {

@@ -16,7 +16,7 @@
 # host stall overlapped, service misses, host stalls, statuses and telemetry
 # records the remote side published), then a Markdown table of the runs
 # with the medians and the ratios with/without. Host stalls pause the whole
-# guest and do not come from the view or the bridge; when they are many,
+# machine and do not come from the view or the bridge; when they are many,
 # the p99 without them is the one that shows what the two cost the loop.
 set -euo pipefail
 pairs=${1:-3}

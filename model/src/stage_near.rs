@@ -19,7 +19,7 @@ const RELATIVE_REMAINDER: f64 = 1e-12;
 /// |y − y1| up to which e^{y − y1} is its degree-4 series:
 /// (0.01)⁵ / 5! e^{0.01} = 8.4e-13. A degree-5 series reaching 0.03 serves
 /// more of the predictor's stages but costs the plant's step a level of
-/// its chain (1 ns, docs/performance.md B12).
+/// its chain (1 ns; docs/lab/2026-12-18-b12-rk4-step.md).
 const TOE_EXPONENT_REACH: f64 = 0.01;
 
 /// x = √(L_M² − w²) near L0 as x0 + δ (c1 + c2 δ + c3 δ²).

@@ -12,8 +12,8 @@ pub struct CpuLatencyRequest {
 
 /// Asks the kernel to keep every idle core in states that wake within
 /// `limit_us`. 0 keeps idle cores polling: on a virtual machine a halted
-/// vCPU costs an exit and an entry on each wake-up and resumes with cold
-/// caches (docs/performance.md has what that costs the NMPC update).
+/// core costs a hypervisor exit and entry on each wake-up and resumes with
+/// cold caches (docs/performance.md has what that costs the NMPC update).
 /// Negative, or beyond i32: no request.
 pub fn request_cpu_latency(limit_us: i64) -> (Outcome, Option<CpuLatencyRequest>) {
     use std::io::Write;

@@ -1,13 +1,13 @@
 //! A cyclictest-style monitor: a thread that sleeps to absolute 1 kHz
-//! deadlines and records how late it wakes. A virtual machine's host pauses
-//! the whole guest now and then, invisibly from inside; a wake-up later than
-//! the stall threshold is such a pause (or a core taken away), and every
+//! deadlines and records how late it wakes. A host can pause a whole virtual
+//! machine now and then, invisibly from inside (a host stall); a wake-up later
+//! than the stall threshold is such a pause (or a core taken away), and every
 //! deadline miss of the plant (and of the latency benchmark) is classified
 //! against the stalls logged here.
 //!
 //! `plant-sim run` runs one monitor on every core the system uses (the
 //! plant's and the controller's), under SCHED_FIFO above the controller: the
-//! host may take a single vCPU away, and a controller that computes for long
+//! host may take a single core away, and a controller that computes for long
 //! must not look like a stall. Each monitor only writes atomics; the plant
 //! thread reads them without locks.
 
@@ -213,7 +213,7 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
             // The pause began some time after the previous wake-up: log the
             // whole gap, so that no overlap is missed.
             log.push(last_wake, now);
-            // Pauses come in bursts with the guest running for microseconds
+            // Pauses come in bursts with the machine running for microseconds
             // in between: back-to-back late wake-ups are one stall.
             let start = *run_start.get_or_insert_with(|| {
                 stalls += 1;

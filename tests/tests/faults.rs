@@ -10,8 +10,8 @@ use std::time::Duration;
 /// Kills of tendond in one run; host stalls may excuse up to 2 of them.
 const KILLS: usize = 3;
 
-/// Runs of the kill test at most: a host that pauses this VM many times a
-/// second can excuse every kill of a run, which then judged nothing and is
+/// Runs of the kill test at most: host stalls many times a second can
+/// excuse every kill of a run, which then judged nothing and is
 /// run again; only the last run's share is final.
 const ATTEMPTS: usize = 3;
 

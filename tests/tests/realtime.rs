@@ -2,7 +2,7 @@
 //! (misses are only ever the host's), and a controller that stops answering
 //! shows up as the service's misses.
 //!
-//! Host stalls of this VM are reported and may excuse some cases of a test,
+//! Host stalls are reported and may excuse some cases of a test,
 //! never most of them; no test asserts a tail latency.
 
 use integration_tests::{Rig, assert_excused_share, describe, exclusive, hops_over};
@@ -103,7 +103,7 @@ fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
                 .contains(&e.first_missed_tick_mono_ns)
         });
         let Some(episode) = episode else {
-            // A pause of the whole VM can swallow the freeze: the plant had
+            // A host stall can swallow the freeze: the plant had
             // no tick to miss while both were stopped.
             assert!(
                 s.deadline_misses_host_stall > 0,

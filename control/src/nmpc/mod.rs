@@ -67,7 +67,7 @@ pub enum NmpcError {
 /// is looser): its answer is only the next linearisation point, and the
 /// last QP corrects what this one leaves. 1e-3 (was 1e-5) saves two of the
 /// first QP's six interior-point iterations at the median and leaves the
-/// cost gap to the NLP's optimum where it was (docs/performance.md, B6).
+/// cost gap to the NLP's optimum where it was (docs/lab/2026-12-17-b6-warm-second-qp.md).
 const LINEARISATION_POINT_TOLERANCE: f64 = 1e-3;
 
 /// A QP after the first starts its interior point from the previous QP's

@@ -1,5 +1,5 @@
 //! Every deadline miss, classified once the stall monitor has looked past its
-//! window: a host stall (the VM was paused), the plant's own fault (published
+//! window: a host stall (the whole machine was paused), the plant's own fault (published
 //! late, fault injected, received late, injected stall) or the service's.
 
 use rt::monitor::Stalls;
@@ -7,8 +7,8 @@ use std::collections::VecDeque;
 
 const PENDING_CAPACITY: usize = 256;
 /// Misses kept one by one in the summary: the first this many of any class,
-/// and as many again of those that are not host stalls (on this VM host
-/// stalls alone would fill the log within seconds and hide the service's).
+/// and as many again of those that are not host stalls (on a host that stalls
+/// often, host stalls alone fill the log within seconds and hide the service's).
 pub const MISS_LOG_CAPACITY: usize = 64;
 
 /// A miss waiting for the monitor to have looked at its window.

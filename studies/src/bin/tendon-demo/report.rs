@@ -227,7 +227,8 @@ pub fn text(s: &RunSummary, unassisted_n: &[f64], t: &Value, files: &Files) -> S
     o.push_str(&latency_table(&s.latency_us));
     let _ = writeln!(
         o,
-        "(stamped on CLOCK_MONOTONIC in both processes, from the intended tick time; the VM's host stalls are in the tail)\n"
+        "(stamped on CLOCK_MONOTONIC in both processes, from the intended tick time; \
+         host stalls are in the tail)\n"
     );
     if let Some(png) = &files.png {
         let _ = writeln!(o, "figure:     {}", png.display());
