@@ -136,7 +136,7 @@ fn oracle_hops_of(p: &ExcitationProfile, out: &mut [Hop; PROFILE_HOPS]) -> usize
     p.hops().len()
 }
 
-/// A deadline wake-up this late means the whole guest was paused, not only the plant.
+/// A deadline wake-up this late means a host stall paused this thread too, not only the plant.
 const OWN_STALL_NS: u64 = 10_000_000;
 
 /// Consecutive wake-ups with nothing to do before the loop brakes (never spin under FIFO).
@@ -310,7 +310,7 @@ impl<'a> Cycle<'a> {
             return;
         }
         // Woken well after the deadline was due: this thread was frozen too
-        // (the VM's host stalls it, 20–250 ms), so the plant has not had its
+        // (a host stall, 20–250 ms), so the plant has not had its
         // chance to publish yet. Give it one more deadline before calling it lost.
         let due = self.last_sample_ns + self.settings.sensor_deadline.as_nanos() as u64;
         if self.plant == PlantLink::Connected
