@@ -17,8 +17,8 @@
 //! them: then build them first, e.g. `cargo build -p plant-sim -p service`.
 
 pub use plant_sim::run::RunSummary;
-pub use protocol::IpcSandbox;
-pub use rt::supervise::Supervised;
+pub use testkit::IpcSandbox;
+pub use testkit::Supervised;
 
 #[path = "src/watchdog.rs"]
 mod watchdog;

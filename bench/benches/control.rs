@@ -14,7 +14,7 @@
 //! `cargo bench -p bench --bench control`
 
 use control::{
-    Command, Controller, ControllerConfig, ControllerKind, Observation, QpSolver, UpdatePhase,
+    Command, Controller, ControllerConfig, ControllerKind, Measurement, QpSolver, UpdatePhase,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 use model::{HalfSine, Model, Params};
@@ -26,7 +26,7 @@ fn recorded_run(
     kind: ControllerKind,
     excitation: HalfSine,
     hops: usize,
-) -> Vec<(Observation, Command)> {
+) -> Vec<(Measurement, Command)> {
     let params = Params::default();
     let plant = Model::new(&params);
     let mut controller =
@@ -40,7 +40,7 @@ fn recorded_run(
         let t = k as f64 * dt;
         if k % per_zoh == 0 {
             let o =
-                Observation::of_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
+                control::measure_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
             let c = controller.update(&o);
             force_n = c.actuator_force_n;
             out.push((o, c));
@@ -55,7 +55,7 @@ fn primed(
     kind: ControllerKind,
     config: &ControllerConfig,
     excitation: HalfSine,
-    run: &[(Observation, Command)],
+    run: &[(Measurement, Command)],
     index: usize,
 ) -> Controller {
     let mut c = Controller::new(kind, config, &Params::default(), excitation).unwrap();
@@ -154,7 +154,7 @@ fn bench_control(c: &mut Criterion) {
 /// probe reads the clock as each phase begins).
 fn closed_loop_times_us(
     controller: &mut Controller,
-    run: &[(Observation, Command)],
+    run: &[(Measurement, Command)],
     idle: Duration,
 ) -> PhaseTimes {
     let mut times = PhaseTimes::default();

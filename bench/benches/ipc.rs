@@ -9,11 +9,10 @@
 //! `cargo bench -p bench --bench ipc`
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use protocol::ipc::{open_data_service, remove_prefix_leftovers};
-use protocol::{
-    IpcOptions, PROTOCOL_VERSION, SensorSample, create_node, monotonic_ns, open_latest_publisher,
-    open_latest_subscriber,
-};
+use protocol::ipc::open_data_service;
+use testkit::remove_prefix_leftovers;
+use protocol::{IpcOptions, PROTOCOL_VERSION, SensorSample, create_node, open_latest_publisher, open_latest_subscriber};
+use rt::clock::monotonic_ns;
 use std::hint::black_box;
 
 fn bench_ipc(c: &mut Criterion) {

@@ -16,7 +16,7 @@
 
 use bench::timed::{PosedProblem, load_average};
 use control::{
-    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Observation, QpSolver,
+    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Measurement, QpSolver,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
 use model::{HalfSine, Model, Params};
@@ -56,7 +56,7 @@ fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Opt
         let t = k as f64 * plant.dt_s();
         if k % per_zoh == 0 {
             let o =
-                Observation::of_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
+                control::measure_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
             let p = predictor.predict_tendon_force(&o, &expected);
             out.push((p.peak_n() > limits.threshold_n).then(|| {
                 let steps = choose_horizon(
@@ -77,7 +77,7 @@ fn recorded_problems(config: &ControllerConfig, excitation: HalfSine) -> Vec<Opt
                 );
                 PosedProblem {
                     steps,
-                    x0: o.force_state(),
+                    x0: control::force_state(&o),
                     activation: p.activation.clone(),
                     desired_n,
                     applied_force_n: force_n,

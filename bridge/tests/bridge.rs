@@ -16,7 +16,9 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use common::{BRIDGE, Rig, bridge, free_port, services_on, summary};
-use protocol::{IpcSandbox, ServiceNames, ServiceStatus, monotonic_ns, open_latest_subscriber};
+use protocol::{ServiceNames, ServiceStatus, open_latest_subscriber};
+use testkit::IpcSandbox;
+use rt::clock::monotonic_ns;
 
 /// Every distinct status seen on one root for `window`: its publish stamp and
 /// how late it arrived [ns], in the order seen.

@@ -16,10 +16,8 @@ use std::time::{Duration, Instant};
 use bridge::crossing::{CROSSING, as_bytes};
 use bridge::{Endpoints, session};
 use common::{Rig, bridge, free_port, summary};
-use protocol::{
-    IpcSandbox, PROTOCOL_VERSION, ServiceNames, ServiceStatus, TelemetryRecord,
-    open_latest_subscriber, open_stream_subscriber,
-};
+use protocol::{PROTOCOL_VERSION, ServiceNames, ServiceStatus, TelemetryRecord, open_latest_subscriber, open_stream_subscriber};
+use testkit::IpcSandbox;
 use zenoh::Wait;
 
 fn field(v: &serde_json::Value, key: &str) -> u64 {
@@ -70,8 +68,8 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
         .args(["--iox2-prefix", &far.prefix])
         .stdout(File::create(&out).expect("stdout file"))
         .stderr(File::create(&err).expect("stderr file"));
-    let watch_started_ns = protocol::monotonic_ns();
-    let mut watch = rt::supervise::Supervised::spawn("watch", &mut cmd).expect("spawn watch");
+    let watch_started_ns = rt::clock::monotonic_ns();
+    let mut watch = testkit::Supervised::spawn("watch", &mut cmd).expect("spawn watch");
     let status = watch.wait_timeout(Duration::from_secs(20));
     let stderr = std::fs::read_to_string(&err).unwrap_or_default();
     assert!(

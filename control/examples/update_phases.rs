@@ -9,7 +9,7 @@
 //! Also prints the interior-point iterations of each triggered update,
 //! summed over its QPs.
 
-use control::{Controller, ControllerConfig, ControllerKind, Observation, QpSolver, UpdatePhase};
+use control::{Controller, ControllerConfig, ControllerKind, QpSolver, UpdatePhase};
 use model::{HalfSine, Model, Params};
 use std::time::Instant;
 
@@ -82,7 +82,7 @@ fn closed_loop(config: &ControllerConfig) -> ([Vec<f64>; 4], Vec<u32>, f64) {
         for k in 0..(4.0 * excitation.period_s / dt) as usize {
             let t = k as f64 * dt;
             if k % 40 == 0 {
-                let o = Observation::of_state(
+                let o = control::measure_state(
                     t,
                     &s,
                     plant.tendon_force_of(&s),

@@ -7,7 +7,7 @@ use crate::nmpc::Nmpc;
 use crate::predictor::{ExpectedExcitation, TendonForcePredictor};
 use crate::{
     ActivationSource, Command, ControllerConfig, Counters, ExcitationSource, MassSource, Mode,
-    NmpcProblem, Observation, PredictivePd, UpdatePhase, choose_horizon, desired_force_profile,
+    NmpcProblem, Measurement, PredictivePd, UpdatePhase, choose_horizon, desired_force_profile,
 };
 use model::person::{Hop, MAX_COMING_HOPS};
 use model::{HalfSine, Model, Params};
@@ -292,22 +292,22 @@ impl Controller {
     /// allocation-free; `update` calls it for its own sample, and a sample
     /// seen twice counts once. Shells that can should call it for every
     /// sample (see the `excitation` module for why).
-    pub fn observe(&mut self, observation: &Observation) {
+    pub fn observe(&mut self, observation: &Measurement) {
         if !plausible(observation)
             || self
                 .last_observed_t_s
-                .is_some_and(|t| observation.t_s <= t + 1e-9)
+                .is_some_and(|t| observation.time_s <= t + 1e-9)
         {
             return;
         }
-        self.last_observed_t_s = Some(observation.t_s);
+        self.last_observed_t_s = Some(observation.time_s);
         let o = observation;
         self.excitation_predictor
-            .observe(o.t_s, o.measured_excitation);
+            .observe(o.time_s, o.excitation);
         self.measured_activation
-            .observe(self.predictor.model(), o.t_s, o.measured_excitation);
+            .observe(self.predictor.model(), o.time_s, o.excitation);
         self.mass.observe(
-            o.t_s,
+            o.time_s,
             o.mtu_velocity_mps,
             o.tendon_force_n,
             o.applied_actuator_force_n,
@@ -337,9 +337,9 @@ impl Controller {
     }
 
     /// Fills the expected excitation over the horizon and returns the activation to start from.
-    fn expect_excitation(&mut self, observation: &Observation) -> f64 {
+    fn expect_excitation(&mut self, observation: &Measurement) -> f64 {
         let dt = self.predictor.prediction().dt_s;
-        let t0 = observation.t_s;
+        let t0 = observation.time_s;
         self.expected_t0_s = t0;
         if self.config.excitation_source == ExcitationSource::Predicted {
             self.excitation_predictor
@@ -359,14 +359,14 @@ impl Controller {
 
     /// Advances the controller's own activation to the observation's time with
     /// the excitation it expects (RK4 at the predictor's step, as the plant does).
-    fn believed_activation_at(&mut self, observation: &Observation) -> f64 {
+    fn believed_activation_at(&mut self, observation: &Measurement) -> f64 {
         let dt = self.predictor.prediction().dt_s;
         let (t_last, mut a) = match self.believed_activation {
             // A time going back or a gap of over a second is a new run: start from the sample.
-            Some((t, a)) if observation.t_s >= t - 1e-9 && observation.t_s - t <= 1.0 => (t, a),
-            _ => (observation.t_s, observation.activation.clamp(0.0, 1.0)),
+            Some((t, a)) if observation.time_s >= t - 1e-9 && observation.time_s - t <= 1.0 => (t, a),
+            _ => (observation.time_s, observation.activation.clamp(0.0, 1.0)),
         };
-        let steps = ((observation.t_s - t_last) / dt).round() as usize;
+        let steps = ((observation.time_s - t_last) / dt).round() as usize;
         let model = self.predictor.model();
         for k in 0..steps {
             let u = self.expected_at(t_last + k as f64 * dt);
@@ -427,7 +427,7 @@ impl Controller {
     }
 
     /// One control update: the command to hold over the next ZOH period.
-    pub fn update(&mut self, observation: &Observation) -> Command {
+    pub fn update(&mut self, observation: &Measurement) -> Command {
         self.update_probed(observation, &mut crate::phase::no_probe)
     }
 
@@ -435,7 +435,7 @@ impl Controller {
     /// clock times them; the controller reads none).
     pub fn update_probed(
         &mut self,
-        observation: &Observation,
+        observation: &Measurement,
         probe: &mut dyn FnMut(UpdatePhase),
     ) -> Command {
         self.counters.updates += 1;
@@ -488,12 +488,12 @@ impl Controller {
     /// The observation the prediction starts from: a slack tendon's sensor
     /// noise below zero is a slack tendon, and the activation is the
     /// configured source's.
-    fn starting_observation(&mut self, observation: &Observation) -> Observation {
-        let slack = Observation {
+    fn starting_observation(&mut self, observation: &Measurement) -> Measurement {
+        let slack = Measurement {
             tendon_force_n: observation.tendon_force_n.max(0.0),
             ..*observation
         };
-        Observation {
+        Measurement {
             activation: self.expect_excitation(&slack),
             ..slack
         }
@@ -556,7 +556,7 @@ impl Controller {
     /// The NMPC's answer, or the fallback chain when it has none.
     fn assist_by_nmpc(
         &mut self,
-        observation: &Observation,
+        observation: &Measurement,
         base: Command,
         next_error_n: f64,
         probe: &mut dyn FnMut(UpdatePhase),
@@ -569,7 +569,7 @@ impl Controller {
                 ..base
             });
         };
-        let x0 = observation.force_state();
+        let x0 = crate::force_state(observation);
         let problem = NmpcProblem {
             x0: &x0,
             activation: &self.predictor.prediction().activation,
@@ -629,8 +629,8 @@ const MASS_RESOLUTION_KG: f64 = 0.01;
 
 /// Finite, and inside what a person's triceps surae and the device can
 /// physically be: the ranges the protocol checks samples against.
-fn plausible(o: &Observation) -> bool {
-    let r = &model::PHYSICAL_RANGES;
+fn plausible(o: &Measurement) -> bool {
+    let r = &measurement::PHYSICAL_RANGES;
     let (lo, hi) = r.applied_actuator_force_n;
     o.is_finite()
         && r.contains_state(
@@ -639,6 +639,6 @@ fn plausible(o: &Observation) -> bool {
             o.mtu_velocity_mps,
             o.activation,
         )
-        && r.contains_excitation(o.measured_excitation)
+        && r.contains_excitation(o.excitation)
         && (lo..=hi).contains(&o.applied_actuator_force_n)
 }

@@ -24,7 +24,7 @@ pub mod pd;
 pub mod phase;
 pub mod predictor;
 
-pub use command::{Command, Counters, Mode, Observation};
+pub use command::{Command, Counters, Measurement, Mode, force_state, measure_state};
 pub use config::{
     ActivationSource, ControllerConfig, CostWeights, DesiredStrategy, ExcitationPredictorKind,
     ExcitationSource, MassSource, NmpcOptions, QpSolver,

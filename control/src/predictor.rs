@@ -3,7 +3,7 @@
 //! excitation and no actuator force. The question it answers is "would the
 //! tendon exceed the threshold unaided?".
 
-use crate::Observation;
+use crate::Measurement;
 use model::{HalfSine, Model};
 
 /// The excitation the controller expects: (1 + d)·u of the paper's eq. (11).
@@ -107,10 +107,10 @@ impl TendonForcePredictor {
     /// Predicts F_T and a from the observation, unassisted.
     pub fn predict_tendon_force(
         &mut self,
-        observation: &Observation,
+        observation: &Measurement,
         excitation: &ExpectedExcitation,
     ) -> &Prediction {
-        let (t0, dt) = (observation.t_s, self.prediction.dt_s);
+        let (t0, dt) = (observation.time_s, self.prediction.dt_s);
         let steps = self.steps();
         self.predict_with(observation, |k| {
             (k <= steps).then(|| excitation.at(t0 + k as f64 * dt))
@@ -122,7 +122,7 @@ impl TendonForcePredictor {
     /// holds over step k; at least as many values as steps).
     pub fn predict_tendon_force_from(
         &mut self,
-        observation: &Observation,
+        observation: &Measurement,
         excitation: &[f64],
     ) -> &Prediction {
         self.predict_with(observation, |k| excitation.get(k).copied())
@@ -152,14 +152,14 @@ impl TendonForcePredictor {
 
     fn predict_with(
         &mut self,
-        observation: &Observation,
+        observation: &Measurement,
         excitation_at_step: impl Fn(usize) -> Option<f64>,
     ) -> &Prediction {
         let m = &self.model;
         let held = self.held_excitation_weight();
         let p = &mut self.prediction;
         let mut state = m.plant_state_of(
-            &observation.force_state(),
+            &crate::force_state(observation),
             observation.activation.clamp(0.0, 1.0),
         );
         p.tendon_force_n[0] = observation.tendon_force_n.max(0.0);

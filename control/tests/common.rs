@@ -2,7 +2,7 @@
 //! A minimal lockstep closed loop for the controller's own tests: the command
 //! computed from the state at t_k holds over [t_k, t_k + ZOH).
 
-use control::{Command, Controller, ControllerConfig, ControllerKind, Observation};
+use control::{Command, Controller, ControllerConfig, ControllerKind};
 use model::{HalfSine, HopPeaks, Model, Params};
 
 pub struct Run {
@@ -34,7 +34,7 @@ pub fn closed_loop(
         let t = k as f64 * plant.dt_s();
         let tendon_force_n = plant.tendon_force_of(&state);
         if k % steps_per_zoh == 0 {
-            let command = controller.update(&Observation::of_state(
+            let command = controller.update(&control::measure_state(
                 t,
                 &state,
                 tendon_force_n,
@@ -139,7 +139,7 @@ pub fn person_loop(
         let t = k as f64 * dt;
         let tendon_force_n = plant.tendon_force_of(&state);
         if k % per_sample == 0 {
-            let observation = Observation::of_state(
+            let observation = control::measure_state(
                 t,
                 &state,
                 tendon_force_n,

@@ -2,12 +2,12 @@
 
 mod common;
 
-use control::{Controller, ControllerConfig, ControllerKind, Mode, Observation};
+use control::{Controller, ControllerConfig, ControllerKind, Mode, Measurement};
 use model::{HalfSine, Model, Params};
 use proptest::prelude::*;
 
 /// An observation on the rise to a peak above the threshold (A = 1, T = 0.4 s, t = 0.68 s).
-fn rising_observation() -> Observation {
+fn rising_observation() -> Measurement {
     let plant = Model::new(&Params::default());
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = plant.static_equilibrium();
@@ -16,7 +16,7 @@ fn rising_observation() -> Observation {
     for k in 0..n {
         s = plant.rk4_step(&s, excitation.at(k as f64 * dt), 0.0, dt);
     }
-    Observation::of_state(
+    control::measure_state(
         n as f64 * dt,
         &s,
         plant.tendon_force_of(&s),
@@ -58,7 +58,7 @@ fn a_failing_solver_falls_back_to_the_predictive_pd_then_to_the_shifted_plan() {
     let mut good = nmpc(&ControllerConfig::default().with_configured_sources());
     let first = good.update(&obs);
     assert_eq!(first.mode, Mode::Assisting);
-    let bad = Observation {
+    let bad = Measurement {
         tendon_force_n: f64::NAN,
         ..obs
     };
@@ -80,7 +80,7 @@ fn a_non_finite_observation_without_a_plan_gives_zero() {
         )
         .unwrap();
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            let command = controller.update(&Observation {
+            let command = controller.update(&Measurement {
                 mtu_velocity_mps: bad,
                 ..rising_observation()
             });
@@ -156,13 +156,13 @@ proptest! {
         let base = rising_observation();
         // A good update first, so that a plan exists for the fallbacks.
         let _ = controller.update(&base);
-        let command = controller.update(&Observation {
-            t_s: t,
+        let command = controller.update(&Measurement {
+            time_s: t,
             tendon_force_n: force,
             mtu_length_m: length,
             mtu_velocity_mps: velocity,
             activation,
-            measured_excitation: measured,
+            excitation: measured,
             applied_actuator_force_n: applied,
         });
         prop_assert!(command.actuator_force_n.is_finite());

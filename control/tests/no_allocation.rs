@@ -7,7 +7,7 @@
 //! solve (`timeit!` is not optional), which costs one or two small
 //! allocations per QP solve; `qp_solver = "clarabel"` is allowed exactly that.
 
-use control::{Controller, ControllerConfig, ControllerKind, Observation, QpSolver};
+use control::{Controller, ControllerConfig, ControllerKind, QpSolver};
 use model::{HalfSine, Model, Params};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -61,7 +61,7 @@ fn updates_allocate_nothing_but_clarabels_timers() {
         for k in 0..(3.0 / plant.dt_s()) as usize {
             let t = k as f64 * plant.dt_s();
             if k % 40 == 0 {
-                let o = Observation::of_state(
+                let o = control::measure_state(
                     t,
                     &s,
                     plant.tendon_force_of(&s),

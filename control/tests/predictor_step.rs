@@ -2,7 +2,7 @@
 //! within 0.5 N of the plant's own 0.25 ms RK4: the peak decides the trigger,
 //! the horizon (eq. 9) and the desired profile (eq. 10).
 
-use control::{ControllerConfig, ExpectedExcitation, Observation, TendonForcePredictor};
+use control::{ControllerConfig, ExpectedExcitation, TendonForcePredictor};
 use model::{HalfSine, Model, Params};
 
 /// Largest |peak(coarse) − peak(plant step)| over predictions started every
@@ -24,7 +24,7 @@ fn worst_peak_gap_n(plant: &Model, amplitude: f64, period_s: f64, belief: f64, d
     for k in 0..end {
         let t = k as f64 * fine_dt;
         if k % per_zoh == 0 && t >= period_s {
-            let observation = Observation::of_state(
+            let observation = control::measure_state(
                 t,
                 &state,
                 plant.tendon_force_of(&state),

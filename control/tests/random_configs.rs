@@ -3,7 +3,7 @@
 
 use control::{
     ActivationSource, Controller, ControllerConfig, ControllerKind, DesiredStrategy,
-    ExcitationPredictorKind, ExcitationSource, MassSource, Observation, PdForm, QpSolver,
+    ExcitationPredictorKind, ExcitationSource, MassSource, Measurement, PdForm, QpSolver,
 };
 use model::{HalfSine, Model, Params};
 use proptest::prelude::*;
@@ -21,7 +21,7 @@ fn field(plausible: std::ops::Range<f64>) -> impl Strategy<Value = f64> {
     ]
 }
 
-fn observation() -> impl Strategy<Value = Observation> {
+fn observation() -> impl Strategy<Value = Measurement> {
     (
         field(0.0..3.0),
         field(-2.0..6000.0),
@@ -31,13 +31,13 @@ fn observation() -> impl Strategy<Value = Observation> {
         field(0.0..1.0),
         field(0.0..2000.0),
     )
-        .prop_map(|(t, f, l, v, a, e, u)| Observation {
-            t_s: t,
+        .prop_map(|(t, f, l, v, a, e, u)| Measurement {
+            time_s: t,
             tendon_force_n: f,
             mtu_length_m: l,
             mtu_velocity_mps: v,
             activation: a,
-            measured_excitation: e,
+            excitation: e,
             applied_actuator_force_n: u,
         })
 }
@@ -125,7 +125,7 @@ fn config() -> impl Strategy<Value = ControllerConfig> {
 }
 
 /// States along a hop of the reference person, so that some updates trigger.
-fn hop_states() -> Vec<Observation> {
+fn hop_states() -> Vec<Measurement> {
     let plant = Model::new(&Params::default());
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = plant.static_equilibrium();
@@ -133,7 +133,7 @@ fn hop_states() -> Vec<Observation> {
     let steps_per_zoh = (0.01 / plant.dt_s()).round() as usize;
     for k in 0..(0.8 / plant.dt_s()) as usize {
         if k % steps_per_zoh == 0 && k as f64 * plant.dt_s() > 0.55 {
-            out.push(Observation::of_state(
+            out.push(control::measure_state(
                 k as f64 * plant.dt_s(),
                 &s,
                 plant.tendon_force_of(&s),

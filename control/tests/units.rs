@@ -1,7 +1,7 @@
 //! Eq. (9), eq. (10) and the predictor, on hand-made inputs.
 
 use control::{
-    DesiredStrategy, ExpectedExcitation, Observation, TendonForcePredictor, choose_horizon,
+    DesiredStrategy, ExpectedExcitation, TendonForcePredictor, choose_horizon,
     desired_force_profile,
 };
 use model::{HalfSine, Model, Params};
@@ -69,7 +69,7 @@ fn the_predictor_equals_an_open_loop_plant_run() {
     let t0 = start as f64 * dt;
     let mut predictor = TendonForcePredictor::new(plant.clone(), 0.15, dt);
     let prediction = predictor.predict_tendon_force(
-        &Observation::of_state(
+        &control::measure_state(
             t0,
             &state,
             plant.tendon_force_of(&state),
@@ -111,7 +111,7 @@ fn the_default_predictor_step_agrees_with_the_plant_at_the_peak() {
             state = plant.rk4_step(&state, excitation.at(k as f64 * dt), 0.0, dt);
         }
         let t_s = start as f64 * dt;
-        let observation = Observation::of_state(
+        let observation = control::measure_state(
             t_s,
             &state,
             plant.tendon_force_of(&state),

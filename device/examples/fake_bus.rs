@@ -41,16 +41,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let seconds: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
     let instance = args.get(2).map_or("default", String::as_str);
-    // The actuator's own limits; here the reference set's, as tendond's default.
-    let control = model::Params::default().control;
-    let config = LinkConfig {
-        command_limits: protocol::CommandLimits {
-            actuator_min_n: control.actuator_min_n,
-            actuator_max_n: control.actuator_max_n,
-            ..Default::default()
-        },
-        ..LinkConfig::default()
-    };
+    // The actuator's own limits belong in `command_limits`; the default is
+    // the reference set's, which a default tendond commands within.
+    let config = LinkConfig::default();
     let mut link = DeviceLink::open("fake-bus", instance, &IpcOptions::from_env(), config)?;
     let mut bus = FakeBus {
         start: Instant::now(),

@@ -54,22 +54,9 @@ impl LinkConfig {
     }
 }
 
-/// What the device measured at one sample; the link adds every stamp.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Measurement {
-    /// Device time of the measurement [s] (since the start of the session).
-    pub time_s: f64,
-    pub tendon_force_n: f64,
-    pub mtu_length_m: f64,
-    pub mtu_velocity_mps: f64,
-    /// Estimated muscle activation a in [0, 1]; a device without an
-    /// activation estimate passes the measured excitation.
-    pub activation: f64,
-    /// Measured excitation u in [0, 1] (the normalised EMG envelope).
-    pub excitation: f64,
-    /// The actuator force the device applies now.
-    pub applied_actuator_force_n: f64,
-}
+/// What the device measured at one sample; the link adds every stamp. The
+/// workspace's one measurement type, which tendond's controller decides on.
+pub use measurement::Measurement;
 
 /// Why a valid command was not taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -327,13 +314,7 @@ impl DeviceCore {
             tick: self.tick_of(sequence),
             tick_mono_ns,
             publish_mono_ns,
-            plant_time_s: m.time_s,
-            tendon_force_n: m.tendon_force_n,
-            mtu_length_m: m.mtu_length_m,
-            mtu_velocity_mps: m.mtu_velocity_mps,
-            activation: m.activation,
-            excitation: m.excitation,
-            applied_actuator_force_n: m.applied_actuator_force_n,
+            ..SensorSample::of_measurement(m)
         }
     }
 

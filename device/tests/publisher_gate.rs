@@ -2,10 +2,9 @@
 //! publisher: two nodes of this process over real iceoryx2 services.
 
 use device::{DeviceLink, LinkConfig, Measurement, Refusal};
-use protocol::{
-    ActuatorCommand, IpcSandbox, PROTOCOL_VERSION, PolicyViolation, PublisherPolicy, SensorSample,
-    ServiceNames, create_node, monotonic_ns, open_latest_publisher, open_latest_subscriber,
-};
+use protocol::{ActuatorCommand, PROTOCOL_VERSION, PolicyViolation, PublisherPolicy, SensorSample, ServiceNames, create_node, open_latest_publisher, open_latest_subscriber};
+use testkit::IpcSandbox;
+use rt::clock::monotonic_ns;
 use std::time::{Duration, Instant};
 
 /// Publishes one sample, answers it from node `name`, and returns whether

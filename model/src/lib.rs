@@ -21,7 +21,6 @@ pub mod musculotendon;
 pub mod params;
 pub mod person;
 pub mod plant;
-pub mod ranges;
 pub mod rules;
 mod stability;
 mod stage_near;
@@ -35,7 +34,6 @@ pub use num_dual::{Dual64, DualNum};
 pub use params::{ParamError, Params};
 pub use person::{Hop, Person, PersonConfig, PersonError};
 pub use plant::{PlantOutputs, PlantState};
-pub use ranges::{PHYSICAL_RANGES, PhysicalRanges};
 pub use stepper::HoppingPlant;
 
 /// The scalar the model's equations are written in: f64 for simulation, a dual

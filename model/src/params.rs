@@ -357,8 +357,8 @@ impl Default for ControlLimits {
             zoh_s: 0.010,
             horizon_max_s: 0.150,
             horizon_min_s: 0.100,
-            actuator_min_n: 0.0,
-            actuator_max_n: 1500.0,
+            actuator_min_n: measurement::REFERENCE_ACTUATOR_LIMITS.min_n,
+            actuator_max_n: measurement::REFERENCE_ACTUATOR_LIMITS.max_n,
             pd_kp: 0.5,
             pd_kd: 0.05,
         }
@@ -371,13 +371,13 @@ impl ControlLimits {
     /// A relation breaks on both of its keys: the later rule names the key a
     /// file sets alone.
     pub fn rules(&self) -> [Rule; 9] {
-        let actuator_max = crate::ranges::PHYSICAL_RANGES.applied_actuator_force_n.1;
+        let actuator_max = measurement::PHYSICAL_RANGES.applied_actuator_force_n.1;
         [
             within(
                 "threshold",
                 self.threshold_n,
                 1.0,
-                crate::ranges::PHYSICAL_RANGES.tendon_force_n.1,
+                measurement::PHYSICAL_RANGES.tendon_force_n.1,
                 "must be in [1, 50000] N",
             ),
             within("zoh", self.zoh_s, 1e-4, 1.0, "must be in [0.0001, 1] s"),

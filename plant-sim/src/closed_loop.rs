@@ -11,7 +11,7 @@
 
 use crate::simulate::{Condition, ConditionError, Reading, RunSummary, Sample, Simulation, Timing};
 use control::{
-    Controller, ControllerConfig, ControllerKind, Counters, ExcitationSource, Mode, Observation,
+    Controller, ControllerConfig, ControllerKind, Counters, ExcitationSource, Mode, Measurement,
 };
 use model::person::{Hop, MAX_COMING_HOPS, Person};
 use model::{Model, Params};
@@ -190,7 +190,7 @@ pub fn run_closed_loop(
     let mut triggered_us = Vec::new();
     let summary = simulation.run(
         |r: &Reading| {
-            let observation = Observation::of_state(
+            let observation = control::measure_state(
                 r.t_s,
                 r.state,
                 r.outputs.tendon_force_n,

@@ -3,7 +3,7 @@
 //! `calibrate_trace` fuzz targets and of the test that replays their corpora.
 //! Each check panics when an invariant breaks.
 
-use control::{Controller, ControllerConfig, ControllerKind, Observation};
+use control::{Controller, ControllerConfig, ControllerKind, Measurement};
 use model::{HalfSine, Model, Params};
 
 use crate::calibrate::{self, CalibrationError, recording::Recording};
@@ -64,7 +64,7 @@ pub fn check_params(text: &str) {
 
 /// One reference hop (A = 1, T = 0.4 s) of `model` from rest, unassisted,
 /// observed every 10 ms.
-fn hop_observations(model: &Model) -> Vec<Observation> {
+fn hop_observations(model: &Model) -> Vec<Measurement> {
     let excitation = HalfSine::new(1.0, 0.4);
     let mut s = model.static_equilibrium();
     let every = (0.01 / model.dt_s()).round().max(1.0) as usize;
@@ -72,13 +72,13 @@ fn hop_observations(model: &Model) -> Vec<Observation> {
     for k in 0..=(0.4 / model.dt_s()).round() as usize {
         let t_s = k as f64 * model.dt_s();
         if k % every == 0 {
-            out.push(Observation {
-                t_s,
+            out.push(Measurement {
+                time_s: t_s,
                 tendon_force_n: model.tendon_force_of(&s),
                 mtu_length_m: s.mtu_length_m,
                 mtu_velocity_mps: s.mtu_velocity_mps,
                 activation: s.activation,
-                measured_excitation: excitation.at(t_s),
+                excitation: excitation.at(t_s),
                 applied_actuator_force_n: 0.0,
             });
         }

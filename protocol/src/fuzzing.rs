@@ -111,7 +111,7 @@ pub fn check_messages(data: &[u8]) -> Accepted {
 
 /// A sample close to what a plant sends: version and sequence mostly right.
 pub fn sample(b: &mut Bytes) -> SensorSample {
-    let r = model::PHYSICAL_RANGES;
+    let r = measurement::PHYSICAL_RANGES;
     let v = r.max_abs_mtu_velocity_mps;
     SensorSample {
         version: if b.u8() < 250 {
@@ -242,7 +242,7 @@ pub fn check_one_command(c: &ActuatorCommand, b: &mut Bytes) -> bool {
         assert!(v.is_finite(), "{c:?}");
     }
     assert!((limits.actuator_min_n..=limits.actuator_max_n).contains(&c.actuator_force_n));
-    assert!(c.status <= limits.max_status, "{c:?}");
+    assert!(crate::CommandMode::try_from(c.status).is_ok(), "{c:?}");
     assert_eq!(c.plant_session, session);
     assert!(c.answers_sequence <= newest_sent);
     assert!(c.publish_mono_ns <= NOW_NS + limits.max_future_ns);

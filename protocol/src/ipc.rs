@@ -174,29 +174,6 @@ pub fn cleanup_dead_nodes(node: &Node<ipc::Service>) -> (u64, u64) {
     (state.cleanups, state.failed_cleanups)
 }
 
-/// Removes the files iceoryx2 leaves in `/dev/shm` by design for a prefix (one
-/// management segment per prefix), once no process uses that prefix any more.
-/// Refuses the shared default prefix `iox2_`, which other programs may use.
-/// For test harnesses; returns how many files were removed.
-pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
-    if prefix.len() <= "iox2_".len() || prefix.contains('/') {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "refusing to remove the files of the default or an invalid prefix",
-        ));
-    }
-    let mut removed = 0;
-    for entry in std::fs::read_dir("/dev/shm")? {
-        let entry = entry?;
-        if entry.file_name().to_string_lossy().starts_with(prefix)
-            && std::fs::remove_file(entry.path()).is_ok()
-        {
-            removed += 1;
-        }
-    }
-    Ok(removed)
-}
-
 /// Opens (or creates) the "latest value" publish-subscribe service `name`.
 pub fn open_data_service<T: Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,

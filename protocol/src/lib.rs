@@ -4,11 +4,12 @@
 //!
 //! Every message is `#[repr(C)]`, fixed size, `ZeroCopySend` with an explicit
 //! type name, and starts with [`PROTOCOL_VERSION`]. Stamps are CLOCK_MONOTONIC
-//! nanoseconds ([`monotonic_ns`]), so each process can measure cross-process
-//! latency against the other's stamps.
+//! nanoseconds (`rt::clock::monotonic_ns`), so each process can measure
+//! cross-process latency against the other's stamps.
 //!
 //! ```no_run
 //! use protocol::*;
+//! use rt::clock::monotonic_ns;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let names = ServiceNames::new("default")?;           // "default/tendon/sensor", ...
 //! let node = create_node("plant-sim", &IpcOptions::from_env())?;
@@ -26,11 +27,12 @@
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod ipc;
+mod measured;
 pub mod messages;
+pub mod mode;
 pub mod names;
 pub mod orphans;
 pub mod peer;
-pub mod sandbox;
 pub mod stream;
 pub mod validate;
 
@@ -43,11 +45,10 @@ pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, ProfileHop,
     SensorSample, ServiceStatus, TELEMETRY_PREDICTION_POINTS, TelemetryRecord, command_flags,
 };
+pub use measurement::Measurement;
+pub use mode::{CommandMode, UnknownMode};
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
 pub use peer::{IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, identify_publisher};
-/// The one clock both processes stamp with (CLOCK_MONOTONIC, ns).
-pub use rt::clock::monotonic_ns;
-pub use sandbox::IpcSandbox;
 pub use stream::{
     STREAM_BUFFER, StreamPublisher, StreamSubscriber, SubscribeError, open_stream_publisher,
     open_stream_subscriber,

@@ -62,7 +62,7 @@ pub mod command_flags {
 #[type_name("tendon.ActuatorCommand.v2")]
 pub struct ActuatorCommand {
     pub version: u32,
-    /// `control::Mode as u8` (0 idle, 1 assisting, 2 degraded, 3 shifted plan, 4 PD, 5 zero).
+    /// A [`crate::CommandMode`] byte (0 idle, 1 assisting, 2 degraded, 3 shifted plan, 4 PD, 5 zero).
     pub status: u8,
     /// [`command_flags`] bits.
     pub flags: u8,
@@ -189,7 +189,7 @@ pub struct ServiceStatus {
     pub plant_state: u8,
     /// 0 none, 1 nmpc, 2 pd, 3 pd-unconstrained.
     pub controller_kind: u8,
-    /// `control::Mode as u8` of the last command.
+    /// The [`crate::CommandMode`] byte of the last command.
     pub last_mode: u8,
     pub _reserved: u8,
     pub publish_mono_ns: u64,

@@ -6,12 +6,13 @@ use crate::messages::{
     ActuatorCommand, ExcitationProfile, PROTOCOL_VERSION, PlantLink, SensorSample, ServiceStatus,
     TelemetryRecord,
 };
+use crate::mode::{CommandMode, UnknownMode};
 
 /// Physical ranges and freshness of an acceptable [`SensorSample`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleLimits {
     /// The one table the controller's plausibility check reads too.
-    pub physical: model::PhysicalRanges,
+    pub physical: measurement::PhysicalRanges,
     /// Largest plant time (s).
     pub max_plant_time_s: f64,
     /// Oldest acceptable sample: now − publish stamp (ns).
@@ -23,7 +24,7 @@ pub struct SampleLimits {
 impl Default for SampleLimits {
     fn default() -> Self {
         Self {
-            physical: model::PHYSICAL_RANGES,
+            physical: measurement::PHYSICAL_RANGES,
             max_plant_time_s: 1.0e7,
             max_age_ns: 5_000_000,
             max_future_ns: 1_000_000,
@@ -252,22 +253,20 @@ pub fn validate_sample(
 pub struct CommandLimits {
     pub actuator_min_n: f64,
     pub actuator_max_n: f64,
-    /// Largest known status (`control::Mode` values 0..=5).
-    pub max_status: u8,
     /// Oldest acceptable command: now − publish stamp (ns).
     pub max_age_ns: u64,
     pub max_future_ns: u64,
 }
 
 impl Default for CommandLimits {
-    /// The reference parameter set's actuator limits (one source of truth:
-    /// a device that keeps the default accepts whatever a default tendond commands).
+    /// The reference actuator limits (one source of truth with the
+    /// controller's default limits: a device that keeps the default accepts
+    /// whatever a default tendond commands).
     fn default() -> Self {
-        let limits = model::params::ControlLimits::default();
+        let limits = measurement::REFERENCE_ACTUATOR_LIMITS;
         Self {
-            actuator_min_n: limits.actuator_min_n,
-            actuator_max_n: limits.actuator_max_n,
-            max_status: 5,
+            actuator_min_n: limits.min_n,
+            actuator_max_n: limits.max_n,
             max_age_ns: 20_000_000,
             max_future_ns: 1_000_000,
         }
@@ -331,9 +330,7 @@ pub fn validate_command(
             max_n: limits.actuator_max_n,
         });
     }
-    if c.status > limits.max_status {
-        return Err(CommandError::UnknownStatus(c.status));
-    }
+    CommandMode::try_from(c.status).map_err(|UnknownMode(s)| CommandError::UnknownStatus(s))?;
     if c.plant_session != plant_session {
         return Err(CommandError::OtherSession {
             expected: plant_session,

@@ -5,6 +5,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use protocol::{
+    CommandMode,
     ActuatorCommand, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus, TelemetryRecord,
     command_flags,
 };
@@ -183,7 +184,9 @@ fn type_names() -> [(&'static str, &'static str); 5] {
     }
 }
 
-const FLAGS: [(&str, u8); 5] = [
+/// The header's numbers for what a byte means: the command flags and the
+/// modes of `status` and `last_mode`.
+const FLAGS: [(&str, u8); 11] = [
     ("TENDON_COMMAND_TRIGGERED", command_flags::TRIGGERED),
     (
         "TENDON_COMMAND_SAMPLE_REJECTED",
@@ -192,6 +195,15 @@ const FLAGS: [(&str, u8); 5] = [
     ("TENDON_COMMAND_SHUTDOWN", command_flags::SHUTDOWN),
     ("TENDON_COMMAND_CLAMPED", command_flags::CLAMPED),
     ("TENDON_COMMAND_CATCH_UP", command_flags::CATCH_UP),
+    ("TENDON_MODE_IDLE", CommandMode::Idle as u8),
+    ("TENDON_MODE_ASSISTING", CommandMode::Assisting as u8),
+    ("TENDON_MODE_DEGRADED", CommandMode::Degraded as u8),
+    (
+        "TENDON_MODE_SHIFTED_PLAN",
+        CommandMode::FallbackShiftedPlan as u8,
+    ),
+    ("TENDON_MODE_PD", CommandMode::FallbackPd as u8),
+    ("TENDON_MODE_ZERO", CommandMode::FallbackZero as u8),
 ];
 
 /// What Rust says, as `key value` lines keyed like the C program's output.

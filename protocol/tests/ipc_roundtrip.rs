@@ -4,9 +4,10 @@
 use std::time::Duration;
 
 use protocol::{
-    IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node, monotonic_ns,
-    open_latest_publisher, open_latest_subscriber,
+    IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node, open_latest_publisher,
+    open_latest_subscriber,
 };
+use rt::clock::monotonic_ns;
 
 fn options(tag: &str) -> IpcOptions {
     let pid = std::process::id();
@@ -66,7 +67,7 @@ fn latest_value_round_trip() {
 
 fn cleanup(opts: &IpcOptions) {
     let _ = std::fs::remove_dir_all(opts.root_path.as_ref().unwrap());
-    let _ = protocol::ipc::remove_prefix_leftovers(opts.prefix.as_ref().unwrap());
+    let _ = testkit::remove_prefix_leftovers(opts.prefix.as_ref().unwrap());
 }
 
 #[test]

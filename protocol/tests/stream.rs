@@ -2,9 +2,10 @@
 //! (up to its buffer), and a monitor never creates the service itself.
 
 use protocol::{
-    IpcSandbox, STREAM_BUFFER, SubscribeError, TelemetryRecord, create_node, open_stream_publisher,
+    STREAM_BUFFER, SubscribeError, TelemetryRecord, create_node, open_stream_publisher,
     open_stream_subscriber,
 };
+use testkit::IpcSandbox;
 
 fn record(cycles: u64) -> TelemetryRecord {
     TelemetryRecord {

@@ -65,7 +65,7 @@ impl Scratch {
 
 impl Drop for Scratch {
     fn drop(&mut self) {
-        let _ = protocol::ipc::remove_prefix_leftovers(&self.prefix);
+        let _ = testkit::remove_prefix_leftovers(&self.prefix);
     }
 }
 

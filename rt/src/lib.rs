@@ -10,17 +10,13 @@
 //! | [`signals`] | SIGINT/SIGTERM/SIGUSR1 as flags |
 //! | [`histograms`] | latency histograms per stage and their `.hgrm` files |
 //! | [`monitor`] | the stall monitor: a thread that sees its own wake-up lateness |
-//! | [`supervise`] | child processes that are always reaped, a private iceoryx2 sandbox |
-//! | [`machine`] | the machine a measurement ran on |
 
 pub mod clock;
 pub mod cpu_latency;
 pub mod histograms;
-pub mod machine;
 pub mod monitor;
 pub mod os;
 pub mod signals;
-pub mod supervise;
 pub mod thread;
 
 pub use cpu_latency::{CpuLatencyRequest, request_cpu_latency};

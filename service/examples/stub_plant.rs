@@ -7,10 +7,8 @@
 
 use device::{DeviceLink, LinkConfig, Measurement};
 use model::{HalfSine, Model, Params};
-use protocol::{
-    ExcitationProfile, IpcOptions, PROTOCOL_VERSION, ServiceNames, monotonic_ns,
-    open_latest_publisher,
-};
+use protocol::{ExcitationProfile, IpcOptions, PROTOCOL_VERSION, ServiceNames, open_latest_publisher};
+use rt::clock::monotonic_ns;
 use std::time::{Duration, Instant};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

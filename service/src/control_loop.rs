@@ -8,16 +8,12 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::Duration;
 
-use control::{Command, Controller, ExcitationSource, Mode, Observation};
+use control::{Command, Controller, ExcitationSource, Mode, Measurement};
 use iceoryx2::prelude::*;
 use model::HalfSine;
 use model::person::Hop;
-use protocol::{
-    ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
-    PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, SequenceEvent,
-    SequenceTracker, ServiceNames, command_flags, create_node, monotonic_ns, open_latest_publisher,
-    open_latest_subscriber, validate_profile, validate_sample,
-};
+use protocol::{ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber, PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, SequenceEvent, SequenceTracker, ServiceNames, command_flags, create_node, open_latest_publisher, open_latest_subscriber, validate_profile, validate_sample};
+use rt::clock::monotonic_ns;
 
 use crate::histograms::{Stage, StageHistograms};
 use crate::prediction_score::MeasuredPredictionScore;
@@ -102,18 +98,14 @@ pub fn expected_from_profile(p: &ExcitationProfile, excitation_belief: f64) -> H
 
 /// A rejected sample's stand-in: `Controller::update` answers with its
 /// fallback (shifted plan, else zero) and never runs a solver on it.
-const REJECTED: Observation = Observation::REJECTED;
+const REJECTED: Measurement = Measurement::REJECTED;
 
-/// The sample as the controller sees it; `t_s` on the profile's clock.
-fn observation_of(sample: &SensorSample, profile_start_s: f64) -> Observation {
-    Observation {
-        t_s: sample.plant_time_s - profile_start_s,
-        tendon_force_n: sample.tendon_force_n,
-        mtu_length_m: sample.mtu_length_m,
-        mtu_velocity_mps: sample.mtu_velocity_mps,
-        activation: sample.activation,
-        measured_excitation: sample.excitation,
-        applied_actuator_force_n: sample.applied_actuator_force_n,
+/// The sample as the controller sees it; `time_s` on the profile's clock.
+fn observation_of(sample: &SensorSample, profile_start_s: f64) -> Measurement {
+    let m = sample.measurement();
+    Measurement {
+        time_s: m.time_s - profile_start_s,
+        ..m
     }
 }
 
@@ -431,7 +423,7 @@ impl<'a> Cycle<'a> {
             let observation = observation_of(&sample, self.profile_start_s);
             self.settings.controller.observe(&observation);
             self.score
-                .measured(observation.t_s, observation.measured_excitation);
+                .measured(observation.time_s, observation.excitation);
         }
         let catch_up = !sample.is_decision_tick()
             && verdict.is_ok()
@@ -489,7 +481,7 @@ impl<'a> Cycle<'a> {
         }
         let mut out = ActuatorCommand {
             version: PROTOCOL_VERSION,
-            status: command.mode as u8,
+            status: service::wire_mode::status_byte(command.mode),
             flags,
             answers_sequence: sample.sequence,
             plant_session: sample.plant_session,
@@ -510,7 +502,10 @@ impl<'a> Cycle<'a> {
             Err(_) => SharedCounters::bump(&c.publish_errors),
         }
         c.last_mode
-            .store(command.mode as u8, std::sync::atomic::Ordering::Relaxed);
+            .store(
+                service::wire_mode::status_byte(command.mode),
+                std::sync::atomic::Ordering::Relaxed,
+            );
         let missed = self.record_command_latency(sample, out.publish_mono_ns);
         self.last_answered = Some(*sample);
         let cycle = CycleRecord {

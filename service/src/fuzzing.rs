@@ -2,7 +2,7 @@
 //! of the `tendond_config` fuzz target and of the test that replays its
 //! corpus. Each check panics when an invariant breaks.
 
-use control::{Controller, Observation};
+use control::{Controller, Measurement};
 use model::{HalfSine, Model, Params};
 
 use crate::config::TendondConfig;
@@ -57,7 +57,7 @@ pub fn check_config(text: &str) {
 
 /// States of the reference person near the peak of a hop (so that the
 /// predictors trigger), then the edges of what a sample can carry.
-pub fn observations(params: &Params) -> Vec<Observation> {
+pub fn observations(params: &Params) -> Vec<Measurement> {
     let plant = Model::new(params);
     let excitation = HalfSine::new(1.0, 0.4);
     let steps_per_zoh = (0.01 / plant.dt_s()).round().max(1.0) as usize;
@@ -66,13 +66,13 @@ pub fn observations(params: &Params) -> Vec<Observation> {
     for k in 0..(0.8 / plant.dt_s()) as usize {
         let t_s = k as f64 * plant.dt_s();
         if k % (3 * steps_per_zoh) == 0 && t_s > 0.5 {
-            out.push(Observation {
-                t_s,
+            out.push(Measurement {
+                time_s: t_s,
                 tendon_force_n: plant.tendon_force_of(&s),
                 mtu_length_m: s.mtu_length_m,
                 mtu_velocity_mps: s.mtu_velocity_mps,
                 activation: s.activation,
-                measured_excitation: excitation.at(t_s),
+                excitation: excitation.at(t_s),
                 applied_actuator_force_n: 0.0,
             });
         }
@@ -80,9 +80,9 @@ pub fn observations(params: &Params) -> Vec<Observation> {
     }
     let last = out.last().copied().unwrap_or_default();
     for (force_n, excitation) in [(f64::NAN, 0.5), (50_000.0, 2.0), (-1.0, -0.01)] {
-        out.push(Observation {
+        out.push(Measurement {
             tendon_force_n: force_n,
-            measured_excitation: excitation,
+            excitation,
             applied_actuator_force_n: 20_000.0,
             ..last
         });

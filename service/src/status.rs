@@ -186,7 +186,7 @@ pub fn status_message(
         plant_state: s.plant_state,
         controller_kind: kind_code(kind),
         last_mode: s.last_mode,
-        publish_mono_ns: protocol::monotonic_ns(),
+        publish_mono_ns: rt::clock::monotonic_ns(),
         started_mono_ns,
         cycles: s.cycles,
         samples_received: s.samples_received,
@@ -212,7 +212,7 @@ pub fn status_message(
 /// A human-readable status report.
 pub fn format_status(s: &ServiceStatus) -> String {
     let plant = PlantLink::from_u8(s.plant_state).map_or("?", |p| p.as_str());
-    let mode = control::Mode::from_u8(s.last_mode).map_or("?", |m| m.as_str());
+    let mode = protocol::CommandMode::name_of(s.last_mode).unwrap_or("?");
     let up_s = s.publish_mono_ns.saturating_sub(s.started_mono_ns) as f64 / 1e9;
     format!(
         "tendond pid {pid}, up {up_s:.1} s, controller {kind}, plant {plant}, last mode {mode}\n\

@@ -7,11 +7,8 @@ use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use protocol::{
-    ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, PROTOCOL_VERSION, SensorSample,
-    ServiceNames, ServiceStatus, command_flags, create_node, monotonic_ns, open_latest_publisher,
-    open_latest_subscriber,
-};
+use protocol::{ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, PROTOCOL_VERSION, SensorSample, ServiceNames, ServiceStatus, command_flags, create_node, open_latest_publisher, open_latest_subscriber};
+use rt::clock::monotonic_ns;
 
 const TENDOND: &str = env!("CARGO_BIN_EXE_tendond");
 
@@ -105,7 +102,7 @@ impl Drop for Daemon {
         }
         let _ = std::fs::remove_dir_all(&self.dir);
         let _ = std::fs::remove_dir_all(self.opts.root_path.as_ref().unwrap());
-        let _ = protocol::ipc::remove_prefix_leftovers(self.opts.prefix.as_ref().unwrap());
+        let _ = testkit::remove_prefix_leftovers(self.opts.prefix.as_ref().unwrap());
     }
 }
 
@@ -466,7 +463,7 @@ fn status_without_a_daemon_fails_within_the_timeout() {
     assert!(start.elapsed() < Duration::from_secs(10));
     assert!(String::from_utf8_lossy(&out.stderr).contains("is tendond running?"));
     let _ = std::fs::remove_dir_all(opts.root_path.as_ref().unwrap());
-    let _ = protocol::ipc::remove_prefix_leftovers(opts.prefix.as_ref().unwrap());
+    let _ = testkit::remove_prefix_leftovers(opts.prefix.as_ref().unwrap());
 }
 
 #[test]
@@ -516,7 +513,7 @@ fn read_record(
 
 #[test]
 fn a_recorded_run_replays_bit_for_bit_through_control() {
-    use control::{Controller, ControllerConfig, ControllerKind, Observation};
+    use control::{Controller, ControllerConfig, ControllerKind, Measurement};
     use model::{HalfSine, Model, Params};
 
     let mut d = Daemon::start("replay", "nmpc", CONFIG);
@@ -580,17 +577,17 @@ fn a_recorded_run_replays_bit_for_bit_through_control() {
             f(r, "expected_period_s"),
         ));
         let observation = if col(r, "rejected").is_empty() {
-            Observation {
-                t_s: f(r, "plant_time_s") - f(r, "expected_start_s"),
+            Measurement {
+                time_s: f(r, "plant_time_s") - f(r, "expected_start_s"),
                 tendon_force_n: f(r, "tendon_force_n"),
                 mtu_length_m: f(r, "mtu_length_m"),
                 mtu_velocity_mps: f(r, "mtu_velocity_mps"),
                 activation: f(r, "activation"),
-                measured_excitation: f(r, "excitation"),
+                excitation: f(r, "excitation"),
                 applied_actuator_force_n: f(r, "applied_actuator_force_n"),
             }
         } else {
-            Observation::REJECTED
+            Measurement::REJECTED
         };
         let cmd = ctrl.update(&observation);
         assert_eq!(
@@ -600,7 +597,10 @@ fn a_recorded_run_replays_bit_for_bit_through_control() {
             replayed,
             col(r, "sequence")
         );
-        assert_eq!(cmd.mode as u8, col(r, "mode").parse::<u8>().unwrap());
+        assert_eq!(
+            service::wire_mode::status_byte(cmd.mode),
+            col(r, "mode").parse::<u8>().unwrap()
+        );
         replayed += 1;
     }
     assert!(replayed >= 120, "{replayed}");

@@ -47,5 +47,5 @@ fn the_shipped_config_loads() {
         String::from_utf8_lossy(&out.stderr)
     );
     let _ = std::fs::remove_dir_all(format!("/tmp/tendond-deploy-check-{}/", std::process::id()));
-    let _ = protocol::ipc::remove_prefix_leftovers(&format!("iox2_dc{}_", std::process::id()));
+    let _ = testkit::remove_prefix_leftovers(&format!("iox2_dc{}_", std::process::id()));
 }

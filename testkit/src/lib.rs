@@ -1,7 +1,19 @@
-//! What the command-line tests of the workspace's binaries share: a fresh
-//! folder per test that is removed at the end, and a binary run to its end
-//! with its output as text. No dependencies, so that any crate can take it
-//! as a dev-dependency.
+//! The harnesses that tests, the demo and the benchmarks share, written
+//! once: a fresh folder per test that is removed at the end, a binary run to
+//! its end with its output as text ([`Scratch`], [`run`]), child processes
+//! that are always reaped ([`process`]), a private iceoryx2 sandbox per run
+//! ([`sandbox`]) and the machine a report ran on ([`machine`]). It depends
+//! on `protocol` (for the sandbox) and nothing above it, so that `model`,
+//! `control` and `protocol`'s own integration tests can take it as a
+//! dev-dependency.
+
+pub mod machine;
+pub mod process;
+pub mod sandbox;
+
+pub use machine::Machine;
+pub use process::{Supervised, sibling_binary};
+pub use sandbox::{IpcSandbox, remove_prefix_leftovers, shm_files_with_prefix};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

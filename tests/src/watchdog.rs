@@ -98,7 +98,7 @@ fn give_up_on(subject: &Subject, deadline: Duration) -> ! {
     }
     reap(&children, Duration::from_secs(10));
     report(&crate::logs_of(&subject.dir));
-    let _ = protocol::ipc::remove_prefix_leftovers(&subject.sandbox_prefix);
+    let _ = testkit::remove_prefix_leftovers(&subject.sandbox_prefix);
     let _ = std::fs::remove_dir_all(&subject.sandbox_root);
     let _ = std::fs::remove_dir_all(&subject.dir);
     std::process::exit(101);

@@ -9,7 +9,8 @@
 
 use iceoryx2::prelude::*;
 use integration_tests::{Rig, RunSummary, Supervised, eventually};
-use protocol::{IpcSandbox, ServiceNames};
+use protocol::{ServiceNames};
+use testkit::IpcSandbox;
 use std::fs::File;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};

@@ -6,7 +6,7 @@
 //! never most of them; no test asserts a tail latency.
 
 use integration_tests::{Rig, assert_excused_share, describe, exclusive, hops_over};
-use protocol::monotonic_ns;
+use rt::clock::monotonic_ns;
 use std::time::Duration;
 
 const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];

@@ -68,7 +68,7 @@ fn write(path: &Path, text: &str) -> Result<(), String> {
 }
 
 fn machine() -> String {
-    let m = rt::machine::Machine::read();
+    let m = testkit::Machine::read();
     format!(
         "{} logical CPUs ({}), Linux {}",
         m.logical_cpus,

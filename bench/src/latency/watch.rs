@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use rt::supervise::Supervised;
+use testkit::Supervised;
 
 /// Which view runs beside the measured run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

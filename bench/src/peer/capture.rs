@@ -17,7 +17,7 @@ use super::problem::{
 use super::rollout::{rollout_at_nodes, states_at};
 use crate::timed::{PosedProblem, load_average};
 use control::{
-    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Observation,
+    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Measurement,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
 use model::{HalfSine, Model, Params};
@@ -83,7 +83,7 @@ impl Replica {
     }
 
     /// The inputs of the NMPC for `o`, or None when the predictor does not trigger.
-    fn problem(&mut self, o: &Observation) -> Option<Triggered> {
+    fn problem(&mut self, o: &Measurement) -> Option<Triggered> {
         let limits = &self.config.limits;
         let p = self.predictor.predict_tendon_force(o, &self.excitation);
         if p.peak_n() <= limits.threshold_n {
@@ -119,10 +119,10 @@ impl Replica {
             })
             .collect();
         Some(Triggered {
-            t_s: o.t_s,
+            t_s: o.time_s,
             posed: PosedProblem {
                 steps,
-                x0: o.force_state(),
+                x0: control::force_state(o),
                 activation: p.activation.clone(),
                 desired_n,
                 applied_force_n: o.applied_actuator_force_n,
@@ -216,7 +216,7 @@ fn run_loop(
         let t = k as f64 * dt;
         if k % per_zoh == 0 {
             let o =
-                Observation::of_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
+                control::measure_state(t, &s, plant.tendon_force_of(&s), excitation.at(t), force_n);
             let replica_force = match replica.problem(&o) {
                 None => {
                     replica.forget();

@@ -10,8 +10,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
-use protocol::IpcSandbox;
-use rt::supervise::Supervised;
+use testkit::IpcSandbox;
+use testkit::Supervised;
 
 pub const BRIDGE: &str = env!("CARGO_BIN_EXE_tendon-bridge");
 

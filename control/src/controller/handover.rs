@@ -45,7 +45,7 @@ impl Controller {
 
 #[cfg(test)]
 mod tests {
-    use crate::{Controller, ControllerConfig, ControllerKind, Observation};
+    use crate::{Controller, ControllerConfig, ControllerKind};
     use model::{HalfSine, Model, Params};
 
     /// Runs `c` in closed loop on the plant for `seconds` of hopping, from `t0_s`.
@@ -54,7 +54,7 @@ mod tests {
         let mut force_n = 0.0;
         for k in 0..(seconds / plant.dt_s()) as usize {
             let t = t0_s + k as f64 * plant.dt_s();
-            let o = Observation::of_state(t, s, plant.tendon_force_of(s), u.at(t), force_n);
+            let o = crate::measure_state(t, s, plant.tendon_force_of(s), u.at(t), force_n);
             if k % 40 == 0 {
                 force_n = c.update(&o).actuator_force_n;
             } else {

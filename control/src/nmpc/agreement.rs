@@ -5,7 +5,7 @@
 
 use super::Nmpc;
 use super::qp::QpResult;
-use crate::{Controller, ControllerConfig, ControllerKind, Observation};
+use crate::{Controller, ControllerConfig, ControllerKind};
 use model::{HalfSine, Model, Params};
 
 type Answer = Option<(QpResult, Vec<f64>)>;
@@ -52,7 +52,7 @@ fn record(amplitude: f64, period_s: f64, qp_tolerance: f64, d: &mut Differences)
     for k in 0..total {
         let t = k as f64 * plant.dt_s();
         if k % steps_per_zoh == 0 {
-            let command = controller.update(&Observation::of_state(
+            let command = controller.update(&crate::measure_state(
                 t,
                 &state,
                 plant.tendon_force_of(&state),

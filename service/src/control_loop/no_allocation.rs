@@ -16,10 +16,8 @@ use std::time::{Duration, Instant};
 use control::{Controller, ControllerConfig, ControllerKind};
 use iceoryx2::prelude::SignalHandlingMode;
 use model::{HalfSine, Model, Params};
-use protocol::{
-    ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SampleLimits, SensorSample, ServiceNames,
-    command_flags, create_node, monotonic_ns, open_latest_publisher, open_latest_subscriber,
-};
+use protocol::{ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SampleLimits, SensorSample, ServiceNames, command_flags, create_node, open_latest_publisher, open_latest_subscriber};
+use rt::clock::monotonic_ns;
 
 use super::recycling::{self, Recycling};
 use super::*;
@@ -361,7 +359,7 @@ fn run_cycles(kind: ControllerKind, tag: &str) -> Run {
     drop((cycle, waiter, ports, sensor, commands, plant_node));
     recycling::disable_on_this_thread(&GLOBAL.0);
     let _ = std::fs::remove_dir_all(&root);
-    let _ = protocol::ipc::remove_prefix_leftovers(&prefix);
+    let _ = testkit::remove_prefix_leftovers(&prefix);
     Run {
         loop_allocations: after_warm_up,
         updates,

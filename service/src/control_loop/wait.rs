@@ -18,7 +18,7 @@ use std::time::Duration;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::FileDescriptorBased;
 use iceoryx2::prelude::ipc;
-use protocol::monotonic_ns;
+use rt::clock::monotonic_ns;
 
 /// What one wake-up brought, in the WaitSet's terms.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

@@ -1,8 +1,7 @@
 //! The dashboard of `tendond watch`, drawn from a [`ViewState`] alone so
 //! that it renders the same on a terminal and on ratatui's `TestBackend`.
 
-use control::Mode;
-use protocol::PlantLink;
+use protocol::{CommandMode, PlantLink};
 use ratatui::Frame;
 use ratatui::layout::{Alignment, Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
@@ -53,7 +52,7 @@ pub fn draw(frame: &mut Frame, v: &ViewState) {
 }
 
 fn mode_name(code: u8) -> &'static str {
-    Mode::from_u8(code).map_or("?", |m| m.as_str())
+    CommandMode::name_of(code).unwrap_or("?")
 }
 
 /// The message in place of the dashboard while no tendond publishes.
@@ -127,14 +126,14 @@ fn draw_forces(frame: &mut Frame, area: Rect, v: &ViewState, threshold_n: f64) {
 }
 
 fn mode_glyph(code: u8) -> (char, Color) {
-    match Mode::from_u8(code) {
-        Some(Mode::Idle) => ('·', Color::DarkGray),
-        Some(Mode::Assisting) => ('A', Color::Green),
-        Some(Mode::Degraded) => ('D', Color::Yellow),
-        Some(Mode::FallbackShiftedPlan) => ('S', Color::Magenta),
-        Some(Mode::FallbackPd) => ('P', Color::Magenta),
-        Some(Mode::FallbackZero) => ('Z', Color::Red),
-        None => ('?', Color::Red),
+    match CommandMode::try_from(code) {
+        Ok(CommandMode::Idle) => ('·', Color::DarkGray),
+        Ok(CommandMode::Assisting) => ('A', Color::Green),
+        Ok(CommandMode::Degraded) => ('D', Color::Yellow),
+        Ok(CommandMode::FallbackShiftedPlan) => ('S', Color::Magenta),
+        Ok(CommandMode::FallbackPd) => ('P', Color::Magenta),
+        Ok(CommandMode::FallbackZero) => ('Z', Color::Red),
+        Err(_) => ('?', Color::Red),
     }
 }
 
@@ -337,7 +336,7 @@ mod tests {
                 r.wake_mono_ns = r.sample.publish_mono_ns + 50_000;
                 r.command.solve_time_ns = 800_000;
                 r.command.publish_mono_ns = r.wake_mono_ns + 900_000;
-                r.command.status = if i > 10 { Mode::Assisting as u8 } else { 0 };
+                r.command.status = if i > 10 { CommandMode::Assisting.into() } else { 0 };
                 r.command.actuator_force_n = if i > 10 { 250.0 } else { 0.0 };
                 v.push(&r);
             }

@@ -32,7 +32,7 @@ pub fn record_line(r: &TelemetryRecord) -> String {
         "actuator_force_n": num(c.actuator_force_n),
         "controller_force_n": num(r.controller_force_n),
         "applied_actuator_force_n": num(s.applied_actuator_force_n),
-        "mode": control::Mode::from_u8(c.status).map(|m| m.as_str()),
+        "mode": protocol::CommandMode::name_of(c.status),
         "flags": c.flags,
         "rejected": (r.rejected != 0).then(|| reject_name(r.rejected)),
         "reset_before": r.reset_before != 0,
@@ -79,7 +79,7 @@ mod tests {
             excitation_prediction_rmse: f64::NAN,
             ..TelemetryRecord::default()
         };
-        r.command.status = control::Mode::Assisting as u8;
+        r.command.status = protocol::CommandMode::Assisting.into();
         r.sample.tick_mono_ns = 1_000;
         r.command.publish_mono_ns = 3_500;
         let line = record_line(&r);

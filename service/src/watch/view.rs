@@ -27,7 +27,7 @@ pub struct Point {
     pub plant_time_s: f64,
     pub tendon_force_n: f64,
     pub actuator_force_n: f64,
-    /// `control::Mode as u8`.
+    /// The command's [`protocol::CommandMode`] byte.
     pub mode: u8,
 }
 

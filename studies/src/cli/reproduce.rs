@@ -113,7 +113,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
 
 /// Cores and kernel, for the report's header.
 fn machine_description() -> String {
-    let m = rt::machine::Machine::read();
+    let m = testkit::Machine::read();
     format!(
         "{} cores ({}), Linux {}",
         m.logical_cpus,

@@ -14,10 +14,8 @@
 
 use clap::{Parser, ValueEnum};
 use iceoryx2::prelude::*;
-use protocol::{
-    ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node,
-    monotonic_ns, open_latest_publisher, open_latest_subscriber,
-};
+use protocol::{ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node, open_latest_publisher, open_latest_subscriber};
+use rt::clock::monotonic_ns;
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -151,7 +149,7 @@ fn answer(s: &SensorSample, force_n: f64) -> ActuatorCommand {
     let now = monotonic_ns();
     ActuatorCommand {
         version: PROTOCOL_VERSION,
-        status: 1,
+        status: protocol::CommandMode::Assisting.into(),
         answers_sequence: s.sequence,
         plant_session: s.plant_session,
         tick: s.tick,

@@ -7,8 +7,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use plant_sim::run::RunSummary;
-use protocol::sandbox::IpcSandbox;
-use rt::supervise::{Supervised, sibling_binary};
+use testkit::IpcSandbox;
+use testkit::{Supervised, sibling_binary};
 
 use crate::judge::{self, ACTUATOR_MAX_N, ACTUATOR_MIN_N, Verdict};
 use crate::plan::{ProcessFault, Rng, sample_faults};

@@ -2,7 +2,7 @@
 //! read one table of physical ranges: a sample is accepted by both or by
 //! neither, so an accepted sample is never answered as rejected.
 
-use control::{Controller, ControllerConfig, ControllerKind, Observation};
+use control::{Controller, ControllerConfig, ControllerKind, Measurement};
 use model::{HalfSine, PHYSICAL_RANGES, Params};
 use protocol::{PROTOCOL_VERSION, SampleLimits, SensorSample, check_sample_contents};
 
@@ -35,13 +35,13 @@ fn controller_accepts(s: &SensorSample) -> bool {
         HalfSine::new(1.0, 0.4),
     )
     .unwrap();
-    c.update(&Observation {
-        t_s: s.plant_time_s,
+    c.update(&Measurement {
+        time_s: s.plant_time_s,
         tendon_force_n: s.tendon_force_n,
         mtu_length_m: s.mtu_length_m,
         mtu_velocity_mps: s.mtu_velocity_mps,
         activation: s.activation,
-        measured_excitation: s.excitation,
+        excitation: s.excitation,
         applied_actuator_force_n: s.applied_actuator_force_n,
     });
     c.counters().rejected_observations == 0

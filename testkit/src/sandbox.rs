@@ -5,6 +5,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use protocol::IpcOptions;
+use protocol::ipc::{ENV_PREFIX, ENV_ROOT_PATH};
+
 /// A private iceoryx2 root folder and file prefix, removed again by
 /// [`IpcSandbox::clean`] (and on drop).
 #[derive(Debug)]
@@ -35,16 +38,16 @@ impl IpcSandbox {
     /// Puts the children of `command` into the sandbox.
     pub fn apply<'c>(&self, command: &'c mut Command) -> &'c mut Command {
         command
-            .env(crate::ipc::ENV_ROOT_PATH, &self.root)
-            .env(crate::ipc::ENV_PREFIX, &self.prefix)
+            .env(ENV_ROOT_PATH, &self.root)
+            .env(ENV_PREFIX, &self.prefix)
     }
 
     /// The sandbox's options for a node of this process.
-    pub fn options(&self) -> crate::IpcOptions {
-        crate::IpcOptions {
+    pub fn options(&self) -> IpcOptions {
+        IpcOptions {
             root_path: Some(self.root.display().to_string()),
             prefix: Some(self.prefix.clone()),
-            ..crate::IpcOptions::default()
+            ..IpcOptions::default()
         }
     }
 
@@ -63,24 +66,47 @@ impl IpcSandbox {
     /// Removes what dead nodes left behind (via a fresh node, as iceoryx2
     /// does on creation), then the prefix's files and the root folder.
     /// Call it once every child has been reaped: then every empty segment
-    /// is abandoned, and goes first without a grace ([`crate::orphans`]).
+    /// is abandoned, and goes first without a grace ([`protocol::orphans`]).
     pub fn clean(&self) {
-        crate::orphans::remove_empty_segments(&self.prefix, std::time::Duration::ZERO);
+        protocol::orphans::remove_empty_segments(&self.prefix, std::time::Duration::ZERO);
         if self.root.exists()
-            && let Ok(node) = crate::create_node("sandbox-cleaner", &self.options())
+            && let Ok(node) = protocol::create_node("sandbox-cleaner", &self.options())
         {
-            crate::cleanup_dead_nodes(&node);
+            protocol::cleanup_dead_nodes(&node);
         }
-        let _ = crate::ipc::remove_prefix_leftovers(&self.prefix);
+        let _ = remove_prefix_leftovers(&self.prefix);
         let _ = std::fs::remove_dir_all(&self.root);
     }
 }
 
 impl Drop for IpcSandbox {
     fn drop(&mut self) {
-        let _ = crate::ipc::remove_prefix_leftovers(&self.prefix);
+        let _ = remove_prefix_leftovers(&self.prefix);
         let _ = std::fs::remove_dir_all(&self.root);
     }
+}
+
+/// Removes the files iceoryx2 leaves in `/dev/shm` by design for a prefix (one
+/// management segment per prefix), once no process uses that prefix any more.
+/// Refuses the shared default prefix `iox2_`, which other programs may use.
+/// Returns how many files were removed.
+pub fn remove_prefix_leftovers(prefix: &str) -> std::io::Result<usize> {
+    if prefix.len() <= "iox2_".len() || prefix.contains('/') {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "refusing to remove the files of the default or an invalid prefix",
+        ));
+    }
+    let mut removed = 0;
+    for entry in std::fs::read_dir("/dev/shm")? {
+        let entry = entry?;
+        if entry.file_name().to_string_lossy().starts_with(prefix)
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 /// Names of the files in /dev/shm that start with `prefix`.
