@@ -10,10 +10,13 @@
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use protocol::ipc::open_data_service;
-use testkit::remove_prefix_leftovers;
-use protocol::{IpcOptions, PROTOCOL_VERSION, SensorSample, create_node, open_latest_publisher, open_latest_subscriber};
+use protocol::{
+    IpcOptions, PROTOCOL_VERSION, SensorSample, create_node, open_latest_publisher,
+    open_latest_subscriber,
+};
 use rt::clock::monotonic_ns;
 use std::hint::black_box;
+use testkit::remove_prefix_leftovers;
 
 fn bench_ipc(c: &mut Criterion) {
     let pid = std::process::id();

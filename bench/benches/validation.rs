@@ -5,7 +5,10 @@
 //! `cargo bench -p bench --bench validation`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use protocol::{ActuatorCommand, CommandLimits, PROTOCOL_VERSION, SampleLimits, SensorSample, SequenceTracker, validate_command, validate_sample};
+use protocol::{
+    ActuatorCommand, CommandLimits, PROTOCOL_VERSION, SampleLimits, SensorSample, SequenceTracker,
+    validate_command, validate_sample,
+};
 use rt::clock::monotonic_ns;
 use std::hint::black_box;
 

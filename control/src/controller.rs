@@ -6,8 +6,9 @@ use crate::mass::MassEstimator;
 use crate::nmpc::Nmpc;
 use crate::predictor::{ExpectedExcitation, TendonForcePredictor};
 use crate::{
-    ActivationSource, Command, ControllerConfig, Counters, ExcitationSource, MassSource, Mode,
-    NmpcProblem, Measurement, PredictivePd, UpdatePhase, choose_horizon, desired_force_profile,
+    ActivationSource, Command, ControllerConfig, Counters, ExcitationSource, MassSource,
+    Measurement, Mode, NmpcProblem, PredictivePd, UpdatePhase, choose_horizon,
+    desired_force_profile,
 };
 use model::person::{Hop, MAX_COMING_HOPS};
 use model::{HalfSine, Model, Params};
@@ -302,8 +303,7 @@ impl Controller {
         }
         self.last_observed_t_s = Some(observation.time_s);
         let o = observation;
-        self.excitation_predictor
-            .observe(o.time_s, o.excitation);
+        self.excitation_predictor.observe(o.time_s, o.excitation);
         self.measured_activation
             .observe(self.predictor.model(), o.time_s, o.excitation);
         self.mass.observe(
@@ -363,7 +363,9 @@ impl Controller {
         let dt = self.predictor.prediction().dt_s;
         let (t_last, mut a) = match self.believed_activation {
             // A time going back or a gap of over a second is a new run: start from the sample.
-            Some((t, a)) if observation.time_s >= t - 1e-9 && observation.time_s - t <= 1.0 => (t, a),
+            Some((t, a)) if observation.time_s >= t - 1e-9 && observation.time_s - t <= 1.0 => {
+                (t, a)
+            }
             _ => (observation.time_s, observation.activation.clamp(0.0, 1.0)),
         };
         let steps = ((observation.time_s - t_last) / dt).round() as usize;

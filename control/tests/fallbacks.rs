@@ -2,7 +2,7 @@
 
 mod common;
 
-use control::{Controller, ControllerConfig, ControllerKind, Mode, Measurement};
+use control::{Controller, ControllerConfig, ControllerKind, Measurement, Mode};
 use model::{HalfSine, Model, Params};
 use proptest::prelude::*;
 

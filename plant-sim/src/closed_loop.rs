@@ -10,9 +10,7 @@
 //! excitation the controller expected against the truth.
 
 use crate::simulate::{Condition, ConditionError, Reading, RunSummary, Sample, Simulation, Timing};
-use control::{
-    Controller, ControllerConfig, ControllerKind, Counters, ExcitationSource, Mode, Measurement,
-};
+use control::{Controller, ControllerConfig, ControllerKind, Counters, ExcitationSource, Mode};
 use model::person::{Hop, MAX_COMING_HOPS, Person};
 use model::{Model, Params};
 use serde::Serialize;

@@ -41,11 +41,11 @@ pub use ipc::{
     WaitError, cleanup_dead_nodes, create_node, iceoryx2_config, open_latest_publisher,
     open_latest_subscriber, shm_prefix,
 };
+pub use measurement::Measurement;
 pub use messages::{
     ActuatorCommand, ExcitationProfile, PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, ProfileHop,
     SensorSample, ServiceStatus, TELEMETRY_PREDICTION_POINTS, TelemetryRecord, command_flags,
 };
-pub use measurement::Measurement;
 pub use mode::{CommandMode, UnknownMode};
 pub use names::{DEFAULT_INSTANCE, InstanceNameError, ServiceNames, validate_instance};
 pub use peer::{IdentifyError, PeerIdentity, PolicyViolation, PublisherPolicy, identify_publisher};

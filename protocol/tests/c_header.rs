@@ -5,9 +5,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use protocol::{
-    CommandMode,
-    ActuatorCommand, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus, TelemetryRecord,
-    command_flags,
+    ActuatorCommand, CommandMode, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus,
+    TelemetryRecord, command_flags,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

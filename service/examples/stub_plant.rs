@@ -7,7 +7,9 @@
 
 use device::{DeviceLink, LinkConfig, Measurement};
 use model::{HalfSine, Model, Params};
-use protocol::{ExcitationProfile, IpcOptions, PROTOCOL_VERSION, ServiceNames, open_latest_publisher};
+use protocol::{
+    ExcitationProfile, IpcOptions, PROTOCOL_VERSION, ServiceNames, open_latest_publisher,
+};
 use rt::clock::monotonic_ns;
 use std::time::{Duration, Instant};
 

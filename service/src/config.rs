@@ -7,6 +7,12 @@ use control::{ControllerConfig, ControllerKind};
 use model::rules::{Rule, count_within, first_broken, relation, to_report, within};
 use serde::{Deserialize, Serialize};
 
+mod spelling;
+
+pub use spelling::{
+    CPU_FLAG_DEPRECATED, CpuFlag, CpuLatency, Deprecated, deprecated_spellings, parse_cpu_flag,
+};
+
 /// The whole file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -26,15 +32,17 @@ pub struct ServiceConfig {
     pub instance: String,
     /// nmpc, pd or none (pd-unconstrained has no actuator bound and is refused).
     pub controller: ControllerKind,
-    /// Core of the control thread; -1 = do not pin.
-    pub cpu: i32,
+    /// Core of the control thread; `"none"` = do not pin.
+    #[serde(with = "spelling::cpu")]
+    pub cpu: Option<usize>,
     /// SCHED_FIFO priority of the control thread (1..=99); 0 = normal scheduling.
     pub realtime_priority: i32,
     /// mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts.
     pub lock_memory: bool,
-    /// PM QoS CPU latency limit held while tendond runs (µs): idle cores stay
-    /// in states that wake within it; 0 = idle cores poll; -1 = no request.
-    pub cpu_latency_limit_us: i64,
+    /// PM QoS CPU latency request held while tendond runs: a number of µs
+    /// keeps idle cores in states that wake within it, `"poll"` keeps them
+    /// polling, `"none"` asks for nothing.
+    pub cpu_latency_limit_us: CpuLatency,
     /// Timer slack of the control thread (ns); 0 = leave the default (50 µs).
     pub timer_slack_ns: u64,
     /// Stack of the control thread, and how much of it to touch before the loop.
@@ -50,10 +58,14 @@ pub struct ServiceConfig {
     pub histogram_max_ms: f64,
     /// Cycles kept by `--record` (oldest dropped).
     pub record_capacity: usize,
-    /// The controller's belief of the person: a model parameter file; empty =
-    /// the reference parameters (spec/params.toml). Its [control] table is not
-    /// used: the bounds come from [controller.limits].
-    pub model_params: String,
+    /// The controller's belief of the person: a model parameter file; absent
+    /// = the reference parameters (spec/params.toml). Its [control] table is
+    /// not used: the bounds come from [controller.limits].
+    #[serde(
+        deserialize_with = "spelling::model_params",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub model_params: Option<String>,
     /// iceoryx2 root folder and file prefix; empty = TENDON_IOX2_ROOT /
     /// TENDON_IOX2_PREFIX if set, else the iceoryx2 defaults.
     pub iox2_root: String,
@@ -65,10 +77,10 @@ impl Default for ServiceConfig {
         Self {
             instance: protocol::DEFAULT_INSTANCE.to_owned(),
             controller: ControllerKind::Nmpc,
-            cpu: 1,
+            cpu: Some(1),
             realtime_priority: 80,
             lock_memory: true,
-            cpu_latency_limit_us: 0,
+            cpu_latency_limit_us: CpuLatency::Poll,
             timer_slack_ns: 1,
             stack_bytes: 1 << 20,
             prefault_stack_bytes: 256 << 10,
@@ -77,7 +89,7 @@ impl Default for ServiceConfig {
             status_period_ms: 1000.0,
             histogram_max_ms: 10_000.0,
             record_capacity: 60_000,
-            model_params: String::new(),
+            model_params: None,
             iox2_root: String::new(),
             iox2_prefix: String::new(),
         }
@@ -176,10 +188,10 @@ impl TendondConfig {
         base: Option<&Path>,
         file: &str,
     ) -> Result<model::Params, ConfigError> {
-        if self.service.model_params.is_empty() {
+        let Some(named) = &self.service.model_params else {
             return Ok(model::Params::default());
-        }
-        let mut path = PathBuf::from(&self.service.model_params);
+        };
+        let mut path = PathBuf::from(named);
         if path.is_relative()
             && let Some(dir) = base.and_then(Path::parent)
         {
@@ -235,18 +247,14 @@ impl TendondConfig {
     }
 
     /// The service's numbers, keys as written in the file; a new key is one line.
-    fn rules(&self) -> [Rule; 13] {
+    fn rules(&self) -> [Rule; 12] {
         let s = &self.service;
         let e = &self.expected_excitation;
+        // A core this host lacks is not a configuration error: pinning
+        // reports it and the daemon runs unpinned (one file, several hosts).
+        // So `service.cpu` has no rule beyond its type.
+        let latency_us = s.cpu_latency_limit_us.limit_us().unwrap_or(0);
         [
-            // A core this host lacks is not a configuration error: pinning
-            // reports it and the daemon runs unpinned (one file, several hosts).
-            relation(
-                "service.cpu",
-                s.cpu.into(),
-                s.cpu >= -1,
-                "must be -1 (no pinning) or a core number",
-            ),
             within(
                 "service.realtime_priority",
                 s.realtime_priority.into(),
@@ -254,12 +262,12 @@ impl TendondConfig {
                 99.0,
                 "must be 0 (normal scheduling) or 1..=99",
             ),
-            within(
+            count_within(
                 "service.cpu_latency_limit_us",
-                s.cpu_latency_limit_us as f64,
-                -1.0,
-                1e6,
-                "must be -1 (no request) or 0..=1000000 µs",
+                latency_us.into(),
+                0,
+                1_000_000,
+                "must be \"none\" (no request), \"poll\" or 1..=1000000 µs",
             ),
             count_within(
                 "service.timer_slack_ns",

@@ -8,11 +8,16 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::Duration;
 
-use control::{Command, Controller, ExcitationSource, Mode, Measurement};
+use control::{Command, Controller, ExcitationSource, Measurement, Mode};
 use iceoryx2::prelude::*;
 use model::HalfSine;
 use model::person::Hop;
-use protocol::{ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber, PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, SequenceEvent, SequenceTracker, ServiceNames, command_flags, create_node, open_latest_publisher, open_latest_subscriber, validate_profile, validate_sample};
+use protocol::{
+    ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
+    PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, SequenceEvent,
+    SequenceTracker, ServiceNames, command_flags, create_node, open_latest_publisher,
+    open_latest_subscriber, validate_profile, validate_sample,
+};
 use rt::clock::monotonic_ns;
 
 use crate::histograms::{Stage, StageHistograms};
@@ -501,11 +506,10 @@ impl<'a> Cycle<'a> {
             Ok(_) => SharedCounters::bump(&c.commands_published),
             Err(_) => SharedCounters::bump(&c.publish_errors),
         }
-        c.last_mode
-            .store(
-                service::wire_mode::status_byte(command.mode),
-                std::sync::atomic::Ordering::Relaxed,
-            );
+        c.last_mode.store(
+            service::wire_mode::status_byte(command.mode),
+            std::sync::atomic::Ordering::Relaxed,
+        );
         let missed = self.record_command_latency(sample, out.publish_mono_ns);
         self.last_answered = Some(*sample);
         let cycle = CycleRecord {

@@ -63,9 +63,9 @@ struct Cli {
     /// iceoryx2 file prefix (else TENDON_IOX2_PREFIX, else `iox2_`).
     #[arg(long, global = true, value_name = "PREFIX")]
     iox2_prefix: Option<String>,
-    /// Core of the control thread; -1 = do not pin.
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
-    cpu: Option<i32>,
+    /// Core of the control thread; `none` = do not pin (`-1`, deprecated, too).
+    #[arg(long, value_name = "N|none", allow_hyphen_values = true, value_parser = config::parse_cpu_flag)]
+    cpu: Option<config::CpuFlag>,
     /// nmpc, pd or none.
     #[arg(long, value_parser = parse_kind)]
     controller: Option<ControllerKind>,
@@ -211,6 +211,7 @@ fn check_config(path: &Path) -> ExitCode {
     let file = path.display().to_string();
     let checked = TendondConfig::load(path).and_then(|cfg| {
         let text = std::fs::read_to_string(path).unwrap_or_default();
+        warn_deprecated(&text, &file);
         build_controller(Some(path), &cfg, &text, &file)
     });
     match checked {
@@ -240,13 +241,23 @@ fn build_controller(
         .map_err(|e| TendondConfig::controller_error(text, file, &e))
 }
 
+/// Names each old spelling `text` (read from `file`) uses, with its new one.
+fn warn_deprecated(text: &str, file: &str) {
+    for d in config::deprecated_spellings(text) {
+        let line = d.line.map(|l| format!(":{l}")).unwrap_or_default();
+        warn!("{file}{line}: {d}");
+    }
+}
+
 /// The file (or the defaults) with the command line's overrides, all checked.
 fn load_config(cli: &Cli) -> Result<(TendondConfig, String, String), ConfigError> {
     let (mut cfg, text, file) = match &cli.config {
         Some(path) => {
             let cfg = TendondConfig::load(path)?;
             let text = std::fs::read_to_string(path).unwrap_or_default();
-            (cfg, text, path.display().to_string())
+            let file = path.display().to_string();
+            warn_deprecated(&text, &file);
+            (cfg, text, file)
         }
         None => (
             TendondConfig::default(),
@@ -259,7 +270,10 @@ fn load_config(cli: &Cli) -> Result<(TendondConfig, String, String), ConfigError
         s.instance = v.clone();
     }
     if let Some(v) = cli.cpu {
-        s.cpu = v;
+        s.cpu = v.cpu;
+        if v.deprecated {
+            warn!("command line: {}", config::CPU_FLAG_DEPRECATED);
+        }
     }
     if let Some(v) = cli.controller {
         s.controller = v;
@@ -273,7 +287,7 @@ fn load_config(cli: &Cli) -> Result<(TendondConfig, String, String), ConfigError
     if cli.no_realtime {
         s.realtime_priority = 0;
         s.lock_memory = false;
-        s.cpu_latency_limit_us = -1;
+        s.cpu_latency_limit_us = config::CpuLatency::None;
     }
     if let Some(d) = cli.duration_s
         && !(d.is_finite() && d > 0.0)
@@ -335,7 +349,7 @@ fn status_json(s: &ServiceStatus) -> serde_json::Value {
         "pid": s.pid,
         "plant_state": PlantLink::from_u8(s.plant_state).map(|p| p.as_str()),
         "controller_kind": s.controller_kind,
-        "last_mode": control::Mode::from_u8(s.last_mode).map(|m| m.as_str()),
+        "last_mode": protocol::CommandMode::name_of(s.last_mode),
         "cycles": s.cycles,
         "samples_received": s.samples_received,
         "commands_published": s.commands_published,
@@ -372,10 +386,14 @@ fn prepare_process(s: &config::ServiceConfig) -> ProcessSetup {
     if let Outcome::Refused(why) = &mlock {
         warn!("memory not locked, page faults may add latency: {why}");
     }
-    let (cpu_latency, request) = rt::request_cpu_latency(s.cpu_latency_limit_us);
+    let limit_us = s.cpu_latency_limit_us.limit_us();
+    let (cpu_latency, request) = match limit_us {
+        Some(us) => rt::request_cpu_latency(us.into()),
+        None => (Outcome::Skipped, None),
+    };
     match &cpu_latency {
         Outcome::Done => info!(
-            limit_us = s.cpu_latency_limit_us,
+            limit_us = limit_us.unwrap_or(0),
             "idle cores held to the CPU latency limit"
         ),
         Outcome::Refused(why) => {
@@ -435,7 +453,7 @@ fn loop_settings(
         actuator_min_n: limits.actuator_min_n,
         actuator_max_n: limits.actuator_max_n,
         zoh_ns: (limits.zoh_s * 1e9).round() as u64,
-        cpu: usize::try_from(s.cpu).ok(),
+        cpu: s.cpu,
         fifo_priority: s.realtime_priority,
         timer_slack_ns: s.timer_slack_ns,
         prefault_stack_bytes: s.prefault_stack_bytes,
@@ -557,7 +575,7 @@ fn run_daemon(
     );
 
     let started = Instant::now();
-    let started_mono = protocol::monotonic_ns();
+    let started_mono = rt::clock::monotonic_ns();
     let housekeeper = housekeeping::Housekeeper {
         names: &names,
         ipc: &ipc,

@@ -7,7 +7,11 @@ use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use protocol::{ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, PROTOCOL_VERSION, SensorSample, ServiceNames, ServiceStatus, command_flags, create_node, open_latest_publisher, open_latest_subscriber};
+use protocol::{
+    ActuatorCommand, IpcOptions, LatestPublisher, LatestSubscriber, PROTOCOL_VERSION, SensorSample,
+    ServiceNames, ServiceStatus, command_flags, create_node, open_latest_publisher,
+    open_latest_subscriber,
+};
 use rt::clock::monotonic_ns;
 
 const TENDOND: &str = env!("CARGO_BIN_EXE_tendond");

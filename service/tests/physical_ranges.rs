@@ -2,8 +2,8 @@
 //! read one table of physical ranges: a sample is accepted by both or by
 //! neither, so an accepted sample is never answered as rejected.
 
-use control::{Controller, ControllerConfig, ControllerKind, Measurement};
-use model::{HalfSine, PHYSICAL_RANGES, Params};
+use control::{Controller, ControllerConfig, ControllerKind};
+use model::{HalfSine, Params};
 use protocol::{PROTOCOL_VERSION, SampleLimits, SensorSample, check_sample_contents};
 
 const NOW: u64 = 10_000_000_000;
@@ -35,15 +35,7 @@ fn controller_accepts(s: &SensorSample) -> bool {
         HalfSine::new(1.0, 0.4),
     )
     .unwrap();
-    c.update(&Measurement {
-        time_s: s.plant_time_s,
-        tendon_force_n: s.tendon_force_n,
-        mtu_length_m: s.mtu_length_m,
-        mtu_velocity_mps: s.mtu_velocity_mps,
-        activation: s.activation,
-        excitation: s.excitation,
-        applied_actuator_force_n: s.applied_actuator_force_n,
-    });
+    c.update(&s.measurement());
     c.counters().rejected_observations == 0
 }
 
@@ -60,7 +52,7 @@ fn a_noisy_slack_tendon_sample_is_accepted_by_both() {
 
 #[test]
 fn protocol_and_controller_agree_at_every_edge_of_the_table() {
-    let r = PHYSICAL_RANGES;
+    let r = SampleLimits::default().physical;
     let eps = 1e-6;
     let edges = |(lo, hi): (f64, f64)| [lo - eps, lo, lo + eps, hi - eps, hi, hi + eps, f64::NAN];
     type Set = fn(&mut SensorSample, f64);

@@ -9,13 +9,13 @@
 
 use iceoryx2::prelude::*;
 use integration_tests::{Rig, RunSummary, Supervised, eventually};
-use protocol::{ServiceNames};
-use testkit::IpcSandbox;
+use protocol::ServiceNames;
 use std::fs::File;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
+use testkit::IpcSandbox;
 
 const PROBE: &str = env!("CARGO_BIN_EXE_tendon-probe");
 /// `setpriv` arguments that run a command as nobody (uid and gid 65534).

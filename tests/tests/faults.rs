@@ -1,7 +1,10 @@
 //! Faults: a controller killed mid-run, a plant killed mid-run, bad samples.
 
 use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
-use protocol::{ActuatorCommand, PlantLink, SensorSample, ServiceNames, ServiceStatus, create_node, open_latest_subscriber};
+use protocol::{
+    ActuatorCommand, PlantLink, SensorSample, ServiceNames, ServiceStatus, create_node,
+    open_latest_subscriber,
+};
 use rt::clock::monotonic_ns;
 use std::time::Duration;
 

@@ -17,12 +17,12 @@ use plant_sim::run::RunSummary;
 use protocol::IpcOptions;
 use rt::clock::now_ns;
 use rt::monitor::{MonitorConfig, MonitorReport, StallLog};
-use rt::supervise::Supervised;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 use std::sync::Arc;
 use std::time::Duration;
+use testkit::Supervised;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -132,6 +132,15 @@ struct Report {
     command_line: String,
 }
 
+/// `--cpu-latency-limit-us` as tendond.toml spells it: -1 is `"none"`, 0 `"poll"`.
+fn tendond_latency_spelling(limit_us: i64) -> String {
+    match limit_us {
+        -1 => "\"none\"".to_owned(),
+        0 => "\"poll\"".to_owned(),
+        us => us.to_string(),
+    }
+}
+
 /// A PM QoS CPU latency request, held while it lives; `None` for a negative
 /// limit. This benchmark needs the limit it was asked for: a refusal is an error.
 fn hold_cpu_latency_limit(limit_us: i64) -> Result<Option<rt::CpuLatencyRequest>, String> {
@@ -148,7 +157,7 @@ fn hold_cpu_latency_limit(limit_us: i64) -> Result<Option<rt::CpuLatencyRequest>
 }
 
 fn machine() -> String {
-    let m = rt::machine::Machine::read();
+    let m = testkit::Machine::read();
     format!(
         "{} logical CPUs, Linux {}",
         m.logical_cpus,
@@ -390,7 +399,7 @@ impl Setup {
             &service_config,
             format!(
                 "[service]\ncpu_latency_limit_us = {}\n",
-                cli.cpu_latency_limit_us
+                tendond_latency_spelling(cli.cpu_latency_limit_us)
             ),
         )
         .map_err(|e| format!("{}: {e}", service_config.display()))?;
@@ -643,7 +652,7 @@ fn run(cli: &Cli) -> Result<Report, String> {
     let floor_before = setup.floor(cli)?;
     let service = run_service(cli, &setup)?;
     let floor_after = setup.floor(cli)?;
-    let _ = protocol::ipc::remove_prefix_leftovers(&setup.prefix);
+    let _ = testkit::remove_prefix_leftovers(&setup.prefix);
     let _ = std::fs::remove_dir_all(&setup.root);
     let load_average_end = load_average();
 

@@ -17,7 +17,7 @@ use super::problem::{
 use super::rollout::{rollout_at_nodes, states_at};
 use crate::timed::{PosedProblem, load_average};
 use control::{
-    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, Measurement,
+    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Measurement, Nmpc,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
 use model::{HalfSine, Model, Params};

@@ -16,7 +16,10 @@ use std::time::{Duration, Instant};
 use control::{Controller, ControllerConfig, ControllerKind};
 use iceoryx2::prelude::SignalHandlingMode;
 use model::{HalfSine, Model, Params};
-use protocol::{ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SampleLimits, SensorSample, ServiceNames, command_flags, create_node, open_latest_publisher, open_latest_subscriber};
+use protocol::{
+    ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SampleLimits, SensorSample, ServiceNames,
+    command_flags, create_node, open_latest_publisher, open_latest_subscriber,
+};
 use rt::clock::monotonic_ns;
 
 use super::recycling::{self, Recycling};

@@ -14,7 +14,10 @@ use std::time::{Duration, Instant};
 use control::ControllerKind;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::{SignalHandlingMode, ipc};
-use protocol::{ActuatorCommand, IpcOptions, LatestSubscriber, SensorSample, ServiceNames, create_node, open_latest_subscriber};
+use protocol::{
+    ActuatorCommand, IpcOptions, LatestSubscriber, SensorSample, ServiceNames, create_node,
+    open_latest_subscriber,
+};
 use testkit::IpcSandbox;
 
 use super::no_allocation::{Plant, settings};

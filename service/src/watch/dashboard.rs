@@ -336,7 +336,11 @@ mod tests {
                 r.wake_mono_ns = r.sample.publish_mono_ns + 50_000;
                 r.command.solve_time_ns = 800_000;
                 r.command.publish_mono_ns = r.wake_mono_ns + 900_000;
-                r.command.status = if i > 10 { CommandMode::Assisting.into() } else { 0 };
+                r.command.status = if i > 10 {
+                    CommandMode::Assisting.into()
+                } else {
+                    0
+                };
                 r.command.actuator_force_n = if i > 10 { 250.0 } else { 0.0 };
                 v.push(&r);
             }

@@ -14,7 +14,10 @@
 
 use clap::{Parser, ValueEnum};
 use iceoryx2::prelude::*;
-use protocol::{ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node, open_latest_publisher, open_latest_subscriber};
+use protocol::{
+    ActuatorCommand, IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node,
+    open_latest_publisher, open_latest_subscriber,
+};
 use rt::clock::monotonic_ns;
 use std::time::{Duration, Instant};
 

@@ -17,12 +17,12 @@ use clap::Parser;
 use plant_sim::cli::{PersonArgs, SourceArgs};
 use plant_sim::run::RunSummary as PlantRunSummary;
 use plant_sim::simulate::{Condition, RunSummary, Simulation, Timing};
-use testkit::IpcSandbox;
-use testkit::{Supervised, sibling_binary};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, ExitStatus};
 use std::time::Duration;
+use testkit::IpcSandbox;
+use testkit::{Supervised, sibling_binary};
 
 #[derive(Debug, Parser)]
 #[command(
