@@ -34,6 +34,7 @@ fn layouts() -> Vec<Layout> {
             [
                 version,
                 is_decision_tick,
+                timeline,
                 _reserved,
                 sequence,
                 plant_session,
@@ -185,7 +186,9 @@ fn type_names() -> [(&'static str, &'static str); 5] {
 
 /// The header's numbers for what a byte means: the command flags and the
 /// modes of `status` and `last_mode`.
-const FLAGS: [(&str, u8); 11] = [
+const FLAGS: [(&str, u8); 13] = [
+    ("TENDON_TIMELINE_MONOTONIC", protocol::timeline::MONOTONIC),
+    ("TENDON_TIMELINE_DEVICE", protocol::timeline::DEVICE),
     ("TENDON_COMMAND_TRIGGERED", command_flags::TRIGGERED),
     (
         "TENDON_COMMAND_SAMPLE_REJECTED",
