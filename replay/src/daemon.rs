@@ -62,7 +62,7 @@ impl Daemon {
             None => (Stdio::null(), Stdio::null()),
         };
         let child = Command::new(&bin)
-            .args(["--instance", instance, "--no-realtime", "--cpu", "-1"])
+            .args(["--instance", instance, "--no-realtime", "--cpu", "none"])
             .stdout(out)
             .stderr(err)
             .spawn()

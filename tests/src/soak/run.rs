@@ -202,7 +202,7 @@ impl Soak<'_> {
             .stdout(self.log(name))
             .stderr(Stdio::null());
         if !self.settings.realtime {
-            cmd.args(["--no-realtime", "--cpu", "-1"]);
+            cmd.args(["--no-realtime", "--cpu", "none"]);
         }
         self.sandbox.apply(&mut cmd);
         cmd
