@@ -7,8 +7,9 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use protocol::{
     ActuatorCommand, CommandLimits, PROTOCOL_VERSION, SampleLimits, SensorSample, SequenceTracker,
-    monotonic_ns, validate_command, validate_sample,
+    validate_command, validate_sample,
 };
+use rt::clock::monotonic_ns;
 use std::hint::black_box;
 
 /// A plausible mid-hop sample, published just now.

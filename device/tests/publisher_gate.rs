@@ -3,10 +3,12 @@
 
 use device::{DeviceLink, LinkConfig, Measurement, Refusal};
 use protocol::{
-    ActuatorCommand, IpcSandbox, PROTOCOL_VERSION, PolicyViolation, PublisherPolicy, SensorSample,
-    ServiceNames, create_node, monotonic_ns, open_latest_publisher, open_latest_subscriber,
+    ActuatorCommand, PROTOCOL_VERSION, PolicyViolation, PublisherPolicy, SensorSample,
+    ServiceNames, create_node, open_latest_publisher, open_latest_subscriber,
 };
+use rt::clock::monotonic_ns;
 use std::time::{Duration, Instant};
+use testkit::IpcSandbox;
 
 /// Publishes one sample, answers it from node `name`, and returns whether
 /// the link took the answer (after waiting up to 1 s for it to arrive).

@@ -10,9 +10,7 @@
 //! excitation the controller expected against the truth.
 
 use crate::simulate::{Condition, ConditionError, Reading, RunSummary, Sample, Simulation, Timing};
-use control::{
-    Controller, ControllerConfig, ControllerKind, Counters, ExcitationSource, Mode, Observation,
-};
+use control::{Controller, ControllerConfig, ControllerKind, Counters, ExcitationSource, Mode};
 use model::person::{Hop, MAX_COMING_HOPS, Person};
 use model::{Model, Params};
 use serde::Serialize;
@@ -190,7 +188,7 @@ pub fn run_closed_loop(
     let mut triggered_us = Vec::new();
     let summary = simulation.run(
         |r: &Reading| {
-            let observation = Observation::of_state(
+            let observation = control::measure_state(
                 r.t_s,
                 r.state,
                 r.outputs.tendon_force_n,

@@ -5,8 +5,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use protocol::{
-    ActuatorCommand, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus, TelemetryRecord,
-    command_flags,
+    ActuatorCommand, CommandMode, ExcitationProfile, ProfileHop, SensorSample, ServiceStatus,
+    TelemetryRecord, command_flags,
 };
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -184,7 +184,9 @@ fn type_names() -> [(&'static str, &'static str); 5] {
     }
 }
 
-const FLAGS: [(&str, u8); 7] = [
+/// The header's numbers for what a byte means: the command flags and the
+/// modes of `status` and `last_mode`.
+const FLAGS: [(&str, u8); 13] = [
     ("TENDON_TIMELINE_MONOTONIC", protocol::timeline::MONOTONIC),
     ("TENDON_TIMELINE_DEVICE", protocol::timeline::DEVICE),
     ("TENDON_COMMAND_TRIGGERED", command_flags::TRIGGERED),
@@ -195,6 +197,15 @@ const FLAGS: [(&str, u8); 7] = [
     ("TENDON_COMMAND_SHUTDOWN", command_flags::SHUTDOWN),
     ("TENDON_COMMAND_CLAMPED", command_flags::CLAMPED),
     ("TENDON_COMMAND_CATCH_UP", command_flags::CATCH_UP),
+    ("TENDON_MODE_IDLE", CommandMode::Idle as u8),
+    ("TENDON_MODE_ASSISTING", CommandMode::Assisting as u8),
+    ("TENDON_MODE_DEGRADED", CommandMode::Degraded as u8),
+    (
+        "TENDON_MODE_SHIFTED_PLAN",
+        CommandMode::FallbackShiftedPlan as u8,
+    ),
+    ("TENDON_MODE_PD", CommandMode::FallbackPd as u8),
+    ("TENDON_MODE_ZERO", CommandMode::FallbackZero as u8),
 ];
 
 /// What Rust says, as `key value` lines keyed like the C program's output.

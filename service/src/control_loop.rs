@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::Duration;
 
-use control::{Command, Controller, ExcitationSource, Mode, Observation};
+use control::{Command, Controller, ExcitationSource, Measurement, Mode};
 use iceoryx2::prelude::*;
 use model::HalfSine;
 use model::person::Hop;
@@ -17,9 +17,10 @@ use plant_watch::{PlantWatch, Silence};
 use protocol::{
     ActuatorCommand, ExcitationProfile, IpcOptions, LatestPublisher, LatestSubscriber,
     PROFILE_HOPS, PROTOCOL_VERSION, PlantLink, SampleLimits, SensorSample, ServiceNames,
-    command_flags, create_node, monotonic_ns, open_latest_publisher, open_latest_subscriber,
+    command_flags, create_node, open_latest_publisher, open_latest_subscriber,
     open_queue_subscriber, validate_profile,
 };
+use rt::clock::monotonic_ns;
 
 use crate::histograms::{Stage, StageHistograms};
 use crate::prediction_score::MeasuredPredictionScore;
@@ -109,20 +110,12 @@ fn zoh_ns(controller: &Controller) -> u64 {
 
 /// A rejected sample's stand-in: `Controller::update` answers with its
 /// fallback (shifted plan, else zero) and never runs a solver on it.
-const REJECTED: Observation = Observation::REJECTED;
+const REJECTED: Measurement = Measurement::REJECTED;
 
 /// The sample as the controller sees it; an oracle profile's hops are on
 /// the plant's clock, so no offset.
-fn observation_of(sample: &SensorSample) -> Observation {
-    Observation {
-        t_s: sample.plant_time_s,
-        tendon_force_n: sample.tendon_force_n,
-        mtu_length_m: sample.mtu_length_m,
-        mtu_velocity_mps: sample.mtu_velocity_mps,
-        activation: sample.activation,
-        measured_excitation: sample.excitation,
-        applied_actuator_force_n: sample.applied_actuator_force_n,
-    }
+fn observation_of(sample: &SensorSample) -> Measurement {
+    sample.measurement()
 }
 
 /// Room to score every prediction whose horizon is still open.
@@ -423,7 +416,7 @@ impl<'a> Cycle<'a> {
             let observation = observation_of(&sample);
             self.controller.observe(&observation);
             self.score
-                .measured(observation.t_s, observation.measured_excitation);
+                .measured(observation.time_s, observation.excitation);
         }
         if !answers {
             return;
@@ -479,7 +472,7 @@ impl<'a> Cycle<'a> {
         }
         let mut out = ActuatorCommand {
             version: PROTOCOL_VERSION,
-            status: command.mode as u8,
+            status: service::wire_mode::status_byte(command.mode),
             flags,
             answers_sequence: sample.sequence,
             plant_session: sample.plant_session,
@@ -499,8 +492,10 @@ impl<'a> Cycle<'a> {
             Ok(_) => SharedCounters::bump(&c.commands_published),
             Err(_) => SharedCounters::bump(&c.publish_errors),
         }
-        c.last_mode
-            .store(command.mode as u8, std::sync::atomic::Ordering::Relaxed);
+        c.last_mode.store(
+            service::wire_mode::status_byte(command.mode),
+            std::sync::atomic::Ordering::Relaxed,
+        );
         let missed = self.record_command_latency(sample, out.publish_mono_ns);
         self.plant.answered(sample);
         let expected = self.controller.expected_excitation();
@@ -606,7 +601,7 @@ impl<'a> Cycle<'a> {
         let last = self.plant.final_answer();
         let out = ActuatorCommand {
             version: PROTOCOL_VERSION,
-            status: Mode::FallbackZero as u8,
+            status: service::wire_mode::status_byte(Mode::FallbackZero),
             flags: command_flags::SHUTDOWN,
             answers_sequence: last.sequence,
             plant_session: last.plant_session,

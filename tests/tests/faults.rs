@@ -3,8 +3,9 @@
 use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
 use protocol::{
     ActuatorCommand, PlantLink, SensorSample, ServiceNames, ServiceStatus, create_node,
-    monotonic_ns, open_latest_subscriber,
+    open_latest_subscriber,
 };
+use rt::clock::monotonic_ns;
 use std::time::Duration;
 
 /// Kills of tendond in one run; host stalls may excuse up to 2 of them.
