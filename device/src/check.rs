@@ -31,11 +31,17 @@ impl MeasurementError {
     }
 }
 
-impl Measurement {
+/// The device's check of a measurement before it is published (the
+/// measurement type lives in the `measurement` crate, below the protocol).
+pub trait CheckMeasurement {
     /// Every field finite and within `limits` (the ranges tendond checks;
     /// freshness and order are the link's and tendond's business). The
     /// first bad field, in declaration order, is named.
-    pub fn check(&self, limits: &SampleLimits) -> Result<(), MeasurementError> {
+    fn check(&self, limits: &SampleLimits) -> Result<(), MeasurementError>;
+}
+
+impl CheckMeasurement for Measurement {
+    fn check(&self, limits: &SampleLimits) -> Result<(), MeasurementError> {
         let sample = SensorSample {
             version: PROTOCOL_VERSION,
             sequence: 1,
@@ -55,7 +61,7 @@ impl Measurement {
                 let field = measurement_field(field);
                 Err(MeasurementError::NotFinite {
                     field,
-                    value: self.value_of(field),
+                    value: value_of(self, field),
                 })
             }
             Err(SampleError::OutOfRange {
@@ -73,17 +79,17 @@ impl Measurement {
             Err(_) => Ok(()),
         }
     }
+}
 
-    fn value_of(&self, field: &str) -> f64 {
-        match field {
-            "time_s" => self.time_s,
-            "tendon_force_n" => self.tendon_force_n,
-            "mtu_length_m" => self.mtu_length_m,
-            "mtu_velocity_mps" => self.mtu_velocity_mps,
-            "activation" => self.activation,
-            "excitation" => self.excitation,
-            _ => self.applied_actuator_force_n,
-        }
+fn value_of(m: &Measurement, field: &str) -> f64 {
+    match field {
+        "time_s" => m.time_s,
+        "tendon_force_n" => m.tendon_force_n,
+        "mtu_length_m" => m.mtu_length_m,
+        "mtu_velocity_mps" => m.mtu_velocity_mps,
+        "activation" => m.activation,
+        "excitation" => m.excitation,
+        _ => m.applied_actuator_force_n,
     }
 }
 

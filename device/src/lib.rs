@@ -44,7 +44,7 @@ pub use crate::core::{
     CommandOutcome, DeviceCore, Ignored, LinkConfig, LinkCounters, LinkStatus, Measurement,
     REJECT_REASONS,
 };
-pub use check::MeasurementError;
+pub use check::{CheckMeasurement, MeasurementError};
 pub use emg::{Envelope, EnvelopeError, EnvelopeSettings};
 pub use gate::{PUBLISHER_REFUSAL_REASONS, PublisherGate, Refusal, Verdict};
 pub use link::{DeviceLink, TickStamp};

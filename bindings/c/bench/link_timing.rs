@@ -8,7 +8,8 @@
 
 use device::emg::{Envelope, EnvelopeSettings};
 use device::{DeviceLink, LinkConfig, Measurement};
-use protocol::{IpcOptions, monotonic_ns};
+use protocol::IpcOptions;
+use rt::clock::monotonic_ns;
 use std::hint::black_box;
 
 fn report(name: &str, ns: &mut [u64]) {

@@ -91,8 +91,6 @@ typedef struct tendon_emg_envelope tendon_emg_envelope;
 typedef struct tendon_command_limits {
   double actuator_min_n;
   double actuator_max_n;
-  // Largest known controller status (mode).
-  uint8_t max_status;
   // Oldest acceptable command on the wall clock [ns] (not judged on the
   // device's own timeline, see tendon_device_publish_at).
   uint64_t max_age_ns;

@@ -16,7 +16,7 @@ use crate::types::{
     TENDON_DEVICE_CONFIG_VERSION, tendon_counters, tendon_device_config, tendon_event,
     tendon_link_status, tendon_measurement,
 };
-use device::{DeviceLink, LinkConfig, Measurement};
+use device::{CheckMeasurement, DeviceLink, LinkConfig, Measurement};
 use protocol::{IpcOptions, OpenError, SampleLimits};
 use std::cell::UnsafeCell;
 use std::ffi::{CStr, c_char};

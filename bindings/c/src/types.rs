@@ -66,8 +66,6 @@ impl From<&tendon_measurement> for Measurement {
 pub struct tendon_command_limits {
     pub actuator_min_n: f64,
     pub actuator_max_n: f64,
-    /// Largest known controller status (mode).
-    pub max_status: u8,
     /// Oldest acceptable command on the wall clock [ns] (not judged on the
     /// device's own timeline, see tendon_device_publish_at).
     pub max_age_ns: u64,
@@ -108,7 +106,6 @@ impl From<&LinkConfig> for tendon_device_config {
         let protocol::CommandLimits {
             actuator_min_n,
             actuator_max_n,
-            max_status,
             max_age_ns,
             max_future_ns,
         } = command_limits;
@@ -122,7 +119,6 @@ impl From<&LinkConfig> for tendon_device_config {
             command_limits: tendon_command_limits {
                 actuator_min_n,
                 actuator_max_n,
-                max_status,
                 max_age_ns,
                 max_future_ns,
             },
@@ -180,7 +176,6 @@ impl tendon_device_config {
             command_limits: protocol::CommandLimits {
                 actuator_min_n: l.actuator_min_n,
                 actuator_max_n: l.actuator_max_n,
-                max_status: l.max_status,
                 max_age_ns: l.max_age_ns,
                 max_future_ns: l.max_future_ns,
             },

@@ -61,7 +61,7 @@ impl PyLinkConfig {
     /// reference actuator limits 0 … 1500 N, commands at most 20 ms old).
     #[new]
     #[pyo3(signature = (*, sample_period_ns=None, samples_per_tick=None, lost_after_misses=None,
-                        ramp_ns=None, actuator_min_n=None, actuator_max_n=None, max_status=None,
+                        ramp_ns=None, actuator_min_n=None, actuator_max_n=None,
                         command_max_age_ns=None, command_max_future_ns=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -71,7 +71,6 @@ impl PyLinkConfig {
         ramp_ns: Option<&Bound<'_, PyAny>>,
         actuator_min_n: Option<&Bound<'_, PyAny>>,
         actuator_max_n: Option<&Bound<'_, PyAny>>,
-        max_status: Option<&Bound<'_, PyAny>>,
         command_max_age_ns: Option<&Bound<'_, PyAny>>,
         command_max_future_ns: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
@@ -105,13 +104,6 @@ impl PyLinkConfig {
             command_limits: CommandLimits {
                 actuator_min_n: force_in("actuator_min_n", actuator_min_n, dl.actuator_min_n)?,
                 actuator_max_n: force_in("actuator_max_n", actuator_max_n, dl.actuator_max_n)?,
-                max_status: int_in(
-                    "max_status",
-                    max_status,
-                    dl.max_status.into(),
-                    0,
-                    u8::MAX.into(),
-                )? as u8,
                 max_age_ns: int_in(
                     "command_max_age_ns",
                     command_max_age_ns,
@@ -163,10 +155,6 @@ impl PyLinkConfig {
         self.inner.command_limits.actuator_max_n
     }
     #[getter]
-    fn max_status(&self) -> u8 {
-        self.inner.command_limits.max_status
-    }
-    #[getter]
     fn command_max_age_ns(&self) -> u64 {
         self.inner.command_limits.max_age_ns
     }
@@ -185,7 +173,7 @@ impl PyLinkConfig {
         let l = &c.command_limits;
         format!(
             "LinkConfig(sample_period_ns={}, samples_per_tick={}, lost_after_misses={}, ramp_ns={}, \
-             actuator_min_n={:?}, actuator_max_n={:?}, max_status={}, command_max_age_ns={}, \
+             actuator_min_n={:?}, actuator_max_n={:?}, command_max_age_ns={}, \
              command_max_future_ns={})",
             c.sample_period_ns,
             c.samples_per_tick,
@@ -193,7 +181,6 @@ impl PyLinkConfig {
             c.ramp_ns,
             l.actuator_min_n,
             l.actuator_max_n,
-            l.max_status,
             l.max_age_ns,
             l.max_future_ns
         )

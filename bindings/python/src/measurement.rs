@@ -2,7 +2,7 @@
 //! `device::Measurement` by name, each a finite number within what tendond
 //! accepts, or a `ValueError` that names the field.
 
-use device::Measurement;
+use device::{CheckMeasurement, Measurement};
 use protocol::validate::SampleLimits;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;

@@ -234,7 +234,6 @@ def test_bad_names_raise_value_error(sandbox, node, instance, field):
         ("actuator_max_n", math.inf),
         ("actuator_max_n", 1e9),
         ("actuator_max_n", "1500"),
-        ("max_status", 256),
         ("command_max_age_ns", 0),
         ("command_max_future_ns", -1),
     ],
@@ -257,7 +256,7 @@ def test_link_config_defaults_are_the_device_crate_s():
         3,
         50_000_000,
     )
-    assert (c.actuator_min_n, c.actuator_max_n, c.max_status) == (0.0, 1500.0, 5)
+    assert (c.actuator_min_n, c.actuator_max_n) == (0.0, 1500.0)
     assert (c.command_max_age_ns, c.command_max_future_ns, c.zoh_ns) == (20_000_000, 1_000_000, 10_000_000)
     assert c == tendon_device.LinkConfig(ramp_ns=50_000_000)
     with pytest.raises(TypeError):

@@ -29,7 +29,6 @@ class LinkConfig:
         ramp_ns: int = 50_000_000,
         actuator_min_n: float = 0.0,
         actuator_max_n: float = 1500.0,
-        max_status: int = 5,
         command_max_age_ns: int = 20_000_000,
         command_max_future_ns: int = 1_000_000,
     ) -> None: ...
@@ -45,8 +44,6 @@ class LinkConfig:
     def actuator_min_n(self) -> float: ...
     @property
     def actuator_max_n(self) -> float: ...
-    @property
-    def max_status(self) -> int: ...
     @property
     def command_max_age_ns(self) -> int: ...
     @property
