@@ -45,14 +45,7 @@ impl CheckMeasurement for Measurement {
         let sample = SensorSample {
             version: PROTOCOL_VERSION,
             sequence: 1,
-            plant_time_s: self.time_s,
-            tendon_force_n: self.tendon_force_n,
-            mtu_length_m: self.mtu_length_m,
-            mtu_velocity_mps: self.mtu_velocity_mps,
-            activation: self.activation,
-            excitation: self.excitation,
-            applied_actuator_force_n: self.applied_actuator_force_n,
-            ..SensorSample::default()
+            ..SensorSample::of_measurement(self)
         };
         // Publish stamp and "now" agree, so only the contents are judged.
         match check_sample_contents(&sample, limits, 0) {
