@@ -16,7 +16,7 @@
 
 use bench::timed::{PosedProblem, load_average};
 use control::{
-    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Measurement, Nmpc, QpSolver,
+    Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Nmpc, QpSolver,
     TendonForcePredictor, choose_horizon, desired_force_profile,
 };
 use model::{HalfSine, Model, Params};
