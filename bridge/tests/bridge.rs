@@ -17,8 +17,8 @@ use std::time::{Duration, Instant};
 
 use common::{BRIDGE, Rig, bridge, free_port, services_on, summary};
 use protocol::{ServiceNames, ServiceStatus, open_latest_subscriber};
-use testkit::IpcSandbox;
 use rt::clock::monotonic_ns;
+use testkit::IpcSandbox;
 
 /// Every distinct status seen on one root for `window`: its publish stamp and
 /// how late it arrived [ns], in the order seen.

@@ -16,7 +16,10 @@ use std::time::{Duration, Instant};
 use bridge::crossing::{CROSSING, as_bytes};
 use bridge::{Endpoints, session};
 use common::{Rig, bridge, free_port, summary};
-use protocol::{PROTOCOL_VERSION, ServiceNames, ServiceStatus, TelemetryRecord, open_latest_subscriber, open_stream_subscriber};
+use protocol::{
+    PROTOCOL_VERSION, ServiceNames, ServiceStatus, TelemetryRecord, open_latest_subscriber,
+    open_stream_subscriber,
+};
 use testkit::IpcSandbox;
 use zenoh::Wait;
 
