@@ -7,8 +7,8 @@
 //! `cli` is the thin shell of the `tendon-study` binary.
 
 pub mod cli;
-pub mod font;
-pub mod plot;
+/// The figures' font and plot primitives, from the `figure` crate.
+pub use figure::{font, plot};
 pub mod reproduce;
 pub mod sweep;
 pub mod validate;

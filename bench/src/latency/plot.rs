@@ -4,8 +4,9 @@
 
 use plotters::prelude::*;
 use std::path::Path;
-use studies::font::{self, FAMILY};
-use studies::plot::PlotError;
+use figure::PlotError;
+use figure::error::draw_error;
+use figure::font::{self, FAMILY};
 
 /// One line of the figure: a label and (percentile in [0, 1), value µs) pairs.
 pub struct Line<'a> {
@@ -26,10 +27,7 @@ const COLOURS: [RGBColor; 7] = [
 /// Writes the figure as a PNG.
 pub fn percentile_plot(path: &Path, title: &str, lines: &[Line]) -> Result<(), PlotError> {
     font::register()?;
-    let err = |e: &dyn std::fmt::Display| PlotError::Draw {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
+    let err = draw_error(path);
     let x_of = |q: f64| (1.0 / (1.0 - q)).log10();
     let values = lines.iter().flat_map(|l| l.points.iter().map(|p| p.1));
     let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {

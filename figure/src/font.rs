@@ -11,7 +11,7 @@ pub const FAMILY: &str = "sans-serif";
 static DEJAVU_SANS: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the font with plotters once per process; later calls are free.
-pub fn register() -> Result<(), crate::plot::PlotError> {
+pub fn register() -> Result<(), crate::error::PlotError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
         [FontStyle::Normal, FontStyle::Bold]
@@ -21,6 +21,6 @@ pub fn register() -> Result<(), crate::plot::PlotError> {
     if ok {
         Ok(())
     } else {
-        Err(crate::plot::PlotError::Font)
+        Err(crate::error::PlotError::Font)
     }
 }

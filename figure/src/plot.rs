@@ -2,27 +2,11 @@
 //! stacked panels of lines or points (time series, scatter). Every figure of
 //! the project is drawn through these two calls so that they share one look.
 
+pub use crate::error::PlotError;
+use crate::error::draw_error;
 use crate::font::{self, FAMILY};
 use plotters::prelude::*;
 use std::path::Path;
-
-/// Why a figure could not be drawn.
-#[derive(Debug, thiserror::Error)]
-pub enum PlotError {
-    #[error("the bundled font could not be loaded")]
-    Font,
-    #[error("figure {path}: {message}")]
-    Draw { path: String, message: String },
-    #[error("figure {path}: nothing to draw ({what})")]
-    Empty { path: String, what: &'static str },
-}
-
-fn draw_error(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> PlotError + '_ {
-    move |e| PlotError::Draw {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
 
 /// A line of constant value drawn over a heat map.
 #[derive(Debug, Clone)]
