@@ -2,15 +2,15 @@
 //! code 2 with a one-line message, never a panic on outside input.
 
 pub mod calibrate;
-mod person;
-mod plant;
+pub mod person;
+pub mod plant;
 mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub use person::{PersonArgs, SourceArgs};
-pub use plant::PlantArgs;
+pub use plant::{PlantArgs, PlantError};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -57,6 +57,8 @@ pub struct Moved {
 pub enum CliError {
     #[error(transparent)]
     Params(#[from] model::ParamError),
+    #[error(transparent)]
+    Plant(#[from] PlantError),
     #[error("{option}: {source}")]
     Override {
         option: &'static str,

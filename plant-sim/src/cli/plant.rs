@@ -1,10 +1,28 @@
 //! Options every command shares: which parameters, and what of the plant differs from them.
 
-use super::CliError;
-use crate::simulate::Timing;
+use crate::simulate::{ConditionError, Timing};
 use clap::Args;
 use model::{Model, Params};
 use std::path::PathBuf;
+
+/// Why the plant of `PlantArgs` cannot be built; all are the caller's to fix.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    #[error(transparent)]
+    Params(#[from] model::ParamError),
+    #[error("{option}: {source}")]
+    Override {
+        option: &'static str,
+        source: model::ParamError,
+    },
+    #[error(transparent)]
+    Condition(#[from] ConditionError),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+}
 
 #[derive(Debug, Clone, Args)]
 pub struct PlantArgs {
@@ -28,10 +46,13 @@ pub struct Plant {
 }
 
 impl PlantArgs {
-    pub fn load(&self) -> Result<Plant, CliError> {
+    pub fn load(&self) -> Result<Plant, PlantError> {
         let params = match &self.params {
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(CliError::io(path))?;
+                let text = std::fs::read_to_string(path).map_err(|source| PlantError::Io {
+                    path: path.display().to_string(),
+                    source,
+                })?;
                 Params::from_toml_str(&text, &path.display().to_string())?
             }
             None => Params::default(),
@@ -41,14 +62,14 @@ impl PlantArgs {
         let mut plant = params.clone();
         if let Some(mass_kg) = self.mass {
             plant.body.mass_kg = mass_kg;
-            plant.validate().map_err(|source| CliError::Override {
+            plant.validate().map_err(|source| PlantError::Override {
                 option: "--mass",
                 source,
             })?;
         }
         if let Some(dt_s) = self.dt {
             plant.integration.dt_s = dt_s;
-            plant.validate().map_err(|source| CliError::Override {
+            plant.validate().map_err(|source| PlantError::Override {
                 option: "--dt",
                 source,
             })?;

@@ -4,8 +4,9 @@ use super::deadline::WatchConfig;
 use super::faults::{self, Fault, FaultKind, Stall};
 use super::pacing::{self, Pacing};
 use super::plant_loop::LoopPlan;
-use crate::cli::{PersonArgs, PlantArgs};
-use crate::simulate::Condition;
+use crate::cli::person::PersonArgs;
+use crate::cli::plant::{PlantArgs, PlantError};
+use crate::simulate::{Condition, ConditionError};
 use clap::Args;
 use model::{Model, Params};
 use protocol::{CommandLimits, IpcOptions, validate_instance};
@@ -151,7 +152,9 @@ pub enum ArgError {
     #[error("--inject: {0}")]
     Fault(#[from] faults::FaultParseError),
     #[error(transparent)]
-    Plant(Box<crate::cli::CliError>),
+    Plant(#[from] PlantError),
+    #[error(transparent)]
+    Condition(#[from] ConditionError),
     #[error(transparent)]
     Ipc(#[from] protocol::IpcConfigError),
 }
@@ -190,10 +193,7 @@ impl RunArgs {
     /// Checks every option against the others; nothing is started yet.
     pub fn check(&self) -> Result<Checked, ArgError> {
         validate_instance(&self.instance)?;
-        let plant = self
-            .plant
-            .load()
-            .map_err(|e| ArgError::Plant(Box::new(e)))?;
+        let plant = self.plant.load()?;
         let model = plant.model;
         let zoh_s = plant.params.control.zoh_s;
         let clock = self.sample_clock(model.dt_s(), zoh_s)?;
@@ -205,9 +205,7 @@ impl RunArgs {
         let hops = ((hopping_s / shortest_s - 1e-9).ceil().max(1.0)) as usize;
         let condition =
             Condition::new(self.amplitude, self.period, hops.min(10_000)).with_variation(variation);
-        condition
-            .validate()
-            .map_err(|e| ArgError::Plant(Box::new(e.into())))?;
+        condition.validate()?;
         self.check_loop_options()?;
         let stall = self.stall()?;
         let faults = self.faults()?;

@@ -50,6 +50,12 @@ impl From<plant_sim::simulate::ConditionError> for CliError {
     }
 }
 
+impl From<plant_sim::cli::PlantError> for CliError {
+    fn from(e: plant_sim::cli::PlantError) -> Self {
+        CliError::Plant(e.into())
+    }
+}
+
 impl CliError {
     /// A refused argument: `--option = value: rule`.
     pub(crate) fn argument(option: &'static str, value: String, rule: &'static str) -> Self {
