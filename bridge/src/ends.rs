@@ -13,9 +13,7 @@ use protocol::{
     SubscribeError,
 };
 
-use crate::crossing::{
-    DeviceEnd, Message, RejectOrFail, RemoteEnd, STREAM_BATCH, as_bytes, decode,
-};
+use crate::message::{DeviceEnd, Message, RejectOrFail, RemoteEnd, STREAM_BATCH, as_bytes, decode};
 
 /// How often a stream without a publisher (tendond not started yet, or
 /// restarting) is looked for again.

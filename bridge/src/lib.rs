@@ -21,6 +21,7 @@
 pub mod crossing;
 pub mod device;
 pub mod ends;
+pub mod message;
 pub mod remote;
 pub mod session;
 pub mod summary;

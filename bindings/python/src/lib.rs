@@ -22,7 +22,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<config::PyLinkConfig>()?;
     m.add_class::<envelope::PyEmgEnvelope>()?;
     m.add_class::<view::Published>()?;
-    m.add_class::<view::Events>()?;
+    m.add_class::<link::Events>()?;
     m.add("IpcError", m.py().get_type::<link::IpcError>())?;
     m.add("MEASUREMENT_FIELDS", measurement::FIELDS.to_vec())?;
     m.add("REJECT_REASONS", device::REJECT_REASONS.to_vec())?;

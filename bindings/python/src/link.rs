@@ -187,9 +187,9 @@ impl PyDeviceLink {
     }
 
     /// An iterator over the events not yet collected (see `next_event`).
-    fn events(slf: Bound<'_, Self>) -> PyResult<view::Events> {
+    fn events(slf: Bound<'_, Self>) -> PyResult<Events> {
         slf.try_borrow()?.link_ref()?;
-        Ok(view::Events { link: slf.unbind() })
+        Ok(Events { link: slf.unbind() })
     }
 
     /// Everything the link counted since it opened, by the names of
@@ -264,5 +264,24 @@ impl PyDeviceLink {
             "open"
         };
         format!("DeviceLink(instance={:?}, {state})", self.instance)
+    }
+}
+
+/// Iterates over a link's pending events; each step checks the thread and
+/// that the link is open, as every call does.
+#[pyclass(module = "tendon_device", name = "Events")]
+pub struct Events {
+    link: Py<PyDeviceLink>,
+}
+
+#[pymethods]
+impl Events {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        // A link busy on its own thread (in wait_command) is a RuntimeError, not a panic.
+        self.link.bind(py).try_borrow_mut()?.next_event(py)
     }
 }

@@ -1,7 +1,6 @@
 //! What the link reports, as Python sees it: the published sample's stamps,
 //! events and counters as dicts, the status as a snake_case string.
 
-use crate::link::PyDeviceLink;
 use device::{Event, LinkCounters, LinkStatus, PUBLISHER_REFUSAL_REASONS, REJECT_REASONS};
 use protocol::SensorSample;
 use pyo3::prelude::*;
@@ -184,23 +183,4 @@ pub fn counters<'py>(py: Python<'py>, c: &LinkCounters) -> PyResult<Bound<'py, P
     d.set_item("command_force_min_n", command_force_min_n)?;
     d.set_item("command_force_max_n", command_force_max_n)?;
     Ok(d)
-}
-
-/// Iterates over a link's pending events; each step checks the thread and
-/// that the link is open, as every call does.
-#[pyclass(module = "tendon_device", name = "Events")]
-pub struct Events {
-    pub link: Py<PyDeviceLink>,
-}
-
-#[pymethods]
-impl Events {
-    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
-        slf
-    }
-
-    fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        // A link busy on its own thread (in wait_command) is a RuntimeError, not a panic.
-        self.link.bind(py).try_borrow_mut()?.next_event(py)
-    }
 }
