@@ -3,6 +3,6 @@
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     // The readers take text; other bytes are refused before them.
     if let Ok(text) = std::str::from_utf8(data) {
-        plant_sim::fuzzing::check_trace(text);
+        calibration::fuzzing::check_trace(text);
     }
 });

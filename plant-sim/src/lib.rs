@@ -5,7 +5,6 @@
 //! one-condition offline loop (`simulate`, `closed_loop`) that the studies
 //! crate runs many times; `cli` is the thin shell of the `plant-sim` binary.
 
-pub mod calibrate;
 pub mod cli;
 pub mod closed_loop;
 #[doc(hidden)]

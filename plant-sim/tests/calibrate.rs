@@ -282,14 +282,14 @@ fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
         &scratch,
         "not-a-number.csv",
         &with_line(100, &fields.join(",")),
-        "line 100, column `tendon_force_n`: `12o4.5`",
+        "line 100: column `tendon_force_n`: `12o4.5`",
     );
     fields[3] = "NaN";
     refused(
         &scratch,
         "nan.csv",
         &with_line(100, &fields.join(",")),
-        "line 100, column `tendon_force_n`: NaN",
+        "line 100: column `tendon_force_n`: `NaN`",
     );
     let mut fields: Vec<&str> = lines[499].split(',').collect();
     fields[0] = "0.001";
@@ -307,7 +307,7 @@ fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
         "span-1e300.csv",
         &with_line(last, &fields.join(",")),
         &format!(
-            "line {last}, column `t_s`: time 1e300 s is 1e300 s after the first sample's 0 s; a trace spans at most 14400 s (4 h)"
+            "line {last}: column `t_s`: time 1e300 s is 1e300 s after the first row's 0 s; a recording spans at most 14400 s (4 h)"
         ),
     );
     refused(

@@ -22,7 +22,7 @@ pub fn check_recording(text: &str) {
     for r in &rows {
         let m = &r.measurement;
         for v in [
-            r.t_s,
+            m.time_s,
             m.tendon_force_n,
             m.mtu_length_m,
             m.mtu_velocity_mps,
@@ -32,19 +32,21 @@ pub fn check_recording(text: &str) {
         ] {
             assert!(v.is_finite(), "{r:?}");
         }
-        assert_eq!(m.time_s, r.t_s);
     }
-    assert!(rows.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+    assert!(
+        rows.windows(2)
+            .all(|w| w[0].measurement.time_s <= w[1].measurement.time_s)
+    );
 
     let mut resampled = Resampled::new(&rows, SAMPLE_PERIOD_S);
     let samples = resampled.samples();
-    let duration_s = rows[rows.len() - 1].t_s - rows[0].t_s;
+    let duration_s = rows[rows.len() - 1].measurement.time_s - rows[0].measurement.time_s;
     assert!(samples >= 1);
     assert!(
         (samples - 1) as f64 * SAMPLE_PERIOD_S <= duration_s + 1e-6,
         "{samples} samples for {duration_s} s"
     );
-    let first_s = rows[0].t_s.abs();
+    let first_s = rows[0].measurement.time_s.abs();
     let mut previous_row = 0;
     for n in 0..samples.min(MAX_WALKED) {
         let m = resampled.at(n);

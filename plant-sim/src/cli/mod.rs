@@ -1,7 +1,6 @@
 //! The `plant-sim` command line: one file per command, errors mapped to exit
 //! code 2 with a one-line message, never a panic on outside input.
 
-pub mod calibrate;
 pub mod person;
 pub mod plant;
 mod simulate;
@@ -40,8 +39,8 @@ pub enum Command {
     Reproduce(Moved),
     /// The plant as a process: publish samples over iceoryx2, hold tendond's commands, keep every decision tick's deadline, report latencies.
     Run(Box<crate::run::RunArgs>),
-    /// Fit a subject's body mass, lever ratio, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file (exit 3 when a fit does not converge).
-    Calibrate(calibrate::CalibrateArgs),
+    /// Fit a subject's body mass, lever ratio, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file (exit 3 when a fit does not converge). The same as `tendon-study calibrate`, its home.
+    Calibrate(calibration::CalibrateArgs),
 }
 
 /// The arguments of a command that moved to `tendon-study`, taken as they
@@ -73,11 +72,8 @@ pub enum CliError {
     },
     #[error(transparent)]
     Run(#[from] Box<crate::run::RunError>),
-    #[error("{trace}: {source}")]
-    Calibration {
-        trace: String,
-        source: crate::calibrate::CalibrationError,
-    },
+    #[error(transparent)]
+    Calibrate(#[from] calibration::CommandError),
     #[error(
         "`plant-sim {command}` is now `tendon-study {command}` (cargo build --release -p studies)"
     )]
@@ -88,21 +84,14 @@ pub enum CliError {
         value: String,
         rule: &'static str,
     },
-    /// A calibration that ran but whose fit did not converge: its report was
-    /// printed; a distinct exit code, since its numbers are not a result.
-    #[error("{trace}: {what}")]
-    NotConverged { trace: String, what: String },
 }
-
-/// The exit code of a calibration whose fit did not converge.
-pub const EXIT_NOT_CONVERGED: u8 = 3;
 
 impl CliError {
     /// 3 for a calibration that did not converge, 2 for every other error
     /// (bad input or configuration, as clap's own).
     pub fn exit_code(&self) -> u8 {
         match self {
-            CliError::NotConverged { .. } => EXIT_NOT_CONVERGED,
+            CliError::Calibrate(e) => e.exit_code(),
             _ => 2,
         }
     }
@@ -142,7 +131,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Reproduce(_) => Err(CliError::Moved {
             command: "reproduce",
         }),
-        Command::Calibrate(args) => calibrate::run(&args),
+        Command::Calibrate(args) => Ok(calibration::command::run(&args)?),
         Command::Run(args) => crate::run::run(&args).map_err(|e| CliError::Run(Box::new(e))),
     }
 }

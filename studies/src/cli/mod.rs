@@ -30,8 +30,8 @@ pub enum Command {
     ValidateModel(validate::ValidateArgs),
     /// Run the paper's whole validation protocol (all controllers, excitation and weight beliefs); write CSVs, report.md and figures.
     Reproduce(reproduce::ReproduceArgs),
-    /// Fit a subject's body mass, lever ratio, F0, tendon slack length and tendon stiffness to a recorded session (the same as `plant-sim calibrate`).
-    Calibrate(plant_sim::cli::calibrate::CalibrateArgs),
+    /// Fit a subject's body mass, lever ratio, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file (exit 3 when a fit does not converge).
+    Calibrate(calibration::CalibrateArgs),
 }
 
 /// Everything a study can fail with: what the plant's commands fail with
@@ -42,6 +42,8 @@ pub enum CliError {
     Plant(#[from] plant_sim::cli::CliError),
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
+    #[error(transparent)]
+    Calibrate(#[from] calibration::CommandError),
 }
 
 impl From<plant_sim::simulate::ConditionError> for CliError {
@@ -84,7 +86,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(args) => sweep::run(&args),
         Command::ValidateModel(args) => validate::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
-        Command::Calibrate(args) => plant_sim::cli::calibrate::run(&args).map_err(CliError::Plant),
+        Command::Calibrate(args) => Ok(calibration::command::run(&args)?),
     }
 }
 
@@ -98,6 +100,7 @@ pub fn main() -> ExitCode {
             eprintln!("tendon-study: error: {e}");
             ExitCode::from(match &e {
                 CliError::Plant(p) => p.exit_code(),
+                CliError::Calibrate(c) => c.exit_code(),
                 CliError::Plot(_) => 2,
             })
         }

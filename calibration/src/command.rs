@@ -1,8 +1,9 @@
-//! `plant-sim calibrate`: a subject's parameters from a recorded session.
+//! `tendon-study calibrate` (and `plant-sim calibrate`, the same command
+//! under its first name): a subject's parameters from a recorded session.
 
-use super::CliError;
-use crate::calibrate::{
-    Calibration, DEFAULT_MAX_ITERATIONS, Estimate, FitSummary, Recording, calibrate,
+use crate::{
+    Calibration, CalibrationError, DEFAULT_MAX_ITERATIONS, Estimate, FitSummary, Recording,
+    calibrate,
 };
 use clap::Args;
 use model::Params;
@@ -33,6 +34,48 @@ pub struct CalibrateArgs {
     pub max_iterations: u16,
 }
 
+/// Everything the command can fail with; all are the caller's to fix.
+#[derive(Debug, thiserror::Error)]
+pub enum CommandError {
+    #[error(transparent)]
+    Params(#[from] model::ParamError),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{trace}: {source}")]
+    Calibration {
+        trace: String,
+        source: CalibrationError,
+    },
+    /// A calibration that ran but whose fit did not converge: its report was
+    /// printed; a distinct exit code, since its numbers are not a result.
+    #[error("{trace}: {what}")]
+    NotConverged { trace: String, what: String },
+}
+
+/// The exit code of a calibration whose fit did not converge.
+pub const EXIT_NOT_CONVERGED: u8 = 3;
+
+impl CommandError {
+    /// 3 for a calibration that did not converge, 2 for every other error
+    /// (bad input, as clap's own).
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CommandError::NotConverged { .. } => EXIT_NOT_CONVERGED,
+            _ => 2,
+        }
+    }
+
+    fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> CommandError + '_ {
+        move |source| CommandError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+}
+
 /// What `--json` prints.
 #[derive(Debug, Serialize)]
 struct Report<'a> {
@@ -45,17 +88,18 @@ struct Report<'a> {
     out: Option<String>,
 }
 
-pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
+/// Runs the command: the report on stdout, the parameter file if asked.
+pub fn run(args: &CalibrateArgs) -> Result<(), CommandError> {
     let start = match &args.params {
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(CliError::io(path))?;
+            let text = std::fs::read_to_string(path).map_err(CommandError::io(path))?;
             Params::from_toml_str(&text, &path.display().to_string())?
         }
         None => Params::default(),
     };
-    let text = std::fs::read_to_string(&args.trace).map_err(CliError::io(&args.trace))?;
+    let text = std::fs::read_to_string(&args.trace).map_err(CommandError::io(&args.trace))?;
     let trace = args.trace.display().to_string();
-    let in_trace = |source| CliError::Calibration {
+    let in_trace = |source| CommandError::Calibration {
         trace: trace.clone(),
         source,
     };
@@ -69,7 +113,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     let write = calibration.converged || args.force;
     let written = args.out.as_ref().filter(|_| write);
     if let Some(path) = written {
-        std::fs::write(path, parameter_file(&calibration, &trace)).map_err(CliError::io(path))?;
+        std::fs::write(path, parameter_file(&calibration, &trace)).map_err(CommandError::io(path))?;
     }
     let tendon = &calibration.params.muscle.tendon;
     if args.json {
@@ -92,7 +136,7 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CliError> {
     if calibration.converged {
         return Ok(());
     }
-    Err(CliError::NotConverged {
+    Err(CommandError::NotConverged {
         trace,
         what: not_converged(&calibration, args.out.is_some(), written.is_some()),
     })
@@ -117,7 +161,7 @@ fn parameter_file(c: &Calibration, trace: &str) -> String {
     // Params is plain numbers, strings and tables: it always serialises.
     let body = toml::to_string(&c.params).unwrap_or_default();
     format!(
-        "# Calibrated by `plant-sim calibrate` from {trace} ({} samples, {} hops).\n\
+        "# Calibrated by `tendon-study calibrate` from {trace} ({} samples, {} hops).\n\
          # Fitted: body.mass, body.lever_ratio, muscle.max_isometric_force, muscle.tendon_slack_length,\n\
          # and the tendon stiffness (muscle.tendon.toe_exponent and toe_strain together).\n\n{body}",
         c.samples, c.hops

@@ -1,4 +1,4 @@
-//! Subject calibration: the body mass, lever ratio, F0, tendon slack length
+//! Subject calibration, lab work: the body mass, lever ratio, F0, tendon slack length
 //! and tendon stiffness of one person, fitted to a recorded session (the trace format)
 //! by Levenberg–Marquardt over faer's dense least squares.
 //!
@@ -10,14 +10,26 @@
 //! tendon stiffness, from the tendon force). Each is fitted on its own, so
 //! each gets its own residual scale and confidence intervals.
 
+//!
+//! The command (`tendon-study calibrate`, and `plant-sim calibrate` for
+//! those who know it by that name) is [`command`]; the recording is read
+//! through the project's one reader (the `recording` crate), as
+//! `tendon-replay` reads it.
+
+#![forbid(unsafe_code)]
+
 mod body;
+pub mod command;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod levenberg;
 mod muscle;
-pub mod recording;
+pub mod trace;
 
-pub use levenberg::Convergence;
+pub use command::{CalibrateArgs, CommandError, EXIT_NOT_CONVERGED};
+pub use levenberg::{Convergence, DEFAULT_MAX_ITERATIONS};
 pub use muscle::MuscleParameters;
-pub use recording::{Recording, RecordingError};
+pub use trace::{Recording, TraceError};
 
 use levenberg::{Settings, Solution};
 use model::Params;
@@ -86,7 +98,7 @@ pub struct Calibration {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationError {
     #[error(transparent)]
-    Recording(#[from] RecordingError),
+    Recording(#[from] TraceError),
     #[error(
         "the trace holds {hops} hop(s) (excitation bursts); a calibration needs at least {MIN_HOPS}"
     )]
@@ -104,9 +116,6 @@ pub enum CalibrationError {
     #[error("the calibrated parameters are not valid: {0}")]
     Invalid(String),
 }
-
-/// Levenberg–Marquardt iterations each fit may take by default.
-pub const DEFAULT_MAX_ITERATIONS: usize = 50;
 
 /// Fits the subject's parameters to `recording`, starting from `start`;
 /// every other parameter of `start` is held. Each fit stops after

@@ -11,7 +11,7 @@
 //! the session (hopping takes it from zero in flight to thousands of
 //! newtons), and Gauss–Newton lands on them in a few steps.
 
-use super::recording::Recording;
+use crate::trace::Recording;
 
 pub struct BodyProblem<'a> {
     recording: &'a Recording,

@@ -13,6 +13,9 @@ use faer::prelude::*;
 use faer::{Mat, Side};
 use serde::Serialize;
 
+/// Levenberg–Marquardt iterations each fit may take by default.
+pub const DEFAULT_MAX_ITERATIONS: usize = 50;
+
 /// Why the iteration stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -59,7 +62,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            max_iterations: super::DEFAULT_MAX_ITERATIONS,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
             step_tolerance: 1e-9,
             cost_tolerance: 1e-12,
             gradient_tolerance: 1e-12,

@@ -10,7 +10,7 @@
 //! error in the parameters never grows along the trajectory: one shooting
 //! interval over the whole session is as well conditioned as many.
 
-use super::recording::Recording;
+use crate::trace::Recording;
 use model::{Model, Params};
 
 /// The muscle parameters of the fit, in its order.
