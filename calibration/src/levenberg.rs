@@ -167,32 +167,13 @@ pub fn minimise(
             convergence = Convergence::SmallGradient;
             break;
         }
-        let scale = marquardt_scale(&jacobian);
-        let accepted = loop {
-            let step = damped_step(&jacobian, &r, &scale, lambda);
-            for ((t, p), d) in trial.iter_mut().zip(&p).zip(&step) {
-                *t = p + d;
-            }
-            let evaluated = evaluate(&trial, &mut r_trial);
-            if evaluated && half_square(&r_trial) < cost {
-                lambda = (lambda / 3.0).max(1e-12);
-                break Ok(step);
-            }
-            // Damping shrank the step below the step tolerance, the trial
-            // could be evaluated and it still does not lower the cost: p is
-            // a minimum to the resolution of the cost's own rounding
-            // (MINPACK's test on a trust region that has shrunk below xtol),
-            // not a failure to descend.
-            let negligible =
-                norm(&step) <= settings.step_tolerance * (norm(&p) + settings.step_tolerance);
-            if evaluated && negligible {
-                break Err(Convergence::SmallStep);
-            }
-            lambda *= 4.0;
-            if lambda > 1e12 {
-                break Err(Convergence::NoDescent);
-            }
+        let trial_point = Trial {
+            p: &p,
+            cost,
+            point: &mut trial,
+            residuals: &mut r_trial,
         };
+        let accepted = trial_point.descend(&jacobian, &r, &mut lambda, settings, &mut evaluate);
         let step = match accepted {
             Ok(step) => step,
             Err(stop) => {
@@ -226,6 +207,56 @@ pub fn minimise(
         evaluations,
         convergence,
     })
+}
+
+/// A trial point of one iteration: where it starts (`p` at `cost`) and the
+/// buffers the trial point and its residuals are written to.
+struct Trial<'a> {
+    p: &'a [f64],
+    cost: f64,
+    point: &'a mut [f64],
+    residuals: &'a mut [f64],
+}
+
+impl Trial<'_> {
+    /// Damps the Gauss–Newton step until it lowers the cost (the step,
+    /// `point` and `residuals` hold the new point) or cannot (why it stops);
+    /// `lambda` is left at the damping for the next iteration.
+    fn descend(
+        self,
+        jacobian: &Mat<f64>,
+        r: &[f64],
+        lambda: &mut f64,
+        settings: &Settings,
+        evaluate: &mut impl FnMut(&[f64], &mut [f64]) -> bool,
+    ) -> Result<Vec<f64>, Convergence> {
+        let scale = marquardt_scale(jacobian);
+        loop {
+            let step = damped_step(jacobian, r, &scale, *lambda);
+            for ((t, p), d) in self.point.iter_mut().zip(self.p).zip(&step) {
+                *t = p + d;
+            }
+            let evaluated = evaluate(self.point, self.residuals);
+            if evaluated && half_square(self.residuals) < self.cost {
+                *lambda = (*lambda / 3.0).max(1e-12);
+                return Ok(step);
+            }
+            // Damping shrank the step below the step tolerance, the trial
+            // could be evaluated and it still does not lower the cost: p is
+            // a minimum to the resolution of the cost's own rounding
+            // (MINPACK's test on a trust region that has shrunk below xtol),
+            // not a failure to descend.
+            let negligible =
+                norm(&step) <= settings.step_tolerance * (norm(self.p) + settings.step_tolerance);
+            if evaluated && negligible {
+                return Err(Convergence::SmallStep);
+            }
+            *lambda *= 4.0;
+            if *lambda > 1e12 {
+                return Err(Convergence::NoDescent);
+            }
+        }
+    }
 }
 
 /// D of Marquardt's damping: the column norms of J, floored so that a

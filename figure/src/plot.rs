@@ -5,8 +5,15 @@
 pub use crate::error::PlotError;
 use crate::error::draw_error;
 use crate::font::{self, FAMILY};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
+
+/// The chart of a figure: f64 on both axes, drawn to a PNG.
+type Chart<'a> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// What drawing on a [`Chart`] fails with.
+type DrawResult<'a> = Result<(), DrawingAreaErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
 
 /// A line of constant value drawn over a heat map.
 #[derive(Debug, Clone)]
@@ -182,6 +189,14 @@ pub fn heat_map(path: &Path, map: &HeatMap) -> Result<(), PlotError> {
             )
         }))
         .map_err(|e| err(&e))?;
+    draw_contours(&mut chart, map).map_err(|e| err(&e))?;
+    colour_bar(&bar, map, v_min, v_max).map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// The contour lines over a heat map, with their legend if any was drawn.
+fn draw_contours<'a>(chart: &mut Chart<'a>, map: &HeatMap) -> DrawResult<'a> {
     let mut labelled = false;
     for contour in map.contours {
         let segments = contour_segments(map.xs, map.ys, map.values, contour.level);
@@ -195,7 +210,7 @@ pub fn heat_map(path: &Path, map: &HeatMap) -> Result<(), PlotError> {
                     .into_iter()
                     .map(|s| PathElement::new(vec![s[0], s[1]], style)),
             )
-            .map_err(|e| err(&e))?
+            ?
             .label(contour.label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
         labelled = true;
@@ -208,10 +223,8 @@ pub fn heat_map(path: &Path, map: &HeatMap) -> Result<(), PlotError> {
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperLeft)
             .draw()
-            .map_err(|e| err(&e))?;
+            ?;
     }
-    colour_bar(&bar, map, v_min, v_max).map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
     Ok(())
 }
 
@@ -342,39 +355,7 @@ pub fn panels(
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(|e| err(&e))?;
-        // Values outside the chart (a diverging run) are clipped to its edge
-        // rather than dropped, so the blow-up stays visible.
-        let clip = |&(x, y): &(f64, f64)| y.is_finite().then_some((x, y.clamp(y0, y1)));
-        for (level, label) in &panel.reference_lines {
-            let style = ShapeStyle::from(&BLACK.mix(0.6)).stroke_width(1);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(x0, *level), (x1, *level)],
-                    6,
-                    4,
-                    style,
-                ))
-                .map_err(|e| err(&e))?
-                .label(label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
-        }
-        for s in &panel.series {
-            let colour = s.colour;
-            let line = ShapeStyle::from(&colour).stroke_width(2);
-            let clipped: Vec<(f64, f64)> = s.points.iter().filter_map(clip).collect();
-            let anno = match s.style {
-                Style::Line => chart.draw_series(LineSeries::new(clipped, line)),
-                Style::Dashed => chart.draw_series(DashedLineSeries::new(clipped, 8, 5, line)),
-                Style::Points => chart.draw_series(
-                    clipped
-                        .into_iter()
-                        .map(move |p| Circle::new(p, 3, colour.filled())),
-                ),
-            }
-            .map_err(|e| err(&e))?;
-            anno.label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], line));
-        }
+        draw_lines(&mut chart, panel, (x0, x1), (y0, y1)).map_err(|e| err(&e))?;
         chart
             .configure_series_labels()
             .label_font((FAMILY, 14))
@@ -385,6 +366,48 @@ pub fn panels(
             .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// A panel's reference lines and series, with their legend entries.
+fn draw_lines<'a>(
+    chart: &mut Chart<'a>,
+    panel: &Panel,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> DrawResult<'a> {
+    // Values outside the chart (a diverging run) are clipped to its edge
+    // rather than dropped, so the blow-up stays visible.
+    let clip = |&(x, y): &(f64, f64)| y.is_finite().then_some((x, y.clamp(y0, y1)));
+    for (level, label) in &panel.reference_lines {
+        let style = ShapeStyle::from(&BLACK.mix(0.6)).stroke_width(1);
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(x0, *level), (x1, *level)],
+                6,
+                4,
+                style,
+            ))
+            .map_err(|e| err(&e))?
+            .label(label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+    }
+    for s in &panel.series {
+        let colour = s.colour;
+        let line = ShapeStyle::from(&colour).stroke_width(2);
+        let clipped: Vec<(f64, f64)> = s.points.iter().filter_map(clip).collect();
+        let anno = match s.style {
+            Style::Line => chart.draw_series(LineSeries::new(clipped, line)),
+            Style::Dashed => chart.draw_series(DashedLineSeries::new(clipped, 8, 5, line)),
+            Style::Points => chart.draw_series(
+                clipped
+                    .into_iter()
+                    .map(move |p| Circle::new(p, 3, colour.filled())),
+            ),
+        }?;
+        anno.label(s.label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], line));
+    }
     Ok(())
 }
 

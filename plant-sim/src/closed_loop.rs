@@ -228,8 +228,21 @@ pub fn run_closed_loop(
         },
         observe,
     );
+    Ok(finished(setup, summary, &controller, all_us, triggered_us, &score))
+}
+
+/// What a closed loop reports once it has run: the controller's counters
+/// and estimates, the update times and the prediction score.
+fn finished(
+    setup: &ControllerSetup,
+    summary: RunSummary,
+    controller: &Controller,
+    mut all_us: Vec<f64>,
+    mut triggered_us: Vec<f64>,
+    score: &PredictionScore,
+) -> ClosedLoopRun {
     let counters: Counters = *controller.counters();
-    Ok(ClosedLoopRun {
+    ClosedLoopRun {
         controller: setup.kind.as_str(),
         summary,
         triggered: counters.triggered > 0,
@@ -247,7 +260,7 @@ pub fn run_closed_loop(
         mass_source: setup.config.mass_source.as_str(),
         mass_estimate_kg: controller.mass_estimate_kg(),
         excitation_prediction_rmse: score.rmse(),
-    })
+    }
 }
 
 /// u of an expectation `(t0, dt, u)` at `ahead_s` after its start (0 past its end).

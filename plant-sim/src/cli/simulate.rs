@@ -1,6 +1,7 @@
 //! `plant-sim simulate`: one condition from the plant's own rest state, open
 //! loop or with a controller in the lockstep loop.
 
+use super::plant::Plant;
 use super::{CliError, PersonArgs, PlantArgs, SourceArgs};
 use crate::closed_loop::{ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop};
 use crate::simulate::{Condition, RunSummary, Sample};
@@ -124,28 +125,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     }
     let condition = Condition::new(args.amplitude, args.period, args.hops)
         .with_variation(args.person.variation());
-    // The controller believes the parameters as configured, with its own mass.
-    let mut beliefs = plant.params.clone();
-    if let Some(mass_kg) = args.controller_mass {
-        beliefs.body.mass_kg = mass_kg;
-        beliefs.validate().map_err(|source| CliError::Override {
-            option: "--controller-mass",
-            source,
-        })?;
-    }
-    let mut setup = ControllerSetup {
-        kind: args.controller,
-        config: control::ControllerConfig::from_params(&beliefs).with_configured_sources(),
-        beliefs,
-    };
-    setup.config.excitation_belief = args.excitation_belief;
-    setup.config.excitation_source = args.sources.excitation_source;
-    setup.config.mass_source = args.sources.mass_source;
-    setup.config.nmpc.qp_solver = args.qp_solver;
-    setup.config.activation_source = match args.activation_source {
-        ActivationArg::Observed => ActivationSource::Observed,
-        ActivationArg::Believed => ActivationSource::Believed,
-    };
+    let setup = controller_setup(args, &plant)?;
     let closed = |observe: &mut dyn FnMut(&Sample)| {
         run_closed_loop(
             &plant.model,
@@ -170,6 +150,45 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             run
         }
     };
+    print_report(args, &plant, &condition, &setup, &run);
+    Ok(())
+}
+
+/// The controller of the run: it believes the parameters as configured,
+/// with its own mass, and the options' sources and solver.
+fn controller_setup(args: &SimulateArgs, plant: &Plant) -> Result<ControllerSetup, CliError> {
+    let mut beliefs = plant.params.clone();
+    if let Some(mass_kg) = args.controller_mass {
+        beliefs.body.mass_kg = mass_kg;
+        beliefs.validate().map_err(|source| CliError::Override {
+            option: "--controller-mass",
+            source,
+        })?;
+    }
+    let mut setup = ControllerSetup {
+        kind: args.controller,
+        config: control::ControllerConfig::from_params(&beliefs).with_configured_sources(),
+        beliefs,
+    };
+    setup.config.excitation_belief = args.excitation_belief;
+    setup.config.excitation_source = args.sources.excitation_source;
+    setup.config.mass_source = args.sources.mass_source;
+    setup.config.nmpc.qp_solver = args.qp_solver;
+    setup.config.activation_source = match args.activation_source {
+        ActivationArg::Observed => ActivationSource::Observed,
+        ActivationArg::Believed => ActivationSource::Believed,
+    };
+    Ok(setup)
+}
+
+/// Prints the run's report: one JSON object with `--json`, else the table.
+fn print_report(
+    args: &SimulateArgs,
+    plant: &Plant,
+    condition: &Condition,
+    setup: &ControllerSetup,
+    run: &ClosedLoopRun,
+) {
     let threshold_n = plant.params.control.threshold_n;
     if args.json {
         let report = Report {
@@ -215,13 +234,12 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     } else {
         print!(
             "{}",
-            summary(&run.summary, plant.model.mass_kg(), threshold_n, &run)
+            summary(&run.summary, plant.model.mass_kg(), threshold_n, run)
         );
         if let Some(path) = &args.trace {
             println!("trace: {}", path.display());
         }
     }
-    Ok(())
 }
 
 /// The readable report of a run.

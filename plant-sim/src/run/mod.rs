@@ -193,39 +193,7 @@ fn summarize(
 ) -> RunSummary {
     let c = &out.counters;
     let plan = &checked.plan;
-    let mut latency_us: std::collections::BTreeMap<String, Percentiles> = Stage::ALL
-        .iter()
-        .map(|s| (s.key().to_owned(), Percentiles::of(out.stages.get(*s))))
-        .collect();
-    latency_us.insert(
-        "monitor_lateness".to_owned(),
-        Percentiles::of(&report.lateness),
-    );
-    let commands_rejected_by_reason = REJECT_REASONS
-        .iter()
-        .zip(c.rejected_by_reason)
-        .filter(|(_, n)| *n > 0)
-        .map(|(k, n)| ((*k).to_owned(), n))
-        .collect();
-    let command_publishers_refused_by_reason = device::PUBLISHER_REFUSAL_REASONS
-        .iter()
-        .zip(c.publishers_refused_by_reason)
-        .filter(|(_, n)| *n > 0)
-        .map(|(k, n)| ((*k).to_owned(), n))
-        .collect();
     let peaks = &out.hop_peaks_n;
-    let max_after_first = crate::simulate::max_after_first_hop_n(peaks);
-    let mut warnings = report.warnings.clone();
-    warnings.extend(out.warnings.iter().cloned());
-    if let Some(refused) = &out.command_publisher_refused {
-        warnings.push(format!(
-            "{} commands of a refused publisher dropped; last refused: {refused}",
-            c.commands_unauthorized
-        ));
-    }
-    if c.receive_errors > 0 {
-        warnings.push(format!("{} command receive errors", c.receive_errors));
-    }
     RunSummary {
         pacing: plan.pacing,
         instance: plan.instance.clone(),
@@ -249,9 +217,12 @@ fn summarize(
         late_commands: c.late_commands,
         commands_received: c.commands_received,
         commands_rejected: c.commands_rejected,
-        commands_rejected_by_reason,
+        commands_rejected_by_reason: nonzero_by_reason(&REJECT_REASONS, &c.rejected_by_reason),
         commands_unauthorized: c.commands_unauthorized,
-        command_publishers_refused_by_reason,
+        command_publishers_refused_by_reason: nonzero_by_reason(
+            &device::PUBLISHER_REFUSAL_REASONS,
+            &c.publishers_refused_by_reason,
+        ),
         command_publisher_refused: out.command_publisher_refused.clone(),
         commands_out_of_order: c.commands_out_of_order,
         command_force_min_n: c.command_force_min_n,
@@ -259,16 +230,7 @@ fn summarize(
         controller_seen: out.controller_seen,
         controller_lost_events: c.controller_lost_events,
         controller_episodes: out.episodes.clone(),
-        misses: out
-            .misses
-            .iter()
-            .map(|m| summary::MissRecord {
-                tick: m.tick,
-                t_s: m.tick as f64 * plan.watch.zoh_ns as f64 / 1e9,
-                class: m.class.to_owned(),
-                cause: m.cause.to_owned(),
-            })
-            .collect(),
+        misses: miss_records(out, plan.watch.zoh_ns),
         host_stalls: report.stalls,
         longest_host_stall_ms: report.longest_stall_ns as f64 / 1e6,
         host_stalled_ms: report.stalled_ns as f64 / 1e6,
@@ -278,16 +240,72 @@ fn summarize(
         mean_actuator_force_before_start_n: out.mean_actuator_force_before_start_n,
         excitation_source: args.excitation_source.as_str().to_owned(),
         max_peak_n: peaks.iter().copied().fold(0.0, f64::max),
-        max_peak_after_first_hop_n: max_after_first,
+        max_peak_after_first_hop_n: crate::simulate::max_after_first_hop_n(peaks),
         hops_with_host_stall_misses: out.hops_with_host_stall_misses.clone(),
         max_actuator_force_n: out.actuator_peak_n,
         mean_actuator_force_n: out.actuator_mean_n,
-        latency_us,
+        latency_us: latency_us(out, report),
         faults: plan.faults.clone(),
         faults_injected: out.faults_injected,
         stall: plan.stall,
         trace: args.trace.as_ref().map(|p| p.display().to_string()),
         hgrm_dir: args.hgrm_dir.as_ref().map(|p| p.display().to_string()),
-        warnings,
+        warnings: warnings(out, report),
     }
+}
+
+/// Every stage's latency percentiles, and the stall monitors' lateness.
+fn latency_us(
+    out: &LoopOutput,
+    report: &monitor::MonitorReport,
+) -> std::collections::BTreeMap<String, Percentiles> {
+    let mut latency_us: std::collections::BTreeMap<String, Percentiles> = Stage::ALL
+        .iter()
+        .map(|s| (s.key().to_owned(), Percentiles::of(out.stages.get(*s))))
+        .collect();
+    latency_us.insert(
+        "monitor_lateness".to_owned(),
+        Percentiles::of(&report.lateness),
+    );
+    latency_us
+}
+
+/// The reasons whose count is not zero, with their counts.
+fn nonzero_by_reason(reasons: &[&str], counts: &[u64]) -> std::collections::BTreeMap<String, u64> {
+    reasons
+        .iter()
+        .zip(counts)
+        .filter(|(_, n)| **n > 0)
+        .map(|(k, n)| ((*k).to_owned(), *n))
+        .collect()
+}
+
+/// The missed ticks, each with its time on the plant's clock.
+fn miss_records(out: &LoopOutput, zoh_ns: u64) -> Vec<summary::MissRecord> {
+    out.misses
+        .iter()
+        .map(|m| summary::MissRecord {
+            tick: m.tick,
+            t_s: m.tick as f64 * zoh_ns as f64 / 1e9,
+            class: m.class.to_owned(),
+            cause: m.cause.to_owned(),
+        })
+        .collect()
+}
+
+/// The monitors' and the loop's warnings, and what the counters warn of.
+fn warnings(out: &LoopOutput, report: &monitor::MonitorReport) -> Vec<String> {
+    let c = &out.counters;
+    let mut warnings = report.warnings.clone();
+    warnings.extend(out.warnings.iter().cloned());
+    if let Some(refused) = &out.command_publisher_refused {
+        warnings.push(format!(
+            "{} commands of a refused publisher dropped; last refused: {refused}",
+            c.commands_unauthorized
+        ));
+    }
+    if c.receive_errors > 0 {
+        warnings.push(format!("{} command receive errors", c.receive_errors));
+    }
+    warnings
 }

@@ -49,9 +49,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     let pool = parallel::thread_pool(args.jobs)?;
     let reproduction = pool
         .install(|| reproduce::run_protocol(&grid, &experiments, || progress.inc(1)))
-        .map_err(CliError::closed_loop(
-            "the reference controller configuration was refused",
-        ))?;
+        .map_err(CliError::closed_loop(REFUSED))?;
     progress.finish_and_clear();
 
     for runs in &reproduction.experiments {
@@ -60,21 +58,12 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         reproduce::write_csv(BufWriter::new(file), runs).map_err(CliError::io(&path))?;
     }
     figures::contour_panels(&reproduction, &args.out)?;
-    figures::time_series(&args.out, reproduction.threshold_n).map_err(|e| match e {
-        figures::FigureError::Plot(p) => CliError::Plot(p),
-        figures::FigureError::Run(r) => {
-            CliError::closed_loop("the reference controller configuration was refused")(r)
-        }
-    })?;
+    figures::time_series(&args.out, reproduction.threshold_n).map_err(figure_failed)?;
     figures::sensitivity(&reproduction, &args.out)?;
-    let refused = "the reference controller configuration was refused";
     let person = pool
         .install(reproduce::person::run_study)
-        .map_err(CliError::closed_loop(refused))?;
-    reproduce::person::prediction_figure(&args.out).map_err(|e| match e {
-        figures::FigureError::Plot(p) => CliError::Plot(p),
-        figures::FigureError::Run(r) => CliError::closed_loop(refused)(r),
-    })?;
+        .map_err(CliError::closed_loop(REFUSED))?;
+    reproduce::person::prediction_figure(&args.out).map_err(figure_failed)?;
 
     let facts = report::RunFacts {
         command: if args.grid_stride == 1 {
@@ -109,6 +98,17 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
     );
     println!("report: {}", path.display());
     Ok(())
+}
+
+/// Why a closed loop of the reproduction could not start.
+const REFUSED: &str = "the reference controller configuration was refused";
+
+/// A figure that could not be drawn, or whose runs could not start.
+fn figure_failed(e: figures::FigureError) -> CliError {
+    match e {
+        figures::FigureError::Plot(p) => CliError::Plot(p),
+        figures::FigureError::Run(r) => CliError::closed_loop(REFUSED)(r),
+    }
 }
 
 /// Cores and kernel, for the report's header.

@@ -141,55 +141,22 @@ pub fn time_series(out: &Path, threshold_n: f64) -> Result<(), FigureError> {
         let none = trace(ControllerKind::None, c)?;
         let nmpc = trace(ControllerKind::Nmpc, c)?;
         let pd = trace(ControllerKind::Pd, c)?;
-        panels[0].series.push(series(
-            format!("u, A = {a}"),
-            &none.t_s,
-            &none.excitation,
-            i,
-            Style::Dashed,
-        ));
-        panels[0].series.push(series(
-            format!("a, A = {a}"),
-            &none.t_s,
-            &none.activation,
-            i,
-            Style::Line,
-        ));
-        panels[1].series.push(series(
-            format!("none, A = {a}"),
-            &none.t_s,
-            &none.tendon_force_n,
-            i,
-            Style::Dashed,
-        ));
-        panels[1].series.push(series(
-            format!("NMPC, A = {a}"),
-            &nmpc.t_s,
-            &nmpc.tendon_force_n,
-            i,
-            Style::Line,
-        ));
-        panels[2].series.push(series(
-            format!("PD, A = {a}"),
-            &pd.t_s,
-            &pd.tendon_force_n,
-            i,
-            Style::Line,
-        ));
-        panels[3].series.push(series(
-            format!("NMPC, A = {a}"),
-            &nmpc.t_s,
-            &nmpc.actuator_force_n,
-            i,
-            Style::Line,
-        ));
-        panels[3].series.push(series(
-            format!("PD, A = {a}"),
-            &pd.t_s,
-            &pd.actuator_force_n,
-            i,
-            Style::Dashed,
-        ));
+        // (panel, what is drawn, which run, which signal, style)
+        let drawn: [(usize, &str, &Trace, &[f64], Style); 7] = [
+            (0, "u", &none, &none.excitation, Style::Dashed),
+            (0, "a", &none, &none.activation, Style::Line),
+            (1, "none", &none, &none.tendon_force_n, Style::Dashed),
+            (1, "NMPC", &nmpc, &nmpc.tendon_force_n, Style::Line),
+            (2, "PD", &pd, &pd.tendon_force_n, Style::Line),
+            (3, "NMPC", &nmpc, &nmpc.actuator_force_n, Style::Line),
+            (3, "PD", &pd, &pd.actuator_force_n, Style::Dashed),
+        ];
+        for (panel, name, run, values, style) in drawn {
+            let label = format!("{name}, A = {a}");
+            panels[panel]
+                .series
+                .push(series(label, &run.t_s, values, i, style));
+        }
     }
     plot::panels(&out.join("fig6-time-series.png"), &panels, 1100, 330)?;
     Ok(())
