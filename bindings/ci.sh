@@ -39,7 +39,17 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
-if [[ ! -f "$lib_dir/libtendon_device.so" || ! -f "$lib_dir/libtendon_device.a" ]]; then
+# `cargo test --workspace` links the library's staticlib and cdylib into
+# target/debug/deps without copying them up to target/debug; taking them
+# from there (when they are the newer build) spares CI a second build of
+# the dependencies under `cargo build -p`'s other feature set.
+has_libs() { [[ -f "$1/libtendon_device.so" && -f "$1/libtendon_device.a" ]]; }
+if [[ -z "${TENDON_LIB_DIR:-}" ]] && has_libs "$lib_dir/deps"; then
+  if ! has_libs "$lib_dir" || [[ "$lib_dir/deps/libtendon_device.so" -nt "$lib_dir/libtendon_device.so" ]]; then
+    lib_dir="$lib_dir/deps"
+  fi
+fi
+if ! has_libs "$lib_dir"; then
   step "cargo build -p tendon-device-c"
   cargo build -p tendon-device-c
 fi
