@@ -5,6 +5,48 @@ use model::params::ControlLimits;
 use model::rules::{Broken, Rule, broken, count_within, relation, within};
 use serde::{Deserialize, Serialize};
 
+/// A configuration the controller cannot run with.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("invalid model parameters: {0}")]
+    Params(#[from] model::ParamError),
+    /// `key` as written under `[controller]` (e.g. `limits.actuator_max`).
+    #[error("controller setting `{key}` = {value}: {rule}")]
+    Invalid {
+        key: String,
+        value: f64,
+        rule: &'static str,
+    },
+}
+
+impl ConfigError {
+    fn broken(b: Broken) -> Self {
+        ConfigError::Invalid {
+            key: b.key(),
+            value: b.rule.value,
+            rule: b.rule.rule,
+        }
+    }
+}
+
+/// `value` must be finite and meet `ok`, else the error naming `key`.
+pub(crate) fn check(
+    key: &'static str,
+    value: f64,
+    ok: bool,
+    rule: &'static str,
+) -> Result<(), ConfigError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid {
+            key: key.to_owned(),
+            value,
+            rule,
+        })
+    }
+}
+
 /// How the desired tendon force profile is built from the prediction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -267,20 +309,24 @@ pub const MAX_PREDICTION_STEPS: f64 = 10_000.0;
 impl ControllerConfig {
     /// Every rule of the controller's settings, keys as written under
     /// `[controller]`; a new key is one line of this table.
-    pub fn validate(&self) -> Result<(), crate::ConfigError> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         self.broken_rules()
             .first()
-            .map_or(Ok(()), |&b| Err(crate::ConfigError::broken(b)))
+            .map_or(Ok(()), |&b| Err(ConfigError::broken(b)))
     }
 
     /// Every rule that does not hold, keys as written under `[controller]`.
     pub fn broken_rules(&self) -> Vec<Broken> {
-        broken(&[("limits.", &self.limits.rules()), ("", &self.rules())])
+        broken(&[
+            ("limits.", &self.limits.rules()),
+            ("", &self.solver_rules()),
+            ("", &self.belief_rules()),
+        ])
     }
 
-    fn rules(&self) -> [Rule; 14] {
+    /// The rules of the NMPC's horizon, cost and solver.
+    fn solver_rules(&self) -> [Rule; 10] {
         let (l, w, n) = (&self.limits, &self.weights, &self.nmpc);
-        let dt = self.predictor_dt_s;
         [
             relation(
                 "limits.horizon_max",
@@ -348,6 +394,13 @@ impl ControllerConfig {
                 50_000.0,
                 "must be in [0, 50000] N",
             ),
+        ]
+    }
+
+    /// The rules of the belief, the release and the predictor's step.
+    fn belief_rules(&self) -> [Rule; 4] {
+        let (l, dt) = (&self.limits, self.predictor_dt_s);
+        [
             relation(
                 "excitation_belief",
                 self.excitation_belief,

@@ -1,19 +1,26 @@
 //! One interface for every controller of the comparison, and the fallback
 //! chain that makes its answer always usable.
 
-use crate::excitation::{ExcitationPredictor, MeasuredActivation};
+use crate::config::check;
+use crate::excitation::ExcitationBelief;
 use crate::mass::MassEstimator;
-use crate::nmpc::Nmpc;
-use crate::predictor::{ExpectedExcitation, TendonForcePredictor};
+use crate::predictor::TendonForcePredictor;
 use crate::{
-    ActivationSource, Command, ControllerConfig, Counters, ExcitationSource, MassSource,
-    Measurement, Mode, NmpcProblem, PredictivePd, UpdatePhase, choose_horizon,
-    desired_force_profile,
+    Command, ConfigError, ControllerConfig, Counters, MassSource, Measurement, Mode, NmpcProblem,
+    UpdatePhase, choose_horizon,
 };
-use model::person::{Hop, MAX_COMING_HOPS};
+use model::person::Hop;
 use model::{HalfSine, Model, Params};
 
+mod forecast;
 mod handover;
+mod law;
+mod targets;
+
+pub use forecast::Forecast;
+use forecast::ForecastBuffer;
+use law::Law;
+use targets::Targets;
 
 /// The controllers of the paper's comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -62,71 +69,59 @@ impl std::str::FromStr for ControllerKind {
     }
 }
 
-/// A configuration the controller cannot run with.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    #[error("invalid model parameters: {0}")]
-    Params(#[from] model::ParamError),
-    /// `key` as written under `[controller]` (e.g. `limits.actuator_max`).
-    #[error("controller setting `{key}` = {value}: {rule}")]
-    Invalid {
-        key: String,
-        value: f64,
-        rule: &'static str,
-    },
-}
-
-impl ConfigError {
-    pub(crate) fn broken(b: model::rules::Broken) -> Self {
-        ConfigError::Invalid {
-            key: b.key(),
-            value: b.rule.value,
-            rule: b.rule.rule,
-        }
-    }
-}
-
-/// A tendon-force controller: `update` once per ZOH period.
+/// A tendon-force controller (the paper's section II.B): `update` once per
+/// ZOH period.
 #[derive(Debug)]
 pub struct Controller {
-    kind: ControllerKind,
+    /// The settings in force.
     config: ControllerConfig,
-    excitation: ExpectedExcitation,
+    /// The model of the person, run forward unaided.
     predictor: TendonForcePredictor,
-    /// Predictor steps per collocation interval.
-    steps_per_node: usize,
-    pd: PredictivePd,
-    nmpc: Option<Box<Nmpc>>,
-    desired_n: Vec<f64>,
-    predicted_at_nodes_n: Vec<f64>,
-    last_force_n: f64,
-    /// (time, activation) of the controller's own activation, when it keeps one.
-    believed_activation: Option<(f64, f64)>,
-    /// The `predicted` source: the excitation predictor and the activation
-    /// integrated from the measured excitation.
-    excitation_predictor: ExcitationPredictor,
-    measured_activation: MeasuredActivation,
-    /// The `oracle` source: the hops the shell told.
-    oracle_hops: [Hop; MAX_COMING_HOPS],
-    oracle_count: usize,
-    /// The excitation expected at every predictor step of the last update.
-    expected_u: Vec<f64>,
-    expected_t0_s: f64,
+    /// What the person's excitation will be.
+    belief: ExcitationBelief,
+    law: Law,
+    /// Horizon and desired force of a triggered update.
+    targets: Targets,
+    /// The excitation the last update expected.
+    forecast: ForecastBuffer,
     mass: MassEstimator,
+    /// The force commanded last, which a release ramps down from.
+    last_force_n: f64,
+    /// The newest sample observed: one seen twice counts once.
     last_observed_t_s: Option<f64>,
     counters: Counters,
 }
 
-fn check(key: &'static str, value: f64, ok: bool, rule: &'static str) -> Result<(), ConfigError> {
-    if value.is_finite() && ok {
-        Ok(())
+/// The predictor's step and the predictor steps of one ZOH period, or the
+/// setting that does not fit.
+fn predictor_steps(config: &ControllerConfig, model: &Model) -> Result<(f64, usize), ConfigError> {
+    let limits = &config.limits;
+    let predictor_dt_s = if config.predictor_dt_s > 0.0 {
+        config.predictor_dt_s
     } else {
-        Err(ConfigError::Invalid {
-            key: key.to_owned(),
-            value,
-            rule,
-        })
-    }
+        model.dt_s()
+    };
+    check(
+        "predictor_dt_s",
+        config.predictor_dt_s,
+        config.predictor_dt_s >= 0.0 && predictor_dt_s <= 0.002,
+        "must be 0 (the plant's step) or in (0, 0.002] s",
+    )?;
+    let steps_per_zoh = (limits.zoh_s / predictor_dt_s).round() as usize;
+    check(
+        "limits.zoh",
+        limits.zoh_s,
+        steps_per_zoh >= 1 && (steps_per_zoh as f64 * predictor_dt_s - limits.zoh_s).abs() < 1e-9,
+        "must be a whole number of predictor steps",
+    )?;
+    let m = config.nmpc.collocation_per_zoh;
+    check(
+        "nmpc.collocation_per_zoh",
+        m as f64,
+        m >= 1 && steps_per_zoh.is_multiple_of(2 * m),
+        "must divide the predictor steps of one ZOH period into an even number per interval",
+    )?;
+    Ok((predictor_dt_s, steps_per_zoh))
 }
 
 impl Controller {
@@ -141,87 +136,32 @@ impl Controller {
         config.validate()?;
         let limits = &config.limits;
         let model = Model::new(params);
-        let predictor_dt_s = if config.predictor_dt_s > 0.0 {
-            config.predictor_dt_s
-        } else {
-            model.dt_s()
-        };
-        check(
-            "predictor_dt_s",
-            config.predictor_dt_s,
-            config.predictor_dt_s >= 0.0 && predictor_dt_s <= 0.002,
-            "must be 0 (the plant's step) or in (0, 0.002] s",
-        )?;
-        let steps_per_zoh = (limits.zoh_s / predictor_dt_s).round() as usize;
-        check(
-            "limits.zoh",
-            limits.zoh_s,
-            steps_per_zoh >= 1
-                && (steps_per_zoh as f64 * predictor_dt_s - limits.zoh_s).abs() < 1e-9,
-            "must be a whole number of predictor steps",
-        )?;
+        let (predictor_dt_s, steps_per_zoh) = predictor_steps(config, &model)?;
         let m = config.nmpc.collocation_per_zoh;
-        check(
-            "nmpc.collocation_per_zoh",
-            m as f64,
-            m >= 1 && steps_per_zoh.is_multiple_of(2 * m),
-            "must divide the predictor steps of one ZOH period into an even number per interval",
-        )?;
-        let bounds = Some((limits.actuator_min_n, limits.actuator_max_n));
-        let pd = PredictivePd::new(
-            limits.pd_kp,
-            limits.pd_kd,
-            limits.zoh_s,
-            config.pd_form,
-            if kind.is_bounded() { bounds } else { None },
-        );
         let max_steps = choose_horizon(
             limits.horizon_max_s,
             limits.horizon_min_s,
             limits.horizon_max_s,
             limits.zoh_s,
         );
-        let max_nodes = max_steps * m + 1;
-        let nmpc = match kind {
-            ControllerKind::Nmpc => Some(Box::new(Nmpc::new(
-                &model,
-                config,
-                max_steps,
-                predictor_dt_s,
-            )?)),
-            _ => None,
-        };
+        let law = Law::new(kind, config, &model, max_steps, predictor_dt_s)?;
         let predictor = TendonForcePredictor::new(model, limits.horizon_max_s, predictor_dt_s);
-        let steps = predictor.steps();
         Ok(Self {
-            kind,
             config: config.clone(),
-            excitation: ExpectedExcitation {
-                profile: excitation,
-                excitation_belief_scale: 1.0 + config.excitation_belief,
-            },
+            belief: ExcitationBelief::new(config, excitation),
             mass: MassEstimator::new(predictor.model()),
+            forecast: ForecastBuffer::new(predictor.steps()),
             predictor,
-            steps_per_node: steps_per_zoh / m,
-            pd,
-            nmpc,
-            desired_n: vec![0.0; max_nodes],
-            predicted_at_nodes_n: vec![0.0; max_nodes],
+            law,
+            targets: Targets::new(steps_per_zoh / m, max_steps * m + 1),
             last_force_n: 0.0,
-            believed_activation: None,
-            excitation_predictor: ExcitationPredictor::new(config.excitation_predictor, excitation),
-            measured_activation: MeasuredActivation::default(),
-            oracle_hops: [Hop::default(); MAX_COMING_HOPS],
-            oracle_count: 0,
-            expected_u: vec![0.0; steps + 1],
-            expected_t0_s: 0.0,
             last_observed_t_s: None,
             counters: Counters::default(),
         })
     }
 
     pub fn kind(&self) -> ControllerKind {
-        self.kind
+        self.law.kind()
     }
 
     /// The settings in force.
@@ -230,8 +170,8 @@ impl Controller {
     }
 
     #[cfg(test)]
-    pub(crate) fn nmpc_mut(&mut self) -> Option<&mut Nmpc> {
-        self.nmpc.as_deref_mut()
+    pub(crate) fn nmpc_mut(&mut self) -> Option<&mut crate::Nmpc> {
+        self.law.nmpc_mut()
     }
 
     /// What the controller has done since it was built.
@@ -247,19 +187,19 @@ impl Controller {
     /// The half sine the controller expects (configured, or the newest
     /// profile it was told).
     pub fn expected_excitation(&self) -> HalfSine {
-        self.excitation.profile
+        self.belief.profile()
     }
 
     /// The excitation the controller is told to expect from now on.
     pub fn set_expected_excitation(&mut self, profile: HalfSine) {
-        self.excitation.profile = profile;
+        self.belief.set_profile(profile);
     }
 
     /// The coming hops, for the `oracle` source: the hop under way and the
-    /// next ones (at most MAX_COMING_HOPS are kept). Call before `update`.
+    /// next ones (at most MAX_COMING_HOPS are kept). Call before `update`,
+    /// whenever the shell learns new ones.
     pub fn set_oracle_hops(&mut self, hops: &[Hop]) {
-        self.oracle_count = hops.len().min(MAX_COMING_HOPS);
-        self.oracle_hops[..self.oracle_count].copy_from_slice(&hops[..self.oracle_count]);
+        self.belief.set_oracle_hops(hops);
     }
 
     /// The body mass the controller's model uses now (kg): the running
@@ -268,37 +208,28 @@ impl Controller {
         self.predictor.model().mass_kg()
     }
 
-    /// The excitation the last update expected: (t0, dt, u at t0 + i dt)
-    /// over horizon_max at the predictor's step.
-    pub fn excitation_prediction(&self) -> (f64, f64, &[f64]) {
-        (
-            self.expected_t0_s,
-            self.predictor.prediction().dt_s,
-            &self.expected_u,
-        )
+    /// The excitation the last update expected, over horizon_max at the
+    /// predictor's step.
+    pub fn excitation_prediction(&self) -> Forecast<'_> {
+        self.forecast.view(self.predictor.prediction().dt_s)
     }
 
     /// Forgets plans, error histories, the person's pace and the mass
     /// estimate (a new plant, a restart).
     pub fn reset(&mut self) {
-        self.pd.reset(0.0);
-        if let Some(n) = self.nmpc.as_mut() {
-            n.forget_plan();
-        }
+        self.law.forget_plans(0.0);
         self.last_force_n = 0.0;
-        self.believed_activation = None;
-        self.excitation_predictor.reset();
-        self.measured_activation.reset();
+        self.belief.reset();
         self.mass.reset();
         self.apply_mass(self.mass.estimate_kg());
         self.last_observed_t_s = None;
     }
 
     /// One sample of the 1 kHz stream, between updates: feeds the excitation
-    /// predictor, the measured activation and the mass estimate. Cheap and
-    /// allocation-free; `update` calls it for its own sample, and a sample
-    /// seen twice counts once. Shells that can should call it for every
-    /// sample (see the `excitation` module for why).
+    /// belief and the mass estimate. Cheap and allocation-free; `update`
+    /// calls it for its own sample, and a sample seen twice counts once.
+    /// Shells that can should call it for every sample (see the
+    /// `excitation` module for why).
     pub fn observe(&mut self, observation: &Measurement) {
         if !plausible(observation)
             || self
@@ -309,8 +240,7 @@ impl Controller {
         }
         self.last_observed_t_s = Some(observation.time_s);
         let o = observation;
-        self.excitation_predictor.observe(o.time_s, o.excitation);
-        self.measured_activation
+        self.belief
             .observe(self.predictor.model(), o.time_s, o.excitation);
         self.mass.observe(
             o.time_s,
@@ -323,69 +253,9 @@ impl Controller {
     /// Sets the mass of the predictor's and the NMPC's models.
     fn apply_mass(&mut self, mass_kg: f64) {
         self.predictor.set_mass_kg(mass_kg);
-        if let Some(n) = self.nmpc.as_mut() {
+        if let Some(n) = self.law.nmpc_mut() {
             n.set_mass_kg(mass_kg);
         }
-    }
-
-    /// u the `oracle` or `configured` source expects at `t_s`.
-    fn expected_at(&self, t_s: f64) -> f64 {
-        match self.config.excitation_source {
-            ExcitationSource::Oracle => {
-                self.excitation.excitation_belief_scale
-                    * self.oracle_hops[..self.oracle_count]
-                        .iter()
-                        .map(|h| h.excitation_at(t_s))
-                        .sum::<f64>()
-            }
-            _ => self.excitation.at(t_s),
-        }
-    }
-
-    /// Fills the expected excitation over the horizon and returns the activation to start from.
-    fn expect_excitation(&mut self, observation: &Measurement) -> f64 {
-        let dt = self.predictor.prediction().dt_s;
-        let t0 = observation.time_s;
-        self.expected_t0_s = t0;
-        if self.config.excitation_source == ExcitationSource::Predicted {
-            self.excitation_predictor
-                .predict(t0, dt, &mut self.expected_u);
-            let scale = self.excitation.excitation_belief_scale;
-            self.expected_u.iter_mut().for_each(|u| *u *= scale);
-            return self.measured_activation.at(self.predictor.model(), t0);
-        }
-        for i in 0..self.expected_u.len() {
-            self.expected_u[i] = self.expected_at(t0 + i as f64 * dt);
-        }
-        match self.config.activation_source {
-            ActivationSource::Observed => observation.activation,
-            ActivationSource::Believed => self.believed_activation_at(observation),
-        }
-    }
-
-    /// Advances the controller's own activation to the observation's time with
-    /// the excitation it expects (RK4 at the predictor's step, as the plant does).
-    fn believed_activation_at(&mut self, observation: &Measurement) -> f64 {
-        let dt = self.predictor.prediction().dt_s;
-        let (t_last, mut a) = match self.believed_activation {
-            // A time going back or a gap of over a second is a new run: start from the sample.
-            Some((t, a)) if observation.time_s >= t - 1e-9 && observation.time_s - t <= 1.0 => {
-                (t, a)
-            }
-            _ => (observation.time_s, observation.activation.clamp(0.0, 1.0)),
-        };
-        let steps = ((observation.time_s - t_last) / dt).round() as usize;
-        let model = self.predictor.model();
-        for k in 0..steps {
-            let u = self.expected_at(t_last + k as f64 * dt);
-            let k1 = model.activation_rate(u, a);
-            let k2 = model.activation_rate(u, a + 0.5 * dt * k1);
-            let k3 = model.activation_rate(u, a + 0.5 * dt * k2);
-            let k4 = model.activation_rate(u, a + dt * k3);
-            a = a + dt / 6.0 * k1 + dt / 3.0 * k2 + dt / 3.0 * k3 + dt / 6.0 * k4;
-        }
-        self.believed_activation = Some((t_last + steps as f64 * dt, a));
-        a
     }
 
     fn limit(&self, force_n: f64) -> f64 {
@@ -393,7 +263,7 @@ impl Controller {
         if !force_n.is_finite() {
             return l.actuator_min_n.max(0.0);
         }
-        if self.kind.is_bounded() {
+        if self.law.is_bounded() {
             crate::bounded(force_n, l.actuator_min_n, l.actuator_max_n)
         } else {
             force_n
@@ -418,8 +288,7 @@ impl Controller {
 
     /// A rejected or unusable observation: the shifted plan while one lasts, else zero.
     fn fallback_without_state(&mut self) -> Command {
-        let planned = self.nmpc.as_mut().and_then(|n| n.next_planned_force_n());
-        let command = match planned {
+        let command = match self.law.next_planned_force_n() {
             Some(force_n) => Command {
                 actuator_force_n: force_n,
                 mode: Mode::FallbackShiftedPlan,
@@ -447,7 +316,7 @@ impl Controller {
         probe: &mut dyn FnMut(UpdatePhase),
     ) -> Command {
         self.counters.updates += 1;
-        if self.kind == ControllerKind::None {
+        if matches!(self.law, Law::None) {
             return self.finish(Command::default());
         }
         if !plausible(observation) {
@@ -460,7 +329,7 @@ impl Controller {
         let observation = self.starting_observation(observation);
         let prediction = self
             .predictor
-            .predict_tendon_force_from(&observation, &self.expected_u);
+            .predict_tendon_force_from(&observation, &self.forecast.excitation);
         if !prediction.is_finite() {
             return self.fallback_without_state();
         }
@@ -468,12 +337,11 @@ impl Controller {
         if peak_n <= self.config.limits.threshold_n {
             return self.idle(peak_n, peak_after_s);
         }
-        let (base, next_error_n) = self.plan_targets(peak_n, peak_after_s);
-        if matches!(
-            self.kind,
-            ControllerKind::Pd | ControllerKind::PdUnconstrained
-        ) {
-            let force_n = self.pd.step(next_error_n);
+        let (base, next_error_n) =
+            self.targets
+                .plan(&self.config, self.predictor.prediction(), peak_n, peak_after_s);
+        if let Law::Pd(pd) = &mut self.law {
+            let force_n = pd.step(next_error_n);
             return self.finish(Command {
                 actuator_force_n: force_n,
                 mode: Mode::Assisting,
@@ -495,24 +363,26 @@ impl Controller {
 
     /// The observation the prediction starts from: a slack tendon's sensor
     /// noise below zero is a slack tendon, and the activation is the
-    /// configured source's.
+    /// configured source's. Fills the forecast on the way.
     fn starting_observation(&mut self, observation: &Measurement) -> Measurement {
         let slack = Measurement {
             tendon_force_n: observation.tendon_force_n.max(0.0),
             ..*observation
         };
-        Measurement {
-            activation: self.expect_excitation(&slack),
-            ..slack
-        }
+        self.forecast.t0_s = slack.time_s;
+        let activation = self.belief.expected(
+            self.predictor.model(),
+            &slack,
+            self.config.activation_source,
+            self.predictor.prediction().dt_s,
+            &mut self.forecast.excitation,
+        );
+        Measurement { activation, ..slack }
     }
 
     /// No trigger: forget the plans and release the assistance.
     fn idle(&mut self, peak_n: f64, peak_after_s: f64) -> Command {
-        self.pd.reset(0.0);
-        if let Some(n) = self.nmpc.as_mut() {
-            n.forget_plan();
-        }
+        self.law.forget_plans(0.0);
         let released = if self.config.release_rate_n_per_s > 0.0 {
             (self.last_force_n - self.config.release_rate_n_per_s * self.config.limits.zoh_s)
                 .max(0.0)
@@ -528,39 +398,6 @@ impl Controller {
         })
     }
 
-    /// Horizon (eq. 9) and desired profile at the collocation points
-    /// (eq. 10) of a triggered update; the command's common part and the
-    /// PD's error one ZOH period ahead.
-    fn plan_targets(&mut self, peak_n: f64, peak_after_s: f64) -> (Command, f64) {
-        let limits = &self.config.limits;
-        let horizon_steps = choose_horizon(
-            peak_after_s,
-            limits.horizon_min_s,
-            limits.horizon_max_s,
-            limits.zoh_s,
-        );
-        let m = self.config.nmpc.collocation_per_zoh;
-        let nodes = horizon_steps * m + 1;
-        let predicted = &self.predictor.prediction().tendon_force_n;
-        for j in 0..nodes {
-            self.predicted_at_nodes_n[j] = predicted[j * self.steps_per_node];
-        }
-        desired_force_profile(
-            &self.predicted_at_nodes_n[..nodes],
-            limits.threshold_n,
-            self.config.desired,
-            &mut self.desired_n[..nodes],
-        );
-        let base = Command {
-            triggered: true,
-            horizon_steps: horizon_steps as u32,
-            predicted_peak_n: peak_n,
-            predicted_peak_after_s: peak_after_s,
-            ..Command::default()
-        };
-        (base, self.predicted_at_nodes_n[m] - self.desired_n[m])
-    }
-
     /// The NMPC's answer, or the fallback chain when it has none.
     fn assist_by_nmpc(
         &mut self,
@@ -571,7 +408,7 @@ impl Controller {
     ) -> Command {
         let steps = base.horizon_steps as usize;
         let nodes = steps * self.config.nmpc.collocation_per_zoh + 1;
-        let Some(nmpc) = self.nmpc.as_mut() else {
+        let Law::Nmpc { nmpc, fallback } = &mut self.law else {
             return self.finish(Command {
                 mode: Mode::FallbackZero,
                 ..base
@@ -581,12 +418,11 @@ impl Controller {
         let problem = NmpcProblem {
             x0: &x0,
             activation: &self.predictor.prediction().activation,
-            desired_n: &self.desired_n[..nodes],
+            desired_n: self.targets.desired_n(nodes),
             applied_force_n: observation.applied_actuator_force_n,
             steps,
         };
-        let solution = nmpc.solve_probed(&problem, probe);
-        match solution {
+        match nmpc.solve_probed(&problem, probe) {
             Ok(solution) => {
                 self.counters.qp_fallbacks += u64::from(solution.qp_fallbacks);
                 let mode = if solution.max_violation_n > self.config.nmpc.degraded_violation_n {
@@ -594,7 +430,7 @@ impl Controller {
                 } else {
                     Mode::Assisting
                 };
-                self.pd.reset(solution.actuator_force_n);
+                fallback.reset(solution.actuator_force_n);
                 self.finish(Command {
                     actuator_force_n: solution.actuator_force_n,
                     mode,
@@ -610,15 +446,17 @@ impl Controller {
     /// A failed NMPC solve: the shifted plan while it lasts, else the PD, else zero.
     fn nmpc_failed(&mut self, base: Command, next_error_n: f64) -> Command {
         self.counters.solver_failures += 1;
-        let planned = self.nmpc.as_mut().and_then(|n| n.next_planned_force_n());
-        if let Some(force_n) = planned {
+        if let Some(force_n) = self.law.next_planned_force_n() {
             return self.finish(Command {
                 actuator_force_n: force_n,
                 mode: Mode::FallbackShiftedPlan,
                 ..base
             });
         }
-        let force_n = self.pd.step(next_error_n);
+        let force_n = self
+            .law
+            .pd_mut()
+            .map_or(f64::NAN, |pd| pd.step(next_error_n));
         let mode = if force_n.is_finite() {
             Mode::FallbackPd
         } else {

@@ -26,12 +26,12 @@ pub mod predictor;
 
 pub use command::{Command, Counters, Measurement, Mode, force_state, measure_state};
 pub use config::{
-    ActivationSource, ControllerConfig, CostWeights, DesiredStrategy, ExcitationPredictorKind,
+    ActivationSource, ConfigError, ControllerConfig, CostWeights, DesiredStrategy, ExcitationPredictorKind,
     ExcitationSource, MassSource, NmpcOptions, QpSolver,
 };
-pub use controller::{ConfigError, Controller, ControllerKind};
+pub use controller::{Controller, ControllerKind, Forecast};
 pub use desired::desired_force_profile;
-pub use excitation::ExcitationPredictor;
+pub use excitation::{ExcitationBelief, ExcitationPredictor};
 pub use horizon::choose_horizon;
 pub use mass::MassEstimator;
 pub use nmpc::{Nmpc, NmpcError, NmpcProblem, NmpcSolution};

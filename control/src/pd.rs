@@ -46,6 +46,11 @@ impl PredictivePd {
         }
     }
 
+    /// Whether the output is clipped to the actuator limits.
+    pub fn is_bounded(&self) -> bool {
+        self.limits_n.is_some()
+    }
+
     /// One PD step on the error e_k (N); returns F_ac,k.
     pub fn step(&mut self, error_n: f64) -> f64 {
         // The first step after a trigger has no previous error: no derivative kick.

@@ -151,7 +151,8 @@ pub fn person_loop(
                 controller.set_oracle_hops(&coming);
                 force_n = controller.update(&observation).actuator_force_n;
                 actuator_n.push((t, force_n));
-                let (t0, step, predicted) = controller.excitation_prediction();
+                let forecast = controller.excitation_prediction();
+                let (t0, step, predicted) = (forecast.t0_s, forecast.dt_s, forecast.excitation);
                 let errors: Vec<(f64, f64)> = predicted
                     .iter()
                     .enumerate()

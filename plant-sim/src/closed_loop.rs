@@ -130,14 +130,15 @@ pub struct PredictionScore {
 }
 
 impl PredictionScore {
-    /// Scores one update's expectation `(t0, dt, u)` against the true u of
+    /// Scores one update's expectation against the true u of
     /// `condition`'s person (`truth`, a twin of the plant's person).
     pub fn score(
         &mut self,
         condition: &Condition,
         truth: &mut Person,
-        (t0_s, dt_s, expected): (f64, f64, &[f64]),
+        forecast: control::Forecast<'_>,
     ) {
+        let (t0_s, dt_s, expected) = (forecast.t0_s, forecast.dt_s, forecast.excitation);
         let true_at = |truth: &mut Person, i: usize| {
             let t_s = t0_s + i as f64 * dt_s;
             let hop = truth.hop_index_at(t_s);
@@ -250,8 +251,9 @@ pub fn run_closed_loop(
     })
 }
 
-/// u of an expectation `(t0, dt, u)` at `ahead_s` after its start (0 past its end).
-fn expected_in((_, dt_s, u): (f64, f64, &[f64]), ahead_s: f64) -> f64 {
+/// u of an expectation at `ahead_s` after its start (0 past its end).
+fn expected_in(forecast: control::Forecast<'_>, ahead_s: f64) -> f64 {
+    let (dt_s, u) = (forecast.dt_s, forecast.excitation);
     let i = (ahead_s / dt_s).round();
     if dt_s > 0.0 && i >= 0.0 {
         u.get(i as usize).copied().unwrap_or(0.0)

@@ -122,7 +122,7 @@ fn observation_of(sample: &SensorSample) -> Measurement {
 fn prediction_score_for(controller: &Controller) -> MeasuredPredictionScore {
     let limits = &controller.config().limits;
     let open = (limits.horizon_max_s / limits.zoh_s).ceil().max(0.0) as usize + 1;
-    MeasuredPredictionScore::new(open, controller.excitation_prediction().2.len())
+    MeasuredPredictionScore::new(open, controller.excitation_prediction().excitation.len())
 }
 
 /// The true coming hops of an oracle profile, on the plant's clock.

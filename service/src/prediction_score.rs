@@ -56,7 +56,8 @@ impl MeasuredPredictionScore {
     }
 
     /// A new prediction `(t0, dt, u)`; the oldest one kept is settled.
-    pub fn predicted(&mut self, (t0_s, dt_s, u): (f64, f64, &[f64])) {
+    pub fn predicted(&mut self, forecast: control::Forecast<'_>) {
+        let (t0_s, dt_s, u) = (forecast.t0_s, forecast.dt_s, forecast.excitation);
         self.settle(self.next);
         let s = &mut self.slots[self.next];
         s.len = u.len().min(s.u.len());
@@ -116,48 +117,56 @@ impl MeasuredPredictionScore {
 mod tests {
     use super::*;
 
+    fn forecast(t0_s: f64, dt_s: f64, excitation: &[f64]) -> control::Forecast<'_> {
+        control::Forecast {
+            t0_s,
+            dt_s,
+            excitation,
+        }
+    }
+
     #[test]
     fn a_perfect_prediction_scores_zero_and_a_wrong_one_its_error() {
         let mut score = MeasuredPredictionScore::new(3, 11);
         let u: Vec<f64> = (0..11).map(|i| 0.05 * i as f64).collect();
-        score.predicted((1.0, 0.001, &u));
+        score.predicted(forecast(1.0, 0.001, &u));
         for (i, v) in u.iter().enumerate() {
             score.measured(1.0 + i as f64 * 0.001, *v);
         }
         assert!(score.rmse().is_nan(), "not settled yet");
         for _ in 0..3 {
-            score.predicted((2.0, 0.001, &[0.0; 11]));
+            score.predicted(forecast(2.0, 0.001, &[0.0; 11]));
         }
         assert_eq!(score.rmse(), 0.0);
         // Predicted 0.5 where 0.3 was measured.
         let mut score = MeasuredPredictionScore::new(1, 4);
-        score.predicted((0.0, 0.01, &[0.5; 4]));
+        score.predicted(forecast(0.0, 0.01, &[0.5; 4]));
         for i in 0..4 {
             score.measured(i as f64 * 0.01, 0.3);
         }
-        score.predicted((1.0, 0.01, &[0.0; 4]));
+        score.predicted(forecast(1.0, 0.01, &[0.0; 4]));
         assert!((score.rmse() - 0.2).abs() < 1e-12);
     }
 
     #[test]
     fn standing_still_with_nothing_predicted_does_not_count() {
         let mut score = MeasuredPredictionScore::new(1, 4);
-        score.predicted((0.0, 0.01, &[0.0; 4]));
+        score.predicted(forecast(0.0, 0.01, &[0.0; 4]));
         for i in 0..4 {
             score.measured(i as f64 * 0.01, 0.03);
         }
-        score.predicted((1.0, 0.01, &[0.0; 4]));
+        score.predicted(forecast(1.0, 0.01, &[0.0; 4]));
         assert!(score.rmse().is_nan());
     }
 
     #[test]
     fn every_kept_prediction_that_covers_a_sample_scores_it() {
         let mut score = MeasuredPredictionScore::new(2, 3);
-        score.predicted((0.0, 0.01, &[1.0, 1.0, 1.0]));
-        score.predicted((0.01, 0.01, &[1.0, 1.0, 1.0]));
+        score.predicted(forecast(0.0, 0.01, &[1.0, 1.0, 1.0]));
+        score.predicted(forecast(0.01, 0.01, &[1.0, 1.0, 1.0]));
         score.measured(0.02, 0.0);
-        score.predicted((5.0, 0.01, &[0.0; 3]));
-        score.predicted((5.0, 0.01, &[0.0; 3]));
+        score.predicted(forecast(5.0, 0.01, &[0.0; 3]));
+        score.predicted(forecast(5.0, 0.01, &[0.0; 3]));
         assert_eq!(score.points, 2);
         assert_eq!(score.rmse(), 1.0);
     }

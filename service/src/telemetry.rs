@@ -53,8 +53,8 @@ pub struct Beliefs<'a> {
     pub threshold_n: f64,
     pub mass_estimate_kg: f64,
     pub excitation_prediction_rmse: f64,
-    /// `Controller::excitation_prediction`: (t0, dt, u at t0 + i dt).
-    pub prediction: (f64, f64, &'a [f64]),
+    /// `Controller::excitation_prediction`.
+    pub prediction: control::Forecast<'a>,
 }
 
 impl TelemetryTap {
@@ -82,7 +82,11 @@ impl TelemetryTap {
         r.expected_start_s = cycle.expected_start_s;
         r.mass_estimate_kg = beliefs.mass_estimate_kg;
         r.excitation_prediction_rmse = beliefs.excitation_prediction_rmse;
-        let (t0_s, dt_s, u) = beliefs.prediction;
+        let control::Forecast {
+            t0_s,
+            dt_s,
+            excitation: u,
+        } = beliefs.prediction;
         r.excitation_prediction_t0_s = t0_s;
         r.excitation_prediction_dt_s = resample(dt_s, u, &mut r.excitation_prediction);
         r.cycles = counters.cycles.load(Relaxed);
@@ -203,7 +207,11 @@ mod tests {
             threshold_n: 3000.0,
             mass_estimate_kg: 70.0,
             excitation_prediction_rmse: f64::NAN,
-            prediction: (0.0, 0.001, &[0.5; 10]),
+            prediction: control::Forecast {
+                t0_s: 0.0,
+                dt_s: 0.001,
+                excitation: &[0.5; 10],
+            },
         };
         for seq in 1..=5 {
             let mut c = CycleRecord::default();

@@ -1,7 +1,7 @@
 //! A controller built with new settings takes over from the one in force
 //! without forgetting the person: what it has learnt from the samples (the
-//! excitation predictor, the activation integrated from the measured
-//! excitation, the mass estimate) and where the assistance stands move over.
+//! excitation belief's state where both keep the same kind, the mass
+//! estimate) and where the assistance stands move over.
 //! Only fields are exchanged, so a hand-over allocates nothing and can run
 //! between two updates of a real-time loop.
 
@@ -15,21 +15,13 @@ impl Controller {
     /// The plans (the NMPC's and the PD's error history) start afresh, as
     /// they do at every hop; the PD continues from the force applied now.
     pub fn take_over_from(&mut self, old: &mut Controller, keep_mass: bool) {
-        if self.config.excitation_predictor == old.config.excitation_predictor {
-            std::mem::swap(
-                &mut self.excitation_predictor,
-                &mut old.excitation_predictor,
-            );
-        }
-        std::mem::swap(&mut self.measured_activation, &mut old.measured_activation);
-        self.believed_activation = old.believed_activation;
-        // The newest profile the shell told (or the configured one).
-        self.excitation.profile = old.excitation.profile;
-        self.oracle_hops = old.oracle_hops;
-        self.oracle_count = old.oracle_count;
+        let same_predictor = self.config.excitation_predictor == old.config.excitation_predictor;
+        self.belief.take_over_from(&mut old.belief, same_predictor);
         self.last_observed_t_s = old.last_observed_t_s;
         self.last_force_n = old.last_force_n;
-        self.pd.reset(old.last_force_n);
+        if let Some(pd) = self.law.pd_mut() {
+            pd.reset(old.last_force_n);
+        }
         self.counters = old.counters;
         if keep_mass {
             // The estimate keeps running whatever the source; the model
@@ -98,7 +90,7 @@ mod tests {
         hop(&mut on, &plant, &mut s_on, 2.0, 0.05);
         hop(&mut new, &plant, &mut s_new, 2.0, 0.05);
         hop(&mut fresh, &plant, &mut s_fresh, 2.0, 0.05);
-        let expected = |c: &Controller| c.excitation_prediction().2.to_vec();
+        let expected = |c: &Controller| c.excitation_prediction().excitation.to_vec();
         assert_eq!(expected(&new), expected(&on));
         assert_ne!(expected(&fresh), expected(&on));
     }

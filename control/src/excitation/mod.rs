@@ -22,10 +22,12 @@
 //!   since a person at rest gives no sign of when they will start.
 
 mod activation;
+mod belief;
 mod oscillator;
 mod template;
 
 pub use activation::MeasuredActivation;
+pub use belief::ExcitationBelief;
 pub use oscillator::OscillatorPredictor;
 pub use template::TemplatePredictor;
 
