@@ -1,7 +1,8 @@
 //! Every number the controller uses, in one serde struct whose defaults are
-//! CONTROL.md's choices and the reference parameter set's `[control]` table.
+//! CONTROL.md's choices and the reference parameter set's `[control]` table,
+//! and the errors of a configuration the controller cannot run with.
 
-use model::params::ControlLimits;
+use crate::ControlLimits;
 use model::rules::{Broken, Rule, broken, count_within, relation, within};
 use serde::{Deserialize, Serialize};
 
@@ -283,10 +284,10 @@ impl Default for ControllerConfig {
 }
 
 impl ControllerConfig {
-    /// The defaults with the `[control]` table of a parameter set.
-    pub fn from_params(params: &model::Params) -> Self {
+    /// The defaults with the limits of a parameter file's `[control]` table.
+    pub fn with_limits(limits: ControlLimits) -> Self {
         Self {
-            limits: params.control.clone(),
+            limits,
             ..Self::default()
         }
     }

@@ -337,9 +337,12 @@ impl Controller {
         if peak_n <= self.config.limits.threshold_n {
             return self.idle(peak_n, peak_after_s);
         }
-        let (base, next_error_n) =
-            self.targets
-                .plan(&self.config, self.predictor.prediction(), peak_n, peak_after_s);
+        let (base, next_error_n) = self.targets.plan(
+            &self.config,
+            self.predictor.prediction(),
+            peak_n,
+            peak_after_s,
+        );
         if let Law::Pd(pd) = &mut self.law {
             let force_n = pd.step(next_error_n);
             return self.finish(Command {
@@ -377,7 +380,10 @@ impl Controller {
             self.predictor.prediction().dt_s,
             &mut self.forecast.excitation,
         );
-        Measurement { activation, ..slack }
+        Measurement {
+            activation,
+            ..slack
+        }
     }
 
     /// No trigger: forget the plans and release the assistance.

@@ -18,6 +18,7 @@ pub mod controller;
 pub mod desired;
 pub mod excitation;
 pub mod horizon;
+pub mod limits;
 pub mod mass;
 pub mod nmpc;
 pub mod pd;
@@ -26,13 +27,14 @@ pub mod predictor;
 
 pub use command::{Command, Counters, Measurement, Mode, force_state, measure_state};
 pub use config::{
-    ActivationSource, ConfigError, ControllerConfig, CostWeights, DesiredStrategy, ExcitationPredictorKind,
-    ExcitationSource, MassSource, NmpcOptions, QpSolver,
+    ActivationSource, ConfigError, ControllerConfig, CostWeights, DesiredStrategy,
+    ExcitationPredictorKind, ExcitationSource, MassSource, NmpcOptions, QpSolver,
 };
 pub use controller::{Controller, ControllerKind, Forecast};
 pub use desired::desired_force_profile;
 pub use excitation::{ExcitationBelief, ExcitationPredictor};
 pub use horizon::choose_horizon;
+pub use limits::ControlLimits;
 pub use mass::MassEstimator;
 pub use nmpc::{Nmpc, NmpcError, NmpcProblem, NmpcSolution};
 pub use pd::{PdForm, PredictivePd};

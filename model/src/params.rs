@@ -1,13 +1,16 @@
-//! Parameters of the hopping plant and of the paper's validation protocol.
+//! The physics of the hopping plant: muscle, activation, body, integration.
 //!
-//! One source of truth: `Params::default()` equals the reference parameter set
-//! (the numbers of MODEL.md and CONTROL.md); a TOML file of the same shape only
-//! overrides what it names. Field names carry their unit, the TOML keys keep
-//! the reference file's spelling.
+//! One source of truth: `Params::default()` equals the physical tables of the
+//! reference parameter set (the numbers of MODEL.md); a TOML file of the same
+//! shape only overrides what it names. The file also holds tables of other
+//! owners, each read by its owner from the same text with [`parse_placed`]
+//! and [`check_placed`]: `[control]` (control's limits) and `[excitation]`
+//! (the studies' grid). Field names carry their unit, the TOML keys keep the
+//! reference file's spelling.
 
 use serde::{Deserialize, Serialize};
 
-use crate::rules::{Broken, Rule, broken, count_within, positive, relation, to_report, within};
+use crate::rules::{Broken, Rule, broken, positive, relation, to_report, within};
 
 /// Everything that can be wrong with a parameter file.
 #[derive(Debug, thiserror::Error)]
@@ -116,7 +119,7 @@ fn header(line: &str) -> Option<String> {
         .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_owned())
 }
 
-/// The whole reference parameter set.
+/// The physics of the reference parameter set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct Params {
@@ -124,8 +127,54 @@ pub struct Params {
     pub activation: ActivationParams,
     pub body: BodyParams,
     pub integration: IntegrationParams,
-    pub excitation: ExcitationGrid,
-    pub control: ControlLimits,
+}
+
+/// What the physics reads of a parameter file: its own tables, and the
+/// names of the tables other owners read (`[control]`, `[excitation]`).
+#[derive(Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+struct ParamFile {
+    muscle: MuscleParams,
+    activation: ActivationParams,
+    body: BodyParams,
+    integration: IntegrationParams,
+    control: serde::de::IgnoredAny,
+    excitation: serde::de::IgnoredAny,
+}
+
+/// A table of a parameter file parsed into `T` (a struct of its owner's
+/// tables that ignores the others), a parse error placed in the file.
+pub fn parse_placed<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &str,
+) -> Result<T, ParamError> {
+    toml::from_str(text).map_err(|e| {
+        let (line, key) = error_place(text, e.span().map(|s| s.start).unwrap_or(0));
+        ParamError::Parse {
+            path: path.to_owned(),
+            line,
+            key,
+            message: e.message().trim_end().to_owned(),
+        }
+    })
+}
+
+/// The broken rule to report of a parameter file (keys as written in it),
+/// placed on the line that sets it.
+pub fn check_placed(text: &str, path: &str, broken: &[Broken]) -> Result<(), ParamError> {
+    match to_report(broken, |key| key_line(text, key).is_some()) {
+        Some(b) => {
+            let key = b.key();
+            Err(ParamError::InvalidInFile {
+                path: path.to_owned(),
+                line: key_line(text, &key),
+                key,
+                value: b.rule.value,
+                rule: b.rule.rule,
+            })
+        }
+        None => Ok(()),
+    }
 }
 
 /// Lumped triceps surae: a pennated, damped Hill-type muscle in series with an elastic tendon.
@@ -214,60 +263,6 @@ pub struct IntegrationParams {
     pub dt_s: f64,
 }
 
-/// An inclusive arithmetic range `start, start + step, …, stop`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GridRange {
-    pub start: f64,
-    pub stop: f64,
-    pub step: f64,
-}
-
-impl GridRange {
-    /// The values of the range; rounding keeps 0.05-steps free of 0.30000000000000004.
-    pub fn values(&self) -> Vec<f64> {
-        let count = ((self.stop - self.start) / self.step + 1e-9).floor() as usize + 1;
-        (0..count)
-            .map(|i| ((self.start + i as f64 * self.step) * 1e9).round() / 1e9)
-            .collect()
-    }
-}
-
-/// The paper's grid of hopping conditions.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ExcitationGrid {
-    /// Only "half-sine" exists: u = A · max(0, sin(2π t / T)).
-    pub shape: String,
-    pub amplitudes: GridRange,
-    /// Periods T [s].
-    pub periods: GridRange,
-    pub hops: u32,
-}
-
-/// The controller's bounds and the PD baseline gains of the protocol.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ControlLimits {
-    /// F_th, the tendon force bound.
-    #[serde(rename = "threshold")]
-    pub threshold_n: f64,
-    /// Controller update and hold period.
-    #[serde(rename = "zoh")]
-    pub zoh_s: f64,
-    #[serde(rename = "horizon_max")]
-    pub horizon_max_s: f64,
-    #[serde(rename = "horizon_min")]
-    pub horizon_min_s: f64,
-    #[serde(rename = "actuator_min")]
-    pub actuator_min_n: f64,
-    /// Along the Achilles line of action.
-    #[serde(rename = "actuator_max")]
-    pub actuator_max_n: f64,
-    pub pd_kp: f64,
-    pub pd_kd: f64,
-}
-
 impl Default for MuscleParams {
     fn default() -> Self {
         Self {
@@ -331,117 +326,17 @@ impl Default for IntegrationParams {
     }
 }
 
-impl Default for ExcitationGrid {
-    fn default() -> Self {
-        Self {
-            shape: "half-sine".to_owned(),
-            amplitudes: GridRange {
-                start: 0.05,
-                stop: 1.0,
-                step: 0.05,
-            },
-            periods: GridRange {
-                start: 0.25,
-                stop: 1.0,
-                step: 0.05,
-            },
-            hops: 10,
-        }
-    }
-}
-
-impl Default for ControlLimits {
-    fn default() -> Self {
-        Self {
-            threshold_n: 3000.0,
-            zoh_s: 0.010,
-            horizon_max_s: 0.150,
-            horizon_min_s: 0.100,
-            actuator_min_n: measurement::REFERENCE_ACTUATOR_LIMITS.min_n,
-            actuator_max_n: measurement::REFERENCE_ACTUATOR_LIMITS.max_n,
-            pd_kp: 0.5,
-            pd_kd: 0.05,
-        }
-    }
-}
-
-impl ControlLimits {
-    /// The rules of the bounds, keys as written inside their table; shared
-    /// by the parameter file's `[control]` and tendond's `[controller.limits]`.
-    /// A relation breaks on both of its keys: the later rule names the key a
-    /// file sets alone.
-    pub fn rules(&self) -> [Rule; 9] {
-        let actuator_max = measurement::PHYSICAL_RANGES.applied_actuator_force_n.1;
-        [
-            within(
-                "threshold",
-                self.threshold_n,
-                1.0,
-                measurement::PHYSICAL_RANGES.tendon_force_n.1,
-                "must be in [1, 50000] N",
-            ),
-            within("zoh", self.zoh_s, 1e-4, 1.0, "must be in [0.0001, 1] s"),
-            relation(
-                "horizon_max",
-                self.horizon_max_s,
-                self.horizon_max_s >= self.horizon_min_s && self.horizon_max_s <= 1.0,
-                "must be in [horizon_min, 1] s",
-            ),
-            relation(
-                "horizon_min",
-                self.horizon_min_s,
-                self.horizon_min_s >= self.zoh_s && self.horizon_min_s <= self.horizon_max_s,
-                "must be in [zoh, horizon_max] s",
-            ),
-            within(
-                "actuator_min",
-                self.actuator_min_n,
-                0.0,
-                actuator_max,
-                "must be in [0, 20000] N",
-            ),
-            relation(
-                "actuator_max",
-                self.actuator_max_n,
-                self.actuator_max_n > self.actuator_min_n && self.actuator_max_n <= actuator_max,
-                "must be greater than actuator_min and at most 20000 N",
-            ),
-            relation(
-                "actuator_min",
-                self.actuator_min_n,
-                self.actuator_min_n < self.actuator_max_n,
-                "must be below actuator_max",
-            ),
-            within("pd_kp", self.pd_kp, 0.0, 1e3, "must be in [0, 1000]"),
-            within("pd_kd", self.pd_kd, 0.0, 1e3, "must be in [0, 1000] s"),
-        ]
-    }
-}
-
 impl Params {
     /// Parses a TOML document of the reference file's shape and validates it.
     pub fn from_toml_str(text: &str, path: &str) -> Result<Self, ParamError> {
-        let params: Params = toml::from_str(text).map_err(|e| {
-            let (line, key) = error_place(text, e.span().map(|s| s.start).unwrap_or(0));
-            ParamError::Parse {
-                path: path.to_owned(),
-                line,
-                key,
-                message: e.message().trim_end().to_owned(),
-            }
-        })?;
-        params.check_shape()?;
-        let broken = params.broken_rules();
-        if let Some(b) = to_report(&broken, |key| key_line(text, key).is_some()) {
-            let key = b.key();
-            return Err(ParamError::InvalidInFile {
-                path: path.to_owned(),
-                line: key_line(text, &key),
-                key,
-                value: b.rule.value,
-                rule: b.rule.rule,
-            });
-        }
+        let file: ParamFile = parse_placed(text, path)?;
+        let params = Params {
+            muscle: file.muscle,
+            activation: file.activation,
+            body: file.body,
+            integration: file.integration,
+        };
+        check_placed(text, path, &params.broken_rules())?;
         if crate::Model::new(&params).diverges_at_s().is_some() {
             return Err(ParamError::InvalidInFile {
                 path: path.to_owned(),
@@ -456,48 +351,21 @@ impl Params {
         Ok(params)
     }
 
-    /// The reference parameter set as TOML.
+    /// The physical tables as TOML.
     pub fn to_toml_string(&self) -> String {
         toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
     }
 
     /// Checks every number against the range in which the model is defined.
     pub fn validate(&self) -> Result<(), ParamError> {
-        self.check_shape()?;
         self.broken_rules()
             .first()
             .map_or(Ok(()), |&b| Err(ParamError::broken(b)))
     }
 
-    fn check_shape(&self) -> Result<(), ParamError> {
-        if self.excitation.shape == "half-sine" {
-            return Ok(());
-        }
-        Err(ParamError::Invalid {
-            key: "excitation.shape".to_owned(),
-            value: f64::NAN,
-            rule: "only \"half-sine\" is defined",
-        })
-    }
-
     /// Every numeric rule of the file that does not hold.
     pub fn broken_rules(&self) -> Vec<Broken> {
-        let (control, zoh) = (self.control.rules(), self.zoh_rule());
-        broken(&[
-            ("", &self.model_rules()),
-            ("", &self.grid_rules()),
-            ("control.", &control),
-            ("", &zoh),
-        ])
-    }
-
-    fn zoh_rule(&self) -> [Rule; 1] {
-        [relation(
-            "control.zoh",
-            self.control.zoh_s,
-            self.control.zoh_s >= self.integration.dt_s,
-            "must be at least integration.dt",
-        )]
+        broken(&[("", &self.model_rules())])
     }
 
     fn model_rules(&self) -> [Rule; 20] {
@@ -553,48 +421,6 @@ impl Params {
                 i.dt_s,
                 i.dt_s >= 1e-6 && i.dt_s <= 0.002,
                 "must be in [1e-6, 0.002] s (the fibre dynamics are stiff near zero activation)",
-            ),
-        ]
-    }
-
-    fn grid_rules(&self) -> [Rule; 9] {
-        let e = &self.excitation;
-        let (amp, per) = (e.amplitudes, e.periods);
-        [
-            positive("excitation.amplitudes", amp.start),
-            positive("excitation.amplitudes", amp.step),
-            relation(
-                "excitation.amplitudes",
-                amp.stop,
-                amp.stop >= amp.start && amp.stop <= 1.0,
-                "stop must be in [start, 1] (excitation is at most 1)",
-            ),
-            positive("excitation.periods", per.start),
-            positive("excitation.periods", per.step),
-            relation(
-                "excitation.periods",
-                per.stop,
-                per.stop >= per.start && per.stop <= 100.0,
-                "stop must be in [start, 100] s",
-            ),
-            relation(
-                "excitation.amplitudes",
-                amp.step,
-                (amp.stop - amp.start) / amp.step <= 1e4,
-                "at most 10000 grid values",
-            ),
-            relation(
-                "excitation.periods",
-                per.step,
-                (per.stop - per.start) / per.step <= 1e4,
-                "at most 10000 grid values",
-            ),
-            count_within(
-                "excitation.hops",
-                e.hops.into(),
-                1,
-                10_000,
-                "must be in 1..=10000",
             ),
         ]
     }

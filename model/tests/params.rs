@@ -13,6 +13,23 @@ fn deployed_line_of(needle: &str) -> usize {
         .count()
 }
 
+/// The tables of other owners (control's limits, the studies' grid) are
+/// read by them; the physics leaves them alone, whatever they hold.
+#[test]
+fn the_tables_of_other_owners_are_left_to_them() {
+    let text = DEPLOYED.replacen("hops = 10", "hops = 0", 1).replacen(
+        "actuator_max = 1500.0",
+        "actuator_max = -1.0",
+        1,
+    );
+    assert_eq!(
+        Params::from_toml_str(&text, "p.toml").unwrap(),
+        Params::default()
+    );
+    let err = Params::from_toml_str("[controls]\nzoh = 0.01\n", "typo.toml").unwrap_err();
+    assert!(err.to_string().contains("controls"), "{err}");
+}
+
 #[test]
 fn deployed_params_file_is_exactly_the_default() {
     let parsed = Params::from_toml_str(DEPLOYED, "deploy/params.toml").unwrap();
@@ -83,17 +100,6 @@ fn bad_values_are_rejected_naming_the_key() {
             "tau_deactivation = 0.015",
             "tau_deactivation = 0.0",
             "activation.tau_deactivation",
-        ),
-        ("hops = 10", "hops = 0", "excitation.hops"),
-        (
-            "actuator_max = 1500.0",
-            "actuator_max = -1.0",
-            "control.actuator_max",
-        ),
-        (
-            "horizon_min = 0.100",
-            "horizon_min = 0.2",
-            "control.horizon_max",
         ),
     ];
     for (line, replacement, key) in cases {

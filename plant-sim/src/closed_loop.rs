@@ -31,7 +31,7 @@ impl ControllerSetup {
         let beliefs = Params::default();
         Self {
             kind,
-            config: ControllerConfig::from_params(&beliefs).with_configured_sources(),
+            config: ControllerConfig::default().with_configured_sources(),
             beliefs,
         }
     }

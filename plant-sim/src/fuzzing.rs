@@ -31,10 +31,13 @@ pub fn check_params(text: &str) {
         .unwrap_or_else(|e| panic!("its own serialisation is refused: {e}\n{written}"));
     assert_eq!(reread, params, "the serialisation reads back differently");
 
+    let Ok(limits) = control::ControlLimits::from_toml_str(text, FILE, &params) else {
+        return;
+    };
     let model = Model::new(&params);
     let timing = Timing {
         dt_s: model.dt_s(),
-        zoh_s: params.control.zoh_s,
+        zoh_s: limits.zoh_s,
     };
     if timing.steps_per_zoh().is_err() {
         return; // refused by the shells with exit code 2

@@ -58,18 +58,9 @@ fn main() -> ExitCode {
 }
 
 /// The device link at the protocol's rates, with the deployed actuator limits
-/// (the reference parameter set, as tendond's default).
+/// (the reference limits, tendond's default: `CommandLimits::default()`).
 fn link_config() -> LinkConfig {
-    let control = model::Params::default().control;
-    let default = LinkConfig::default();
-    LinkConfig {
-        command_limits: protocol::CommandLimits {
-            actuator_min_n: control.actuator_min_n,
-            actuator_max_n: control.actuator_max_n,
-            ..default.command_limits
-        },
-        ..default
-    }
+    LinkConfig::default()
 }
 
 fn run(cli: &Cli) -> Result<(), (u8, String)> {

@@ -18,11 +18,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seconds: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
     let instance = args.get(2).map_or("default", String::as_str);
     let _ = core_affinity::set_for_current(core_affinity::CoreId { id: 0 });
-    let params = Params::default();
+    let limits = control::ControlLimits::default();
     let config = LinkConfig {
         command_limits: protocol::CommandLimits {
-            actuator_min_n: params.control.actuator_min_n,
-            actuator_max_n: params.control.actuator_max_n,
+            actuator_min_n: limits.actuator_min_n,
+            actuator_max_n: limits.actuator_max_n,
             ..Default::default()
         },
         ..LinkConfig::default()
@@ -32,7 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let names = ServiceNames::new(instance)?;
     let profile = open_latest_publisher::<ExcitationProfile>(link.node(), &names.profile)?;
 
-    let model = Model::new(&params);
+    let model = Model::new(&Params::default());
     let u = HalfSine::new(1.0, 0.4);
     let mut state = model.static_equilibrium();
     let (mut force_n, mut peak_n) = (0.0, 0.0f64);

@@ -58,9 +58,9 @@ pub struct ServiceConfig {
     pub histogram_max_ms: f64,
     /// Cycles kept by `--record` (oldest dropped).
     pub record_capacity: usize,
-    /// The controller's belief of the person: a model parameter file; absent
-    /// = the reference parameters (spec/params.toml). Its [control] table is
-    /// not used: the bounds come from [controller.limits].
+    /// The controller's belief of the person: the physics of a model
+    /// parameter file (`model::Params`); absent = the reference parameters
+    /// (spec/params.toml).
     #[serde(
         deserialize_with = "spelling::model_params",
         skip_serializing_if = "Option::is_none"

@@ -2,10 +2,129 @@
 //! parallel, one independent simulation per condition.
 
 use model::Model;
-use model::params::ExcitationGrid;
+use model::params::{ParamError, check_placed, parse_placed};
+use model::rules::{Rule, broken, count_within, positive, relation};
 use plant_sim::simulate::{Condition, ConditionError, RunSummary, Simulation, Timing};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::io::{self, Write};
+
+/// The shape of every hop of the grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum HopShape {
+    /// u = A · max(0, sin(2π t / T)).
+    #[default]
+    HalfSine,
+}
+
+/// An inclusive arithmetic range `start, start + step, …, stop`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridRange {
+    pub start: f64,
+    pub stop: f64,
+    pub step: f64,
+}
+
+impl GridRange {
+    /// The values of the range; rounding keeps 0.05-steps free of 0.30000000000000004.
+    pub fn values(&self) -> Vec<f64> {
+        let count = ((self.stop - self.start) / self.step + 1e-9).floor() as usize + 1;
+        (0..count)
+            .map(|i| ((self.start + i as f64 * self.step) * 1e9).round() / 1e9)
+            .collect()
+    }
+}
+
+/// The paper's grid of hopping conditions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExcitationGrid {
+    pub shape: HopShape,
+    pub amplitudes: GridRange,
+    /// Periods T [s].
+    pub periods: GridRange,
+    pub hops: u32,
+}
+
+impl Default for ExcitationGrid {
+    fn default() -> Self {
+        Self {
+            shape: HopShape::HalfSine,
+            amplitudes: GridRange {
+                start: 0.05,
+                stop: 1.0,
+                step: 0.05,
+            },
+            periods: GridRange {
+                start: 0.25,
+                stop: 1.0,
+                step: 0.05,
+            },
+            hops: 10,
+        }
+    }
+}
+
+/// What the studies read of a parameter file: its `[excitation]` table
+/// (the physics and control read the others).
+#[derive(Deserialize, Default)]
+#[serde(default)]
+struct GridTable {
+    excitation: ExcitationGrid,
+}
+
+impl ExcitationGrid {
+    /// The `[excitation]` table of a parameter file; errors name the key and its line.
+    pub fn from_toml_str(text: &str, path: &str) -> Result<Self, ParamError> {
+        let grid = parse_placed::<GridTable>(text, path)?.excitation;
+        check_placed(text, path, &broken(&[("", &grid.rules())]))?;
+        Ok(grid)
+    }
+
+    fn rules(&self) -> [Rule; 9] {
+        let e = self;
+        let (amp, per) = (e.amplitudes, e.periods);
+        [
+            positive("excitation.amplitudes", amp.start),
+            positive("excitation.amplitudes", amp.step),
+            relation(
+                "excitation.amplitudes",
+                amp.stop,
+                amp.stop >= amp.start && amp.stop <= 1.0,
+                "stop must be in [start, 1] (excitation is at most 1)",
+            ),
+            positive("excitation.periods", per.start),
+            positive("excitation.periods", per.step),
+            relation(
+                "excitation.periods",
+                per.stop,
+                per.stop >= per.start && per.stop <= 100.0,
+                "stop must be in [start, 100] s",
+            ),
+            relation(
+                "excitation.amplitudes",
+                amp.step,
+                (amp.stop - amp.start) / amp.step <= 1e4,
+                "at most 10000 grid values",
+            ),
+            relation(
+                "excitation.periods",
+                per.step,
+                (per.stop - per.start) / per.step <= 1e4,
+                "at most 10000 grid values",
+            ),
+            count_within(
+                "excitation.hops",
+                e.hops.into(),
+                1,
+                10_000,
+                "must be in 1..=10000",
+            ),
+        ]
+    }
+}
 
 /// The conditions of a sweep.
 #[derive(Debug, Clone, PartialEq)]
@@ -93,11 +212,40 @@ pub fn max_peak_grid(grid: &Grid, runs: &[RunSummary]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use model::Params;
+
+    const DEPLOYED: &str = include_str!("../../deploy/params.toml");
+
+    #[test]
+    fn the_deployed_grid_is_the_default_and_bad_values_are_named() {
+        let grid = ExcitationGrid::from_toml_str(DEPLOYED, "p.toml").unwrap();
+        assert_eq!(grid, ExcitationGrid::default());
+        let at = |line: &str| {
+            1 + DEPLOYED[..DEPLOYED.find(line).unwrap()]
+                .matches('\n')
+                .count()
+        };
+        for (line, replacement, key) in [
+            ("hops = 10", "hops = 0", "excitation.hops"),
+            (
+                "shape = \"half-sine\"",
+                "shape = \"square\"",
+                "excitation.shape",
+            ),
+        ] {
+            let text = DEPLOYED.replacen(line, replacement, 1);
+            let message = ExcitationGrid::from_toml_str(&text, "p.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                message.contains(key) && message.contains(&format!("line {}", at(line))),
+                "{message}"
+            );
+        }
+    }
 
     #[test]
     fn the_default_grid_is_the_papers() {
-        let grid = Grid::from_params(&Params::default().excitation);
+        let grid = Grid::from_params(&ExcitationGrid::default());
         assert_eq!(grid.amplitudes.len(), 20);
         assert_eq!(grid.periods_s.len(), 16);
         assert_eq!(grid.amplitudes[0], 0.05);
@@ -109,7 +257,7 @@ mod tests {
 
     #[test]
     fn a_small_sweep_matches_single_runs_and_writes_a_row_each() {
-        let model = Model::new(&Params::default());
+        let model = Model::new(&model::Params::default());
         let grid = Grid {
             amplitudes: vec![0.05, 1.0],
             periods_s: vec![0.25, 0.4],

@@ -15,7 +15,7 @@ fn calibrates_a_reference_session_back_to_the_reference() {
     let model = Model::new(&params);
     let timing = Timing {
         dt_s: model.dt_s(),
-        zoh_s: params.control.zoh_s,
+        zoh_s: control::ControlLimits::default().zoh_s,
     };
     let sim = Simulation::new(&model, Condition::new(1.0, 0.4, 3), timing).unwrap();
     let mut writer = TraceWriter::new(std::fs::File::create(&trace).unwrap(), 1).unwrap();

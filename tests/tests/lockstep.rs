@@ -33,7 +33,7 @@ fn offline_trace(
     let model = Model::new(&params);
     let timing = Timing {
         dt_s: model.dt_s(),
-        zoh_s: params.control.zoh_s,
+        zoh_s: control::ControlLimits::default().zoh_s,
     };
     let mut csv = Vec::new();
     let mut trace = TraceWriter::new(&mut csv, 1).unwrap();

@@ -3,6 +3,7 @@
 use super::CliError;
 use crate::simulate::Timing;
 use clap::Args;
+use control::ControlLimits;
 use model::{Model, Params};
 use std::path::PathBuf;
 
@@ -23,18 +24,23 @@ pub struct PlantArgs {
 #[derive(Debug, Clone)]
 pub struct Plant {
     pub params: Params,
+    /// The `[control]` table of the same file.
+    pub limits: ControlLimits,
     pub model: Model,
     pub timing: Timing,
 }
 
 impl PlantArgs {
     pub fn load(&self) -> Result<Plant, CliError> {
-        let params = match &self.params {
+        let (params, limits) = match &self.params {
             Some(path) => {
                 let text = std::fs::read_to_string(path).map_err(CliError::io(path))?;
-                Params::from_toml_str(&text, &path.display().to_string())?
+                let shown = path.display().to_string();
+                let params = Params::from_toml_str(&text, &shown)?;
+                let limits = ControlLimits::from_toml_str(&text, &shown, &params)?;
+                (params, limits)
             }
-            None => Params::default(),
+            None => (Params::default(), ControlLimits::default()),
         };
         // Overrides go through the parameter validation so that an option is
         // held to exactly the rules of the file key it replaces.
@@ -56,11 +62,12 @@ impl PlantArgs {
         let model = Model::new(&plant);
         let timing = Timing {
             dt_s: model.dt_s(),
-            zoh_s: params.control.zoh_s,
+            zoh_s: limits.zoh_s,
         };
         timing.steps_per_zoh()?;
         Ok(Plant {
             params,
+            limits,
             model,
             timing,
         })

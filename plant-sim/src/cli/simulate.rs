@@ -135,7 +135,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     }
     let mut setup = ControllerSetup {
         kind: args.controller,
-        config: control::ControllerConfig::from_params(&beliefs).with_configured_sources(),
+        config: control::ControllerConfig::with_limits(plant.limits.clone())
+            .with_configured_sources(),
         beliefs,
     };
     setup.config.excitation_belief = args.excitation_belief;
@@ -170,7 +171,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             run
         }
     };
-    let threshold_n = plant.params.control.threshold_n;
+    let threshold_n = plant.limits.threshold_n;
     if args.json {
         let report = Report {
             amplitude: args.amplitude,

@@ -195,7 +195,7 @@ impl RunArgs {
             .load()
             .map_err(|e| ArgError::Plant(Box::new(e)))?;
         let model = plant.model;
-        let zoh_s = plant.params.control.zoh_s;
+        let zoh_s = plant.limits.zoh_s;
         let clock = self.sample_clock(model.dt_s(), zoh_s)?;
         let plant_time_s = clock.total_samples as f64 * clock.sample_period_s;
         let variation = self.person.variation();
@@ -236,7 +236,7 @@ impl RunArgs {
             profile_every_ticks: 10,
             stall,
             faults,
-            command_limits: self.command_limits(&plant.params),
+            command_limits: self.command_limits(&plant.limits),
             cpu: self.cpu,
             fifo_priority: if realtime { self.rt_priority } else { None },
             record_trace: self.trace.is_some(),
@@ -370,8 +370,7 @@ impl RunArgs {
 
     /// What the plant accepts from the controller: the actuator's range and a
     /// command's age.
-    fn command_limits(&self, params: &Params) -> CommandLimits {
-        let limits = &params.control;
+    fn command_limits(&self, limits: &control::ControlLimits) -> CommandLimits {
         let default = CommandLimits::default();
         CommandLimits {
             actuator_min_n: limits.actuator_min_n,

@@ -3,9 +3,8 @@
 
 use super::{CliError, parallel};
 use crate::reproduce::{self, Experiment, figures, report};
-use crate::sweep::Grid;
+use crate::sweep::{ExcitationGrid, Grid};
 use clap::Args;
-use model::Params;
 use std::io::BufWriter;
 use std::path::PathBuf;
 
@@ -37,8 +36,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
             "must be at least 1",
         ));
     }
-    let params = Params::default();
-    let mut grid = Grid::from_params(&params.excitation);
+    let mut grid = Grid::from_params(&ExcitationGrid::default());
     grid.amplitudes = stride(&grid.amplitudes, args.grid_stride);
     grid.periods_s = stride(&grid.periods_s, args.grid_stride);
     std::fs::create_dir_all(&args.out).map_err(CliError::io(&args.out))?;

@@ -2,7 +2,7 @@
 
 use super::{CliError, PlantArgs, parallel};
 use crate::plot::{self, Contour, HeatMap};
-use crate::sweep::{self, Grid};
+use crate::sweep::{self, ExcitationGrid, Grid};
 use clap::Args;
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -25,7 +25,7 @@ pub struct SweepArgs {
 
 pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     let plant = args.plant.load()?;
-    let mut grid = Grid::from_params(&plant.params.excitation);
+    let mut grid = Grid::from_params(&grid_of(args.plant.params.as_deref())?);
     if let Some(hops) = args.hops {
         grid.hops = hops;
     }
@@ -43,7 +43,7 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     let file = std::fs::File::create(&csv_path).map_err(CliError::io(&csv_path))?;
     sweep::write_csv(BufWriter::new(file), grid.hops, &runs).map_err(CliError::io(&csv_path))?;
 
-    let threshold_n = plant.params.control.threshold_n;
+    let threshold_n = plant.limits.threshold_n;
     let png_path = args.out.join("unassisted-max-peak.png");
     let values = sweep::max_peak_grid(&grid, &runs);
     let contours = [Contour {
@@ -79,4 +79,14 @@ pub fn run(args: &SweepArgs) -> Result<(), CliError> {
     );
     println!("wrote {} and {}", csv_path.display(), png_path.display());
     Ok(())
+}
+
+/// The `[excitation]` table of the parameter file (the reference grid without one).
+fn grid_of(path: Option<&std::path::Path>) -> Result<ExcitationGrid, CliError> {
+    let Some(path) = path else {
+        return Ok(ExcitationGrid::default());
+    };
+    let text = std::fs::read_to_string(path).map_err(CliError::io(path))?;
+    ExcitationGrid::from_toml_str(&text, &path.display().to_string())
+        .map_err(|e| CliError::Plant(e.into()))
 }

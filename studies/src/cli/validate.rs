@@ -25,7 +25,7 @@ pub fn run(args: &ValidateArgs) -> Result<(), CliError> {
     let png_path = args.out.join("validation.png");
     let text = report::markdown(&study, &plant.model, "validation.png");
     std::fs::write(&md_path, &text).map_err(CliError::io(&md_path))?;
-    figure::draw(&png_path, &study, plant.params.control.threshold_n)?;
+    figure::draw(&png_path, &study, plant.limits.threshold_n)?;
     print!("{}", report::console(&study));
     println!("wrote {} and {}", md_path.display(), png_path.display());
     Ok(())

@@ -64,7 +64,7 @@ fn trace(kind: ControllerKind, condition: Condition) -> Result<Trace, ClosedLoop
     let plant = Model::new(&params);
     let timing = Timing {
         dt_s: params.integration.dt_s,
-        zoh_s: params.control.zoh_s,
+        zoh_s: control::ControlLimits::default().zoh_s,
     };
     let mut t = Trace {
         t_s: Vec::new(),

@@ -183,7 +183,7 @@ pub fn run_protocol(
     let reference = Model::new(&params);
     let timing = Timing {
         dt_s: params.integration.dt_s,
-        zoh_s: params.control.zoh_s,
+        zoh_s: control::ControlLimits::default().zoh_s,
     };
     let conditions: Vec<Condition> = grid.conditions();
     let jobs: Vec<(usize, usize)> = (0..experiments.len())
@@ -225,7 +225,7 @@ pub fn run_protocol(
         .collect();
     Ok(Reproduction {
         grid: grid.clone(),
-        threshold_n: params.control.threshold_n,
+        threshold_n: control::ControlLimits::default().threshold_n,
         experiments,
         wall_time_s: started.elapsed().as_secs_f64(),
         threads: rayon::current_num_threads(),

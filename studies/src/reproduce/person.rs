@@ -42,7 +42,7 @@ fn varying(seed: u64) -> Variation {
 fn timing(params: &Params) -> Timing {
     Timing {
         dt_s: params.integration.dt_s,
-        zoh_s: params.control.zoh_s,
+        zoh_s: control::ControlLimits::default().zoh_s,
     }
 }
 
@@ -102,7 +102,9 @@ fn hard_conditions(model: &Model, params: &Params) -> Vec<(f64, f64)> {
         for t in PERIODS_S {
             let run = Simulation::new(model, Condition::new(a, t, HOPS), timing(params))
                 .map(|s| s.run_open_loop(|_| {}));
-            if run.is_ok_and(|r| r.max_peak_after_first_hop_n > params.control.threshold_n) {
+            if run.is_ok_and(|r| {
+                r.max_peak_after_first_hop_n > control::ControlLimits::default().threshold_n
+            }) {
                 hard.push((a, t));
             }
         }

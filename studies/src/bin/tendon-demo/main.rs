@@ -255,7 +255,7 @@ fn run_unassisted(
     let model = model::Model::new(&model::Params::default());
     let timing = Timing {
         dt_s: model.dt_s(),
-        zoh_s: model::Params::default().control.zoh_s,
+        zoh_s: control::ControlLimits::default().zoh_s,
     };
     let mut trace = Vec::new();
     let summary = Simulation::new(&model, condition, timing)
