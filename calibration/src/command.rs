@@ -113,7 +113,8 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CommandError> {
     let write = calibration.converged || args.force;
     let written = args.out.as_ref().filter(|_| write);
     if let Some(path) = written {
-        std::fs::write(path, parameter_file(&calibration, &trace)).map_err(CommandError::io(path))?;
+        std::fs::write(path, parameter_file(&calibration, &trace))
+            .map_err(CommandError::io(path))?;
     }
     let tendon = &calibration.params.muscle.tendon;
     if args.json {

@@ -13,7 +13,8 @@ use std::path::Path;
 type Chart<'a> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// What drawing on a [`Chart`] fails with.
-type DrawResult<'a> = Result<(), DrawingAreaErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
+type DrawResult<'a> =
+    Result<(), DrawingAreaErrorKind<<BitMapBackend<'a> as DrawingBackend>::ErrorType>>;
 
 /// A line of constant value drawn over a heat map.
 #[derive(Debug, Clone)]
@@ -209,8 +210,7 @@ fn draw_contours<'a>(chart: &mut Chart<'a>, map: &HeatMap) -> DrawResult<'a> {
                 segments
                     .into_iter()
                     .map(|s| PathElement::new(vec![s[0], s[1]], style)),
-            )
-            ?
+            )?
             .label(contour.label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
         labelled = true;
@@ -222,8 +222,7 @@ fn draw_contours<'a>(chart: &mut Chart<'a>, map: &HeatMap) -> DrawResult<'a> {
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            ?;
+            .draw()?;
     }
     Ok(())
 }
@@ -387,8 +386,7 @@ fn draw_lines<'a>(
                 6,
                 4,
                 style,
-            ))
-            .map_err(|e| err(&e))?
+            ))?
             .label(label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
     }

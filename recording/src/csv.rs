@@ -65,7 +65,15 @@ impl Columns {
                     value: fields[*i].to_owned(),
                 })?;
         }
-        let [t_s, excitation, activation, force_n, length_m, velocity_mps, applied_n] = values;
+        let [
+            t_s,
+            excitation,
+            activation,
+            force_n,
+            length_m,
+            velocity_mps,
+            applied_n,
+        ] = values;
         Ok(Row {
             line,
             measurement: Measurement {

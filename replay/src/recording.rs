@@ -34,7 +34,10 @@ impl<'a> Resampled<'a> {
     /// most `MAX_SPAN_S`; the count saturates rather than wrap for rows that
     /// did not come through `parse`.
     pub fn samples(&self) -> u64 {
-        let (first, last) = (self.rows[0].measurement.time_s, self.rows[self.rows.len() - 1].measurement.time_s);
+        let (first, last) = (
+            self.rows[0].measurement.time_s,
+            self.rows[self.rows.len() - 1].measurement.time_s,
+        );
         let spans = ((last - first) / self.period_s + 1e-9).floor() as u64;
         spans.saturating_add(1)
     }
@@ -43,7 +46,9 @@ impl<'a> Resampled<'a> {
     pub fn at(&mut self, n: u64) -> Measurement {
         let first = self.rows[0].measurement.time_s;
         let t = first + n as f64 * self.period_s;
-        while self.cursor + 1 < self.rows.len() && self.rows[self.cursor + 1].measurement.time_s <= t + 1e-9 {
+        while self.cursor + 1 < self.rows.len()
+            && self.rows[self.cursor + 1].measurement.time_s <= t + 1e-9
+        {
             self.cursor += 1;
         }
         let mut m = self.rows[self.cursor].measurement;

@@ -2,11 +2,11 @@
 //! log scales (the HdrHistogram convention: x = 1 / (1 − percentile)), one
 //! line per stage, drawn with the project's bundled font.
 
-use plotters::prelude::*;
-use std::path::Path;
 use figure::PlotError;
 use figure::error::draw_error;
 use figure::font::{self, FAMILY};
+use plotters::prelude::*;
+use std::path::Path;
 
 /// One line of the figure: a label and (percentile in [0, 1), value µs) pairs.
 pub struct Line<'a> {

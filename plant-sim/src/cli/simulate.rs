@@ -167,7 +167,8 @@ fn controller_setup(args: &SimulateArgs, plant: &Plant) -> Result<ControllerSetu
     }
     let mut setup = ControllerSetup {
         kind: args.controller,
-        config: control::ControllerConfig::from_params(&beliefs).with_configured_sources(),
+        config: control::ControllerConfig::with_limits(plant.limits.clone())
+            .with_configured_sources(),
         beliefs,
     };
     setup.config.excitation_belief = args.excitation_belief;
@@ -189,7 +190,7 @@ fn print_report(
     setup: &ControllerSetup,
     run: &ClosedLoopRun,
 ) {
-    let threshold_n = plant.params.control.threshold_n;
+    let threshold_n = plant.limits.threshold_n;
     if args.json {
         let report = Report {
             amplitude: args.amplitude,
