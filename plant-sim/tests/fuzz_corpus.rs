@@ -1,6 +1,7 @@
-//! Every file of the committed `model_params` fuzz corpus through the fuzz
-//! target's checks: the stable, deterministic part
-//! of the fuzzing.
+//! Every file of the committed `model_params` and `calibrate_trace` fuzz
+//! corpora through the fuzz targets' checks (the calibration's live in the
+//! `calibration` crate, which `plant-sim calibrate` runs): the stable,
+//! deterministic part of the fuzzing.
 
 use std::path::PathBuf;
 
@@ -31,4 +32,18 @@ fn every_file_of_the_model_params_corpus_keeps_the_invariants() {
         .filter(|t| model::Params::from_toml_str(t, "p").is_ok())
         .count();
     assert!(accepted >= 1, "only {accepted} accepted parameter files");
+}
+
+#[test]
+fn every_file_of_the_calibrate_trace_corpus_keeps_the_invariants() {
+    let (texts, files) = corpus("calibrate_trace");
+    assert!(files >= 1, "only {files} files");
+    for text in &texts {
+        calibration::fuzzing::check_trace(text);
+    }
+    let accepted = texts
+        .iter()
+        .filter(|t| calibration::Recording::parse(t).is_ok())
+        .count();
+    assert!(accepted >= 1, "only {accepted} readable traces");
 }

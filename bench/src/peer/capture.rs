@@ -14,7 +14,7 @@ use super::problem::{
     FORMAT_VERSION, Instance, ModelCheck, ModelConstants, OcpSettings, OurResults, OurSolution,
     ProblemSet,
 };
-use super::rollout::{rollout_at_nodes, states_at};
+use super::rollout::states_at;
 use crate::timed::{PosedProblem, load_average};
 use control::{
     Controller, ControllerConfig, ControllerKind, ExpectedExcitation, Measurement, Nmpc,
@@ -357,8 +357,9 @@ fn instance_of(
         fine_per_interval,
         ..
     } = grid;
-    let rollout = |controls_n: &[f64]| {
-        rollout_at_nodes(
+    // The states at the collocation points, as arrays.
+    let rollout = |controls_n: &[f64]| -> Vec<[f64; 3]> {
+        states_at(
             model,
             &p.posed.x0,
             &p.posed.activation,
@@ -367,6 +368,9 @@ fn instance_of(
             m,
             fine_per_interval,
         )
+        .into_iter()
+        .map(|(x, _)| x.to_array())
+        .collect()
     };
     Instance {
         id: 0,

@@ -49,30 +49,6 @@ pub fn states_at(
     out
 }
 
-/// The states of [`states_at`] as arrays.
-pub fn rollout_at_nodes(
-    m: &Model,
-    x0: &ForceState<f64>,
-    activation: &[f64],
-    fine_dt_s: f64,
-    controls_n: &[f64],
-    collocation_per_zoh: usize,
-    fine_per_interval: usize,
-) -> Vec<[f64; 3]> {
-    states_at(
-        m,
-        x0,
-        activation,
-        fine_dt_s,
-        controls_n,
-        collocation_per_zoh,
-        fine_per_interval,
-    )
-    .into_iter()
-    .map(|(x, _)| x.to_array())
-    .collect()
-}
-
 /// A fine rollout: RK4 at `fine_dt_s / substeps` with the activation
 /// interpolated linearly between its samples. Returns F_T after every step
 /// (index 0 = x0), so that index `i · fine_per_interval · substeps` is

@@ -58,8 +58,12 @@ pub struct LoopPlan {
     /// A sample published later than this after its due time is the plant's
     /// own stall; the monitor uses the same threshold.
     pub late_threshold_ns: u64,
+    /// Period of the stall monitors' own wake-ups.
     pub monitor_period_ns: u64,
+    /// Lockstep: how long a decision tick waits for its command (then a miss).
     pub lockstep_timeout_ns: u64,
+    /// How long to wait at start for a controller on the instance; lockstep
+    /// fails without one, realtime runs unassisted.
     pub wait_controller_ns: u64,
     /// Publish the person's true coming hops (the oracle source); a device
     /// has no such message, so otherwise nothing is published on it.
@@ -68,9 +72,13 @@ pub struct LoopPlan {
     pub profile_every_ticks: u64,
     pub stall: Option<Stall>,
     pub faults: Vec<Fault>,
+    /// What a command may ask for; anything else is refused.
     pub command_limits: CommandLimits,
+    /// The CPU the plant thread is pinned to, if any.
     pub cpu: Option<usize>,
+    /// SCHED_FIFO priority of the plant thread, if it runs at one.
     pub fifo_priority: Option<i32>,
+    /// Keep every step for `--trace` (preallocated).
     pub record_trace: bool,
 }
 
