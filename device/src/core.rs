@@ -6,6 +6,7 @@
 //! adds the clock and iceoryx2.
 #![forbid(unsafe_code)]
 
+pub use crate::counters::LinkCounters;
 use crate::watchdog::{Event, Resolution, Tick, WatchConfig, Watchdog};
 use protocol::{
     ActuatorCommand, CommandError, CommandLimits, PROTOCOL_VERSION, SensorSample, command_flags,
@@ -83,7 +84,7 @@ pub enum CommandOutcome {
 }
 
 /// Labels of [`CommandError`] variants, in the order of
-/// [`LinkCounters::rejected_by_reason`].
+/// [`LinkCounters::rejected_by_reason`](crate::LinkCounters::rejected_by_reason).
 pub const REJECT_REASONS: [&str; 8] = [
     "wrong-version",
     "not-finite",
@@ -118,38 +119,6 @@ fn is_refusal(e: &CommandError) -> bool {
             | CommandError::ForceOutOfLimits { .. }
             | CommandError::UnknownStatus(_)
     )
-}
-
-/// What the link counted since it opened.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LinkCounters {
-    pub samples_published: u64,
-    pub publish_failures: u64,
-    pub decision_ticks: u64,
-    pub ticks_on_time: u64,
-    pub ticks_before_controller: u64,
-    pub misses: u64,
-    /// Misses whose command did arrive, after the deadline (and was held).
-    pub late_commands: u64,
-    pub commands_received: u64,
-    /// Commands rejected or refused, by [`REJECT_REASONS`].
-    pub commands_rejected: u64,
-    pub rejected_by_reason: [u64; REJECT_REASONS.len()],
-    pub commands_refused: u64,
-    pub commands_out_of_order: u64,
-    pub commands_wrong_tick: u64,
-    pub receive_errors: u64,
-    /// Commands dropped unread because their publisher was refused.
-    pub commands_unauthorized: u64,
-    /// Command publishers refused, by [`crate::gate::PUBLISHER_REFUSAL_REASONS`].
-    pub publishers_refused: u64,
-    pub publishers_refused_by_reason: [u64; crate::gate::PUBLISHER_REFUSAL_REASONS.len()],
-    pub command_force_min_n: Option<f64>,
-    pub command_force_max_n: Option<f64>,
-    pub controller_lost_events: u64,
-    pub controller_resumed_events: u64,
-    /// Events the caller did not collect before the queue filled.
-    pub events_dropped: u64,
 }
 
 /// The device's view of its controller.

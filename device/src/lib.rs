@@ -34,7 +34,9 @@
 #![deny(unsafe_code)]
 
 pub mod check;
+pub mod config_check;
 pub mod core;
+pub mod counters;
 pub mod emg;
 pub mod gate;
 pub mod link;
@@ -45,6 +47,7 @@ pub use crate::core::{
     REJECT_REASONS,
 };
 pub use check::{CheckMeasurement, MeasurementError};
+pub use config_check::{LinkConfigError, MAX_CONFIG_SPAN_NS};
 pub use emg::{Envelope, EnvelopeError, EnvelopeSettings};
 pub use gate::{PUBLISHER_REFUSAL_REASONS, PublisherGate, Refusal, Verdict};
 pub use link::{DeviceLink, TickStamp};

@@ -21,10 +21,13 @@ use std::thread::JoinHandle;
 /// How the monitor runs.
 #[derive(Debug, Clone, Copy)]
 pub struct MonitorConfig {
+    /// Time between two deadlines (1 ms for the 1 kHz of cyclictest).
     pub period_ns: u64,
     /// A wake-up later than this is a stall.
     pub stall_threshold_ns: u64,
+    /// The core the monitor watches; `None` leaves it to the scheduler.
     pub cpu: Option<usize>,
+    /// SCHED_FIFO priority; `None` keeps the normal scheduling.
     pub fifo_priority: Option<i32>,
     /// Without SCHED_FIFO this monitor would be starved by a busy
     /// controller on its core and report its computing as stalls: give up
@@ -163,18 +166,25 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
         Some(cpu) => format!("monitor on cpu {cpu}"),
         None => "monitor".to_owned(),
     };
-    let inactive = |warnings: Vec<String>| {
-        log.set_watched_until(u64::MAX);
-        MonitorReport {
-            lateness: new_histogram(),
-            stalls: 0,
-            longest_stall_ns: 0,
-            stalled_ns: 0,
-            cpu: config.cpu,
-            active: false,
-            warnings,
-        }
-    };
+    if prepare_thread(&config, &name, &mut warnings) {
+        return watch(log, &config, warnings);
+    }
+    // Off: nothing is watched, and no stall will ever be logged.
+    log.set_watched_until(u64::MAX);
+    MonitorReport {
+        lateness: new_histogram(),
+        stalls: 0,
+        longest_stall_ns: 0,
+        stalled_ns: 0,
+        cpu: config.cpu,
+        active: false,
+        warnings,
+    }
+}
+
+/// Timer slack, pinning and FIFO for the monitor thread; false when a
+/// refusal means it must stay off (each refusal is a warning).
+fn prepare_thread(config: &MonitorConfig, name: &str, warnings: &mut Vec<String>) -> bool {
     if let Err(e) = os::set_timer_slack_ns(1) {
         warnings.push(format!("{name}: timer slack not set: {e}"));
     }
@@ -183,7 +193,7 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
     {
         warnings.push(format!("{name}: not pinned: {e}"));
         if config.fifo_required {
-            return inactive(warnings);
+            return false;
         }
     }
     if let Some(priority) = config.fifo_priority
@@ -194,9 +204,15 @@ fn run(log: &StallLog, config: MonitorConfig) -> MonitorReport {
             warnings.push(format!(
                 "{name}: off (without FIFO a busy controller would look like a stall)"
             ));
-            return inactive(warnings);
+            return false;
         }
     }
+    true
+}
+
+/// The watch itself, until the log asks it to stop: sleeps to absolute
+/// deadlines, records each wake-up's lateness and logs the stalls.
+fn watch(log: &StallLog, config: &MonitorConfig, warnings: Vec<String>) -> MonitorReport {
     let period = config.period_ns.max(1);
     let mut lateness = new_histogram();
     let (mut stalls, mut longest, mut stalled) = (0u64, 0u64, 0u64);

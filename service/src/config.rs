@@ -234,7 +234,8 @@ impl TendondConfig {
                 "has no actuator bound; use nmpc, pd or none",
             ));
         }
-        if let Some(r) = first_broken(&self.rules()) {
+        let (service, excitation) = (self.service_rules(), self.expected_excitation_rules());
+        if let Some(r) = first_broken(&service).or_else(|| first_broken(&excitation)) {
             return Err(invalid(r.key, r.value.to_string(), r.rule));
         }
         let broken = self.controller.broken_rules();
@@ -246,10 +247,9 @@ impl TendondConfig {
         Ok(())
     }
 
-    /// The service's numbers, keys as written in the file; a new key is one line.
-    fn rules(&self) -> [Rule; 12] {
+    /// The `[service]` numbers, keys as written in the file; a new key is one line.
+    fn service_rules(&self) -> [Rule; 10] {
         let s = &self.service;
-        let e = &self.expected_excitation;
         // A core this host lacks is not a configuration error: pinning
         // reports it and the daemon runs unpinned (one file, several hosts).
         // So `service.cpu` has no rule beyond its type.
@@ -324,6 +324,13 @@ impl TendondConfig {
                 10_000_000,
                 "must be in 1..=10000000",
             ),
+        ]
+    }
+
+    /// The `[expected_excitation]` numbers, checked after the service's.
+    fn expected_excitation_rules(&self) -> [Rule; 2] {
+        let e = &self.expected_excitation;
+        [
             within(
                 "expected_excitation.amplitude",
                 e.amplitude,

@@ -63,32 +63,13 @@ impl Housekeeper<'_> {
         live: live_params::ServerSetup,
     ) -> (Option<StatusPort>, ControllerKind) {
         let mut live = live_params::Server::start(live, &self.names.instance, self.ipc);
-        let publisher = protocol::create_node("tendond-status", self.ipc).and_then(|node| {
-            let p = protocol::open_latest_publisher::<ServiceStatus>(&node, &self.names.status)?;
-            Ok((p, node))
-        });
-        let publisher = match publisher {
-            Ok(p) => Some(p),
-            Err(e) => {
-                warn!("no status service: {e}");
-                None
-            }
-        };
+        let publisher = self.open_status();
         let start = Instant::now();
         let mut next_status = start;
         let mut last = self.counters.snapshot();
-        let systemd = sd_notify::Notifier::from_env();
         let loop_turns = || self.counters.loop_turns.load(Ordering::Relaxed);
-        let mut watchdog = systemd
-            .as_ref()
-            .and(sd_notify::watchdog_period())
-            .map(|p| sd_notify::Watchdog::new(p, loop_turns()));
-        if let Some(n) = &systemd {
-            // The control thread has its ports and runs: ready as systemd means it.
-            if let Err(e) = n.notify("READY=1\nSTATUS=controlling") {
-                warn!("cannot notify systemd: {e}");
-            }
-        }
+        let systemd = sd_notify::Notifier::from_env();
+        let mut watchdog = notify_ready(systemd.as_ref(), loop_turns());
         while !handle.is_finished() {
             if let (Some(n), Some(w)) = (&systemd, watchdog.as_mut())
                 && w.due(Instant::now(), loop_turns())
@@ -96,11 +77,7 @@ impl Housekeeper<'_> {
                 let _ = n.notify("WATCHDOG=1");
             }
             live.poll();
-            while let Ok(mut set) = self.full.try_recv() {
-                cumulative.add(&set);
-                set.reset();
-                let _ = self.empty.send(set);
-            }
+            self.collect_hand_offs(cumulative);
             if signals::take_export_request() {
                 self.export(cumulative);
             }
@@ -116,12 +93,9 @@ impl Housekeeper<'_> {
                 log_changes(&last, &now);
                 last = now;
                 if let Some((p, _)) = &publisher {
-                    let _ = p.publish(status_message(
-                        &now,
-                        live.kind(),
-                        self.started_mono,
-                        latencies(cumulative),
-                    ));
+                    let status =
+                        status_message(&now, live.kind(), self.started_mono, latencies(cumulative));
+                    let _ = p.publish(status);
                 }
             }
             std::thread::sleep(Duration::from_millis(20));
@@ -141,6 +115,27 @@ impl Housekeeper<'_> {
         (publisher, live.kind())
     }
 
+    /// The status publisher; without it (logged) the daemon runs on unwatched.
+    fn open_status(&self) -> Option<StatusPort> {
+        protocol::create_node("tendond-status", self.ipc)
+            .and_then(|node| {
+                let p =
+                    protocol::open_latest_publisher::<ServiceStatus>(&node, &self.names.status)?;
+                Ok((p, node))
+            })
+            .inspect_err(|e| warn!("no status service: {e}"))
+            .ok()
+    }
+
+    /// Adds the control thread's filled histogram sets and hands them back empty.
+    fn collect_hand_offs(&self, cumulative: &mut StageHistograms) {
+        while let Ok(mut set) = self.full.try_recv() {
+            cumulative.add(&set);
+            set.reset();
+            let _ = self.empty.send(set);
+        }
+    }
+
     fn export(&self, h: &StageHistograms) {
         info!("latency so far:\n{}", summary_table(h));
         if let Some(dir) = &self.hgrm_dir {
@@ -150,6 +145,19 @@ impl Housekeeper<'_> {
             }
         }
     }
+}
+
+/// Tells systemd the daemon is ready (the control thread has its ports and
+/// runs, as systemd means it), and returns its watchdog if it asked for one.
+fn notify_ready(
+    systemd: Option<&sd_notify::Notifier>,
+    loop_turns: u64,
+) -> Option<sd_notify::Watchdog> {
+    let n = systemd?;
+    if let Err(e) = n.notify("READY=1\nSTATUS=controlling") {
+        warn!("cannot notify systemd: {e}");
+    }
+    sd_notify::watchdog_period().map(|p| sd_notify::Watchdog::new(p, loop_turns))
 }
 
 /// Logs what changed since the last status period (never from the control thread).

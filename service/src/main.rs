@@ -569,10 +569,9 @@ fn run_daemon(
     keep_other_threads_off_the_control_core(&rt_report);
     // Started after the move, so that it inherits the other cores; the ring
     // holds seconds of records meanwhile.
-    let telemetry_publisher =
-        telemetry::spawn_publisher(&names, &ipc, drain, Arc::clone(&counters))
-            .map_err(|e| warn!("no telemetry thread: {e}"))
-            .ok();
+    let telemetry = telemetry::spawn_publisher(&names, &ipc, drain, Arc::clone(&counters))
+        .map_err(|e| warn!("no telemetry thread: {e}"))
+        .ok();
     info!(
         instance = %names.instance,
         controller = s.controller.as_str(),
@@ -580,23 +579,61 @@ fn run_daemon(
         command = %names.command,
         "tendond running"
     );
+    let running = Running {
+        handle,
+        rt_report,
+        counters,
+        hand_offs: (full_rx, empty_tx),
+        telemetry,
+        live,
+    };
+    supervise(cli, s, (&names, &ipc), running, &mut cumulative, &process)
+}
 
+/// What the daemon holds while its control thread runs.
+struct Running {
+    handle: JoinHandle<LoopOutcome>,
+    rt_report: RtReport,
+    counters: Arc<SharedCounters>,
+    hand_offs: HousekeepingEnds,
+    telemetry: Option<JoinHandle<telemetry::PublisherReport>>,
+    live: live_params::ServerSetup,
+}
+
+/// Keeps house until the control thread ends, then joins every thread and
+/// writes the summary.
+fn supervise(
+    cli: &Cli,
+    s: &config::ServiceConfig,
+    (names, ipc): (&ServiceNames, &IpcOptions),
+    running: Running,
+    cumulative: &mut StageHistograms,
+    process: &ProcessSetup,
+) -> ExitCode {
+    let Running {
+        handle,
+        rt_report,
+        counters,
+        hand_offs: (full, empty),
+        telemetry,
+        live,
+    } = running;
     let started = Instant::now();
     let started_mono = rt::clock::monotonic_ns();
     let housekeeper = housekeeping::Housekeeper {
-        names: &names,
-        ipc: &ipc,
+        names,
+        ipc,
         status_period: Duration::from_secs_f64(s.status_period_ms / 1e3),
         hgrm_dir: cli.hgrm_dir.clone(),
         started_mono,
         counters: &counters,
-        full: full_rx,
-        empty: empty_tx,
+        full,
+        empty,
     };
-    let (status_publisher, kind) = housekeeper.run(&mut cumulative, cli.duration_s, &handle, live);
+    let (status_publisher, kind) = housekeeper.run(cumulative, cli.duration_s, &handle, live);
     let Some((outcome, snapshot)) = join_the_loop(
         handle,
-        &mut cumulative,
+        cumulative,
         &counters,
         status_publisher,
         (kind, started_mono),
@@ -604,7 +641,7 @@ fn run_daemon(
         return ExitCode::FAILURE;
     };
     // The control thread has dropped its tap: the publisher sends what is left and ends.
-    if let Some(t) = telemetry_publisher {
+    if let Some(t) = telemetry {
         let _ = t.join();
     }
     let outputs = summary::Outputs {
@@ -614,9 +651,9 @@ fn run_daemon(
     };
     summary::finish(
         &outputs,
-        &names,
+        names,
         kind,
-        &cumulative,
+        cumulative,
         &outcome,
         &snapshot,
         &rt_report,

@@ -229,11 +229,11 @@ unsafe fn link_config(
     }
     // SAFETY: the caller's struct has exactly our size.
     let c = unsafe { config.read_unaligned() };
-    c.to_link_config().map_err(|(field, why)| {
+    c.to_link_config().map_err(|e| {
         fail(
             function,
             TENDON_E_ARGUMENT,
-            format_args!("config->{field} {why}"),
+            format_args!("config->{} {}", e.field, e.rule),
         )
     })
 }

@@ -4,7 +4,7 @@
 //! here, so the mirrors cannot drift.
 #![allow(non_camel_case_types)]
 
-use device::{Event, LinkConfig, LinkCounters, LinkStatus, Measurement, Tick};
+use device::{Event, LinkConfig, LinkConfigError, LinkCounters, LinkStatus, Measurement, Tick};
 
 /// Version of `tendon_device_config` this library reads.
 pub const TENDON_DEVICE_CONFIG_VERSION: u32 = 1;
@@ -126,49 +126,12 @@ impl From<&LinkConfig> for tendon_device_config {
     }
 }
 
-/// The longest hold period a config may ask for [ns] (1 min): far beyond a
-/// device loop, and small enough that no deadline sum can overflow.
-const MAX_ZOH_NS: u64 = 60_000_000_000;
-
 impl tendon_device_config {
-    /// The Rust config, or the name of the first field that cannot be one
-    /// and why.
-    pub fn to_link_config(&self) -> Result<LinkConfig, (&'static str, &'static str)> {
+    /// The Rust config, or the first field that cannot be one and why
+    /// (device::LinkConfig::check, the rule every binding applies).
+    pub fn to_link_config(&self) -> Result<LinkConfig, LinkConfigError> {
         let l = &self.command_limits;
-        if self.sample_period_ns == 0 {
-            return Err(("sample_period_ns", "must be > 0"));
-        }
-        if self.samples_per_tick == 0 {
-            return Err(("samples_per_tick", "must be > 0"));
-        }
-        match self.sample_period_ns.checked_mul(self.samples_per_tick) {
-            Some(zoh) if zoh <= MAX_ZOH_NS => {}
-            _ => {
-                return Err((
-                    "samples_per_tick",
-                    "sample_period_ns * samples_per_tick must be at most 60 s",
-                ));
-            }
-        }
-        if self.lost_after_misses == 0 {
-            return Err(("lost_after_misses", "must be > 0"));
-        }
-        if self.ramp_ns > MAX_ZOH_NS {
-            return Err(("ramp_ns", "must be at most 60 s"));
-        }
-        if !l.actuator_min_n.is_finite() {
-            return Err(("command_limits.actuator_min_n", "must be finite"));
-        }
-        if !(l.actuator_max_n.is_finite() && l.actuator_max_n > l.actuator_min_n) {
-            return Err((
-                "command_limits.actuator_max_n",
-                "must be finite and greater than actuator_min_n",
-            ));
-        }
-        if l.max_age_ns > MAX_ZOH_NS || l.max_future_ns > MAX_ZOH_NS {
-            return Err(("command_limits.max_age_ns", "ages must be at most 60 s"));
-        }
-        Ok(LinkConfig {
+        let config = LinkConfig {
             sample_period_ns: self.sample_period_ns,
             samples_per_tick: self.samples_per_tick,
             lost_after_misses: self.lost_after_misses,
@@ -179,7 +142,9 @@ impl tendon_device_config {
                 max_age_ns: l.max_age_ns,
                 max_future_ns: l.max_future_ns,
             },
-        })
+        };
+        config.check()?;
+        Ok(config)
     }
 }
 

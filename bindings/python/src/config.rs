@@ -1,5 +1,7 @@
 //! `LinkConfig`: `device::LinkConfig` with its command limits flattened,
-//! every field checked when it is made.
+//! every argument checked when it is made: its type and the range this
+//! class documents here, then `device::LinkConfig::check`, the rule the C
+//! binding applies too.
 
 use device::LinkConfig;
 use protocol::CommandLimits;
@@ -51,6 +53,18 @@ fn force_in(name: &str, v: Option<&Bound<'_, PyAny>>, default: f64) -> PyResult<
             "`{name}` must be a finite force in [-{ACTUATOR_BOUND_N}, {ACTUATOR_BOUND_N}] N, got {}",
             v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
         ))),
+    }
+}
+
+/// A `device::LinkConfig` field path as this class's keyword names it
+/// (the command limits are flattened).
+fn python_name(field: &'static str) -> &'static str {
+    match field {
+        "command_limits.actuator_min_n" => "actuator_min_n",
+        "command_limits.actuator_max_n" => "actuator_max_n",
+        "command_limits.max_age_ns" => "command_max_age_ns",
+        "command_limits.max_future_ns" => "command_max_future_ns",
+        other => other,
     }
 }
 
@@ -120,13 +134,9 @@ impl PyLinkConfig {
                 )?,
             },
         };
-        let l = &inner.command_limits;
-        if l.actuator_min_n >= l.actuator_max_n {
-            return Err(PyValueError::new_err(format!(
-                "`actuator_max_n` = {} must be greater than `actuator_min_n` = {}",
-                l.actuator_max_n, l.actuator_min_n
-            )));
-        }
+        inner.check().map_err(|e| {
+            PyValueError::new_err(format!("`{}` {}", python_name(e.field), e.rule))
+        })?;
         Ok(Self { inner })
     }
 

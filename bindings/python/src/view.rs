@@ -119,70 +119,28 @@ fn by_reason<'py>(
     Ok(d)
 }
 
-/// Every field of `LinkCounters` by its name. The destructuring makes a
-/// field added to `LinkCounters` a compile error here until it is shown.
+/// Every field of `LinkCounters` by its name: the plain counts from
+/// `LinkCounters::counts` (whose destructuring keeps them complete), then
+/// the by-reason tables and the force extremes.
 pub fn counters<'py>(py: Python<'py>, c: &LinkCounters) -> PyResult<Bound<'py, PyDict>> {
-    let LinkCounters {
-        samples_published,
-        publish_failures,
-        decision_ticks,
-        ticks_on_time,
-        ticks_before_controller,
-        misses,
-        late_commands,
-        commands_received,
-        commands_rejected,
-        rejected_by_reason,
-        commands_refused,
-        commands_out_of_order,
-        commands_wrong_tick,
-        receive_errors,
-        commands_unauthorized,
-        publishers_refused,
-        publishers_refused_by_reason,
-        command_force_min_n,
-        command_force_max_n,
-        controller_lost_events,
-        controller_resumed_events,
-        events_dropped,
-    } = *c;
     let d = PyDict::new(py);
-    for (name, value) in [
-        ("samples_published", samples_published),
-        ("publish_failures", publish_failures),
-        ("decision_ticks", decision_ticks),
-        ("ticks_on_time", ticks_on_time),
-        ("ticks_before_controller", ticks_before_controller),
-        ("misses", misses),
-        ("late_commands", late_commands),
-        ("commands_received", commands_received),
-        ("commands_rejected", commands_rejected),
-        ("commands_refused", commands_refused),
-        ("commands_out_of_order", commands_out_of_order),
-        ("commands_wrong_tick", commands_wrong_tick),
-        ("receive_errors", receive_errors),
-        ("commands_unauthorized", commands_unauthorized),
-        ("publishers_refused", publishers_refused),
-        ("controller_lost_events", controller_lost_events),
-        ("controller_resumed_events", controller_resumed_events),
-        ("events_dropped", events_dropped),
-    ] {
+    for (name, value) in c.counts() {
         d.set_item(name, value)?;
     }
     d.set_item(
         "rejected_by_reason",
-        by_reason(py, &REJECT_REASONS, &rejected_by_reason)?,
+        by_reason(py, &REJECT_REASONS, &c.rejected_by_reason)?,
     )?;
     d.set_item(
         "publishers_refused_by_reason",
         by_reason(
             py,
             &PUBLISHER_REFUSAL_REASONS,
-            &publishers_refused_by_reason,
+            &c.publishers_refused_by_reason,
         )?,
     )?;
-    d.set_item("command_force_min_n", command_force_min_n)?;
-    d.set_item("command_force_max_n", command_force_max_n)?;
+    d.set_item("command_force_min_n", c.command_force_min_n)?;
+    d.set_item("command_force_max_n", c.command_force_max_n)?;
     Ok(d)
 }
 

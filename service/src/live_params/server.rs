@@ -54,13 +54,9 @@ impl Server {
                 .map_err(|e| super::LiveError::Port(format!("{e:?}")))?;
             Ok((port, node))
         });
-        let port = match port {
-            Ok(p) => Some(p),
-            Err(e) => {
-                warn!("no live-parameter service, settings fixed until restart: {e}");
-                None
-            }
-        };
+        let port = port
+            .inspect_err(|e| warn!("no live-parameter service, settings fixed until restart: {e}"))
+            .ok();
         Self {
             in_force: setup.in_force,
             ends: setup.ends,
