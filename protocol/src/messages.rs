@@ -318,6 +318,17 @@ impl SensorSample {
     pub fn on_device_timeline(&self) -> bool {
         self.timeline == timeline::DEVICE
     }
+
+    /// When its tick was due on CLOCK_MONOTONIC [ns], the start of the tick's
+    /// deadline: `tick_mono_ns`, or the publish stamp from a publisher that
+    /// sets none (0).
+    pub fn tick_due_mono_ns(&self) -> u64 {
+        if self.tick_mono_ns > 0 {
+            self.tick_mono_ns
+        } else {
+            self.publish_mono_ns
+        }
+    }
 }
 
 impl ActuatorCommand {

@@ -556,11 +556,7 @@ impl<'a> Cycle<'a> {
             Stage::SampleToCommand,
             published_ns.saturating_sub(sample.publish_mono_ns),
         );
-        let tick_ns = if sample.tick_mono_ns > 0 {
-            sample.tick_mono_ns
-        } else {
-            sample.publish_mono_ns
-        };
+        let tick_ns = sample.tick_due_mono_ns();
         let since_tick = published_ns.saturating_sub(tick_ns);
         self.hist.record(Stage::TickToCommand, since_tick);
         let missed = since_tick > zoh_ns(&self.controller);

@@ -160,6 +160,17 @@ fn notify_ready(
     sd_notify::watchdog_period().map(|p| sd_notify::Watchdog::new(p, loop_turns))
 }
 
+/// Warns, with the growth as the field `$field`, when a counter grew
+/// between two snapshots.
+macro_rules! warn_grown {
+    ($a:ident, $b:ident, $counter:ident as $field:ident, $message:literal) => {{
+        let grown = $b.$counter.saturating_sub($a.$counter);
+        if grown > 0 {
+            warn!($field = grown, $message);
+        }
+    }};
+}
+
 /// Logs what changed since the last status period (never from the control thread).
 fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
     let lost = b.plant_lost_events.saturating_sub(a.plant_lost_events);
@@ -185,42 +196,37 @@ fn log_changes(a: &status::CounterSnapshot, b: &status::CounterSnapshot) {
             "samples rejected (never fed to the solver)"
         );
     }
-    if d(a.deadline_misses, b.deadline_misses) > 0 {
-        warn!(
-            misses = d(a.deadline_misses, b.deadline_misses),
-            "commands later than one ZOH period after their tick (host stalls included; plant-sim attributes them)"
-        );
-    }
-    if d(a.solver_failures, b.solver_failures) > 0 {
-        warn!(
-            failures = d(a.solver_failures, b.solver_failures),
-            "solver failures (fallback used)"
-        );
-    }
-    if d(a.publish_errors, b.publish_errors) > 0 {
-        warn!(
-            errors = d(a.publish_errors, b.publish_errors),
-            "command publish errors"
-        );
-    }
+    warn_grown!(
+        a,
+        b,
+        deadline_misses as misses,
+        "commands later than one ZOH period after their tick (host stalls included; plant-sim attributes them)"
+    );
+    warn_grown!(
+        a,
+        b,
+        solver_failures as failures,
+        "solver failures (fallback used)"
+    );
+    warn_grown!(a, b, publish_errors as errors, "command publish errors");
     if d(a.profiles_applied, b.profiles_applied) > 0 {
         info!("new excitation profile applied");
     }
     if d(a.profiles_rejected, b.profiles_rejected) > 0 {
         warn!("excitation profile rejected");
     }
-    if d(a.unnotified_samples, b.unnotified_samples) > 0 {
-        warn!(
-            samples = d(a.unnotified_samples, b.unnotified_samples),
-            "samples found without their wake-up (read by the recheck instead)"
-        );
-    }
-    if d(a.receive_errors, b.receive_errors) > 0 {
-        warn!(
-            errors = d(a.receive_errors, b.receive_errors),
-            "the sensor subscriber could not be read"
-        );
-    }
+    warn_grown!(
+        a,
+        b,
+        unnotified_samples as samples,
+        "samples found without their wake-up (read by the recheck instead)"
+    );
+    warn_grown!(
+        a,
+        b,
+        receive_errors as errors,
+        "the sensor subscriber could not be read"
+    );
     if d(a.anti_spin_sleeps, b.anti_spin_sleeps) > 0 || d(a.wait_errors, b.wait_errors) > 0 {
         warn!(
             brakes = d(a.anti_spin_sleeps, b.anti_spin_sleeps),

@@ -10,12 +10,12 @@
 
 use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_CLOSED, TENDON_E_EMPTY, TENDON_E_IPC, TENDON_E_TIMEOUT,
-    TENDON_E_VERSION, TENDON_E_WRONG_THREAD, boundary, fail, tendon_result,
+    TENDON_E_WRONG_THREAD, boundary, fail, tendon_result,
 };
 use crate::types::{
-    TENDON_DEVICE_CONFIG_VERSION, tendon_counters, tendon_device_config, tendon_event,
-    tendon_link_status, tendon_measurement,
+    tendon_counters, tendon_device_config, tendon_event, tendon_link_status, tendon_measurement,
 };
+use crate::versioned::read_versioned;
 use device::{CheckMeasurement, DeviceLink, LinkConfig, Measurement};
 use protocol::{IpcOptions, OpenError, SampleLimits};
 use std::cell::UnsafeCell;
@@ -191,7 +191,7 @@ fn device_ns(function: &str, ns: u64) -> Result<u64, Failure> {
     Ok(ns)
 }
 
-/// The caller's config, read only as far as its `struct_size` says it is.
+/// The caller's config as device::LinkConfig.
 ///
 /// # Safety
 /// `config` points to at least `struct_size` readable bytes, the first two
@@ -200,35 +200,7 @@ unsafe fn link_config(
     function: &str,
     config: *const tendon_device_config,
 ) -> Result<LinkConfig, Failure> {
-    // SAFETY: every tendon_device_config of any version begins with these two.
-    let (size, version) = unsafe {
-        (
-            std::ptr::addr_of!((*config).struct_size).read_unaligned(),
-            std::ptr::addr_of!((*config).version).read_unaligned(),
-        )
-    };
-    let ours = size_of::<tendon_device_config>();
-    if size as usize != ours {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "config->struct_size = {size}, this library's tendon_device_config has {ours} bytes \
-                 (built against another tendon_device.h? fill it with tendon_device_config_default)"
-            ),
-        ));
-    }
-    if version != TENDON_DEVICE_CONFIG_VERSION {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "config->version = {version}, this library reads version {TENDON_DEVICE_CONFIG_VERSION}"
-            ),
-        ));
-    }
-    // SAFETY: the caller's struct has exactly our size.
-    let c = unsafe { config.read_unaligned() };
+    let c = unsafe { read_versioned(function, config) }?;
     c.to_link_config().map_err(|e| {
         fail(
             function,

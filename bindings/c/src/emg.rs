@@ -8,10 +8,10 @@
 //! (`TENDON_E_CLOSED`).
 
 use crate::error::{
-    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, TENDON_E_VERSION, boundary, fail,
-    tendon_result,
+    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, tendon_result,
 };
-use crate::types::{TENDON_EMG_SETTINGS_VERSION, tendon_emg_settings};
+use crate::types::tendon_emg_settings;
+use crate::versioned::read_versioned;
 use device::emg::{Envelope, EnvelopeSettings};
 use std::cell::UnsafeCell;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -101,35 +101,8 @@ unsafe fn settings(
     function: &str,
     s: *const tendon_emg_settings,
 ) -> Result<EnvelopeSettings, Failure> {
-    // SAFETY: every tendon_emg_settings begins with these two fields.
-    let (size, version) = unsafe {
-        (
-            std::ptr::addr_of!((*s).struct_size).read_unaligned(),
-            std::ptr::addr_of!((*s).version).read_unaligned(),
-        )
-    };
-    let ours = size_of::<tendon_emg_settings>();
-    if size as usize != ours {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "settings->struct_size = {size}, this library's tendon_emg_settings has {ours} bytes \
-                 (fill it with tendon_emg_settings_default)"
-            ),
-        ));
-    }
-    if version != TENDON_EMG_SETTINGS_VERSION {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "settings->version = {version}, this library reads version {TENDON_EMG_SETTINGS_VERSION}"
-            ),
-        ));
-    }
-    // SAFETY: exactly our size.
-    Ok(EnvelopeSettings::from(&unsafe { s.read_unaligned() }))
+    let s = unsafe { read_versioned(function, s) }?;
+    Ok(EnvelopeSettings::from(&s))
 }
 
 /// A new envelope for raw EMG at `sample_rate_hz`, from a zero state.

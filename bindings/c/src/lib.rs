@@ -16,6 +16,7 @@ pub mod emg;
 pub mod error;
 mod reasons;
 pub mod types;
+mod versioned;
 
 pub use device::*;
 pub use emg::*;

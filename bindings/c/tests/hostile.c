@@ -190,26 +190,30 @@ struct intruder {
     int failures;
 };
 
-/* Every call on the link from a thread that did not open it. */
-static void *intrude(void *arg) {
-    struct intruder *t = arg;
+/* Every call on the link, each expected to return `want` with `why` in its message. */
+static void every_call(tendon_device *device, tendon_result want, const char *why) {
     tendon_measurement m = plausible();
     double force;
     tendon_event event;
     tendon_counters counters;
     tendon_link_status status;
     bool present;
-    const char *why = "other than the one that opened";
-    EXPECT(tendon_device_publish(t->device, &m), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_publish_at(t->device, &m, 0), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_wait_command(t->device, 1), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_force_now(t->device, &force), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_force_at(t->device, 0, &force), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_next_event(t->device, &event), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_counters(t->device, &counters), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_status(t->device, &status), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_controller_present(t->device, &present), TENDON_E_WRONG_THREAD, why);
-    EXPECT(tendon_device_close(t->device), TENDON_E_WRONG_THREAD, why);
+    EXPECT(tendon_device_publish(device, &m), want, why);
+    EXPECT(tendon_device_publish_at(device, &m, 0), want, why);
+    EXPECT(tendon_device_wait_command(device, 1), want, why);
+    EXPECT(tendon_device_force_now(device, &force), want, why);
+    EXPECT(tendon_device_force_at(device, 0, &force), want, why);
+    EXPECT(tendon_device_next_event(device, &event), want, why);
+    EXPECT(tendon_device_counters(device, &counters), want, why);
+    EXPECT(tendon_device_status(device, &status), want, why);
+    EXPECT(tendon_device_controller_present(device, &present), want, why);
+    EXPECT(tendon_device_close(device), want, why);
+}
+
+/* Every call on the link from a thread that did not open it. */
+static void *intrude(void *arg) {
+    struct intruder *t = arg;
+    every_call(t->device, TENDON_E_WRONG_THREAD, "other than the one that opened");
     return NULL;
 }
 
@@ -226,24 +230,8 @@ static void wrong_thread(tendon_device *device) {
 }
 
 static void after_close(tendon_device *device) {
-    tendon_measurement m = plausible();
-    double force;
-    tendon_event event;
-    tendon_counters counters;
-    tendon_link_status status;
-    bool present;
     EXPECT(tendon_device_close(device), TENDON_OK, NULL);
-    const char *why = "closed";
-    EXPECT(tendon_device_publish(device, &m), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_publish_at(device, &m, 0), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_wait_command(device, 1), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_force_now(device, &force), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_force_at(device, 0, &force), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_next_event(device, &event), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_counters(device, &counters), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_status(device, &status), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_controller_present(device, &present), TENDON_E_CLOSED, why);
-    EXPECT(tendon_device_close(device), TENDON_E_CLOSED, why);
+    every_call(device, TENDON_E_CLOSED, "closed");
 }
 
 static void envelope_misuse(void) {

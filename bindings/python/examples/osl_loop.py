@@ -89,33 +89,15 @@ class AnkleExoActuator(ActuatorBase):
     set_motor_voltage = set_motor_current = set_motor_position = set_motor_torque = _unused
     set_current_gains = set_position_gains = _set_impedance_gains = home = _unused
 
-    @property
-    def motor_position(self) -> float:
-        return 0.0
-
-    @property
-    def motor_velocity(self) -> float:
-        return 0.0
-
-    @property
-    def motor_voltage(self) -> float:
-        return 0.0
-
-    @property
-    def motor_current(self) -> float:
-        return 0.0
+    # Not read by this loop: zero until a drive that has them reads them here.
+    motor_position = motor_velocity = motor_voltage = motor_current = property(lambda self: 0.0)
 
     @property
     def motor_torque(self) -> float:
         return self.output_torque_nm
 
-    @property
-    def case_temperature(self) -> float:
-        return 25.0
-
-    @property
-    def winding_temperature(self) -> float:
-        return 25.0
+    # LAB: the drive's thermistors [°C]; room temperature until they are read.
+    case_temperature = winding_temperature = property(lambda self: 25.0)
 
 
 class LabSensors:

@@ -26,7 +26,14 @@ pub struct PyLinkConfig {
     pub inner: LinkConfig,
 }
 
-fn int_in(
+/// How Python shows `v`, for a message that says what was given.
+fn shown(v: &Bound<'_, PyAny>) -> String {
+    v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+}
+
+/// `v` as an integer in [min, max] (`default` when absent), else a
+/// ValueError naming the argument.
+pub(crate) fn int_in(
     name: &str,
     v: Option<&Bound<'_, PyAny>>,
     default: u64,
@@ -40,7 +47,7 @@ fn int_in(
         Ok(n) if (min..=max).contains(&n) => Ok(n),
         _ => Err(PyValueError::new_err(format!(
             "`{name}` must be an integer in [{min}, {max}], got {}",
-            v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+            shown(v)
         ))),
     }
 }
@@ -51,7 +58,7 @@ fn force_in(name: &str, v: Option<&Bound<'_, PyAny>>, default: f64) -> PyResult<
         Ok(f) if f.is_finite() && f.abs() <= ACTUATOR_BOUND_N => Ok(f),
         _ => Err(PyValueError::new_err(format!(
             "`{name}` must be a finite force in [-{ACTUATOR_BOUND_N}, {ACTUATOR_BOUND_N}] N, got {}",
-            v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+            shown(v)
         ))),
     }
 }

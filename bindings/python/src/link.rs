@@ -73,13 +73,7 @@ fn wrong_thread() -> PyErr {
 const MAX_DEVICE_NS: u64 = 10_000_000 * 1_000_000_000;
 
 fn device_ns_of(v: &Bound<'_, PyAny>) -> PyResult<u64> {
-    match v.extract::<u64>() {
-        Ok(ns) if ns <= MAX_DEVICE_NS => Ok(ns),
-        _ => Err(PyValueError::new_err(format!(
-            "`device_ns` must be an integer in [0, {MAX_DEVICE_NS}] (1e7 s), got {}",
-            v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
-        ))),
-    }
+    crate::config::int_in("device_ns", Some(v), 0, 0, MAX_DEVICE_NS)
 }
 
 #[pymethods]

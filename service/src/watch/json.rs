@@ -14,11 +14,7 @@ fn num(v: f64) -> Value {
 pub fn record_line(r: &TelemetryRecord) -> String {
     let s = &r.sample;
     let c = &r.command;
-    let tick_ns = if s.tick_mono_ns > 0 {
-        s.tick_mono_ns
-    } else {
-        s.publish_mono_ns
-    };
+    let tick_ns = s.tick_due_mono_ns();
     let prediction: Vec<Value> = r.excitation_prediction.iter().map(|&u| num(u)).collect();
     json!({
         "cycles": r.cycles,

@@ -156,11 +156,7 @@ impl ViewState {
         self.misses_seen += u64::from(r.deadline_missed != 0);
         let s = &r.sample;
         let c = &r.command;
-        let tick_ns = if s.tick_mono_ns > 0 {
-            s.tick_mono_ns
-        } else {
-            s.publish_mono_ns
-        };
+        let tick_ns = s.tick_due_mono_ns();
         let clamp = |v: u64| v.clamp(1, LATENCY_MAX_NS);
         self.update.saturating_record(clamp(c.solve_time_ns));
         self.tick_to_command
