@@ -10,7 +10,7 @@
 
 use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_CLOSED, TENDON_E_EMPTY, TENDON_E_IPC, TENDON_E_TIMEOUT,
-    TENDON_E_WRONG_THREAD, boundary, fail, tendon_result,
+    TENDON_E_WRONG_THREAD, boundary, fail, null_argument, tendon_result,
 };
 use crate::types::{
     tendon_counters, tendon_device_config, tendon_event, tendon_link_status, tendon_measurement,
@@ -59,11 +59,7 @@ unsafe fn owned<'a>(
     // SAFETY: NULL is refused; any other pointer came from tendon_device_open,
     // whose allocation is never freed (the tombstone).
     let Some(d) = (unsafe { device.as_ref() }) else {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("device is NULL"),
-        ));
+        return Err(null_argument(function, "device"));
     };
     if d.magic != DEVICE_MAGIC {
         return Err(fail(
@@ -112,11 +108,7 @@ unsafe fn open_link<'a>(
 /// `out` is NULL or valid for writes of a `T`.
 unsafe fn write_out<T>(function: &str, name: &str, out: *mut T, value: T) -> Result<(), Failure> {
     if out.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("{name} is NULL"),
-        ));
+        return Err(null_argument(function, name));
     }
     // SAFETY: not NULL; the caller's storage for a T.
     unsafe { out.write_unaligned(value) };
@@ -125,11 +117,7 @@ unsafe fn write_out<T>(function: &str, name: &str, out: *mut T, value: T) -> Res
 
 fn check_out<T>(function: &str, name: &str, out: *mut T) -> Result<(), Failure> {
     if out.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("{name} is NULL"),
-        ));
+        return Err(null_argument(function, name));
     }
     Ok(())
 }
@@ -140,11 +128,7 @@ fn check_out<T>(function: &str, name: &str, out: *mut T) -> Result<(), Failure> 
 /// `s` is NULL or a NUL-terminated string.
 unsafe fn text<'a>(function: &str, name: &str, s: *const c_char) -> Result<&'a str, Failure> {
     if s.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("{name} is NULL"),
-        ));
+        return Err(null_argument(function, name));
     }
     // SAFETY: not NULL, NUL-terminated by the caller's contract.
     unsafe { CStr::from_ptr(s) }.to_str().map_err(|_| {
@@ -165,11 +149,7 @@ unsafe fn measurement(
     m: *const tendon_measurement,
 ) -> Result<Measurement, Failure> {
     if m.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("measurement is NULL"),
-        ));
+        return Err(null_argument(function, "measurement"));
     }
     // SAFETY: not NULL; the caller's tendon_measurement.
     let m = Measurement::from(&unsafe { m.read_unaligned() });

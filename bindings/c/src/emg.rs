@@ -8,13 +8,23 @@
 //! (`TENDON_E_CLOSED`).
 
 use crate::error::{
-    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, tendon_result,
+    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, null_argument,
+    tendon_result,
 };
 use crate::types::tendon_emg_settings;
 use crate::versioned::read_versioned;
 use device::emg::{Envelope, EnvelopeSettings};
 use std::cell::UnsafeCell;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A call on an envelope that tendon_emg_envelope_free ended.
+fn freed(function: &str) -> Failure {
+    fail(
+        function,
+        TENDON_E_CLOSED,
+        format_args!("the envelope was freed before"),
+    )
+}
 
 /// "tendonEM": tells an envelope handle from any other pointer.
 const ENVELOPE_MAGIC: u64 = u64::from_le_bytes(*b"tendonEM");
@@ -48,11 +58,7 @@ unsafe fn held<'a>(
     // SAFETY: NULL is refused; any other pointer came from
     // tendon_emg_envelope_new, whose allocation is never freed.
     let Some(h) = (unsafe { handle.as_ref() }) else {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("envelope is NULL"),
-        ));
+        return Err(null_argument(function, "envelope"));
     };
     if h.magic != ENVELOPE_MAGIC {
         return Err(fail(
@@ -85,7 +91,7 @@ pub unsafe extern "C" fn tendon_emg_settings_default(
     const F: &str = "tendon_emg_settings_default";
     boundary(F, || {
         if out.is_null() {
-            return Err(fail(F, TENDON_E_ARGUMENT, format_args!("out is NULL")));
+            return Err(null_argument(F, "out"));
         }
         // SAFETY: not NULL; the caller's storage.
         unsafe { out.write_unaligned(tendon_emg_settings::from(&EnvelopeSettings::default())) };
@@ -123,7 +129,7 @@ pub unsafe extern "C" fn tendon_emg_envelope_new(
     const F: &str = "tendon_emg_envelope_new";
     boundary(F, || unsafe {
         if out.is_null() {
-            return Err(fail(F, TENDON_E_ARGUMENT, format_args!("out is NULL")));
+            return Err(null_argument(F, "out"));
         }
         out.write_unaligned(std::ptr::null_mut());
         let settings = if settings.is_null() {
@@ -161,18 +167,10 @@ pub unsafe extern "C" fn tendon_emg_envelope_push(
     boundary(F, || unsafe {
         let (_in_use, slot) = held(F, envelope)?;
         let Some(e) = slot.as_mut() else {
-            return Err(fail(
-                F,
-                TENDON_E_CLOSED,
-                format_args!("the envelope was freed before"),
-            ));
+            return Err(freed(F));
         };
         if envelope_out.is_null() {
-            return Err(fail(
-                F,
-                TENDON_E_ARGUMENT,
-                format_args!("envelope_out is NULL"),
-            ));
+            return Err(null_argument(F, "envelope_out"));
         }
         let v = e
             .try_push(raw_mv)
@@ -193,17 +191,8 @@ pub unsafe extern "C" fn tendon_emg_envelope_reset(
     const F: &str = "tendon_emg_envelope_reset";
     boundary(F, || unsafe {
         let (_in_use, slot) = held(F, envelope)?;
-        match slot.as_mut() {
-            Some(e) => {
-                e.reset();
-                Ok(())
-            }
-            None => Err(fail(
-                F,
-                TENDON_E_CLOSED,
-                format_args!("the envelope was freed before"),
-            )),
-        }
+        slot.as_mut().ok_or_else(|| freed(F))?.reset();
+        Ok(())
     })
 }
 
@@ -223,16 +212,7 @@ pub unsafe extern "C" fn tendon_emg_envelope_free(
             return Ok(());
         }
         let (_in_use, slot) = held(F, envelope)?;
-        match slot.take() {
-            Some(e) => {
-                drop(e);
-                Ok(())
-            }
-            None => Err(fail(
-                F,
-                TENDON_E_CLOSED,
-                format_args!("the envelope was freed before"),
-            )),
-        }
+        drop(slot.take().ok_or_else(|| freed(F))?);
+        Ok(())
     })
 }

@@ -85,6 +85,11 @@ pub fn fail(function: &str, code: tendon_result, message: std::fmt::Arguments) -
     Failure { code }
 }
 
+/// A NULL pointer argument: TENDON_E_ARGUMENT, naming it.
+pub fn null_argument(function: &str, name: &str) -> Failure {
+    fail(function, TENDON_E_ARGUMENT, format_args!("{name} is NULL"))
+}
+
 /// Runs an exported function's body: a panic inside becomes
 /// `TENDON_E_PANIC` with a message, never an unwind into C. (The library is
 /// built with `panic = "unwind"`, see Cargo.toml's `ffi` profile; under
