@@ -57,11 +57,7 @@ pub fn replay(link: &mut DeviceLink, rows: &[Row], pacing: Pacing) -> Replayed {
 /// `force_at`). Nothing depends on the wall clock but the give-up time, so
 /// the same recording gives the same commands.
 fn replay_lockstep(link: &mut DeviceLink, rows: &[Row]) -> Replayed {
-    let period_ns = link.core().config().sample_period_ns;
-    let mut recording = Resampled::new(rows, period_ns as f64 / 1e9);
-    let total = recording.samples();
-    let spt = link.core().config().samples_per_tick.max(1);
-    let mut ticks = Vec::with_capacity((total / spt + 1) as usize);
+    let (period_ns, mut recording, total, mut ticks) = resample(link, rows);
     for n in 0..total {
         let device_ns = n * period_ns;
         let m = recording.at(n);
@@ -95,6 +91,17 @@ fn replay_lockstep(link: &mut DeviceLink, rows: &[Row]) -> Replayed {
     }
 }
 
+/// The link's sample period [ns], the recording resampled at it, its length
+/// in samples, and room for the record of every tick.
+fn resample<'a>(link: &DeviceLink, rows: &'a [Row]) -> (u64, Resampled<'a>, u64, Vec<TickRecord>) {
+    let config = link.core().config();
+    let period_ns = config.sample_period_ns;
+    let recording = Resampled::new(rows, period_ns as f64 / 1e9);
+    let total = recording.samples();
+    let ticks = Vec::with_capacity((total / config.samples_per_tick.max(1) + 1) as usize);
+    (period_ns, recording, total, ticks)
+}
+
 /// The last tick, ended as a miss although it has its command, was answered late.
 fn mark_late_if_missed(missed: bool, ticks: &mut [TickRecord]) {
     if let (true, Some(last)) = (missed, ticks.last_mut()) {
@@ -104,11 +111,7 @@ fn mark_late_if_missed(missed: bool, ticks: &mut [TickRecord]) {
 
 /// One sample per sample period of CLOCK_MONOTONIC, commands taken as they arrive.
 fn replay_realtime(link: &mut DeviceLink, rows: &[Row]) -> Replayed {
-    let period_ns = link.core().config().sample_period_ns;
-    let mut recording = Resampled::new(rows, period_ns as f64 / 1e9);
-    let total = recording.samples();
-    let spt = link.core().config().samples_per_tick.max(1);
-    let mut ticks = Vec::with_capacity((total / spt + 1) as usize);
+    let (period_ns, mut recording, total, mut ticks) = resample(link, rows);
     let mut open: Option<TickRecord> = None;
     let t0 = monotonic_ns() + 2_000_000;
     for n in 0..total {

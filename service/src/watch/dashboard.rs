@@ -91,24 +91,9 @@ fn draw_forces(frame: &mut Frame, area: Rect, v: &ViewState, threshold_n: f64) {
         .filter(|f| f.is_finite())
         .fold(threshold_n * 1.2, f64::max);
     let datasets = vec![
-        Dataset::default()
-            .name(format!("threshold {threshold_n:.0} N"))
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(Color::Red))
-            .data(&line),
-        Dataset::default()
-            .name("tendon force")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(Color::Cyan))
-            .data(&tendon),
-        Dataset::default()
-            .name("actuator force")
-            .marker(Marker::Braille)
-            .graph_type(GraphType::Line)
-            .style(Style::new().fg(Color::Yellow))
-            .data(&actuator),
+        curve(format!("threshold {threshold_n:.0} N"), Color::Red, &line),
+        curve("tendon force".to_owned(), Color::Cyan, &tendon),
+        curve("actuator force".to_owned(), Color::Yellow, &actuator),
     ];
     let chart = Chart::new(datasets)
         .block(Block::bordered().title(format!(" Forces (N), last {WINDOW_S:.0} s of plant time ")))
@@ -123,6 +108,16 @@ fn draw_forces(frame: &mut Frame, area: Rect, v: &ViewState, threshold_n: f64) {
             format!("{top:.0}"),
         ]));
     frame.render_widget(chart, area);
+}
+
+/// One line of the forces chart, drawn in braille.
+fn curve(name: String, color: Color, points: &[(f64, f64)]) -> Dataset<'_> {
+    Dataset::default()
+        .name(name)
+        .marker(Marker::Braille)
+        .graph_type(GraphType::Line)
+        .style(Style::new().fg(color))
+        .data(points)
 }
 
 fn mode_glyph(code: u8) -> (char, Color) {
