@@ -10,12 +10,12 @@
 
 use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_CLOSED, TENDON_E_EMPTY, TENDON_E_IPC, TENDON_E_TIMEOUT,
-    TENDON_E_VERSION, TENDON_E_WRONG_THREAD, boundary, fail, tendon_result,
+    TENDON_E_WRONG_THREAD, boundary, fail, null_argument, tendon_result,
 };
 use crate::types::{
-    TENDON_DEVICE_CONFIG_VERSION, tendon_counters, tendon_device_config, tendon_event,
-    tendon_link_status, tendon_measurement,
+    tendon_counters, tendon_device_config, tendon_event, tendon_link_status, tendon_measurement,
 };
+use crate::versioned::read_versioned;
 use device::{CheckMeasurement, DeviceLink, LinkConfig, Measurement};
 use protocol::{IpcOptions, OpenError, SampleLimits};
 use std::cell::UnsafeCell;
@@ -59,11 +59,7 @@ unsafe fn owned<'a>(
     // SAFETY: NULL is refused; any other pointer came from tendon_device_open,
     // whose allocation is never freed (the tombstone).
     let Some(d) = (unsafe { device.as_ref() }) else {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("device is NULL"),
-        ));
+        return Err(null_argument(function, "device"));
     };
     if d.magic != DEVICE_MAGIC {
         return Err(fail(
@@ -112,11 +108,7 @@ unsafe fn open_link<'a>(
 /// `out` is NULL or valid for writes of a `T`.
 unsafe fn write_out<T>(function: &str, name: &str, out: *mut T, value: T) -> Result<(), Failure> {
     if out.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("{name} is NULL"),
-        ));
+        return Err(null_argument(function, name));
     }
     // SAFETY: not NULL; the caller's storage for a T.
     unsafe { out.write_unaligned(value) };
@@ -125,11 +117,7 @@ unsafe fn write_out<T>(function: &str, name: &str, out: *mut T, value: T) -> Res
 
 fn check_out<T>(function: &str, name: &str, out: *mut T) -> Result<(), Failure> {
     if out.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("{name} is NULL"),
-        ));
+        return Err(null_argument(function, name));
     }
     Ok(())
 }
@@ -140,11 +128,7 @@ fn check_out<T>(function: &str, name: &str, out: *mut T) -> Result<(), Failure> 
 /// `s` is NULL or a NUL-terminated string.
 unsafe fn text<'a>(function: &str, name: &str, s: *const c_char) -> Result<&'a str, Failure> {
     if s.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("{name} is NULL"),
-        ));
+        return Err(null_argument(function, name));
     }
     // SAFETY: not NULL, NUL-terminated by the caller's contract.
     unsafe { CStr::from_ptr(s) }.to_str().map_err(|_| {
@@ -165,11 +149,7 @@ unsafe fn measurement(
     m: *const tendon_measurement,
 ) -> Result<Measurement, Failure> {
     if m.is_null() {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("measurement is NULL"),
-        ));
+        return Err(null_argument(function, "measurement"));
     }
     // SAFETY: not NULL; the caller's tendon_measurement.
     let m = Measurement::from(&unsafe { m.read_unaligned() });
@@ -191,7 +171,7 @@ fn device_ns(function: &str, ns: u64) -> Result<u64, Failure> {
     Ok(ns)
 }
 
-/// The caller's config, read only as far as its `struct_size` says it is.
+/// The caller's config as device::LinkConfig.
 ///
 /// # Safety
 /// `config` points to at least `struct_size` readable bytes, the first two
@@ -200,40 +180,12 @@ unsafe fn link_config(
     function: &str,
     config: *const tendon_device_config,
 ) -> Result<LinkConfig, Failure> {
-    // SAFETY: every tendon_device_config of any version begins with these two.
-    let (size, version) = unsafe {
-        (
-            std::ptr::addr_of!((*config).struct_size).read_unaligned(),
-            std::ptr::addr_of!((*config).version).read_unaligned(),
-        )
-    };
-    let ours = size_of::<tendon_device_config>();
-    if size as usize != ours {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "config->struct_size = {size}, this library's tendon_device_config has {ours} bytes \
-                 (built against another tendon_device.h? fill it with tendon_device_config_default)"
-            ),
-        ));
-    }
-    if version != TENDON_DEVICE_CONFIG_VERSION {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "config->version = {version}, this library reads version {TENDON_DEVICE_CONFIG_VERSION}"
-            ),
-        ));
-    }
-    // SAFETY: the caller's struct has exactly our size.
-    let c = unsafe { config.read_unaligned() };
-    c.to_link_config().map_err(|(field, why)| {
+    let c = unsafe { read_versioned(function, config) }?;
+    c.to_link_config().map_err(|e| {
         fail(
             function,
             TENDON_E_ARGUMENT,
-            format_args!("config->{field} {why}"),
+            format_args!("config->{} {}", e.field, e.rule),
         )
     })
 }
