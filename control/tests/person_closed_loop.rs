@@ -15,6 +15,12 @@ fn run(config: &ControllerConfig, person: &PersonConfig, duration_s: f64) -> Per
     person_loop(ControllerKind::Nmpc, config, person, 35.0, 35.0, duration_s)
 }
 
+/// The person over 6 s without assistance.
+fn unassisted(person: &PersonConfig) -> PersonRun {
+    let none = ControllerConfig::default();
+    person_loop(ControllerKind::None, &none, person, 35.0, 35.0, 6.0)
+}
+
 fn oracle() -> ControllerConfig {
     ControllerConfig {
         excitation_source: ExcitationSource::Oracle,
@@ -32,14 +38,7 @@ fn varying_hard_hopping_keeps_the_bound_near_the_oracle() {
     // Seeds other than those the predictor's margins were chosen on.
     for seed in [11, 12] {
         let person = varying(1.0, 0.4, seed);
-        let unassisted = person_loop(
-            ControllerKind::None,
-            &ControllerConfig::default(),
-            &person,
-            35.0,
-            35.0,
-            6.0,
-        );
+        let unassisted = unassisted(&person);
         assert!(unassisted.max_peak_from(2) > 3000.0, "a hard condition");
         let predicted = run(&ControllerConfig::default(), &person, 6.0);
         let oracle = run(&oracle(), &person, 6.0);
@@ -96,14 +95,7 @@ fn hopping_that_never_reaches_the_threshold_gets_little_assistance() {
     // The second is just under the threshold unassisted.
     for (amplitude, period_s, seed) in [(0.3, 0.5, 41), (0.4, 0.5, 42)] {
         let person = varying(amplitude, period_s, seed);
-        let unassisted = person_loop(
-            ControllerKind::None,
-            &ControllerConfig::default(),
-            &person,
-            35.0,
-            35.0,
-            6.0,
-        );
+        let unassisted = unassisted(&person);
         let unassisted_n = unassisted.max_peak_from(0);
         assert!(unassisted_n < 3000.0, "{unassisted_n} N unassisted");
         let predicted = run(&ControllerConfig::default(), &person, 6.0);
