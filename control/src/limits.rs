@@ -152,24 +152,33 @@ mod tests {
 
     #[test]
     fn bad_values_are_rejected_naming_the_key_and_its_line() {
+        // (line, its replacement, the key named, the line that sets it):
+        // a relation between two keys names the one the file sets.
         let cases = [
             (
                 "actuator_max = 1500.0",
                 "actuator_max = -1.0",
                 "control.actuator_max",
+                "actuator_max =",
             ),
             (
                 "horizon_min = 0.100",
                 "horizon_min = 0.2",
                 "control.horizon_max",
+                "horizon_max =",
             ),
-            ("zoh = 0.010", "zoh = 0.0001", "control.zoh"),
-            ("pd_kp = 0.5", "pd_kp = \"high\"", "control.pd_kp"),
-            ("pd_kp = 0.5", "pd_gain = 0.5", "pd_gain"),
+            ("zoh = 0.010", "zoh = 0.0001", "control.zoh", "zoh ="),
+            (
+                "pd_kp = 0.5",
+                "pd_kp = \"high\"",
+                "control.pd_kp",
+                "pd_kp =",
+            ),
+            ("pd_kp = 0.5", "pd_gain = 0.5", "pd_gain", "pd_kp ="),
         ];
-        for (line, replacement, key) in cases {
+        for (line, replacement, key, set_on) in cases {
             let message = error_with(line, replacement);
-            let at = 1 + DEPLOYED[..DEPLOYED.find(line).unwrap()]
+            let at = 1 + DEPLOYED[..DEPLOYED.find(set_on).unwrap()]
                 .matches('\n')
                 .count();
             assert!(
