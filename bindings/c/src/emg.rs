@@ -8,13 +8,23 @@
 //! (`TENDON_E_CLOSED`).
 
 use crate::error::{
-    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, TENDON_E_VERSION, boundary, fail,
+    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, null_argument,
     tendon_result,
 };
-use crate::types::{TENDON_EMG_SETTINGS_VERSION, tendon_emg_settings};
+use crate::types::tendon_emg_settings;
+use crate::versioned::read_versioned;
 use device::emg::{Envelope, EnvelopeSettings};
 use std::cell::UnsafeCell;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A call on an envelope that tendon_emg_envelope_free ended.
+fn freed(function: &str) -> Failure {
+    fail(
+        function,
+        TENDON_E_CLOSED,
+        format_args!("the envelope was freed before"),
+    )
+}
 
 /// "tendonEM": tells an envelope handle from any other pointer.
 const ENVELOPE_MAGIC: u64 = u64::from_le_bytes(*b"tendonEM");
@@ -48,11 +58,7 @@ unsafe fn held<'a>(
     // SAFETY: NULL is refused; any other pointer came from
     // tendon_emg_envelope_new, whose allocation is never freed.
     let Some(h) = (unsafe { handle.as_ref() }) else {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("envelope is NULL"),
-        ));
+        return Err(null_argument(function, "envelope"));
     };
     if h.magic != ENVELOPE_MAGIC {
         return Err(fail(
@@ -85,7 +91,7 @@ pub unsafe extern "C" fn tendon_emg_settings_default(
     const F: &str = "tendon_emg_settings_default";
     boundary(F, || {
         if out.is_null() {
-            return Err(fail(F, TENDON_E_ARGUMENT, format_args!("out is NULL")));
+            return Err(null_argument(F, "out"));
         }
         // SAFETY: not NULL; the caller's storage.
         unsafe { out.write_unaligned(tendon_emg_settings::from(&EnvelopeSettings::default())) };
@@ -101,35 +107,8 @@ unsafe fn settings(
     function: &str,
     s: *const tendon_emg_settings,
 ) -> Result<EnvelopeSettings, Failure> {
-    // SAFETY: every tendon_emg_settings begins with these two fields.
-    let (size, version) = unsafe {
-        (
-            std::ptr::addr_of!((*s).struct_size).read_unaligned(),
-            std::ptr::addr_of!((*s).version).read_unaligned(),
-        )
-    };
-    let ours = size_of::<tendon_emg_settings>();
-    if size as usize != ours {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "settings->struct_size = {size}, this library's tendon_emg_settings has {ours} bytes \
-                 (fill it with tendon_emg_settings_default)"
-            ),
-        ));
-    }
-    if version != TENDON_EMG_SETTINGS_VERSION {
-        return Err(fail(
-            function,
-            TENDON_E_VERSION,
-            format_args!(
-                "settings->version = {version}, this library reads version {TENDON_EMG_SETTINGS_VERSION}"
-            ),
-        ));
-    }
-    // SAFETY: exactly our size.
-    Ok(EnvelopeSettings::from(&unsafe { s.read_unaligned() }))
+    let s = unsafe { read_versioned(function, s) }?;
+    Ok(EnvelopeSettings::from(&s))
 }
 
 /// A new envelope for raw EMG at `sample_rate_hz`, from a zero state.
@@ -150,7 +129,7 @@ pub unsafe extern "C" fn tendon_emg_envelope_new(
     const F: &str = "tendon_emg_envelope_new";
     boundary(F, || unsafe {
         if out.is_null() {
-            return Err(fail(F, TENDON_E_ARGUMENT, format_args!("out is NULL")));
+            return Err(null_argument(F, "out"));
         }
         out.write_unaligned(std::ptr::null_mut());
         let settings = if settings.is_null() {
@@ -188,18 +167,10 @@ pub unsafe extern "C" fn tendon_emg_envelope_push(
     boundary(F, || unsafe {
         let (_in_use, slot) = held(F, envelope)?;
         let Some(e) = slot.as_mut() else {
-            return Err(fail(
-                F,
-                TENDON_E_CLOSED,
-                format_args!("the envelope was freed before"),
-            ));
+            return Err(freed(F));
         };
         if envelope_out.is_null() {
-            return Err(fail(
-                F,
-                TENDON_E_ARGUMENT,
-                format_args!("envelope_out is NULL"),
-            ));
+            return Err(null_argument(F, "envelope_out"));
         }
         let v = e
             .try_push(raw_mv)
@@ -220,17 +191,8 @@ pub unsafe extern "C" fn tendon_emg_envelope_reset(
     const F: &str = "tendon_emg_envelope_reset";
     boundary(F, || unsafe {
         let (_in_use, slot) = held(F, envelope)?;
-        match slot.as_mut() {
-            Some(e) => {
-                e.reset();
-                Ok(())
-            }
-            None => Err(fail(
-                F,
-                TENDON_E_CLOSED,
-                format_args!("the envelope was freed before"),
-            )),
-        }
+        slot.as_mut().ok_or_else(|| freed(F))?.reset();
+        Ok(())
     })
 }
 
@@ -250,16 +212,7 @@ pub unsafe extern "C" fn tendon_emg_envelope_free(
             return Ok(());
         }
         let (_in_use, slot) = held(F, envelope)?;
-        match slot.take() {
-            Some(e) => {
-                drop(e);
-                Ok(())
-            }
-            None => Err(fail(
-                F,
-                TENDON_E_CLOSED,
-                format_args!("the envelope was freed before"),
-            )),
-        }
+        drop(slot.take().ok_or_else(|| freed(F))?);
+        Ok(())
     })
 }

@@ -1,5 +1,7 @@
 //! `LinkConfig`: `device::LinkConfig` with its command limits flattened,
-//! every field checked when it is made.
+//! every argument checked when it is made: its type and the range this
+//! class documents here, then `device::LinkConfig::check`, the rule the C
+//! binding applies too.
 
 use device::LinkConfig;
 use protocol::CommandLimits;
@@ -24,7 +26,14 @@ pub struct PyLinkConfig {
     pub inner: LinkConfig,
 }
 
-fn int_in(
+/// How Python shows `v`, for a message that says what was given.
+fn shown(v: &Bound<'_, PyAny>) -> String {
+    v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+}
+
+/// `v` as an integer in [min, max] (`default` when absent), else a
+/// ValueError naming the argument.
+pub(crate) fn int_in(
     name: &str,
     v: Option<&Bound<'_, PyAny>>,
     default: u64,
@@ -38,7 +47,7 @@ fn int_in(
         Ok(n) if (min..=max).contains(&n) => Ok(n),
         _ => Err(PyValueError::new_err(format!(
             "`{name}` must be an integer in [{min}, {max}], got {}",
-            v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+            shown(v)
         ))),
     }
 }
@@ -49,8 +58,20 @@ fn force_in(name: &str, v: Option<&Bound<'_, PyAny>>, default: f64) -> PyResult<
         Ok(f) if f.is_finite() && f.abs() <= ACTUATOR_BOUND_N => Ok(f),
         _ => Err(PyValueError::new_err(format!(
             "`{name}` must be a finite force in [-{ACTUATOR_BOUND_N}, {ACTUATOR_BOUND_N}] N, got {}",
-            v.repr().map_or_else(|_| "?".to_owned(), |r| r.to_string())
+            shown(v)
         ))),
+    }
+}
+
+/// A `device::LinkConfig` field path as this class's keyword names it
+/// (the command limits are flattened).
+fn python_name(field: &'static str) -> &'static str {
+    match field {
+        "command_limits.actuator_min_n" => "actuator_min_n",
+        "command_limits.actuator_max_n" => "actuator_max_n",
+        "command_limits.max_age_ns" => "command_max_age_ns",
+        "command_limits.max_future_ns" => "command_max_future_ns",
+        other => other,
     }
 }
 
@@ -120,13 +141,9 @@ impl PyLinkConfig {
                 )?,
             },
         };
-        let l = &inner.command_limits;
-        if l.actuator_min_n >= l.actuator_max_n {
-            return Err(PyValueError::new_err(format!(
-                "`actuator_max_n` = {} must be greater than `actuator_min_n` = {}",
-                l.actuator_max_n, l.actuator_min_n
-            )));
-        }
+        inner.check().map_err(|e| {
+            PyValueError::new_err(format!("`{}` {}", python_name(e.field), e.rule))
+        })?;
         Ok(Self { inner })
     }
 
