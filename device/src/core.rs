@@ -6,7 +6,8 @@
 //! adds the clock and iceoryx2.
 #![forbid(unsafe_code)]
 
-pub use crate::counters::LinkCounters;
+pub use crate::counters::{LinkCounters, REJECT_REASONS};
+use crate::counters::reject_index;
 use crate::watchdog::{Event, Resolution, Tick, WatchConfig, Watchdog};
 use protocol::{
     ActuatorCommand, CommandError, CommandLimits, PROTOCOL_VERSION, SensorSample, command_flags,
@@ -81,32 +82,6 @@ pub enum CommandOutcome {
     /// Its contents cannot be applied (not finite, outside the actuator
     /// limits, wrong version, unknown status): zero is applied instead.
     Refused(CommandError),
-}
-
-/// Labels of [`CommandError`] variants, in the order of
-/// [`LinkCounters::rejected_by_reason`](crate::LinkCounters::rejected_by_reason).
-pub const REJECT_REASONS: [&str; 8] = [
-    "wrong-version",
-    "not-finite",
-    "force-out-of-limits",
-    "unknown-status",
-    "other-session",
-    "answers-unsent-sample",
-    "stale",
-    "from-the-future",
-];
-
-fn reject_index(e: &CommandError) -> usize {
-    match e {
-        CommandError::WrongVersion { .. } => 0,
-        CommandError::NotFinite { .. } => 1,
-        CommandError::ForceOutOfLimits { .. } => 2,
-        CommandError::UnknownStatus(_) => 3,
-        CommandError::OtherSession { .. } => 4,
-        CommandError::AnswersUnsentSample { .. } => 5,
-        CommandError::Stale { .. } => 6,
-        CommandError::FromTheFuture { .. } => 7,
-    }
 }
 
 /// Whether the command itself is unusable (then zero is applied), rather

@@ -3,7 +3,33 @@
 //! added here reaches every binding from one list.
 #![forbid(unsafe_code)]
 
-use crate::core::REJECT_REASONS;
+use protocol::CommandError;
+
+/// Labels of [`CommandError`] variants, in the order of
+/// [`LinkCounters::rejected_by_reason`].
+pub const REJECT_REASONS: [&str; 8] = [
+    "wrong-version",
+    "not-finite",
+    "force-out-of-limits",
+    "unknown-status",
+    "other-session",
+    "answers-unsent-sample",
+    "stale",
+    "from-the-future",
+];
+
+pub(crate) fn reject_index(e: &CommandError) -> usize {
+    match e {
+        CommandError::WrongVersion { .. } => 0,
+        CommandError::NotFinite { .. } => 1,
+        CommandError::ForceOutOfLimits { .. } => 2,
+        CommandError::UnknownStatus(_) => 3,
+        CommandError::OtherSession { .. } => 4,
+        CommandError::AnswersUnsentSample { .. } => 5,
+        CommandError::Stale { .. } => 6,
+        CommandError::FromTheFuture { .. } => 7,
+    }
+}
 
 /// What the link counted since it opened.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

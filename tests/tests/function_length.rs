@@ -12,7 +12,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 /// The longest a function may be, from its `fn` line to its closing brace.
-const MAX_FUNCTION_LINES: usize = 120;
+const MAX_FUNCTION_LINES: usize = 80;
 
 /// One function that is too long.
 #[derive(Debug)]
