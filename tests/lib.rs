@@ -19,16 +19,20 @@
 pub use plant_sim::run::RunSummary;
 pub use testkit::IpcSandbox;
 pub use testkit::Supervised;
+pub use testkit::eventually;
+
+/// `plant-sim run` paced in real time on core 0 at real-time priority: the
+/// plant of the timing tests (tendond takes core 1).
+pub const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
 
 #[path = "src/watchdog.rs"]
 mod watchdog;
 
-use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The two binaries under test.
 #[derive(Debug, Clone)]
@@ -67,24 +71,6 @@ pub fn bins() -> Bins {
         "plant-sim and tendond not found in {:?}: run `cargo build -p plant-sim -p service` first",
         target_dirs()
     );
-}
-
-/// The last 40 lines of every log in `dir`.
-fn logs_of(dir: &Path) -> String {
-    let mut names: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|d| d.filter_map(Result::ok).map(|e| e.path()).collect())
-        .unwrap_or_default();
-    names.sort();
-    names
-        .iter()
-        .filter(|p| p.extension().is_some_and(|e| e == "log"))
-        .map(|p| {
-            let text = std::fs::read_to_string(p).unwrap_or_default();
-            let tail: Vec<&str> = text.lines().rev().take(40).collect();
-            let tail: Vec<&str> = tail.into_iter().rev().collect();
-            format!("--- {} ---\n{}\n", p.display(), tail.join("\n"))
-        })
-        .collect()
 }
 
 static EXCLUSIVE: Mutex<()> = Mutex::new(());
@@ -143,8 +129,7 @@ impl Rig {
     fn spawn(&self, name: &str, bin: &Path, args: &[&str], extra: &[String]) -> Supervised {
         let n = self.children.fetch_add(1, Ordering::Relaxed);
         let log = self.path(&format!("{name}-{n}.log"));
-        let out = File::create(&log).expect("log file");
-        let err = out.try_clone().expect("log file");
+        let (out, err) = testkit::logs::log_file(&log);
         let mut cmd = Command::new(bin);
         cmd.args(args).args(extra).stdout(out).stderr(err);
         self.sandbox.apply(&mut cmd);
@@ -164,32 +149,36 @@ impl Rig {
 
     /// `tendond` on this rig's instance; its JSON summary goes to `tendond-<tag>.json`.
     pub fn tendond(&self, tag: &str, args: &[&str]) -> Supervised {
-        let extra = vec![
-            "--instance".to_owned(),
-            self.instance.clone(),
-            "--json-summary".to_owned(),
-            self.path(&format!("tendond-{tag}.json"))
-                .display()
-                .to_string(),
-        ];
+        let summary = self.path(&format!("tendond-{tag}.json"));
+        let extra = self.own_flags(["--json-summary", &summary.display().to_string()]);
         self.spawn(&format!("tendond-{tag}"), &self.bins.tendond, args, &extra)
     }
 
     /// `plant-sim run` on this rig's instance; its summary goes to `plant-<tag>.json`.
     pub fn plant(&self, tag: &str, args: &[&str]) -> Supervised {
-        let extra = vec![
-            "--instance".to_owned(),
-            self.instance.clone(),
-            "--summary".to_owned(),
-            self.path(&format!("plant-{tag}.json"))
-                .display()
-                .to_string(),
-            "--wait-controller-s".to_owned(),
-            "30".to_owned(),
-        ];
+        let summary = self.path(&format!("plant-{tag}.json"));
+        let mut extra = self.own_flags(["--summary", &summary.display().to_string()]);
+        extra.extend(["--wait-controller-s".to_owned(), "30".to_owned()]);
         let mut all = vec!["run"];
         all.extend_from_slice(args);
         self.spawn(&format!("plant-{tag}"), &self.bins.plant, &all, &extra)
+    }
+
+    /// `--instance <this rig's>` and a summary flag.
+    fn own_flags(&self, summary: [&str; 2]) -> Vec<String> {
+        let mut flags = vec!["--instance".to_owned(), self.instance.clone()];
+        flags.extend(summary.map(str::to_owned));
+        flags
+    }
+
+    /// The timing tests' pair: `tendond` "c" on core 1 and the real-time
+    /// plant "p" ([`PLANT_RT`]) with `plant_args` (one string, split at
+    /// white space).
+    pub fn start_realtime(&self, plant_args: &str) -> (Supervised, Supervised) {
+        let tendond = self.tendond("c", &["--cpu", "1"]);
+        let mut args = PLANT_RT.to_vec();
+        args.extend(testkit::words(plant_args));
+        (tendond, self.plant("p", &args))
     }
 
     /// The plant's summary.
@@ -202,43 +191,24 @@ impl Rig {
 
     /// tendond's JSON summary.
     pub fn tendond_summary(&self, tag: &str) -> serde_json::Value {
-        let path = self.path(&format!("tendond-{tag}.json"));
-        let text = std::fs::read_to_string(&path)
-            .unwrap_or_else(|e| panic!("{}: {e}\n{}", path.display(), self.logs()));
-        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        testkit::json::read_json(&self.path(&format!("tendond-{tag}.json")), || self.logs())
     }
 
     /// Every child's log, for failure messages.
     pub fn logs(&self) -> String {
-        logs_of(&self.dir)
+        testkit::log_tails(&self.dir, 40)
     }
 
     /// Waits for a child to exit and checks it succeeded.
+    #[track_caller]
     pub fn expect_success(&self, child: &mut Supervised, timeout: Duration) {
-        match child.wait_timeout(timeout) {
-            Some(s) if s.success() => {}
-            Some(s) => panic!("{} exited with {s}\n{}", child.name(), self.logs()),
-            None => {
-                child.kill();
-                panic!(
-                    "{} did not finish within {timeout:?}\n{}",
-                    child.name(),
-                    self.logs()
-                )
-            }
-        }
+        child.expect_success(timeout, || self.logs());
     }
 
     /// SIGINT, and the child must exit cleanly within 5 s.
+    #[track_caller]
     pub fn stop_ok(&self, child: &mut Supervised) {
-        match child.stop(Duration::from_secs(5)) {
-            Some(s) if s.success() => {}
-            other => panic!(
-                "{} did not stop cleanly: {other:?}\n{}",
-                child.name(),
-                self.logs()
-            ),
-        }
+        child.stop_ok(|| self.logs());
     }
 
     /// Once every child is reaped: cleans the sandbox and checks that
@@ -286,6 +256,16 @@ impl Rig {
         self.wait_for::<protocol::ActuatorCommand>(&names.command, timeout, |_| true)
             .is_some()
     }
+
+    /// tendond must answer a decision tick within 30 s.
+    #[track_caller]
+    pub fn assert_served(&self) {
+        assert!(
+            self.wait_until_served(Duration::from_secs(30)),
+            "tendond never answered\n{}",
+            self.logs()
+        );
+    }
 }
 
 /// Host stalls may excuse some cases of a test, never most of
@@ -298,20 +278,6 @@ pub fn assert_excused_share(excused: usize, total: usize, max_share: f64, what: 
         "{what}: {excused} of {total} cases excused by host stalls, more than {:.0} %: nothing judged",
         max_share * 100.0
     );
-}
-
-/// Polls `f` every 10 ms until it returns Some, or gives up after `timeout`.
-pub fn eventually<T>(timeout: Duration, mut f: impl FnMut() -> Option<T>) -> Option<T> {
-    let give_up = Instant::now() + timeout;
-    loop {
-        if let Some(v) = f() {
-            return Some(v);
-        }
-        if Instant::now() >= give_up {
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
 }
 
 /// The hops (after the first, which starts from rest) whose peak is above

@@ -21,13 +21,8 @@ use protocol::{
     open_stream_subscriber,
 };
 use testkit::IpcSandbox;
+use testkit::json::{counter_span, json_lines, read_json, u64_field};
 use zenoh::Wait;
-
-fn field(v: &serde_json::Value, key: &str) -> u64 {
-    v[key]
-        .as_u64()
-        .unwrap_or_else(|| panic!("{key} missing in {v}"))
-}
 
 /// Waits until root B has a status of a tendond that has answered cycles.
 fn wait_until_served_on(sandbox: &IpcSandbox, service: &str, timeout: Duration) -> bool {
@@ -82,24 +77,15 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
     );
     rig.plant_ends_then_stop(&mut plant, &mut [&mut remote, &mut device, &mut tendond]);
 
-    let text = std::fs::read_to_string(&out).expect("watch output");
-    let lines: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
-        .collect();
+    let lines = json_lines(&std::fs::read_to_string(&out).expect("watch output"));
     let n = lines.len();
     assert!(n > 0, "no lines on B\n{stderr}\n{}", rig.logs());
-    let (first, last) = (&lines[0], &lines[n - 1]);
-    let cycles = field(last, "cycles") - field(first, "cycles") + 1;
-    let ticks = field(last, "tick") - field(first, "tick") + 1;
-    let plant_summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(rig.path("plant.json")).expect("plant summary"),
-    )
-    .expect("plant summary JSON");
-    let host_stalls = field(&plant_summary, "host_stalls");
+    let first = &lines[0];
+    let (cycles, ticks) = (counter_span(&lines, "cycles"), counter_span(&lines, "tick"));
+    let host_stalls = u64_field(&read_json(&rig.path("plant.json"), || rig.logs()), "host_stalls");
     // The watch's subscription crosses the bridge before its first line: on
     // a loaded host that takes a part of its 3 s.
-    let first_after_ms = field(first, "tick_mono_ns").saturating_sub(watch_started_ns) as f64 / 1e6;
+    let first_after_ms = u64_field(first, "tick_mono_ns").saturating_sub(watch_started_ns) as f64 / 1e6;
     eprintln!(
         "bridge telemetry: {n} lines on B over {cycles} cycles and {ticks} ticks, the first {first_after_ms:.0} ms after the watch started; plant host stalls {host_stalls}"
     );
@@ -132,20 +118,20 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
     assert!(
         lines
             .windows(2)
-            .all(|w| field(&w[1], "cycles") > field(&w[0], "cycles")),
+            .all(|w| u64_field(&w[1], "cycles") > u64_field(&w[0], "cycles")),
         "cycles out of order on B"
     );
     let (dev, rem) = (summary(&rig, "device"), summary(&rig, "remote"));
     let telemetry = |v: &serde_json::Value| v["services"][1].clone();
     assert_eq!(telemetry(&rem)["service"].as_str(), Some(&*names.telemetry));
-    assert!(field(&telemetry(&rem), "forwarded") >= n as u64, "{rem}");
+    assert!(u64_field(&telemetry(&rem), "forwarded") >= n as u64, "{rem}");
     assert!(
-        field(&telemetry(&dev), "forwarded") >= field(&telemetry(&rem), "forwarded"),
+        u64_field(&telemetry(&dev), "forwarded") >= u64_field(&telemetry(&rem), "forwarded"),
         "{dev}\n{rem}"
     );
     for side in [&dev, &rem] {
         for key in ["rejected", "dropped", "errors"] {
-            assert_eq!(field(&telemetry(side), key), 0, "{key}: {side}");
+            assert_eq!(u64_field(&telemetry(side), key), 0, "{key}: {side}");
         }
     }
     for sandbox in [&far, &rig.sandbox] {
@@ -256,14 +242,14 @@ fn hostile_payloads_are_counted_and_dropped_by_the_remote_side() {
     let rem = summary(&rig, "remote");
     let counts = &rem["services"][1];
     assert_eq!(
-        field(counts, "rejected"),
+        u64_field(counts, "rejected"),
         hostile.len() as u64,
         "{rem}\n{}",
         rig.logs()
     );
-    assert_eq!(field(counts, "errors"), 0, "{rem}");
+    assert_eq!(u64_field(counts, "errors"), 0, "{rem}");
     assert_eq!(
-        field(counts, "forwarded") as usize,
+        u64_field(counts, "forwarded") as usize,
         first.len() + after.len(),
         "{rem}"
     );

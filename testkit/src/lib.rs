@@ -1,19 +1,29 @@
 //! The harnesses that tests, the demo and the benchmarks share, written
 //! once: a fresh folder per test that is removed at the end, a binary run to
-//! its end with its output as text ([`Scratch`], [`run`]), child processes
-//! that are always reaped ([`process`]), a private iceoryx2 sandbox per run
-//! ([`sandbox`]) and the machine a report ran on ([`machine`]). It depends
+//! its end with its output as text ([`Scratch`], [`run`]) and judged
+//! ([`cli`], [`json`]), child processes that are always reaped ([`process`]) and
+//! whose logs explain a failure ([`logs`]), waiting with a deadline
+//! ([`wait`]), traces read back ([`trace`]), a private iceoryx2 sandbox per
+//! run ([`sandbox`]) and the machine a report ran on ([`machine`]). It depends
 //! on `protocol` (for the sandbox) and nothing above it, so that `model`,
 //! `control` and `protocol`'s own integration tests can take it as a
 //! dev-dependency.
 
+pub mod cli;
+pub mod json;
+pub mod logs;
 pub mod machine;
 pub mod process;
 pub mod sandbox;
+pub mod trace;
+pub mod wait;
 
+pub use cli::{assert_refused, assert_success, words};
+pub use logs::log_tails;
 pub use machine::Machine;
 pub use process::{Supervised, sibling_binary};
 pub use sandbox::{IpcSandbox, remove_prefix_leftovers, shm_files_with_prefix};
+pub use wait::eventually;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

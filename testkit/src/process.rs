@@ -95,6 +95,33 @@ impl Supervised {
         }
         self.kill()
     }
+    /// It must exit by itself with 0 within `timeout`; else it is killed
+    /// and the test fails with `logs()`.
+    #[track_caller]
+    pub fn expect_success(&mut self, timeout: Duration, logs: impl FnOnce() -> String) {
+        match self.wait_timeout(timeout) {
+            Some(s) if s.success() => {}
+            Some(s) => panic!("{} exited with {s}\n{}", self.name, logs()),
+            None => {
+                self.kill();
+                panic!(
+                    "{} did not finish within {timeout:?}\n{}",
+                    self.name,
+                    logs()
+                )
+            }
+        }
+    }
+
+    /// SIGINT, and it must exit with 0 within 5 s; else the test fails with
+    /// `logs()`.
+    #[track_caller]
+    pub fn stop_ok(&mut self, logs: impl FnOnce() -> String) {
+        match self.stop(Duration::from_secs(5)) {
+            Some(s) if s.success() => {}
+            other => panic!("{} did not stop cleanly: {other:?}\n{}", self.name, logs()),
+        }
+    }
 }
 
 impl Drop for Supervised {

@@ -97,7 +97,7 @@ fn give_up_on(subject: &Subject, deadline: Duration) -> ! {
         unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) };
     }
     reap(&children, Duration::from_secs(10));
-    report(&crate::logs_of(&subject.dir));
+    report(&testkit::log_tails(&subject.dir, 40));
     let _ = testkit::remove_prefix_leftovers(&subject.sandbox_prefix);
     let _ = std::fs::remove_dir_all(&subject.sandbox_root);
     let _ = std::fs::remove_dir_all(&subject.dir);

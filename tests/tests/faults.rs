@@ -1,6 +1,6 @@
 //! Faults: a controller killed mid-run, a plant killed mid-run, bad samples.
 
-use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
+use integration_tests::{PLANT_RT, Rig, assert_excused_share, describe, eventually, exclusive};
 use protocol::{
     ActuatorCommand, PlantLink, SensorSample, ServiceNames, ServiceStatus, create_node,
     open_latest_subscriber,
@@ -35,19 +35,7 @@ fn kill_and_restart_tendond() -> usize {
     let rig = Rig::new("killc");
     let names = ServiceNames::new(&rig.instance).unwrap();
     let mut tendond = rig.tendond("c0", &["--cpu", "1"]);
-    let mut plant = rig.plant(
-        "p",
-        &[
-            "--pacing",
-            "realtime",
-            "--cpu",
-            "0",
-            "--rt-priority",
-            "70",
-            "--duration-s",
-            "10",
-        ],
-    );
+    let mut plant = rig.plant("p", &[&PLANT_RT[..], &["--duration-s", "10"]].concat());
     let mut kills_ns = Vec::new();
     for round in 1..=KILLS {
         // Kill tendond while it is assisting.
@@ -290,24 +278,8 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
 fn a_frozen_plant_is_lost_to_tendond_and_its_misses_are_the_plants() {
     let _turn = exclusive();
     let rig = Rig::new("stall");
-    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
-    let mut plant = rig.plant(
-        "p",
-        &[
-            "--pacing",
-            "realtime",
-            "--cpu",
-            "0",
-            "--rt-priority",
-            "70",
-            "--duration-s",
-            "3",
-            "--stall-at-s",
-            "1.5",
-            "--stall-ms",
-            "300",
-        ],
-    );
+    let (mut tendond, mut plant) =
+        rig.start_realtime("--duration-s 3 --stall-at-s 1.5 --stall-ms 300");
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
     let s = rig.plant_summary("p");

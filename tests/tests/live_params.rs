@@ -7,7 +7,6 @@ use serde_json::Value;
 use std::process::Command;
 use std::time::Duration;
 
-const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
 /// The plant's ZOH period: tick k starts at plant time k · ZOH_S.
 const ZOH_S: f64 = 0.01;
 
@@ -49,15 +48,8 @@ fn tendond(rig: &Rig, args: &[&str]) -> Run {
 fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
     let _turn = exclusive();
     let rig = Rig::new("live");
-    let mut daemon = rig.tendond("c", &["--cpu", "1"]);
-    let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "7", "--amplitude", "1", "--period", "0.4"]);
-    let mut plant = rig.plant("p", &args);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "tendond never answered\n{}",
-        rig.logs()
-    );
+    let (mut daemon, mut plant) = rig.start_realtime("--duration-s 7 --amplitude 1 --period 0.4");
+    rig.assert_served();
     // A few hops under the configured threshold first.
     std::thread::sleep(Duration::from_millis(2200));
 
@@ -148,15 +140,8 @@ fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
 fn the_controller_kind_changes_live_and_back() {
     let _turn = exclusive();
     let rig = Rig::new("livekind");
-    let mut daemon = rig.tendond("c", &["--cpu", "1"]);
-    let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "4"]);
-    let mut plant = rig.plant("p", &args);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "{}",
-        rig.logs()
-    );
+    let (mut daemon, mut plant) = rig.start_realtime("--duration-s 4");
+    rig.assert_served();
     std::thread::sleep(Duration::from_millis(1000));
     let to_pd = tendond(
         &rig,

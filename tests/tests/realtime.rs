@@ -9,16 +9,11 @@ use integration_tests::{Rig, assert_excused_share, describe, exclusive, hops_ove
 use rt::clock::monotonic_ns;
 use std::time::Duration;
 
-const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
-
 #[test]
 fn realtime_run_has_no_service_misses_and_keeps_the_bound() {
     let _turn = exclusive();
     let rig = Rig::new("rt");
-    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
-    let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "4", "--amplitude", "1", "--period", "0.4"]);
-    let mut plant = rig.plant("p", &args);
+    let (mut tendond, mut plant) = rig.start_realtime("--duration-s 4 --amplitude 1 --period 0.4");
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
     let s = rig.plant_summary("p");
@@ -68,15 +63,8 @@ const FREEZES: usize = 5;
 fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
     let _turn = exclusive();
     let rig = Rig::new("slow");
-    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
-    let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "4.5"]);
-    let mut plant = rig.plant("p", &args);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "tendond never answered\n{}",
-        rig.logs()
-    );
+    let (mut tendond, mut plant) = rig.start_realtime("--duration-s 4.5");
+    rig.assert_served();
     // Freeze tendond for 80 ms (8 decision ticks) five times, 0.5 s apart:
     // the stall monitor in the plant sees nothing of it.
     let mut freezes = Vec::new();

@@ -7,8 +7,7 @@ use std::fs::File;
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
-
-const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
+use testkit::json::{counter_span, json_lines, u64_field};
 
 /// `tendond watch ARGS` on the rig's instance, stdout and stderr to files.
 fn watch(rig: &Rig, args: &[&str]) -> (Supervised, PathBuf, PathBuf) {
@@ -28,25 +27,12 @@ fn watch(rig: &Rig, args: &[&str]) -> (Supervised, PathBuf, PathBuf) {
     )
 }
 
-fn field(v: &serde_json::Value, key: &str) -> u64 {
-    v[key]
-        .as_u64()
-        .unwrap_or_else(|| panic!("{key} missing in {v}"))
-}
-
 #[test]
 fn watch_json_receives_at_least_95_percent_of_the_cycles() {
     let _turn = exclusive();
     let rig = Rig::new("watch");
-    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
-    let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "8", "--amplitude", "1", "--period", "0.4"]);
-    let mut plant = rig.plant("p", &args);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "tendond never answered\n{}",
-        rig.logs()
-    );
+    let (mut tendond, mut plant) = rig.start_realtime("--duration-s 8 --amplitude 1 --period 0.4");
+    rig.assert_served();
     let (mut w, out, err) = watch(&rig, &["--json", "--duration-s", "3"]);
     let status = w.wait_timeout(Duration::from_secs(20));
     let stderr = std::fs::read_to_string(&err).unwrap_or_default();
@@ -57,16 +43,10 @@ fn watch_json_receives_at_least_95_percent_of_the_cycles() {
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
 
-    let text = std::fs::read_to_string(&out).expect("watch output");
-    let lines: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
-        .collect();
+    let lines = json_lines(&std::fs::read_to_string(&out).expect("watch output"));
     let n = lines.len();
     assert!(n > 0, "no lines\n{stderr}\n{}", rig.logs());
-    let (first, last) = (&lines[0], &lines[n - 1]);
-    let cycles = field(last, "cycles") - field(first, "cycles") + 1;
-    let ticks = field(last, "tick") - field(first, "tick") + 1;
+    let (cycles, ticks) = (counter_span(&lines, "cycles"), counter_span(&lines, "tick"));
     let s = rig.plant_summary("p");
     eprintln!(
         "watch: {n} lines over {cycles} cycles and {ticks} ticks; plant host stalls {}",
@@ -102,7 +82,7 @@ fn watch_json_receives_at_least_95_percent_of_the_cycles() {
     assert!(
         lines
             .windows(2)
-            .all(|w| field(&w[1], "cycles") > field(&w[0], "cycles")),
+            .all(|w| u64_field(&w[1], "cycles") > u64_field(&w[0], "cycles")),
         "cycles out of order"
     );
     rig.finish();

@@ -60,29 +60,15 @@ impl Rig {
     }
 
     pub fn spawn(&self, name: &str, bin: &Path, args: &[&str]) -> Supervised {
-        let log = std::fs::File::create(self.path(&format!("{name}.log"))).expect("log");
+        let (out, err) = testkit::logs::log_file(&self.path(&format!("{name}.log")));
         let mut cmd = Command::new(bin);
-        cmd.args(args)
-            .stdout(log.try_clone().expect("log"))
-            .stderr(log);
+        cmd.args(args).stdout(out).stderr(err);
         self.sandbox.apply(&mut cmd);
         Supervised::spawn(name, &mut cmd).expect("spawn")
     }
 
     pub fn logs(&self) -> String {
-        let mut out = String::new();
-        for entry in std::fs::read_dir(&self.dir).into_iter().flatten().flatten() {
-            if entry.path().extension().is_some_and(|e| e == "log") {
-                let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
-                let tail: Vec<&str> = text.lines().rev().take(30).collect();
-                out += &format!("--- {} ---\n", entry.path().display());
-                for line in tail.iter().rev() {
-                    out += line;
-                    out.push('\n');
-                }
-            }
-        }
-        out
+        testkit::log_tails(&self.dir, 30)
     }
 
     /// tendond on this rig's instance, without real-time settings (tests
@@ -119,14 +105,7 @@ impl Rig {
 
     /// SIGINT, and the child must exit with 0 within 5 s.
     pub fn stop_ok(&self, child: &mut Supervised) {
-        match child.stop(Duration::from_secs(5)) {
-            Some(s) if s.success() => {}
-            other => panic!(
-                "{} did not stop cleanly: {other:?}\n{}",
-                child.name(),
-                self.logs()
-            ),
-        }
+        child.stop_ok(|| self.logs());
     }
 }
 
@@ -136,7 +115,7 @@ pub fn free_port() -> u16 {
 }
 
 pub fn bridge(rig: &Rig, side: &str, sandbox: &IpcSandbox, zenoh: [&str; 2]) -> Supervised {
-    let log = std::fs::File::create(rig.path(&format!("bridge-{side}.log"))).expect("log");
+    let (out, err) = testkit::logs::log_file(&rig.path(&format!("bridge-{side}.log")));
     let mut cmd = Command::new(BRIDGE);
     cmd.args([
         "--side",
@@ -151,8 +130,8 @@ pub fn bridge(rig: &Rig, side: &str, sandbox: &IpcSandbox, zenoh: [&str; 2]) -> 
     .args(zenoh)
     .arg("--json-summary")
     .arg(rig.path(&format!("bridge-{side}.json")))
-    .stdout(log.try_clone().expect("log"))
-    .stderr(log);
+    .stdout(out)
+    .stderr(err);
     Supervised::spawn(&format!("bridge-{side}"), &mut cmd).expect("spawn tendon-bridge")
 }
 
@@ -169,8 +148,5 @@ pub fn services_on(sandbox: &IpcSandbox) -> Vec<String> {
 }
 
 pub fn summary(rig: &Rig, side: &str) -> serde_json::Value {
-    let path = rig.path(&format!("bridge-{side}.json"));
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}\n{}", path.display(), rig.logs()));
-    serde_json::from_str(&text).expect("summary JSON")
+    testkit::json::read_json(&rig.path(&format!("bridge-{side}.json")), || rig.logs())
 }
