@@ -171,6 +171,12 @@ impl Rig {
         flags
     }
 
+    /// `tendond` "c" without real-time settings (`--no-realtime --cpu -1`:
+    /// the lockstep tests share the host's cores), with `more` flags.
+    pub fn tendond_shared(&self, more: &[&str]) -> Supervised {
+        self.tendond("c", &[&["--no-realtime", "--cpu", "-1"][..], more].concat())
+    }
+
     /// The timing tests' pair: `tendond` "c" on core 1 and the real-time
     /// plant "p" ([`PLANT_RT`]) with `plant_args` (one string, split at
     /// white space).

@@ -1,10 +1,15 @@
 //! The `plant-sim` binary as a user runs it: outputs, files, and refusals.
 
 use std::process::Output;
-use testkit::{Scratch, stderr, stdout};
+use testkit::{Scratch, assert_refused, assert_success, stderr, stdout, words};
 
 fn plant_sim(args: &[&str]) -> Output {
     testkit::run(env!("CARGO_BIN_EXE_plant-sim"), args)
+}
+
+/// `plant-sim simulate --amplitude 1 --period 0.4` with `more` after it.
+fn simulate_reference(more: &[&str]) -> Output {
+    plant_sim(&[&words("simulate --amplitude 1 --period 0.4")[..], more].concat())
 }
 
 #[test]
@@ -18,18 +23,7 @@ fn every_command_has_help() {
 
 #[test]
 fn simulate_json_reports_the_reference_peaks() {
-    let o = plant_sim(&[
-        "simulate",
-        "--amplitude",
-        "1",
-        "--period",
-        "0.4",
-        "--hops",
-        "4",
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = stdout(&o);
+    let text = assert_success(&simulate_reference(&words("--hops 4 --json")));
     assert_eq!(text.lines().count(), 1, "one JSON object: {text}");
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let peaks: Vec<f64> = v["hop_peaks_n"]
@@ -50,17 +44,8 @@ fn simulate_json_reports_the_reference_peaks() {
 
 #[test]
 fn simulate_summary_is_readable() {
-    let o = plant_sim(&[
-        "simulate",
-        "--amplitude",
-        "0.05",
-        "--period",
-        "0.25",
-        "--hops",
-        "10",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = stdout(&o);
+    let o = plant_sim(&words("simulate --amplitude 0.05 --period 0.25 --hops 10"));
+    let text = assert_success(&o);
     assert!(text.contains("max peak 1136.0 N"), "{text}");
     assert!(text.contains("below the 3000 N threshold"), "{text}");
 }
@@ -68,20 +53,8 @@ fn simulate_summary_is_readable() {
 #[test]
 fn a_lighter_plant_hops_lower() {
     let run = |mass: &str| {
-        let o = plant_sim(&[
-            "simulate",
-            "--amplitude",
-            "1",
-            "--period",
-            "0.4",
-            "--hops",
-            "3",
-            "--json",
-            "--mass",
-            mass,
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        let o = simulate_reference(&[&words("--hops 3 --json --mass")[..], &[mass]].concat());
+        let v: serde_json::Value = serde_json::from_str(&assert_success(&o)).unwrap();
         (
             v["mass_kg"].as_f64().unwrap(),
             v["max_peak_n"].as_f64().unwrap(),
@@ -97,12 +70,7 @@ fn a_lighter_plant_hops_lower() {
 fn simulate_writes_a_trace_every_k_steps() {
     let dir = Scratch::new("plant-sim-cli", "trace");
     let trace = dir.path("trace.csv");
-    let o = plant_sim(&[
-        "simulate",
-        "--amplitude",
-        "1",
-        "--period",
-        "0.4",
+    let o = simulate_reference(&[
         "--hops",
         "2",
         "--trace",
@@ -111,7 +79,7 @@ fn simulate_writes_a_trace_every_k_steps() {
         "4",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    assert_success(&o);
     let text = std::fs::read_to_string(&trace).unwrap();
     let mut lines = text.lines();
     assert_eq!(
@@ -129,81 +97,27 @@ fn bad_input_is_refused_with_exit_code_2_and_no_panic() {
     let dir = Scratch::new("plant-sim-cli", "bad");
     let broken = dir.path("broken.toml");
     std::fs::write(&broken, "[body]\nmass = -35.0\n").unwrap();
+    let missing_params = words("simulate --amplitude 1 --period 0.4 --params /nonexistent.toml");
+    let broken_params = [
+        &words("simulate --amplitude 1 --period 0.4 --params")[..],
+        &[&broken],
+    ]
+    .concat();
+    let no_mass = words("simulate --amplitude 1 --period 0.4 --mass 0");
+    let bad_trace = words("simulate --amplitude 1 --period 0.4 --trace /nonexistent/dir/t.csv");
     let cases: [(&[&str], &str); 8] = [
-        (
-            &["simulate", "--amplitude", "1", "--period", "-0.4"],
-            "period",
-        ),
-        (
-            &["simulate", "--amplitude", "1.5", "--period", "0.4"],
-            "amplitude",
-        ),
-        (
-            &["simulate", "--amplitude", "nan", "--period", "0.4"],
-            "amplitude",
-        ),
-        (
-            &[
-                "simulate",
-                "--amplitude",
-                "1",
-                "--period",
-                "0.4",
-                "--params",
-                "/nonexistent.toml",
-            ],
-            "/nonexistent.toml",
-        ),
-        (
-            &[
-                "simulate",
-                "--amplitude",
-                "1",
-                "--period",
-                "0.4",
-                "--params",
-                &broken,
-            ],
-            "body.mass",
-        ),
-        (
-            &[
-                "simulate",
-                "--amplitude",
-                "1",
-                "--period",
-                "0.4",
-                "--mass",
-                "0",
-            ],
-            "--mass",
-        ),
-        (
-            &[
-                "simulate",
-                "--amplitude",
-                "1",
-                "--period",
-                "0.4",
-                "--trace",
-                "/nonexistent/dir/t.csv",
-            ],
-            "/nonexistent/dir/t.csv",
-        ),
-        (
-            &["simulate", "--amplitude", "x", "--period", "0.4"],
-            "amplitude",
-        ),
+        (&words("simulate --amplitude 1 --period -0.4"), "period"),
+        (&words("simulate --amplitude 1.5 --period 0.4"), "amplitude"),
+        (&words("simulate --amplitude nan --period 0.4"), "amplitude"),
+        (&missing_params, "/nonexistent.toml"),
+        (&broken_params, "body.mass"),
+        (&no_mass, "--mass"),
+        (&bad_trace, "/nonexistent/dir/t.csv"),
+        (&words("simulate --amplitude x --period 0.4"), "amplitude"),
     ];
     for (args, mentions) in cases {
         let o = plant_sim(args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(mentions),
-            "{args:?}: {err:?} does not mention {mentions}"
-        );
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_refused(&o, &format!("{args:?}"), mentions);
         assert!(stdout(&o).is_empty(), "{args:?}");
     }
 }
@@ -231,32 +145,11 @@ fn the_studies_name_their_new_command_and_exit_2() {
 fn simulate_json_carries_the_person_and_the_controller_estimates() {
     let dir = Scratch::new("plant-sim-cli", "person");
     let trace = dir.path("trace.csv");
-    let o = plant_sim(&[
-        "simulate",
-        "--amplitude",
-        "1",
-        "--period",
-        "0.4",
-        "--hops",
-        "5",
-        "--controller",
-        "nmpc",
-        "--amplitude-cv",
-        "0.1",
-        "--period-cv",
-        "0.05",
-        "--emg-noise",
-        "0.05",
-        "--start-s",
-        "0.5",
-        "--seed",
-        "3",
-        "--trace",
-        &trace,
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let person = words(
+        "--hops 5 --controller nmpc --amplitude-cv 0.1 --period-cv 0.05 --emg-noise 0.05 --start-s 0.5 --seed 3",
+    );
+    let o = simulate_reference(&[&person[..], &["--trace", &trace, "--json"]].concat());
+    let v: serde_json::Value = serde_json::from_str(&assert_success(&o)).unwrap();
     let list = |key: &str| -> Vec<f64> {
         v[key]
             .as_array()
@@ -275,12 +168,7 @@ fn simulate_json_carries_the_person_and_the_controller_estimates() {
     assert!((20.0..=60.0).contains(&mass_kg), "{mass_kg}");
     assert!(v["excitation_prediction_rmse"].as_f64().unwrap() >= 0.0);
     // Hop k's peak is the largest tendon force over [t_k, t_{k+1}) of the trace.
-    let text = std::fs::read_to_string(&trace).unwrap();
-    let rows: Vec<Vec<f64>> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+    let rows = testkit::trace::csv_rows(&std::fs::read_to_string(&trace).unwrap());
     let mut ends = starts[1..].to_vec();
     ends.push(f64::INFINITY);
     for k in 0..5 {
@@ -300,16 +188,7 @@ fn simulate_json_carries_the_person_and_the_controller_estimates() {
     assert!(standing.iter().all(|r| r[1] == 0.0));
     assert!(standing.iter().any(|r| r[7] > 0.0));
     // Without --start-s the field is absent.
-    let o = plant_sim(&[
-        "simulate",
-        "--amplitude",
-        "1",
-        "--period",
-        "0.4",
-        "--hops",
-        "2",
-        "--json",
-    ]);
+    let o = simulate_reference(&words("--hops 2 --json"));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert!(v.get("mean_actuator_force_before_start_n").is_none());
     assert_eq!(v["excitation_prediction_rmse"], serde_json::Value::Null);
@@ -317,37 +196,21 @@ fn simulate_json_carries_the_person_and_the_controller_estimates() {
 
 #[test]
 fn bad_person_and_source_options_are_refused_with_exit_code_2() {
-    let base = ["simulate", "--amplitude", "1", "--period", "0.4"];
-    let cases: [(&[&str], &str); 8] = [
-        (&["--amplitude-cv", "-0.1"], "amplitude_cv"),
-        (&["--period-cv", "nan"], "period_cv"),
+    for (extra, mentions) in [
+        ("--amplitude-cv -0.1", "amplitude_cv"),
+        ("--period-cv nan", "period_cv"),
         (
-            &[
-                "--period-to",
-                "0.3",
-                "--change-start-s",
-                "2",
-                "--change-end-s",
-                "1",
-            ],
+            "--period-to 0.3 --change-start-s 2 --change-end-s 1",
             "change_end_s",
         ),
-        (&["--period-to", "0.3"], "change"),
-        (&["--start-s", "-1"], "start_s"),
-        (&["--emg-noise", "-0.05"], "emg_noise"),
-        (&["--emg-delay-ms", "inf"], "emg_delay_ms"),
-        (&["--excitation-source", "psychic"], "excitation"),
-    ];
-    for (extra, mentions) in cases {
-        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
-        let o = plant_sim(&args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(mentions),
-            "{args:?}: {err:?} does not mention {mentions}"
-        );
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        ("--period-to 0.3", "change"),
+        ("--start-s -1", "start_s"),
+        ("--emg-noise -0.05", "emg_noise"),
+        ("--emg-delay-ms inf", "emg_delay_ms"),
+        ("--excitation-source psychic", "excitation"),
+    ] {
+        let o = simulate_reference(&words(extra));
+        assert_refused(&o, extra, mentions);
     }
     let o = plant_sim(&["run", "--amplitude-cv", "-1", "--pacing", "lockstep"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

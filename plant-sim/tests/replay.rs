@@ -8,7 +8,8 @@
 //! were driven by anything else (the measured envelope, another force), the
 //! replay would drift away from the recorded tendon force.
 
-use std::process::Command;
+use std::path::Path;
+use testkit::{Scratch, assert_success, words};
 
 const F0: f64 = 4000.0;
 const L_OPT: f64 = 0.0546;
@@ -152,10 +153,9 @@ struct Row {
     actuator_force_n: f64,
 }
 
-fn read_trace(path: &std::path::Path) -> Vec<Row> {
+fn read_trace(path: &Path) -> Vec<Row> {
     let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let header = testkit::trace::csv_header(&text);
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let (t, u, f, ac) = (
         col("t_s"),
@@ -163,15 +163,13 @@ fn read_trace(path: &std::path::Path) -> Vec<Row> {
         col("tendon_force_n"),
         col("actuator_force_n"),
     );
-    lines
-        .map(|line| {
-            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-            Row {
-                t_s: v[t],
-                excitation: v[u],
-                tendon_force_n: v[f],
-                actuator_force_n: v[ac],
-            }
+    testkit::trace::csv_rows(&text)
+        .iter()
+        .map(|v| Row {
+            t_s: v[t],
+            excitation: v[u],
+            tendon_force_n: v[f],
+            actuator_force_n: v[ac],
         })
         .collect()
 }
@@ -193,29 +191,22 @@ fn replay(rows: &[Row], mass_kg: f64, dt_s: f64) -> (f64, f64) {
     (worst_n, largest_n)
 }
 
-fn simulate_trace(name: &str, extra: &[&str]) -> Vec<Row> {
-    let path = std::env::temp_dir().join(format!(
-        "plant-sim-replay-{name}-{}.csv",
-        std::process::id()
-    ));
-    let o = Command::new(env!("CARGO_BIN_EXE_plant-sim"))
-        .args(["simulate", "--json", "--trace"])
-        .arg(&path)
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let rows = read_trace(&path);
-    let _ = std::fs::remove_file(&path);
-    rows
+/// `plant-sim simulate --json --trace <file> EXTRA` (one string), its trace.
+fn simulate_trace(name: &str, extra: &str) -> Vec<Row> {
+    let dir = Scratch::new("plant-sim-replay", name);
+    let trace = dir.path("trace.csv");
+    let args = [
+        &["simulate", "--json", "--trace", &trace][..],
+        &words(extra),
+    ]
+    .concat();
+    assert_success(&testkit::run(env!("CARGO_BIN_EXE_plant-sim"), &args));
+    read_trace(Path::new(&trace))
 }
 
 #[test]
 fn an_open_loop_trace_replays_through_the_transcribed_plant() {
-    let rows = simulate_trace(
-        "open",
-        &["--amplitude", "1", "--period", "0.4", "--hops", "3"],
-    );
+    let rows = simulate_trace("open", "--amplitude 1 --period 0.4 --hops 3");
     let (worst_n, largest_n) = replay(&rows, 35.0, 0.00025);
     assert!(largest_n > 3000.0);
     assert!(worst_n < 0.5, "replay differs by {worst_n} N");
@@ -225,30 +216,9 @@ fn an_open_loop_trace_replays_through_the_transcribed_plant() {
 fn a_controlled_varying_person_replays_from_excitation_and_actuator_columns() {
     let rows = simulate_trace(
         "nmpc",
-        &[
-            "--amplitude",
-            "1",
-            "--period",
-            "0.4",
-            "--hops",
-            "5",
-            "--controller",
-            "nmpc",
-            "--mass",
-            "42",
-            "--amplitude-cv",
-            "0.1",
-            "--period-cv",
-            "0.05",
-            "--emg-noise",
-            "0.05",
-            "--emg-delay-ms",
-            "20",
-            "--start-s",
-            "0.3",
-            "--seed",
-            "7",
-        ],
+        "--amplitude 1 --period 0.4 --hops 5 --controller nmpc --mass 42 \
+         --amplitude-cv 0.1 --period-cv 0.05 --emg-noise 0.05 --emg-delay-ms 20 \
+         --start-s 0.3 --seed 7",
     );
     assert!(rows.iter().any(|r| r.actuator_force_n > 10.0), "assisted");
     let (worst_n, _) = replay(&rows, 42.0, 0.00025);

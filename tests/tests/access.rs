@@ -10,12 +10,11 @@
 use iceoryx2::prelude::*;
 use integration_tests::{Rig, RunSummary, Supervised, eventually};
 use protocol::ServiceNames;
-use std::fs::File;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
-use testkit::IpcSandbox;
+use testkit::{IpcSandbox, words};
 
 const PROBE: &str = env!("CARGO_BIN_EXE_tendon-probe");
 /// `setpriv` arguments that run a command as nobody (uid and gid 65534).
@@ -64,11 +63,20 @@ fn probe_once(
 
 /// Starts a probe that holds its port, logging to `<name>.log` in the rig.
 fn probe_held(rig: &Rig, bin: &Path, name: &str, args: &[&str], nobody: bool) -> Supervised {
-    let log = File::create(rig.path(&format!("{name}.log"))).expect("log");
-    let err = log.try_clone().expect("log");
+    let (out, err) = testkit::logs::log_file(&rig.path(&format!("{name}.log")));
     let mut cmd = probe_cmd(bin, rig, &rig.sandbox, args, nobody);
-    cmd.stdout(log).stderr(err);
+    cmd.stdout(out).stderr(err);
     Supervised::spawn(name, &mut cmd).expect("spawn tendon-probe")
+}
+
+/// The stranger `bin` (the probe, maybe renamed) declaring itself
+/// `tendond` and answering every tick validly for 30 s, with `more` flags;
+/// returns once it holds the command service.
+fn start_stranger(rig: &Rig, bin: &Path, more: &[&str]) -> Supervised {
+    let args = words("publish-command --answer --node-name tendond --hold-s 30");
+    let stranger = probe_held(rig, bin, "stranger", &[&args[..], more].concat(), false);
+    wait_opened(rig, "stranger");
+    stranger
 }
 
 /// Waits until the held probe `name` printed that its port is open.
@@ -132,11 +140,7 @@ fn a_second_publisher_is_refused_on_either_service_while_the_first_lives() {
     let rig = Rig::new("second");
     let mut tendond = rig.tendond("c", &[]);
     let mut plant = rig.plant("p", &plant_args("20"));
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "tendond never answered\n{}",
-        rig.logs()
-    );
+    rig.assert_served();
     for action in ["publish-sensor", "publish-command"] {
         let (code, lines) = probe_once(&rig, &rig.sandbox, &[action], false);
         assert_eq!(code, 1, "{action} was not refused: {lines:?}");
@@ -181,11 +185,7 @@ fn the_iceoryx2_files_are_owner_only() {
     let rig = Rig::new("modes");
     let mut tendond = rig.tendond("c", &[]);
     let mut plant = rig.plant("p", &plant_args("20"));
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "{}",
-        rig.logs()
-    );
+    rig.assert_served();
     let files = modes(&rig.sandbox);
     for (p, m) in &files {
         eprintln!("{m:04o} {}", p.display());
@@ -230,11 +230,7 @@ fn a_process_of_another_uid_cannot_open_the_services() {
 
     let mut tendond = rig.tendond("c", &[]);
     let mut plant = rig.plant("p", &plant_args("20"));
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "{}",
-        rig.logs()
-    );
+    rig.assert_served();
     for action in ["open-sensor", "open-command", "publish-command"] {
         let (code, lines) = probe_once(&rig, &rig.sandbox, &[action], true);
         assert_eq!(code, 1, "nobody could {action}: {lines:?}");
@@ -252,8 +248,8 @@ fn a_process_of_another_uid_cannot_open_the_services() {
 }
 
 fn plant_summary_at(path: &Path) -> RunSummary {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    serde_json::from_value(testkit::json::read_json(path, String::new))
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// What a plant run shows of the stranger's commands.
@@ -274,19 +270,7 @@ fn a_stranger_holding_the_command_service_while_tendond_is_down_is_refused() {
     let rig = Rig::new("stranger");
     let mut plant = rig.plant("p", &plant_args("3"));
     wait_for_plant_services(&rig);
-    // The stranger declares itself `tendond` and answers every tick validly.
-    let args = [
-        "publish-command",
-        "--answer",
-        "--node-name",
-        "tendond",
-        "--hold-s",
-        "30",
-        "--force-n",
-        "150",
-    ];
-    let mut stranger = probe_held(&rig, Path::new(PROBE), "stranger", &args, false);
-    wait_opened(&rig, "stranger");
+    let mut stranger = start_stranger(&rig, Path::new(PROBE), &["--force-n", "150"]);
     // tendond cannot take its own service while the stranger holds it.
     let mut tendond = rig.tendond("c", &[]);
     let status = tendond.wait_timeout(Duration::from_secs(20));
@@ -334,18 +318,7 @@ fn a_renamed_stranger_of_the_plants_own_uid_is_taken_for_tendond() {
     let bin = renamed_probe(&rig);
     let mut plant = rig.plant("p", &plant_args("3"));
     wait_for_plant_services(&rig);
-    let args = [
-        "publish-command",
-        "--answer",
-        "--node-name",
-        "tendond",
-        "--hold-s",
-        "30",
-        "--force-n",
-        "150",
-    ];
-    let mut stranger = probe_held(&rig, &bin, "stranger", &args, false);
-    wait_opened(&rig, "stranger");
+    let mut stranger = start_stranger(&rig, &bin, &["--force-n", "150"]);
     rig.expect_success(&mut plant, Duration::from_secs(30));
     rig.stop_ok(&mut stranger);
     let s = rig.plant_summary("p");
@@ -373,8 +346,7 @@ fn a_root_stranger_named_tendond_never_reaches_a_plant_of_another_uid() {
     std::fs::create_dir_all(&out).unwrap();
     std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o777)).unwrap();
     let summary = out.join("plant.json");
-    let log = File::create(rig.path("plant-nobody.log")).unwrap();
-    let err = log.try_clone().unwrap();
+    let (log, err) = testkit::logs::log_file(&rig.path("plant-nobody.log"));
     let mut cmd = Command::new("setpriv");
     cmd.args(AS_NOBODY)
         .arg(&rig.bins.plant)
@@ -389,16 +361,7 @@ fn a_root_stranger_named_tendond_never_reaches_a_plant_of_another_uid() {
     let mut plant = Supervised::spawn("plant-nobody", &mut cmd).expect("spawn plant-sim");
     wait_for_plant_services(&rig);
     let bin = renamed_probe(&rig);
-    let args = [
-        "publish-command",
-        "--answer",
-        "--node-name",
-        "tendond",
-        "--hold-s",
-        "30",
-    ];
-    let mut stranger = probe_held(&rig, &bin, "stranger", &args, false);
-    wait_opened(&rig, "stranger");
+    let mut stranger = start_stranger(&rig, &bin, &[]);
     rig.expect_success(&mut plant, Duration::from_secs(30));
     rig.stop_ok(&mut stranger);
     let s = plant_summary_at(&summary);

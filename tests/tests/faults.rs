@@ -7,6 +7,7 @@ use protocol::{
 };
 use rt::clock::monotonic_ns;
 use std::time::Duration;
+use testkit::words;
 
 /// Kills of tendond in one run; host stalls may excuse up to 2 of them.
 const KILLS: usize = 3;
@@ -191,33 +192,14 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
     let _turn = exclusive();
     let rig = Rig::new("bad");
     let record = rig.path("cycles.csv");
-    let mut tendond = rig.tendond(
-        "c",
-        &[
-            "--no-realtime",
-            "--cpu",
-            "-1",
-            "--record",
-            record.to_str().unwrap(),
-        ],
-    );
+    let mut tendond = rig.tendond_shared(&["--record", record.to_str().unwrap()]);
     // All at decision ticks (sequence 10k + 1), which tendond always sees in lockstep.
     let mut plant = rig.plant(
         "p",
-        &[
-            "--pacing",
-            "lockstep",
-            "--duration-s",
-            "2",
-            "--lockstep-timeout-ms",
-            "300",
-            "--inject-nan-at",
-            "101",
-            "--inject-inf-at",
-            "201",
-            "--inject",
-            "out-of-range@301,stale@401,sequence-jump@501",
-        ],
+        &words(
+            "--pacing lockstep --duration-s 2 --lockstep-timeout-ms 300 --inject-nan-at 101 \
+             --inject-inf-at 201 --inject out-of-range@301,stale@401,sequence-jump@501",
+        ),
     );
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);

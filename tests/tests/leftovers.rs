@@ -10,7 +10,7 @@ use std::time::Duration;
 fn a_clean_stop_leaves_nothing_but_the_prefix_marker() {
     let _turn = exclusive();
     let rig = Rig::new("clean");
-    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
+    let mut tendond = rig.tendond_shared(&[]);
     let mut plant = rig.plant("p", &["--pacing", "lockstep", "--duration-s", "1"]);
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
@@ -31,13 +31,9 @@ fn a_clean_stop_leaves_nothing_but_the_prefix_marker() {
 
 /// tendond and plant-sim, both SIGKILLed once tendond has answered a tick.
 fn kill_a_serving_pair(rig: &Rig) {
-    let mut tendond = rig.tendond("c", &["--no-realtime", "--cpu", "-1"]);
+    let mut tendond = rig.tendond_shared(&[]);
     let mut plant = rig.plant("p", &["--pacing", "realtime", "--duration-s", "30"]);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "tendond never answered\n{}",
-        rig.logs()
-    );
+    rig.assert_served();
     plant.kill();
     tendond.kill();
 }

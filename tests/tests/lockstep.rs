@@ -78,16 +78,7 @@ fn lockstep_equals_offline(
         format!("[controller]\nexcitation_source = \"{excitation}\"\nmass_source = \"{mass}\"\n"),
     )
     .unwrap();
-    let mut tendond = rig.tendond(
-        "c",
-        &[
-            "--no-realtime",
-            "--cpu",
-            "-1",
-            "--config",
-            config.to_str().unwrap(),
-        ],
-    );
+    let mut tendond = rig.tendond_shared(&["--config", config.to_str().unwrap()]);
     let trace = rig.path("lockstep.csv");
     let duration = format!("{}", period_s * hops as f64);
     let mut plant = rig.plant(

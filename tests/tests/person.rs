@@ -8,20 +8,8 @@
 use integration_tests::{Rig, describe};
 use std::time::Duration;
 
-const HARD_VARYING: [&str; 12] = [
-    "--amplitude",
-    "1",
-    "--period",
-    "0.4",
-    "--amplitude-cv",
-    "0.1",
-    "--period-cv",
-    "0.05",
-    "--emg-noise",
-    "0.05",
-    "--seed",
-    "5",
-];
+const HARD_VARYING: &str =
+    "--amplitude 1 --period 0.4 --amplitude-cv 0.1 --period-cv 0.05 --emg-noise 0.05 --seed 5";
 
 /// One lockstep run; returns the plant's summary and tendond's.
 fn run(
@@ -32,18 +20,9 @@ fn run(
     let rig = Rig::new(tag);
     let config = rig.path("tendond.toml");
     std::fs::write(&config, tendond_config).unwrap();
-    let mut tendond = rig.tendond(
-        "c",
-        &[
-            "--no-realtime",
-            "--cpu",
-            "-1",
-            "--config",
-            config.to_str().unwrap(),
-        ],
-    );
+    let mut tendond = rig.tendond_shared(&["--config", config.to_str().unwrap()]);
     let mut args = vec!["--pacing", "lockstep", "--duration-s", "6"];
-    args.extend(HARD_VARYING);
+    args.extend(testkit::words(HARD_VARYING));
     args.extend(plant_extra);
     let mut plant = rig.plant("p", &args);
     rig.expect_success(&mut plant, Duration::from_secs(180));
