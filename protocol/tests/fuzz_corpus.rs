@@ -2,17 +2,11 @@
 //! fuzz target's checks, and hand-made streams that reach each acceptance:
 //! the stable, deterministic part of the fuzzing.
 
-use std::path::PathBuf;
-
 #[test]
 fn every_file_of_the_protocol_messages_corpus_keeps_the_invariants() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/protocol_messages");
-    let mut files = 0;
-    for entry in std::fs::read_dir(&dir).expect("the committed corpus") {
-        protocol::fuzzing::check_messages(&std::fs::read(entry.unwrap().path()).unwrap());
-        files += 1;
+    for bytes in testkit::corpus::corpus_files("protocol_messages") {
+        protocol::fuzzing::check_messages(&bytes);
     }
-    assert!(files >= 1, "{} holds only {files} files", dir.display());
 }
 
 /// Bytes in the order the fuzz reader takes them.

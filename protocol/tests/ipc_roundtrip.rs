@@ -3,18 +3,32 @@
 
 use std::time::Duration;
 
+use iceoryx2::prelude::{Node, ipc};
 use protocol::{
-    IpcOptions, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node, open_latest_publisher,
-    open_latest_subscriber,
+    LatestPublisher, LatestSubscriber, PROTOCOL_VERSION, SensorSample, ServiceNames, create_node,
+    open_latest_publisher, open_latest_subscriber,
 };
 use rt::clock::monotonic_ns;
+use testkit::IpcSandbox;
 
-fn options(tag: &str) -> IpcOptions {
-    let pid = std::process::id();
-    IpcOptions {
-        root_path: Some(format!("/tmp/tendon-protocol-test-{tag}-{pid}/")),
-        prefix: Some(format!("iox2_pt{tag}{pid}_")),
-        ..IpcOptions::default()
+/// The sensor service of instance `instance` from a node in `from` to a
+/// node in `to` (the nodes live as long as the ends).
+struct Ends {
+    publisher: LatestPublisher<SensorSample>,
+    subscriber: LatestSubscriber<SensorSample>,
+    _nodes: [Node<ipc::Service>; 2],
+}
+
+impl Ends {
+    fn open(instance: &str, from: &IpcSandbox, to: &IpcSandbox) -> Self {
+        let names = ServiceNames::new(instance).unwrap();
+        let plant = create_node("plant", &from.options()).unwrap();
+        let ctrl = create_node("ctrl", &to.options()).unwrap();
+        Self {
+            publisher: open_latest_publisher(&plant, &names.sensor).unwrap(),
+            subscriber: open_latest_subscriber(&ctrl, &names.sensor).unwrap(),
+            _nodes: [plant, ctrl],
+        }
     }
 }
 
@@ -29,13 +43,11 @@ fn sample(sequence: u64) -> SensorSample {
 
 #[test]
 fn latest_value_round_trip() {
-    let opts = options("rt");
+    let sandbox = IpcSandbox::new("ptrt");
     {
         let names = ServiceNames::new("roundtrip").unwrap();
-        let plant = create_node("plant", &opts).unwrap();
-        let ctrl = create_node("ctrl", &opts).unwrap();
-        let publisher = open_latest_publisher::<SensorSample>(&plant, &names.sensor).unwrap();
-        let subscriber = open_latest_subscriber::<SensorSample>(&ctrl, &names.sensor).unwrap();
+        let ends = Ends::open("roundtrip", &sandbox, &sandbox);
+        let (publisher, subscriber) = (&ends.publisher, &ends.subscriber);
 
         assert_eq!(subscriber.take_newest().unwrap(), None);
         for seq in 1..=5 {
@@ -59,30 +71,15 @@ fn latest_value_round_trip() {
         );
 
         // One publisher per service.
-        let other = create_node("plant2", &opts).unwrap();
+        let other = create_node("plant2", &sandbox.options()).unwrap();
         assert!(open_latest_publisher::<SensorSample>(&other, &names.sensor).is_err());
     }
-    cleanup(&opts);
-}
-
-fn cleanup(opts: &IpcOptions) {
-    let _ = std::fs::remove_dir_all(opts.root_path.as_ref().unwrap());
-    let _ = testkit::remove_prefix_leftovers(opts.prefix.as_ref().unwrap());
 }
 
 #[test]
 fn different_prefixes_never_meet() {
-    let a = options("pa");
-    let b = options("pb");
-    {
-        let names = ServiceNames::new("isolated").unwrap();
-        let na = create_node("a", &a).unwrap();
-        let nb = create_node("b", &b).unwrap();
-        let publisher = open_latest_publisher::<SensorSample>(&na, &names.sensor).unwrap();
-        let subscriber = open_latest_subscriber::<SensorSample>(&nb, &names.sensor).unwrap();
-        assert_eq!(publisher.publish(sample(1)).unwrap(), 0);
-        assert_eq!(subscriber.take_newest().unwrap(), None);
-    }
-    cleanup(&a);
-    cleanup(&b);
+    let (a, b) = (IpcSandbox::new("ptpa"), IpcSandbox::new("ptpb"));
+    let ends = Ends::open("isolated", &a, &b);
+    assert_eq!(ends.publisher.publish(sample(1)).unwrap(), 0);
+    assert_eq!(ends.subscriber.take_newest().unwrap(), None);
 }

@@ -7,6 +7,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use testkit::{IpcSandbox, assert_refused, assert_success, words};
 
 const REPLAY: &str = env!("CARGO_BIN_EXE_tendon-replay");
 const THRESHOLD_N: f64 = 3000.0;
@@ -38,14 +39,14 @@ fn plant_sim() -> PathBuf {
 /// A folder and an iceoryx2 sandbox of this test's own.
 struct Scratch {
     folder: testkit::Scratch,
-    prefix: String,
+    sandbox: IpcSandbox,
 }
 
 impl Scratch {
     fn new(tag: &str) -> Self {
         Self {
             folder: testkit::Scratch::new("tendon-replay", tag),
-            prefix: format!("iox2_rp{}{}_", tag.len(), std::process::id()),
+            sandbox: IpcSandbox::new(&format!("rp{tag}")),
         }
     }
 
@@ -53,19 +54,18 @@ impl Scratch {
         self.folder.dir()
     }
 
+    /// `bin` with `args`, in the sandbox.
+    fn command(&self, bin: impl AsRef<std::ffi::OsStr>, args: &[&str]) -> Command {
+        let mut cmd = Command::new(bin);
+        cmd.args(args);
+        self.sandbox.apply(&mut cmd);
+        cmd
+    }
+
     fn replay(&self, args: &[&str]) -> Output {
-        Command::new(REPLAY)
-            .args(args)
-            .env("TENDON_IOX2_ROOT", self.dir().join("iox2"))
-            .env("TENDON_IOX2_PREFIX", &self.prefix)
+        self.command(REPLAY, args)
             .output()
             .expect("run tendon-replay")
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = testkit::remove_prefix_leftovers(&self.prefix);
     }
 }
 
@@ -116,39 +116,14 @@ fn peaks_above_threshold(trace: &[HashMap<String, String>]) -> Vec<f64> {
 fn a_recorded_unassisted_session_is_answered_with_assistance_before_each_peak() {
     let s = Scratch::new("session");
     let trace = s.dir().join("unassisted.csv");
-    let status = Command::new(plant_sim())
-        .args([
-            "simulate",
-            "--amplitude",
-            "1",
-            "--period",
-            "0.4",
-            "--controller",
-            "none",
-            "--hops",
-            "10",
-        ])
-        .arg("--trace")
-        .arg(&trace)
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    let simulate = words("simulate --amplitude 1 --period 0.4 --controller none --hops 10 --trace");
+    let trace_arg = trace.to_str().unwrap();
+    assert_success(&testkit::run(
+        plant_sim(),
+        &[&simulate[..], &[trace_arg]].concat(),
+    ));
     let out = s.dir().join("commands.csv");
-    let run = s.replay(&[
-        "--trace",
-        trace.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    assert_success(&s.replay(&["--trace", trace_arg, "--out", out.to_str().unwrap()]));
 
     let recorded = read_csv(&trace);
     let end_s = num(recorded.last().unwrap(), "t_s");
@@ -238,9 +213,7 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
             "--out",
             out.to_str().unwrap(),
         ]);
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert_eq!(run.status.code(), Some(2), "{name}: {stderr}");
-        assert!(stderr.contains(want), "{name}: {stderr}");
+        assert_refused(&run, name, want);
         assert!(
             !out.exists(),
             "{name}: nothing is written for a bad recording"
@@ -259,20 +232,13 @@ fn tendond() -> PathBuf {
 /// An unassisted recording of `hops` hops (the 4 kHz trace of `simulate`).
 fn record_unassisted(s: &Scratch, hops: &str) -> PathBuf {
     let trace = s.dir().join("unassisted.csv");
-    let run = Command::new(plant_sim())
-        .args(["simulate", "--amplitude", "0.95", "--period", "0.45"])
-        .args(["--controller", "none", "--hops", hops, "--seed", "3"])
-        .args(["--amplitude-cv", "0.1", "--period-cv", "0.05"])
-        .args(["--emg-noise", "0.05"])
-        .arg("--trace")
-        .arg(&trace)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let person = words(
+        "simulate --amplitude 0.95 --period 0.45 --controller none --seed 3 \
+         --amplitude-cv 0.1 --period-cv 0.05 --emg-noise 0.05",
     );
+    let trace_arg = trace.to_str().unwrap();
+    let args = [&person[..], &["--hops", hops, "--trace", trace_arg]].concat();
+    assert_success(&testkit::run(plant_sim(), &args));
     trace
 }
 
@@ -308,19 +274,18 @@ fn replay_predicted(
     stall_tendond: bool,
 ) -> String {
     let out = s.dir().join(format!("{instance}.csv"));
-    let mut daemon = Command::new(tendond())
-        .args(["--instance", instance, "--no-realtime", "--cpu", "-1"])
-        .env("TENDON_IOX2_ROOT", s.dir().join("iox2"))
-        .env("TENDON_IOX2_PREFIX", &s.prefix)
+    let mut daemon = s
+        .command(
+            tendond(),
+            &["--instance", instance, "--no-realtime", "--cpu", "-1"],
+        )
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
         .expect("start tendond");
-    let replay = Command::new(REPLAY)
-        .args(["--trace", trace.to_str().unwrap()])
+    let replay = s
+        .command(REPLAY, &["--trace", trace.to_str().unwrap()])
         .args(["--out", out.to_str().unwrap(), "--instance", instance])
-        .env("TENDON_IOX2_ROOT", s.dir().join("iox2"))
-        .env("TENDON_IOX2_PREFIX", &s.prefix)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("start tendon-replay");
@@ -340,11 +305,7 @@ fn replay_predicted(
         libc::kill(i32::try_from(daemon.id()).unwrap(), libc::SIGTERM);
     }
     let _ = daemon.wait();
-    assert!(
-        done.status.success(),
-        "{}",
-        String::from_utf8_lossy(&done.stderr)
-    );
+    assert_success(&done);
     std::fs::read_to_string(&out).unwrap()
 }
 

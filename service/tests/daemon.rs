@@ -13,6 +13,7 @@ use protocol::{
     open_latest_subscriber,
 };
 use rt::clock::monotonic_ns;
+use testkit::{IpcSandbox, assert_success, words};
 
 const TENDOND: &str = env!("CARGO_BIN_EXE_tendond");
 
@@ -20,18 +21,10 @@ const TENDOND: &str = env!("CARGO_BIN_EXE_tendond");
 const CONFIG: &str =
     "[service]\nmax_sample_age_ms = 2000.0\nstatus_period_ms = 100.0\nsensor_deadline_ms = 150.0\n";
 
-fn options(tag: &str) -> IpcOptions {
-    let pid = std::process::id();
-    IpcOptions {
-        root_path: Some(format!("/tmp/tendond-test-{tag}-{pid}/")),
-        prefix: Some(format!("iox2_td{tag}{pid}_")),
-        ..IpcOptions::default()
-    }
-}
-
 struct Daemon {
     child: Option<Child>,
     dir: PathBuf,
+    sandbox: IpcSandbox,
     opts: IpcOptions,
 }
 
@@ -42,7 +35,8 @@ impl Daemon {
 
     /// `cpu`: the control thread's core, −1 for none.
     fn start_on(tag: &str, controller: &str, config: &str, cpu: i32) -> Self {
-        let opts = options(tag);
+        let sandbox = IpcSandbox::new(&format!("td{tag}"));
+        let opts = sandbox.options();
         let dir =
             std::env::temp_dir().join(format!("tendond-test-files-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -58,8 +52,7 @@ impl Daemon {
                 &cpu.to_string(),
                 "--no-realtime",
             ])
-            .args(["--iox2-root", opts.root_path.as_deref().unwrap()])
-            .args(["--iox2-prefix", opts.prefix.as_deref().unwrap()])
+            .args(sandbox.flags())
             .args(["--json-summary", dir.join("summary.json").to_str().unwrap()])
             .args(["--hgrm-dir", dir.join("hgrm").to_str().unwrap()])
             .args(["--record", dir.join("record.csv").to_str().unwrap()])
@@ -71,6 +64,7 @@ impl Daemon {
         Self {
             child: Some(child),
             dir,
+            sandbox,
             opts,
         }
     }
@@ -105,8 +99,6 @@ impl Drop for Daemon {
             let _ = c.wait();
         }
         let _ = std::fs::remove_dir_all(&self.dir);
-        let _ = std::fs::remove_dir_all(self.opts.root_path.as_ref().unwrap());
-        let _ = testkit::remove_prefix_leftovers(self.opts.prefix.as_ref().unwrap());
     }
 }
 
@@ -361,27 +353,20 @@ fn the_status_subcommand_reads_a_running_daemon() {
     let mut d = Daemon::start("stat", "none", CONFIG);
     let mut plant = Plant::new(&d.opts, "stat");
     plant.until_connected();
-    let out = Command::new(TENDOND)
-        .args(["status", "--instance", "stat", "--timeout-s", "5"])
-        .args(["--iox2-root", d.opts.root_path.as_deref().unwrap()])
-        .args(["--iox2-prefix", d.opts.prefix.as_deref().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let status = |more: &str| {
+        let args = [
+            &words("status --instance stat --timeout-s 5")[..],
+            &words(more),
+        ]
+        .concat();
+        let mut cmd = Command::new(TENDOND);
+        cmd.args(args).args(d.sandbox.flags()).output().unwrap()
+    };
+    let text = assert_success(&status(""));
     assert!(text.contains("controller none"), "{text}");
     assert!(text.contains("plant connected"), "{text}");
     assert!(text.contains("telemetry dropped  0\n"), "{text}");
-    let out = Command::new(TENDOND)
-        .args(["status", "--json", "--instance", "stat", "--timeout-s", "5"])
-        .args(["--iox2-root", d.opts.root_path.as_deref().unwrap()])
-        .args(["--iox2-prefix", d.opts.prefix.as_deref().unwrap()])
-        .output()
-        .unwrap();
+    let out = status("--json");
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["telemetry_dropped"].as_u64(), Some(0), "{v}");
     drop(plant);
@@ -455,24 +440,21 @@ fn only_the_control_thread_runs_on_the_control_core() {
 
 #[test]
 fn status_without_a_daemon_fails_within_the_timeout() {
-    let opts = options("none");
+    let sandbox = IpcSandbox::new("tdnone");
     let start = Instant::now();
     let out = Command::new(TENDOND)
         .args(["status", "--instance", "nobody", "--timeout-s", "0.5"])
-        .args(["--iox2-root", opts.root_path.as_deref().unwrap()])
-        .args(["--iox2-prefix", opts.prefix.as_deref().unwrap()])
+        .args(sandbox.flags())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(start.elapsed() < Duration::from_secs(10));
     assert!(String::from_utf8_lossy(&out.stderr).contains("is tendond running?"));
-    let _ = std::fs::remove_dir_all(opts.root_path.as_ref().unwrap());
-    let _ = testkit::remove_prefix_leftovers(opts.prefix.as_ref().unwrap());
 }
 
 #[test]
 fn a_bad_configuration_exits_2_naming_file_key_and_line_and_starts_nothing() {
-    let opts = options("badcfg");
+    let sandbox = IpcSandbox::new("tdbadcfg");
     let dir =
         std::env::temp_dir().join(format!("tendond-test-files-badcfg-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -484,15 +466,14 @@ fn a_bad_configuration_exits_2_naming_file_key_and_line_and_starts_nothing() {
     .unwrap();
     let out = Command::new(TENDOND)
         .args(["--config", file.to_str().unwrap()])
-        .args(["--iox2-root", opts.root_path.as_deref().unwrap()])
-        .args(["--iox2-prefix", opts.prefix.as_deref().unwrap()])
+        .args(sandbox.flags())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(&format!("{}:5:", file.display())), "{err}");
     assert!(err.contains("controller.limits.actuator_maxx"), "{err}");
-    assert!(!std::path::Path::new(opts.root_path.as_ref().unwrap()).exists());
+    assert!(!sandbox.root.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

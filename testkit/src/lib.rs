@@ -1,7 +1,7 @@
 //! The harnesses that tests, the demo and the benchmarks share, written
 //! once: a fresh folder per test that is removed at the end, a binary run to
 //! its end with its output as text ([`Scratch`], [`run`]) and judged
-//! ([`cli`], [`json`]), child processes that are always reaped ([`process`]) and
+//! ([`cli`], [`json`]), the fuzz corpora checked ([`corpus`]), child processes that are always reaped ([`process`]) and
 //! whose logs explain a failure ([`logs`]), waiting with a deadline
 //! ([`wait`]), traces read back ([`trace`]), a private iceoryx2 sandbox per
 //! run ([`sandbox`]) and the machine a report ran on ([`machine`]). It depends
@@ -10,6 +10,7 @@
 //! dev-dependency.
 
 pub mod cli;
+pub mod corpus;
 pub mod json;
 pub mod logs;
 pub mod machine;

@@ -42,6 +42,17 @@ impl IpcSandbox {
             .env(ENV_PREFIX, &self.prefix)
     }
 
+    /// The sandbox as the programs' flags, `--iox2-root R --iox2-prefix P`,
+    /// for a command line that says where it runs as a user would.
+    pub fn flags(&self) -> [String; 4] {
+        [
+            "--iox2-root".to_owned(),
+            self.root.display().to_string(),
+            "--iox2-prefix".to_owned(),
+            self.prefix.clone(),
+        ]
+    }
+
     /// The sandbox's options for a node of this process.
     pub fn options(&self) -> IpcOptions {
         IpcOptions {
