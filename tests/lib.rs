@@ -91,6 +91,8 @@ pub struct Rig {
     children: AtomicUsize,
     child_pids: Arc<Mutex<Vec<u32>>>,
     _watchdog: watchdog::Watchdog,
+    /// The turn of a timing test ([`Rig::exclusive`]), held to the end.
+    _turn: Option<MutexGuard<'static, ()>>,
 }
 
 impl Rig {
@@ -119,6 +121,16 @@ impl Rig {
             children: AtomicUsize::new(0),
             child_pids,
             _watchdog: watchdog::Watchdog::arm(subject, watchdog::deadline_from_env()),
+            _turn: None,
+        }
+    }
+
+    /// A rig of a timing test: it waits for its turn first ([`exclusive`]).
+    pub fn exclusive(tag: &str) -> Self {
+        let turn = exclusive();
+        Self {
+            _turn: Some(turn),
+            ..Self::new(tag)
         }
     }
 
@@ -185,6 +197,13 @@ impl Rig {
         let mut args = PLANT_RT.to_vec();
         args.extend(testkit::words(plant_args));
         (tendond, self.plant("p", &args))
+    }
+
+    /// [`Rig::start_realtime`], returning once tendond answers.
+    pub fn serving_realtime(&self, plant_args: &str) -> (Supervised, Supervised) {
+        let pair = self.start_realtime(plant_args);
+        self.assert_served();
+        pair
     }
 
     /// The plant's summary.
@@ -300,17 +319,19 @@ pub fn hops_over(s: &RunSummary, bound_n: f64) -> Vec<(usize, f64)> {
 
 /// One line of what a run measured, for the test log.
 pub fn describe(s: &RunSummary) -> String {
-    format!(
-        "ticks {} (on time {}), misses {} (service {}, host stall {}, plant {}), host stalls {} (longest {:.1} ms), lost {}, peaks {:?}",
-        s.decision_ticks,
-        s.ticks_on_time,
+    let ticks = format!("ticks {} (on time {})", s.decision_ticks, s.ticks_on_time);
+    let misses = format!(
+        "misses {} (service {}, host stall {}, plant {})",
         s.deadline_misses,
         s.deadline_misses_service,
         s.deadline_misses_host_stall,
-        s.deadline_misses_plant,
-        s.host_stalls,
-        s.longest_host_stall_ms,
-        s.controller_lost_events,
-        s.hop_peaks_n.iter().map(|p| p.round()).collect::<Vec<_>>()
-    )
+        s.deadline_misses_plant
+    );
+    let stalls = format!(
+        "host stalls {} (longest {:.1} ms)",
+        s.host_stalls, s.longest_host_stall_ms
+    );
+    let peaks: Vec<f64> = s.hop_peaks_n.iter().map(|p| p.round()).collect();
+    let lost = s.controller_lost_events;
+    format!("{ticks}, {misses}, {stalls}, lost {lost}, peaks {peaks:?}")
 }

@@ -47,6 +47,15 @@ fn answer_from(link: &mut DeviceLink, sandbox: &IpcSandbox, instance: &str, name
     panic!("the command of `{name}` never arrived");
 }
 
+/// A device link of the plant on an instance and sandbox of its own.
+fn open_link(tag: &str) -> (IpcSandbox, String, DeviceLink) {
+    let sandbox = IpcSandbox::new(tag);
+    let instance = format!("{tag}-{}", std::process::id());
+    let config = LinkConfig::default();
+    let link = DeviceLink::open("gate-plant", &instance, &sandbox.options(), config).unwrap();
+    (sandbox, instance, link)
+}
+
 fn policy(node_name: &str) -> PublisherPolicy {
     PublisherPolicy {
         uids: vec![protocol::peer::own_uid().unwrap()],
@@ -57,15 +66,7 @@ fn policy(node_name: &str) -> PublisherPolicy {
 
 #[test]
 fn only_the_admitted_publisher_is_heard_and_each_is_judged_once() {
-    let sandbox = IpcSandbox::new("gate");
-    let instance = format!("gate-{}", std::process::id());
-    let mut link = DeviceLink::open(
-        "gate-plant",
-        &instance,
-        &sandbox.options(),
-        LinkConfig::default(),
-    )
-    .unwrap();
+    let (sandbox, instance, mut link) = open_link("gate");
     link.set_command_policy(Some(policy("tendond")));
     assert!(!answer_from(&mut link, &sandbox, &instance, "stranger"));
     match link.last_refusal() {
@@ -86,15 +87,7 @@ fn only_the_admitted_publisher_is_heard_and_each_is_judged_once() {
 
 #[test]
 fn the_default_policy_wants_the_tendond_executable() {
-    let sandbox = IpcSandbox::new("gatedef");
-    let instance = format!("gatedef-{}", std::process::id());
-    let mut link = DeviceLink::open(
-        "gate-plant",
-        &instance,
-        &sandbox.options(),
-        LinkConfig::default(),
-    )
-    .unwrap();
+    let (sandbox, instance, mut link) = open_link("gatedef");
     // Node name `tendond`, but this test binary is not tendond.
     assert!(!answer_from(&mut link, &sandbox, &instance, "tendond"));
     assert!(matches!(

@@ -132,8 +132,7 @@ fn status(
 
 #[test]
 fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
-    let _turn = exclusive();
-    let rig = Rig::new("killp");
+    let rig = Rig::exclusive("killp");
     let mut tendond = rig.tendond("c", &["--cpu", "1"]);
     let rt = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
     let mut args = rt.to_vec();
@@ -189,8 +188,7 @@ fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
 #[test]
 fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
     // Lockstep is CPU-bound: keep it off the cores of a timing test.
-    let _turn = exclusive();
-    let rig = Rig::new("bad");
+    let rig = Rig::exclusive("bad");
     let record = rig.path("cycles.csv");
     let mut tendond = rig.tendond_shared(&["--record", record.to_str().unwrap()]);
     // All at decision ticks (sequence 10k + 1), which tendond always sees in lockstep.
@@ -258,8 +256,7 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
 
 #[test]
 fn a_frozen_plant_is_lost_to_tendond_and_its_misses_are_the_plants() {
-    let _turn = exclusive();
-    let rig = Rig::new("stall");
+    let rig = Rig::exclusive("stall");
     let (mut tendond, mut plant) =
         rig.start_realtime("--duration-s 3 --stall-at-s 1.5 --stall-ms 300");
     rig.expect_success(&mut plant, Duration::from_secs(60));

@@ -3,13 +3,12 @@
 //! cleaner, removes a dead node's leftovers). A kill between creating a
 //! segment and sizing it does not stop the next tendond from starting.
 
-use integration_tests::{Rig, exclusive};
+use integration_tests::Rig;
 use std::time::Duration;
 
 #[test]
 fn a_clean_stop_leaves_nothing_but_the_prefix_marker() {
-    let _turn = exclusive();
-    let rig = Rig::new("clean");
+    let rig = Rig::exclusive("clean");
     let mut tendond = rig.tendond_shared(&[]);
     let mut plant = rig.plant("p", &["--pacing", "lockstep", "--duration-s", "1"]);
     rig.expect_success(&mut plant, Duration::from_secs(60));
@@ -40,8 +39,7 @@ fn kill_a_serving_pair(rig: &Rig) {
 
 #[test]
 fn after_both_are_killed_the_next_node_cleans_up() {
-    let _turn = exclusive();
-    let rig = Rig::new("killed");
+    let rig = Rig::exclusive("killed");
     kill_a_serving_pair(&rig);
     assert!(
         !rig.sandbox.shm_files().is_empty(),
@@ -56,8 +54,7 @@ fn after_both_are_killed_the_next_node_cleans_up() {
 /// one segment of the killed pair is emptied as that kill would leave it.
 #[test]
 fn a_segment_left_empty_by_a_kill_does_not_hang_the_next_tendond() {
-    let _turn = exclusive();
-    let rig = Rig::new("emptied");
+    let rig = Rig::exclusive("emptied");
     kill_a_serving_pair(&rig);
     let mut segments = rig.sandbox.shm_files();
     segments.sort_by_key(|f| !f.ends_with(".connection"));

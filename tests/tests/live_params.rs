@@ -2,7 +2,7 @@
 //! at the decision tick it acknowledges, the plant's hop peaks follow, and
 //! refused changes leave the daemon undisturbed.
 
-use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
+use integration_tests::{Rig, assert_excused_share, describe, eventually};
 use serde_json::Value;
 use std::process::Command;
 use std::time::Duration;
@@ -46,10 +46,8 @@ fn tendond(rig: &Rig, args: &[&str]) -> Run {
 
 #[test]
 fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
-    let _turn = exclusive();
-    let rig = Rig::new("live");
-    let (mut daemon, mut plant) = rig.start_realtime("--duration-s 7 --amplitude 1 --period 0.4");
-    rig.assert_served();
+    let rig = Rig::exclusive("live");
+    let (mut daemon, mut plant) = rig.serving_realtime("--duration-s 7 --amplitude 1 --period 0.4");
     // A few hops under the configured threshold first.
     std::thread::sleep(Duration::from_millis(2200));
 
@@ -138,10 +136,8 @@ fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
 
 #[test]
 fn the_controller_kind_changes_live_and_back() {
-    let _turn = exclusive();
-    let rig = Rig::new("livekind");
-    let (mut daemon, mut plant) = rig.start_realtime("--duration-s 4");
-    rig.assert_served();
+    let rig = Rig::exclusive("livekind");
+    let (mut daemon, mut plant) = rig.serving_realtime("--duration-s 4");
     std::thread::sleep(Duration::from_millis(1000));
     let to_pd = tendond(
         &rig,

@@ -5,14 +5,13 @@
 //! Host stalls are reported and may excuse some cases of a test,
 //! never most of them; no test asserts a tail latency.
 
-use integration_tests::{Rig, assert_excused_share, describe, exclusive, hops_over};
+use integration_tests::{Rig, assert_excused_share, describe, hops_over};
 use rt::clock::monotonic_ns;
 use std::time::Duration;
 
 #[test]
 fn realtime_run_has_no_service_misses_and_keeps_the_bound() {
-    let _turn = exclusive();
-    let rig = Rig::new("rt");
+    let rig = Rig::exclusive("rt");
     let (mut tendond, mut plant) = rig.start_realtime("--duration-s 4 --amplitude 1 --period 0.4");
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
@@ -61,10 +60,8 @@ const FREEZES: usize = 5;
 
 #[test]
 fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
-    let _turn = exclusive();
-    let rig = Rig::new("slow");
-    let (mut tendond, mut plant) = rig.start_realtime("--duration-s 4.5");
-    rig.assert_served();
+    let rig = Rig::exclusive("slow");
+    let (mut tendond, mut plant) = rig.serving_realtime("--duration-s 4.5");
     // Freeze tendond for 80 ms (8 decision ticks) five times, 0.5 s apart:
     // the stall monitor in the plant sees nothing of it.
     let mut freezes = Vec::new();

@@ -2,7 +2,7 @@
 //! separate process. `--json` must see (almost) every cycle; without a
 //! tendond it says so instead of failing obscurely.
 
-use integration_tests::{Rig, Supervised, exclusive};
+use integration_tests::{Rig, Supervised};
 use std::fs::File;
 use std::path::PathBuf;
 use std::process::Command;
@@ -29,10 +29,9 @@ fn watch(rig: &Rig, args: &[&str]) -> (Supervised, PathBuf, PathBuf) {
 
 #[test]
 fn watch_json_receives_at_least_95_percent_of_the_cycles() {
-    let _turn = exclusive();
-    let rig = Rig::new("watch");
-    let (mut tendond, mut plant) = rig.start_realtime("--duration-s 8 --amplitude 1 --period 0.4");
-    rig.assert_served();
+    let rig = Rig::exclusive("watch");
+    let (mut tendond, mut plant) =
+        rig.serving_realtime("--duration-s 8 --amplitude 1 --period 0.4");
     let (mut w, out, err) = watch(&rig, &["--json", "--duration-s", "3"]);
     let status = w.wait_timeout(Duration::from_secs(20));
     let stderr = std::fs::read_to_string(&err).unwrap_or_default();

@@ -29,11 +29,9 @@ enum Action {
     PublishCommand,
 }
 
+/// Open the tendon services as a stranger
 #[derive(Debug, Parser)]
-#[command(
-    name = "tendon-probe",
-    about = "Open the tendon services as a stranger"
-)]
+#[command(name = "tendon-probe")]
 struct Cli {
     action: Action,
     /// iceoryx2 root folder (else $TENDON_IOX2_ROOT, else iceoryx2's default).

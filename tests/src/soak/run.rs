@@ -43,25 +43,26 @@ pub struct Report {
 impl Report {
     pub fn text(&self) -> String {
         let faults: u64 = self.faults_injected.values().sum();
-        format!(
-            "{} s, seed {}: {faults} faults {:?}, restarts {:?}, {} plant runs judged, \
-             loss-to-zero max {:.1} ms (median {:.1}, {} episodes), RSS growth {:?} kB, \
-             {} leftover files, {} invariant violations{}",
-            self.duration_s,
-            self.seed,
-            self.faults_injected,
-            self.restarts,
-            self.plant_runs_judged,
+        let run = format!(
+            "{} s, seed {}: {faults} faults {:?}, restarts {:?}, {} plant runs judged",
+            self.duration_s, self.seed, self.faults_injected, self.restarts, self.plant_runs_judged
+        );
+        let loss = format!(
+            "loss-to-zero max {:.1} ms (median {:.1}, {} episodes)",
             self.max_controller_loss_to_zero_ms,
             self.median_controller_loss_to_zero_ms,
-            self.controller_loss_episodes,
+            self.controller_loss_episodes
+        );
+        let violations: String = self
+            .invariant_violations
+            .iter()
+            .map(|v| format!("\n  {v}"))
+            .collect();
+        format!(
+            "{run}, {loss}, RSS growth {:?} kB, {} leftover files, {} invariant violations{violations}",
             self.rss_growth_kb,
             self.leftover_files.len(),
-            self.invariant_violations.len(),
-            self.invariant_violations
-                .iter()
-                .map(|v| format!("\n  {v}"))
-                .collect::<String>()
+            self.invariant_violations.len()
         )
     }
 }
