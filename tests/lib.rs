@@ -230,6 +230,19 @@ impl Rig {
         child.expect_success(timeout, || self.logs());
     }
 
+    /// The plant "p" must end by itself within 60 s, then tendond stops
+    /// cleanly; returns the plant's summary.
+    #[track_caller]
+    pub fn plant_ends_then_stop(
+        &self,
+        plant: &mut Supervised,
+        tendond: &mut Supervised,
+    ) -> RunSummary {
+        self.expect_success(plant, Duration::from_secs(60));
+        self.stop_ok(tendond);
+        self.plant_summary("p")
+    }
+
     /// SIGINT, and the child must exit cleanly within 5 s.
     #[track_caller]
     pub fn stop_ok(&self, child: &mut Supervised) {

@@ -21,7 +21,7 @@ use protocol::{
     open_stream_subscriber,
 };
 use testkit::IpcSandbox;
-use testkit::json::{counter_span, json_lines, read_json, u64_field};
+use testkit::json::{array_len, counter_span, json_lines, read_json, strictly_rising, u64_field};
 use zenoh::Wait;
 
 /// Waits until root B has a status of a tendond that has answered cycles.
@@ -110,15 +110,10 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
         assert_eq!(v["threshold_n"].as_f64(), Some(3000.0), "{v}");
         assert!(v["mode"].is_string(), "{v}");
         assert_eq!(v["plant_state"].as_str(), Some("connected"), "{v}");
-        assert_eq!(
-            v["excitation_prediction"].as_array().map(Vec::len),
-            Some(16)
-        );
+        assert_eq!(array_len(v, "excitation_prediction"), Some(16), "{v}");
     }
     assert!(
-        lines
-            .windows(2)
-            .all(|w| u64_field(&w[1], "cycles") > u64_field(&w[0], "cycles")),
+        strictly_rising(&lines, "cycles"),
         "cycles out of order on B"
     );
     let (dev, rem) = (summary(&rig, "device"), summary(&rig, "remote"));

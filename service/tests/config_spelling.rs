@@ -16,6 +16,14 @@ fn check(scratch: &Scratch, name: &str, text: &str) -> Output {
     tendond(&["--check-config", &path])
 }
 
+/// `--check-config` of `text` must exit 0 and say so; returns its stderr.
+fn checks_ok(scratch: &Scratch, name: &str, text: &str) -> String {
+    let o = check(scratch, name, text);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("configuration OK"));
+    stderr(&o)
+}
+
 #[test]
 fn the_defaults_print_the_new_spelling() {
     let o = tendond(&["--print-default-config"]);
@@ -32,23 +40,12 @@ fn the_defaults_print_the_new_spelling() {
 #[test]
 fn old_and_new_spellings_both_check_ok_and_only_the_old_is_warned_about() {
     let scratch = Scratch::new("tendond-spelling", "check");
-    let new = check(
-        &scratch,
-        "new.toml",
-        "[service]\ncpu = \"none\"\ncpu_latency_limit_us = \"none\"\n",
-    );
-    assert_eq!(new.status.code(), Some(0), "{}", stderr(&new));
-    assert!(stdout(&new).contains("configuration OK"));
-    assert!(!stderr(&new).contains("deprecated"), "{}", stderr(&new));
+    let new = "[service]\ncpu = \"none\"\ncpu_latency_limit_us = \"none\"\n";
+    let quiet = checks_ok(&scratch, "new.toml", new);
+    assert!(!quiet.contains("deprecated"), "{quiet}");
 
-    let old = check(
-        &scratch,
-        "old.toml",
-        "[service]\ncpu = -1\ncpu_latency_limit_us = 0\nmodel_params = \"\"\n",
-    );
-    assert_eq!(old.status.code(), Some(0), "{}", stderr(&old));
-    assert!(stdout(&old).contains("configuration OK"));
-    let warned = stderr(&old);
+    let old = "[service]\ncpu = -1\ncpu_latency_limit_us = 0\nmodel_params = \"\"\n";
+    let warned = checks_ok(&scratch, "old.toml", old);
     for (place, new_spelling) in [
         ("old.toml:2: `service.cpu`", "cpu = \"none\""),
         (

@@ -25,6 +25,19 @@ pub fn u64_field(v: &Value, key: &str) -> u64 {
         .unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
 
+/// Whether counter `key` rises strictly from each line to the next: every
+/// record once, in order.
+pub fn strictly_rising(lines: &[Value], key: &str) -> bool {
+    lines
+        .windows(2)
+        .all(|w| u64_field(&w[1], key) > u64_field(&w[0], key))
+}
+
+/// The length of array `key` of `v`, if it is one.
+pub fn array_len(v: &Value, key: &str) -> Option<usize> {
+    v[key].as_array().map(Vec::len)
+}
+
 /// How many values of counter `key` the first to the last line of a stream
 /// span, both ends included.
 pub fn counter_span(lines: &[Value], key: &str) -> u64 {

@@ -25,6 +25,14 @@ fn plant_args(duration_s: &str) -> Vec<&str> {
     vec!["--pacing", "realtime", "--duration-s", duration_s]
 }
 
+/// tendond "c" and a 20 s plant "p", once tendond answers.
+fn serving(rig: &Rig) -> (Supervised, Supervised) {
+    let tendond = rig.tendond("c", &[]);
+    let plant = rig.plant("p", &plant_args("20"));
+    rig.assert_served();
+    (tendond, plant)
+}
+
 /// The probe's command line in `rig`'s sandbox and instance.
 fn probe_cmd(bin: &Path, rig: &Rig, sandbox: &IpcSandbox, args: &[&str], nobody: bool) -> Command {
     let mut cmd = if nobody {
@@ -138,9 +146,7 @@ fn cannot_switch_uid() -> Option<&'static str> {
 #[test]
 fn a_second_publisher_is_refused_on_either_service_while_the_first_lives() {
     let rig = Rig::new("second");
-    let mut tendond = rig.tendond("c", &[]);
-    let mut plant = rig.plant("p", &plant_args("20"));
-    rig.assert_served();
+    let (mut tendond, mut plant) = serving(&rig);
     for action in ["publish-sensor", "publish-command"] {
         let (code, lines) = probe_once(&rig, &rig.sandbox, &[action], false);
         assert_eq!(code, 1, "{action} was not refused: {lines:?}");
@@ -183,9 +189,7 @@ fn modes(sandbox: &IpcSandbox) -> Vec<(PathBuf, u32)> {
 #[test]
 fn the_iceoryx2_files_are_owner_only() {
     let rig = Rig::new("modes");
-    let mut tendond = rig.tendond("c", &[]);
-    let mut plant = rig.plant("p", &plant_args("20"));
-    rig.assert_served();
+    let (mut tendond, mut plant) = serving(&rig);
     let files = modes(&rig.sandbox);
     for (p, m) in &files {
         eprintln!("{m:04o} {}", p.display());
@@ -228,9 +232,7 @@ fn a_process_of_another_uid_cannot_open_the_services() {
     assert_eq!(lines[0]["uid"], 65534);
     drop(own);
 
-    let mut tendond = rig.tendond("c", &[]);
-    let mut plant = rig.plant("p", &plant_args("20"));
-    rig.assert_served();
+    let (mut tendond, mut plant) = serving(&rig);
     for action in ["open-sensor", "open-command", "publish-command"] {
         let (code, lines) = probe_once(&rig, &rig.sandbox, &[action], true);
         assert_eq!(code, 1, "nobody could {action}: {lines:?}");

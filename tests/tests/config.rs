@@ -12,6 +12,16 @@ fn run(cmd: &mut Command) -> (Option<i32>, String) {
     (out.status.code(), text)
 }
 
+/// Nothing of a refused configuration may have started: no file in
+/// /dev/shm of the rig's prefix.
+fn finish_unstarted(rig: Rig) {
+    assert!(
+        rig.sandbox.shm_files().is_empty(),
+        "a refused configuration started something"
+    );
+    rig.finish();
+}
+
 #[test]
 fn tendond_with_a_bad_configuration_exits_2_naming_the_key_and_line() {
     let rig = Rig::new("cfg");
@@ -47,11 +57,7 @@ fn tendond_with_a_bad_configuration_exits_2_naming_the_key_and_line() {
             "file:line not named: {message}"
         );
     }
-    assert!(
-        rig.sandbox.shm_files().is_empty(),
-        "a refused configuration started something"
-    );
-    rig.finish();
+    finish_unstarted(rig);
 }
 
 #[test]
@@ -186,11 +192,7 @@ fn every_malformed_configuration_exits_2_within_2_s_naming_its_key() {
     assert_eq!(code, Some(0), "an empty file is the defaults: {message}");
     assert_eq!(message.trim().lines().count(), 1, "{message}");
     assert!(message.contains("configuration OK"), "{message}");
-    assert!(
-        rig.sandbox.shm_files().is_empty(),
-        "a refused configuration started something"
-    );
-    rig.finish();
+    finish_unstarted(rig);
 }
 
 #[test]

@@ -64,10 +64,7 @@ fn kill_and_restart_tendond() -> usize {
         );
         tendond = rig.tendond(&format!("c{round}"), &["--cpu", "1"]);
     }
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("killed controller: {}", describe(&s));
     eprintln!("episodes: {:#?}", s.controller_episodes);
     assert!(s.controller_lost_events >= KILLS as u64, "{}", rig.logs());
@@ -199,9 +196,7 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
              --inject-inf-at 201 --inject out-of-range@301,stale@401,sequence-jump@501",
         ),
     );
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("bad samples: {}", describe(&s));
     assert_eq!(s.faults_injected, 5);
     // What the plant refused of the commands: nothing but (after a host
@@ -259,9 +254,7 @@ fn a_frozen_plant_is_lost_to_tendond_and_its_misses_are_the_plants() {
     let rig = Rig::exclusive("stall");
     let (mut tendond, mut plant) =
         rig.start_realtime("--duration-s 3 --stall-at-s 1.5 --stall-ms 300");
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("frozen plant: {}", describe(&s));
     assert_eq!(s.deadline_misses_service, 0, "{:?}", s.misses);
     assert!(s.deadline_misses_plant + s.deadline_misses_host_stall >= 1);

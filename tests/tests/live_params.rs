@@ -97,9 +97,7 @@ fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
         text.stdout
     );
 
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut daemon);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut daemon);
     eprintln!("live threshold: change at tick {tick}; {}", describe(&s));
     assert_eq!(
         s.deadline_misses_service, 0,
@@ -162,9 +160,7 @@ fn the_controller_kind_changes_live_and_back() {
     let back = tendond(&rig, &["set", "service.controller=nmpc"]);
     assert_eq!(back.code, 0, "{}", back.stderr);
     assert!(back.stdout.contains("applied at tick"), "{}", back.stdout);
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut daemon);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut daemon);
     eprintln!("live kind: {}", describe(&s));
     assert_eq!(
         s.deadline_misses_service, 0,

@@ -13,9 +13,7 @@ use std::time::Duration;
 fn realtime_run_has_no_service_misses_and_keeps_the_bound() {
     let rig = Rig::exclusive("rt");
     let (mut tendond, mut plant) = rig.start_realtime("--duration-s 4 --amplitude 1 --period 0.4");
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("realtime: {}", describe(&s));
     eprint!("{}", plant_sim::run::summary::latency_table(&s.latency_us));
 
@@ -73,9 +71,7 @@ fn a_stopped_controller_shows_up_as_service_misses_and_is_taken_back() {
         tendond.signal(libc::SIGCONT).unwrap();
         freezes.push((frozen_ns, monotonic_ns()));
     }
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("stopped controller: {}", describe(&s));
     eprintln!("episodes: {:#?}", s.controller_episodes);
 

@@ -7,7 +7,7 @@ use std::fs::File;
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
-use testkit::json::{counter_span, json_lines, u64_field};
+use testkit::json::{array_len, counter_span, json_lines, strictly_rising};
 
 /// `tendond watch ARGS` on the rig's instance, stdout and stderr to files.
 fn watch(rig: &Rig, args: &[&str]) -> (Supervised, PathBuf, PathBuf) {
@@ -72,18 +72,10 @@ fn watch_json_receives_at_least_95_percent_of_the_cycles() {
             v["mass_estimate_kg"].as_f64().is_some_and(|m| m > 0.0),
             "{v}"
         );
-        assert_eq!(
-            v["excitation_prediction"].as_array().map(Vec::len),
-            Some(16)
-        );
+        assert_eq!(array_len(v, "excitation_prediction"), Some(16), "{v}");
     }
     // Every cycle once, in order.
-    assert!(
-        lines
-            .windows(2)
-            .all(|w| u64_field(&w[1], "cycles") > u64_field(&w[0], "cycles")),
-        "cycles out of order"
-    );
+    assert!(strictly_rising(&lines, "cycles"), "cycles out of order");
     rig.finish();
 }
 
