@@ -71,6 +71,14 @@ impl Bench {
     }
 
     /// A tick answered 1 ms after its decision sample, then its other 9 samples.
+    /// A link whose controller has answered its first decision tick with
+    /// `force_n`: active, at the tick's next sample.
+    fn answered(force_n: f64) -> Self {
+        let mut b = Self::new();
+        b.answered_tick(force_n);
+        b
+    }
+
     fn answered_tick(&mut self, force_n: f64) -> SensorSample {
         let (s, _) = self.sample();
         let cmd = self.command_for(&s, force_n);
@@ -127,8 +135,7 @@ fn zero_is_applied_before_any_controller_and_those_ticks_are_not_misses() {
 
 #[test]
 fn a_command_in_time_is_held_over_the_whole_period() {
-    let mut b = Bench::new();
-    b.answered_tick(300.0);
+    let mut b = Bench::answered(300.0);
     let (_, force) = b.sample();
     assert_eq!(force, 300.0);
     assert_eq!(b.core.counters().ticks_on_time, 1);
@@ -138,8 +145,7 @@ fn a_command_in_time_is_held_over_the_whole_period() {
 
 #[test]
 fn a_late_command_is_held_and_counted_as_a_miss() {
-    let mut b = Bench::new();
-    b.answered_tick(300.0);
+    let mut b = Bench::answered(300.0);
     let (late_tick, _) = b.sample();
     b.samples(9);
     // Tick 1's deadline (20 ms) has come; its answer arrives at 21 ms.
@@ -161,8 +167,7 @@ fn a_late_command_is_held_and_counted_as_a_miss() {
 
 #[test]
 fn an_answer_inside_the_period_but_after_the_deadline_is_a_late_command() {
-    let mut b = Bench::new();
-    b.answered_tick(300.0);
+    let mut b = Bench::answered(300.0);
     let (s, _) = b.sample();
     b.samples(9);
     // Answer stamped exactly 1 ns after t_k + ZOH, received before the tick is resolved.
@@ -189,8 +194,7 @@ fn an_answer_inside_the_period_but_after_the_deadline_is_a_late_command() {
 
 #[test]
 fn three_misses_ramp_to_zero_over_the_configured_time() {
-    let mut b = Bench::new();
-    b.answered_tick(400.0);
+    let mut b = Bench::answered(400.0);
     b.samples(20); // ticks 1 and 2: no answer, two misses, still held
     assert_eq!(b.core.status(), LinkStatus::Active);
     let (_, held) = b.sample(); // t = 30 ms: tick 2 resolved... third miss comes at 40 ms
@@ -232,8 +236,7 @@ fn three_misses_ramp_to_zero_over_the_configured_time() {
 
 #[test]
 fn a_controller_that_comes_back_resumes() {
-    let mut b = Bench::new();
-    b.answered_tick(400.0);
+    let mut b = Bench::answered(400.0);
     b.samples(100);
     assert!(matches!(b.core.status(), LinkStatus::Lost { .. }));
     b.answered_tick(250.0);
@@ -249,8 +252,7 @@ fn a_controller_that_comes_back_resumes() {
 
 #[test]
 fn a_command_for_a_wrong_tick_or_session_is_ignored() {
-    let mut b = Bench::new();
-    b.answered_tick(300.0);
+    let mut b = Bench::answered(300.0);
     let (s, _) = b.sample();
     let wrong_tick = ActuatorCommand {
         tick: s.tick + 1,
@@ -307,8 +309,7 @@ fn an_old_command_is_ignored() {
 fn a_non_finite_or_out_of_range_command_is_refused_and_zero_applied() {
     let bad = [f64::NAN, f64::INFINITY, -1.0, 1.0e6];
     for force in bad {
-        let mut b = Bench::new();
-        b.answered_tick(300.0);
+        let mut b = Bench::answered(300.0);
         let (s, _) = b.sample();
         let cmd = b.command_for(&s, force);
         assert!(
@@ -321,8 +322,7 @@ fn a_non_finite_or_out_of_range_command_is_refused_and_zero_applied() {
         b.samples(9);
         assert_eq!(b.core.counters().misses, 1);
     }
-    let mut b = Bench::new();
-    b.answered_tick(300.0);
+    let mut b = Bench::answered(300.0);
     let (s, _) = b.sample();
     let peak_nan = ActuatorCommand {
         predicted_peak_n: f64::NAN,
@@ -364,8 +364,7 @@ fn a_refused_command_during_the_ramp_ends_the_ramp_at_once() {
 
 #[test]
 fn the_catch_up_answer_of_a_later_sample_of_the_tick_answers_it() {
-    let mut b = Bench::new();
-    b.answered_tick(300.0);
+    let mut b = Bench::answered(300.0);
     b.sample();
     let (third, _) = {
         b.sample();
