@@ -21,7 +21,8 @@ use protocol::{
     open_stream_subscriber,
 };
 use testkit::IpcSandbox;
-use testkit::json::{array_len, counter_span, json_lines, read_json, strictly_rising, u64_field};
+use testkit::json::{counter_span, json_lines, read_json, u64_field};
+use testkit::watch::assert_watch_stream;
 use zenoh::Wait;
 
 /// Waits until root B has a status of a tendond that has answered cycles.
@@ -89,33 +90,17 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
     eprintln!(
         "bridge telemetry: {n} lines on B over {cycles} cycles and {ticks} ticks, the first {first_after_ms:.0} ms after the watch started; plant host stalls {host_stalls}"
     );
-    // The crossing loses nothing of what tendond published.
-    assert!(
-        n as f64 >= 0.95 * cycles as f64,
-        "{n} lines of {cycles} cycles"
-    );
-    // At least half of the watch's 3 s of 10 ms ticks, every one answered
-    // unless the host stalled (the 95 % above and below are the losses).
+    // The crossing loses nothing of what tendond published (95 % of the
+    // cycles and, unless the host stalled, of the ticks: the losses).
+    assert_watch_stream(&lines, 3000.0, host_stalls);
+    // At least half of the watch's 3 s of 10 ms ticks.
     assert!(
         n >= 150,
         "{n} lines in 3 s, the first {first_after_ms:.0} ms after the watch started"
     );
-    if host_stalls == 0 {
-        assert!(
-            n as f64 >= 0.95 * ticks as f64,
-            "{n} lines of {ticks} ticks"
-        );
-    }
     for v in &lines {
-        assert_eq!(v["threshold_n"].as_f64(), Some(3000.0), "{v}");
-        assert!(v["mode"].is_string(), "{v}");
         assert_eq!(v["plant_state"].as_str(), Some("connected"), "{v}");
-        assert_eq!(array_len(v, "excitation_prediction"), Some(16), "{v}");
     }
-    assert!(
-        strictly_rising(&lines, "cycles"),
-        "cycles out of order on B"
-    );
     let (dev, rem) = (summary(&rig, "device"), summary(&rig, "remote"));
     let telemetry = |v: &serde_json::Value| v["services"][1].clone();
     assert_eq!(telemetry(&rem)["service"].as_str(), Some(&*names.telemetry));

@@ -3,7 +3,7 @@
 //! its end with its output as text ([`Scratch`], [`run`]) and judged
 //! ([`cli`], [`json`]), the fuzz corpora checked ([`corpus`]), child processes that are always reaped ([`process`]) and
 //! whose logs explain a failure ([`logs`]), waiting with a deadline
-//! ([`wait`]), traces read back ([`trace`]), a private iceoryx2 sandbox per
+//! ([`wait`]), traces read back ([`trace`]), the watch stream judged ([`watch`]), a private iceoryx2 sandbox per
 //! run ([`sandbox`]) and the machine a report ran on ([`machine`]). It depends
 //! on `protocol` (for the sandbox) and nothing above it, so that `model`,
 //! `control` and `protocol`'s own integration tests can take it as a
@@ -18,6 +18,7 @@ pub mod process;
 pub mod sandbox;
 pub mod trace;
 pub mod wait;
+pub mod watch;
 
 pub use cli::{assert_refused, assert_success, words};
 pub use logs::log_tails;

@@ -7,7 +7,8 @@ use std::fs::File;
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
-use testkit::json::{array_len, counter_span, json_lines, strictly_rising};
+use testkit::json::{counter_span, json_lines};
+use testkit::watch::assert_watch_stream;
 
 /// `tendond watch ARGS` on the rig's instance, stdout and stderr to files.
 fn watch(rig: &Rig, args: &[&str]) -> (Supervised, PathBuf, PathBuf) {
@@ -52,30 +53,16 @@ fn watch_json_receives_at_least_95_percent_of_the_cycles() {
         s.host_stalls
     );
     // The stream loses nothing of what tendond answered.
-    assert!(
-        n as f64 >= 0.95 * cycles as f64,
-        "{n} lines of {cycles} cycles"
-    );
+    assert_watch_stream(&lines, 3000.0, s.host_stalls);
     // 3 s of 10 ms ticks, every one answered unless the host stalled.
     assert!(n >= 250, "{n} lines in 3 s");
-    if s.host_stalls == 0 {
-        assert!(
-            n as f64 >= 0.95 * ticks as f64,
-            "{n} lines of {ticks} ticks"
-        );
-    }
     for v in &lines {
-        assert_eq!(v["threshold_n"].as_f64(), Some(3000.0), "{v}");
-        assert!(v["mode"].is_string(), "{v}");
         assert!(v["tendon_force_n"].as_f64().is_some(), "{v}");
         assert!(
             v["mass_estimate_kg"].as_f64().is_some_and(|m| m > 0.0),
             "{v}"
         );
-        assert_eq!(array_len(v, "excitation_prediction"), Some(16), "{v}");
     }
-    // Every cycle once, in order.
-    assert!(strictly_rising(&lines, "cycles"), "cycles out of order");
     rig.finish();
 }
 
