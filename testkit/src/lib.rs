@@ -1,13 +1,15 @@
 //! The harnesses that tests, the demo and the benchmarks share, written
 //! once: a fresh folder per test that is removed at the end, a binary run to
 //! its end with its output as text ([`Scratch`], [`run`]) and judged
-//! ([`cli`], [`json`]), the fuzz corpora checked ([`corpus`]), child processes that are always reaped ([`process`]) and
-//! whose logs explain a failure ([`logs`]), waiting with a deadline
-//! ([`wait`]), traces read back ([`trace`]), the watch stream judged ([`watch`]), a private iceoryx2 sandbox per
-//! run ([`sandbox`]) and the machine a report ran on ([`machine`]). It depends
-//! on `protocol` (for the sandbox) and nothing above it, so that `model`,
-//! `control` and `protocol`'s own integration tests can take it as a
-//! dev-dependency.
+//! ([`cli`], [`json`]), the fuzz corpora checked ([`corpus`]), child
+//! processes that are always reaped ([`process`]) and whose logs explain a
+//! failure ([`logs`]), waiting with a deadline ([`wait`]), traces read back
+//! ([`trace`]), the watch stream judged ([`watch`]), a private iceoryx2
+//! sandbox per run ([`sandbox`]) and the machine a report ran on
+//! ([`machine`]). It depends on `protocol` (for the sandbox) and
+//! `serde_json` (for the programs' JSON output) and nothing above them, so
+//! that `model`, `control` and `protocol`'s own integration tests can take
+//! it as a dev-dependency.
 
 pub mod cli;
 pub mod corpus;
