@@ -83,10 +83,14 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
     assert!(n > 0, "no lines on B\n{stderr}\n{}", rig.logs());
     let first = &lines[0];
     let (cycles, ticks) = (counter_span(&lines, "cycles"), counter_span(&lines, "tick"));
-    let host_stalls = u64_field(&read_json(&rig.path("plant.json"), || rig.logs()), "host_stalls");
+    let host_stalls = u64_field(
+        &read_json(&rig.path("plant.json"), || rig.logs()),
+        "host_stalls",
+    );
     // The watch's subscription crosses the bridge before its first line: on
     // a loaded host that takes a part of its 3 s.
-    let first_after_ms = u64_field(first, "tick_mono_ns").saturating_sub(watch_started_ns) as f64 / 1e6;
+    let first_after_ms =
+        u64_field(first, "tick_mono_ns").saturating_sub(watch_started_ns) as f64 / 1e6;
     eprintln!(
         "bridge telemetry: {n} lines on B over {cycles} cycles and {ticks} ticks, the first {first_after_ms:.0} ms after the watch started; plant host stalls {host_stalls}"
     );
@@ -104,7 +108,10 @@ fn watch_on_another_root_receives_at_least_95_percent_of_the_cycles() {
     let (dev, rem) = (summary(&rig, "device"), summary(&rig, "remote"));
     let telemetry = |v: &serde_json::Value| v["services"][1].clone();
     assert_eq!(telemetry(&rem)["service"].as_str(), Some(&*names.telemetry));
-    assert!(u64_field(&telemetry(&rem), "forwarded") >= n as u64, "{rem}");
+    assert!(
+        u64_field(&telemetry(&rem), "forwarded") >= n as u64,
+        "{rem}"
+    );
     assert!(
         u64_field(&telemetry(&dev), "forwarded") >= u64_field(&telemetry(&rem), "forwarded"),
         "{dev}\n{rem}"
