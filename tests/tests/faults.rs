@@ -1,12 +1,13 @@
 //! Faults: a controller killed mid-run, a plant killed mid-run, bad samples.
 
-use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
+use integration_tests::{PLANT_RT, Rig, assert_excused_share, describe, eventually, exclusive};
 use protocol::{
     ActuatorCommand, PlantLink, SensorSample, ServiceNames, ServiceStatus, create_node,
     open_latest_subscriber,
 };
 use rt::clock::monotonic_ns;
 use std::time::Duration;
+use testkit::words;
 
 /// Kills of tendond in one run; host stalls may excuse up to 2 of them.
 const KILLS: usize = 3;
@@ -35,19 +36,7 @@ fn kill_and_restart_tendond() -> usize {
     let rig = Rig::new("killc");
     let names = ServiceNames::new(&rig.instance).unwrap();
     let mut tendond = rig.tendond("c0", &["--cpu", "1"]);
-    let mut plant = rig.plant(
-        "p",
-        &[
-            "--pacing",
-            "realtime",
-            "--cpu",
-            "0",
-            "--rt-priority",
-            "70",
-            "--duration-s",
-            "10",
-        ],
-    );
+    let mut plant = rig.plant("p", &[&PLANT_RT[..], &["--duration-s", "10"]].concat());
     let mut kills_ns = Vec::new();
     for round in 1..=KILLS {
         // Kill tendond while it is assisting.
@@ -75,10 +64,7 @@ fn kill_and_restart_tendond() -> usize {
         );
         tendond = rig.tendond(&format!("c{round}"), &["--cpu", "1"]);
     }
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("killed controller: {}", describe(&s));
     eprintln!("episodes: {:#?}", s.controller_episodes);
     assert!(s.controller_lost_events >= KILLS as u64, "{}", rig.logs());
@@ -143,8 +129,7 @@ fn status(
 
 #[test]
 fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
-    let _turn = exclusive();
-    let rig = Rig::new("killp");
+    let rig = Rig::exclusive("killp");
     let mut tendond = rig.tendond("c", &["--cpu", "1"]);
     let rt = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
     let mut args = rt.to_vec();
@@ -200,40 +185,18 @@ fn a_killed_plant_is_reported_lost_and_tendond_resumes_on_a_new_one() {
 #[test]
 fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
     // Lockstep is CPU-bound: keep it off the cores of a timing test.
-    let _turn = exclusive();
-    let rig = Rig::new("bad");
+    let rig = Rig::exclusive("bad");
     let record = rig.path("cycles.csv");
-    let mut tendond = rig.tendond(
-        "c",
-        &[
-            "--no-realtime",
-            "--cpu",
-            "-1",
-            "--record",
-            record.to_str().unwrap(),
-        ],
-    );
+    let mut tendond = rig.tendond_shared(&["--record", record.to_str().unwrap()]);
     // All at decision ticks (sequence 10k + 1), which tendond always sees in lockstep.
     let mut plant = rig.plant(
         "p",
-        &[
-            "--pacing",
-            "lockstep",
-            "--duration-s",
-            "2",
-            "--lockstep-timeout-ms",
-            "300",
-            "--inject-nan-at",
-            "101",
-            "--inject-inf-at",
-            "201",
-            "--inject",
-            "out-of-range@301,stale@401,sequence-jump@501",
-        ],
+        &words(
+            "--pacing lockstep --duration-s 2 --lockstep-timeout-ms 300 --inject-nan-at 101 \
+             --inject-inf-at 201 --inject out-of-range@301,stale@401,sequence-jump@501",
+        ),
     );
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("bad samples: {}", describe(&s));
     assert_eq!(s.faults_injected, 5);
     // What the plant refused of the commands: nothing but (after a host
@@ -288,29 +251,10 @@ fn bad_samples_are_rejected_and_counted_and_every_command_stays_safe() {
 
 #[test]
 fn a_frozen_plant_is_lost_to_tendond_and_its_misses_are_the_plants() {
-    let _turn = exclusive();
-    let rig = Rig::new("stall");
-    let mut tendond = rig.tendond("c", &["--cpu", "1"]);
-    let mut plant = rig.plant(
-        "p",
-        &[
-            "--pacing",
-            "realtime",
-            "--cpu",
-            "0",
-            "--rt-priority",
-            "70",
-            "--duration-s",
-            "3",
-            "--stall-at-s",
-            "1.5",
-            "--stall-ms",
-            "300",
-        ],
-    );
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut tendond);
-    let s = rig.plant_summary("p");
+    let rig = Rig::exclusive("stall");
+    let (mut tendond, mut plant) =
+        rig.start_realtime("--duration-s 3 --stall-at-s 1.5 --stall-ms 300");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut tendond);
     eprintln!("frozen plant: {}", describe(&s));
     assert_eq!(s.deadline_misses_service, 0, "{:?}", s.misses);
     assert!(s.deadline_misses_plant + s.deadline_misses_host_stall >= 1);

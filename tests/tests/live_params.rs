@@ -2,12 +2,11 @@
 //! at the decision tick it acknowledges, the plant's hop peaks follow, and
 //! refused changes leave the daemon undisturbed.
 
-use integration_tests::{Rig, assert_excused_share, describe, eventually, exclusive};
+use integration_tests::{Rig, assert_excused_share, describe, eventually};
 use serde_json::Value;
 use std::process::Command;
 use std::time::Duration;
 
-const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-priority", "70"];
 /// The plant's ZOH period: tick k starts at plant time k · ZOH_S.
 const ZOH_S: f64 = 0.01;
 
@@ -47,17 +46,8 @@ fn tendond(rig: &Rig, args: &[&str]) -> Run {
 
 #[test]
 fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
-    let _turn = exclusive();
-    let rig = Rig::new("live");
-    let mut daemon = rig.tendond("c", &["--cpu", "1"]);
-    let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "7", "--amplitude", "1", "--period", "0.4"]);
-    let mut plant = rig.plant("p", &args);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "tendond never answered\n{}",
-        rig.logs()
-    );
+    let rig = Rig::exclusive("live");
+    let (mut daemon, mut plant) = rig.serving_realtime("--duration-s 7 --amplitude 1 --period 0.4");
     // A few hops under the configured threshold first.
     std::thread::sleep(Duration::from_millis(2200));
 
@@ -107,9 +97,7 @@ fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
         text.stdout
     );
 
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut daemon);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut daemon);
     eprintln!("live threshold: change at tick {tick}; {}", describe(&s));
     assert_eq!(
         s.deadline_misses_service, 0,
@@ -146,17 +134,8 @@ fn a_lower_threshold_holds_from_the_second_hop_after_its_tick() {
 
 #[test]
 fn the_controller_kind_changes_live_and_back() {
-    let _turn = exclusive();
-    let rig = Rig::new("livekind");
-    let mut daemon = rig.tendond("c", &["--cpu", "1"]);
-    let mut args = PLANT_RT.to_vec();
-    args.extend(["--duration-s", "4"]);
-    let mut plant = rig.plant("p", &args);
-    assert!(
-        rig.wait_until_served(Duration::from_secs(30)),
-        "{}",
-        rig.logs()
-    );
+    let rig = Rig::exclusive("livekind");
+    let (mut daemon, mut plant) = rig.serving_realtime("--duration-s 4");
     std::thread::sleep(Duration::from_millis(1000));
     let to_pd = tendond(
         &rig,
@@ -181,9 +160,7 @@ fn the_controller_kind_changes_live_and_back() {
     let back = tendond(&rig, &["set", "service.controller=nmpc"]);
     assert_eq!(back.code, 0, "{}", back.stderr);
     assert!(back.stdout.contains("applied at tick"), "{}", back.stdout);
-    rig.expect_success(&mut plant, Duration::from_secs(60));
-    rig.stop_ok(&mut daemon);
-    let s = rig.plant_summary("p");
+    let s = rig.plant_ends_then_stop(&mut plant, &mut daemon);
     eprintln!("live kind: {}", describe(&s));
     assert_eq!(
         s.deadline_misses_service, 0,
