@@ -6,8 +6,8 @@
 //! adds the clock and iceoryx2.
 #![forbid(unsafe_code)]
 
-pub use crate::counters::{LinkCounters, REJECT_REASONS};
 use crate::counters::reject_index;
+pub use crate::counters::{LinkCounters, REJECT_REASONS};
 use crate::watchdog::{Event, Resolution, Tick, WatchConfig, Watchdog};
 use protocol::{
     ActuatorCommand, CommandError, CommandLimits, PROTOCOL_VERSION, SensorSample, command_flags,
