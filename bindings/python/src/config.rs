@@ -141,9 +141,9 @@ impl PyLinkConfig {
                 )?,
             },
         };
-        inner.check().map_err(|e| {
-            PyValueError::new_err(format!("`{}` {}", python_name(e.field), e.rule))
-        })?;
+        inner
+            .check()
+            .map_err(|e| PyValueError::new_err(format!("`{}` {}", python_name(e.field), e.rule)))?;
         Ok(Self { inner })
     }
 
