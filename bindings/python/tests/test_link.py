@@ -10,17 +10,22 @@ from conftest import REPO, wait_for
 
 import tendon_device
 
-CORE_RS = REPO / "device" / "src" / "core.rs"
+# Where the device crate declares the link's state and its counters.
+DEVICE_SOURCES = [REPO / "device" / "src" / f for f in ("core.rs", "counters.rs")]
+
+
+def device_source() -> str:
+    return "\n".join(path.read_text() for path in DEVICE_SOURCES)
 
 
 def rust_struct_fields(name: str) -> list:
-    text = CORE_RS.read_text()
+    text = device_source()
     body = re.search(r"pub struct " + name + r" \{(.*?)\n\}", text, re.S).group(1)
     return re.findall(r"^\s*pub (\w+):", body, re.M)
 
 
 def rust_enum_variants(name: str) -> list:
-    text = CORE_RS.read_text()
+    text = device_source()
     body = re.search(r"pub enum " + name + r" \{(.*?)\n\}", text, re.S).group(1)
     return re.findall(r"^    ([A-Z]\w*)", body, re.M)
 
