@@ -9,7 +9,7 @@
 
 use control::{ExcitationPredictor, ExcitationPredictorKind, MassEstimator};
 use criterion::{Criterion, criterion_group, criterion_main};
-use model::person::{Person, PersonConfig};
+use model::person::{Person, PersonConfig, Variation};
 use model::{HalfSine, Model, Params};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -20,13 +20,7 @@ const HORIZON_S: f64 = 0.15;
 const STREAM_S: f64 = 120.0;
 
 fn varying_person() -> PersonConfig {
-    PersonConfig {
-        amplitude_cv: 0.1,
-        period_cv: 0.05,
-        emg_noise: 0.05,
-        seed: 7,
-        ..PersonConfig::steady(1.0, 0.4)
-    }
+    PersonConfig::varying(1.0, 0.4, Variation::hard(7))
 }
 
 /// (t, m(t)) at 1 kHz over the whole stream, drawn once beforehand.

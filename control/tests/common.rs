@@ -3,7 +3,7 @@
 //! computed from the state at t_k holds over [t_k, t_k + ZOH).
 
 use control::{Command, Controller, ControllerConfig, ControllerKind};
-use model::{HalfSine, HopPeaks, Model, Params};
+use model::{HalfSine, HopPeaks, Model, Params, Variation};
 
 pub struct Run {
     pub hop_peaks_n: Vec<f64>,
@@ -187,11 +187,5 @@ pub fn person_loop(
 
 /// The varying person of the hard condition.
 pub fn varying(amplitude: f64, period_s: f64, seed: u64) -> model::PersonConfig {
-    model::PersonConfig {
-        amplitude_cv: 0.1,
-        period_cv: 0.05,
-        emg_noise: 0.05,
-        seed,
-        ..model::PersonConfig::steady(amplitude, period_s)
-    }
+    model::PersonConfig::varying(amplitude, period_s, Variation::hard(seed))
 }

@@ -2,7 +2,7 @@
 //! of pace, standing still, a start.
 
 use control::{ExcitationPredictor, ExcitationPredictorKind};
-use model::{HalfSine, Person, PersonConfig};
+use model::{HalfSine, Person, PersonConfig, Variation};
 
 const DT_S: f64 = 0.0005;
 const STEPS: usize = 300;
@@ -12,13 +12,7 @@ const KINDS: [ExcitationPredictorKind; 2] = [
 ];
 
 fn noisy(amplitude: f64, period_s: f64, seed: u64) -> PersonConfig {
-    PersonConfig {
-        amplitude_cv: 0.1,
-        period_cv: 0.05,
-        emg_noise: 0.05,
-        seed,
-        ..PersonConfig::steady(amplitude, period_s)
-    }
+    PersonConfig::varying(amplitude, period_s, Variation::hard(seed))
 }
 
 /// Per decision (every 10 ms from `from_s`): (t, predicted horizon, true horizon).
@@ -60,7 +54,10 @@ fn rmse(decisions: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
 fn a_person_standing_still_is_predicted_no_hop() {
     for kind in KINDS {
         let person = PersonConfig {
-            start_s: 100.0,
+            variation: Variation {
+                start_s: 100.0,
+                ..noisy(1.0, 0.4, 1).variation
+            },
             ..noisy(1.0, 0.4, 1)
         };
         for (t, p, _) in replay(kind, &person, HalfSine::new(1.0, 0.4), 0.0, 5.0) {
@@ -74,7 +71,10 @@ fn a_person_standing_still_is_predicted_no_hop() {
 fn the_first_hop_of_a_start_is_predicted_from_its_onset() {
     for kind in KINDS {
         let person = PersonConfig {
-            start_s: 2.0,
+            variation: Variation {
+                start_s: 2.0,
+                ..noisy(1.0, 0.4, 2).variation
+            },
             ..noisy(1.0, 0.4, 2)
         };
         let decisions = replay(kind, &person, HalfSine::new(0.8, 0.5), 1.5, 2.2);
@@ -125,14 +125,24 @@ fn noisy_varying_hops_are_predicted_on_the_high_side() {
 #[test]
 fn the_template_follows_a_change_of_pace() {
     let person = PersonConfig {
-        period_to_s: Some(0.4),
-        change_start_s: 2.0,
-        change_end_s: 4.0,
+        variation: Variation {
+            period_to_s: Some(0.4),
+            change_start_s: 2.0,
+            change_end_s: 4.0,
+            ..noisy(1.0, 0.7, 5).variation
+        },
         ..noisy(1.0, 0.7, 5)
     };
     let steady = PersonConfig {
-        change_start_s: 0.0,
-        change_end_s: 0.0,
+        variation: Variation {
+            change_start_s: 0.0,
+            change_end_s: 0.0,
+            ..PersonConfig {
+                period_s: 0.4,
+                ..person.clone()
+            }
+            .variation
+        },
         ..PersonConfig {
             period_s: 0.4,
             ..person.clone()

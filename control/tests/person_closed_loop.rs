@@ -6,7 +6,7 @@ mod common;
 
 use common::{PersonRun, person_loop, varying};
 use control::{ControllerConfig, ControllerKind, ExcitationSource};
-use model::PersonConfig;
+use model::{PersonConfig, Variation};
 
 const BOUND_N: f64 = 3030.0;
 const ORACLE_GAP_N: f64 = 25.0;
@@ -60,15 +60,18 @@ fn varying_hard_hopping_keeps_the_bound_near_the_oracle() {
 #[test]
 fn a_change_of_pace_from_slow_to_fast_keeps_the_bound() {
     let person = PersonConfig {
-        period_to_s: Some(0.4),
-        change_start_s: 2.0,
-        change_end_s: 4.0,
+        variation: Variation {
+            period_to_s: Some(0.4),
+            change_start_s: 2.0,
+            change_end_s: 4.0,
+            ..varying(1.0, 0.7, 21).variation
+        },
         ..varying(1.0, 0.7, 21)
     };
     let predicted = run(&ControllerConfig::default(), &person, 7.0);
     let oracle = run(&oracle(), &person, 7.0);
-    let p = predicted.max_peak_after(person.change_start_s, 1);
-    let o = oracle.max_peak_after(person.change_start_s, 1);
+    let p = predicted.max_peak_after(person.variation.change_start_s, 1);
+    let o = oracle.max_peak_after(person.variation.change_start_s, 1);
     eprintln!("change of pace: predicted {p:.1} N, oracle {o:.1} N");
     assert!(
         p <= BOUND_N && p <= o + ORACLE_GAP_N,
@@ -81,11 +84,14 @@ fn a_change_of_pace_from_slow_to_fast_keeps_the_bound() {
 #[test]
 fn a_person_standing_before_the_start_gets_no_assistance() {
     let person = PersonConfig {
-        start_s: 2.0,
+        variation: Variation {
+            start_s: 2.0,
+            ..varying(1.0, 0.4, 31).variation
+        },
         ..varying(1.0, 0.4, 31)
     };
     let predicted = run(&ControllerConfig::default(), &person, 5.0);
-    let before_n = predicted.mean_actuator_between(0.0, person.start_s);
+    let before_n = predicted.mean_actuator_between(0.0, person.variation.start_s);
     assert!(before_n <= 1.0, "{before_n} N before the start");
     assert!(predicted.max_peak_from(2) <= BOUND_N);
 }

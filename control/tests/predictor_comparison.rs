@@ -5,7 +5,7 @@
 mod common;
 
 use control::{ControllerConfig, ControllerKind, ExcitationPredictorKind, ExcitationSource};
-use model::PersonConfig;
+use model::{PersonConfig, Variation};
 
 struct Case {
     name: &'static str,
@@ -32,9 +32,12 @@ fn cases() -> [Case; 4] {
         Case {
             name: "T 0.7 → 0.4 over [2, 4] s",
             person: |seed| PersonConfig {
-                period_to_s: Some(0.4),
-                change_start_s: 2.0,
-                change_end_s: 4.0,
+                variation: Variation {
+                    period_to_s: Some(0.4),
+                    change_start_s: 2.0,
+                    change_end_s: 4.0,
+                    ..common::varying(1.0, 0.7, seed).variation
+                },
                 ..common::varying(1.0, 0.7, seed)
             },
             plant_kg: 35.0,

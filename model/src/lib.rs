@@ -32,7 +32,7 @@ pub use force_form::ForceState;
 pub use musculotendon::Model;
 pub use num_dual::{Dual64, DualNum};
 pub use params::{ParamError, Params};
-pub use person::{Hop, Person, PersonConfig, PersonError};
+pub use person::{Hop, Person, PersonConfig, PersonError, Variation};
 pub use plant::{PlantOutputs, PlantState};
 pub use stepper::HoppingPlant;
 

@@ -67,14 +67,30 @@ impl Hop {
     }
 }
 
-/// How a person hops, per PERSON.md.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// How a person hops, per PERSON.md: the steady half sine (A, T) and how
+/// the hops depart from it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PersonConfig {
     /// A.
     pub amplitude: f64,
     /// T.
     pub period_s: f64,
+    pub variation: Variation,
+}
+
+impl Default for PersonConfig {
+    fn default() -> Self {
+        Self::steady(1.0, 0.4)
+    }
+}
+
+/// How the hops depart from the steady (A, T), and what the sensors add;
+/// all zero (the default) is MODEL.md's excitation from t = 0, measured
+/// exactly.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Variation {
     pub amplitude_cv: f64,
     pub period_cv: f64,
     /// A₂ after the change of pace; None keeps A.
@@ -83,7 +99,7 @@ pub struct PersonConfig {
     pub period_to_s: Option<f64>,
     pub change_start_s: f64,
     pub change_end_s: f64,
-    /// t_0: the person stands still until then.
+    /// t_0: the person stands still (u = 0) until then.
     pub start_s: f64,
     /// Standard deviation of the EMG noise, in units of excitation.
     pub emg_noise: f64,
@@ -91,9 +107,24 @@ pub struct PersonConfig {
     pub seed: u64,
 }
 
-impl Default for PersonConfig {
-    fn default() -> Self {
-        Self::steady(1.0, 0.4)
+impl Variation {
+    /// The hard varying person of the excitation-source comparison: hops
+    /// that differ by 10 % in height and 5 % in tempo, and an EMG envelope
+    /// with noise of 0.05.
+    pub fn hard(seed: u64) -> Self {
+        Self {
+            amplitude_cv: 0.1,
+            period_cv: 0.05,
+            emg_noise: 0.05,
+            seed,
+            ..Self::default()
+        }
+    }
+
+    /// The shortest hop the person can make at a steady period of
+    /// `period_s` (T_k ≥ T_n / 2).
+    pub fn shortest_period_s(&self, period_s: f64) -> f64 {
+        0.5 * period_s.min(self.period_to_s.unwrap_or(period_s))
     }
 }
 
@@ -109,30 +140,26 @@ pub struct PersonError {
 impl PersonConfig {
     /// The paper's person: every hop alike, from t = 0, measured exactly.
     pub fn steady(amplitude: f64, period_s: f64) -> Self {
+        Self::varying(amplitude, period_s, Variation::default())
+    }
+
+    /// Hopping at (A, T) with this variation.
+    pub fn varying(amplitude: f64, period_s: f64, variation: Variation) -> Self {
         Self {
             amplitude,
             period_s,
-            amplitude_cv: 0.0,
-            period_cv: 0.0,
-            amplitude_to: None,
-            period_to_s: None,
-            change_start_s: 0.0,
-            change_end_s: 0.0,
-            start_s: 0.0,
-            emg_noise: 0.0,
-            emg_delay_ms: 0.0,
-            seed: 0,
+            variation,
         }
     }
 
     /// A₂ (A when there is no change).
     pub fn amplitude_after(&self) -> f64 {
-        self.amplitude_to.unwrap_or(self.amplitude)
+        self.variation.amplitude_to.unwrap_or(self.amplitude)
     }
 
     /// T₂ (T when there is no change).
     pub fn period_after_s(&self) -> f64 {
-        self.period_to_s.unwrap_or(self.period_s)
+        self.variation.period_to_s.unwrap_or(self.period_s)
     }
 
     /// Every setting finite and inside what the generator is defined for.
@@ -152,14 +179,14 @@ impl PersonConfig {
             ),
             (
                 "amplitude_cv",
-                self.amplitude_cv,
-                (0.0..=1.0).contains(&self.amplitude_cv),
+                self.variation.amplitude_cv,
+                (0.0..=1.0).contains(&self.variation.amplitude_cv),
                 "must be in [0, 1]",
             ),
             (
                 "period_cv",
-                self.period_cv,
-                (0.0..=1.0).contains(&self.period_cv),
+                self.variation.period_cv,
+                (0.0..=1.0).contains(&self.variation.period_cv),
                 "must be in [0, 1]",
             ),
             (
@@ -176,27 +203,32 @@ impl PersonConfig {
             ),
             (
                 "change_start_s",
-                self.change_start_s,
-                self.change_start_s >= 0.0,
+                self.variation.change_start_s,
+                self.variation.change_start_s >= 0.0,
                 "must be >= 0",
             ),
             (
                 "change_end_s",
-                self.change_end_s,
-                self.change_end_s >= self.change_start_s,
+                self.variation.change_end_s,
+                self.variation.change_end_s >= self.variation.change_start_s,
                 "must be >= change_start_s",
             ),
-            ("start_s", self.start_s, self.start_s >= 0.0, "must be >= 0"),
+            (
+                "start_s",
+                self.variation.start_s,
+                self.variation.start_s >= 0.0,
+                "must be >= 0",
+            ),
             (
                 "emg_noise",
-                self.emg_noise,
-                (0.0..=1.0).contains(&self.emg_noise),
+                self.variation.emg_noise,
+                (0.0..=1.0).contains(&self.variation.emg_noise),
                 "must be in [0, 1]",
             ),
             (
                 "emg_delay_ms",
-                self.emg_delay_ms,
-                (0.0..=500.0).contains(&self.emg_delay_ms),
+                self.variation.emg_delay_ms,
+                (0.0..=500.0).contains(&self.variation.emg_delay_ms),
                 "must be in [0, 500] ms",
             ),
         ];
@@ -211,12 +243,13 @@ impl PersonConfig {
     /// (A_n, T_n) of a hop that starts at `t_s`.
     pub fn nominal_at(&self, t_s: f64) -> (f64, f64) {
         let (a2, t2) = (self.amplitude_after(), self.period_after_s());
-        if t_s <= self.change_start_s {
+        if t_s <= self.variation.change_start_s {
             (self.amplitude, self.period_s)
-        } else if t_s >= self.change_end_s {
+        } else if t_s >= self.variation.change_end_s {
             (a2, t2)
         } else {
-            let f = (t_s - self.change_start_s) / (self.change_end_s - self.change_start_s);
+            let f = (t_s - self.variation.change_start_s)
+                / (self.variation.change_end_s - self.variation.change_start_s);
             (
                 self.amplitude + f * (a2 - self.amplitude),
                 self.period_s + f * (t2 - self.period_s),
@@ -243,11 +276,11 @@ impl Person {
         config.validate()?;
         Ok(Self {
             config: config.clone(),
-            hop_rng: Pcg64::seed_from_u64(config.seed),
-            noise_rng: Pcg64::seed_from_u64(config.seed ^ NOISE_STREAM_KEY),
+            hop_rng: Pcg64::seed_from_u64(config.variation.seed),
+            noise_rng: Pcg64::seed_from_u64(config.variation.seed ^ NOISE_STREAM_KEY),
             hops: [Hop::default(); KEPT_HOPS],
             drawn: 0,
-            emg_delay_s: config.emg_delay_ms * 1e-3,
+            emg_delay_s: config.variation.emg_delay_ms * 1e-3,
         })
     }
 
@@ -258,7 +291,7 @@ impl Person {
     /// Draws hop `drawn` from the end of the previous one.
     fn draw_hop(&mut self) {
         let start_s = match self.drawn {
-            0 => self.config.start_s,
+            0 => self.config.variation.start_s,
             k => self.hops[(k - 1) % KEPT_HOPS].end_s(),
         };
         let z: f64 = StandardNormal.sample(&mut self.hop_rng);
@@ -267,8 +300,8 @@ impl Person {
         let c = &self.config;
         self.hops[self.drawn % KEPT_HOPS] = Hop {
             start_s,
-            amplitude: (a_n * (1.0 + c.amplitude_cv * z)).clamp(0.0, 1.0),
-            period_s: t_n * (1.0 + c.period_cv * w).clamp(0.5, 1.5),
+            amplitude: (a_n * (1.0 + c.variation.amplitude_cv * z)).clamp(0.0, 1.0),
+            period_s: t_n * (1.0 + c.variation.period_cv * w).clamp(0.5, 1.5),
         };
         self.drawn += 1;
     }
@@ -289,7 +322,7 @@ impl Person {
 
     /// k of the hop that contains `t_s`; None before the start (or too far back).
     pub fn hop_index_at(&mut self, t_s: f64) -> Option<usize> {
-        if t_s.is_nan() || t_s < self.config.start_s {
+        if t_s.is_nan() || t_s < self.config.variation.start_s {
             return None;
         }
         self.draw_through(t_s);
@@ -311,7 +344,7 @@ impl Person {
     pub fn measured_excitation_at(&mut self, t_s: f64) -> f64 {
         let n: f64 = StandardNormal.sample(&mut self.noise_rng);
         let u = self.excitation_at(t_s - self.emg_delay_s);
-        (u + self.config.emg_noise * n).clamp(0.0, 1.0)
+        (u + self.config.variation.emg_noise * n).clamp(0.0, 1.0)
     }
 
     /// The hop under way at `t_s` (the first hop before the start) and the
@@ -319,7 +352,7 @@ impl Person {
     /// oracle is told.
     pub fn coming_hops<'a>(&mut self, t_s: f64, out: &'a mut [Hop]) -> &'a [Hop] {
         let first = self.hop_index_at(t_s).unwrap_or(0);
-        self.draw_through(t_s.max(self.config.start_s));
+        self.draw_through(t_s.max(self.config.variation.start_s));
         let n = out.len().min(MAX_COMING_HOPS);
         for (i, slot) in out[..n].iter_mut().enumerate() {
             *slot = self.hops[(first + i) % KEPT_HOPS];
@@ -334,13 +367,7 @@ mod tests {
     use crate::HalfSine;
 
     fn varying(seed: u64) -> PersonConfig {
-        PersonConfig {
-            amplitude_cv: 0.1,
-            period_cv: 0.05,
-            emg_noise: 0.05,
-            seed,
-            ..PersonConfig::steady(1.0, 0.4)
-        }
+        PersonConfig::varying(1.0, 0.4, Variation::hard(seed))
     }
 
     #[test]
@@ -360,8 +387,11 @@ mod tests {
     #[test]
     fn hops_follow_the_draws_and_their_clamps() {
         let config = PersonConfig {
-            amplitude_cv: 1.0,
-            period_cv: 1.0,
+            variation: Variation {
+                amplitude_cv: 1.0,
+                period_cv: 1.0,
+                ..varying(3).variation
+            },
             ..varying(3)
         };
         let mut person = Person::new(&config).unwrap();
@@ -386,10 +416,13 @@ mod tests {
     #[test]
     fn a_change_of_pace_interpolates_in_the_hop_start() {
         let config = PersonConfig {
-            amplitude_to: Some(0.6),
-            period_to_s: Some(0.3),
-            change_start_s: 2.0,
-            change_end_s: 4.0,
+            variation: Variation {
+                amplitude_to: Some(0.6),
+                period_to_s: Some(0.3),
+                change_start_s: 2.0,
+                change_end_s: 4.0,
+                ..Variation::default()
+            },
             ..PersonConfig::steady(1.0, 0.5)
         };
         assert_eq!(config.nominal_at(1.0), (1.0, 0.5));
@@ -411,7 +444,10 @@ mod tests {
     #[test]
     fn the_person_stands_still_until_the_start() {
         let config = PersonConfig {
-            start_s: 1.5,
+            variation: Variation {
+                start_s: 1.5,
+                ..varying(1).variation
+            },
             ..varying(1)
         };
         let mut person = Person::new(&config).unwrap();
@@ -454,8 +490,11 @@ mod tests {
     #[test]
     fn the_emg_is_late_noisy_and_clamped() {
         let config = PersonConfig {
-            emg_noise: 0.05,
-            emg_delay_ms: 20.0,
+            variation: Variation {
+                emg_noise: 0.05,
+                emg_delay_ms: 20.0,
+                ..Variation::default()
+            },
             ..PersonConfig::steady(1.0, 0.4)
         };
         let mut person = Person::new(&config).unwrap();
@@ -504,20 +543,32 @@ mod tests {
                 ..PersonConfig::default()
             },
             PersonConfig {
-                amplitude_cv: -0.1,
+                variation: Variation {
+                    amplitude_cv: -0.1,
+                    ..Variation::default()
+                },
                 ..PersonConfig::default()
             },
             PersonConfig {
-                change_start_s: 2.0,
-                change_end_s: 1.0,
+                variation: Variation {
+                    change_start_s: 2.0,
+                    change_end_s: 1.0,
+                    ..Variation::default()
+                },
                 ..PersonConfig::default()
             },
             PersonConfig {
-                emg_delay_ms: 1e9,
+                variation: Variation {
+                    emg_delay_ms: 1e9,
+                    ..Variation::default()
+                },
                 ..PersonConfig::default()
             },
             PersonConfig {
-                period_to_s: Some(0.0),
+                variation: Variation {
+                    period_to_s: Some(0.0),
+                    ..Variation::default()
+                },
                 ..PersonConfig::default()
             },
         ] {

@@ -143,7 +143,7 @@ impl<'m> HoppingPlant<'m> {
         let excitation = excitation_of(&self.person, self.active_hops, hop, t_s);
         self.hops
             .record(&self.person, hop, self.outputs.tendon_force_n);
-        let standing = t_s < self.person.config().start_s;
+        let standing = t_s < self.person.config().variation.start_s;
         self.standing.record(standing, actuator_force_n);
         observe(&Sample {
             t_s,

@@ -3,58 +3,14 @@
 //!
 //! The generator itself is `model::person`; this is what a run adds to it.
 
-use model::person::{Hop, Person, PersonConfig};
-use serde::Serialize;
-
-/// How the person departs from the steady half sine; all zero (the
-/// default) is MODEL.md's excitation from t = 0, measured exactly.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct Variation {
-    pub amplitude_cv: f64,
-    pub period_cv: f64,
-    /// A₂ after the change of pace.
-    pub amplitude_to: Option<f64>,
-    /// T₂ after the change of pace.
-    pub period_to_s: Option<f64>,
-    pub change_start_s: f64,
-    pub change_end_s: f64,
-    /// The person stands at the static equilibrium (u = 0) until then.
-    pub start_s: f64,
-    pub emg_noise: f64,
-    pub emg_delay_ms: f64,
-    pub seed: u64,
-}
-
-impl Variation {
-    /// The generator's configuration for hopping at (A, T) with this variation.
-    pub fn person_config(&self, amplitude: f64, period_s: f64) -> PersonConfig {
-        PersonConfig {
-            amplitude,
-            period_s,
-            amplitude_cv: self.amplitude_cv,
-            period_cv: self.period_cv,
-            amplitude_to: self.amplitude_to,
-            period_to_s: self.period_to_s,
-            change_start_s: self.change_start_s,
-            change_end_s: self.change_end_s,
-            start_s: self.start_s,
-            emg_noise: self.emg_noise,
-            emg_delay_ms: self.emg_delay_ms,
-            seed: self.seed,
-        }
-    }
-
-    /// The shortest hop the person can make (T_k ≥ T_n / 2).
-    pub fn shortest_period_s(&self, period_s: f64) -> f64 {
-        0.5 * period_s.min(self.period_to_s.unwrap_or(period_s))
-    }
-}
+pub use model::person::Variation;
+use model::person::{Hop, Person};
 
 /// t_n, the end of the person's first `hops` hops (the start of hop `hops`).
 pub fn end_of_hops_s(person: &Person, hops: usize) -> f64 {
     // A copy: the hops do not depend on who else asks the generator.
     let mut person = person.clone();
-    let mut t_s = person.config().start_s;
+    let mut t_s = person.config().variation.start_s;
     let mut hop = [Hop::default()];
     for _ in 0..hops {
         t_s = person.coming_hops(t_s, &mut hop)[0].end_s();
@@ -75,7 +31,12 @@ mod tests {
             seed: 3,
             ..Variation::default()
         };
-        let mut person = Person::new(&v.person_config(1.0, 0.4)).unwrap();
+        let mut person = Person::new(&model::PersonConfig {
+            amplitude: 1.0,
+            period_s: 0.4,
+            variation: v,
+        })
+        .unwrap();
         let end_s = end_of_hops_s(&person, 3);
         let mut record = HopRecord::new(3);
         let mut t_s = 0.0;

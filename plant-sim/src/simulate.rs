@@ -75,7 +75,11 @@ impl Condition {
 
     /// The person generator's configuration of this condition.
     pub fn person_config(&self) -> PersonConfig {
-        self.variation.person_config(self.amplitude, self.period_s)
+        PersonConfig {
+            amplitude: self.amplitude,
+            period_s: self.period_s,
+            variation: self.variation,
+        }
     }
 
     /// Checks the numbers that come from outside.
@@ -459,11 +463,7 @@ mod tests {
     fn a_person_who_starts_late_stands_at_rest_and_hops_as_many_hops() {
         let c = Condition::new(1.0, 0.4, 3).with_variation(Variation {
             start_s: 0.25,
-            amplitude_cv: 0.1,
-            period_cv: 0.05,
-            emg_noise: 0.05,
-            seed: 4,
-            ..Variation::default()
+            ..Variation::hard(4)
         });
         let model = Model::new(&Params::default());
         let sim = Simulation::new(&model, c, timing()).unwrap();

@@ -123,13 +123,9 @@ mod tests {
     fn sample_by_sample_equals_the_offline_simulation_bit_for_bit() {
         let model = Model::new(&Params::default());
         let condition = Condition::new(1.0, 0.4, 3).with_variation(Variation {
-            amplitude_cv: 0.1,
-            period_cv: 0.05,
             start_s: 0.1,
-            emg_noise: 0.05,
             emg_delay_ms: 10.0,
-            seed: 11,
-            ..Variation::default()
+            ..Variation::hard(11)
         });
         let timing = Timing {
             dt_s: model.dt_s(),

@@ -27,18 +27,6 @@ const SOURCES: [ExcitationSource; 3] = [
     ExcitationSource::Configured,
 ];
 
-/// The hard varying person of the excitation-source comparison: hop-to-hop
-/// variation and a noisy EMG envelope.
-fn varying(seed: u64) -> Variation {
-    Variation {
-        amplitude_cv: 0.1,
-        period_cv: 0.05,
-        emg_noise: 0.05,
-        seed,
-        ..Variation::default()
-    }
-}
-
 fn timing(params: &Params) -> Timing {
     Timing {
         dt_s: params.integration.dt_s,
@@ -133,7 +121,7 @@ pub fn run_study() -> Result<PersonStudy, ClosedLoopError> {
         .par_iter()
         .map(|&(c, seed, k)| {
             let (a, t) = conditions[c];
-            let condition = Condition::new(a, t, HOPS).with_variation(varying(seed));
+            let condition = Condition::new(a, t, HOPS).with_variation(Variation::hard(seed));
             let s = setup(SOURCES[k], MassSource::Estimated);
             run_closed_loop(&model, condition, timing(&params), &s, |_| {}, |_| {})
         })
@@ -194,7 +182,8 @@ fn mass_study(params: &Params) -> Result<Vec<MassRow>, ClosedLoopError> {
     jobs.par_iter()
         .map(|&(d, source)| {
             let plant = Model::new(params).with_mass((1.0 + d) * params.body.mass_kg);
-            let condition = Condition::new(1.0, 0.4, HOPS + 4).with_variation(varying(SEEDS[0]));
+            let condition =
+                Condition::new(1.0, 0.4, HOPS + 4).with_variation(Variation::hard(SEEDS[0]));
             let s = setup(ExcitationSource::Predicted, source);
             let run = run_closed_loop(&plant, condition, timing(params), &s, |_| {}, |_| {})?;
             Ok(MassRow {
@@ -276,7 +265,7 @@ pub fn prediction_figure(out: &Path) -> Result<(), super::figures::FigureError> 
         period_to_s: Some(0.35),
         change_start_s: 2.0,
         change_end_s: 4.0,
-        ..varying(SEEDS[0])
+        ..Variation::hard(SEEDS[0])
     });
     let (mut truth, mut measured, mut expected) = (Vec::new(), Vec::new(), Vec::new());
     let mut k = 0usize;
