@@ -22,12 +22,9 @@ const EXIT_INPUT: u8 = 2;
 /// How long to wait for a controller to appear on the instance.
 const WAIT_CONTROLLER: Duration = Duration::from_secs(20);
 
+/// Replay a recorded session through tendond and write what it commanded
 #[derive(Debug, Parser)]
-#[command(
-    name = "tendon-replay",
-    version,
-    about = "Replay a recorded session through tendond and write what it commanded"
-)]
+#[command(name = "tendon-replay", version)]
 struct Cli {
     /// The recording (CSV; see docs/drivers.md for the columns; `plant-sim simulate --trace` writes one).
     #[arg(long, value_name = "FILE.csv")]

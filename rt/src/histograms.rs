@@ -261,6 +261,23 @@ pub fn export_hgrm_files<S: Stage>(
         .collect()
 }
 
+/// (percentile in [0, 1), value µs) pairs of a histogram recorded in ns,
+/// for plotting: the points of its .hgrm export but the final 100 %.
+pub fn percentile_curve(h: &Histogram) -> Vec<(f64, f64)> {
+    if h.is_empty() {
+        return Vec::new();
+    }
+    h.iter_quantiles(5)
+        .map(|v| {
+            (
+                v.quantile_iterated_to(),
+                v.value_iterated_to() as f64 / 1_000.0,
+            )
+        })
+        .filter(|(q, _)| *q < 1.0)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -363,6 +380,9 @@ mod tests {
         assert!((median - 5_000.0).abs() < 10.0, "median {median} µs");
         let last_q = back.last().unwrap().0;
         assert!(last_q > 0.999 && last_q < 1.0);
+        // The plotted curve ends where the file does.
+        let curve = percentile_curve(&h);
+        assert!((curve.last().unwrap().1 - back.last().unwrap().1).abs() < 10.0);
     }
 
     #[test]

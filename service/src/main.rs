@@ -37,12 +37,9 @@ const EXIT_CONFIG: u8 = 2;
 /// Histogram sets in circulation between the control thread and the housekeeper.
 const HISTOGRAM_POOL: usize = 3;
 
+/// Real-time tendon-force control daemon
 #[derive(Debug, Parser)]
-#[command(
-    name = "tendond",
-    version,
-    about = "Real-time tendon-force control daemon"
-)]
+#[command(name = "tendond", version)]
 struct Cli {
     /// Configuration file (TOML); every key optional.
     #[arg(long, global = true, value_name = "FILE")]

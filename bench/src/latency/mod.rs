@@ -44,39 +44,16 @@ impl Stage {
 
 /// An empty histogram of 1 ns .. 100 s, three significant digits: the plant's.
 pub use rt::histograms::new_histogram as histogram;
-pub use rt::histograms::{read_hgrm, write_hgrm};
-
-/// (percentile in [0, 1), value µs) pairs of a histogram recorded in ns.
-pub fn percentile_curve(h: &Histogram<u64>) -> Vec<(f64, f64)> {
-    if h.is_empty() {
-        return Vec::new();
-    }
-    h.iter_quantiles(5)
-        .map(|v| {
-            (
-                v.quantile_iterated_to(),
-                v.value_iterated_to() as f64 / 1_000.0,
-            )
-        })
-        .filter(|(q, _)| *q < 1.0)
-        .collect()
-}
+pub use rt::histograms::{percentile_curve, read_hgrm, write_hgrm};
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn the_curve_of_a_histogram_ends_where_its_hgrm_file_does() {
+    fn a_stage_is_the_count_and_the_percentiles_of_its_histogram_in_us() {
         let mut h = histogram();
-        for v in 1..=10_000u64 {
-            h.record(v * 1_000).unwrap();
-        }
-        let mut text = Vec::new();
-        write_hgrm(&h, &mut text).unwrap();
-        let from_file = read_hgrm(&String::from_utf8(text).unwrap());
-        let curve = percentile_curve(&h);
-        assert!((curve.last().unwrap().1 - from_file.last().unwrap().1).abs() < 10.0);
+        (1..=10_000u64).for_each(|v| h.record(v * 1_000).unwrap());
         let stage = Stage::of(&h);
         assert_eq!(stage.count, 10_000);
         assert!((stage.max - 10_000.0).abs() < 10.0 && stage.p50 <= stage.p90);

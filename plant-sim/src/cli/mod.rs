@@ -11,13 +11,10 @@ use std::process::ExitCode;
 pub use person::{PersonArgs, SourceArgs};
 pub use plant::{PlantArgs, PlantError};
 
+/// The hopping person in an ankle exoskeleton: the plant process and the
+/// one-condition offline simulation
 #[derive(Debug, Parser)]
-#[command(
-    name = "plant-sim",
-    version,
-    about = "The hopping person in an ankle exoskeleton: the plant process and the one-condition offline simulation",
-    long_about = None
-)]
+#[command(name = "plant-sim", version)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

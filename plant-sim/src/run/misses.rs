@@ -39,6 +39,14 @@ fn keeps_miss(logged: usize, class: &str) -> bool {
     logged < MISS_LOG_CAPACITY || (class != "host_stall" && logged < 2 * MISS_LOG_CAPACITY)
 }
 
+/// How many misses of each class.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MissCounts {
+    pub service: u64,
+    pub host_stall: u64,
+    pub plant: u64,
+}
+
 /// The misses of one run, by class.
 pub struct MissClassifier {
     stall_log: Stalls,
@@ -46,9 +54,7 @@ pub struct MissClassifier {
     pending: VecDeque<PendingMiss>,
     pub log: Vec<MissLog>,
     pub hop_host_stall: Vec<bool>,
-    pub service: u64,
-    pub host_stall: u64,
-    pub plant: u64,
+    pub counts: MissCounts,
     /// The plant's own injected stall, once it happened (wall ns from, to).
     pub injected_stall_ns: Option<(u64, u64)>,
 }
@@ -61,9 +67,7 @@ impl MissClassifier {
             pending: VecDeque::with_capacity(PENDING_CAPACITY),
             log: Vec::with_capacity(2 * MISS_LOG_CAPACITY),
             hop_host_stall: vec![false; hops],
-            service: 0,
-            host_stall: 0,
-            plant: 0,
+            counts: MissCounts::default(),
             injected_stall_ns: None,
         }
     }
@@ -94,16 +98,16 @@ impl MissClassifier {
             .injected_stall_ns
             .is_some_and(|(a, b)| a <= m.to_ns && b >= m.from_ns);
         let (class, cause) = if self.stall_log.overlaps(m.from_ns, m.to_ns) {
-            self.host_stall += 1;
+            self.counts.host_stall += 1;
             if let Some(h) = self.hop_host_stall.get_mut(m.hop) {
                 *h = true;
             }
             ("host_stall", "host-stall")
         } else if let Some(cause) = m.plant_cause.or(injected.then_some("injected-stall")) {
-            self.plant += 1;
+            self.counts.plant += 1;
             ("plant", cause)
         } else {
-            self.service += 1;
+            self.counts.service += 1;
             let cause = if m.answered_late {
                 "answered-late"
             } else {

@@ -191,7 +191,7 @@ fn summarize(
     out: &LoopOutput,
     report: &monitor::MonitorReport,
 ) -> RunSummary {
-    let c = &out.counters;
+    let (c, m) = (&out.link, &out.miss_counts);
     let plan = &checked.plan;
     let peaks = &out.hop_peaks_n;
     RunSummary {
@@ -209,11 +209,11 @@ fn summarize(
         decision_ticks: c.decision_ticks,
         ticks_on_time: c.ticks_on_time,
         ticks_before_controller: c.ticks_before_controller,
-        ticks_unresolved: c.ticks_unresolved,
+        ticks_unresolved: out.ticks_unresolved,
         deadline_misses: c.misses,
-        deadline_misses_service: c.misses_service,
-        deadline_misses_host_stall: c.misses_host_stall,
-        deadline_misses_plant: c.misses_plant,
+        deadline_misses_service: m.service,
+        deadline_misses_host_stall: m.host_stall,
+        deadline_misses_plant: m.plant,
         late_commands: c.late_commands,
         commands_received: c.commands_received,
         commands_rejected: c.commands_rejected,
@@ -224,7 +224,7 @@ fn summarize(
             &c.publishers_refused_by_reason,
         ),
         command_publisher_refused: out.command_publisher_refused.clone(),
-        commands_out_of_order: c.commands_out_of_order,
+        commands_out_of_order: c.commands_out_of_order + c.commands_wrong_tick,
         command_force_min_n: c.command_force_min_n,
         command_force_max_n: c.command_force_max_n,
         controller_seen: out.controller_seen,
@@ -295,7 +295,7 @@ fn miss_records(out: &LoopOutput, zoh_ns: u64) -> Vec<summary::MissRecord> {
 
 /// The monitors' and the loop's warnings, and what the counters warn of.
 fn warnings(out: &LoopOutput, report: &monitor::MonitorReport) -> Vec<String> {
-    let c = &out.counters;
+    let c = &out.link;
     let mut warnings = report.warnings.clone();
     warnings.extend(out.warnings.iter().cloned());
     if let Some(refused) = &out.command_publisher_refused {

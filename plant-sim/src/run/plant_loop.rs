@@ -15,7 +15,7 @@ use super::deadline::{Resolution, WatchConfig};
 use super::events::{EventLog, EventSink};
 use super::faults::{Fault, FaultPlan, Stall};
 use super::latency::{Stage, StageHistograms};
-use super::misses::{MissClassifier, MissLog, PendingMiss};
+use super::misses::{MissClassifier, MissCounts, MissLog, PendingMiss};
 use super::pacing::{self, Pacing, Readiness, now_ns};
 use super::plant::PlantCore;
 use super::ports::Ports;
@@ -108,65 +108,15 @@ pub enum LoopError {
     Person(#[from] model::person::PersonError),
 }
 
-/// What the loop counted.
-#[derive(Debug, Clone, Default)]
-pub struct Counters {
-    pub samples_published: u64,
-    pub publish_failures: u64,
-    pub decision_ticks: u64,
-    pub ticks_on_time: u64,
-    pub ticks_before_controller: u64,
-    pub ticks_unresolved: u64,
-    pub misses: u64,
-    pub misses_service: u64,
-    pub misses_host_stall: u64,
-    pub misses_plant: u64,
-    pub late_commands: u64,
-    pub commands_received: u64,
-    pub commands_rejected: u64,
-    pub rejected_by_reason: [u64; REJECT_REASONS.len()],
-    pub commands_out_of_order: u64,
-    pub receive_errors: u64,
-    pub commands_unauthorized: u64,
-    pub publishers_refused_by_reason: [u64; device::PUBLISHER_REFUSAL_REASONS.len()],
-    pub command_force_min_n: Option<f64>,
-    pub command_force_max_n: Option<f64>,
-    pub controller_lost_events: u64,
-}
-
-impl Counters {
-    /// The link's counts with the plant's classification of the misses.
-    fn of(link: &LinkCounters, misses: &MissClassifier, ticks_unresolved: u64) -> Self {
-        Self {
-            samples_published: link.samples_published,
-            publish_failures: link.publish_failures,
-            decision_ticks: link.decision_ticks,
-            ticks_on_time: link.ticks_on_time,
-            ticks_before_controller: link.ticks_before_controller,
-            ticks_unresolved,
-            misses: link.misses,
-            misses_service: misses.service,
-            misses_host_stall: misses.host_stall,
-            misses_plant: misses.plant,
-            late_commands: link.late_commands,
-            commands_received: link.commands_received,
-            commands_rejected: link.commands_rejected,
-            rejected_by_reason: link.rejected_by_reason,
-            commands_out_of_order: link.commands_out_of_order + link.commands_wrong_tick,
-            receive_errors: link.receive_errors,
-            commands_unauthorized: link.commands_unauthorized,
-            publishers_refused_by_reason: link.publishers_refused_by_reason,
-            command_force_min_n: link.command_force_min_n,
-            command_force_max_n: link.command_force_max_n,
-            controller_lost_events: link.controller_lost_events,
-        }
-    }
-}
-
 /// The loop's results, handed back to the main thread.
 #[derive(Debug)]
 pub struct LoopOutput {
-    pub counters: Counters,
+    /// What the device link counted.
+    pub link: LinkCounters,
+    /// The link's misses, by the plant's classification.
+    pub miss_counts: MissCounts,
+    /// Ticks still open when a signal stopped the run.
+    pub ticks_unresolved: u64,
     pub stages: StageHistograms,
     pub episodes: Vec<LostEpisode>,
     pub hop_peaks_n: Vec<f64>,
@@ -299,7 +249,9 @@ impl Plant<'_> {
             .filter_map(|(i, s)| s.then_some(i))
             .collect();
         LoopOutput {
-            counters: Counters::of(link.counters(), &self.misses, self.ticks_unresolved),
+            link: *link.counters(),
+            miss_counts: self.misses.counts,
+            ticks_unresolved: self.ticks_unresolved,
             stages: std::mem::take(&mut self.stages),
             episodes: std::mem::take(&mut self.sink.episodes),
             hop_peaks_n: self.core.hop_peaks_n().to_vec(),

@@ -10,13 +10,11 @@ use clap::{Parser, Subcommand};
 use plant_sim::cli::PlantArgs;
 use std::process::ExitCode;
 
+/// Studies of the hopping person in an ankle exoskeleton: the unassisted
+/// sweep, the model validation, the paper's reproduction and subject
+/// calibration
 #[derive(Debug, Parser)]
-#[command(
-    name = "tendon-study",
-    version,
-    about = "Studies of the hopping person in an ankle exoskeleton: the unassisted sweep, the model validation, the paper's reproduction and subject calibration",
-    long_about = None
-)]
+#[command(name = "tendon-study", version)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

@@ -24,12 +24,10 @@ use std::time::Duration;
 use testkit::IpcSandbox;
 use testkit::{Supervised, sibling_binary};
 
+/// Run tendond and the simulated hopping person as two real-time processes,
+/// and report
 #[derive(Debug, Parser)]
-#[command(
-    name = "tendon-demo",
-    version,
-    about = "Run tendond and the simulated hopping person as two real-time processes, and report"
-)]
+#[command(name = "tendon-demo", version)]
 struct Args {
     /// Seconds of hopping.
     #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
