@@ -68,32 +68,25 @@ mod tests {
         0.000250,0.1,0.02,1510.0,0.30,0.01,0.0\n\
         0.001000,0.2,0.03,1520.0,0.31,0.02,5.0\n";
 
-    const HEADER: &str =
-        "t_s,excitation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n";
-
-    fn at_times(times: &[&str]) -> String {
-        let rows: Vec<String> = times
-            .iter()
-            .map(|t| format!("{t},0,1500,0.3,0,0"))
-            .collect();
-        format!("{HEADER}\n{}\n", rows.join("\n"))
+    /// The first row of TRACE at another time.
+    fn row(time_s: f64) -> Row {
+        let mut row = parse(TRACE).unwrap()[0];
+        row.measurement.time_s = time_s;
+        row
     }
 
     #[test]
     fn a_recording_of_exactly_the_bound_spans_its_samples_and_huge_times_alone_are_read() {
-        let rows = parse(&at_times(&["-1e300", "-1e300"])).unwrap();
+        let text = "t_s,excitation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n\n\
+            -1e300,0,1500,0.3,0,0\n-1e300,0,1500,0.3,0,0\n";
+        let rows = parse(text).unwrap();
         assert_eq!(Resampled::new(&rows, 1e-3).samples(), 1);
-        let rows = parse(&at_times(&["0", "14400"])).unwrap();
+        let rows = [row(0.0), row(MAX_SPAN_S)];
         assert_eq!(Resampled::new(&rows, 1e-3).samples(), 14_400_001);
     }
 
     #[test]
     fn the_sample_count_saturates_for_rows_beyond_the_bound() {
-        let row = |time_s| {
-            let mut row = parse(TRACE).unwrap()[0];
-            row.measurement.time_s = time_s;
-            row
-        };
         let rows = [row(0.0), row(1e300)];
         assert_eq!(Resampled::new(&rows, 1e-3).samples(), u64::MAX);
     }

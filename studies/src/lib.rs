@@ -9,6 +9,7 @@
 pub mod cli;
 /// The figures' font and plot primitives, from the `figure` crate.
 pub use figure::{font, plot};
+pub mod markdown;
 pub mod reproduce;
 pub mod sweep;
 pub mod validate;

@@ -532,13 +532,7 @@ impl Floor {
 }
 
 fn stages(rs: &RecordStages, plant: &RunSummary, floor: &Floor) -> Stages {
-    let plant_stage = |key: &str| {
-        plant
-            .latency_us
-            .get(key)
-            .map(Stage::of_plant)
-            .unwrap_or_default()
-    };
+    let plant_stage = |key: &str| plant.latency_us.get(key).copied().unwrap_or_default();
     Stages {
         sensor_to_wake: Stage::of(&rs.wake[0]),
         update: Stage::of(&rs.update[0]),

@@ -7,40 +7,9 @@ pub mod plot;
 pub mod record;
 pub mod watch;
 
-use hdrhistogram::Histogram;
-use serde::Serialize;
-
-/// One stage's figures in µs, the DESIGN's columns.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct Stage {
-    pub count: u64,
-    pub p50: f64,
-    pub p90: f64,
-    pub p99: f64,
-    pub p999: f64,
-    pub p9999: f64,
-    pub max: f64,
-}
-
-impl Stage {
-    /// Of a histogram recorded in ns (the plant's own percentile reading).
-    pub fn of(h: &Histogram<u64>) -> Self {
-        Self::of_plant(&rt::histograms::Percentiles::of(h))
-    }
-
-    /// Of the plant's own summary of a stage.
-    pub fn of_plant(p: &rt::histograms::Percentiles) -> Self {
-        Self {
-            count: p.count,
-            p50: p.p50,
-            p90: p.p90,
-            p99: p.p99,
-            p999: p.p999,
-            p9999: p.p9999,
-            max: p.max,
-        }
-    }
-}
+/// One stage's figures in µs, the DESIGN's columns (and the mean): the
+/// plant's and tendond's own percentile reading.
+pub use rt::histograms::Percentiles as Stage;
 
 /// An empty histogram of 1 ns .. 100 s, three significant digits: the plant's.
 pub use rt::histograms::new_histogram as histogram;

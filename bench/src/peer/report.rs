@@ -372,6 +372,20 @@ pub fn headline(rows: &[Row]) -> String {
     text
 }
 
+impl Row {
+    /// The instance's columns (id, A, T, t, N), joined by `separator`.
+    fn instance(&self, separator: &str) -> String {
+        [
+            self.id.to_string(),
+            self.amplitude.to_string(),
+            self.period_s.to_string(),
+            format!("{:.3}", self.t_s),
+            self.steps.to_string(),
+        ]
+        .join(separator)
+    }
+}
+
 pub fn per_state(rows: &[Row]) -> String {
     let mut s = String::from(
         "| id | A | T [s] | t [s] | N | J ours 1 QP | J ours 2 QP | J IPOPT | J IPOPT (our guess) | gap 1 QP [%] | gap 2 QP [%] | excess ours / IPOPT [N] | ours 1 QP [µs] | ours 2 QP [µs] | IPOPT [µs] | ratio 1 QP | ratio 2 QP |\n\
@@ -381,12 +395,8 @@ pub fn per_state(rows: &[Row]) -> String {
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.2} | {} | {:.4e} | {:.4e} | {} | {} | {:.2} | {:.2} | {:.2} / {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.1} |",
-            r.id,
-            r.amplitude,
-            r.period_s,
-            r.t_s,
-            r.steps,
+            "| {} | {:.4e} | {:.4e} | {} | {} | {:.2} | {:.2} | {:.2} / {} | {:.0} | {:.0} | {:.0} | {:.1} | {:.1} |",
+            r.instance(" | "),
             r.ours1.cost,
             r.ours2.cost,
             cost(r.ipopt),
@@ -418,12 +428,8 @@ pub fn csv(rows: &[Row]) -> String {
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{:.3},{},{:.6e},{:.6e},{},{},{:.6e},{:.4},{:.4},{:.4},{:.4},{},{:.3},{},{:.1},{:.1},{:.1},{:.1},{:.1},{},{},{},{:.3},{:.3},{}",
-            r.id,
-            r.amplitude,
-            r.period_s,
-            r.t_s,
-            r.steps,
+            "{},{:.6e},{:.6e},{},{},{:.6e},{:.4},{:.4},{:.4},{:.4},{},{:.3},{},{:.1},{:.1},{:.1},{:.1},{:.1},{},{},{},{:.3},{:.3},{}",
+            r.instance(","),
             r.ours1.cost,
             r.ours2.cost,
             opt(r.ipopt.map(|x| x.cost)),

@@ -11,11 +11,11 @@
 //! An under-predicted hop overshoots the threshold; an over-predicted one
 //! costs some needless assistance. So every estimate errs high or early:
 //! - the coming hop's amplitude is the largest of the last few hops' peaks
-//!   (noise on the envelope lifts it further), times 1 + `AMPLITUDE_MARGIN`;
+//!   (noise on the envelope lifts it further), times 1 + `amplitude_margin`;
 //!   the hop under way is raised to what its samples so far show;
 //! - the next onset is expected after the shortest of the last few periods,
-//!   shortened by `EARLY_FRACTION`; when it is late, it is expected now,
-//!   until `STOP_AFTER_PERIODS` periods have passed without one: then the
+//!   shortened by `early_fraction`; when it is late, it is expected now,
+//!   until `stop_after_periods` periods have passed without one: then the
 //!   person is taken to stand still and no hop is predicted;
 //! - before any period is seen (the first hop of a start), the configured
 //!   pace and amplitude stand in; before any onset, nothing is predicted,
@@ -33,25 +33,20 @@ pub use template::TemplatePredictor;
 
 use crate::config::ExcitationPredictorKind;
 
-/// Envelope level (smoothed) that marks a hop's onset; 5 noise standard
-/// deviations of the smoothed envelope at `emg_noise` 0.05.
-const ONSET_THRESHOLD: f64 = 0.08;
-/// The envelope must fall below this before the next onset counts.
-const RELEASE_THRESHOLD: f64 = 0.05;
 /// Samples of the onset detector's moving average.
 const SMOOTHING_SAMPLES: usize = 8;
 /// Hops remembered for the amplitude and the period.
 const HISTORY: usize = 4;
-const AMPLITUDE_MARGIN: f64 = 0.05;
-const EARLY_FRACTION: f64 = 0.05;
-const STOP_AFTER_PERIODS: f64 = 2.0;
 /// A cycle longer than this is not a hop (the person stood still in between).
 const MAX_PERIOD_S: f64 = 2.0;
 
 /// The numbers of the policy above, and the prior of a start.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Policy {
+    /// Envelope level (smoothed) that marks a hop's onset; 5 noise standard
+    /// deviations of the smoothed envelope at `emg_noise` 0.05.
     pub onset_threshold: f64,
+    /// The envelope must fall below this before the next onset counts.
     pub release_threshold: f64,
     pub amplitude_margin: f64,
     pub early_fraction: f64,
@@ -65,11 +60,11 @@ pub struct Policy {
 impl Policy {
     pub fn new(prior: model::HalfSine) -> Self {
         Self {
-            onset_threshold: ONSET_THRESHOLD,
-            release_threshold: RELEASE_THRESHOLD,
-            amplitude_margin: AMPLITUDE_MARGIN,
-            early_fraction: EARLY_FRACTION,
-            stop_after_periods: STOP_AFTER_PERIODS,
+            onset_threshold: 0.08,
+            release_threshold: 0.05,
+            amplitude_margin: 0.05,
+            early_fraction: 0.05,
+            stop_after_periods: 2.0,
             max_period_s: MAX_PERIOD_S,
             prior_amplitude: prior.amplitude.clamp(0.0, 1.0),
             prior_period_s: prior.period_s.clamp(0.1, MAX_PERIOD_S),

@@ -4,6 +4,7 @@
 //! estimated or configured; and a figure of the predicted excitation against
 //! the true one through a change of pace. All with the NMPC.
 
+use crate::markdown::table_header;
 use crate::plot::{self, PALETTE, Panel, PlotError, Series, Style};
 use control::{ControllerKind, ExcitationSource, MassSource};
 use model::{Model, Params};
@@ -212,11 +213,18 @@ pub fn markdown(study: &PersonStudy) -> String {
         SEEDS,
         HOPS
     );
-    let _ = writeln!(
-        md,
-        "| excitation source | max [N] | median [N] | gap to oracle [N] | F_ac max [N] | F_ac mean [N] | prediction RMSE |"
+    table_header(
+        &mut md,
+        &[
+            "excitation source",
+            "max [N]",
+            "median [N]",
+            "gap to oracle [N]",
+            "F_ac max [N]",
+            "F_ac mean [N]",
+            "prediction RMSE",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for r in &study.sources {
         let _ = writeln!(
             md,
@@ -236,11 +244,17 @@ pub fn markdown(study: &PersonStudy) -> String {
         SEEDS[0],
         HOPS + 4
     );
-    let _ = writeln!(
-        md,
-        "| d | plant mass [kg] | mass source | max [N] | last estimate [kg] | estimate error |"
+    table_header(
+        &mut md,
+        &[
+            "d",
+            "plant mass [kg]",
+            "mass source",
+            "max [N]",
+            "last estimate [kg]",
+            "estimate error",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
     for r in &study.mass {
         let _ = writeln!(
             md,

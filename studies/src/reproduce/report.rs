@@ -3,6 +3,7 @@
 
 use super::stats::PeakStats;
 use super::{EXCITATION_BELIEFS, Experiment, ExperimentRuns, Reproduction, WEIGHT_BELIEFS};
+use crate::markdown::table_header;
 use control::ControllerKind;
 use plant_sim::closed_loop::UpdateTimes;
 use std::fmt::Write;
@@ -49,6 +50,14 @@ pub fn table_stats(reproduction: &Reproduction, experiment: Experiment) -> Optio
     let runs = reproduction.runs(experiment)?;
     PeakStats::of(&pooled_peaks(reproduction, runs), reproduction.threshold_n)
 }
+
+/// The controllers in the order of the paper's Table I.
+const TABLE_ORDER: [ControllerKind; 4] = [
+    ControllerKind::Nmpc,
+    ControllerKind::PdUnconstrained,
+    ControllerKind::Pd,
+    ControllerKind::None,
+];
 
 /// Largest actuator force over the conditions above the threshold.
 fn max_actuator_n(reproduction: &Reproduction, experiment: Experiment) -> f64 {
@@ -117,17 +126,18 @@ fn low_limit_table(md: &mut String, r: &Reproduction) {
         "## Table I at actuator_max = {:.0} N\n\nAt 1500 N the limit never binds on this plant, so the paper's constrained-PD result cannot show; here it does. Same protocol (oracle, configured mass), same statistics.\n",
         super::LOW_ACTUATOR_MAX_N
     );
-    let _ = writeln!(
+    table_header(
         md,
-        "| controller | max [N] | median [N] | STD [N] | NRMSE | F_ac range [N] |"
+        &[
+            "controller",
+            "max [N]",
+            "median [N]",
+            "STD [N]",
+            "NRMSE",
+            "F_ac range [N]",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
-    for kind in [
-        ControllerKind::Nmpc,
-        ControllerKind::PdUnconstrained,
-        ControllerKind::Pd,
-        ControllerKind::None,
-    ] {
+    for kind in TABLE_ORDER {
         let e = match kind {
             ControllerKind::None => Experiment::Grid(kind),
             _ => Experiment::LowActuatorLimit(kind),
@@ -201,17 +211,22 @@ fn header(md: &mut String, r: &Reproduction, facts: &RunFacts) {
 /// Table I: peak tendon force per hop of each controller, and the NMPC's update time.
 fn table_i(md: &mut String, r: &Reproduction) {
     let _ = writeln!(md, "## Table I: peak tendon force per hop\n");
-    let _ = writeln!(
+    table_header(
         md,
-        "| controller | max [N] | median [N] | STD [N] | NRMSE | F_ac range [N] | paper max | paper median | paper STD | paper NRMSE |"
+        &[
+            "controller",
+            "max [N]",
+            "median [N]",
+            "STD [N]",
+            "NRMSE",
+            "F_ac range [N]",
+            "paper max",
+            "paper median",
+            "paper STD",
+            "paper NRMSE",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
-    for kind in [
-        ControllerKind::Nmpc,
-        ControllerKind::PdUnconstrained,
-        ControllerKind::Pd,
-        ControllerKind::None,
-    ] {
+    for kind in TABLE_ORDER {
         let e = Experiment::Grid(kind);
         let paper = PAPER_TABLE_I.iter().find(|p| p.0 == kind);
         let paper_cells = paper.map_or("– | – | – | –".to_owned(), |p| {
@@ -244,11 +259,19 @@ fn table_i(md: &mut String, r: &Reproduction) {
 /// Table II: the excitation belief, with the predicted and the observed activation.
 fn table_ii(md: &mut String, r: &Reproduction) {
     let _ = writeln!(md, "## Table II: excitation belief (eq. 11), NMPC\n");
-    let _ = writeln!(
+    table_header(
         md,
-        "| d | max [N] | median [N] | STD [N] | NRMSE | paper median | paper STD | paper NRMSE |"
+        &[
+            "d",
+            "max [N]",
+            "median [N]",
+            "STD [N]",
+            "NRMSE",
+            "paper median",
+            "paper STD",
+            "paper NRMSE",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for d in EXCITATION_BELIEFS {
         let paper = PAPER_TABLE_II.iter().find(|p| p.0 == d).copied();
         let (pm, ps, pn) = paper.map_or((f64::NAN, f64::NAN, f64::NAN), |p| (p.1, p.2, p.3));
@@ -267,11 +290,16 @@ fn table_ii(md: &mut String, r: &Reproduction) {
         md,
         "\nIn the rows above the controller integrates its own activation from the excitation it expects, as in the paper's protocol, and never sees the true one. Starting every prediction from the *observed* activation instead (what `tendond` does with the sample's activation):\n"
     );
-    let _ = writeln!(
+    table_header(
         md,
-        "| d, observed activation | max [N] | median [N] | STD [N] | NRMSE |"
+        &[
+            "d, observed activation",
+            "max [N]",
+            "median [N]",
+            "STD [N]",
+            "NRMSE",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|");
     for d in super::OBSERVED_ACTIVATION_BELIEFS {
         let _ = writeln!(
             md,
@@ -291,11 +319,17 @@ fn weight_belief_table(md: &mut String, r: &Reproduction) {
         md,
         "\n## Body-weight belief (eq. 12): the plant's mass is (1 + d_w)·35 kg, the NMPC keeps 35 kg\n"
     );
-    let _ = writeln!(
+    table_header(
         md,
-        "| d_w | unassisted max, A = 1 [N] | NMPC max, A = 1 [N] | NMPC over the conditions above the threshold: max / median / STD / NRMSE | paper unassisted | paper assisted |"
+        &[
+            "d_w",
+            "unassisted max, A = 1 [N]",
+            "NMPC max, A = 1 [N]",
+            "NMPC over the conditions above the threshold: max / median / STD / NRMSE",
+            "paper unassisted",
+            "paper assisted",
+        ],
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
     let mut weights: Vec<f64> = WEIGHT_BELIEFS.to_vec();
     weights.push(0.0);
     weights.sort_by(f64::total_cmp);

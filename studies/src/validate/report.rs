@@ -1,6 +1,7 @@
 //! The validation study as text: markdown for the record, a few lines for the console.
 
 use super::{BLOW_UP_VMAX, StabilityRun, Study};
+use crate::markdown::table_header;
 use model::Model;
 use std::fmt::Write;
 
@@ -62,8 +63,21 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
          0.937–0.982 for the linearised model against CEINMS.\n",
         b = model.damping()
     );
-    md += "| A | T [s] | hops | NRMSE vs CEINMS | R² vs CEINMS | NRMSE vs De Groote | R² vs De Groote | max peak linear [N] | max peak CEINMS [N] | max peak De Groote [N] |\n";
-    md += "|---|---|---|---|---|---|---|---|---|---|\n";
+    table_header(
+        &mut md,
+        &[
+            "A",
+            "T [s]",
+            "hops",
+            "NRMSE vs CEINMS",
+            "R² vs CEINMS",
+            "NRMSE vs De Groote",
+            "R² vs De Groote",
+            "max peak linear [N]",
+            "max peak CEINMS [N]",
+            "max peak De Groote [N]",
+        ],
+    );
     for c in &study.comparisons {
         let _ = writeln!(
             md,
@@ -90,8 +104,16 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
          counted as a blow-up; fibre velocity is taken from successive fibre lengths.\n",
         BLOW_UP_VMAX * model.max_velocity_mps()
     );
-    md += "| scenario | damping b | outcome | largest F_T seen [N] | activation at end |\n";
-    md += "|---|---|---|---|---|\n";
+    table_header(
+        &mut md,
+        &[
+            "scenario",
+            "damping b",
+            "outcome",
+            "largest F_T seen [N]",
+            "activation at end",
+        ],
+    );
     for case in &study.stability {
         for run in [&case.damped, &case.undamped] {
             let _ = writeln!(
