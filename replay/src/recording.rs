@@ -63,16 +63,16 @@ impl<'a> Resampled<'a> {
 mod tests {
     use super::*;
 
-    const TRACE: &str = "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n\n\
-        0.000000,0.0,0.01,1500.0,0.30,0.0,0.0\n\
-        0.000250,0.1,0.02,1510.0,0.30,0.01,0.0\n\
-        0.001000,0.2,0.03,1520.0,0.31,0.02,5.0\n";
-
-    /// The first row of TRACE at another time.
-    fn row(time_s: f64) -> Row {
-        let mut row = parse(TRACE).unwrap()[0];
-        row.measurement.time_s = time_s;
-        row
+    /// A row of the recording: F_T at `time_s`.
+    fn row(time_s: f64, tendon_force_n: f64) -> Row {
+        Row {
+            line: 2,
+            measurement: Measurement {
+                time_s,
+                tendon_force_n,
+                ..Measurement::default()
+            },
+        }
     }
 
     #[test]
@@ -81,19 +81,19 @@ mod tests {
             -1e300,0,1500,0.3,0,0\n-1e300,0,1500,0.3,0,0\n";
         let rows = parse(text).unwrap();
         assert_eq!(Resampled::new(&rows, 1e-3).samples(), 1);
-        let rows = [row(0.0), row(MAX_SPAN_S)];
+        let rows = [row(0.0, 1500.0), row(MAX_SPAN_S, 1500.0)];
         assert_eq!(Resampled::new(&rows, 1e-3).samples(), 14_400_001);
     }
 
     #[test]
     fn the_sample_count_saturates_for_rows_beyond_the_bound() {
-        let rows = [row(0.0), row(1e300)];
+        let rows = [row(0.0, 1500.0), row(1e300, 1500.0)];
         assert_eq!(Resampled::new(&rows, 1e-3).samples(), u64::MAX);
     }
 
     #[test]
     fn resampling_holds_the_last_row_at_each_period() {
-        let rows = parse(TRACE).unwrap();
+        let rows = [row(0.0, 1500.0), row(0.00025, 1510.0), row(0.001, 1520.0)];
         let mut r = Resampled::new(&rows, 0.0005);
         assert_eq!(r.samples(), 3);
         assert_eq!(r.at(0).tendon_force_n, 1500.0);

@@ -378,6 +378,14 @@ pub fn find_key_line(text: &str, dotted: &str) -> Option<usize> {
 mod tests {
     use super::*;
 
+    /// The key and line of a file that does not parse.
+    fn parse_error(text: &str) -> (String, usize) {
+        match TendondConfig::from_toml_str(text, "t.toml").unwrap_err() {
+            ConfigError::Parse { key, line, .. } => (key, line),
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn the_defaults_round_trip() {
         let text = TendondConfig::default_toml();
@@ -414,25 +422,19 @@ mod tests {
     #[test]
     fn a_wrong_type_is_named_with_its_line() {
         let text = "# c\n[service]\n\nsensor_deadline_ms = \"soon\"\n";
-        match TendondConfig::from_toml_str(text, "t.toml").unwrap_err() {
-            ConfigError::Parse { key, line, .. } => {
-                assert_eq!(key, "service.sensor_deadline_ms");
-                assert_eq!(line, 4);
-            }
-            other => panic!("{other:?}"),
-        }
+        assert_eq!(
+            parse_error(text),
+            ("service.sensor_deadline_ms".to_owned(), 4)
+        );
     }
 
     #[test]
     fn a_nested_controller_key_is_named() {
         let text = "[controller.limits]\nzoh = 0.01\nthreshold = \"high\"\n";
-        match TendondConfig::from_toml_str(text, "t.toml").unwrap_err() {
-            ConfigError::Parse { key, line, .. } => {
-                assert_eq!(key, "controller.limits.threshold");
-                assert_eq!(line, 3);
-            }
-            other => panic!("{other:?}"),
-        }
+        assert_eq!(
+            parse_error(text),
+            ("controller.limits.threshold".to_owned(), 3)
+        );
     }
 
     #[test]

@@ -51,6 +51,16 @@ pub fn table_stats(reproduction: &Reproduction, experiment: Experiment) -> Optio
     PeakStats::of(&pooled_peaks(reproduction, runs), reproduction.threshold_n)
 }
 
+/// The columns of the paper's Table I.
+const TABLE_I_COLUMNS: [&str; 6] = [
+    "controller",
+    "max [N]",
+    "median [N]",
+    "STD [N]",
+    "NRMSE",
+    "F_ac range [N]",
+];
+
 /// The controllers in the order of the paper's Table I.
 const TABLE_ORDER: [ControllerKind; 4] = [
     ControllerKind::Nmpc,
@@ -126,17 +136,7 @@ fn low_limit_table(md: &mut String, r: &Reproduction) {
         "## Table I at actuator_max = {:.0} N\n\nAt 1500 N the limit never binds on this plant, so the paper's constrained-PD result cannot show; here it does. Same protocol (oracle, configured mass), same statistics.\n",
         super::LOW_ACTUATOR_MAX_N
     );
-    table_header(
-        md,
-        &[
-            "controller",
-            "max [N]",
-            "median [N]",
-            "STD [N]",
-            "NRMSE",
-            "F_ac range [N]",
-        ],
-    );
+    table_header(md, &TABLE_I_COLUMNS);
     for kind in TABLE_ORDER {
         let e = match kind {
             ControllerKind::None => Experiment::Grid(kind),
@@ -214,17 +214,10 @@ fn table_i(md: &mut String, r: &Reproduction) {
     table_header(
         md,
         &[
-            "controller",
-            "max [N]",
-            "median [N]",
-            "STD [N]",
-            "NRMSE",
-            "F_ac range [N]",
-            "paper max",
-            "paper median",
-            "paper STD",
-            "paper NRMSE",
-        ],
+            &TABLE_I_COLUMNS[..],
+            &["paper max", "paper median", "paper STD", "paper NRMSE"],
+        ]
+        .concat(),
     );
     for kind in TABLE_ORDER {
         let e = Experiment::Grid(kind);
