@@ -23,7 +23,9 @@ pub struct WatchConfig {
     pub ramp_ns: u64,
 }
 
-/// One decision tick the device published.
+/// One decision tick the device published. C's `tendon_tick` is this very
+/// struct (the device library's C ABI hands it out as it is).
+#[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tick {
     /// k: the tick's number since the start of the run.

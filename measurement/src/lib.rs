@@ -11,7 +11,9 @@ mod ranges;
 
 pub use ranges::{PHYSICAL_RANGES, PhysicalRanges};
 
-/// What the sensors report at one instant.
+/// What the sensors report at one instant. C's `tendon_measurement` is this
+/// very struct (the device library's C ABI takes it as it is).
+#[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Measurement {
     /// Time of the measurement (s), on the device's (or plant's) timeline:
@@ -32,6 +34,9 @@ pub struct Measurement {
     pub applied_actuator_force_n: f64,
 }
 
+// The C header declares the struct, not its constants: C has no NaN
+// literal to spell `REJECTED` with.
+/// cbindgen:ignore
 impl Measurement {
     /// A rejected sample's stand-in: non-finite, so a controller answers it
     /// with its fallback and never runs a solver on it.

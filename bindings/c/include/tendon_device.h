@@ -117,32 +117,38 @@ typedef struct tendon_device_config {
   struct tendon_command_limits command_limits;
 } tendon_device_config;
 
-// What the device measured at one sample (device::Measurement); the link
-// adds every stamp. Checked before it is published: a field that is not
-// finite or outside what tendond accepts is refused by name.
+// What the sensors report at one instant. C's `tendon_measurement` is this
+// very struct (the device library's C ABI takes it as it is).
 typedef struct tendon_measurement {
-  // Device time of the measurement [s] (since the start of the session).
+  // Time of the measurement (s), on the device's (or plant's) timeline:
+  // since the start of its session. The controller evaluates the
+  // expected excitation from it.
   double time_s;
+  // F_T, the tendon force (N).
   double tendon_force_n;
   double mtu_length_m;
   double mtu_velocity_mps;
-  // Estimated activation in [0, 1]; without an estimate, the excitation.
+  // Muscle activation a in [0, 1]: the true activation in simulation; a
+  // device without an activation estimate passes the measured excitation.
+  // Read by the controller only with `activation_source = observed`.
   double activation;
-  // Measured excitation in [0, 1]: the normalised EMG envelope.
+  // m(t), the measured excitation in [0, 1]: the normalised EMG envelope.
   double excitation;
-  // The actuator force the device applies now.
+  // F_ac,−1: the actuator force applied now (N).
   double applied_actuator_force_n;
 } tendon_measurement;
 
-// One decision tick the device published (device::Tick).
+// One decision tick the device published. C's `tendon_tick` is this very
+// struct (the device library's C ABI hands it out as it is).
 typedef struct tendon_tick {
-  // k: the tick's number since the start of the session.
+  // k: the tick's number since the start of the run.
   uint64_t index;
   // Sequence number of the sample that carries the tick.
   uint64_t seq;
-  // t_k on the device timeline [ns].
+  // t_k on the plant timeline.
   uint64_t intended_ns;
-  // The device itself published the tick late (its own stall).
+  // The plant itself published the tick late (its own stall): a miss of
+  // such a tick is not counted towards losing the controller.
   bool plant_late;
 } tendon_tick;
 

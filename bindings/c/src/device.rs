@@ -12,9 +12,8 @@ use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_CLOSED, TENDON_E_EMPTY, TENDON_E_IPC, TENDON_E_TIMEOUT,
     TENDON_E_WRONG_THREAD, boundary, fail, null_argument, tendon_result,
 };
-use crate::types::{
-    tendon_counters, tendon_device_config, tendon_event, tendon_link_status, tendon_measurement,
-};
+use crate::out_ptr::{check_out, fill, new_handle};
+use crate::types::{tendon_counters, tendon_device_config, tendon_event, tendon_link_status};
 use crate::versioned::read_versioned;
 use device::{CheckMeasurement, DeviceLink, LinkConfig, Measurement};
 use protocol::{IpcOptions, OpenError, SampleLimits};
@@ -102,24 +101,44 @@ unsafe fn open_link<'a>(
     }
 }
 
-/// `*out`, after checking that `out` is not NULL.
+/// A call on the open link behind `device`: `body`, inside the boundary.
 ///
 /// # Safety
-/// `out` is NULL or valid for writes of a `T`.
-unsafe fn write_out<T>(function: &str, name: &str, out: *mut T, value: T) -> Result<(), Failure> {
-    if out.is_null() {
-        return Err(null_argument(function, name));
-    }
-    // SAFETY: not NULL; the caller's storage for a T.
-    unsafe { out.write_unaligned(value) };
-    Ok(())
+/// As [`owned`].
+unsafe fn on_link(
+    function: &str,
+    device: *const tendon_device,
+    body: impl FnOnce(&mut DeviceLink) -> Result<(), Failure>,
+) -> tendon_result {
+    boundary(function, || body(unsafe { open_link(function, device) }?))
 }
 
-fn check_out<T>(function: &str, name: &str, out: *mut T) -> Result<(), Failure> {
-    if out.is_null() {
-        return Err(null_argument(function, name));
+/// A call that answers through `out`: `*out` = what `read` takes from the
+/// open link behind `device`. `out` is checked before `read` runs, so a
+/// refused call takes no command.
+///
+/// # Safety
+/// As [`owned`]; `out` is NULL or valid for writes of a `T`.
+unsafe fn read_link<T>(
+    function: &str,
+    device: *const tendon_device,
+    name: &str,
+    out: *mut T,
+    read: impl FnOnce(&mut DeviceLink) -> Result<T, Failure>,
+) -> tendon_result {
+    unsafe {
+        on_link(function, device, |link| {
+            check_out(function, name, out)?;
+            let value = read(link)?;
+            // SAFETY: not NULL; the caller's storage for a T.
+            out.write_unaligned(value);
+            Ok(())
+        })
     }
-    Ok(())
+}
+
+fn ipc_failure(function: &str, e: impl std::fmt::Display) -> Failure {
+    fail(function, TENDON_E_IPC, format_args!("{e}"))
 }
 
 /// A C string argument as UTF-8.
@@ -144,15 +163,12 @@ unsafe fn text<'a>(function: &str, name: &str, s: *const c_char) -> Result<&'a s
 ///
 /// # Safety
 /// `m` is NULL or points to a tendon_measurement.
-unsafe fn measurement(
-    function: &str,
-    m: *const tendon_measurement,
-) -> Result<Measurement, Failure> {
+unsafe fn measurement(function: &str, m: *const Measurement) -> Result<Measurement, Failure> {
     if m.is_null() {
         return Err(null_argument(function, "measurement"));
     }
     // SAFETY: not NULL; the caller's tendon_measurement.
-    let m = Measurement::from(&unsafe { m.read_unaligned() });
+    let m = unsafe { m.read_unaligned() };
     m.check(&SampleLimits::default())
         .map_err(|e| fail(function, TENDON_E_ARGUMENT, format_args!("{e}")))?;
     Ok(m)
@@ -208,15 +224,11 @@ fn open_failure(function: &str, instance: &str, e: OpenError) -> Failure {
 pub unsafe extern "C" fn tendon_device_config_default(
     out: *mut tendon_device_config,
 ) -> tendon_result {
-    const F: &str = "tendon_device_config_default";
-    boundary(F, || unsafe {
-        write_out(
-            F,
-            "out",
-            out,
-            tendon_device_config::from(&LinkConfig::default()),
-        )
-    })
+    unsafe {
+        fill("tendon_device_config_default", out, || {
+            tendon_device_config::from(LinkConfig::default())
+        })
+    }
 }
 
 /// Opens the link of `instance` (the tendond instance, e.g. "default") as
@@ -237,25 +249,24 @@ pub unsafe extern "C" fn tendon_device_open(
     out: *mut *mut tendon_device,
 ) -> tendon_result {
     const F: &str = "tendon_device_open";
-    boundary(F, || unsafe {
-        write_out(F, "out", out, std::ptr::null_mut())?;
-        let node_name = text(F, "node_name", node_name)?;
-        let instance = text(F, "instance", instance)?;
-        let config = if config.is_null() {
-            LinkConfig::default()
-        } else {
-            link_config(F, config)?
-        };
-        let link = DeviceLink::open(node_name, instance, &IpcOptions::from_env(), config)
-            .map_err(|e| open_failure(F, instance, e))?;
-        let handle = Box::new(tendon_device {
-            magic: DEVICE_MAGIC,
-            owner: this_thread(),
-            link: UnsafeCell::new(Some(Box::new(link))),
-        });
-        out.write_unaligned(Box::into_raw(handle));
-        Ok(())
-    })
+    unsafe {
+        new_handle(F, out, || {
+            let node_name = text(F, "node_name", node_name)?;
+            let instance = text(F, "instance", instance)?;
+            let config = if config.is_null() {
+                LinkConfig::default()
+            } else {
+                link_config(F, config)?
+            };
+            let link = DeviceLink::open(node_name, instance, &IpcOptions::from_env(), config)
+                .map_err(|e| open_failure(F, instance, e))?;
+            Ok(tendon_device {
+                magic: DEVICE_MAGIC,
+                owner: this_thread(),
+                link: UnsafeCell::new(Some(Box::new(link))),
+            })
+        })
+    }
 }
 
 /// Publishes `measurement` now, stamped on CLOCK_MONOTONIC, as a device
@@ -269,16 +280,15 @@ pub unsafe extern "C" fn tendon_device_open(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn tendon_device_publish(
     device: *mut tendon_device,
-    measurement: *const tendon_measurement,
+    measurement: *const Measurement,
 ) -> tendon_result {
     const F: &str = "tendon_device_publish";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        let m = self::measurement(F, measurement)?;
-        link.publish(&m)
-            .map(|_| ())
-            .map_err(|e| fail(F, TENDON_E_IPC, format_args!("{e}")))
-    })
+    unsafe {
+        on_link(F, device, |link| {
+            let m = self::measurement(F, measurement)?;
+            link.publish(&m).map(drop).map_err(|e| ipc_failure(F, e))
+        })
+    }
 }
 
 /// Publishes `measurement` as the sample at `device_ns` on the device's own
@@ -295,18 +305,19 @@ pub unsafe extern "C" fn tendon_device_publish(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn tendon_device_publish_at(
     device: *mut tendon_device,
-    measurement: *const tendon_measurement,
+    measurement: *const Measurement,
     device_ns: u64,
 ) -> tendon_result {
     const F: &str = "tendon_device_publish_at";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        let m = self::measurement(F, measurement)?;
-        let ns = self::device_ns(F, device_ns)?;
-        link.publish_at(&m, ns)
-            .map(|_| ())
-            .map_err(|e| fail(F, TENDON_E_IPC, format_args!("{e}")))
-    })
+    unsafe {
+        on_link(F, device, |link| {
+            let m = self::measurement(F, measurement)?;
+            let ns = self::device_ns(F, device_ns)?;
+            link.publish_at(&m, ns)
+                .map(drop)
+                .map_err(|e| ipc_failure(F, e))
+        })
+    }
 }
 
 /// Waits at most `timeout_ms` for the command that answers the newest
@@ -322,25 +333,26 @@ pub unsafe extern "C" fn tendon_device_wait_command(
     timeout_ms: u32,
 ) -> tendon_result {
     const F: &str = "tendon_device_wait_command";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        if link.core().watchdog().outstanding().is_none() {
-            return Err(fail(
-                F,
-                TENDON_E_TIMEOUT,
-                format_args!("no decision tick is open (publish a decision sample first)"),
-            ));
-        }
-        if link.wait_command(Duration::from_millis(u64::from(timeout_ms))) {
-            Ok(())
-        } else {
-            Err(fail(
-                F,
-                TENDON_E_TIMEOUT,
-                format_args!("no answer to the open decision tick within {timeout_ms} ms"),
-            ))
-        }
-    })
+    unsafe {
+        on_link(F, device, |link| {
+            if link.core().watchdog().outstanding().is_none() {
+                return Err(fail(
+                    F,
+                    TENDON_E_TIMEOUT,
+                    format_args!("no decision tick is open (publish a decision sample first)"),
+                ));
+            }
+            if link.wait_command(Duration::from_millis(u64::from(timeout_ms))) {
+                Ok(())
+            } else {
+                Err(fail(
+                    F,
+                    TENDON_E_TIMEOUT,
+                    format_args!("no answer to the open decision tick within {timeout_ms} ms"),
+                ))
+            }
+        })
+    }
 }
 
 /// `*force_n` = the actuator force to apply now: the held command, the ramp
@@ -355,13 +367,15 @@ pub unsafe extern "C" fn tendon_device_force_now(
     device: *mut tendon_device,
     force_n: *mut f64,
 ) -> tendon_result {
-    const F: &str = "tendon_device_force_now";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        check_out(F, "force_n", force_n)?;
-        force_n.write_unaligned(link.force_now());
-        Ok(())
-    })
+    unsafe {
+        read_link(
+            "tendon_device_force_now",
+            device,
+            "force_n",
+            force_n,
+            |link| Ok(link.force_now()),
+        )
+    }
 }
 
 /// `*force_n` = the actuator force at `device_ns` on the device's own
@@ -376,13 +390,11 @@ pub unsafe extern "C" fn tendon_device_force_at(
     force_n: *mut f64,
 ) -> tendon_result {
     const F: &str = "tendon_device_force_at";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        check_out(F, "force_n", force_n)?;
-        let ns = self::device_ns(F, device_ns)?;
-        force_n.write_unaligned(link.force_at(ns));
-        Ok(())
-    })
+    unsafe {
+        read_link(F, device, "force_n", force_n, |link| {
+            Ok(link.force_at(self::device_ns(F, device_ns)?))
+        })
+    }
 }
 
 /// Takes the oldest event not yet collected ("first command", "lost",
@@ -397,20 +409,14 @@ pub unsafe extern "C" fn tendon_device_next_event(
     device: *mut tendon_device,
     out: *mut tendon_event,
 ) -> tendon_result {
-    const F: &str = "tendon_device_next_event";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        check_out(F, "out", out)?;
-        match link.next_event() {
-            Some(e) => {
-                out.write_unaligned(e.into());
-                Ok(())
-            }
-            None => Err(Failure {
+    unsafe {
+        read_link("tendon_device_next_event", device, "out", out, |link| {
+            let empty = Failure {
                 code: TENDON_E_EMPTY,
-            }),
-        }
-    })
+            };
+            link.next_event().map(tendon_event::from).ok_or(empty)
+        })
+    }
 }
 
 /// `*out` = what the link counted since it opened.
@@ -423,11 +429,11 @@ pub unsafe extern "C" fn tendon_device_counters(
     device: *const tendon_device,
     out: *mut tendon_counters,
 ) -> tendon_result {
-    const F: &str = "tendon_device_counters";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        write_out(F, "out", out, tendon_counters::from(link.counters()))
-    })
+    unsafe {
+        read_link("tendon_device_counters", device, "out", out, |link| {
+            Ok(tendon_counters::from(*link.counters()))
+        })
+    }
 }
 
 /// `*out` = the device's view of its controller.
@@ -440,11 +446,11 @@ pub unsafe extern "C" fn tendon_device_status(
     device: *const tendon_device,
     out: *mut tendon_link_status,
 ) -> tendon_result {
-    const F: &str = "tendon_device_status";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        write_out(F, "out", out, tendon_link_status::from(link.status()))
-    })
+    unsafe {
+        read_link("tendon_device_status", device, "out", out, |link| {
+            Ok(tendon_link_status::from(link.status()))
+        })
+    }
 }
 
 /// Closes the link (its iceoryx2 node and ports), from the thread that
@@ -488,9 +494,13 @@ pub unsafe extern "C" fn tendon_device_controller_present(
     device: *const tendon_device,
     present: *mut bool,
 ) -> tendon_result {
-    const F: &str = "tendon_device_controller_present";
-    boundary(F, || unsafe {
-        let link = open_link(F, device)?;
-        write_out(F, "present", present, link.controller_present())
-    })
+    unsafe {
+        read_link(
+            "tendon_device_controller_present",
+            device,
+            "present",
+            present,
+            |link| Ok(link.controller_present()),
+        )
+    }
 }

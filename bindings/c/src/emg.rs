@@ -11,6 +11,7 @@ use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, null_argument,
     tendon_result,
 };
+use crate::out_ptr::{check_out, fill, new_handle};
 use crate::types::tendon_emg_settings;
 use crate::versioned::read_versioned;
 use device::emg::{Envelope, EnvelopeSettings};
@@ -79,6 +80,22 @@ unsafe fn held<'a>(
     Ok((guard, unsafe { &mut *h.envelope.get() }))
 }
 
+/// A call on the envelope behind `handle`, not yet freed: `body`, inside
+/// the boundary, with the envelope held.
+///
+/// # Safety
+/// As [`held`].
+unsafe fn on_envelope(
+    function: &str,
+    handle: *mut tendon_emg_envelope,
+    body: impl FnOnce(&mut Envelope) -> Result<(), Failure>,
+) -> tendon_result {
+    boundary(function, || {
+        let (_in_use, slot) = unsafe { held(function, handle) }?;
+        body(slot.as_deref_mut().ok_or_else(|| freed(function))?)
+    })
+}
+
 /// Fills `*out` with DEVICE.md's chain (high-pass 20 Hz, low-pass 6 Hz,
 /// mvc 0.798 mV), with `struct_size` and `version` set.
 ///
@@ -88,15 +105,11 @@ unsafe fn held<'a>(
 pub unsafe extern "C" fn tendon_emg_settings_default(
     out: *mut tendon_emg_settings,
 ) -> tendon_result {
-    const F: &str = "tendon_emg_settings_default";
-    boundary(F, || {
-        if out.is_null() {
-            return Err(null_argument(F, "out"));
-        }
-        // SAFETY: not NULL; the caller's storage.
-        unsafe { out.write_unaligned(tendon_emg_settings::from(&EnvelopeSettings::default())) };
-        Ok(())
-    })
+    unsafe {
+        fill("tendon_emg_settings_default", out, || {
+            tendon_emg_settings::from(EnvelopeSettings::default())
+        })
+    }
 }
 
 /// The caller's settings, read only as far as its `struct_size` says.
@@ -108,7 +121,7 @@ unsafe fn settings(
     s: *const tendon_emg_settings,
 ) -> Result<EnvelopeSettings, Failure> {
     let s = unsafe { read_versioned(function, s) }?;
-    Ok(EnvelopeSettings::from(&s))
+    Ok(EnvelopeSettings::from(s))
 }
 
 /// A new envelope for raw EMG at `sample_rate_hz`, from a zero state.
@@ -127,26 +140,22 @@ pub unsafe extern "C" fn tendon_emg_envelope_new(
     out: *mut *mut tendon_emg_envelope,
 ) -> tendon_result {
     const F: &str = "tendon_emg_envelope_new";
-    boundary(F, || unsafe {
-        if out.is_null() {
-            return Err(null_argument(F, "out"));
-        }
-        out.write_unaligned(std::ptr::null_mut());
-        let settings = if settings.is_null() {
-            EnvelopeSettings::default()
-        } else {
-            self::settings(F, settings)?
-        };
-        let envelope = Envelope::new(sample_rate_hz, settings)
-            .map_err(|e| fail(F, TENDON_E_ARGUMENT, format_args!("{e}")))?;
-        let handle = Box::new(tendon_emg_envelope {
-            magic: ENVELOPE_MAGIC,
-            busy: AtomicBool::new(false),
-            envelope: UnsafeCell::new(Some(Box::new(envelope))),
-        });
-        out.write_unaligned(Box::into_raw(handle));
-        Ok(())
-    })
+    unsafe {
+        new_handle(F, out, || {
+            let settings = if settings.is_null() {
+                EnvelopeSettings::default()
+            } else {
+                self::settings(F, settings)?
+            };
+            let envelope = Envelope::new(sample_rate_hz, settings)
+                .map_err(|e| fail(F, TENDON_E_ARGUMENT, format_args!("{e}")))?;
+            Ok(tendon_emg_envelope {
+                magic: ENVELOPE_MAGIC,
+                busy: AtomicBool::new(false),
+                envelope: UnsafeCell::new(Some(Box::new(envelope))),
+            })
+        })
+    }
 }
 
 /// Filters one raw sample `raw_mv`; `*envelope_out` = the normalised
@@ -164,20 +173,17 @@ pub unsafe extern "C" fn tendon_emg_envelope_push(
     envelope_out: *mut f64,
 ) -> tendon_result {
     const F: &str = "tendon_emg_envelope_push";
-    boundary(F, || unsafe {
-        let (_in_use, slot) = held(F, envelope)?;
-        let Some(e) = slot.as_mut() else {
-            return Err(freed(F));
-        };
-        if envelope_out.is_null() {
-            return Err(null_argument(F, "envelope_out"));
-        }
-        let v = e
-            .try_push(raw_mv)
-            .map_err(|err| fail(F, TENDON_E_ARGUMENT, format_args!("{err}")))?;
-        envelope_out.write_unaligned(v);
-        Ok(())
-    })
+    unsafe {
+        on_envelope(F, envelope, |e| {
+            check_out(F, "envelope_out", envelope_out)?;
+            let v = e
+                .try_push(raw_mv)
+                .map_err(|err| fail(F, TENDON_E_ARGUMENT, format_args!("{err}")))?;
+            // SAFETY: not NULL; the caller's storage for a double.
+            envelope_out.write_unaligned(v);
+            Ok(())
+        })
+    }
 }
 
 /// Back to the zero state of tendon_emg_envelope_new (a new session).
@@ -188,12 +194,12 @@ pub unsafe extern "C" fn tendon_emg_envelope_push(
 pub unsafe extern "C" fn tendon_emg_envelope_reset(
     envelope: *mut tendon_emg_envelope,
 ) -> tendon_result {
-    const F: &str = "tendon_emg_envelope_reset";
-    boundary(F, || unsafe {
-        let (_in_use, slot) = held(F, envelope)?;
-        slot.as_mut().ok_or_else(|| freed(F))?.reset();
-        Ok(())
-    })
+    unsafe {
+        on_envelope("tendon_emg_envelope_reset", envelope, |e| {
+            e.reset();
+            Ok(())
+        })
+    }
 }
 
 /// Frees the envelope; NULL is allowed (TENDON_OK). Its handle stays

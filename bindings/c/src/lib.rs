@@ -14,6 +14,7 @@
 pub mod device;
 pub mod emg;
 pub mod error;
+mod out_ptr;
 mod reasons;
 pub mod types;
 mod versioned;

@@ -1,10 +1,60 @@
-//! The C structs, each the mirror of one Rust type of the device crate,
-//! field for field in the same order, and their conversions. Destructuring
-//! without `..` below makes a field added on the Rust side a compile error
-//! here, so the mirrors cannot drift.
+//! The C structs of the device types that cannot be C themselves (an
+//! Option, an enum with data, a versioned struct's header), each the mirror
+//! of one Rust type field for field in the same order, and their
+//! conversions. A device type that is plain data is `#[repr(C)]` and crosses
+//! as it is (device::Measurement as `tendon_measurement`, device::Tick as
+//! `tendon_tick`; cbindgen.toml renames them): a binding is the Rust
+//! implementation seen from C, not a copy of it.
 #![allow(non_camel_case_types)]
 
-use device::{Event, LinkConfig, LinkConfigError, LinkCounters, LinkStatus, Measurement, Tick};
+use device::{
+    EnvelopeSettings, Event, LinkConfig, LinkConfigError, LinkCounters, LinkStatus, Tick,
+};
+use protocol::CommandLimits;
+
+/// `From` between a device type and its C mirror, from one list of fields.
+/// Both sides are destructured without `..`, so a field added to either is
+/// a compile error here until it is listed. The bracket gives the C-only
+/// fields a versioned struct begins with; a field of another C type names its
+/// conversion to C (and, with `<=>`, back).
+macro_rules! mirror {
+    (@convert $field:ident) => {
+        $field
+    };
+    (@convert $field:ident, $convert:expr) => {
+        ($convert)($field)
+    };
+    (
+        $rust:ident => $c:ident $([$($head:ident: $head_value:expr),* $(,)?])? {
+            $($field:ident $(: $to_c:expr)?),* $(,)?
+        }
+    ) => {
+        impl From<$rust> for $c {
+            fn from(r: $rust) -> Self {
+                let $rust { $($field),* } = r;
+                Self {
+                    $($($head: $head_value,)*)?
+                    $($field: mirror!(@convert $field $(, $to_c)?)),*
+                }
+            }
+        }
+    };
+    (
+        $rust:ident <=> $c:ident $([$($head:ident: $head_value:expr),* $(,)?])? {
+            $($field:ident $(: $to_c:expr, $to_rust:expr)?),* $(,)?
+        }
+    ) => {
+        mirror!($rust => $c $([$($head: $head_value),*])? {
+            $($field $(: $to_c)?),*
+        });
+        impl From<$c> for $rust {
+            fn from(c: $c) -> Self {
+                let $c { $($($head: _,)*)? $($field),* } = c;
+                Self { $($field: mirror!(@convert $field $(, $to_rust)?)),* }
+            }
+        }
+    };
+}
 
 /// Version of `tendon_device_config` this library reads.
 pub const TENDON_DEVICE_CONFIG_VERSION: u32 = 1;
@@ -18,48 +68,6 @@ pub const TENDON_PUBLISHER_REFUSAL_REASONS: usize = 4;
 const _: () = assert!(TENDON_REJECT_REASONS == device::REJECT_REASONS.len());
 const _: () = assert!(TENDON_PUBLISHER_REFUSAL_REASONS == device::PUBLISHER_REFUSAL_REASONS.len());
 
-/// What the device measured at one sample (device::Measurement); the link
-/// adds every stamp. Checked before it is published: a field that is not
-/// finite or outside what tendond accepts is refused by name.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct tendon_measurement {
-    /// Device time of the measurement [s] (since the start of the session).
-    pub time_s: f64,
-    pub tendon_force_n: f64,
-    pub mtu_length_m: f64,
-    pub mtu_velocity_mps: f64,
-    /// Estimated activation in [0, 1]; without an estimate, the excitation.
-    pub activation: f64,
-    /// Measured excitation in [0, 1]: the normalised EMG envelope.
-    pub excitation: f64,
-    /// The actuator force the device applies now.
-    pub applied_actuator_force_n: f64,
-}
-
-impl From<&tendon_measurement> for Measurement {
-    fn from(m: &tendon_measurement) -> Self {
-        let tendon_measurement {
-            time_s,
-            tendon_force_n,
-            mtu_length_m,
-            mtu_velocity_mps,
-            activation,
-            excitation,
-            applied_actuator_force_n,
-        } = *m;
-        Measurement {
-            time_s,
-            tendon_force_n,
-            mtu_length_m,
-            mtu_velocity_mps,
-            activation,
-            excitation,
-            applied_actuator_force_n,
-        }
-    }
-}
-
 /// What a command may say (protocol::CommandLimits).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,6 +79,13 @@ pub struct tendon_command_limits {
     pub max_age_ns: u64,
     pub max_future_ns: u64,
 }
+
+mirror!(CommandLimits <=> tendon_command_limits {
+    actuator_min_n,
+    actuator_max_n,
+    max_age_ns,
+    max_future_ns,
+});
 
 /// How the device samples and how strict it is with its controller
 /// (device::LinkConfig). Fill it with tendon_device_config_default, then
@@ -94,55 +109,22 @@ pub struct tendon_device_config {
     pub command_limits: tendon_command_limits,
 }
 
-impl From<&LinkConfig> for tendon_device_config {
-    fn from(c: &LinkConfig) -> Self {
-        let LinkConfig {
-            sample_period_ns,
-            samples_per_tick,
-            lost_after_misses,
-            ramp_ns,
-            command_limits,
-        } = *c;
-        let protocol::CommandLimits {
-            actuator_min_n,
-            actuator_max_n,
-            max_age_ns,
-            max_future_ns,
-        } = command_limits;
-        Self {
-            struct_size: size_of::<Self>() as u32,
-            version: TENDON_DEVICE_CONFIG_VERSION,
-            sample_period_ns,
-            samples_per_tick,
-            lost_after_misses,
-            ramp_ns,
-            command_limits: tendon_command_limits {
-                actuator_min_n,
-                actuator_max_n,
-                max_age_ns,
-                max_future_ns,
-            },
-        }
-    }
-}
+mirror!(LinkConfig <=> tendon_device_config [
+    struct_size: size_of::<Self>() as u32,
+    version: TENDON_DEVICE_CONFIG_VERSION,
+] {
+    sample_period_ns,
+    samples_per_tick,
+    lost_after_misses,
+    ramp_ns,
+    command_limits: tendon_command_limits::from, CommandLimits::from,
+});
 
 impl tendon_device_config {
     /// The Rust config, or the first field that cannot be one and why
     /// (device::LinkConfig::check, the rule every binding applies).
     pub fn to_link_config(&self) -> Result<LinkConfig, LinkConfigError> {
-        let l = &self.command_limits;
-        let config = LinkConfig {
-            sample_period_ns: self.sample_period_ns,
-            samples_per_tick: self.samples_per_tick,
-            lost_after_misses: self.lost_after_misses,
-            ramp_ns: self.ramp_ns,
-            command_limits: protocol::CommandLimits {
-                actuator_min_n: l.actuator_min_n,
-                actuator_max_n: l.actuator_max_n,
-                max_age_ns: l.max_age_ns,
-                max_future_ns: l.max_future_ns,
-            },
-        };
+        let config = LinkConfig::from(*self);
         config.check()?;
         Ok(config)
     }
@@ -183,58 +165,35 @@ pub struct tendon_counters {
     pub events_dropped: u64,
 }
 
-impl From<&LinkCounters> for tendon_counters {
-    fn from(c: &LinkCounters) -> Self {
-        let LinkCounters {
-            samples_published,
-            publish_failures,
-            decision_ticks,
-            ticks_on_time,
-            ticks_before_controller,
-            misses,
-            late_commands,
-            commands_received,
-            commands_rejected,
-            rejected_by_reason,
-            commands_refused,
-            commands_out_of_order,
-            commands_wrong_tick,
-            receive_errors,
-            commands_unauthorized,
-            publishers_refused,
-            publishers_refused_by_reason,
-            command_force_min_n,
-            command_force_max_n,
-            controller_lost_events,
-            controller_resumed_events,
-            events_dropped,
-        } = *c;
-        Self {
-            samples_published,
-            publish_failures,
-            decision_ticks,
-            ticks_on_time,
-            ticks_before_controller,
-            misses,
-            late_commands,
-            commands_received,
-            commands_rejected,
-            rejected_by_reason,
-            commands_refused,
-            commands_out_of_order,
-            commands_wrong_tick,
-            receive_errors,
-            commands_unauthorized,
-            publishers_refused,
-            publishers_refused_by_reason,
-            command_force_min_n: command_force_min_n.unwrap_or(f64::NAN),
-            command_force_max_n: command_force_max_n.unwrap_or(f64::NAN),
-            controller_lost_events,
-            controller_resumed_events,
-            events_dropped,
-        }
-    }
+/// C has no Option: NaN stands for "none yet".
+fn nan_if_none(v: Option<f64>) -> f64 {
+    v.unwrap_or(f64::NAN)
 }
+
+mirror!(LinkCounters => tendon_counters {
+    samples_published,
+    publish_failures,
+    decision_ticks,
+    ticks_on_time,
+    ticks_before_controller,
+    misses,
+    late_commands,
+    commands_received,
+    commands_rejected,
+    rejected_by_reason,
+    commands_refused,
+    commands_out_of_order,
+    commands_wrong_tick,
+    receive_errors,
+    commands_unauthorized,
+    publishers_refused,
+    publishers_refused_by_reason,
+    command_force_min_n: nan_if_none,
+    command_force_max_n: nan_if_none,
+    controller_lost_events,
+    controller_resumed_events,
+    events_dropped,
+});
 
 /// Which of device::LinkStatus's variants.
 #[repr(C)]
@@ -269,37 +228,6 @@ impl From<LinkStatus> for tendon_link_status {
     }
 }
 
-/// One decision tick the device published (device::Tick).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct tendon_tick {
-    /// k: the tick's number since the start of the session.
-    pub index: u64,
-    /// Sequence number of the sample that carries the tick.
-    pub seq: u64,
-    /// t_k on the device timeline [ns].
-    pub intended_ns: u64,
-    /// The device itself published the tick late (its own stall).
-    pub plant_late: bool,
-}
-
-impl From<Tick> for tendon_tick {
-    fn from(t: Tick) -> Self {
-        let Tick {
-            index,
-            seq,
-            intended_ns,
-            plant_late,
-        } = t;
-        Self {
-            index,
-            seq,
-            intended_ns,
-            plant_late,
-        }
-    }
-}
-
 /// Which of device::Event's variants.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -322,7 +250,7 @@ pub enum tendon_event_kind {
 pub struct tendon_event {
     pub kind: tendon_event_kind,
     pub seq: u64,
-    pub first_missed: tendon_tick,
+    pub first_missed: Tick,
     pub force_n: f64,
     /// On the device timeline [ns].
     pub plant_ns: u64,
@@ -336,7 +264,12 @@ impl From<Event> for tendon_event {
         let none = Self {
             kind: TENDON_EVENT_FIRST_COMMAND,
             seq: 0,
-            first_missed: tendon_tick::default(),
+            first_missed: Tick {
+                index: 0,
+                seq: 0,
+                intended_ns: 0,
+                plant_late: false,
+            },
             force_n: 0.0,
             plant_ns: 0,
             wall_ns: 0,
@@ -355,7 +288,7 @@ impl From<Event> for tendon_event {
                 wall_ns,
             } => Self {
                 kind: TENDON_EVENT_LOST,
-                first_missed: first_missed.into(),
+                first_missed,
                 force_n,
                 plant_ns,
                 wall_ns,
@@ -399,29 +332,11 @@ pub struct tendon_emg_settings {
     pub mvc_mv: f64,
 }
 
-impl From<&device::EnvelopeSettings> for tendon_emg_settings {
-    fn from(s: &device::EnvelopeSettings) -> Self {
-        let device::EnvelopeSettings {
-            high_pass_hz,
-            low_pass_hz,
-            mvc_mv,
-        } = *s;
-        Self {
-            struct_size: size_of::<Self>() as u32,
-            version: TENDON_EMG_SETTINGS_VERSION,
-            high_pass_hz,
-            low_pass_hz,
-            mvc_mv,
-        }
-    }
-}
-
-impl From<&tendon_emg_settings> for device::EnvelopeSettings {
-    fn from(s: &tendon_emg_settings) -> Self {
-        Self {
-            high_pass_hz: s.high_pass_hz,
-            low_pass_hz: s.low_pass_hz,
-            mvc_mv: s.mvc_mv,
-        }
-    }
-}
+mirror!(EnvelopeSettings <=> tendon_emg_settings [
+    struct_size: size_of::<Self>() as u32,
+    version: TENDON_EMG_SETTINGS_VERSION,
+] {
+    high_pass_hz,
+    low_pass_hz,
+    mvc_mv,
+});
