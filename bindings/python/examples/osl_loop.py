@@ -18,7 +18,6 @@ force asked for every millisecond.
 import argparse
 import os
 import sys
-import time
 
 import tendon_device
 from opensourceleg.actuators.base import (
@@ -30,12 +29,11 @@ from opensourceleg.actuators.base import (
 from opensourceleg.utilities import SoftRealtimeLoop
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from replay import read_recording  # noqa: E402  (the same CSV columns)
+from replay import read_recording, summary, wait_for_controller  # noqa: E402  (the same driver)
 
 SAMPLE_PERIOD_NS = 1_000_000
 SAMPLE_PERIOD_S = 0.001
 WAIT_COMMAND_S = 0.5
-WAIT_CONTROLLER_S = 20.0
 
 
 class AnkleExoActuator(ActuatorBase):
@@ -129,14 +127,6 @@ class LabSensors:
         return dict(self.read_bus(), time_s=time_s, excitation=self.excitation, activation=self.excitation)
 
 
-def wait_for_controller(link: tendon_device.DeviceLink) -> None:
-    give_up = time.monotonic() + WAIT_CONTROLLER_S
-    while not link.controller_present():
-        if time.monotonic() > give_up:
-            sys.exit(f"osl_loop.py: no tendond on instance `{link.instance}`")
-        time.sleep(0.02)
-
-
 def run_lockstep(link, rows, actuator, out) -> None:
     """One recorded row per loop iteration; a decision tick waits for its
     command, whose force goes to the actuator and to `out`."""
@@ -204,12 +194,7 @@ def main() -> None:
                 run_lockstep(link, rows, actuator, out)
         else:
             run_live(link, LabSensors(), actuator, args.duration_s)
-        c = link.counters()
-        print(
-            f"osl_loop.py: {c['samples_published']} samples, {c['decision_ticks']} decision ticks, "
-            f"{c['ticks_on_time']} on time, {c['misses']} misses, status {link.status()}",
-            file=sys.stderr,
-        )
+        print(f"osl_loop.py: {summary(link)}, status {link.status()}", file=sys.stderr)
 
 
 if __name__ == "__main__":

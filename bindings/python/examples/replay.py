@@ -13,6 +13,7 @@ this script give the same commands, bit for bit.
 
 import argparse
 import csv
+import os
 import sys
 import time
 
@@ -61,6 +62,26 @@ def read_recording(path):
         return rows
 
 
+def wait_for_controller(link):
+    """Waits until a controller listens on the link's instance: a replay
+    must not lose its first samples."""
+    give_up = time.monotonic() + WAIT_CONTROLLER_S
+    while not link.controller_present():
+        if time.monotonic() > give_up:
+            program = os.path.basename(sys.argv[0])
+            sys.exit(f"{program}: no tendond on instance `{link.instance}`")
+        time.sleep(0.02)
+
+
+def summary(link):
+    """What the link counted, in one line for the end of a run."""
+    c = link.counters()
+    return (
+        f"{c['samples_published']} samples, {c['decision_ticks']} decision ticks, "
+        f"{c['ticks_on_time']} on time, {c['misses']} misses"
+    )
+
+
 def replay(link, rows, out):
     """Publishes every row on the device's own timeline; waits for each
     decision tick's command and writes the force it asks for."""
@@ -86,19 +107,10 @@ def main():
 
     rows = read_recording(args.trace)
     with tendon_device.DeviceLink("replay-py", args.instance) as link:
-        give_up = time.monotonic() + WAIT_CONTROLLER_S
-        while not link.controller_present():
-            if time.monotonic() > give_up:
-                sys.exit(f"replay.py: no tendond on instance `{args.instance}`")
-            time.sleep(0.02)
+        wait_for_controller(link)
         with open(args.out, "w") as out:
             replay(link, rows, out)
-        c = link.counters()
-        print(
-            f"replay.py: {c['samples_published']} samples, {c['decision_ticks']} decision ticks, "
-            f"{c['ticks_on_time']} on time, {c['misses']} misses",
-            file=sys.stderr,
-        )
+        print(f"replay.py: {summary(link)}", file=sys.stderr)
 
 
 if __name__ == "__main__":

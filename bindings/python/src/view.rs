@@ -1,7 +1,7 @@
 //! What the link reports, as Python sees it: the published sample's stamps,
 //! events and counters as dicts, the status as a snake_case string.
 
-use device::{Event, LinkCounters, LinkStatus, PUBLISHER_REFUSAL_REASONS, REJECT_REASONS};
+use device::{Event, LinkCounters, LinkStatus, PUBLISHER_REFUSAL_REASONS, REJECT_REASONS, Tick};
 use protocol::SensorSample;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -61,49 +61,56 @@ pub fn status(s: LinkStatus) -> &'static str {
     }
 }
 
-/// One event: "kind" and its fields (a tick as a dict of its own).
+/// A dict of the given fields, each under its own name (`name` alone for a
+/// variable of that name).
+macro_rules! fields {
+    (@value $name:ident) => {
+        $name
+    };
+    (@value $name:ident, $value:expr) => {
+        $value
+    };
+    ($py:expr, $($name:ident $(: $value:expr)?),* $(,)?) => {{
+        let d = PyDict::new($py);
+        $(d.set_item(stringify!($name), fields!(@value $name $(, $value)?))?;)*
+        d
+    }};
+}
+
+/// One event: "kind" and its fields under their Rust names (a tick as a
+/// dict of its own). The patterns name every field, so a field added to
+/// `Event` or `Tick` does not compile until it is shown here.
 pub fn event<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    match *e {
-        Event::FirstCommand { seq, wall_ns } => {
-            d.set_item("kind", "first_command")?;
-            d.set_item("seq", seq)?;
-            d.set_item("wall_ns", wall_ns)?;
-        }
+    Ok(match *e {
+        Event::FirstCommand { seq, wall_ns } => fields!(py, kind: "first_command", seq, wall_ns),
         Event::Lost {
-            first_missed,
+            first_missed:
+                Tick {
+                    index,
+                    seq,
+                    intended_ns,
+                    plant_late,
+                },
             force_n,
             plant_ns,
             wall_ns,
-        } => {
-            let tick = PyDict::new(py);
-            tick.set_item("index", first_missed.index)?;
-            tick.set_item("seq", first_missed.seq)?;
-            tick.set_item("intended_ns", first_missed.intended_ns)?;
-            tick.set_item("plant_late", first_missed.plant_late)?;
-            d.set_item("kind", "lost")?;
-            d.set_item("first_missed", tick)?;
-            d.set_item("force_n", force_n)?;
-            d.set_item("plant_ns", plant_ns)?;
-            d.set_item("wall_ns", wall_ns)?;
-        }
+        } => fields!(
+            py,
+            kind: "lost",
+            first_missed: fields!(py, index, seq, intended_ns, plant_late),
+            force_n,
+            plant_ns,
+            wall_ns,
+        ),
         Event::ReachedZero { plant_ns, wall_ns } => {
-            d.set_item("kind", "reached_zero")?;
-            d.set_item("plant_ns", plant_ns)?;
-            d.set_item("wall_ns", wall_ns)?;
+            fields!(py, kind: "reached_zero", plant_ns, wall_ns)
         }
         Event::Regained {
             seq,
             plant_ns,
             wall_ns,
-        } => {
-            d.set_item("kind", "regained")?;
-            d.set_item("seq", seq)?;
-            d.set_item("plant_ns", plant_ns)?;
-            d.set_item("wall_ns", wall_ns)?;
-        }
-    }
-    Ok(d)
+        } => fields!(py, kind: "regained", seq, plant_ns, wall_ns),
+    })
 }
 
 fn by_reason<'py>(

@@ -4,9 +4,23 @@ from collections.abc import Iterable, Iterator
 from types import TracebackType
 from typing import Any, Literal, Optional, TypedDict, Union
 
+from typing_extensions import Unpack
+
 MEASUREMENT_FIELDS: list[str]
 REJECT_REASONS: list[str]
 PUBLISHER_REFUSAL_REASONS: list[str]
+
+class Measurement(TypedDict):
+    """The keyword arguments of DeviceLink.publish and publish_at: every
+    field of MEASUREMENT_FIELDS, each required."""
+
+    time_s: float
+    tendon_force_n: float
+    mtu_length_m: float
+    mtu_velocity_mps: float
+    activation: float
+    excitation: float
+    applied_actuator_force_n: float
 
 Status = Literal["waiting_for_controller", "active", "lost"]
 
@@ -111,30 +125,9 @@ class DeviceLink:
     """
 
     def __init__(self, node_name: str, instance: str, config: Optional[LinkConfig] = None) -> None: ...
-    def publish(
-        self,
-        *,
-        time_s: float,
-        tendon_force_n: float,
-        mtu_length_m: float,
-        mtu_velocity_mps: float,
-        activation: float,
-        excitation: float,
-        applied_actuator_force_n: float,
-    ) -> Published:
+    def publish(self, **measurement: Unpack[Measurement]) -> Published:
         """Publishes a measurement stamped now (CLOCK_MONOTONIC)."""
-    def publish_at(
-        self,
-        device_ns: int,
-        *,
-        time_s: float,
-        tendon_force_n: float,
-        mtu_length_m: float,
-        mtu_velocity_mps: float,
-        activation: float,
-        excitation: float,
-        applied_actuator_force_n: float,
-    ) -> Published:
+    def publish_at(self, device_ns: int, **measurement: Unpack[Measurement]) -> Published:
         """Publishes the sample at device_ns on the device's own timeline."""
     def force_now(self) -> float:
         """The force to apply now [N]: held command, ramp to zero, or zero."""
