@@ -12,7 +12,8 @@ use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_CLOSED, TENDON_E_EMPTY, TENDON_E_IPC, TENDON_E_TIMEOUT,
     TENDON_E_WRONG_THREAD, boundary, fail, null_argument, tendon_result,
 };
-use crate::out_ptr::{check_out, fill, new_handle};
+use crate::handle::{checked, handle, new_handle};
+use crate::out_ptr::{check_out, fill};
 use crate::types::{tendon_counters, tendon_device_config, tendon_event, tendon_link_status};
 use crate::versioned::read_versioned;
 use device::{CheckMeasurement, DeviceLink, LinkConfig, Measurement};
@@ -38,6 +39,8 @@ pub struct tendon_device {
     link: UnsafeCell<Option<Box<DeviceLink>>>,
 }
 
+handle!(tendon_device, DEVICE_MAGIC, "device");
+
 // The tombstone that docs/drivers.md and tendon_device_close promise.
 #[cfg(target_pointer_width = "64")]
 const _: () = assert!(size_of::<tendon_device>() == 24);
@@ -55,18 +58,7 @@ unsafe fn owned<'a>(
     function: &str,
     device: *const tendon_device,
 ) -> Result<&'a tendon_device, Failure> {
-    // SAFETY: NULL is refused; any other pointer came from tendon_device_open,
-    // whose allocation is never freed (the tombstone).
-    let Some(d) = (unsafe { device.as_ref() }) else {
-        return Err(null_argument(function, "device"));
-    };
-    if d.magic != DEVICE_MAGIC {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("device is not a tendon_device handle"),
-        ));
-    }
+    let d = unsafe { checked(function, device) }?;
     if d.owner != this_thread() {
         return Err(fail(
             function,

@@ -8,10 +8,10 @@
 //! (`TENDON_E_CLOSED`).
 
 use crate::error::{
-    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, null_argument,
-    tendon_result,
+    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, tendon_result,
 };
-use crate::out_ptr::{check_out, fill, new_handle};
+use crate::handle::{checked, handle, new_handle};
+use crate::out_ptr::{check_out, fill};
 use crate::types::tendon_emg_settings;
 use crate::versioned::read_versioned;
 use device::emg::{Envelope, EnvelopeSettings};
@@ -39,6 +39,8 @@ pub struct tendon_emg_envelope {
     envelope: UnsafeCell<Option<Box<Envelope>>>,
 }
 
+handle!(tendon_emg_envelope, ENVELOPE_MAGIC, "envelope");
+
 /// Holds `busy` for one call, and gives it back however the call ends.
 struct InUse<'a>(&'a AtomicBool);
 
@@ -56,18 +58,7 @@ unsafe fn held<'a>(
     function: &str,
     handle: *mut tendon_emg_envelope,
 ) -> Result<(InUse<'a>, &'a mut Option<Box<Envelope>>), Failure> {
-    // SAFETY: NULL is refused; any other pointer came from
-    // tendon_emg_envelope_new, whose allocation is never freed.
-    let Some(h) = (unsafe { handle.as_ref() }) else {
-        return Err(null_argument(function, "envelope"));
-    };
-    if h.magic != ENVELOPE_MAGIC {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("envelope is not a tendon_emg_envelope handle"),
-        ));
-    }
+    let h = unsafe { checked(function, handle) }?;
     if h.busy.swap(true, Ordering::Acquire) {
         return Err(fail(
             function,

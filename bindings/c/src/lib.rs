@@ -14,6 +14,7 @@
 pub mod device;
 pub mod emg;
 pub mod error;
+mod handle;
 mod out_ptr;
 mod reasons;
 pub mod types;

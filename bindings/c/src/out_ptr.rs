@@ -1,5 +1,5 @@
-//! What a call hands back through the caller's pointers: a value, or a new
-//! handle. NULL is refused before anything is done.
+//! What a call hands back through the caller's pointers. NULL is refused
+//! before anything is written.
 
 use crate::error::{Failure, boundary, null_argument, tendon_result};
 
@@ -38,24 +38,5 @@ pub(crate) unsafe fn fill<T>(
 ) -> tendon_result {
     boundary(function, || unsafe {
         write_out(function, "out", out, value())
-    })
-}
-
-/// A constructor call: `*out` = a new handle on what `make` made, NULL when
-/// it fails. The handle is never freed (the tombstone its kind keeps).
-///
-/// # Safety
-/// `out` is NULL or valid for writes of a pointer.
-pub(crate) unsafe fn new_handle<T>(
-    function: &str,
-    out: *mut *mut T,
-    make: impl FnOnce() -> Result<T, Failure>,
-) -> tendon_result {
-    boundary(function, || {
-        // SAFETY: the caller's storage for a pointer, once not NULL.
-        unsafe { write_out(function, "out", out, std::ptr::null_mut())? };
-        let handle = Box::into_raw(Box::new(make()?));
-        unsafe { out.write_unaligned(handle) };
-        Ok(())
     })
 }

@@ -14,9 +14,9 @@ use protocol::CommandLimits;
 
 /// `From` between a device type and its C mirror, from one list of fields.
 /// Both sides are destructured without `..`, so a field added to either is
-/// a compile error here until it is listed. The bracket gives the C-only
-/// fields a versioned struct begins with; a field of another C type names its
-/// conversion to C (and, with `<=>`, back).
+/// a compile error here until it is listed. A field of another C type names
+/// its conversion to C (and, with `<=>`, back); a `versioned` mirror begins
+/// with `struct_size` and `version`, which C alone has.
 macro_rules! mirror {
     (@convert $field:ident) => {
         $field
@@ -24,35 +24,41 @@ macro_rules! mirror {
     (@convert $field:ident, $convert:expr) => {
         ($convert)($field)
     };
-    (
-        $rust:ident => $c:ident $([$($head:ident: $head_value:expr),* $(,)?])? {
-            $($field:ident $(: $to_c:expr)?),* $(,)?
-        }
-    ) => {
+    (@to_c $rust:ident, $c:ident, [$($head:ident: $head_value:expr),*] {
+        $($field:ident $(: $to_c:expr)?),* $(,)?
+    }) => {
         impl From<$rust> for $c {
             fn from(r: $rust) -> Self {
                 let $rust { $($field),* } = r;
                 Self {
-                    $($($head: $head_value,)*)?
+                    $($head: $head_value,)*
                     $($field: mirror!(@convert $field $(, $to_c)?)),*
                 }
             }
         }
     };
-    (
-        $rust:ident <=> $c:ident $([$($head:ident: $head_value:expr),* $(,)?])? {
-            $($field:ident $(: $to_c:expr, $to_rust:expr)?),* $(,)?
-        }
-    ) => {
-        mirror!($rust => $c $([$($head: $head_value),*])? {
-            $($field $(: $to_c)?),*
-        });
+    (@both $rust:ident, $c:ident, [$($head:ident: $head_value:expr),*] {
+        $($field:ident $(: $to_c:expr, $to_rust:expr)?),* $(,)?
+    }) => {
+        mirror!(@to_c $rust, $c, [$($head: $head_value),*] { $($field $(: $to_c)?),* });
         impl From<$c> for $rust {
             fn from(c: $c) -> Self {
-                let $c { $($($head: _,)*)? $($field),* } = c;
+                let $c { $($head: _,)* $($field),* } = c;
                 Self { $($field: mirror!(@convert $field $(, $to_rust)?)),* }
             }
         }
+    };
+    ($rust:ident <=> versioned $c:ident { $($fields:tt)* }) => {
+        mirror!(@both $rust, $c, [
+            struct_size: size_of::<Self>() as u32,
+            version: <Self as crate::versioned::Versioned>::VERSION
+        ] { $($fields)* });
+    };
+    ($rust:ident <=> $c:ident { $($fields:tt)* }) => {
+        mirror!(@both $rust, $c, [] { $($fields)* });
+    };
+    ($rust:ident => $c:ident { $($fields:tt)* }) => {
+        mirror!(@to_c $rust, $c, [] { $($fields)* });
     };
 }
 
@@ -109,10 +115,7 @@ pub struct tendon_device_config {
     pub command_limits: tendon_command_limits,
 }
 
-mirror!(LinkConfig <=> tendon_device_config [
-    struct_size: size_of::<Self>() as u32,
-    version: TENDON_DEVICE_CONFIG_VERSION,
-] {
+mirror!(LinkConfig <=> versioned tendon_device_config {
     sample_period_ns,
     samples_per_tick,
     lost_after_misses,
@@ -332,10 +335,7 @@ pub struct tendon_emg_settings {
     pub mvc_mv: f64,
 }
 
-mirror!(EnvelopeSettings <=> tendon_emg_settings [
-    struct_size: size_of::<Self>() as u32,
-    version: TENDON_EMG_SETTINGS_VERSION,
-] {
+mirror!(EnvelopeSettings <=> versioned tendon_emg_settings {
     high_pass_hz,
     low_pass_hz,
     mvc_mv,
