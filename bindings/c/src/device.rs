@@ -13,7 +13,7 @@ use crate::error::{
     TENDON_E_WRONG_THREAD, boundary, fail, null_argument, tendon_result,
 };
 use crate::handle::{checked, handle, new_handle};
-use crate::out_ptr::{check_out, fill};
+use crate::out_ptr::{check_out, fill_default};
 use crate::types::{tendon_counters, tendon_device_config, tendon_event, tendon_link_status};
 use crate::versioned::read_versioned;
 use device::{CheckMeasurement, DeviceLink, LinkConfig, Measurement};
@@ -216,11 +216,7 @@ fn open_failure(function: &str, instance: &str, e: OpenError) -> Failure {
 pub unsafe extern "C" fn tendon_device_config_default(
     out: *mut tendon_device_config,
 ) -> tendon_result {
-    unsafe {
-        fill("tendon_device_config_default", out, || {
-            tendon_device_config::from(LinkConfig::default())
-        })
-    }
+    unsafe { fill_default::<LinkConfig, _>("tendon_device_config_default", out) }
 }
 
 /// Opens the link of `instance` (the tendond instance, e.g. "default") as

@@ -11,7 +11,7 @@ use crate::error::{
     Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, tendon_result,
 };
 use crate::handle::{checked, handle, new_handle};
-use crate::out_ptr::{check_out, fill};
+use crate::out_ptr::{check_out, fill_default};
 use crate::types::tendon_emg_settings;
 use crate::versioned::read_versioned;
 use device::emg::{Envelope, EnvelopeSettings};
@@ -96,11 +96,7 @@ unsafe fn on_envelope(
 pub unsafe extern "C" fn tendon_emg_settings_default(
     out: *mut tendon_emg_settings,
 ) -> tendon_result {
-    unsafe {
-        fill("tendon_emg_settings_default", out, || {
-            tendon_emg_settings::from(EnvelopeSettings::default())
-        })
-    }
+    unsafe { fill_default::<EnvelopeSettings, _>("tendon_emg_settings_default", out) }
 }
 
 /// The caller's settings, read only as far as its `struct_size` says.

@@ -27,16 +27,15 @@ pub(crate) unsafe fn write_out<T>(
     Ok(())
 }
 
-/// A `*_default` call: `*out` = `value()`.
+/// A `*_default` call: `*out` = the C struct of `R::default()`.
 ///
 /// # Safety
-/// `out` is NULL or valid for writes of a `T`.
-pub(crate) unsafe fn fill<T>(
+/// `out` is NULL or valid for writes of a `C`.
+pub(crate) unsafe fn fill_default<R: Default, C: From<R>>(
     function: &str,
-    out: *mut T,
-    value: impl FnOnce() -> T,
+    out: *mut C,
 ) -> tendon_result {
     boundary(function, || unsafe {
-        write_out(function, "out", out, value())
+        write_out(function, "out", out, C::from(R::default()))
     })
 }
