@@ -8,9 +8,10 @@
 //! (`TENDON_E_CLOSED`).
 
 use crate::error::{
-    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, null_argument,
-    tendon_result,
+    Failure, TENDON_E_ARGUMENT, TENDON_E_BUSY, TENDON_E_CLOSED, boundary, fail, tendon_result,
 };
+use crate::handle::{checked, handle, new_handle};
+use crate::out_ptr::{check_out, fill_default};
 use crate::types::tendon_emg_settings;
 use crate::versioned::read_versioned;
 use device::emg::{Envelope, EnvelopeSettings};
@@ -38,6 +39,8 @@ pub struct tendon_emg_envelope {
     envelope: UnsafeCell<Option<Box<Envelope>>>,
 }
 
+handle!(tendon_emg_envelope, ENVELOPE_MAGIC, "envelope");
+
 /// Holds `busy` for one call, and gives it back however the call ends.
 struct InUse<'a>(&'a AtomicBool);
 
@@ -55,18 +58,7 @@ unsafe fn held<'a>(
     function: &str,
     handle: *mut tendon_emg_envelope,
 ) -> Result<(InUse<'a>, &'a mut Option<Box<Envelope>>), Failure> {
-    // SAFETY: NULL is refused; any other pointer came from
-    // tendon_emg_envelope_new, whose allocation is never freed.
-    let Some(h) = (unsafe { handle.as_ref() }) else {
-        return Err(null_argument(function, "envelope"));
-    };
-    if h.magic != ENVELOPE_MAGIC {
-        return Err(fail(
-            function,
-            TENDON_E_ARGUMENT,
-            format_args!("envelope is not a tendon_emg_envelope handle"),
-        ));
-    }
+    let h = unsafe { checked(function, handle) }?;
     if h.busy.swap(true, Ordering::Acquire) {
         return Err(fail(
             function,
@@ -79,6 +71,22 @@ unsafe fn held<'a>(
     Ok((guard, unsafe { &mut *h.envelope.get() }))
 }
 
+/// A call on the envelope behind `handle`, not yet freed: `body`, inside
+/// the boundary, with the envelope held.
+///
+/// # Safety
+/// As [`held`].
+unsafe fn on_envelope(
+    function: &str,
+    handle: *mut tendon_emg_envelope,
+    body: impl FnOnce(&mut Envelope) -> Result<(), Failure>,
+) -> tendon_result {
+    boundary(function, || {
+        let (_in_use, slot) = unsafe { held(function, handle) }?;
+        body(slot.as_deref_mut().ok_or_else(|| freed(function))?)
+    })
+}
+
 /// Fills `*out` with DEVICE.md's chain (high-pass 20 Hz, low-pass 6 Hz,
 /// mvc 0.798 mV), with `struct_size` and `version` set.
 ///
@@ -88,15 +96,7 @@ unsafe fn held<'a>(
 pub unsafe extern "C" fn tendon_emg_settings_default(
     out: *mut tendon_emg_settings,
 ) -> tendon_result {
-    const F: &str = "tendon_emg_settings_default";
-    boundary(F, || {
-        if out.is_null() {
-            return Err(null_argument(F, "out"));
-        }
-        // SAFETY: not NULL; the caller's storage.
-        unsafe { out.write_unaligned(tendon_emg_settings::from(&EnvelopeSettings::default())) };
-        Ok(())
-    })
+    unsafe { fill_default::<EnvelopeSettings, _>("tendon_emg_settings_default", out) }
 }
 
 /// The caller's settings, read only as far as its `struct_size` says.
@@ -108,7 +108,7 @@ unsafe fn settings(
     s: *const tendon_emg_settings,
 ) -> Result<EnvelopeSettings, Failure> {
     let s = unsafe { read_versioned(function, s) }?;
-    Ok(EnvelopeSettings::from(&s))
+    Ok(EnvelopeSettings::from(s))
 }
 
 /// A new envelope for raw EMG at `sample_rate_hz`, from a zero state.
@@ -127,26 +127,22 @@ pub unsafe extern "C" fn tendon_emg_envelope_new(
     out: *mut *mut tendon_emg_envelope,
 ) -> tendon_result {
     const F: &str = "tendon_emg_envelope_new";
-    boundary(F, || unsafe {
-        if out.is_null() {
-            return Err(null_argument(F, "out"));
-        }
-        out.write_unaligned(std::ptr::null_mut());
-        let settings = if settings.is_null() {
-            EnvelopeSettings::default()
-        } else {
-            self::settings(F, settings)?
-        };
-        let envelope = Envelope::new(sample_rate_hz, settings)
-            .map_err(|e| fail(F, TENDON_E_ARGUMENT, format_args!("{e}")))?;
-        let handle = Box::new(tendon_emg_envelope {
-            magic: ENVELOPE_MAGIC,
-            busy: AtomicBool::new(false),
-            envelope: UnsafeCell::new(Some(Box::new(envelope))),
-        });
-        out.write_unaligned(Box::into_raw(handle));
-        Ok(())
-    })
+    unsafe {
+        new_handle(F, out, || {
+            let settings = if settings.is_null() {
+                EnvelopeSettings::default()
+            } else {
+                self::settings(F, settings)?
+            };
+            let envelope = Envelope::new(sample_rate_hz, settings)
+                .map_err(|e| fail(F, TENDON_E_ARGUMENT, format_args!("{e}")))?;
+            Ok(tendon_emg_envelope {
+                magic: ENVELOPE_MAGIC,
+                busy: AtomicBool::new(false),
+                envelope: UnsafeCell::new(Some(Box::new(envelope))),
+            })
+        })
+    }
 }
 
 /// Filters one raw sample `raw_mv`; `*envelope_out` = the normalised
@@ -164,20 +160,17 @@ pub unsafe extern "C" fn tendon_emg_envelope_push(
     envelope_out: *mut f64,
 ) -> tendon_result {
     const F: &str = "tendon_emg_envelope_push";
-    boundary(F, || unsafe {
-        let (_in_use, slot) = held(F, envelope)?;
-        let Some(e) = slot.as_mut() else {
-            return Err(freed(F));
-        };
-        if envelope_out.is_null() {
-            return Err(null_argument(F, "envelope_out"));
-        }
-        let v = e
-            .try_push(raw_mv)
-            .map_err(|err| fail(F, TENDON_E_ARGUMENT, format_args!("{err}")))?;
-        envelope_out.write_unaligned(v);
-        Ok(())
-    })
+    unsafe {
+        on_envelope(F, envelope, |e| {
+            check_out(F, "envelope_out", envelope_out)?;
+            let v = e
+                .try_push(raw_mv)
+                .map_err(|err| fail(F, TENDON_E_ARGUMENT, format_args!("{err}")))?;
+            // SAFETY: not NULL; the caller's storage for a double.
+            envelope_out.write_unaligned(v);
+            Ok(())
+        })
+    }
 }
 
 /// Back to the zero state of tendon_emg_envelope_new (a new session).
@@ -188,12 +181,12 @@ pub unsafe extern "C" fn tendon_emg_envelope_push(
 pub unsafe extern "C" fn tendon_emg_envelope_reset(
     envelope: *mut tendon_emg_envelope,
 ) -> tendon_result {
-    const F: &str = "tendon_emg_envelope_reset";
-    boundary(F, || unsafe {
-        let (_in_use, slot) = held(F, envelope)?;
-        slot.as_mut().ok_or_else(|| freed(F))?.reset();
-        Ok(())
-    })
+    unsafe {
+        on_envelope("tendon_emg_envelope_reset", envelope, |e| {
+            e.reset();
+            Ok(())
+        })
+    }
 }
 
 /// Frees the envelope; NULL is allowed (TENDON_OK). Its handle stays
