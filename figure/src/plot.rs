@@ -295,6 +295,25 @@ pub struct Panel {
     pub reference_lines: Vec<(f64, String)>,
 }
 
+impl Panel {
+    /// An empty panel with its title and axis labels.
+    pub fn new(title: &str, x_label: &str, y_label: &str) -> Self {
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            ..Self::default()
+        }
+    }
+
+    /// The same panel with a horizontal line at a force threshold, labelled in N.
+    pub fn with_threshold_n(mut self, threshold_n: f64) -> Self {
+        self.reference_lines
+            .push((threshold_n, format!("{threshold_n:.0} N")));
+        self
+    }
+}
+
 /// Colours for the series of a panel, in order.
 pub const PALETTE: [RGBColor; 5] = [
     RGBColor(31, 119, 180),

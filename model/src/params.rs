@@ -356,6 +356,15 @@ impl Params {
         toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
     }
 
+    /// A copy with one change, held to exactly the rules of the file key it
+    /// changes (a command-line override of a parameter).
+    pub fn overridden(&self, change: impl FnOnce(&mut Params)) -> Result<Params, ParamError> {
+        let mut changed = self.clone();
+        change(&mut changed);
+        changed.validate()?;
+        Ok(changed)
+    }
+
     /// Checks every number against the range in which the model is defined.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.broken_rules()

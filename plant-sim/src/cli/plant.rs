@@ -63,22 +63,17 @@ impl PlantArgs {
             }
             None => (Params::default(), ControlLimits::default()),
         };
-        // Overrides go through the parameter validation so that an option is
-        // held to exactly the rules of the file key it replaces.
+        let overridden = |plant: &Params, option, change: &dyn Fn(&mut Params)| {
+            plant
+                .overridden(change)
+                .map_err(|source| PlantError::Override { option, source })
+        };
         let mut plant = params.clone();
         if let Some(mass_kg) = self.mass {
-            plant.body.mass_kg = mass_kg;
-            plant.validate().map_err(|source| PlantError::Override {
-                option: "--mass",
-                source,
-            })?;
+            plant = overridden(&plant, "--mass", &|p| p.body.mass_kg = mass_kg)?;
         }
         if let Some(dt_s) = self.dt {
-            plant.integration.dt_s = dt_s;
-            plant.validate().map_err(|source| PlantError::Override {
-                option: "--dt",
-                source,
-            })?;
+            plant = overridden(&plant, "--dt", &|p| p.integration.dt_s = dt_s)?;
         }
         let model = Model::new(&plant);
         let timing = Timing {

@@ -157,14 +157,16 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
 /// The controller of the run: it believes the parameters as configured,
 /// with its own mass, and the options' sources and solver.
 fn controller_setup(args: &SimulateArgs, plant: &Plant) -> Result<ControllerSetup, CliError> {
-    let mut beliefs = plant.params.clone();
-    if let Some(mass_kg) = args.controller_mass {
-        beliefs.body.mass_kg = mass_kg;
-        beliefs.validate().map_err(|source| CliError::Override {
-            option: "--controller-mass",
-            source,
-        })?;
-    }
+    let beliefs = match args.controller_mass {
+        Some(mass_kg) => plant
+            .params
+            .overridden(|p| p.body.mass_kg = mass_kg)
+            .map_err(|source| CliError::Override {
+                option: "--controller-mass",
+                source,
+            })?,
+        None => plant.params.clone(),
+    };
     let mut setup = ControllerSetup {
         kind: args.controller,
         config: control::ControllerConfig::with_limits(plant.limits.clone())

@@ -204,22 +204,16 @@ mod tests {
                 FaultKind::Stale
             ]
         );
-        assert!(matches!(
-            "nan".parse::<Fault>(),
-            Err(FaultParseError::Shape(_))
-        ));
-        assert!(matches!(
-            "boom@3".parse::<Fault>(),
-            Err(FaultParseError::Kind(_))
-        ));
-        assert!(matches!(
-            "nan@0".parse::<Fault>(),
-            Err(FaultParseError::Sequence(_))
-        ));
-        assert!(matches!(
-            "nan@x".parse::<Fault>(),
-            Err(FaultParseError::Sequence(_))
-        ));
+        let refusal = |text: &str| match text.parse::<Fault>() {
+            Err(FaultParseError::Shape(_)) => "shape",
+            Err(FaultParseError::Kind(_)) => "kind",
+            Err(FaultParseError::Sequence(_)) => "sequence",
+            Ok(_) => "accepted",
+        };
+        assert_eq!(
+            ["nan", "boom@3", "nan@0", "nan@x"].map(refusal),
+            ["shape", "kind", "sequence", "sequence"]
+        );
     }
 
     #[test]

@@ -109,32 +109,28 @@ pub fn time_series(out: &Path, threshold_n: f64) -> Result<(), FigureError> {
     let amplitudes = [0.6, 0.8, 1.0];
     let hops = 4;
     let mut panels = vec![
-        Panel {
-            title: "Excitation (dashed) and activation, T = 0.4 s".into(),
-            x_label: "time [s]".into(),
-            y_label: "u, a".into(),
-            ..Panel::default()
-        },
-        Panel {
-            title: "Tendon force: no assistance (dashed) and NMPC".into(),
-            x_label: "time [s]".into(),
-            y_label: "F_T [N]".into(),
-            reference_lines: vec![(threshold_n, format!("{threshold_n:.0} N"))],
-            ..Panel::default()
-        },
-        Panel {
-            title: "Tendon force: constrained predictive PD".into(),
-            x_label: "time [s]".into(),
-            y_label: "F_T [N]".into(),
-            reference_lines: vec![(threshold_n, format!("{threshold_n:.0} N"))],
-            ..Panel::default()
-        },
-        Panel {
-            title: "Actuator force: NMPC (solid) and constrained PD (dashed)".into(),
-            x_label: "time [s]".into(),
-            y_label: "F_ac [N]".into(),
-            ..Panel::default()
-        },
+        Panel::new(
+            "Excitation (dashed) and activation, T = 0.4 s",
+            "time [s]",
+            "u, a",
+        ),
+        Panel::new(
+            "Tendon force: no assistance (dashed) and NMPC",
+            "time [s]",
+            "F_T [N]",
+        )
+        .with_threshold_n(threshold_n),
+        Panel::new(
+            "Tendon force: constrained predictive PD",
+            "time [s]",
+            "F_T [N]",
+        )
+        .with_threshold_n(threshold_n),
+        Panel::new(
+            "Actuator force: NMPC (solid) and constrained PD (dashed)",
+            "time [s]",
+            "F_ac [N]",
+        ),
     ];
     for (i, a) in amplitudes.into_iter().enumerate() {
         let c = Condition::new(a, 0.4, hops);
