@@ -282,6 +282,13 @@ pub fn percentile_curve(h: &Histogram) -> Vec<(f64, f64)> {
 mod tests {
     use super::*;
 
+    /// The .hgrm text of a histogram.
+    fn exported(h: &Histogram) -> String {
+        let mut out = Vec::new();
+        write_hgrm(h, &mut out).unwrap();
+        String::from_utf8(out).unwrap()
+    }
+
     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
     enum Two {
         Wakeup,
@@ -320,9 +327,7 @@ mod tests {
     #[test]
     fn hgrm_has_the_header_rows_and_footer() {
         let s = filled();
-        let mut out = Vec::new();
-        write_hgrm(s.get(Two::Wakeup), &mut out).unwrap();
-        let text = String::from_utf8(out).unwrap();
+        let text = exported(s.get(Two::Wakeup));
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(
             lines[0].split_whitespace().collect::<Vec<_>>(),
@@ -347,9 +352,7 @@ mod tests {
     #[test]
     fn hgrm_values_percentiles_and_total_count_never_decrease() {
         let s = filled();
-        let mut out = Vec::new();
-        write_hgrm(s.get(Two::Wakeup), &mut out).unwrap();
-        let text = String::from_utf8(out).unwrap();
+        let text = exported(s.get(Two::Wakeup));
         let rows: Vec<(f64, f64, u64)> = rows(&text)
             .iter()
             .map(|f| {
@@ -388,9 +391,7 @@ mod tests {
     #[test]
     fn an_empty_histogram_still_exports() {
         let s = StageHistograms::<Two>::new(1_000_000).unwrap();
-        let mut out = Vec::new();
-        write_hgrm(s.get(Two::Update), &mut out).unwrap();
-        let text = String::from_utf8(out).unwrap();
+        let text = exported(s.get(Two::Update));
         assert!(text.contains("Total count    =            0]"));
         assert_eq!(Percentiles::of(s.get(Two::Update)), Percentiles::default());
     }
