@@ -287,13 +287,30 @@ pub fn open_wakeup_service(
         })
 }
 
+/// One of the project's services as iceoryx2 opens it: its data and its
+/// wake-up service, held open as long as a port on them lives (declared
+/// after the ports, so dropped after them).
+struct OpenService<T: Debug + ZeroCopySend + 'static> {
+    name: String,
+    data: publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    wakeup: event::PortFactory<ipc::Service>,
+}
+
+impl<T: Debug + ZeroCopySend + 'static> OpenService<T> {
+    fn open(node: &Node<ipc::Service>, name: &str) -> Result<Self, OpenError> {
+        Ok(Self {
+            name: name.to_owned(),
+            data: open_data_service::<T>(node, name)?,
+            wakeup: open_wakeup_service(node, name)?,
+        })
+    }
+}
+
 /// The sending end of one service: publisher plus wake-up notifier.
 pub struct LatestPublisher<T: Debug + ZeroCopySend + 'static> {
-    name: String,
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
-    _data: publish_subscribe::PortFactory<ipc::Service, T, ()>,
-    _wakeup: event::PortFactory<ipc::Service>,
+    service: OpenService<T>,
 }
 
 /// Why a message could not be published.
@@ -310,7 +327,7 @@ pub enum PublishError {
 impl<T: Debug + ZeroCopySend + Copy + 'static> LatestPublisher<T> {
     /// The service name this publishes on.
     pub fn name(&self) -> &str {
-        &self.name
+        &self.service.name
     }
 
     /// Writes `value` straight into shared memory, sends it, then wakes the
@@ -329,10 +346,10 @@ pub fn open_latest_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
     node: &Node<ipc::Service>,
     name: &str,
 ) -> Result<LatestPublisher<T>, OpenError> {
-    let data = open_data_service::<T>(node, name)?;
-    let wakeup = open_wakeup_service(node, name)?;
-    let publisher = create_publisher(&data, name)?;
-    let notifier = wakeup
+    let service = OpenService::<T>::open(node, name)?;
+    let publisher = create_publisher(&service.data, name)?;
+    let notifier = service
+        .wakeup
         .notifier_builder()
         .create()
         .map_err(|source| OpenError::Notifier {
@@ -340,11 +357,9 @@ pub fn open_latest_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
             source,
         })?;
     Ok(LatestPublisher {
-        name: name.to_owned(),
         publisher,
         notifier,
-        _data: data,
-        _wakeup: wakeup,
+        service,
     })
 }
 
@@ -352,11 +367,9 @@ pub fn open_latest_publisher<T: Debug + ZeroCopySend + Copy + 'static>(
 /// buffer is 1 ([`open_latest_subscriber`]: the newest value) or a queue
 /// ([`open_queue_subscriber`]: every sample, oldest first).
 pub struct LatestSubscriber<T: Debug + ZeroCopySend + 'static> {
-    name: String,
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
-    _data: publish_subscribe::PortFactory<ipc::Service, T, ()>,
-    _wakeup: event::PortFactory<ipc::Service>,
+    service: OpenService<T>,
 }
 
 /// Why [`LatestSubscriber::wait_newest`] failed.
@@ -371,7 +384,7 @@ pub enum WaitError {
 impl<T: Debug + ZeroCopySend + Copy + 'static> LatestSubscriber<T> {
     /// The service name this subscribes to.
     pub fn name(&self) -> &str {
-        &self.name
+        &self.service.name
     }
 
     /// The wake-up listener, to attach to a `WaitSet`.
@@ -456,10 +469,10 @@ fn open_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
     name: &str,
     buffer: usize,
 ) -> Result<LatestSubscriber<T>, OpenError> {
-    let data = open_data_service::<T>(node, name)?;
-    let wakeup = open_wakeup_service(node, name)?;
-    let subscriber = create_subscriber(&data, name, buffer)?;
-    let listener = wakeup
+    let service = OpenService::<T>::open(node, name)?;
+    let subscriber = create_subscriber(&service.data, name, buffer)?;
+    let listener = service
+        .wakeup
         .listener_builder()
         .create()
         .map_err(|source| OpenError::Listener {
@@ -467,10 +480,8 @@ fn open_subscriber<T: Debug + ZeroCopySend + Copy + 'static>(
             source,
         })?;
     Ok(LatestSubscriber {
-        name: name.to_owned(),
         subscriber,
         listener,
-        _data: data,
-        _wakeup: wakeup,
+        service,
     })
 }
