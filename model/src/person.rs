@@ -69,7 +69,7 @@ impl Hop {
 
 /// How a person hops, per PERSON.md: the steady half sine (A, T) and how
 /// the hops depart from it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PersonConfig {
     /// A.
