@@ -1,8 +1,11 @@
 //! `plant-sim calibrate` as a user runs it: a session simulated from a known
 //! subject gives that subject back, and a broken trace gets a clear refusal.
 
+mod common;
+
+use common::{A_T, EPS_TOE, F0, K_T, L_TS, MASS_KG, R};
 use std::process::Output;
-use testkit::{Scratch, stderr};
+use testkit::{Scratch, stderr, words};
 
 fn plant_sim(args: &[&str]) -> Output {
     testkit::run(env!("CARGO_BIN_EXE_plant-sim"), args)
@@ -23,45 +26,54 @@ struct Subject {
     tendon_stiffness: f64,
 }
 
-const REFERENCE_MASS_KG: f64 = 35.0;
-const REFERENCE_LEVER_RATIO: f64 = 1.0 / 3.0;
-const REFERENCE_F0_N: f64 = 4000.0;
-const REFERENCE_SLACK_M: f64 = 0.2937;
-const REFERENCE_TOE_EXPONENT: f64 = 129.0;
-const REFERENCE_TOE_STRAIN: f64 = 0.0123;
-const TOE_SCALE: f64 = 0.05821;
+/// 8–20 % off the reference in every parameter: the subject of the sessions
+/// that are not about the range of subjects.
+const OFF_THE_REFERENCE: [f64; 5] = [1.2, 1.08, 0.875, 1.055, 1.10];
 
 impl Subject {
+    /// The factors in the order of the fields.
+    fn of(
+        [
+            mass,
+            lever_ratio,
+            max_isometric_force,
+            tendon_slack_length,
+            tendon_stiffness,
+        ]: [f64; 5],
+    ) -> Self {
+        Subject {
+            mass,
+            lever_ratio,
+            max_isometric_force,
+            tendon_slack_length,
+            tendon_stiffness,
+        }
+    }
+
     fn toml(&self) -> String {
         format!(
             "[muscle]\nmax_isometric_force = {}\ntendon_slack_length = {}\n\n[muscle.tendon]\ntoe_exponent = {}\ntoe_strain = {}\n\n[body]\nmass = {}\nlever_ratio = {}\n",
-            REFERENCE_F0_N * self.max_isometric_force,
-            REFERENCE_SLACK_M * self.tendon_slack_length,
-            REFERENCE_TOE_EXPONENT * self.tendon_stiffness,
-            REFERENCE_TOE_STRAIN / self.tendon_stiffness,
-            REFERENCE_MASS_KG * self.mass,
-            REFERENCE_LEVER_RATIO * self.lever_ratio,
+            F0 * self.max_isometric_force,
+            L_TS * self.tendon_slack_length,
+            K_T * self.tendon_stiffness,
+            EPS_TOE / self.tendon_stiffness,
+            MASS_KG * self.mass,
+            R * self.lever_ratio,
         )
     }
 
     /// The true values under the names of the JSON report.
     fn truth(&self) -> [(&'static str, f64); 5] {
-        let k_t = REFERENCE_TOE_EXPONENT * self.tendon_stiffness;
-        let toe_strain = REFERENCE_TOE_STRAIN / self.tendon_stiffness;
+        let k_t = K_T * self.tendon_stiffness;
+        let toe_strain = EPS_TOE / self.tendon_stiffness;
         [
-            ("mass_kg", REFERENCE_MASS_KG * self.mass),
-            ("lever_ratio", REFERENCE_LEVER_RATIO * self.lever_ratio),
-            (
-                "max_isometric_force_n",
-                REFERENCE_F0_N * self.max_isometric_force,
-            ),
-            (
-                "tendon_slack_length_m",
-                REFERENCE_SLACK_M * self.tendon_slack_length,
-            ),
+            ("mass_kg", MASS_KG * self.mass),
+            ("lever_ratio", R * self.lever_ratio),
+            ("max_isometric_force_n", F0 * self.max_isometric_force),
+            ("tendon_slack_length_m", L_TS * self.tendon_slack_length),
             (
                 "tendon_normalized_stiffness",
-                TOE_SCALE * k_t * (k_t * toe_strain).exp(),
+                A_T * k_t * (k_t * toe_strain).exp(),
             ),
         ]
     }
@@ -97,85 +109,24 @@ fn calibrate_has_help_naming_its_options() {
 fn a_simulated_subject_comes_back_within_two_percent_from_the_defaults() {
     let scratch = Scratch::new("plant-sim-calib", "recover");
     // Mass 20 % off, the lever ratio and the muscle 5–15 % off, in both
-    // directions; open loop and
-    // with an actuator in the loop (which the mass fit must account for).
-    let cases: [(Subject, [&str; 6]); 4] = [
-        (
-            Subject {
-                mass: 1.2,
-                lever_ratio: 1.08,
-                max_isometric_force: 0.875,
-                tendon_slack_length: 1.055,
-                tendon_stiffness: 1.10,
-            },
-            [
-                "--amplitude",
-                "1",
-                "--period",
-                "0.4",
-                "--controller",
-                "none",
-            ],
-        ),
-        (
-            Subject {
-                mass: 0.8,
-                lever_ratio: 1.10,
-                max_isometric_force: 1.125,
-                tendon_slack_length: 0.92,
-                tendon_stiffness: 0.87,
-            },
-            [
-                "--amplitude",
-                "1",
-                "--period",
-                "0.4",
-                "--controller",
-                "none",
-            ],
-        ),
-        (
-            Subject {
-                mass: 1.2,
-                lever_ratio: 1.12,
-                max_isometric_force: 1.10,
-                tendon_slack_length: 0.93,
-                tendon_stiffness: 1.15,
-            },
-            [
-                "--amplitude",
-                "0.7",
-                "--period",
-                "0.5",
-                "--controller",
-                "pd",
-            ],
-        ),
-        (
-            Subject {
-                mass: 0.8,
-                lever_ratio: 0.94,
-                max_isometric_force: 0.90,
-                tendon_slack_length: 1.08,
-                tendon_stiffness: 0.90,
-            },
-            [
-                "--amplitude",
-                "0.9",
-                "--period",
-                "0.35",
-                "--controller",
-                "nmpc",
-            ],
-        ),
+    // directions; open loop and with an actuator in the loop (which the mass
+    // fit must account for). Factors on mass, lever ratio, F0, slack length
+    // and stiffness, in the order of `Subject::of`.
+    #[rustfmt::skip]
+    let cases = [
+        (OFF_THE_REFERENCE, "--amplitude 1 --period 0.4 --controller none"),
+        ([0.8, 1.10, 1.125, 0.92, 0.87], "--amplitude 1 --period 0.4 --controller none"),
+        ([1.2, 1.12, 1.10, 0.93, 1.15], "--amplitude 0.7 --period 0.5 --controller pd"),
+        ([0.8, 0.94, 0.90, 1.08, 0.90], "--amplitude 0.9 --period 0.35 --controller nmpc"),
     ];
-    for (i, (subject, condition)) in cases.iter().enumerate() {
+    for (i, (factors, condition)) in cases.into_iter().enumerate() {
+        let subject = Subject::of(factors);
         let truth_file = scratch.path(&format!("subject-{i}.toml"));
         let trace = scratch.path(&format!("session-{i}.csv"));
         let fitted = scratch.path(&format!("fitted-{i}.toml"));
         std::fs::write(&truth_file, subject.toml()).unwrap();
         let mut simulate = vec!["simulate", "--params", &truth_file, "--hops", "3", "--json"];
-        simulate.extend_from_slice(condition);
+        simulate.extend(words(condition));
         let truth_peaks = peaks(&plant_sim(&[&simulate[..], &["--trace", &trace]].concat()));
 
         let report = json(&plant_sim(&[
@@ -249,17 +200,13 @@ fn refused(scratch: &Scratch, name: &str, text: &str, expected: &str) {
 fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
     let scratch = Scratch::new("plant-sim-calib", "refuse");
     let session = scratch.path("session.csv");
-    let o = plant_sim(&[
-        "simulate",
-        "--amplitude",
-        "1",
-        "--period",
-        "0.4",
-        "--hops",
-        "2",
-        "--trace",
-        &session,
-    ]);
+    let o = plant_sim(
+        &[
+            &words("simulate --amplitude 1 --period 0.4 --hops 2 --trace")[..],
+            &[&session],
+        ]
+        .concat(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let good = std::fs::read_to_string(&session).unwrap();
     let lines: Vec<&str> = good.lines().collect();
@@ -268,58 +215,51 @@ fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
         copy[n - 1] = replacement;
         copy.join("\n")
     };
-    let header = lines[0];
-    let without_force = header.replace("tendon_force_n", "force");
-    refused(
-        &scratch,
+    // Line `n` with field `column` replaced by `value`.
+    let with_field = |n: usize, column: usize, value: &str| {
+        let mut fields: Vec<&str> = lines[n - 1].split(',').collect();
+        fields[column] = value;
+        with_line(n, &fields.join(","))
+    };
+    let refuse = |name: &str, text: &str, expected: &str| refused(&scratch, name, text, expected);
+    let without_force = lines[0].replace("tendon_force_n", "force");
+    refuse(
         "no-force.csv",
         &with_line(1, &without_force),
         "no column `tendon_force_n`",
     );
-    let mut fields: Vec<&str> = lines[99].split(',').collect();
-    fields[3] = "12o4.5";
-    refused(
-        &scratch,
+    refuse(
         "not-a-number.csv",
-        &with_line(100, &fields.join(",")),
+        &with_field(100, 3, "12o4.5"),
         "line 100: column `tendon_force_n`: `12o4.5`",
     );
-    fields[3] = "NaN";
-    refused(
-        &scratch,
+    refuse(
         "nan.csv",
-        &with_line(100, &fields.join(",")),
+        &with_field(100, 3, "NaN"),
         "line 100: column `tendon_force_n`: `NaN`",
     );
-    let mut fields: Vec<&str> = lines[499].split(',').collect();
-    fields[0] = "0.001";
-    refused(
-        &scratch,
+    refuse(
         "time-back.csv",
-        &with_line(500, &fields.join(",")),
+        &with_field(500, 0, "0.001"),
         "line 500: time 0.001 s",
     );
     let last = lines.len();
-    let mut fields: Vec<&str> = lines[last - 1].split(',').collect();
-    fields[0] = "1e300";
-    refused(
-        &scratch,
+    refuse(
         "span-1e300.csv",
-        &with_line(last, &fields.join(",")),
+        &with_field(last, 0, "1e300"),
         &format!(
             "line {last}: column `t_s`: time 1e300 s is 1e300 s after the first row's 0 s; a recording spans at most 14400 s (4 h)"
         ),
     );
-    refused(
-        &scratch,
+    refuse(
         "short-row.csv",
         &with_line(7, "0.1,0.2"),
         "line 7: 2 fields",
     );
-    refused(&scratch, "empty.csv", "", "empty");
+    refuse("empty.csv", "", "empty");
     // One hop: the session cut at 0.35 s, before the second burst.
     let one_hop: Vec<&str> = lines.iter().take(1 + 1400).copied().collect();
-    refused(&scratch, "one-hop.csv", &one_hop.join("\n"), "1 hop(s)");
+    refuse("one-hop.csv", &one_hop.join("\n"), "1 hop(s)");
     // No tendon force at all: the muscle parameters are not excited.
     let slack: Vec<String> = lines
         .iter()
@@ -333,7 +273,7 @@ fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
             f.join(",")
         })
         .collect();
-    refused(&scratch, "slack.csv", &slack.join("\n"), "not excited");
+    refuse("slack.csv", &slack.join("\n"), "not excited");
     let missing = scratch.path("missing.csv");
     let o = plant_sim(&["calibrate", "--trace", &missing]);
     assert_eq!(o.status.code(), Some(2));
@@ -342,29 +282,17 @@ fn a_corrupt_or_too_short_trace_is_refused_with_the_reason_and_exit_2() {
 
 /// A subject's session, simulated (3 hops, A 1, T 0.4 s).
 fn subject_session(scratch: &Scratch) -> String {
-    let subject = Subject {
-        mass: 1.2,
-        lever_ratio: 1.08,
-        max_isometric_force: 0.875,
-        tendon_slack_length: 1.055,
-        tendon_stiffness: 1.10,
-    };
+    let subject = Subject::of(OFF_THE_REFERENCE);
     let truth_file = scratch.path("subject.toml");
     let trace = scratch.path("session.csv");
     std::fs::write(&truth_file, subject.toml()).unwrap();
-    let o = plant_sim(&[
-        "simulate",
-        "--params",
-        &truth_file,
-        "--amplitude",
-        "1",
-        "--period",
-        "0.4",
-        "--hops",
-        "3",
-        "--trace",
-        &trace,
-    ]);
+    let o = plant_sim(
+        &[
+            &words("simulate --amplitude 1 --period 0.4 --hops 3")[..],
+            &["--params", &truth_file, "--trace", &trace],
+        ]
+        .concat(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     trace
 }

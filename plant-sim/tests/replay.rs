@@ -8,25 +8,21 @@
 //! were driven by anything else (the measured envelope, another force), the
 //! replay would drift away from the recorded tendon force.
 
+mod common;
+
+use common::{A_T, EPS_TOE, F0, G, K_T, L_TS, MASS_KG, R};
 use std::path::Path;
 use testkit::{Scratch, assert_success, words};
 
-const F0: f64 = 4000.0;
 const L_OPT: f64 = 0.0546;
-const L_TS: f64 = 0.2937;
 const V_MAX: f64 = 10.0 * L_OPT;
 const K1: f64 = 2.2;
 const K2: f64 = 1.0;
 const B: f64 = 0.1;
 const TAU_ACT: f64 = 0.091;
 const TAU_DEACT: f64 = 0.015;
-const G: f64 = 9.81;
-const R: f64 = 1.0 / 3.0;
 const K_PE: f64 = 3.4;
 const E0: f64 = 0.48;
-const A_T: f64 = 0.05821;
-const K_T: f64 = 129.0;
-const EPS_TOE: f64 = 0.0123;
 const FL: [[f64; 4]; 3] = [
     [
         0.8150671134243542,
@@ -207,7 +203,7 @@ fn simulate_trace(name: &str, extra: &str) -> Vec<Row> {
 #[test]
 fn an_open_loop_trace_replays_through_the_transcribed_plant() {
     let rows = simulate_trace("open", "--amplitude 1 --period 0.4 --hops 3");
-    let (worst_n, largest_n) = replay(&rows, 35.0, 0.00025);
+    let (worst_n, largest_n) = replay(&rows, MASS_KG, 0.00025);
     assert!(largest_n > 3000.0);
     assert!(worst_n < 0.5, "replay differs by {worst_n} N");
 }
