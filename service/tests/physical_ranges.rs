@@ -2,39 +2,23 @@
 //! read one table of physical ranges: a sample is accepted by both or by
 //! neither, so an accepted sample is never answered as rejected.
 
-use control::{Controller, ControllerConfig, ControllerKind};
-use model::{HalfSine, Params};
-use protocol::{PROTOCOL_VERSION, SampleLimits, SensorSample, check_sample_contents};
+mod common;
+
+use control::ControllerKind;
+use protocol::{SampleLimits, SensorSample, check_sample_contents};
 
 const NOW: u64 = 10_000_000_000;
 
 fn sample() -> SensorSample {
     SensorSample {
-        version: PROTOCOL_VERSION,
-        is_decision_tick: 1,
-        sequence: 7,
-        plant_session: 1,
-        publish_mono_ns: NOW - 50_000,
         plant_time_s: 0.6,
-        tendon_force_n: 1200.0,
-        mtu_length_m: 0.35,
-        mtu_velocity_mps: -0.2,
-        activation: 0.4,
-        excitation: 0.5,
-        applied_actuator_force_n: 0.0,
-        ..SensorSample::default()
+        ..testkit::samples::plausible_sample(7, 1, NOW)
     }
 }
 
 /// Whether the controller treats the sample's state as plausible.
 fn controller_accepts(s: &SensorSample) -> bool {
-    let mut c = Controller::new(
-        ControllerKind::Pd,
-        &ControllerConfig::default(),
-        &Params::default(),
-        HalfSine::new(1.0, 0.4),
-    )
-    .unwrap();
+    let mut c = common::default_controller(ControllerKind::Pd);
     c.update(&s.measurement());
     c.counters().rejected_observations == 0
 }

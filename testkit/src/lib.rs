@@ -4,12 +4,12 @@
 //! ([`cli`], [`json`]), the fuzz corpora checked ([`corpus`]), child
 //! processes that are always reaped ([`process`]) and whose logs explain a
 //! failure ([`logs`]), waiting with a deadline ([`wait`]), traces read back
-//! ([`trace`]), the watch stream judged ([`watch`]), a private iceoryx2
-//! sandbox per run ([`sandbox`]) and the machine a report ran on
-//! ([`machine`]). It depends on `protocol` (for the sandbox) and
-//! `serde_json` (for the programs' JSON output) and nothing above them, so
-//! that `model`, `control` and `protocol`'s own integration tests can take
-//! it as a dev-dependency.
+//! ([`trace`]), the watch stream judged ([`watch`]), a sample every check
+//! accepts ([`samples`]), a private iceoryx2 sandbox per run ([`sandbox`])
+//! and the machine a report ran on ([`machine`]). It depends on `protocol`
+//! (for the sandbox and the samples) and `serde_json` (for the programs'
+//! JSON output) and nothing above them, so that `model`, `control` and
+//! `protocol`'s own integration tests can take it as a dev-dependency.
 
 pub mod cli;
 pub mod corpus;
@@ -17,6 +17,7 @@ pub mod json;
 pub mod logs;
 pub mod machine;
 pub mod process;
+pub mod samples;
 pub mod sandbox;
 pub mod trace;
 pub mod wait;
