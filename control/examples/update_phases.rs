@@ -9,6 +9,11 @@
 //! Also prints the interior-point iterations of each triggered update,
 //! summed over its QPs.
 
+// The closed loop the allocation test runs, so that the phases timed here
+// are those of the updates it checks.
+#[path = "../tests/common.rs"]
+mod common;
+
 use control::{Controller, ControllerConfig, ControllerKind, QpSolver, UpdatePhase};
 use model::{HalfSine, Model, Params};
 use std::time::Instant;
@@ -76,46 +81,34 @@ fn closed_loop(config: &ControllerConfig) -> ([Vec<f64>; 4], Vec<u32>, f64) {
     let mut peak_n = 0.0f64;
     for round in 0..4 {
         controller.reset();
-        let mut s = plant.static_equilibrium();
-        let dt = plant.dt_s();
-        let mut force_n = 0.0;
-        for k in 0..(4.0 * excitation.period_s / dt) as usize {
-            let t = k as f64 * dt;
-            if k % 40 == 0 {
-                let o = control::measure_state(
-                    t,
-                    &s,
-                    plant.tendon_force_of(&s),
-                    excitation.at(t),
-                    force_n,
-                );
-                let mut phase_us = [0.0; 4];
-                let mut current: Option<(usize, Instant)> = None;
-                let started = Instant::now();
-                let command = controller.update_probed(&o, &mut |phase| {
-                    let now = Instant::now();
-                    if let Some((slot, since)) = current {
-                        phase_us[slot] += (now - since).as_secs_f64() * 1e6;
-                    }
-                    current = match phase {
-                        UpdatePhase::Prediction => Some((0, now)),
-                        UpdatePhase::Linearisation => Some((1, now)),
-                        UpdatePhase::QpSolve => Some((2, now)),
-                        UpdatePhase::Finished => None,
-                    };
-                });
-                phase_us[3] = started.elapsed().as_secs_f64() * 1e6;
-                force_n = command.actuator_force_n;
-                if command.triggered && round > 0 {
-                    for (v, us) in times.iter_mut().zip(phase_us) {
-                        v.push(us);
-                    }
-                    iterations.push(command.interior_point_iterations);
+        let steps = (4.0 * excitation.period_s / plant.dt_s()) as usize;
+        let decide = |o: &control::Measurement| {
+            let mut phase_us = [0.0; 4];
+            let mut current: Option<(usize, Instant)> = None;
+            let started = Instant::now();
+            let command = controller.update_probed(o, &mut |phase| {
+                let now = Instant::now();
+                if let Some((slot, since)) = current {
+                    phase_us[slot] += (now - since).as_secs_f64() * 1e6;
                 }
+                current = match phase {
+                    UpdatePhase::Prediction => Some((0, now)),
+                    UpdatePhase::Linearisation => Some((1, now)),
+                    UpdatePhase::QpSolve => Some((2, now)),
+                    UpdatePhase::Finished => None,
+                };
+            });
+            phase_us[3] = started.elapsed().as_secs_f64() * 1e6;
+            if command.triggered && round > 0 {
+                for (v, us) in times.iter_mut().zip(phase_us) {
+                    v.push(us);
+                }
+                iterations.push(command.interior_point_iterations);
             }
-            s = plant.rk4_step(&s, excitation.at(t), force_n, dt);
-            peak_n = peak_n.max(plant.tendon_force_of(&s));
-        }
+            command.actuator_force_n
+        };
+        let stepped = |s: &model::PlantState| peak_n = peak_n.max(plant.tendon_force_of(s));
+        common::lockstep(&plant, &excitation, steps, decide, stepped);
     }
     (times, iterations, peak_n)
 }

@@ -195,3 +195,59 @@ pub fn varying(amplitude: f64, period_s: f64, seed: u64) -> model::PersonConfig 
         ..model::PersonConfig::steady(amplitude, period_s)
     }
 }
+
+/// `person` speeding up from its own period to T = 0.4 s over [2, 4] s.
+pub fn speeding_up(person: model::PersonConfig) -> model::PersonConfig {
+    model::PersonConfig {
+        period_to_s: Some(0.4),
+        change_start_s: 2.0,
+        change_end_s: 4.0,
+        ..person
+    }
+}
+
+/// A controller of `kind` that believes the reference person hopping at
+/// A = 1, T = 0.4 s.
+pub fn reference_controller(kind: ControllerKind, config: &ControllerConfig) -> Controller {
+    Controller::new(kind, config, &Params::default(), HalfSine::new(1.0, 0.4))
+        .expect("valid config")
+}
+
+/// The plant `steps` steps of its own dt after its static equilibrium,
+/// driven open loop by `excitation`.
+pub fn open_loop(plant: &Model, excitation: &HalfSine, steps: usize) -> model::PlantState {
+    let dt = plant.dt_s();
+    (0..steps).fold(plant.static_equilibrium(), |s, k| {
+        plant.rk4_step(&s, excitation.at(k as f64 * dt), 0.0, dt)
+    })
+}
+
+/// A lockstep loop from the plant's static equilibrium over `steps` of its
+/// own steps: every 40th step (the 10 ms ZOH) `decide` answers the state
+/// measured then with the force that holds until the next decision;
+/// `stepped` sees every new state.
+pub fn lockstep(
+    plant: &Model,
+    excitation: &HalfSine,
+    steps: usize,
+    mut decide: impl FnMut(&control::Measurement) -> f64,
+    mut stepped: impl FnMut(&model::PlantState),
+) {
+    let dt = plant.dt_s();
+    let mut s = plant.static_equilibrium();
+    let mut force_n = 0.0;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if k % 40 == 0 {
+            force_n = decide(&control::measure_state(
+                t,
+                &s,
+                plant.tendon_force_of(&s),
+                excitation.at(t),
+                force_n,
+            ));
+        }
+        s = plant.rk4_step(&s, excitation.at(t), force_n, dt);
+        stepped(&s);
+    }
+}

@@ -1,6 +1,10 @@
 //! The excitation predictors on the measured envelope alone: noise, a change
 //! of pace, standing still, a start.
 
+mod common;
+
+use common::{speeding_up, varying as noisy};
+
 use control::{ExcitationPredictor, ExcitationPredictorKind};
 use model::{HalfSine, Person, PersonConfig};
 
@@ -11,13 +15,11 @@ const KINDS: [ExcitationPredictorKind; 2] = [
     ExcitationPredictorKind::Oscillator,
 ];
 
-fn noisy(amplitude: f64, period_s: f64, seed: u64) -> PersonConfig {
+/// The noisy person (A = 1, T = 0.4 s) who starts hopping at `start_s`.
+fn starting_at(start_s: f64, seed: u64) -> PersonConfig {
     PersonConfig {
-        amplitude_cv: 0.1,
-        period_cv: 0.05,
-        emg_noise: 0.05,
-        seed,
-        ..PersonConfig::steady(amplitude, period_s)
+        start_s,
+        ..noisy(1.0, 0.4, seed)
     }
 }
 
@@ -59,10 +61,7 @@ fn rmse(decisions: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
 #[test]
 fn a_person_standing_still_is_predicted_no_hop() {
     for kind in KINDS {
-        let person = PersonConfig {
-            start_s: 100.0,
-            ..noisy(1.0, 0.4, 1)
-        };
+        let person = starting_at(100.0, 1);
         for (t, p, _) in replay(kind, &person, HalfSine::new(1.0, 0.4), 0.0, 5.0) {
             let most = p.iter().copied().fold(0.0, f64::max);
             assert!(most < 0.05, "{kind:?} at {t}: {most}");
@@ -73,10 +72,7 @@ fn a_person_standing_still_is_predicted_no_hop() {
 #[test]
 fn the_first_hop_of_a_start_is_predicted_from_its_onset() {
     for kind in KINDS {
-        let person = PersonConfig {
-            start_s: 2.0,
-            ..noisy(1.0, 0.4, 2)
-        };
+        let person = starting_at(2.0, 2);
         let decisions = replay(kind, &person, HalfSine::new(0.8, 0.5), 1.5, 2.2);
         for (t, p, _) in &decisions {
             let most = p.iter().copied().fold(0.0, f64::max);
@@ -124,12 +120,7 @@ fn noisy_varying_hops_are_predicted_on_the_high_side() {
 
 #[test]
 fn the_template_follows_a_change_of_pace() {
-    let person = PersonConfig {
-        period_to_s: Some(0.4),
-        change_start_s: 2.0,
-        change_end_s: 4.0,
-        ..noisy(1.0, 0.7, 5)
-    };
+    let person = speeding_up(noisy(1.0, 0.7, 5));
     let steady = PersonConfig {
         change_start_s: 0.0,
         change_end_s: 0.0,

@@ -10,12 +10,9 @@ use proptest::prelude::*;
 fn rising_observation() -> Measurement {
     let plant = Model::new(&Params::default());
     let excitation = HalfSine::new(1.0, 0.4);
-    let mut s = plant.static_equilibrium();
     let dt = plant.dt_s();
     let n = (0.68 / dt).round() as usize;
-    for k in 0..n {
-        s = plant.rk4_step(&s, excitation.at(k as f64 * dt), 0.0, dt);
-    }
+    let s = common::open_loop(&plant, &excitation, n);
     control::measure_state(
         n as f64 * dt,
         &s,
@@ -26,13 +23,7 @@ fn rising_observation() -> Measurement {
 }
 
 fn nmpc(config: &ControllerConfig) -> Controller {
-    Controller::new(
-        ControllerKind::Nmpc,
-        config,
-        &Params::default(),
-        HalfSine::new(1.0, 0.4),
-    )
-    .unwrap()
+    common::reference_controller(ControllerKind::Nmpc, config)
 }
 
 #[test]
@@ -72,13 +63,10 @@ fn a_failing_solver_falls_back_to_the_predictive_pd_then_to_the_shifted_plan() {
 #[test]
 fn a_non_finite_observation_without_a_plan_gives_zero() {
     for kind in ControllerKind::ALL {
-        let mut controller = Controller::new(
+        let mut controller = common::reference_controller(
             kind,
             &ControllerConfig::default().with_configured_sources(),
-            &Params::default(),
-            HalfSine::new(1.0, 0.4),
-        )
-        .unwrap();
+        );
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let command = controller.update(&Measurement {
                 mtu_velocity_mps: bad,
@@ -150,9 +138,9 @@ proptest! {
         measured in prop_oneof![3 => 0.0..1.0f64, 1 => any_value()],
         applied in prop_oneof![3 => 0.0..1500.0f64, 1 => any_value()],
     ) {
-        let mut controller = Controller::new(
-            kind, &ControllerConfig::default().with_configured_sources(), &Params::default(), HalfSine::new(1.0, 0.4),
-        ).unwrap();
+        let mut controller = common::reference_controller(
+            kind, &ControllerConfig::default().with_configured_sources(),
+        );
         let base = rising_observation();
         // A good update first, so that a plan exists for the fallbacks.
         let _ = controller.update(&base);

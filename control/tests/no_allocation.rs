@@ -7,6 +7,8 @@
 //! solve (`timeit!` is not optional), which costs one or two small
 //! allocations per QP solve; `qp_solver = "clarabel"` is allowed exactly that.
 
+mod common;
+
 use control::{Controller, ControllerConfig, ControllerKind, QpSolver};
 use model::{HalfSine, Model, Params};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -53,35 +55,24 @@ fn updates_allocate_nothing_but_clarabels_timers() {
     ] {
         let solver = config.nmpc.qp_solver;
         let mut controller = Controller::new(kind, &config, &params, excitation).unwrap();
-        let mut s = plant.static_equilibrium();
-        let mut force_n = 0.0;
         let mut triggered = 0;
         let mut allocating_updates = 0;
         let mut most_per_update = 0;
-        for k in 0..(3.0 / plant.dt_s()) as usize {
-            let t = k as f64 * plant.dt_s();
-            if k % 40 == 0 {
-                let o = control::measure_state(
-                    t,
-                    &s,
-                    plant.tendon_force_of(&s),
-                    excitation.at(t),
-                    force_n,
-                );
-                ALLOCATIONS.store(0, Ordering::Relaxed);
-                COUNTING.store(true, Ordering::Relaxed);
-                let c = controller.update(&o);
-                COUNTING.store(false, Ordering::Relaxed);
-                let n = ALLOCATIONS.load(Ordering::Relaxed);
-                if n > 0 {
-                    allocating_updates += 1;
-                    most_per_update = most_per_update.max(n);
-                }
-                triggered += usize::from(c.triggered);
-                force_n = c.actuator_force_n;
+        let steps = (3.0 / plant.dt_s()) as usize;
+        let decide = |o: &control::Measurement| {
+            ALLOCATIONS.store(0, Ordering::Relaxed);
+            COUNTING.store(true, Ordering::Relaxed);
+            let c = controller.update(o);
+            COUNTING.store(false, Ordering::Relaxed);
+            let n = ALLOCATIONS.load(Ordering::Relaxed);
+            if n > 0 {
+                allocating_updates += 1;
+                most_per_update = most_per_update.max(n);
             }
-            s = plant.rk4_step(&s, excitation.at(t), force_n, plant.dt_s());
-        }
+            triggered += usize::from(c.triggered);
+            c.actuator_force_n
+        };
+        common::lockstep(&plant, &excitation, steps, decide, |_| {});
         assert!(
             kind == ControllerKind::None || triggered > 10,
             "{kind:?} must be exercised"

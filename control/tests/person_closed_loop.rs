@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{PersonRun, person_loop, varying};
+use common::{PersonRun, person_loop, speeding_up, varying};
 use control::{ControllerConfig, ControllerKind, ExcitationSource};
 use model::PersonConfig;
 
@@ -59,12 +59,7 @@ fn varying_hard_hopping_keeps_the_bound_near_the_oracle() {
 
 #[test]
 fn a_change_of_pace_from_slow_to_fast_keeps_the_bound() {
-    let person = PersonConfig {
-        period_to_s: Some(0.4),
-        change_start_s: 2.0,
-        change_end_s: 4.0,
-        ..varying(1.0, 0.7, 21)
-    };
+    let person = speeding_up(varying(1.0, 0.7, 21));
     let predicted = run(&ControllerConfig::default(), &person, 7.0);
     let oracle = run(&oracle(), &person, 7.0);
     let p = predicted.max_peak_after(person.change_start_s, 1);

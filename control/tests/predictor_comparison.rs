@@ -31,12 +31,7 @@ fn cases() -> [Case; 4] {
         },
         Case {
             name: "T 0.7 → 0.4 over [2, 4] s",
-            person: |seed| PersonConfig {
-                period_to_s: Some(0.4),
-                change_start_s: 2.0,
-                change_end_s: 4.0,
-                ..common::varying(1.0, 0.7, seed)
-            },
+            person: |seed| common::speeding_up(common::varying(1.0, 0.7, seed)),
             plant_kg: 35.0,
             skip: 2,
         },

@@ -1,6 +1,8 @@
 //! Whatever configuration passes validation and whatever arrives, an update
 //! never panics and always answers a finite force inside the actuator limits.
 
+mod common;
+
 use control::{
     ActivationSource, Controller, ControllerConfig, ControllerKind, DesiredStrategy,
     ExcitationPredictorKind, ExcitationSource, MassSource, Measurement, PdForm, QpSolver,
@@ -201,13 +203,8 @@ fn the_reported_finding_is_refused_at_construction() {
 
 #[test]
 fn a_slack_tendon_reading_a_little_below_zero_is_not_rejected() {
-    let mut controller = Controller::new(
-        ControllerKind::Nmpc,
-        &ControllerConfig::default(),
-        &Params::default(),
-        HalfSine::new(1.0, 0.4),
-    )
-    .unwrap();
+    let mut controller =
+        common::reference_controller(ControllerKind::Nmpc, &ControllerConfig::default());
     let mut o = hop_states()[0];
     o.tendon_force_n = -0.5;
     let command = controller.update(&o);

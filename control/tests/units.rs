@@ -1,5 +1,7 @@
 //! Eq. (9), eq. (10) and the predictor, on hand-made inputs.
 
+mod common;
+
 use control::{
     DesiredStrategy, ExpectedExcitation, TendonForcePredictor, choose_horizon,
     desired_force_profile,
@@ -60,12 +62,9 @@ fn the_predictor_equals_an_open_loop_plant_run() {
     let plant = Model::new(&params);
     let excitation = HalfSine::new(1.0, 0.4);
     // Run the plant to t = 0.5 s, then predict 150 ms and compare with the plant's own future.
-    let mut state = plant.static_equilibrium();
     let dt = plant.dt_s();
     let start = (0.5 / dt).round() as usize;
-    for k in 0..start {
-        state = plant.rk4_step(&state, excitation.at(k as f64 * dt), 0.0, dt);
-    }
+    let state = common::open_loop(&plant, &excitation, start);
     let t0 = start as f64 * dt;
     let mut predictor = TendonForcePredictor::new(plant.clone(), 0.15, dt);
     let prediction = predictor.predict_tendon_force(

@@ -3,6 +3,8 @@
 //! notices a lost plant and takes a new one, and stops cleanly on SIGTERM.
 //! Every test has its own iceoryx2 root and prefix.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -498,7 +500,7 @@ fn read_record(
 
 #[test]
 fn a_recorded_run_replays_bit_for_bit_through_control() {
-    use control::{Controller, ControllerConfig, ControllerKind, Measurement};
+    use control::{ControllerKind, Measurement};
     use model::{HalfSine, Model, Params};
 
     let mut d = Daemon::start("replay", "nmpc", CONFIG);
@@ -545,13 +547,7 @@ fn a_recorded_run_replays_bit_for_bit_through_control() {
     let (h, rows) = read_record(&d.dir.join("record.csv"));
     let col = |r: &Vec<String>, name: &str| r[h[name]].clone();
     let f = |r: &Vec<String>, name: &str| col(r, name).parse::<f64>().unwrap();
-    let mut ctrl = Controller::new(
-        ControllerKind::Nmpc,
-        &ControllerConfig::default(),
-        &Params::default(),
-        HalfSine::new(1.0, 0.4),
-    )
-    .unwrap();
+    let mut ctrl = common::default_controller(ControllerKind::Nmpc);
     let mut replayed = 0;
     for r in &rows {
         if col(r, "reset_before") == "1" {
