@@ -3,23 +3,20 @@
 //! calibration wrote, loaded through `service.model_params` as it is.
 
 use integration_tests::{Rig, describe};
-use std::process::Command;
 use std::time::Duration;
+use testkit::words;
 
 /// Mass 20 % up, F0 12.5 % down, the tendon 5 % longer and 10 % stiffer.
 const SUBJECT: &str = "[muscle]\nmax_isometric_force = 3500.0\ntendon_slack_length = 0.308\n\n[muscle.tendon]\ntoe_exponent = 141.9\ntoe_strain = 0.011181818181818182\n\n[body]\nmass = 42.0\n";
 
 fn plant_sim(rig: &Rig, args: &[&str]) -> String {
-    let out = Command::new(&rig.bins.plant)
-        .args(args)
-        .output()
-        .expect("plant-sim starts");
+    let out = testkit::run(&rig.bins.plant, args);
     assert!(
         out.status.success(),
         "plant-sim {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
+        testkit::stderr(&out)
     );
-    String::from_utf8_lossy(&out.stdout).into_owned()
+    testkit::stdout(&out)
 }
 
 #[test]
@@ -37,18 +34,10 @@ fn tendond_controls_a_subject_with_its_calibrated_parameters() {
     plant_sim(
         &rig,
         &[
-            "simulate",
-            "--params",
-            subject_s,
-            "--amplitude",
-            "1",
-            "--period",
-            "0.4",
-            "--hops",
-            "3",
-            "--trace",
-            session_s,
-        ],
+            &words("simulate --amplitude 1 --period 0.4 --hops 3")[..],
+            &["--params", subject_s, "--trace", session_s],
+        ]
+        .concat(),
     );
     plant_sim(
         &rig,
@@ -58,30 +47,14 @@ fn tendond_controls_a_subject_with_its_calibrated_parameters() {
     // A config beside the parameter file, naming it relative to itself.
     let config = rig.path("tendond.toml");
     std::fs::write(&config, "[service]\nmodel_params = \"fitted.toml\"\n").unwrap();
-    let mut tendond = rig.tendond(
-        "c",
-        &[
-            "--config",
-            config.to_str().unwrap(),
-            "--no-realtime",
-            "--cpu",
-            "-1",
-        ],
-    );
+    let mut tendond = rig.tendond_shared(&["--config", config.to_str().unwrap()]);
     let mut plant = rig.plant(
         "p",
         &[
-            "--pacing",
-            "lockstep",
-            "--params",
-            subject_s,
-            "--amplitude",
-            "1",
-            "--period",
-            "0.4",
-            "--duration-s",
-            "2.4",
-        ],
+            &words("--pacing lockstep --amplitude 1 --period 0.4 --duration-s 2.4")[..],
+            &["--params", subject_s],
+        ]
+        .concat(),
     );
     rig.expect_success(&mut plant, Duration::from_secs(120));
     let s = rig.plant_summary("p");
