@@ -1,3 +1,5 @@
+// Each test file takes the constants it needs.
+#![allow(dead_code)]
 //! The reference subject of spec/MODEL.md, transcribed from the spec and not
 //! read from `model`: the replay drives its own plant with it, and the
 //! calibration tests scale it into the subjects they must recover, so both
