@@ -11,24 +11,16 @@
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use protocol::ipc::open_data_service;
 use protocol::{
-    IpcOptions, PROTOCOL_VERSION, SensorSample, create_node, open_latest_publisher,
-    open_latest_subscriber,
+    PROTOCOL_VERSION, SensorSample, create_node, open_latest_publisher, open_latest_subscriber,
 };
 use rt::clock::monotonic_ns;
 use std::hint::black_box;
-use testkit::remove_prefix_leftovers;
+use testkit::IpcSandbox;
 
 fn bench_ipc(c: &mut Criterion) {
-    let pid = std::process::id();
-    let root = format!("/tmp/tendon-bench-ipc-{pid}/");
-    let prefix = format!("iox2_benchipc{pid}_");
-    let options = IpcOptions {
-        root_path: Some(root.clone()),
-        prefix: Some(prefix.clone()),
-        ..IpcOptions::default()
-    };
+    let sandbox = IpcSandbox::new("benchipc");
     {
-        let node = create_node("bench-ipc", &options).expect("iceoryx2 node");
+        let node = create_node("bench-ipc", &sandbox.options()).expect("iceoryx2 node");
         let sample = SensorSample {
             version: PROTOCOL_VERSION,
             sequence: 1,
@@ -77,8 +69,7 @@ fn bench_ipc(c: &mut Criterion) {
         let _ = receiver.drain_wakeups();
         drop((receiver, sensor, node));
     }
-    let _ = remove_prefix_leftovers(&prefix);
-    let _ = std::fs::remove_dir_all(&root);
+    sandbox.clean();
 }
 
 criterion_group!(benches, bench_ipc);
