@@ -1,6 +1,10 @@
 //! The excitation predictors on the measured envelope alone: noise, a change
 //! of pace, standing still, a start.
 
+mod common;
+
+use common::{speeding_up, varying as noisy};
+
 use control::{ExcitationPredictor, ExcitationPredictorKind};
 use model::{HalfSine, Person, PersonConfig, Variation};
 
@@ -11,8 +15,16 @@ const KINDS: [ExcitationPredictorKind; 2] = [
     ExcitationPredictorKind::Oscillator,
 ];
 
-fn noisy(amplitude: f64, period_s: f64, seed: u64) -> PersonConfig {
-    PersonConfig::varying(amplitude, period_s, Variation::hard(seed))
+/// The noisy person (A = 1, T = 0.4 s) who starts hopping at `start_s`.
+fn starting_at(start_s: f64, seed: u64) -> PersonConfig {
+    PersonConfig::varying(
+        1.0,
+        0.4,
+        Variation {
+            start_s,
+            ..Variation::hard(seed)
+        },
+    )
 }
 
 /// Per decision (every 10 ms from `from_s`): (t, predicted horizon, true horizon).
@@ -53,13 +65,7 @@ fn rmse(decisions: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
 #[test]
 fn a_person_standing_still_is_predicted_no_hop() {
     for kind in KINDS {
-        let person = PersonConfig {
-            variation: Variation {
-                start_s: 100.0,
-                ..noisy(1.0, 0.4, 1).variation
-            },
-            ..noisy(1.0, 0.4, 1)
-        };
+        let person = starting_at(100.0, 1);
         for (t, p, _) in replay(kind, &person, HalfSine::new(1.0, 0.4), 0.0, 5.0) {
             let most = p.iter().copied().fold(0.0, f64::max);
             assert!(most < 0.05, "{kind:?} at {t}: {most}");
@@ -70,13 +76,7 @@ fn a_person_standing_still_is_predicted_no_hop() {
 #[test]
 fn the_first_hop_of_a_start_is_predicted_from_its_onset() {
     for kind in KINDS {
-        let person = PersonConfig {
-            variation: Variation {
-                start_s: 2.0,
-                ..noisy(1.0, 0.4, 2).variation
-            },
-            ..noisy(1.0, 0.4, 2)
-        };
+        let person = starting_at(2.0, 2);
         let decisions = replay(kind, &person, HalfSine::new(0.8, 0.5), 1.5, 2.2);
         for (t, p, _) in &decisions {
             let most = p.iter().copied().fold(0.0, f64::max);
@@ -124,29 +124,15 @@ fn noisy_varying_hops_are_predicted_on_the_high_side() {
 
 #[test]
 fn the_template_follows_a_change_of_pace() {
-    let person = PersonConfig {
-        variation: Variation {
-            period_to_s: Some(0.4),
-            change_start_s: 2.0,
-            change_end_s: 4.0,
-            ..noisy(1.0, 0.7, 5).variation
-        },
-        ..noisy(1.0, 0.7, 5)
-    };
+    let person = speeding_up(noisy(1.0, 0.7, 5));
     let steady = PersonConfig {
+        period_s: 0.4,
         variation: Variation {
             change_start_s: 0.0,
             change_end_s: 0.0,
-            ..PersonConfig {
-                period_s: 0.4,
-                ..person.clone()
-            }
-            .variation
+            ..person.variation
         },
-        ..PersonConfig {
-            period_s: 0.4,
-            ..person.clone()
-        }
+        ..person.clone()
     };
     let kind = ExcitationPredictorKind::Template;
     let prior = HalfSine::new(1.0, 0.7);

@@ -5,7 +5,7 @@
 mod common;
 
 use control::{ControllerConfig, ControllerKind, ExcitationPredictorKind, ExcitationSource};
-use model::{PersonConfig, Variation};
+use model::PersonConfig;
 
 struct Case {
     name: &'static str,
@@ -31,15 +31,7 @@ fn cases() -> [Case; 4] {
         },
         Case {
             name: "T 0.7 → 0.4 over [2, 4] s",
-            person: |seed| PersonConfig {
-                variation: Variation {
-                    period_to_s: Some(0.4),
-                    change_start_s: 2.0,
-                    change_end_s: 4.0,
-                    ..common::varying(1.0, 0.7, seed).variation
-                },
-                ..common::varying(1.0, 0.7, seed)
-            },
+            person: |seed| common::speeding_up(common::varying(1.0, 0.7, seed)),
             plant_kg: 35.0,
             skip: 2,
         },
