@@ -164,71 +164,45 @@ impl PersonConfig {
 
     /// Every setting finite and inside what the generator is defined for.
     pub fn validate(&self) -> Result<(), PersonError> {
-        let rules: [(&'static str, f64, bool, &'static str); 11] = [
+        type Rule = (&'static str, f64, bool, &'static str);
+        let unit = |key, value: f64| -> Rule {
             (
-                "amplitude",
-                self.amplitude,
-                (0.0..=1.0).contains(&self.amplitude),
+                key,
+                value,
+                (0.0..=1.0).contains(&value),
                 "must be in [0, 1]",
-            ),
-            (
-                "period_s",
-                self.period_s,
-                (0.05..=10.0).contains(&self.period_s),
-                "must be in [0.05, 10] s",
-            ),
-            (
-                "amplitude_cv",
-                self.variation.amplitude_cv,
-                (0.0..=1.0).contains(&self.variation.amplitude_cv),
-                "must be in [0, 1]",
-            ),
-            (
-                "period_cv",
-                self.variation.period_cv,
-                (0.0..=1.0).contains(&self.variation.period_cv),
-                "must be in [0, 1]",
-            ),
-            (
-                "amplitude_to",
-                self.amplitude_after(),
-                (0.0..=1.0).contains(&self.amplitude_after()),
-                "must be in [0, 1]",
-            ),
-            (
-                "period_to_s",
-                self.period_after_s(),
-                (0.05..=10.0).contains(&self.period_after_s()),
-                "must be in [0.05, 10] s",
-            ),
+            )
+        };
+        let period = |key, value: f64| -> Rule {
+            let ok = (0.05..=10.0).contains(&value);
+            (key, value, ok, "must be in [0.05, 10] s")
+        };
+        let v = &self.variation;
+        let rules: [Rule; 11] = [
+            unit("amplitude", self.amplitude),
+            period("period_s", self.period_s),
+            unit("amplitude_cv", v.amplitude_cv),
+            unit("period_cv", v.period_cv),
+            unit("amplitude_to", self.amplitude_after()),
+            period("period_to_s", self.period_after_s()),
             (
                 "change_start_s",
-                self.variation.change_start_s,
-                self.variation.change_start_s >= 0.0,
+                v.change_start_s,
+                v.change_start_s >= 0.0,
                 "must be >= 0",
             ),
             (
                 "change_end_s",
-                self.variation.change_end_s,
-                self.variation.change_end_s >= self.variation.change_start_s,
+                v.change_end_s,
+                v.change_end_s >= v.change_start_s,
                 "must be >= change_start_s",
             ),
-            (
-                "start_s",
-                self.variation.start_s,
-                self.variation.start_s >= 0.0,
-                "must be >= 0",
-            ),
-            (
-                "emg_noise",
-                self.variation.emg_noise,
-                (0.0..=1.0).contains(&self.variation.emg_noise),
-                "must be in [0, 1]",
-            ),
+            ("start_s", v.start_s, v.start_s >= 0.0, "must be >= 0"),
+            unit("emg_noise", v.emg_noise),
             (
                 "emg_delay_ms",
-                self.variation.emg_delay_ms,
-                (0.0..=500.0).contains(&self.variation.emg_delay_ms),
+                v.emg_delay_ms,
+                (0.0..=500.0).contains(&v.emg_delay_ms),
                 "must be in [0, 500] ms",
             ),
         ];
