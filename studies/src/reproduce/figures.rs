@@ -182,41 +182,48 @@ pub fn sensitivity(r: &Reproduction, out: &Path) -> Result<(), PlotError> {
         colour: plotters::style::RGBColor(0, 0, 0),
         style: Style::Points,
     };
-    let mut excitation = Panel {
-        title: "Excitation belief (eq. 11): NMPC peak per hop".into(),
-        x_label: "unassisted peak of the same hop [N]".into(),
-        y_label: "assisted peak [N]".into(),
-        reference_lines: vec![(r.threshold_n, format!("{:.0} N", r.threshold_n))],
-        series: vec![reference("d = 0")],
-        ..Panel::default()
+    // One panel per belief: d = 0 in black, then each belief's runs.
+    let belief_panel = |title: &str, zero: &str, beliefs: Vec<(String, Experiment)>| {
+        let mut panel = Panel::new(
+            title,
+            "unassisted peak of the same hop [N]",
+            "assisted peak [N]",
+        )
+        .with_threshold_n(r.threshold_n);
+        panel.series.push(reference(zero));
+        for (i, (label, e)) in beliefs.into_iter().enumerate() {
+            panel.series.push(Series {
+                label,
+                points: points(e),
+                colour: PALETTE[i % PALETTE.len()],
+                style: Style::Points,
+            });
+        }
+        panel
     };
-    for (i, d) in EXCITATION_BELIEFS.into_iter().enumerate() {
-        excitation.series.push(Series {
-            label: format!("d = {:+.0} %", d * 100.0),
-            points: points(Experiment::ExcitationBelief(d)),
-            colour: PALETTE[i % PALETTE.len()],
-            style: Style::Points,
-        });
-    }
-    let mut weight = Panel {
-        title: "Weight belief (eq. 12): NMPC peak per hop, plant mass (1 + d_w)·35 kg".into(),
-        x_label: "unassisted peak of the same hop [N]".into(),
-        y_label: "assisted peak [N]".into(),
-        reference_lines: vec![(r.threshold_n, format!("{:.0} N", r.threshold_n))],
-        series: vec![reference("d_w = 0")],
-        ..Panel::default()
-    };
-    for (i, d_w) in WEIGHT_BELIEFS.into_iter().enumerate() {
-        weight.series.push(Series {
-            label: format!("d_w = {:+.0} %", d_w * 100.0),
-            points: points(Experiment::WeightBelief {
-                d_w,
-                kind: ControllerKind::Nmpc,
-            }),
-            colour: PALETTE[i % PALETTE.len()],
-            style: Style::Points,
-        });
-    }
+    let excitation = belief_panel(
+        "Excitation belief (eq. 11): NMPC peak per hop",
+        "d = 0",
+        EXCITATION_BELIEFS
+            .into_iter()
+            .map(|d| {
+                let label = format!("d = {:+.0} %", d * 100.0);
+                (label, Experiment::ExcitationBelief(d))
+            })
+            .collect(),
+    );
+    let weight = belief_panel(
+        "Weight belief (eq. 12): NMPC peak per hop, plant mass (1 + d_w)·35 kg",
+        "d_w = 0",
+        WEIGHT_BELIEFS
+            .into_iter()
+            .map(|d_w| {
+                let label = format!("d_w = {:+.0} %", d_w * 100.0);
+                let kind = ControllerKind::Nmpc;
+                (label, Experiment::WeightBelief { d_w, kind })
+            })
+            .collect(),
+    );
     plot::panels(
         &out.join("fig7-sensitivity.png"),
         &[excitation, weight],
