@@ -63,6 +63,19 @@ fn realtime(cpu: usize, priority: Option<i32>, who: &str, warnings: &mut Vec<Str
     }
 }
 
+/// This thread placed as [`realtime`] says, and its node on the instance.
+fn open_side(
+    config: &FloorConfig,
+    (cpu, priority): (usize, Option<i32>),
+    who: &str,
+    warnings: &mut Vec<String>,
+) -> Result<(ServiceNames, Node<ipc::Service>), String> {
+    realtime(cpu, priority, who, warnings);
+    let names = ServiceNames::new(&config.instance).map_err(|e| e.to_string())?;
+    let node = create_node(&who.replace(' ', "-"), &config.ipc).map_err(|e| e.to_string())?;
+    Ok((names, node))
+}
+
 type ThreadResult = Result<(Histogram<u64>, Vec<String>), String>;
 
 /// The plant thread's command receipt and tick-to-reply histograms, unanswered ticks, warnings.
@@ -75,14 +88,8 @@ fn service_thread(
     ready: std::sync::mpsc::Sender<()>,
 ) -> ThreadResult {
     let mut warnings = Vec::new();
-    realtime(
-        config.service_cpu,
-        config.service_priority,
-        "floor service",
-        &mut warnings,
-    );
-    let names = ServiceNames::new(&config.instance).map_err(|e| e.to_string())?;
-    let node = create_node("floor-service", &config.ipc).map_err(|e| e.to_string())?;
+    let placement = (config.service_cpu, config.service_priority);
+    let (names, node) = open_side(&config, placement, "floor service", &mut warnings)?;
     let sensor =
         open_latest_subscriber::<SensorSample>(&node, &names.sensor).map_err(|e| e.to_string())?;
     let command = open_latest_publisher::<ActuatorCommand>(&node, &names.command)
@@ -135,14 +142,8 @@ fn service_thread(
 /// The plant side: absolute 1 kHz deadlines, publish, wait for the tick's reply.
 fn plant_thread(config: &FloorConfig, stop: &AtomicBool) -> Result<PlantSide, String> {
     let mut warnings = Vec::new();
-    realtime(
-        config.plant_cpu,
-        config.plant_priority,
-        "floor plant",
-        &mut warnings,
-    );
-    let names = ServiceNames::new(&config.instance).map_err(|e| e.to_string())?;
-    let node = create_node("floor-plant", &config.ipc).map_err(|e| e.to_string())?;
+    let placement = (config.plant_cpu, config.plant_priority);
+    let (names, node) = open_side(config, placement, "floor plant", &mut warnings)?;
     let sensor =
         open_latest_publisher::<SensorSample>(&node, &names.sensor).map_err(|e| e.to_string())?;
     let command = open_latest_subscriber::<ActuatorCommand>(&node, &names.command)
