@@ -84,43 +84,46 @@ impl ExcitationGrid {
     }
 
     fn rules(&self) -> [Rule; 9] {
-        let e = self;
-        let (amp, per) = (e.amplitudes, e.periods);
+        let amplitudes = self.amplitudes.rules(
+            "excitation.amplitudes",
+            1.0,
+            "stop must be in [start, 1] (excitation is at most 1)",
+        );
+        let periods = self.periods.rules(
+            "excitation.periods",
+            100.0,
+            "stop must be in [start, 100] s",
+        );
+        let [a_start, a_step, a_stop, a_count] = amplitudes;
+        let [p_start, p_step, p_stop, p_count] = periods;
+        let hops = count_within(
+            "excitation.hops",
+            self.hops.into(),
+            1,
+            10_000,
+            "must be in 1..=10000",
+        );
         [
-            positive("excitation.amplitudes", amp.start),
-            positive("excitation.amplitudes", amp.step),
+            a_start, a_step, a_stop, p_start, p_step, p_stop, a_count, p_count, hops,
+        ]
+    }
+}
+
+impl GridRange {
+    /// The range's rules as the file key `key`: start and step > 0, stop in
+    /// [start, `max`], and at most 10000 values (reported after the bounds
+    /// of every range).
+    fn rules(&self, key: &'static str, max: f64, stop_rule: &'static str) -> [Rule; 4] {
+        let r = self;
+        [
+            positive(key, r.start),
+            positive(key, r.step),
+            relation(key, r.stop, r.stop >= r.start && r.stop <= max, stop_rule),
             relation(
-                "excitation.amplitudes",
-                amp.stop,
-                amp.stop >= amp.start && amp.stop <= 1.0,
-                "stop must be in [start, 1] (excitation is at most 1)",
-            ),
-            positive("excitation.periods", per.start),
-            positive("excitation.periods", per.step),
-            relation(
-                "excitation.periods",
-                per.stop,
-                per.stop >= per.start && per.stop <= 100.0,
-                "stop must be in [start, 100] s",
-            ),
-            relation(
-                "excitation.amplitudes",
-                amp.step,
-                (amp.stop - amp.start) / amp.step <= 1e4,
+                key,
+                r.step,
+                (r.stop - r.start) / r.step <= 1e4,
                 "at most 10000 grid values",
-            ),
-            relation(
-                "excitation.periods",
-                per.step,
-                (per.stop - per.start) / per.step <= 1e4,
-                "at most 10000 grid values",
-            ),
-            count_within(
-                "excitation.hops",
-                e.hops.into(),
-                1,
-                10_000,
-                "must be in 1..=10000",
             ),
         ]
     }

@@ -35,6 +35,11 @@ fn percent(x: f64) -> String {
     format!("{:.2} %", 100.0 * x)
 }
 
+/// An agreement as (NRMSE of range in %, R² to 4 decimals).
+fn cells(a: &super::Agreement) -> (String, String) {
+    (percent(a.nrmse_of_range), format!("{:.4}", a.r_squared))
+}
+
 /// The markdown report; `figure` is the PNG's file name beside it.
 pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
     let mut md = String::new();
@@ -79,16 +84,14 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
         ],
     );
     for c in &study.comparisons {
+        let ((cei_nrmse, cei_r2), (dg_nrmse, dg_r2)) =
+            (cells(&c.vs_ceinms), cells(&c.vs_de_groote));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.4} | {} | {:.4} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {} | {} | {cei_nrmse} | {cei_r2} | {dg_nrmse} | {dg_r2} | {:.1} | {:.1} | {:.1} |",
             c.amplitude,
             c.period_s,
             c.hops,
-            percent(c.vs_ceinms.nrmse_of_range),
-            c.vs_ceinms.r_squared,
-            percent(c.vs_de_groote.nrmse_of_range),
-            c.vs_de_groote.r_squared,
             c.max_peak_linear_n,
             c.max_peak_ceinms_n,
             c.max_peak_de_groote_n
@@ -135,15 +138,12 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
 pub fn console(study: &Study) -> String {
     let mut text = String::from("linearised F-V vs nonlinear (NRMSE of range, R²):\n");
     for c in &study.comparisons {
+        let ((cei_nrmse, cei_r2), (dg_nrmse, dg_r2)) =
+            (cells(&c.vs_ceinms), cells(&c.vs_de_groote));
         let _ = writeln!(
             text,
-            "  A = {:<4} T = {:<4} s   CEINMS {} / {:.4}   De Groote {} / {:.4}",
-            c.amplitude,
-            c.period_s,
-            percent(c.vs_ceinms.nrmse_of_range),
-            c.vs_ceinms.r_squared,
-            percent(c.vs_de_groote.nrmse_of_range),
-            c.vs_de_groote.r_squared
+            "  A = {:<4} T = {:<4} s   CEINMS {cei_nrmse} / {cei_r2}   De Groote {dg_nrmse} / {dg_r2}",
+            c.amplitude, c.period_s,
         );
     }
     text += "near zero activation:\n";
