@@ -280,26 +280,35 @@ mod tests {
         assert!(e.contains("invalid type"), "{e}");
         let e = refused(&["body.mass=0.1"]);
         assert!(e.contains("body.mass"), "{e}");
-        assert_eq!(
-            change(&["controller.limits.treshold=2800"]).err(),
-            Some(Refusal::UnknownKey("controller.limits.treshold".to_owned()))
-        );
-        assert_eq!(
-            change(&["controller.limits"]).err(),
-            Some(Refusal::NotAnAssignment("controller.limits".to_owned()))
-        );
-        assert_eq!(
-            change(&["controller.limits=3"]).err(),
-            Some(Refusal::UnknownKey("controller.limits".to_owned()))
-        );
-        assert_eq!(
-            change(&["controller.limits.zoh=0.02"]).err(),
-            Some(Refusal::NotLive("controller.limits.zoh".to_owned()))
-        );
-        assert_eq!(
-            change(&["service.cpu=0"]).err(),
-            Some(Refusal::NotLive("service.cpu".to_owned()))
-        );
+        for (line, refusal, key) in [
+            (
+                "controller.limits.treshold=2800",
+                Refusal::UnknownKey as fn(String) -> Refusal,
+                "controller.limits.treshold",
+            ),
+            (
+                "controller.limits",
+                Refusal::NotAnAssignment,
+                "controller.limits",
+            ),
+            (
+                "controller.limits=3",
+                Refusal::UnknownKey,
+                "controller.limits",
+            ),
+            (
+                "controller.limits.zoh=0.02",
+                Refusal::NotLive,
+                "controller.limits.zoh",
+            ),
+            ("service.cpu=0", Refusal::NotLive, "service.cpu"),
+        ] {
+            assert_eq!(
+                change(&[line]).err(),
+                Some(refusal(key.to_owned())),
+                "{line}"
+            );
+        }
     }
 
     #[test]
