@@ -69,6 +69,18 @@ const TABLE_ORDER: [ControllerKind; 4] = [
     ControllerKind::None,
 ];
 
+/// Table I's cells of one controller's experiment: its name, the peak
+/// statistics and the range of its actuator force.
+fn table_i_cells(r: &Reproduction, kind: ControllerKind, e: Experiment) -> String {
+    format!(
+        "{} | {} | {:.0} … {:.0}",
+        kind.as_str(),
+        stats_cells(table_stats(r, e)),
+        min_actuator_n(r, e),
+        max_actuator_n(r, e),
+    )
+}
+
 /// Largest actuator force over the conditions above the threshold.
 fn max_actuator_n(reproduction: &Reproduction, experiment: Experiment) -> f64 {
     reproduction.runs(experiment).map_or(f64::NAN, |r| {
@@ -142,14 +154,7 @@ fn low_limit_table(md: &mut String, r: &Reproduction) {
             ControllerKind::None => Experiment::Grid(kind),
             _ => Experiment::LowActuatorLimit(kind),
         };
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.0} … {:.0} |",
-            kind.as_str(),
-            stats_cells(table_stats(r, e)),
-            min_actuator_n(r, e),
-            max_actuator_n(r, e),
-        );
+        let _ = writeln!(md, "| {} |", table_i_cells(r, kind, e));
     }
     md.push('\n');
 }
@@ -231,15 +236,7 @@ fn table_i(md: &mut String, r: &Reproduction) {
                 p.4 * 100.0
             )
         });
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.0} … {:.0} | {} |",
-            kind.as_str(),
-            stats_cells(table_stats(r, e)),
-            min_actuator_n(r, e),
-            max_actuator_n(r, e),
-            paper_cells
-        );
+        let _ = writeln!(md, "| {} | {paper_cells} |", table_i_cells(r, kind, e));
     }
     let times = nmpc_update_times(r);
     let _ = writeln!(
