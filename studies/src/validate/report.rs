@@ -35,6 +35,29 @@ fn percent(x: f64) -> String {
     format!("{:.2} %", 100.0 * x)
 }
 
+/// The columns of the force-velocity comparison.
+const COMPARISON_COLUMNS: [&str; 10] = [
+    "A",
+    "T [s]",
+    "hops",
+    "NRMSE vs CEINMS",
+    "R² vs CEINMS",
+    "NRMSE vs De Groote",
+    "R² vs De Groote",
+    "max peak linear [N]",
+    "max peak CEINMS [N]",
+    "max peak De Groote [N]",
+];
+
+/// The columns of the near-zero-activation runs.
+const STABILITY_COLUMNS: [&str; 5] = [
+    "scenario",
+    "damping b",
+    "outcome",
+    "largest F_T seen [N]",
+    "activation at end",
+];
+
 /// An agreement as (NRMSE of range in %, R² to 4 decimals).
 fn cells(a: &super::Agreement) -> (String, String) {
     (percent(a.nrmse_of_range), format!("{:.4}", a.r_squared))
@@ -68,21 +91,7 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
          0.937–0.982 for the linearised model against CEINMS.\n",
         b = model.damping()
     );
-    table_header(
-        &mut md,
-        &[
-            "A",
-            "T [s]",
-            "hops",
-            "NRMSE vs CEINMS",
-            "R² vs CEINMS",
-            "NRMSE vs De Groote",
-            "R² vs De Groote",
-            "max peak linear [N]",
-            "max peak CEINMS [N]",
-            "max peak De Groote [N]",
-        ],
-    );
+    table_header(&mut md, &COMPARISON_COLUMNS);
     for c in &study.comparisons {
         let ((cei_nrmse, cei_r2), (dg_nrmse, dg_r2)) =
             (cells(&c.vs_ceinms), cells(&c.vs_de_groote));
@@ -107,16 +116,7 @@ pub fn markdown(study: &Study, model: &Model, figure: &str) -> String {
          counted as a blow-up; fibre velocity is taken from successive fibre lengths.\n",
         BLOW_UP_VMAX * model.max_velocity_mps()
     );
-    table_header(
-        &mut md,
-        &[
-            "scenario",
-            "damping b",
-            "outcome",
-            "largest F_T seen [N]",
-            "activation at end",
-        ],
-    );
+    table_header(&mut md, &STABILITY_COLUMNS);
     for case in &study.stability {
         for run in [&case.damped, &case.undamped] {
             let _ = writeln!(
