@@ -10,6 +10,7 @@
 //! Pure: no I/O (a parameter file is read by the programs and parsed here), no clocks, no allocation per step.
 #![forbid(unsafe_code)]
 
+pub mod actuator;
 pub mod curves;
 pub mod equilibrium;
 pub mod excitation;
@@ -21,11 +22,13 @@ pub mod musculotendon;
 pub mod params;
 pub mod person;
 pub mod plant;
+pub mod raw_emg;
 pub mod rules;
 mod stability;
 mod stage_near;
 pub mod stepper;
 
+pub use actuator::{Actuator, ActuatorError, ActuatorParams, ActuatorPreset};
 pub use curves::{ForceVelocity, PassiveCurve, TendonCurve};
 pub use excitation::{HalfSine, HopPeaks};
 pub use force_form::ForceState;
@@ -34,6 +37,7 @@ pub use num_dual::{Dual64, DualNum};
 pub use params::{ParamError, Params};
 pub use person::{Hop, Person, PersonConfig, PersonError, Variation};
 pub use plant::{PlantOutputs, PlantState};
+pub use raw_emg::{RawEmg, RawEmgConfig, RawEmgError};
 pub use stepper::HoppingPlant;
 
 /// The scalar the model's equations are written in: f64 for simulation, a dual

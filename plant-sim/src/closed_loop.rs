@@ -184,7 +184,7 @@ pub fn run_closed_loop(
     let mut twin = Person::new(&condition.person_config()).map_err(ConditionError::from)?;
     let mut coming = [Hop::default(); MAX_COMING_HOPS];
     let mut score = PredictionScore::default();
-    let mut applied_n = 0.0;
+    let mut commanded_n = 0.0;
     let mut all_us = Vec::new();
     let mut triggered_us = Vec::new();
     let summary = simulation.run(
@@ -194,11 +194,11 @@ pub fn run_closed_loop(
                 r.state,
                 r.outputs.tendon_force_n,
                 r.measured_excitation,
-                applied_n,
+                r.applied_actuator_force_n,
             );
             if !r.decision {
                 controller.observe(&observation);
-                return applied_n;
+                return commanded_n;
             }
             if oracle {
                 controller.set_oracle_hops(twin.coming_hops(r.t_s, &mut coming));
@@ -224,8 +224,8 @@ pub fn run_closed_loop(
                 update_time_us: elapsed_us,
                 expected_excitation_in_100ms: expected_in(controller.excitation_prediction(), 0.1),
             });
-            applied_n = command.actuator_force_n;
-            applied_n
+            commanded_n = command.actuator_force_n;
+            commanded_n
         },
         observe,
     );

@@ -12,7 +12,10 @@
 use crate::person::{Variation, end_of_hops_s};
 use model::person::{Person, PersonConfig, PersonError};
 use model::stepper::excitation_of;
-use model::{HalfSine, HoppingPlant, Model, PlantOutputs, PlantState};
+use model::{
+    Actuator, ActuatorError, ActuatorParams, HalfSine, HoppingPlant, Model, PlantOutputs,
+    PlantState,
+};
 
 pub use model::stepper::Sample;
 use serde::Serialize;
@@ -54,6 +57,8 @@ pub enum ConditionError {
     Zoh { zoh_s: f64, dt_s: f64 },
     #[error(transparent)]
     Person(#[from] PersonError),
+    #[error(transparent)]
+    Actuator(#[from] ActuatorError),
 }
 
 impl Condition {
@@ -156,6 +161,10 @@ pub struct Reading<'a> {
     pub outputs: &'a PlantOutputs,
     /// m(t), the measured EMG envelope.
     pub measured_excitation: f64,
+    /// a, the force the actuator applied over the last plant step (what
+    /// the device's force sensor reports; the held command itself for the
+    /// ideal actuator).
+    pub applied_actuator_force_n: f64,
     /// The start of a ZOH period: the hook's answer is held over it.
     pub decision: bool,
 }
@@ -208,6 +217,8 @@ pub struct Simulation<'m> {
     person: Person,
     /// Where the run starts: (step index, state); `None` is t = 0 at rest.
     start: Option<(usize, PlantState)>,
+    /// The actuator between the command and the plant, before the first step.
+    actuator: Actuator,
 }
 
 impl<'m> Simulation<'m> {
@@ -242,7 +253,22 @@ impl<'m> Simulation<'m> {
             total_steps: (end_s / timing.dt_s).round() as usize,
             person,
             start: None,
+            actuator: Actuator::new(&ActuatorParams::IDEAL, timing.dt_s, f64::MIN, f64::MAX)?,
         })
+    }
+
+    /// The same run with the actuator `params` of DEVICE.md between the
+    /// command and the plant, applying at most [`min_n`, `max_n`]. The
+    /// default is the ideal actuator without limits: the plant feels every
+    /// finite command as it is, an unbounded controller's included.
+    pub fn with_actuator(
+        mut self,
+        params: &ActuatorParams,
+        min_n: f64,
+        max_n: f64,
+    ) -> Result<Self, ConditionError> {
+        self.actuator = Actuator::new(params, self.timing.dt_s, min_n, max_n)?;
+        Ok(self)
     }
 
     /// Starts the run at the integration step nearest `t_s` from `state`
@@ -271,6 +297,7 @@ impl<'m> Simulation<'m> {
         mut observe: impl FnMut(&Sample),
     ) -> RunSummary {
         let mut plant = self.plant();
+        let mut actuator = self.actuator.clone();
         let first_step = plant.step_index() as usize;
         let mut actuator_force_n = 0.0;
         let mut rejected_commands = 0;
@@ -284,6 +311,7 @@ impl<'m> Simulation<'m> {
                     state: plant.state(),
                     outputs: plant.outputs(),
                     measured_excitation,
+                    applied_actuator_force_n: actuator.applied_n(),
                     decision,
                 });
                 if decision {
@@ -295,7 +323,7 @@ impl<'m> Simulation<'m> {
                     };
                 }
             }
-            if !plant.step(actuator_force_n, &mut observe) {
+            if !plant.step(actuator.step(actuator_force_n), &mut observe) {
                 failure = Some(Failure {
                     first_non_finite_s: plant.time_s(),
                 });
