@@ -162,10 +162,10 @@ pub struct Actuator {
     max_step_n: Option<f64>,
     min_n: f64,
     max_n: f64,
-    /// The commands of the last `delay_steps + 1` steps, newest at `next - 1`.
+    /// The commands of the last [`DELAY_LINE_LEN`] steps, c_{n−1} at `next - 1`.
     line: Box<[f64; DELAY_LINE_LEN]>,
     next: usize,
-    /// Steps taken: the commands before the first are 0.
+    /// Steps taken, n: the commands before the first are 0.
     steps: u64,
     applied_n: f64,
 }
@@ -223,16 +223,38 @@ impl Actuator {
         self.applied_n
     }
 
+    /// a_n if `commanded_n` were c_n, without taking the step: the force a
+    /// sample at t_n reports while the command of its step may still change
+    /// (a lockstep device waits for the answer to the sample).
+    pub fn peek(&self, commanded_n: f64) -> f64 {
+        self.applied_after(self.target_n(commanded_n))
+    }
+
     /// One plant step: the command c_n of this step in, a_n out.
     pub fn step(&mut self, commanded_n: f64) -> f64 {
+        let applied_n = self.peek(commanded_n);
         self.line[self.next] = commanded_n;
         self.next = (self.next + 1) % DELAY_LINE_LEN;
         self.steps += 1;
-        let target_n = if self.steps as usize > self.delay_steps {
-            self.line[(self.next + DELAY_LINE_LEN - 1 - self.delay_steps) % DELAY_LINE_LEN]
+        self.applied_n = applied_n;
+        applied_n
+    }
+
+    /// c at t_n − d: `commanded_n` itself without delay, 0 before the first
+    /// command.
+    fn target_n(&self, commanded_n: f64) -> f64 {
+        let d = self.delay_steps;
+        if d == 0 {
+            commanded_n
+        } else if self.steps >= d as u64 {
+            self.line[(self.next + DELAY_LINE_LEN - d) % DELAY_LINE_LEN]
         } else {
             0.0
-        };
+        }
+    }
+
+    /// The lag, the rate limit and the limits from a_{n−1} towards `target_n`.
+    fn applied_after(&self, target_n: f64) -> f64 {
         let previous_n = self.applied_n;
         let lagged_n = if self.lag > 0.0 {
             target_n + (previous_n - target_n) * self.lag
@@ -247,12 +269,11 @@ impl Actuator {
         };
         // A NaN command is no force: the device never hands one on, and
         // the lag must not carry it into every later step.
-        self.applied_n = if limited_n.is_nan() {
+        if limited_n.is_nan() {
             0.0f64.clamp(self.min_n, self.max_n)
         } else {
             limited_n.clamp(self.min_n, self.max_n)
-        };
-        self.applied_n
+        }
     }
 }
 
@@ -293,6 +314,21 @@ mod tests {
         for (n, a_n) in applied.iter().enumerate() {
             let want = if n >= 20 { (n - 20) as f64 } else { 0.0 };
             assert_eq!(*a_n, want, "step {n}");
+        }
+    }
+
+    #[test]
+    fn a_peek_is_the_step_it_would_take() {
+        let mut a = actuator(ActuatorPreset::Slow);
+        for n in 0..2000 {
+            let commanded_n = if n % 300 < 150 { 1200.0 } else { 100.0 };
+            let peeked_n = a.peek(commanded_n);
+            assert_eq!(a.peek(commanded_n).to_bits(), peeked_n.to_bits());
+            assert_eq!(
+                a.step(commanded_n).to_bits(),
+                peeked_n.to_bits(),
+                "step {n}"
+            );
         }
     }
 

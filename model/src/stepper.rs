@@ -99,6 +99,11 @@ impl<'m> HoppingPlant<'m> {
         self
     }
 
+    /// The integration step [s].
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
     /// Index k of the current state.
     #[inline]
     pub fn step_index(&self) -> u64 {

@@ -7,13 +7,17 @@
 
 use crate::simulate::{Condition, Sample};
 use model::person::{Hop, Person, PersonError};
-use model::{HoppingPlant, Model, PlantOutputs, PlantState};
+use model::{
+    Actuator, ActuatorError, ActuatorParams, HoppingPlant, Model, PlantOutputs, PlantState,
+};
 
 /// The plant state between two samples.
 #[derive(Debug, Clone)]
 pub struct PlantCore<'m> {
     plant: HoppingPlant<'m>,
     steps_per_sample: u64,
+    /// DEVICE.md's actuator between the device link's force and the plant.
+    actuator: Actuator,
 }
 
 impl<'m> PlantCore<'m> {
@@ -33,7 +37,33 @@ impl<'m> PlantCore<'m> {
                 condition.active_hops,
             ),
             steps_per_sample: steps_per_sample.max(1),
+            actuator: Actuator::new(&ActuatorParams::IDEAL, model.dt_s(), f64::MIN, f64::MAX)
+                .map_err(|e| PersonError {
+                    key: e.key,
+                    value: e.value,
+                    rule: e.rule,
+                })?,
         })
+    }
+
+    /// The same plant behind the actuator `params`, applying at most
+    /// [`min_n`, `max_n`] (the default: the ideal actuator, no limits).
+    pub fn with_actuator(
+        mut self,
+        params: &ActuatorParams,
+        min_n: f64,
+        max_n: f64,
+    ) -> Result<Self, ActuatorError> {
+        self.actuator = Actuator::new(params, self.plant.dt_s(), min_n, max_n)?;
+        Ok(self)
+    }
+
+    /// a at the current time if the link hands the actuator
+    /// `commanded_n` now: the force sensor's reading for the sample about
+    /// to be published (`commanded_n` itself for the ideal actuator).
+    #[inline]
+    pub fn applied_force_n(&self, commanded_n: f64) -> f64 {
+        self.actuator.peek(commanded_n)
     }
 
     /// Plant time of the current state.
@@ -66,12 +96,17 @@ impl<'m> PlantCore<'m> {
         self.plant.person_mut().coming_hops(t_s, out)
     }
 
-    /// Integrates one sample period with F_ac held; `observe` sees every
-    /// step's state before it is integrated. False once the state is not finite.
+    /// Integrates one sample period with the link's force held (the
+    /// actuator turns it into the applied force step by step); `observe`
+    /// sees every step's state before it is integrated. False once the
+    /// state is not finite.
     #[inline]
-    pub fn advance(&mut self, actuator_force_n: f64, mut observe: impl FnMut(&Sample)) -> bool {
+    pub fn advance(&mut self, commanded_n: f64, mut observe: impl FnMut(&Sample)) -> bool {
         for _ in 0..self.steps_per_sample {
-            if !self.plant.step(actuator_force_n, &mut observe) {
+            if !self
+                .plant
+                .step(self.actuator.step(commanded_n), &mut observe)
+            {
                 return false;
             }
         }

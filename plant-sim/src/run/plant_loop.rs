@@ -438,7 +438,7 @@ impl Plant<'_> {
             mtu_velocity_mps: state.mtu_velocity_mps,
             activation: state.activation,
             excitation: self.core.measure(),
-            applied_actuator_force_n: force_n,
+            applied_actuator_force_n: self.core.applied_force_n(force_n),
         }
     }
 
