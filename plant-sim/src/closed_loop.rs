@@ -171,9 +171,20 @@ pub fn run_closed_loop(
     timing: Timing,
     setup: &ControllerSetup,
     observe: impl FnMut(&Sample),
-    mut decide: impl FnMut(&Decision),
+    decide: impl FnMut(&Decision),
 ) -> Result<ClosedLoopRun, ClosedLoopError> {
     let simulation = Simulation::new(plant, condition, timing)?;
+    run_closed_loop_on(simulation, setup, observe, decide)
+}
+
+/// Runs `simulation` (its plant, condition and actuator) under `setup`.
+pub fn run_closed_loop_on(
+    simulation: Simulation<'_>,
+    setup: &ControllerSetup,
+    observe: impl FnMut(&Sample),
+    mut decide: impl FnMut(&Decision),
+) -> Result<ClosedLoopRun, ClosedLoopError> {
+    let condition = *simulation.condition();
     let mut controller = Controller::new(
         setup.kind,
         &setup.config,

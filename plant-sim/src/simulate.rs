@@ -257,6 +257,11 @@ impl<'m> Simulation<'m> {
         })
     }
 
+    /// The condition this run hops.
+    pub fn condition(&self) -> &Condition {
+        &self.condition
+    }
+
     /// The same run with the actuator `params` of DEVICE.md between the
     /// command and the plant, applying at most [`min_n`, `max_n`]. The
     /// default is the ideal actuator without limits: the plant feels every

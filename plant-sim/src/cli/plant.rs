@@ -3,7 +3,7 @@
 use crate::simulate::{ConditionError, Timing};
 use clap::Args;
 use control::ControlLimits;
-use model::{Model, Params};
+use model::{ActuatorError, ActuatorParams, ActuatorPreset, Model, Params};
 use std::path::PathBuf;
 
 /// Why the plant of `PlantArgs` cannot be built; all are the caller's to fix.
@@ -18,6 +18,8 @@ pub enum PlantError {
     },
     #[error(transparent)]
     Condition(#[from] ConditionError),
+    #[error("--actuator-{}: {source}", source.key.replace('_', "-"))]
+    Actuator { source: ActuatorError },
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -36,6 +38,20 @@ pub struct PlantArgs {
     /// RK4 step [s]; must divide the 10 ms command period (defaults to integration.dt).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub dt: Option<f64>,
+    /// The device's actuator (DEVICE.md): ideal applies every command at
+    /// once (MODEL.md); bowden is τ 20 ms, d 5 ms, 10 kN/s; slow is τ 30 ms,
+    /// d 8 ms, 6 kN/s.
+    #[arg(long, value_name = "PRESET", default_value = "ideal")]
+    pub actuator: ActuatorPreset,
+    /// τ, the actuator's force-tracking time constant [ms], over the preset.
+    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+    pub actuator_tau_ms: Option<f64>,
+    /// d, the actuator's transport delay [ms], over the preset.
+    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+    pub actuator_delay_ms: Option<f64>,
+    /// R, the actuator's largest rate of change of force [N/s], over the preset.
+    #[arg(long, value_name = "N_PER_S", allow_negative_numbers = true)]
+    pub actuator_rate_n_per_s: Option<f64>,
 }
 
 /// The parameters as configured, and the plant built from them with the overrides.
@@ -46,6 +62,30 @@ pub struct Plant {
     pub limits: ControlLimits,
     pub model: Model,
     pub timing: Timing,
+    /// The device's actuator: the preset with the options over it.
+    pub actuator: ActuatorParams,
+    pub actuator_preset: ActuatorPreset,
+}
+
+/// The actuator as a report shows it: the preset named and the τ, d and R
+/// in force (`rate_n_per_s` null where the rate is unlimited).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ActuatorReport {
+    pub preset: ActuatorPreset,
+    pub tau_ms: f64,
+    pub delay_ms: f64,
+    pub rate_n_per_s: Option<f64>,
+}
+
+impl Plant {
+    pub fn actuator_report(&self) -> ActuatorReport {
+        ActuatorReport {
+            preset: self.actuator_preset,
+            tau_ms: self.actuator.tau_ms,
+            delay_ms: self.actuator.delay_ms,
+            rate_n_per_s: self.actuator.rate_n_per_s,
+        }
+    }
 }
 
 impl PlantArgs {
@@ -81,11 +121,28 @@ impl PlantArgs {
             zoh_s: limits.zoh_s,
         };
         timing.steps_per_zoh()?;
+        let actuator = self.actuator()?;
         Ok(Plant {
             params,
             limits,
             model,
             timing,
+            actuator,
+            actuator_preset: self.actuator,
         })
+    }
+
+    /// The preset with the options that override its τ, d and R.
+    fn actuator(&self) -> Result<ActuatorParams, PlantError> {
+        let preset = self.actuator.params();
+        let params = ActuatorParams {
+            tau_ms: self.actuator_tau_ms.unwrap_or(preset.tau_ms),
+            delay_ms: self.actuator_delay_ms.unwrap_or(preset.delay_ms),
+            rate_n_per_s: self.actuator_rate_n_per_s.or(preset.rate_n_per_s),
+        };
+        params
+            .validate()
+            .map_err(|source| PlantError::Actuator { source })?;
+        Ok(params)
     }
 }

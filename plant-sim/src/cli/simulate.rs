@@ -3,8 +3,8 @@
 
 use super::plant::Plant;
 use super::{CliError, PersonArgs, PlantArgs, SourceArgs};
-use crate::closed_loop::{ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop};
-use crate::simulate::{Condition, RunSummary, Sample};
+use crate::closed_loop::{ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop_on};
+use crate::simulate::{Condition, RunSummary, Sample, Simulation};
 use crate::trace::TraceWriter;
 use clap::Args;
 use control::{ActivationSource, ControllerKind};
@@ -90,6 +90,7 @@ struct Report<'a> {
     /// RMS error of the expected excitation against the true u over the horizon (null without a hop or a controller).
     excitation_prediction_rmse: Option<f64>,
     person: crate::person::Variation,
+    actuator: super::plant::ActuatorReport,
     max_peak_n: f64,
     max_peak_after_first_hop_n: f64,
     threshold_n: f64,
@@ -126,18 +127,15 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     let condition = Condition::new(args.amplitude, args.period, args.hops)
         .with_variation(args.person.variation());
     let setup = controller_setup(args, &plant)?;
+    let simulation = Simulation::new(&plant.model, condition, plant.timing)?.with_actuator(
+        &plant.actuator,
+        plant.limits.actuator_min_n,
+        plant.limits.actuator_max_n,
+    )?;
     let closed = |observe: &mut dyn FnMut(&Sample)| {
-        run_closed_loop(
-            &plant.model,
-            condition,
-            plant.timing,
-            &setup,
-            observe,
-            |_| {},
+        run_closed_loop_on(simulation.clone(), &setup, observe, |_| {}).map_err(
+            CliError::closed_loop("the controller refused its configuration"),
         )
-        .map_err(CliError::closed_loop(
-            "the controller refused its configuration",
-        ))
     };
     let run = match &args.trace {
         None => closed(&mut |_| {})?,
@@ -210,6 +208,7 @@ fn print_report(
             mass_estimate_kg: run.mass_estimate_kg,
             excitation_prediction_rmse: run.excitation_prediction_rmse,
             person: condition.variation,
+            actuator: plant.actuator_report(),
             max_peak_n: run.summary.max_peak_n,
             max_peak_after_first_hop_n: run.summary.max_peak_after_first_hop_n,
             threshold_n,

@@ -235,6 +235,7 @@ impl RunArgs {
             stall,
             faults,
             command_limits: self.command_limits(&plant.limits),
+            actuator: plant.actuator,
             cpu: self.cpu,
             fifo_priority: if realtime { self.rt_priority } else { None },
             record_trace: self.trace.is_some(),

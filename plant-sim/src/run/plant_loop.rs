@@ -22,6 +22,7 @@ use super::ports::Ports;
 use super::summary::LostEpisode;
 use crate::simulate::{Condition, Sample};
 use device::{CommandOutcome, LinkConfig, LinkCounters, Measurement, TickStamp};
+use model::ActuatorParams;
 use model::Model;
 use model::person::Hop;
 use protocol::{
@@ -74,6 +75,9 @@ pub struct LoopPlan {
     pub faults: Vec<Fault>,
     /// What a command may ask for; anything else is refused.
     pub command_limits: CommandLimits,
+    /// The device's actuator between the link's force and the plant
+    /// (inside the command limits).
+    pub actuator: ActuatorParams,
     /// The CPU the plant thread is pinned to, if any.
     pub cpu: Option<usize>,
     /// SCHED_FIFO priority of the plant thread, if it runs at one.
@@ -106,6 +110,8 @@ pub enum LoopError {
     NoController { instance: String, waited_s: f64 },
     #[error(transparent)]
     Person(#[from] model::person::PersonError),
+    #[error(transparent)]
+    Actuator(#[from] model::ActuatorError),
 }
 
 /// The loop's results, handed back to the main thread.
@@ -189,7 +195,11 @@ pub fn run(
     let mut plant = Plant {
         plan,
         lockstep: plan.pacing == Pacing::Lockstep,
-        core: PlantCore::new(model, plan.condition, plan.steps_per_sample)?,
+        core: PlantCore::new(model, plan.condition, plan.steps_per_sample)?.with_actuator(
+            &plan.actuator,
+            plan.command_limits.actuator_min_n,
+            plan.command_limits.actuator_max_n,
+        )?,
         command_fd: ports.link.command_fd(),
         ports,
         sink: EventSink::new(log),
