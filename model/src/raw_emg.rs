@@ -86,9 +86,9 @@ impl RawEmg {
         let person_config = person.config();
         Ok(Self {
             config: *config,
-            rng: Pcg64::seed_from_u64(person_config.seed ^ RAW_EMG_STREAM_KEY),
+            rng: Pcg64::seed_from_u64(person_config.variation.seed ^ RAW_EMG_STREAM_KEY),
             next_j: 0,
-            emg_delay_s: person_config.emg_delay_ms * 1e-3,
+            emg_delay_s: person_config.variation.emg_delay_ms * 1e-3,
         })
     }
 
@@ -121,11 +121,14 @@ impl RawEmg {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::person::PersonConfig;
+    use crate::person::{PersonConfig, Variation};
 
     fn person(amplitude: f64, seed: u64) -> Person {
         Person::new(&PersonConfig {
-            seed,
+            variation: Variation {
+                seed,
+                ..Variation::default()
+            },
             ..PersonConfig::steady(amplitude, 0.4)
         })
         .unwrap()
@@ -156,7 +159,10 @@ mod tests {
     #[test]
     fn at_rest_only_the_floor_is_heard() {
         let mut p = Person::new(&PersonConfig {
-            start_s: 100.0,
+            variation: Variation {
+                start_s: 100.0,
+                ..Variation::default()
+            },
             ..PersonConfig::steady(1.0, 0.4)
         })
         .unwrap();
