@@ -213,6 +213,22 @@ impl Actuator {
         })
     }
 
+    /// The ideal actuator without limits: a_n = c_n for every finite
+    /// command.
+    pub fn ideal() -> Self {
+        Self {
+            lag: 0.0,
+            delay_steps: 0,
+            max_step_n: None,
+            min_n: f64::MIN,
+            max_n: f64::MAX,
+            line: Box::new([0.0; DELAY_LINE_LEN]),
+            next: 0,
+            steps: 0,
+            applied_n: 0.0,
+        }
+    }
+
     /// d as the whole plant steps it is applied in.
     pub fn delay_steps(&self) -> usize {
         self.delay_steps

@@ -6,6 +6,7 @@
 //! this one type, so a lockstep run over shared memory reproduces the offline
 //! run bit for bit.
 
+use crate::actuator::Actuator;
 use crate::hop_record::{HopRecord, StandingForce};
 use crate::person::Person;
 use crate::{Model, PlantOutputs, PlantState};
@@ -18,10 +19,25 @@ pub struct Sample {
     pub excitation: f64,
     /// m(t) of the newest sensor sample (held between samples).
     pub measured_excitation: f64,
+    /// The newest raw EMG sample the device's amplifier delivered [mV]
+    /// (held between samples); NaN where the device reports an envelope.
+    pub raw_emg_mv: f64,
     pub state: PlantState,
     pub outputs: PlantOutputs,
-    /// F_ac applied over [t, t + dt).
+    /// F_ac = a, the force the actuator applied over [t, t + dt).
     pub actuator_force_n: f64,
+    /// c, the force the device link handed the actuator for this step
+    /// (`actuator_force_n` itself for the ideal actuator).
+    pub commanded_actuator_force_n: f64,
+}
+
+/// What a device's EMG channel reports at one sensor sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EmgReading {
+    /// The normalised excitation the sample carries, in [0, 1].
+    pub excitation: f64,
+    /// The newest raw sample behind it [mV]; NaN where there is none.
+    pub raw_emg_mv: f64,
 }
 
 /// u(t) of `person` inside hop `hop` (None: standing before the start), or
@@ -54,9 +70,12 @@ pub struct HoppingPlant<'m> {
     outputs: PlantOutputs,
     /// m(t) of the newest sensor sample.
     measured_excitation: f64,
+    raw_emg_mv: f64,
     hops: HopRecord,
     standing: StandingForce,
     steps_integrated: u64,
+    /// DEVICE.md's actuator between the link's command and the plant.
+    actuator: Actuator,
     actuator_peak_n: f64,
     actuator_min_n: f64,
     actuator_sum_n: f64,
@@ -82,9 +101,11 @@ impl<'m> HoppingPlant<'m> {
             state,
             outputs: model.outputs(&state),
             measured_excitation: 0.0,
+            raw_emg_mv: f64::NAN,
             hops: HopRecord::new(hop_capacity),
             standing: StandingForce::default(),
             steps_integrated: 0,
+            actuator: Actuator::ideal(),
             actuator_peak_n: 0.0,
             actuator_min_n: f64::INFINITY,
             actuator_sum_n: 0.0,
@@ -97,6 +118,22 @@ impl<'m> HoppingPlant<'m> {
         self.state = state;
         self.outputs = self.model.outputs(&state);
         self
+    }
+
+    /// The same plant behind `actuator`, built for this plant's step. The
+    /// default is the ideal actuator without limits: the plant feels every
+    /// finite command as it is.
+    pub fn with_actuator(mut self, actuator: Actuator) -> Self {
+        self.actuator = actuator;
+        self
+    }
+
+    /// a at the current time if the link hands the actuator `commanded_n`
+    /// now: what the force sensor reports in the sample about to be
+    /// published, while that sample's answer may still change the command.
+    #[inline]
+    pub fn applied_force_n(&self, commanded_n: f64) -> f64 {
+        self.actuator.peek(commanded_n)
     }
 
     /// The integration step [s].
@@ -139,10 +176,24 @@ impl<'m> HoppingPlant<'m> {
         self.measured_excitation
     }
 
-    /// One RK4 step with F_ac held over it; `observe` sees the state before
-    /// it is integrated. False once the new state is not finite.
+    /// The sensors' excitation at the current state's time as `emg` makes
+    /// it from the person (a device's own EMG chain); once per sensor sample.
     #[inline]
-    pub fn step(&mut self, actuator_force_n: f64, observe: impl FnOnce(&Sample)) -> bool {
+    pub fn measure_with(&mut self, emg: impl FnOnce(&mut Person, f64) -> EmgReading) -> f64 {
+        let t_s = self.time_s();
+        let reading = emg(&mut self.person, t_s);
+        self.measured_excitation = reading.excitation;
+        self.raw_emg_mv = reading.raw_emg_mv;
+        self.measured_excitation
+    }
+
+    /// One RK4 step with the link's command `commanded_n` for it: the
+    /// actuator turns it into the F_ac held over the step. `observe` sees
+    /// the state before it is integrated. False once the new state is not
+    /// finite.
+    #[inline]
+    pub fn step(&mut self, commanded_n: f64, observe: impl FnOnce(&Sample)) -> bool {
+        let actuator_force_n = self.actuator.step(commanded_n);
         let t_s = self.time_s();
         let hop = self.person.hop_index_at(t_s);
         let excitation = excitation_of(&self.person, self.active_hops, hop, t_s);
@@ -154,9 +205,11 @@ impl<'m> HoppingPlant<'m> {
             t_s,
             excitation,
             measured_excitation: self.measured_excitation,
+            raw_emg_mv: self.raw_emg_mv,
             state: self.state,
             outputs: self.outputs,
             actuator_force_n,
+            commanded_actuator_force_n: commanded_n,
         });
         self.actuator_peak_n = self.actuator_peak_n.max(actuator_force_n);
         self.actuator_min_n = self.actuator_min_n.min(actuator_force_n);

@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod closed_loop;
+pub mod emg;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod person;

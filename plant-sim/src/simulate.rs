@@ -9,6 +9,7 @@
 //! its [`Variation`] says, and a measured excitation m(t) drawn once per
 //! sensor sample (1 ms) beside the true u(t) that drives the plant.
 
+use crate::emg::{EmgChannel, EmgSettings};
 use crate::person::{Variation, end_of_hops_s};
 use model::person::{Person, PersonConfig, PersonError};
 use model::stepper::excitation_of;
@@ -59,6 +60,8 @@ pub enum ConditionError {
     Person(#[from] PersonError),
     #[error(transparent)]
     Actuator(#[from] ActuatorError),
+    #[error(transparent)]
+    Emg(#[from] crate::emg::EmgError),
 }
 
 impl Condition {
@@ -161,9 +164,9 @@ pub struct Reading<'a> {
     pub outputs: &'a PlantOutputs,
     /// m(t), the measured EMG envelope.
     pub measured_excitation: f64,
-    /// a, the force the actuator applied over the last plant step (what
-    /// the device's force sensor reports; the held command itself for the
-    /// ideal actuator).
+    /// a_n, the force the actuator applies at this step under the held
+    /// command (what the device's force sensor reports; the held command
+    /// itself for the ideal actuator).
     pub applied_actuator_force_n: f64,
     /// The start of a ZOH period: the hook's answer is held over it.
     pub decision: bool,
@@ -219,6 +222,8 @@ pub struct Simulation<'m> {
     start: Option<(usize, PlantState)>,
     /// The actuator between the command and the plant, before the first step.
     actuator: Actuator,
+    /// The device's EMG channel, before the first sample.
+    emg: EmgChannel,
 }
 
 impl<'m> Simulation<'m> {
@@ -253,7 +258,8 @@ impl<'m> Simulation<'m> {
             total_steps: (end_s / timing.dt_s).round() as usize,
             person,
             start: None,
-            actuator: Actuator::new(&ActuatorParams::IDEAL, timing.dt_s, f64::MIN, f64::MAX)?,
+            actuator: Actuator::ideal(),
+            emg: EmgChannel::Envelope,
         })
     }
 
@@ -273,6 +279,13 @@ impl<'m> Simulation<'m> {
         max_n: f64,
     ) -> Result<Self, ConditionError> {
         self.actuator = Actuator::new(params, self.timing.dt_s, min_n, max_n)?;
+        Ok(self)
+    }
+
+    /// The same run with the device's EMG channel `settings` (the default
+    /// reports PERSON.md's envelope m(t)).
+    pub fn with_emg(mut self, settings: &EmgSettings) -> Result<Self, ConditionError> {
+        self.emg = EmgChannel::new(settings, &self.person)?;
         Ok(self)
     }
 
@@ -302,21 +315,21 @@ impl<'m> Simulation<'m> {
         mut observe: impl FnMut(&Sample),
     ) -> RunSummary {
         let mut plant = self.plant();
-        let mut actuator = self.actuator.clone();
+        let mut emg = self.emg.clone();
         let first_step = plant.step_index() as usize;
         let mut actuator_force_n = 0.0;
         let mut rejected_commands = 0;
         let mut failure = None;
         for k in first_step..self.total_steps {
             if k.is_multiple_of(self.steps_per_sample) || k == first_step {
-                let measured_excitation = plant.measure();
+                let measured_excitation = emg.measure(&mut plant);
                 let decision = k.is_multiple_of(self.steps_per_zoh) || k == first_step;
                 let f = command(&Reading {
                     t_s: plant.time_s(),
                     state: plant.state(),
                     outputs: plant.outputs(),
                     measured_excitation,
-                    applied_actuator_force_n: actuator.applied_n(),
+                    applied_actuator_force_n: plant.applied_force_n(actuator_force_n),
                     decision,
                 });
                 if decision {
@@ -328,7 +341,7 @@ impl<'m> Simulation<'m> {
                     };
                 }
             }
-            if !plant.step(actuator.step(actuator_force_n), &mut observe) {
+            if !plant.step(actuator_force_n, &mut observe) {
                 failure = Some(Failure {
                     first_non_finite_s: plant.time_s(),
                 });
@@ -346,7 +359,8 @@ impl<'m> Simulation<'m> {
             self.person.clone(),
             self.condition.hops,
             self.condition.active_hops,
-        );
+        )
+        .with_actuator(self.actuator.clone());
         match self.start {
             Some((step, state)) => plant.starting_at(step as u64, state),
             None => plant,

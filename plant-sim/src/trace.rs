@@ -5,9 +5,29 @@ use crate::simulate::Sample;
 use std::io::{self, Write};
 
 /// The trace's columns, in order.
-/// `excitation` is the true u(t) that drives the plant; `measured_excitation`
-/// the EMG envelope m(t) the sensors reported (PERSON.md).
-pub const HEADER: &str = "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n,measured_excitation";
+/// - `excitation` is the true u(t) that drives the plant; `measured_excitation`
+///   the excitation the device reported (PERSON.md's envelope m(t), or the
+///   device chain's envelope of raw EMG).
+/// - `actuator_force_n` is a, the force the actuator applied over the step;
+///   `commanded_actuator_force_n` is c, what the device link handed it
+///   (DEVICE.md; the two are equal for the ideal actuator).
+/// - `raw_emg_mv` is the newest 2 kHz raw EMG sample at or before the newest
+///   sensor sample (held, so each raw sample appears on several rows), empty
+///   where the device reports an envelope.
+pub const HEADER: &str = "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n,measured_excitation,commanded_actuator_force_n,raw_emg_mv";
+
+/// A raw EMG value with 6 decimals, or nothing where there is none.
+struct RawEmgCell(f64);
+
+impl std::fmt::Display for RawEmgCell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.0.is_finite() {
+            write!(f, "{:.6}", self.0)
+        } else {
+            Ok(())
+        }
+    }
+}
 
 /// Writes every `every`-th sample of a run.
 pub struct TraceWriter<W: Write> {
@@ -40,7 +60,7 @@ impl<W: Write> TraceWriter<W> {
         }
         let written = writeln!(
             self.out,
-            "{:.6},{:.9},{:.9},{:.6},{:.9},{:.9},{:.6},{:.9}",
+            "{:.6},{:.9},{:.9},{:.6},{:.9},{:.9},{:.6},{:.9},{:.6},{}",
             s.t_s,
             s.excitation,
             s.state.activation,
@@ -48,7 +68,9 @@ impl<W: Write> TraceWriter<W> {
             s.state.mtu_length_m,
             s.state.mtu_velocity_mps,
             s.actuator_force_n,
-            s.measured_excitation
+            s.measured_excitation,
+            s.commanded_actuator_force_n,
+            RawEmgCell(s.raw_emg_mv),
         );
         if let Err(e) = written {
             self.error = Some(e);
@@ -88,7 +110,7 @@ mod tests {
         let rows: Vec<&str> = lines.collect();
         assert_eq!(rows.len(), 400);
         assert!(rows[1].starts_with("0.001000,"));
-        assert_eq!(rows[0].split(',').count(), 8);
+        assert_eq!(rows[0].split(',').count(), 10);
         // The same first sample as the reference trace of MODEL.md.
         assert!(rows[0].contains(",1030.050000,"), "{}", rows[0]);
     }

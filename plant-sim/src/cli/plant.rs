@@ -1,9 +1,10 @@
 //! Options every command shares: which parameters, and what of the plant differs from them.
 
+use crate::emg::{EmgError, EmgSettings, EmgSource};
 use crate::simulate::{ConditionError, Timing};
 use clap::Args;
 use control::ControlLimits;
-use model::{ActuatorError, ActuatorParams, ActuatorPreset, Model, Params};
+use model::{ActuatorError, ActuatorParams, ActuatorPreset, Model, Params, RawEmgConfig};
 use std::path::PathBuf;
 
 /// Why the plant of `PlantArgs` cannot be built; all are the caller's to fix.
@@ -20,6 +21,8 @@ pub enum PlantError {
     Condition(#[from] ConditionError),
     #[error("--actuator-{}: {source}", source.key.replace('_', "-"))]
     Actuator { source: ActuatorError },
+    #[error("--emg-*: {0}")]
+    Emg(#[from] EmgError),
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -52,6 +55,22 @@ pub struct PlantArgs {
     /// R, the actuator's largest rate of change of force [N/s], over the preset.
     #[arg(long, value_name = "N_PER_S", allow_negative_numbers = true)]
     pub actuator_rate_n_per_s: Option<f64>,
+    /// Where the sample's excitation comes from (DEVICE.md): envelope is
+    /// PERSON.md's m(t); raw is 2 kHz raw EMG made into the excitation by
+    /// the device library's chain (20 Hz high-pass, rectify, 6 Hz low-pass,
+    /// ÷ MVC), lagging the muscle by some 30–50 ms.
+    #[arg(long, value_enum, value_name = "SOURCE", default_value = "envelope")]
+    pub emg_source: EmgSource,
+    /// The raw EMG's scale at full excitation [mV] (raw mode; default 1).
+    #[arg(long, value_name = "MV", allow_negative_numbers = true)]
+    pub emg_gain_mv: Option<f64>,
+    /// The amplifier's own noise [mV] (raw mode; default 0.01).
+    #[arg(long, value_name = "MV", allow_negative_numbers = true)]
+    pub emg_floor_mv: Option<f64>,
+    /// The envelope of a maximal voluntary contraction the chain divides by
+    /// [mV] (raw mode; default gain · √(2/π), a calibrated MVC).
+    #[arg(long, value_name = "MV", allow_negative_numbers = true)]
+    pub emg_mvc_mv: Option<f64>,
 }
 
 /// The parameters as configured, and the plant built from them with the overrides.
@@ -65,11 +84,13 @@ pub struct Plant {
     /// The device's actuator: the preset with the options over it.
     pub actuator: ActuatorParams,
     pub actuator_preset: ActuatorPreset,
+    /// The device's EMG channel.
+    pub emg: EmgSettings,
 }
 
 /// The actuator as a report shows it: the preset named and the τ, d and R
 /// in force (`rate_n_per_s` null where the rate is unlimited).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ActuatorReport {
     pub preset: ActuatorPreset,
     pub tau_ms: f64,
@@ -122,6 +143,7 @@ impl PlantArgs {
         };
         timing.steps_per_zoh()?;
         let actuator = self.actuator()?;
+        let emg = self.emg()?;
         Ok(Plant {
             params,
             limits,
@@ -129,7 +151,20 @@ impl PlantArgs {
             timing,
             actuator,
             actuator_preset: self.actuator,
+            emg,
         })
+    }
+
+    /// The EMG channel, checked as the device would build it.
+    fn emg(&self) -> Result<EmgSettings, PlantError> {
+        let defaults = RawEmgConfig::default();
+        let amplifier = RawEmgConfig {
+            gain_mv: self.emg_gain_mv.unwrap_or(defaults.gain_mv),
+            floor_mv: self.emg_floor_mv.unwrap_or(defaults.floor_mv),
+        };
+        let settings = EmgSettings::with_amplifier(self.emg_source, amplifier, self.emg_mvc_mv);
+        settings.check()?;
+        Ok(settings)
     }
 
     /// The preset with the options that override its τ, d and R.

@@ -91,6 +91,8 @@ struct Report<'a> {
     excitation_prediction_rmse: Option<f64>,
     person: crate::person::Variation,
     actuator: super::plant::ActuatorReport,
+    /// The device's EMG channel (DEVICE.md).
+    emg: crate::emg::EmgReport,
     max_peak_n: f64,
     max_peak_after_first_hop_n: f64,
     threshold_n: f64,
@@ -127,11 +129,13 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     let condition = Condition::new(args.amplitude, args.period, args.hops)
         .with_variation(args.person.variation());
     let setup = controller_setup(args, &plant)?;
-    let simulation = Simulation::new(&plant.model, condition, plant.timing)?.with_actuator(
-        &plant.actuator,
-        plant.limits.actuator_min_n,
-        plant.limits.actuator_max_n,
-    )?;
+    let simulation = Simulation::new(&plant.model, condition, plant.timing)?
+        .with_actuator(
+            &plant.actuator,
+            plant.limits.actuator_min_n,
+            plant.limits.actuator_max_n,
+        )?
+        .with_emg(&plant.emg)?;
     let closed = |observe: &mut dyn FnMut(&Sample)| {
         run_closed_loop_on(simulation.clone(), &setup, observe, |_| {}).map_err(
             CliError::closed_loop("the controller refused its configuration"),
@@ -209,6 +213,7 @@ fn print_report(
             excitation_prediction_rmse: run.excitation_prediction_rmse,
             person: condition.variation,
             actuator: plant.actuator_report(),
+            emg: plant.emg.report(),
             max_peak_n: run.summary.max_peak_n,
             max_peak_after_first_hop_n: run.summary.max_peak_after_first_hop_n,
             threshold_n,

@@ -5,7 +5,8 @@ use super::faults::{self, Fault, FaultKind, Stall};
 use super::pacing::{self, Pacing};
 use super::plant_loop::LoopPlan;
 use crate::cli::person::PersonArgs;
-use crate::cli::plant::{PlantArgs, PlantError};
+use crate::cli::plant::{ActuatorReport, PlantArgs, PlantError};
+use crate::emg::EmgReport;
 use crate::simulate::{Condition, ConditionError};
 use clap::Args;
 use model::{Model, Params};
@@ -178,6 +179,9 @@ pub struct Checked {
     pub params: Params,
     /// One entry per stall monitor.
     pub monitors: Vec<MonitorConfig>,
+    /// The device's actuator and EMG channel as the summary names them.
+    pub actuator: ActuatorReport,
+    pub emg: EmgReport,
 }
 
 /// The sample clock of a run: how the sample period divides the RK4 step
@@ -194,6 +198,7 @@ impl RunArgs {
     pub fn check(&self) -> Result<Checked, ArgError> {
         validate_instance(&self.instance)?;
         let plant = self.plant.load()?;
+        let (actuator, emg) = (plant.actuator_report(), plant.emg.report());
         let model = plant.model;
         let zoh_s = plant.limits.zoh_s;
         let clock = self.sample_clock(model.dt_s(), zoh_s)?;
@@ -236,6 +241,7 @@ impl RunArgs {
             faults,
             command_limits: self.command_limits(&plant.limits),
             actuator: plant.actuator,
+            emg: plant.emg,
             cpu: self.cpu,
             fifo_priority: if realtime { self.rt_priority } else { None },
             record_trace: self.trace.is_some(),
@@ -251,6 +257,8 @@ impl RunArgs {
         Ok(Checked {
             plan,
             model,
+            actuator,
+            emg,
             params: plant.params,
             monitors,
         })

@@ -244,6 +244,8 @@ fn summarize(
         hops_with_host_stall_misses: out.hops_with_host_stall_misses.clone(),
         max_actuator_force_n: out.actuator_peak_n,
         mean_actuator_force_n: out.actuator_mean_n,
+        actuator: Some(checked.actuator),
+        emg: Some(checked.emg),
         latency_us: latency_us(out, report),
         faults: plan.faults.clone(),
         faults_injected: out.faults_injected,

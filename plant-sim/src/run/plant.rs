@@ -5,6 +5,7 @@
 //! excitation per sample, so a lockstep run through shared memory gives bit
 //! for bit the trajectory of the offline closed loop.
 
+use crate::emg::{EmgChannel, EmgError, EmgSettings};
 use crate::simulate::{Condition, Sample};
 use model::person::{Hop, Person, PersonError};
 use model::{
@@ -16,8 +17,8 @@ use model::{
 pub struct PlantCore<'m> {
     plant: HoppingPlant<'m>,
     steps_per_sample: u64,
-    /// DEVICE.md's actuator between the device link's force and the plant.
-    actuator: Actuator,
+    /// The device's EMG channel.
+    emg: EmgChannel,
 }
 
 impl<'m> PlantCore<'m> {
@@ -37,12 +38,7 @@ impl<'m> PlantCore<'m> {
                 condition.active_hops,
             ),
             steps_per_sample: steps_per_sample.max(1),
-            actuator: Actuator::new(&ActuatorParams::IDEAL, model.dt_s(), f64::MIN, f64::MAX)
-                .map_err(|e| PersonError {
-                    key: e.key,
-                    value: e.value,
-                    rule: e.rule,
-                })?,
+            emg: EmgChannel::Envelope,
         })
     }
 
@@ -54,7 +50,14 @@ impl<'m> PlantCore<'m> {
         min_n: f64,
         max_n: f64,
     ) -> Result<Self, ActuatorError> {
-        self.actuator = Actuator::new(params, self.plant.dt_s(), min_n, max_n)?;
+        let actuator = Actuator::new(params, self.plant.dt_s(), min_n, max_n)?;
+        self.plant = self.plant.with_actuator(actuator);
+        Ok(self)
+    }
+
+    /// The same plant with the device's EMG channel `settings`.
+    pub fn with_emg(mut self, settings: &EmgSettings) -> Result<Self, EmgError> {
+        self.emg = EmgChannel::new(settings, self.plant.person_mut())?;
         Ok(self)
     }
 
@@ -63,7 +66,7 @@ impl<'m> PlantCore<'m> {
     /// to be published (`commanded_n` itself for the ideal actuator).
     #[inline]
     pub fn applied_force_n(&self, commanded_n: f64) -> f64 {
-        self.actuator.peek(commanded_n)
+        self.plant.applied_force_n(commanded_n)
     }
 
     /// Plant time of the current state.
@@ -86,7 +89,7 @@ impl<'m> PlantCore<'m> {
     /// to be published; draws the sample's noise, so once per sample.
     #[inline]
     pub fn measure(&mut self) -> f64 {
-        self.plant.measure()
+        self.emg.measure(&mut self.plant)
     }
 
     /// The hop under way at the current time (the first one while standing)
@@ -103,10 +106,7 @@ impl<'m> PlantCore<'m> {
     #[inline]
     pub fn advance(&mut self, commanded_n: f64, mut observe: impl FnMut(&Sample)) -> bool {
         for _ in 0..self.steps_per_sample {
-            if !self
-                .plant
-                .step(self.actuator.step(commanded_n), &mut observe)
-            {
+            if !self.plant.step(commanded_n, &mut observe) {
                 return false;
             }
         }

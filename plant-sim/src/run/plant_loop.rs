@@ -78,6 +78,8 @@ pub struct LoopPlan {
     /// The device's actuator between the link's force and the plant
     /// (inside the command limits).
     pub actuator: ActuatorParams,
+    /// The device's EMG channel.
+    pub emg: crate::emg::EmgSettings,
     /// The CPU the plant thread is pinned to, if any.
     pub cpu: Option<usize>,
     /// SCHED_FIFO priority of the plant thread, if it runs at one.
@@ -112,6 +114,8 @@ pub enum LoopError {
     Person(#[from] model::person::PersonError),
     #[error(transparent)]
     Actuator(#[from] model::ActuatorError),
+    #[error(transparent)]
+    Emg(#[from] crate::emg::EmgError),
 }
 
 /// The loop's results, handed back to the main thread.
@@ -195,11 +199,13 @@ pub fn run(
     let mut plant = Plant {
         plan,
         lockstep: plan.pacing == Pacing::Lockstep,
-        core: PlantCore::new(model, plan.condition, plan.steps_per_sample)?.with_actuator(
-            &plan.actuator,
-            plan.command_limits.actuator_min_n,
-            plan.command_limits.actuator_max_n,
-        )?,
+        core: PlantCore::new(model, plan.condition, plan.steps_per_sample)?
+            .with_actuator(
+                &plan.actuator,
+                plan.command_limits.actuator_min_n,
+                plan.command_limits.actuator_max_n,
+            )?
+            .with_emg(&plan.emg)?,
         command_fd: ports.link.command_fd(),
         ports,
         sink: EventSink::new(log),

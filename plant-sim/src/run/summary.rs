@@ -150,6 +150,12 @@ pub struct RunSummary {
     pub hops_with_host_stall_misses: Vec<usize>,
     pub max_actuator_force_n: f64,
     pub mean_actuator_force_n: f64,
+    /// The device's actuator (DEVICE.md); absent from older summaries.
+    #[serde(default)]
+    pub actuator: Option<crate::cli::plant::ActuatorReport>,
+    /// The device's EMG channel (DEVICE.md); absent from older summaries.
+    #[serde(default)]
+    pub emg: Option<crate::emg::EmgReport>,
     /// Per stage, µs; plus "monitor_lateness" (the monitor's wake-up lateness).
     pub latency_us: BTreeMap<String, Percentiles>,
     pub faults: Vec<Fault>,

@@ -1,0 +1,158 @@
+//! The simulated device's EMG channel (DEVICE.md): either PERSON.md's
+//! envelope m(t) as it is (`envelope`, the default), or the amplifier's raw
+//! EMG at 2 kHz made into the sample's excitation by the device library's
+//! envelope chain (`raw`): the same `device::emg::Envelope` a driver runs,
+//! so a simulated session meets the chain's lag exactly as a lab does.
+
+use device::{Envelope, EnvelopeError, EnvelopeSettings};
+use model::person::Person;
+use model::raw_emg::RAW_EMG_RATE_HZ;
+use model::stepper::EmgReading;
+use model::{HoppingPlant, RawEmg, RawEmgConfig, RawEmgError};
+use serde::Serialize;
+
+/// Where the sample's excitation comes from.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum EmgSource {
+    /// PERSON.md's m(t), made ready by the sensor.
+    #[default]
+    Envelope,
+    /// Raw EMG through the device library's envelope chain.
+    Raw,
+}
+
+/// The EMG channel of one simulated device.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EmgSettings {
+    pub source: EmgSource,
+    /// The amplifier (raw mode only).
+    pub amplifier: RawEmgConfig,
+    /// The envelope chain (raw mode only).
+    pub envelope: EnvelopeSettings,
+}
+
+impl Default for EmgSettings {
+    fn default() -> Self {
+        Self::with_amplifier(EmgSource::Envelope, RawEmgConfig::default(), None)
+    }
+}
+
+impl EmgSettings {
+    /// The chain of DEVICE.md on `amplifier`, normalised by `mvc_mv`, or
+    /// where not given by the envelope of a maximal contraction on this
+    /// amplifier (gain · √(2/π): the mean of |gain · n|), as a lab's MVC
+    /// trial would measure it.
+    pub fn with_amplifier(source: EmgSource, amplifier: RawEmgConfig, mvc_mv: Option<f64>) -> Self {
+        let mvc_mv = mvc_mv.unwrap_or(amplifier.gain_mv * std::f64::consts::FRAC_2_PI.sqrt());
+        Self {
+            source,
+            amplifier,
+            envelope: EnvelopeSettings {
+                mvc_mv,
+                ..EnvelopeSettings::default()
+            },
+        }
+    }
+}
+
+/// The EMG channel as a report shows it (the amplifier and the chain are
+/// left out in envelope mode, where they play no part).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct EmgReport {
+    pub source: EmgSource,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain_mv: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_mv: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mvc_mv: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub high_pass_hz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub low_pass_hz: Option<f64>,
+}
+
+impl EmgSettings {
+    /// Every setting checked, in either mode (a raw-mode option given in
+    /// envelope mode is still a mistake worth reporting).
+    pub fn check(&self) -> Result<(), EmgError> {
+        self.amplifier.validate()?;
+        Envelope::new(RAW_EMG_RATE_HZ, self.envelope)?;
+        Ok(())
+    }
+
+    pub fn report(&self) -> EmgReport {
+        let raw = |v: f64| (self.source == EmgSource::Raw).then_some(v);
+        EmgReport {
+            source: self.source,
+            gain_mv: raw(self.amplifier.gain_mv),
+            floor_mv: raw(self.amplifier.floor_mv),
+            mvc_mv: raw(self.envelope.mvc_mv),
+            high_pass_hz: raw(self.envelope.high_pass_hz),
+            low_pass_hz: raw(self.envelope.low_pass_hz),
+        }
+    }
+}
+
+/// Why an EMG channel cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EmgError {
+    #[error(transparent)]
+    Amplifier(#[from] RawEmgError),
+    #[error("envelope chain: {0}")]
+    Envelope(#[from] EnvelopeError),
+}
+
+/// The channel's state between sensor samples.
+#[derive(Debug, Clone)]
+pub enum EmgChannel {
+    Envelope,
+    Raw {
+        amplifier: Box<RawEmg>,
+        envelope: Box<Envelope>,
+        reading: EmgReading,
+    },
+}
+
+impl EmgChannel {
+    /// The channel `settings` on `person` (its seed and EMG delay), from a
+    /// zero filter state.
+    pub fn new(settings: &EmgSettings, person: &Person) -> Result<Self, EmgError> {
+        Ok(match settings.source {
+            EmgSource::Envelope => Self::Envelope,
+            EmgSource::Raw => Self::Raw {
+                amplifier: Box::new(RawEmg::new(&settings.amplifier, person)?),
+                envelope: Box::new(Envelope::new(RAW_EMG_RATE_HZ, settings.envelope)?),
+                reading: EmgReading {
+                    excitation: 0.0,
+                    raw_emg_mv: f64::NAN,
+                },
+            },
+        })
+    }
+
+    /// The sample's excitation at the plant's current time: the envelope of
+    /// the newest raw sample at or before it in raw mode. Once per sample.
+    #[inline]
+    pub fn measure(&mut self, plant: &mut HoppingPlant) -> f64 {
+        match self {
+            Self::Envelope => plant.measure(),
+            Self::Raw {
+                amplifier,
+                envelope,
+                reading,
+            } => plant.measure_with(|person, t_s| {
+                amplifier.run_through(person, t_s, |_, raw_mv| {
+                    *reading = EmgReading {
+                        excitation: envelope.push(raw_mv),
+                        raw_emg_mv: raw_mv,
+                    };
+                });
+                *reading
+            }),
+        }
+    }
+}
