@@ -20,8 +20,8 @@ pub struct Sample {
     /// m(t) of the newest sensor sample (held between samples).
     pub measured_excitation: f64,
     /// The newest raw EMG sample the device's amplifier delivered [mV]
-    /// (held between samples); NaN where the device reports an envelope.
-    pub raw_emg_mv: f64,
+    /// (held between samples); none where the device reports an envelope.
+    pub raw_emg_mv: Option<f64>,
     pub state: PlantState,
     pub outputs: PlantOutputs,
     /// F_ac = a, the force the actuator applied over [t, t + dt).
@@ -36,8 +36,8 @@ pub struct Sample {
 pub struct EmgReading {
     /// The normalised excitation the sample carries, in [0, 1].
     pub excitation: f64,
-    /// The newest raw sample behind it [mV]; NaN where there is none.
-    pub raw_emg_mv: f64,
+    /// The newest raw sample behind it [mV], if the device has one.
+    pub raw_emg_mv: Option<f64>,
 }
 
 /// u(t) of `person` inside hop `hop` (None: standing before the start), or
@@ -70,7 +70,7 @@ pub struct HoppingPlant<'m> {
     outputs: PlantOutputs,
     /// m(t) of the newest sensor sample.
     measured_excitation: f64,
-    raw_emg_mv: f64,
+    raw_emg_mv: Option<f64>,
     hops: HopRecord,
     standing: StandingForce,
     steps_integrated: u64,
@@ -101,7 +101,7 @@ impl<'m> HoppingPlant<'m> {
             state,
             outputs: model.outputs(&state),
             measured_excitation: 0.0,
-            raw_emg_mv: f64::NAN,
+            raw_emg_mv: None,
             hops: HopRecord::new(hop_capacity),
             standing: StandingForce::default(),
             steps_integrated: 0,

@@ -128,7 +128,7 @@ impl EmgChannel {
                 envelope: Box::new(Envelope::new(RAW_EMG_RATE_HZ, settings.envelope)?),
                 reading: EmgReading {
                     excitation: 0.0,
-                    raw_emg_mv: f64::NAN,
+                    raw_emg_mv: None,
                 },
             },
         })
@@ -148,11 +148,86 @@ impl EmgChannel {
                 amplifier.run_through(person, t_s, |_, raw_mv| {
                     *reading = EmgReading {
                         excitation: envelope.push(raw_mv),
-                        raw_emg_mv: raw_mv,
+                        raw_emg_mv: Some(raw_mv),
                     };
                 });
                 *reading
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simulate::{Condition, Simulation, Timing};
+    use model::{Model, Params};
+
+    /// (t, u, measured) of every step of an open-loop run with `settings`.
+    fn open_loop(settings: &EmgSettings) -> Vec<(f64, f64, f64)> {
+        let model = Model::new(&Params::default());
+        let timing = Timing {
+            dt_s: model.dt_s(),
+            zoh_s: 0.01,
+        };
+        let sim = Simulation::new(&model, Condition::new(1.0, 0.5, 6), timing)
+            .unwrap()
+            .with_emg(settings)
+            .unwrap();
+        let mut out = Vec::new();
+        sim.run_open_loop(|s| out.push((s.t_s, s.excitation, s.measured_excitation)));
+        out
+    }
+
+    /// The first time after `from_s` a series rises through `level`.
+    fn rise_s(series: &[(f64, f64)], from_s: f64, level: f64) -> f64 {
+        series
+            .windows(2)
+            .find(|w| w[0].0 >= from_s && w[0].1 < level && w[1].1 >= level)
+            .map_or(f64::NAN, |w| w[1].0)
+    }
+
+    #[test]
+    fn the_device_chain_makes_an_envelope_that_lags_the_muscle_by_tens_of_ms() {
+        let raw = EmgSettings::with_amplifier(EmgSource::Raw, RawEmgConfig::default(), None);
+        let run = open_loop(&raw);
+        let u: Vec<(f64, f64)> = run.iter().map(|r| (r.0, r.1)).collect();
+        let m: Vec<(f64, f64)> = run.iter().map(|r| (r.0, r.2)).collect();
+        // From the third hop on, when the filters have settled.
+        for hop in 2..5 {
+            let start_s = hop as f64 * 0.5 - 0.01;
+            let lag_s = rise_s(&m, start_s, 0.5) - rise_s(&u, start_s, 0.5);
+            assert!((0.02..=0.06).contains(&lag_s), "hop {hop}: lag {lag_s} s");
+            let peak = m
+                .iter()
+                .filter(|s| s.0 >= start_s && s.0 < start_s + 0.5)
+                .map(|s| s.1)
+                .fold(0.0, f64::max);
+            // The calibrated MVC makes a full excitation read about 1.
+            assert!((0.75..=1.1).contains(&peak), "hop {hop}: peak {peak}");
+        }
+    }
+
+    #[test]
+    fn the_envelope_source_reports_the_persons_envelope_as_it_is() {
+        let run = open_loop(&EmgSettings::default());
+        // A noiseless person without delay: each 1 kHz sample reads u.
+        assert!(run.iter().step_by(4).all(|r| r.2 == r.1));
+        assert!(run.iter().any(|r| r.1 > 0.9));
+        let raw = EmgSettings::with_amplifier(EmgSource::Raw, RawEmgConfig::default(), None);
+        assert_ne!(open_loop(&raw), run);
+    }
+
+    #[test]
+    fn a_setting_the_device_cannot_build_is_refused() {
+        let amplifier = RawEmgConfig {
+            gain_mv: -1.0,
+            ..RawEmgConfig::default()
+        };
+        let bad = EmgSettings::with_amplifier(EmgSource::Raw, amplifier, None);
+        assert!(matches!(bad.check(), Err(EmgError::Amplifier(_))));
+        let bad_mvc =
+            EmgSettings::with_amplifier(EmgSource::Raw, RawEmgConfig::default(), Some(0.0));
+        assert!(matches!(bad_mvc.check(), Err(EmgError::Envelope(_))));
     }
 }

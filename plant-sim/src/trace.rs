@@ -12,19 +12,18 @@ use std::io::{self, Write};
 ///   `commanded_actuator_force_n` is c, what the device link handed it
 ///   (DEVICE.md; the two are equal for the ideal actuator).
 /// - `raw_emg_mv` is the newest 2 kHz raw EMG sample at or before the newest
-///   sensor sample (held, so each raw sample appears on several rows), empty
-///   where the device reports an envelope.
+///   sensor sample (held, so each raw sample appears on several rows), `nan`
+///   where the device reports an envelope (so every cell parses as a number).
 pub const HEADER: &str = "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n,measured_excitation,commanded_actuator_force_n,raw_emg_mv";
 
-/// A raw EMG value with 6 decimals, or nothing where there is none.
-struct RawEmgCell(f64);
+/// A raw EMG value with 6 decimals, or `nan` where there is none.
+struct RawEmgCell(Option<f64>);
 
 impl std::fmt::Display for RawEmgCell {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        if self.0.is_finite() {
-            write!(f, "{:.6}", self.0)
-        } else {
-            Ok(())
+        match self.0 {
+            Some(mv) => write!(f, "{mv:.6}"),
+            None => f.write_str("nan"),
         }
     }
 }

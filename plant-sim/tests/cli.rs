@@ -85,7 +85,7 @@ fn simulate_writes_a_trace_every_k_steps() {
     assert_eq!(
         lines.next(),
         Some(
-            "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n,measured_excitation"
+            "t_s,excitation,activation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n,measured_excitation,commanded_actuator_force_n,raw_emg_mv"
         )
     );
     // 0.8 s at 1 ms.
@@ -215,4 +215,101 @@ fn bad_person_and_source_options_are_refused_with_exit_code_2() {
     let o = plant_sim(&["run", "--amplitude-cv", "-1", "--pacing", "lockstep"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("amplitude_cv"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_device_options_are_refused_with_exit_code_2() {
+    for (extra, mentions) in [
+        ("--actuator hydraulic", "hydraulic"),
+        ("--actuator-tau-ms -1", "--actuator-tau-ms"),
+        ("--actuator-delay-ms nan", "--actuator-delay-ms"),
+        ("--actuator-rate-n-per-s 0", "--actuator-rate-n-per-s"),
+        ("--emg-source telepathy", "telepathy"),
+        ("--emg-source raw --emg-gain-mv 0", "emg_gain_mv"),
+        ("--emg-source raw --emg-floor-mv -0.1", "emg_floor_mv"),
+        ("--emg-source raw --emg-mvc-mv inf", "mvc_mv"),
+    ] {
+        let o = simulate_reference(&words(extra));
+        assert_refused(&o, extra, mentions);
+        assert!(stdout(&o).is_empty(), "{extra}");
+    }
+}
+
+/// One column of a trace by name.
+fn column(text: &str, name: &str) -> Vec<String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header.iter().position(|h| *h == name).unwrap();
+    lines
+        .map(|l| l.split(',').nth(i).unwrap_or("").to_owned())
+        .collect()
+}
+
+#[test]
+fn a_lagging_actuator_and_raw_emg_show_in_the_trace_and_the_json() {
+    let dir = Scratch::new("plant-sim-cli", "device");
+    let trace = dir.path("trace.csv");
+    let o = simulate_reference(
+        &[
+            &words("--hops 3 --controller pd --actuator bowden --actuator-rate-n-per-s 8000")[..],
+            &words("--emg-source raw --emg-gain-mv 2 --json --trace")[..],
+            &[&trace],
+        ]
+        .concat(),
+    );
+    assert_success(&o);
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(json["actuator"]["preset"], "bowden");
+    assert_eq!(json["actuator"]["tau_ms"], 20.0);
+    assert_eq!(json["actuator"]["rate_n_per_s"], 8000.0);
+    assert_eq!(json["emg"]["source"], "raw");
+    assert_eq!(json["emg"]["gain_mv"], 2.0);
+    // A calibrated MVC on the doubled amplifier: 2 · √(2/π).
+    let mvc_mv = json["emg"]["mvc_mv"].as_f64().unwrap();
+    assert!((mvc_mv - 1.5958).abs() < 1e-3, "{mvc_mv}");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let number = |v: &String| v.parse::<f64>().unwrap();
+    let applied: Vec<f64> = column(&text, "actuator_force_n")
+        .iter()
+        .map(number)
+        .collect();
+    let commanded: Vec<f64> = column(&text, "commanded_actuator_force_n")
+        .iter()
+        .map(number)
+        .collect();
+    assert!(commanded.iter().any(|&c| c > 100.0), "PD assisted");
+    // The lag and the delay: the applied force is not the command, and
+    // never changes by more than R·dt = 2 N in one step.
+    assert!(
+        applied
+            .iter()
+            .zip(&commanded)
+            .any(|(a, c)| (a - c).abs() > 10.0)
+    );
+    assert!(
+        applied
+            .windows(2)
+            .all(|w| (w[1] - w[0]).abs() <= 2.0 + 1e-6)
+    );
+    let raw = column(&text, "raw_emg_mv");
+    assert!(
+        raw.iter()
+            .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite) || v.is_empty())
+    );
+    assert!(raw.iter().filter(|v| !v.is_empty()).count() > raw.len() / 2);
+}
+
+#[test]
+fn the_ideal_actuator_applies_every_command_and_an_envelope_has_no_raw_emg() {
+    let dir = Scratch::new("plant-sim-cli", "ideal");
+    let trace = dir.path("trace.csv");
+    let o =
+        simulate_reference(&[&words("--hops 2 --controller pd --trace")[..], &[&trace]].concat());
+    assert_success(&o);
+    let text = std::fs::read_to_string(&trace).unwrap();
+    assert_eq!(
+        column(&text, "actuator_force_n"),
+        column(&text, "commanded_actuator_force_n")
+    );
+    assert!(column(&text, "raw_emg_mv").iter().all(|v| v == "nan"));
 }

@@ -1,6 +1,7 @@
 //! The `plant-sim` command line: one file per command, errors mapped to exit
 //! code 2 with a one-line message, never a panic on outside input.
 
+pub mod device;
 pub mod person;
 pub mod plant;
 mod simulate;
@@ -8,6 +9,7 @@ mod simulate;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub use device::DeviceArgs;
 pub use person::{PersonArgs, SourceArgs};
 pub use plant::{PlantArgs, PlantError};
 

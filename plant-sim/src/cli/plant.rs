@@ -1,10 +1,11 @@
 //! Options every command shares: which parameters, and what of the plant differs from them.
 
-use crate::emg::{EmgError, EmgSettings, EmgSource};
+pub use super::device::DeviceArgs;
+use crate::emg::{EmgError, EmgSettings};
 use crate::simulate::{ConditionError, Timing};
 use clap::Args;
 use control::ControlLimits;
-use model::{ActuatorError, ActuatorParams, ActuatorPreset, Model, Params, RawEmgConfig};
+use model::{ActuatorError, ActuatorParams, ActuatorPreset, Model, Params};
 use std::path::PathBuf;
 
 /// Why the plant of `PlantArgs` cannot be built; all are the caller's to fix.
@@ -41,36 +42,9 @@ pub struct PlantArgs {
     /// RK4 step [s]; must divide the 10 ms command period (defaults to integration.dt).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub dt: Option<f64>,
-    /// The device's actuator (DEVICE.md): ideal applies every command at
-    /// once (MODEL.md); bowden is τ 20 ms, d 5 ms, 10 kN/s; slow is τ 30 ms,
-    /// d 8 ms, 6 kN/s.
-    #[arg(long, value_name = "PRESET", default_value = "ideal")]
-    pub actuator: ActuatorPreset,
-    /// τ, the actuator's force-tracking time constant [ms], over the preset.
-    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
-    pub actuator_tau_ms: Option<f64>,
-    /// d, the actuator's transport delay [ms], over the preset.
-    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
-    pub actuator_delay_ms: Option<f64>,
-    /// R, the actuator's largest rate of change of force [N/s], over the preset.
-    #[arg(long, value_name = "N_PER_S", allow_negative_numbers = true)]
-    pub actuator_rate_n_per_s: Option<f64>,
-    /// Where the sample's excitation comes from (DEVICE.md): envelope is
-    /// PERSON.md's m(t); raw is 2 kHz raw EMG made into the excitation by
-    /// the device library's chain (20 Hz high-pass, rectify, 6 Hz low-pass,
-    /// ÷ MVC), lagging the muscle by some 30–50 ms.
-    #[arg(long, value_enum, value_name = "SOURCE", default_value = "envelope")]
-    pub emg_source: EmgSource,
-    /// The raw EMG's scale at full excitation [mV] (raw mode; default 1).
-    #[arg(long, value_name = "MV", allow_negative_numbers = true)]
-    pub emg_gain_mv: Option<f64>,
-    /// The amplifier's own noise [mV] (raw mode; default 0.01).
-    #[arg(long, value_name = "MV", allow_negative_numbers = true)]
-    pub emg_floor_mv: Option<f64>,
-    /// The envelope of a maximal voluntary contraction the chain divides by
-    /// [mV] (raw mode; default gain · √(2/π), a calibrated MVC).
-    #[arg(long, value_name = "MV", allow_negative_numbers = true)]
-    pub emg_mvc_mv: Option<f64>,
+    /// The device: its actuator and its EMG channel.
+    #[command(flatten)]
+    pub device: DeviceArgs,
 }
 
 /// The parameters as configured, and the plant built from them with the overrides.
@@ -142,42 +116,16 @@ impl PlantArgs {
             zoh_s: limits.zoh_s,
         };
         timing.steps_per_zoh()?;
-        let actuator = self.actuator()?;
-        let emg = self.emg()?;
+        let actuator = self.device.actuator()?;
+        let emg = self.device.emg()?;
         Ok(Plant {
             params,
             limits,
             model,
             timing,
             actuator,
-            actuator_preset: self.actuator,
+            actuator_preset: self.device.actuator,
             emg,
         })
-    }
-
-    /// The EMG channel, checked as the device would build it.
-    fn emg(&self) -> Result<EmgSettings, PlantError> {
-        let defaults = RawEmgConfig::default();
-        let amplifier = RawEmgConfig {
-            gain_mv: self.emg_gain_mv.unwrap_or(defaults.gain_mv),
-            floor_mv: self.emg_floor_mv.unwrap_or(defaults.floor_mv),
-        };
-        let settings = EmgSettings::with_amplifier(self.emg_source, amplifier, self.emg_mvc_mv);
-        settings.check()?;
-        Ok(settings)
-    }
-
-    /// The preset with the options that override its τ, d and R.
-    fn actuator(&self) -> Result<ActuatorParams, PlantError> {
-        let preset = self.actuator.params();
-        let params = ActuatorParams {
-            tau_ms: self.actuator_tau_ms.unwrap_or(preset.tau_ms),
-            delay_ms: self.actuator_delay_ms.unwrap_or(preset.delay_ms),
-            rate_n_per_s: self.actuator_rate_n_per_s.or(preset.rate_n_per_s),
-        };
-        params
-            .validate()
-            .map_err(|source| PlantError::Actuator { source })?;
-        Ok(params)
     }
 }

@@ -150,12 +150,15 @@ impl<'m> PlantCore<'m> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::emg::EmgSource;
     use crate::person::Variation;
     use crate::simulate::{Simulation, Timing};
     use model::Params;
+    use model::{ActuatorPreset, RawEmgConfig};
 
-    #[test]
-    fn sample_by_sample_equals_the_offline_simulation_bit_for_bit() {
+    /// The live plant stepped sample by sample against the offline run of
+    /// the same device, every step compared bit for bit.
+    fn live_equals_offline(actuator: &ActuatorParams, emg: &EmgSettings) {
         let model = Model::new(&Params::default());
         let condition = Condition::new(1.0, 0.4, 3).with_variation(Variation {
             start_s: 0.1,
@@ -166,19 +169,36 @@ mod tests {
             dt_s: model.dt_s(),
             zoh_s: 0.010,
         };
-        let sim = Simulation::new(&model, condition, timing).unwrap();
-        // A command that depends on the state, so that any difference shows.
-        let policy = |s: &PlantState| (s.mtu_velocity_mps * 2000.0).clamp(0.0, 1500.0);
+        let (min_n, max_n) = (0.0, 1500.0);
+        let sim = Simulation::new(&model, condition, timing)
+            .unwrap()
+            .with_actuator(actuator, min_n, max_n)
+            .unwrap()
+            .with_emg(emg)
+            .unwrap();
+        // A command that depends on the state and on the measured force,
+        // so that any difference shows.
+        let policy = |s: &PlantState, applied_n: f64| {
+            (s.mtu_velocity_mps * 2000.0 + 0.1 * applied_n).clamp(0.0, 1500.0)
+        };
         let mut offline = Vec::new();
-        let summary = sim.run(|r| policy(r.state), |s| offline.push(*s));
+        let summary = sim.run(
+            |r| policy(r.state, r.applied_actuator_force_n),
+            |s| offline.push(*s),
+        );
 
-        let mut core = PlantCore::new(&model, condition, 4).unwrap();
+        let mut core = PlantCore::new(&model, condition, 4)
+            .unwrap()
+            .with_actuator(actuator, min_n, max_n)
+            .unwrap()
+            .with_emg(emg)
+            .unwrap();
         let mut online = Vec::new();
         let mut force = 0.0;
         for n in 0..(offline.len() / 4) {
             core.measure();
             if n % 10 == 0 {
-                force = policy(core.state());
+                force = policy(core.state(), core.applied_force_n(force));
             }
             assert!(core.advance(force, |s| online.push(*s)));
         }
@@ -195,5 +215,16 @@ mod tests {
         assert_eq!(summary.hop_peaks_n, core.hop_peaks_n());
         assert_eq!(summary.hop_start_s, core.hop_start_s());
         assert_eq!(summary.actuator_peak_n, core.actuator_peak_n());
+    }
+
+    #[test]
+    fn sample_by_sample_equals_the_offline_simulation_bit_for_bit() {
+        live_equals_offline(&ActuatorParams::IDEAL, &EmgSettings::default());
+    }
+
+    #[test]
+    fn a_lagging_actuator_and_raw_emg_are_the_same_live_and_offline() {
+        let raw = EmgSettings::with_amplifier(EmgSource::Raw, RawEmgConfig::default(), None);
+        live_equals_offline(&ActuatorPreset::Slow.params(), &raw);
     }
 }
