@@ -262,6 +262,15 @@ pub struct ControllerConfig {
     pub mass_source: MassSource,
     /// The method of the `predicted` excitation source.
     pub excitation_predictor: ExcitationPredictorKind,
+    /// How late the measured excitation is against the muscle [ms]: a
+    /// sample at t reports the excitation of t − emg_delay_ms. The
+    /// `predicted` source dates every sample back by it, and runs its
+    /// activation forward over it on the excitation it predicts. The
+    /// default is the lag of the device library's default envelope chain
+    /// ([`ENVELOPE_CHAIN_LAG_MS`]), so that raw EMG through that chain
+    /// needs no setting; taking an envelope without lag for one that lags
+    /// costs far less than the reverse (docs/excitation-prediction.md).
+    pub emg_delay_ms: f64,
 }
 
 impl Default for ControllerConfig {
@@ -279,6 +288,7 @@ impl Default for ControllerConfig {
             excitation_source: ExcitationSource::default(),
             mass_source: MassSource::default(),
             excitation_predictor: ExcitationPredictorKind::default(),
+            emg_delay_ms: ENVELOPE_CHAIN_LAG_MS,
         }
     }
 }
@@ -304,6 +314,15 @@ impl ControllerConfig {
 /// Most ZOH periods in a horizon: the NMPC builds one QP per horizon length.
 /// 48 leaves room for three times the reference horizon (45 periods of 10 ms).
 pub const MAX_HORIZON_STEPS: f64 = 48.0;
+/// The lag of DEVICE.md's default envelope chain [ms]: the group delay at
+/// low frequency of its order-2 Butterworth low-pass at 6 Hz,
+/// √2 / (2π · 6 Hz) = 37.5 ms (the 20 Hz high-pass before the rectifier
+/// does not delay the envelope). A hop's excitation lives below 5 Hz, where
+/// the low-pass delays it by 38–44 ms.
+pub const ENVELOPE_CHAIN_LAG_MS: f64 = 37.5;
+/// The longest EMG delay the controller compensates: longer than any
+/// envelope chain a lab uses, and longer than the shortest horizon.
+pub const MAX_EMG_DELAY_MS: f64 = 200.0;
 /// Most predictor steps over the longest horizon, which one update integrates.
 pub const MAX_PREDICTION_STEPS: f64 = 10_000.0;
 
@@ -399,7 +418,7 @@ impl ControllerConfig {
     }
 
     /// The rules of the belief, the release and the predictor's step.
-    fn belief_rules(&self) -> [Rule; 4] {
+    fn belief_rules(&self) -> [Rule; 5] {
         let (l, dt) = (&self.limits, self.predictor_dt_s);
         [
             relation(
@@ -426,6 +445,13 @@ impl ControllerConfig {
                 dt,
                 dt == 0.0 || l.horizon_max_s / dt <= MAX_PREDICTION_STEPS,
                 "must leave at most 10000 steps over limits.horizon_max",
+            ),
+            within(
+                "emg_delay_ms",
+                self.emg_delay_ms,
+                0.0,
+                MAX_EMG_DELAY_MS,
+                "must be in [0, 200] ms",
             ),
         ]
     }

@@ -28,7 +28,8 @@ pub mod predictor;
 pub use command::{Command, Counters, Measurement, Mode, force_state, measure_state};
 pub use config::{
     ActivationSource, ConfigError, ControllerConfig, CostWeights, DesiredStrategy,
-    ExcitationPredictorKind, ExcitationSource, MassSource, NmpcOptions, QpSolver,
+    ENVELOPE_CHAIN_LAG_MS, ExcitationPredictorKind, ExcitationSource, MassSource, NmpcOptions,
+    QpSolver,
 };
 pub use controller::{Controller, ControllerKind, Forecast};
 pub use desired::desired_force_profile;

@@ -32,10 +32,12 @@ enum Source {
     },
     /// The fixed half sine.
     Configured { believed: BelievedActivation },
-    /// Predicted from the measured excitation, the activation integrated from it.
+    /// Predicted from the measured excitation, the activation integrated
+    /// from it; both see each sample at the time the muscle had it.
     Predicted {
         predictor: ExcitationPredictor,
         activation: MeasuredActivation,
+        emg_delay_s: f64,
     },
 }
 
@@ -56,6 +58,7 @@ impl ExcitationBelief {
             ExcitationSource::Predicted => Source::Predicted {
                 predictor: ExcitationPredictor::new(config.excitation_predictor, profile),
                 activation: MeasuredActivation::default(),
+                emg_delay_s: config.emg_delay_ms * 1e-3,
             },
         };
         Self {
@@ -91,10 +94,12 @@ impl ExcitationBelief {
         if let Source::Predicted {
             predictor,
             activation,
+            emg_delay_s,
         } = &mut self.source
         {
-            predictor.observe(t_s, measured_excitation);
-            activation.observe(model, t_s, measured_excitation);
+            let muscle_s = t_s - *emg_delay_s;
+            predictor.observe(muscle_s, measured_excitation);
+            activation.observe(model, muscle_s, measured_excitation);
         }
     }
 
@@ -106,6 +111,7 @@ impl ExcitationBelief {
             Source::Predicted {
                 predictor,
                 activation,
+                ..
             } => {
                 predictor.reset();
                 activation.reset();
@@ -122,10 +128,12 @@ impl ExcitationBelief {
                 Source::Predicted {
                     predictor,
                     activation,
+                    ..
                 },
                 Source::Predicted {
                     predictor: old_predictor,
                     activation: old_activation,
+                    ..
                 },
             ) => {
                 if same_predictor {
@@ -172,11 +180,17 @@ impl ExcitationBelief {
         if let Source::Predicted {
             predictor,
             activation,
+            emg_delay_s,
         } = &self.source
         {
             predictor.predict(t0, dt_s, out);
             out.iter_mut().for_each(|u| *u *= scale);
-            return activation.at(model, t0);
+            let delay = Delay {
+                emg_delay_s: *emg_delay_s,
+                dt_s,
+                scale,
+            };
+            return delay.activation_at(model, predictor, activation, t0);
         }
         for (i, u) in out.iter_mut().enumerate() {
             *u = self.at(t0 + i as f64 * dt_s);
@@ -235,5 +249,124 @@ impl ExcitationBelief {
             *believed = Some((t_last + steps as f64 * dt, a));
         }
         a
+    }
+}
+
+/// Predictor steps handed to the predictor at once while the activation is
+/// run over the EMG delay (a stack buffer: no allocation per update).
+const DELAY_CHUNK: usize = 32;
+
+/// The run of the `predicted` source's activation over the EMG delay, on
+/// the excitation predicted (scaled by the belief) at the predictor's step.
+struct Delay {
+    emg_delay_s: f64,
+    dt_s: f64,
+    scale: f64,
+}
+
+impl Delay {
+    /// a(t0): the activation integrated from the samples, which reach
+    /// t0 − delay, then run forward to t0 on the excitation predicted over
+    /// the delay (RK4, the excitation held over each step as the plant
+    /// holds it).
+    fn activation_at(
+        &self,
+        model: &Model,
+        predictor: &ExcitationPredictor,
+        activation: &MeasuredActivation,
+        t0_s: f64,
+    ) -> f64 {
+        if self.emg_delay_s <= 0.0 || self.dt_s <= 0.0 {
+            return activation.at(model, t0_s);
+        }
+        let start_s = t0_s - self.emg_delay_s;
+        let mut a = activation.at(model, start_s);
+        let steps = ((self.emg_delay_s / self.dt_s).round() as usize).max(1);
+        let h = self.emg_delay_s / steps as f64;
+        let mut chunk = [0.0; DELAY_CHUNK];
+        let mut done = 0;
+        while done < steps {
+            let n = (steps - done).min(DELAY_CHUNK);
+            predictor.predict(start_s + done as f64 * h, h, &mut chunk[..n]);
+            for &predicted in &chunk[..n] {
+                let u = (predicted * self.scale).clamp(0.0, 1.0);
+                let k1 = model.activation_rate(u, a);
+                let k2 = model.activation_rate(u, a + 0.5 * h * k1);
+                let k3 = model.activation_rate(u, a + 0.5 * h * k2);
+                let k4 = model.activation_rate(u, a + h * k3);
+                a = (a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)).clamp(0.0, 1.0);
+            }
+            done += n;
+        }
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use model::Params;
+
+    const DT_S: f64 = 0.00125;
+    const DELAY_S: f64 = 0.04;
+
+    /// u(t) of a person hopping at A 1, T 0.5 s.
+    fn u(t_s: f64) -> f64 {
+        HalfSine::new(1.0, 0.5).at(t_s)
+    }
+
+    /// The predicted belief after 3 s of samples that report u 40 ms late,
+    /// with `emg_delay_ms` configured: the RMS error of the expected
+    /// excitation over the next 150 ms and the largest error of the
+    /// activation, against the true ones, at every 10 ms of the last 0.5 s.
+    fn errors(emg_delay_ms: f64) -> (f64, f64) {
+        let model = Model::new(&Params::default());
+        let config = ControllerConfig {
+            excitation_source: ExcitationSource::Predicted,
+            emg_delay_ms,
+            ..ControllerConfig::default()
+        };
+        let mut belief = ExcitationBelief::new(&config, HalfSine::new(1.0, 0.5));
+        let (mut a_true, mut activation_error) = (0.0, 0.0f64);
+        let (mut squares, mut count) = (0.0, 0);
+        let mut out = [0.0; 120];
+        for k in 0..3000 {
+            let t_s = k as f64 * 1e-3;
+            for j in 0..4 {
+                // The true activation at the plant's 0.25 ms (Euler is ample here).
+                a_true += 0.25e-3 * model.activation_rate(u(t_s + j as f64 * 0.25e-3), a_true);
+            }
+            belief.observe(&model, t_s, u(t_s - DELAY_S));
+            if k >= 2500 && k % 10 == 0 {
+                let observation = Measurement {
+                    time_s: t_s,
+                    ..Measurement::default()
+                };
+                let a = belief.expected(
+                    &model,
+                    &observation,
+                    ActivationSource::Observed,
+                    DT_S,
+                    &mut out,
+                );
+                for (i, expected) in out.iter().enumerate() {
+                    squares += (expected - u(t_s + i as f64 * DT_S)).powi(2);
+                    count += 1;
+                }
+                activation_error = activation_error.max((a - a_true).abs());
+            }
+        }
+        ((squares / count as f64).sqrt(), activation_error)
+    }
+
+    #[test]
+    fn a_configured_emg_delay_is_compensated_in_the_forecast_and_the_activation() {
+        let (u_late, a_late) = errors(0.0);
+        let (u_on_time, a_on_time) = errors(DELAY_S * 1e3);
+        // Ignoring 40 ms of a 0.5 s hop misplaces the forecast (RMS 0.20)
+        // and the activation (by up to 0.40); compensated, 0.10 and 0.11.
+        assert!(u_late > 0.15 && a_late > 0.3, "{u_late} {a_late}");
+        assert!(u_on_time < 0.6 * u_late, "{u_on_time} vs {u_late}");
+        assert!(a_on_time < 0.35 * a_late, "{a_on_time} vs {a_late}");
     }
 }

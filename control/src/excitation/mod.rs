@@ -138,6 +138,12 @@ impl Onsets {
     fn last_onset_s(&self) -> Option<f64> {
         self.last_onset_s
     }
+
+    /// The time of the newest sample (None before the first).
+    fn newest_s(&self) -> Option<f64> {
+        (self.filled > 0)
+            .then(|| self.window[(self.next + SMOOTHING_SAMPLES - 1) % SMOOTHING_SAMPLES].0)
+    }
 }
 
 /// The last few hops' peaks and periods.

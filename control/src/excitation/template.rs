@@ -137,7 +137,10 @@ impl TemplatePredictor {
         };
         let period_s = self.history.period_s();
         let smoothed = self.onsets.smoothed();
-        let phase_now = (t0_s - onset_s) / period_s;
+        // What the samples show is of the newest one's time, which is t0's
+        // unless they are dated back by an EMG delay.
+        let seen_s = self.onsets.newest_s().map_or(t0_s, |t| t.min(t0_s));
+        let phase_now = (seen_s - onset_s) / period_s;
         // The hop under way: its amplitude as high as its samples so far show.
         let shape_now = self.shape_at(phase_now);
         let seen = if shape_now > 0.5 {
@@ -149,7 +152,7 @@ impl TemplatePredictor {
             .policy
             .amplitude_with_margin(self.history.amplitude().max(seen));
         let next_amplitude = self.policy.amplitude_with_margin(self.history.amplitude());
-        let next = self.policy.next_onset_s(&self.history, onset_s, t0_s);
+        let next = self.policy.next_onset_s(&self.history, onset_s, seen_s);
         for (i, u) in out.iter_mut().enumerate() {
             let t = t0_s + i as f64 * dt_s;
             let mut value = current_amplitude * self.shape_at((t - onset_s) / period_s);

@@ -55,6 +55,11 @@ pub struct SimulateArgs {
     /// Body mass the controller believes [kg] (defaults to body.mass of the parameters, whatever --mass gives the plant).
     #[arg(long, value_name = "KG", allow_negative_numbers = true)]
     pub controller_mass: Option<f64>,
+    /// How late the controller takes the measured excitation to be against
+    /// the muscle [ms] (`controller.emg_delay_ms`; the predicted source
+    /// compensates it).
+    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+    pub controller_emg_delay_ms: Option<f64>,
     /// The NMPC's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
     #[arg(long, value_name = "SOLVER", default_value = "riccati")]
     pub qp_solver: control::QpSolver,
@@ -179,6 +184,9 @@ fn controller_setup(args: &SimulateArgs, plant: &Plant) -> Result<ControllerSetu
     setup.config.excitation_source = args.sources.excitation_source;
     setup.config.mass_source = args.sources.mass_source;
     setup.config.nmpc.qp_solver = args.qp_solver;
+    if let Some(ms) = args.controller_emg_delay_ms {
+        setup.config.emg_delay_ms = ms;
+    }
     setup.config.activation_source = match args.activation_source {
         ActivationArg::Observed => ActivationSource::Observed,
         ActivationArg::Believed => ActivationSource::Believed,

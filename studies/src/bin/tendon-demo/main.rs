@@ -14,7 +14,7 @@
 mod report;
 
 use clap::Parser;
-use plant_sim::cli::{PersonArgs, SourceArgs};
+use plant_sim::cli::{DeviceArgs, PersonArgs, SourceArgs};
 use plant_sim::run::RunSummary as PlantRunSummary;
 use plant_sim::simulate::{Condition, RunSummary, Simulation, Timing};
 use std::fs::File;
@@ -55,6 +55,9 @@ struct Args {
     no_realtime: bool,
     #[command(flatten)]
     person: PersonArgs,
+    /// The simulated device's actuator and EMG channel, passed on to plant-sim.
+    #[command(flatten)]
+    device: DeviceArgs,
     #[command(flatten)]
     sources: SourceArgs,
     /// tendond's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
@@ -154,6 +157,13 @@ fn condition_of(args: &Args) -> Result<Condition, DemoError> {
             "must be in (0, 600] s".into(),
         ));
     }
+    // The device options are checked here, before any process starts.
+    args.device
+        .actuator()
+        .map_err(|e| DemoError::Argument("actuator", e.to_string()))?;
+    args.device
+        .emg()
+        .map_err(|e| DemoError::Argument("emg", e.to_string()))?;
     let variation = args.person.variation();
     let hopping_s = (args.duration_s - variation.start_s).max(0.0);
     let condition = Condition::new(
@@ -225,6 +235,7 @@ fn plant_command(
         .args(["--period", &args.period.to_string()])
         .args(["--duration-s", &args.duration_s.to_string()])
         .args(args.person.to_args())
+        .args(args.device.to_args())
         .args([
             "--excitation-source",
             args.sources.excitation_source.as_str(),
