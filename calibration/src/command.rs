@@ -1,6 +1,7 @@
 //! `tendon-study calibrate` (and `plant-sim calibrate`, the same command
 //! under its first name): a subject's parameters from a recorded session.
 
+use crate::actuator::ActuatorCalibration;
 use crate::{
     Calibration, CalibrationError, DEFAULT_MAX_ITERATIONS, Estimate, FitSummary, Recording,
     calibrate,
@@ -208,6 +209,36 @@ fn table(c: &Calibration, trace: &str, elapsed_s: f64) -> String {
     );
     text += &fit_line("body (eq. 6b)", "m/s^2", &c.body_fit);
     text += &fit_line("muscle (tendon force)", "N", &c.muscle_fit);
+    text += &actuator_lines(c.actuator.as_ref());
+    text
+}
+
+/// The actuator's τ, d and R, or why the trace does not give them.
+fn actuator_lines(a: Option<&ActuatorCalibration>) -> String {
+    let Some(a) = a else {
+        return " actuator: not identified (the trace needs commanded_actuator_force_n, and a command that moves)\n".to_owned();
+    };
+    let mut text = format!(
+        "\n actuator (DEVICE.md), residual RMS {:.3e} N over {} samples:\n",
+        a.residual_rms_n, a.samples
+    );
+    let rows = [
+        ("tau_ms", Some(&a.tau_ms)),
+        ("delay_ms", Some(&a.delay_ms)),
+        ("rate_n_per_s", a.rate_n_per_s.as_ref()),
+    ];
+    for (name, e) in rows {
+        text += &match e {
+            Some(e) => format!(
+                " {name:<34} {:>12.3} {:>12.3} {:>12.3e}  [{:.3}, {:.3}]\n",
+                e.start, e.estimate, e.std_error, e.ci95_low, e.ci95_high
+            ),
+            None => format!(
+                " {name:<34} {:>12} {:>12}  not reached (the applied force changed at most {:.0} N/s)\n",
+                "", "unlimited", a.fastest_change_n_per_s
+            ),
+        };
+    }
     text
 }
 

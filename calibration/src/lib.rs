@@ -18,6 +18,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod actuator;
 mod body;
 pub mod command;
 #[doc(hidden)]
@@ -36,7 +37,7 @@ use model::Params;
 use serde::Serialize;
 
 /// Two-sided 95 % quantile of the normal distribution.
-const Z_95: f64 = 1.959963984540054;
+pub(crate) const Z_95: f64 = 1.959963984540054;
 
 /// Fewest hops a fit accepts: the first starts from rest, so one hop alone
 /// shows no steady hopping cycle.
@@ -89,6 +90,9 @@ pub struct Calibration {
     pub muscle_fit: FitSummary,
     /// Both fits converged; a report with false is not to be deployed.
     pub converged: bool,
+    /// The device's actuator (τ, d, R), where the trace records the
+    /// commanded force beside the applied one and the command moved.
+    pub actuator: Option<actuator::ActuatorCalibration>,
     /// The start parameters with the estimates in place.
     #[serde(skip)]
     pub params: Params,
@@ -115,6 +119,16 @@ pub enum CalibrationError {
     NotSeparable { keys: String, ratio: f64 },
     #[error("the calibrated parameters are not valid: {0}")]
     Invalid(String),
+    #[error(
+        "the trace has no `commanded_actuator_force_n` column (or under 100 samples): the actuator cannot be identified"
+    )]
+    NoCommandedForce,
+    #[error("the commanded force never changes: the actuator is not excited")]
+    ActuatorNotExcited,
+    #[error(
+        "the trace's mean sample period {dt_s} s is outside [0.05, 10] ms: the actuator cannot be stepped at it"
+    )]
+    ActuatorSamplePeriod { dt_s: f64 },
 }
 
 /// Fits the subject's parameters to `recording`, starting from `start`;
@@ -196,6 +210,7 @@ pub fn calibrate(
         converged: body_solution.convergence.converged() && muscle_solution.convergence.converged(),
         body_fit: summary(&body_solution),
         muscle_fit: summary(&muscle_solution),
+        actuator: actuator::identify(recording).ok(),
         params,
     })
 }

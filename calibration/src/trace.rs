@@ -20,6 +20,9 @@ pub struct Recording {
     pub mtu_velocity_mps: Vec<f64>,
     /// F_ac, held from this sample to the next.
     pub actuator_force_n: Vec<f64>,
+    /// What the device link handed the actuator at each sample; empty where
+    /// the recording has no `commanded_actuator_force_n`.
+    pub commanded_actuator_force_n: Vec<f64>,
 }
 
 /// Why a recording cannot be calibrated on; lines are 1-based, the header
@@ -96,6 +99,9 @@ impl Recording {
         self.mtu_length_m.push(m.mtu_length_m);
         self.mtu_velocity_mps.push(m.mtu_velocity_mps);
         self.actuator_force_n.push(m.applied_actuator_force_n);
+        if let Some(c) = row.commanded_actuator_force_n {
+            self.commanded_actuator_force_n.push(c);
+        }
         Ok(())
     }
 

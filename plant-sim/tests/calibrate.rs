@@ -341,3 +341,46 @@ fn a_fit_that_does_not_converge_exits_3_and_writes_no_file_unless_forced() {
     let o = plant_sim(&["calibrate", "--trace", &trace, "--max-iterations", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+#[test]
+fn a_bowden_session_gives_back_its_actuator_within_five_percent() {
+    let scratch = Scratch::new("plant-sim-calibrate", "bowden");
+    let trace = scratch.path("bowden.csv");
+    let o = plant_sim(
+        &[
+            &words(
+                "simulate --amplitude 1 --period 0.4 --hops 4 --controller pd --actuator bowden",
+            )[..],
+            &["--trace", &trace],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = json(&plant_sim(&["calibrate", "--trace", &trace, "--json"]));
+    let actuator = &report["actuator"];
+    for (key, truth) in [
+        ("tau_ms", 20.0),
+        ("delay_ms", 5.0),
+        ("rate_n_per_s", 10_000.0),
+    ] {
+        let estimate = actuator[key]["estimate"].as_f64().unwrap_or(f64::NAN);
+        assert!(
+            (estimate - truth).abs() <= 0.05 * truth,
+            "{key}: {estimate} against {truth}: {actuator}"
+        );
+        let (low, high) = (&actuator[key]["ci95_low"], &actuator[key]["ci95_high"]);
+        assert!(low.as_f64().unwrap() <= high.as_f64().unwrap(), "{key}");
+    }
+    // A trace without the column still calibrates the subject, and says so.
+    let ideal = scratch.path("ideal.csv");
+    let o = plant_sim(
+        &[
+            &words("simulate --amplitude 1 --period 0.4 --hops 3")[..],
+            &["--trace", &ideal],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = json(&plant_sim(&["calibrate", "--trace", &ideal, "--json"]));
+    assert!(report["actuator"].is_null(), "{}", report["actuator"]);
+}

@@ -1,7 +1,7 @@
 //! A recording as CSV: a header line naming the columns (any order, others
 //! ignored), then one row per sample; blank lines are skipped.
 
-use crate::mapping::{Field, Mapping};
+use crate::mapping::{FIELDS, Field, Mapping};
 use crate::{Measurement, RecordingError, Row};
 
 /// The longest time span a recording may cover (s): 4 h, beyond any lab
@@ -16,7 +16,7 @@ pub const MAX_ROWS: usize = 4 * 3600 * 4000 + 1;
 /// Where each field sits in a line, with the column's name for messages.
 struct Columns {
     count: usize,
-    at: [Option<(usize, String)>; 7],
+    at: [Option<(usize, String)>; FIELDS],
 }
 
 impl Columns {
@@ -27,7 +27,7 @@ impl Columns {
                 return Err(RecordingError::DuplicateColumn((*n).to_owned()));
             }
         }
-        let mut at: [Option<(usize, String)>; 7] = Default::default();
+        let mut at: [Option<(usize, String)>; FIELDS] = Default::default();
         for (slot, field) in at.iter_mut().zip(Field::ALL) {
             let wanted = mapping.names(field);
             *slot = wanted
@@ -52,7 +52,7 @@ impl Columns {
                 expected: self.count,
             });
         }
-        let mut values = [f64::NAN; 7];
+        let mut values = [f64::NAN; FIELDS];
         for (value, at) in values.iter_mut().zip(&self.at) {
             let Some((i, column)) = at else { continue };
             *value = fields[*i]
@@ -73,6 +73,7 @@ impl Columns {
             length_m,
             velocity_mps,
             applied_n,
+            commanded_n,
         ] = values;
         Ok(Row {
             line,
@@ -89,6 +90,7 @@ impl Columns {
                 excitation,
                 applied_actuator_force_n: applied_n,
             },
+            commanded_actuator_force_n: self.at[7].is_some().then_some(commanded_n),
         })
     }
 }

@@ -26,4 +26,6 @@ pub use measurement::Measurement;
 pub struct Row {
     pub line: usize,
     pub measurement: Measurement,
+    /// The force the device link handed the actuator, where recorded.
+    pub commanded_actuator_force_n: Option<f64>,
 }

@@ -15,11 +15,14 @@ pub enum Field {
     MtuVelocity,
     /// The actuator force applied from this row to the next.
     ActuatorForce,
+    /// The force the device link handed the actuator (optional: a device
+    /// without a lagging actuator records only the applied force).
+    CommandedActuatorForce,
 }
 
 impl Field {
     /// Every field, in the order of [`Mapping`]'s table.
-    pub const ALL: [Field; 7] = [
+    pub const ALL: [Field; FIELDS] = [
         Field::Time,
         Field::Excitation,
         Field::Activation,
@@ -27,11 +30,12 @@ impl Field {
         Field::MtuLength,
         Field::MtuVelocity,
         Field::ActuatorForce,
+        Field::CommandedActuatorForce,
     ];
 
     /// Whether a recording may lack the field.
     pub fn optional(self) -> bool {
-        self == Field::Activation
+        matches!(self, Field::Activation | Field::CommandedActuatorForce)
     }
 
     fn index(self) -> usize {
@@ -43,15 +47,19 @@ impl Field {
 /// first the header has is read.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Mapping {
-    names: [Vec<String>; 7],
+    names: [Vec<String>; FIELDS],
 }
+
+/// How many fields a recording's rows have.
+pub(crate) const FIELDS: usize = 8;
 
 impl Mapping {
     /// The column contract of docs/drivers.md: `t_s`, the measured
     /// excitation (`measured_excitation`, else `excitation`), `activation`
     /// (optional), `tendon_force_n`, `mtu_length_m`, `mtu_velocity_mps` and
     /// the applied actuator force (`applied_actuator_force_n`, else
-    /// `actuator_force_n`).
+    /// `actuator_force_n`), and the commanded force
+    /// (`commanded_actuator_force_n`, optional).
     pub fn device() -> Self {
         let names = |n: &[&str]| n.iter().map(|s| (*s).to_owned()).collect();
         Self {
@@ -63,6 +71,7 @@ impl Mapping {
                 names(&["mtu_length_m"]),
                 names(&["mtu_velocity_mps"]),
                 names(&["applied_actuator_force_n", "actuator_force_n"]),
+                names(&["commanded_actuator_force_n"]),
             ],
         }
     }

@@ -72,6 +72,7 @@ mod tests {
                 tendon_force_n,
                 ..Measurement::default()
             },
+            commanded_actuator_force_n: None,
         }
     }
 
