@@ -196,8 +196,10 @@ fn sse(solution: &Solution) -> f64 {
     solution.residuals.iter().map(|r| r * r).sum()
 }
 
-/// τ, d and R of the recording's actuator.
-pub fn identify(recording: &Recording) -> Result<ActuatorCalibration, CalibrationError> {
+/// The commanded and applied forces of `recording`, checked, from the
+/// command's first move: the fit's cost grows with the samples times the
+/// delays tried.
+fn session_of(recording: &Recording) -> Result<Session<'_>, CalibrationError> {
     let n = recording.len();
     if recording.commanded_actuator_force_n.len() != n || n < 100 {
         return Err(CalibrationError::NoCommandedForce);
@@ -206,21 +208,50 @@ pub fn identify(recording: &Recording) -> Result<ActuatorCalibration, Calibratio
     if !(MIN_SAMPLE_PERIOD_S..=MAX_SAMPLE_PERIOD_S).contains(&dt_s) {
         return Err(CalibrationError::ActuatorSamplePeriod { dt_s });
     }
-    // The window from the first move of the command: the fit's cost grows
-    // with the samples times the delays tried.
-    let first = recording
-        .commanded_actuator_force_n
+    let commanded = &recording.commanded_actuator_force_n;
+    let first = commanded
         .iter()
-        .position(|&c| c != recording.commanded_actuator_force_n[0])
+        .position(|&c| c != commanded[0])
         .unwrap_or(0)
         .saturating_sub(1);
     let end = (first + MAX_SAMPLES).min(n);
-    let session = Session {
-        commanded_n: &recording.commanded_actuator_force_n[first..end],
+    Ok(Session {
+        commanded_n: &commanded[first..end],
         applied_n: &recording.actuator_force_n[first..end],
         dt_s,
-    };
-    let n = end - first;
+    })
+}
+
+/// d as the profile gives it: the best, and every d whose squared error
+/// is within `accepted` as its interval.
+fn delay_estimate(
+    profile: &[(usize, Solution)],
+    best_d: usize,
+    read_off: usize,
+    accepted: f64,
+    dt_s: f64,
+) -> Estimate {
+    let delays: Vec<usize> = profile
+        .iter()
+        .filter(|(_, s)| sse(s) <= accepted)
+        .map(|(d, _)| *d)
+        .collect();
+    let to_ms = |d: usize| d as f64 * dt_s * 1e3;
+    Estimate {
+        key: "controller.actuator.delay_ms",
+        start: to_ms(read_off),
+        estimate: to_ms(best_d),
+        // Half a sample: the resolution of a delay in whole samples.
+        std_error: 0.5 * dt_s * 1e3,
+        ci95_low: to_ms(delays.iter().copied().min().unwrap_or(best_d)),
+        ci95_high: to_ms(delays.iter().copied().max().unwrap_or(best_d)),
+    }
+}
+
+/// τ, d and R of the recording's actuator.
+pub fn identify(recording: &Recording) -> Result<ActuatorCalibration, CalibrationError> {
+    let session = session_of(recording)?;
+    let (n, dt_s) = (session.applied_n.len(), session.dt_s);
     let max_delay = (model::actuator::MAX_DELAY_MS * 1e-3 / dt_s).floor() as usize;
     let (read_off, tau0_ms) = session
         .read_off(max_delay)
@@ -241,37 +272,14 @@ pub fn identify(recording: &Recording) -> Result<ActuatorCalibration, Calibratio
     // recording's rounding is not taken for evidence.
     let accepted =
         (sse(best) * (1.0 + F_95_ONE / dof)).max(n as f64 * NOISE_FLOOR_N * NOISE_FLOOR_N);
-    let delays: Vec<usize> = profile
-        .iter()
-        .filter(|(_, s)| sse(s) <= accepted)
-        .map(|(d, _)| *d)
-        .collect();
-    let to_ms = |d: usize| d as f64 * dt_s * 1e3;
-    let low = delays.iter().copied().min().unwrap_or(*best_d);
-    let high = delays.iter().copied().max().unwrap_or(*best_d);
-    let delay_ms = Estimate {
-        key: "controller.actuator.delay_ms",
-        start: to_ms(read_off),
-        estimate: to_ms(*best_d),
-        // Half a sample: the resolution of a delay in whole samples.
-        std_error: 0.5 * dt_s * 1e3,
-        ci95_low: to_ms(low),
-        ci95_high: to_ms(high),
-    };
+    let delay_ms = delay_estimate(&profile, *best_d, read_off, accepted, dt_s);
     let without_rate = session
         .fit(*best_d, &start, false)
         .ok_or(CalibrationError::Diverged { fit: "actuator" })?;
-    let rate_matters = sse(&without_rate) > accepted;
-    let (solution, keys): (&Solution, &[&'static str]) = if rate_matters {
-        (
-            best,
-            &[
-                "controller.actuator.tau_ms",
-                "controller.actuator.rate_n_per_s",
-            ],
-        )
+    let (solution, keys): (&Solution, &[&'static str]) = if sse(&without_rate) > accepted {
+        (best, &[TAU_KEY, RATE_KEY])
     } else {
-        (&without_rate, &["controller.actuator.tau_ms"])
+        (&without_rate, &[TAU_KEY])
     };
     let estimates = estimates(solution, &start, keys);
     Ok(ActuatorCalibration {
@@ -283,6 +291,9 @@ pub fn identify(recording: &Recording) -> Result<ActuatorCalibration, Calibratio
         samples: n,
     })
 }
+
+const TAU_KEY: &str = "controller.actuator.tau_ms";
+const RATE_KEY: &str = "controller.actuator.rate_n_per_s";
 
 /// The estimates of a fit with their 95 % intervals (zero width where the
 /// covariance is singular: a noiseless recording).

@@ -265,11 +265,11 @@ pub struct ControllerConfig {
     /// How late the measured excitation is against the muscle [ms]: a
     /// sample at t reports the excitation of t − emg_delay_ms. The
     /// `predicted` source dates every sample back by it, and runs its
-    /// activation forward over it on the excitation it predicts. The
-    /// default is the lag of the device library's default envelope chain
-    /// ([`ENVELOPE_CHAIN_LAG_MS`]), so that raw EMG through that chain
-    /// needs no setting; taking an envelope without lag for one that lags
-    /// costs far less than the reverse (docs/excitation-prediction.md).
+    /// activation forward over it on the excitation it predicts. 0 takes
+    /// the envelope for the muscle's own excitation; a device that makes
+    /// its envelope with the device library's default chain lags by
+    /// [`ENVELOPE_CHAIN_LAG_MS`]. Too long a delay over-assists as surely
+    /// as too short a one under-assists (docs/excitation-prediction.md).
     pub emg_delay_ms: f64,
 }
 
@@ -288,7 +288,7 @@ impl Default for ControllerConfig {
             excitation_source: ExcitationSource::default(),
             mass_source: MassSource::default(),
             excitation_predictor: ExcitationPredictorKind::default(),
-            emg_delay_ms: ENVELOPE_CHAIN_LAG_MS,
+            emg_delay_ms: 0.0,
         }
     }
 }

@@ -84,6 +84,16 @@ impl EmgSettings {
         Ok(())
     }
 
+    /// How late the channel's excitation is against the muscle's by its
+    /// own making [ms]: the envelope chain's lag in raw mode, none for
+    /// PERSON.md's envelope (whose own `emg_delay_ms` is the person's).
+    pub fn chain_lag_ms(&self) -> f64 {
+        match self.source {
+            EmgSource::Envelope => 0.0,
+            EmgSource::Raw => control::ENVELOPE_CHAIN_LAG_MS,
+        }
+    }
+
     pub fn report(&self) -> EmgReport {
         let raw = |v: f64| (self.source == EmgSource::Raw).then_some(v);
         EmgReport {

@@ -57,7 +57,8 @@ pub struct SimulateArgs {
     pub controller_mass: Option<f64>,
     /// How late the controller takes the measured excitation to be against
     /// the muscle [ms] (`controller.emg_delay_ms`; the predicted source
-    /// compensates it).
+    /// compensates it). Defaults to the device's: 37.5 ms, the lag of the
+    /// envelope chain, with `--emg-source raw`, else 0.
     #[arg(long, value_name = "MS", allow_negative_numbers = true)]
     pub controller_emg_delay_ms: Option<f64>,
     /// The NMPC's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
@@ -184,9 +185,9 @@ fn controller_setup(args: &SimulateArgs, plant: &Plant) -> Result<ControllerSetu
     setup.config.excitation_source = args.sources.excitation_source;
     setup.config.mass_source = args.sources.mass_source;
     setup.config.nmpc.qp_solver = args.qp_solver;
-    if let Some(ms) = args.controller_emg_delay_ms {
-        setup.config.emg_delay_ms = ms;
-    }
+    setup.config.emg_delay_ms = args
+        .controller_emg_delay_ms
+        .unwrap_or_else(|| plant.emg.chain_lag_ms());
     setup.config.activation_source = match args.activation_source {
         ActivationArg::Observed => ActivationSource::Observed,
         ActivationArg::Believed => ActivationSource::Believed,

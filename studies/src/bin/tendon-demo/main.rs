@@ -193,10 +193,13 @@ fn tendond_command(
     let tendond_log = File::create(out("tendond.log")).map_err(io(&args.out))?;
     let tendond_err = tendond_log.try_clone().map_err(io(&args.out))?;
     let config = out("tendond.toml");
+    // A deployment on raw EMG sets its envelope chain's lag; the device
+    // options were checked before any process started.
+    let emg_delay_ms = args.device.emg().map_or(0.0, |e| e.chain_lag_ms());
     std::fs::write(
         &config,
         format!(
-            "[controller]\nexcitation_source = \"{}\"\nmass_source = \"{}\"\n\n[controller.nmpc]\nqp_solver = \"{}\"\n",
+            "[controller]\nexcitation_source = \"{}\"\nmass_source = \"{}\"\nemg_delay_ms = {emg_delay_ms:?}\n\n[controller.nmpc]\nqp_solver = \"{}\"\n",
             args.sources.excitation_source.as_str(),
             args.sources.mass_source.as_str(),
             args.qp_solver.as_str()
