@@ -334,7 +334,7 @@ impl Controller {
             return self.fallback_without_state();
         }
         let (peak_n, peak_after_s) = (prediction.peak_n(), prediction.peak_after_s());
-        if peak_n <= self.config.limits.threshold_n {
+        if peak_n <= self.config.limits.threshold_n - self.law.trigger_margin_n() {
             return self.idle(peak_n, peak_after_s);
         }
         let (base, next_error_n) = self.targets.plan(

@@ -65,6 +65,18 @@ fn nmpc_runs(r: &Reproduction) -> &[ClosedLoopRun] {
 }
 
 fn print_worst(label: &str, runs: &[ClosedLoopRun]) {
+    let mut hops: Vec<(f64, f64, f64, usize)> = runs
+        .iter()
+        .flat_map(|run| {
+            let c = run.summary.condition;
+            let hops = run.summary.hop_peaks_n.iter().enumerate();
+            hops.map(move |(k, &p)| (p, c.amplitude, c.period_s, k + 1))
+        })
+        .collect();
+    hops.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (p, a, t, k) in &hops[..8] {
+        println!("  {p:.2} N at A = {a:.3}, T = {t:.3} s, hop {k}");
+    }
     let (peak, a, t, hop, above) = worst_hop(runs);
     println!(
         "{label}: {} conditions, max hop {peak:.2} N (A = {a}, T = {t} s, hop {hop}), {above} hops above 3000.0 N",

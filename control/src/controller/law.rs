@@ -56,6 +56,17 @@ impl Law {
         }
     }
 
+    /// How far below F_th the law triggers: the NMPC's bound is backed off
+    /// by [`crate::nmpc::BOUND_BACKOFF_N`], and a hop the prediction puts
+    /// between the two is one the plant may carry over F_th by the
+    /// predictor's own error unless the NMPC holds it at its bound.
+    pub(super) fn trigger_margin_n(&self) -> f64 {
+        match self {
+            Law::Nmpc { .. } => crate::nmpc::BOUND_BACKOFF_N,
+            _ => 0.0,
+        }
+    }
+
     /// Whether its output is bounded to the actuator limits.
     pub(super) fn is_bounded(&self) -> bool {
         !matches!(self, Law::Pd(pd) if !pd.is_bounded())

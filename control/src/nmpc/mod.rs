@@ -76,6 +76,13 @@ const LINEARISATION_POINT_TOLERANCE: f64 = 1e-3;
 /// active set is nearly right, and μ starts near 10⁻⁴ instead of 10⁻².
 const WARM_START_FLOOR: f64 = 1e-4;
 
+/// The QP bounds the tendon force at F_th minus this: the bound holds at the
+/// collocation points and midpoints (every 2.5 ms), and the plant's force,
+/// integrated every 0.25 ms, rises up to 1.1 N above them between the points
+/// on Table I's grid and between its conditions (docs/qp-solver.md, "The
+/// bound between the collocation points").
+pub const BOUND_BACKOFF_N: f64 = 1.5;
+
 /// Which backend answered a QP: its solution is where the next one linearises.
 #[derive(Debug, Clone, Copy)]
 enum Backend {
@@ -134,7 +141,7 @@ impl Nmpc {
         let transcription = Transcription {
             scale: [f0, model.optimal_fiber_length_m(), model.max_velocity_mps()],
             h_s: h,
-            threshold_n: limits.threshold_n,
+            threshold_n: limits.threshold_n - BOUND_BACKOFF_N,
             input_gain: h * r * r / model.mass_kg() * f0 / model.max_velocity_mps(),
         };
         let mut qps = Vec::new();

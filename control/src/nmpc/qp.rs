@@ -294,7 +294,7 @@ impl HorizonQp {
         q[3 * k + steps] = config.nmpc.slack_penalty_per_n * f0;
         let mut b = vec![0.0; rows.slack() + 1];
         for i in 1..=k {
-            b[rows.bound(i)] = limits.threshold_n / f0;
+            b[rows.bound(i)] = transcription.threshold_n / f0;
         }
         // The midpoint bounds' right sides depend on the linearisation.
         for j in 0..steps {
