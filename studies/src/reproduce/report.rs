@@ -393,10 +393,11 @@ fn discussion(r: &Reproduction) -> String {
     if let Some(s) = nmpc {
         let _ = writeln!(
             md,
-            "- **NMPC.** The pooled maximum is {:.1} N against the paper's 3002.4 N, the median {:.1} N against 2993.7 N. The peaks sit on the bound rather than just under it because the bound is a constraint at every Hermite–Simpson point and midpoint (every 2.5 ms) of a fourth-order transcription whose model is the plant's own; what exceeds 3000 N ({:.1} N at most) is the discrepancy between the 5 ms collocation and the plant's 0.25 ms RK4. The paper's median below the threshold and its larger spread come from its two-iteration interior-point solve and its own parameter set. The actuator force stays within {:.0} N, well inside the 1500 N limit.",
+            "- **NMPC.** The pooled maximum is {:.1} N against the paper's 3002.4 N, the median {:.1} N against 2993.7 N. The peaks sit just under the bound because the QP bounds the force {:.1} N below it at every Hermite–Simpson point and midpoint (every 2.5 ms) of a fourth-order transcription whose model is the plant's own: between those points the plant's 0.25 ms RK4 rises up to about 1.1 N above the collocated force, and the back-off absorbs it (the highest hop is {:.1} N under the threshold; docs/qp-solver.md). The paper's median below the threshold and its larger spread come from its two-iteration interior-point solve and its own parameter set. The actuator force stays within {:.0} N, well inside the 1500 N limit.",
             s.max_n,
             s.median_n,
-            (s.max_n - th).max(0.0),
+            control::nmpc::BOUND_BACKOFF_N,
+            th - s.max_n,
             max_actuator_n(r, Experiment::Grid(ControllerKind::Nmpc))
         );
     }
