@@ -5,7 +5,8 @@
 //! and the triggered update time over the grid.
 //!
 //! `cargo run --release -p studies --example bound_held`
-//! (`-- --table-only` skips the hidden conditions).
+//! (`-- --table-only` skips the hidden conditions; `-- --fine` adds the
+//! quarter steps, 0.0125 apart, about 1400 conditions more).
 
 use control::ControllerKind;
 use plant_sim::closed_loop::ClosedLoopRun;
@@ -39,6 +40,20 @@ fn hidden_grids(hops: usize) -> Vec<Grid> {
             hops,
         },
     ]
+}
+
+/// Amplitudes and periods a quarter of Table I's steps off its grid.
+fn fine_grid(hops: usize) -> Grid {
+    let quarters = |from: f64, count: usize| -> Vec<f64> {
+        (0..count)
+            .flat_map(|i| [0.0125, 0.0375].map(|d| from + d + 0.05 * i as f64))
+            .collect()
+    };
+    Grid {
+        amplitudes: quarters(0.4, 12),
+        periods_s: quarters(0.25, 15),
+        hops,
+    }
 }
 
 /// The largest hop of any run, with its condition and hop number.
@@ -112,7 +127,11 @@ fn main() {
         return;
     }
     let mut hidden = Vec::new();
-    for grid in hidden_grids(table.hops) {
+    let mut grids = hidden_grids(table.hops);
+    if std::env::args().any(|a| a == "--fine") {
+        grids.push(fine_grid(table.hops));
+    }
+    for grid in grids {
         let nmpc = [Experiment::Grid(ControllerKind::Nmpc)];
         let r = reproduce::run_protocol(&grid, &nmpc, || {}).expect("the protocol runs");
         hidden.extend_from_slice(nmpc_runs(&r));
