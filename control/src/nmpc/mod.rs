@@ -34,7 +34,8 @@ pub struct NmpcSolution {
     pub actuator_force_n: f64,
     pub qp_iterations: u32,
     pub interior_point_iterations: u32,
-    /// How far above the threshold the plan predicts the tendon force (slack × F0).
+    /// How far above the QP's bound, F_th − [`BOUND_BACKOFF_N`], the plan
+    /// predicts the tendon force (slack × F0).
     pub max_violation_n: f64,
     /// QP solves of this update that the structured solver failed and Clarabel answered.
     pub qp_fallbacks: u32,
