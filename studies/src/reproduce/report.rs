@@ -393,10 +393,11 @@ fn discussion(r: &Reproduction) -> String {
     if let Some(s) = nmpc {
         let _ = writeln!(
             md,
-            "- **NMPC.** The pooled maximum is {:.1} N against the paper's 3002.4 N, the median {:.1} N against 2993.7 N. The peaks sit on the bound rather than just under it because the bound is a constraint at every Hermite–Simpson point and midpoint (every 2.5 ms) of a fourth-order transcription whose model is the plant's own; what exceeds 3000 N ({:.1} N at most) is the discrepancy between the 5 ms collocation and the plant's 0.25 ms RK4. The paper's median below the threshold and its larger spread come from its two-iteration interior-point solve and its own parameter set. The actuator force stays within {:.0} N, well inside the 1500 N limit.",
+            "- **NMPC.** The pooled maximum is {:.1} N against the paper's 3002.4 N, the median {:.1} N against 2993.7 N. The peaks sit just under the bound because the QP bounds the force {:.1} N below it at every Hermite–Simpson point and midpoint (every 2.5 ms) of a fourth-order transcription whose model is the plant's own: between those points the plant's 0.25 ms RK4 rises up to about 1.1 N above the collocated force, and the back-off absorbs it (the highest hop is {:.1} N under the threshold; docs/qp-solver.md). The paper's median below the threshold and its larger spread come from its two-iteration interior-point solve and its own parameter set. The actuator force stays within {:.0} N, well inside the 1500 N limit.",
             s.max_n,
             s.median_n,
-            (s.max_n - th).max(0.0),
+            control::nmpc::BOUND_BACKOFF_N,
+            th - s.max_n,
             max_actuator_n(r, Experiment::Grid(ControllerKind::Nmpc))
         );
     }
@@ -404,7 +405,7 @@ fn discussion(r: &Reproduction) -> String {
         if s.max_n <= th * 1.005 {
             let _ = writeln!(
                 md,
-                "- **Predictive PD.** On this plant the constrained PD does *not* exceed the bound (max {:.1} N), unlike the paper's 4179 N: the reference plant needs at most about {:.0} N of assistance (the unconstrained PD's peak), so the 1500 N limit never binds, and the incremental PD (CONTROL.md's choice) ramps fast enough. The paper's unconstrained PD needed 8150 N, i.e. its plant needed far more force than its actuator had. The mechanism the paper describes (the PD reacts to next-step errors and reaches the limit too late, where the NMPC uses its whole horizon) does appear as soon as the limit binds: with a 700 N actuator, at A = 1 and T = 1 s, the constrained PD peaks at about 3095 N while the NMPC with the same limit holds 3001 N (test `constrained_pd_exceeds_the_bound_where_the_nmpc_with_the_same_limit_does_not` in `control/tests/fallbacks.rs`). The positional PD form (`pd_form = \"positional\"`) fails on this plant with or without limits (about 3600 N), so it is not the paper's either.",
+                "- **Predictive PD.** On this plant the constrained PD does *not* exceed the bound (max {:.1} N), unlike the paper's 4179 N: the reference plant needs at most about {:.0} N of assistance (the unconstrained PD's peak), so the 1500 N limit never binds, and the incremental PD (CONTROL.md's choice) ramps fast enough. The paper's unconstrained PD needed 8150 N, i.e. its plant needed far more force than its actuator had. The mechanism the paper describes (the PD reacts to next-step errors and reaches the limit too late, where the NMPC uses its whole horizon) does appear as soon as the limit binds: with a 700 N actuator, at A = 1 and T = 1 s, the constrained PD peaks at about 3095 N while the NMPC with the same limit holds 2999 N (test `constrained_pd_exceeds_the_bound_where_the_nmpc_with_the_same_limit_does_not` in `control/tests/fallbacks.rs`). The positional PD form (`pd_form = \"positional\"`) fails on this plant with or without limits (about 3600 N), so it is not the paper's either.",
                 s.max_n, free_force
             );
         } else {
