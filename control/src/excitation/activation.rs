@@ -57,11 +57,17 @@ fn advance(model: &Model, mut a: f64, u: f64, duration_s: f64) -> f64 {
         return a;
     }
     for _ in 0..steps {
-        let k1 = model.activation_rate(u, a);
-        let k2 = model.activation_rate(u, a + 0.5 * h * k1);
-        let k3 = model.activation_rate(u, a + 0.5 * h * k2);
-        let k4 = model.activation_rate(u, a + h * k3);
-        a += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        a = rk4_step(model, u, a, h);
     }
     a.clamp(0.0, 1.0)
+}
+
+/// One RK4 step of the activation dynamics over `h` with `u` held.
+#[inline]
+pub(super) fn rk4_step(model: &Model, u: f64, a: f64, h: f64) -> f64 {
+    let k1 = model.activation_rate(u, a);
+    let k2 = model.activation_rate(u, a + 0.5 * h * k1);
+    let k3 = model.activation_rate(u, a + 0.5 * h * k2);
+    let k4 = model.activation_rate(u, a + h * k3);
+    a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 }

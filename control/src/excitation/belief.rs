@@ -7,6 +7,7 @@
 use model::person::{Hop, MAX_COMING_HOPS};
 use model::{HalfSine, Model};
 
+use super::activation::rk4_step;
 use super::{ExcitationPredictor, MeasuredActivation};
 use crate::config::{ActivationSource, ExcitationSource};
 use crate::{ControllerConfig, ExpectedExcitation, Measurement};
@@ -290,11 +291,7 @@ impl Delay {
             predictor.predict(start_s + done as f64 * h, h, &mut chunk[..n]);
             for &predicted in &chunk[..n] {
                 let u = (predicted * self.scale).clamp(0.0, 1.0);
-                let k1 = model.activation_rate(u, a);
-                let k2 = model.activation_rate(u, a + 0.5 * h * k1);
-                let k3 = model.activation_rate(u, a + 0.5 * h * k2);
-                let k4 = model.activation_rate(u, a + h * k3);
-                a = (a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)).clamp(0.0, 1.0);
+                a = rk4_step(model, u, a, h).clamp(0.0, 1.0);
             }
             done += n;
         }
