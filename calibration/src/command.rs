@@ -167,6 +167,38 @@ fn parameter_file(c: &Calibration, trace: &str) -> String {
          # Fitted: body.mass, body.lever_ratio, muscle.max_isometric_force, muscle.tendon_slack_length,\n\
          # and the tendon stiffness (muscle.tendon.toe_exponent and toe_strain together).\n\n{body}",
         c.samples, c.hops
+    ) + &actuator_table(c)
+}
+
+/// `[controller.actuator]` of the identified actuator, or nothing.
+fn actuator_table(c: &Calibration) -> String {
+    #[derive(serde::Serialize)]
+    struct Controller {
+        actuator: model::ActuatorParams,
+    }
+    #[derive(serde::Serialize)]
+    struct Table {
+        controller: Controller,
+    }
+    let Some(actuator) = &c.actuator else {
+        return String::new();
+    };
+    let table = Table {
+        controller: Controller {
+            actuator: actuator.params(),
+        },
+    };
+    // Three numbers in a table: it always serialises.
+    let body = toml::to_string(&table).unwrap_or_default();
+    let rate = if actuator.rate_n_per_s.is_none() {
+        "# rate_n_per_s is left out: the recording never reached the rate limit.\n"
+    } else {
+        ""
+    };
+    format!(
+        "\n# The actuator, identified from commanded_actuator_force_n and actuator_force_n.\n\
+         # tendond plans with it when service.model_params names this file and its own\n\
+         # configuration has no [controller.actuator].\n{rate}{body}"
     )
 }
 

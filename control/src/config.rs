@@ -3,6 +3,7 @@
 //! and the errors of a configuration the controller cannot run with.
 
 use crate::ControlLimits;
+use model::ActuatorParams;
 use model::rules::{Broken, Rule, broken, count_within, relation, within};
 use serde::{Deserialize, Serialize};
 
@@ -271,6 +272,11 @@ pub struct ControllerConfig {
     /// [`ENVELOPE_CHAIN_LAG_MS`]. Too long a delay over-assists as surely
     /// as too short a one under-assists (docs/excitation-prediction.md).
     pub emg_delay_ms: f64,
+    /// What the NMPC believes of the actuator between its command and the
+    /// force the plant feels (DEVICE.md): τ, d and R. The default is the
+    /// ideal actuator, which applies every command at once; `calibrate`
+    /// identifies a device's from a session.
+    pub actuator: ActuatorParams,
 }
 
 impl Default for ControllerConfig {
@@ -289,6 +295,7 @@ impl Default for ControllerConfig {
             mass_source: MassSource::default(),
             excitation_predictor: ExcitationPredictorKind::default(),
             emg_delay_ms: 0.0,
+            actuator: ActuatorParams::IDEAL,
         }
     }
 }
@@ -341,7 +348,36 @@ impl ControllerConfig {
             ("limits.", &self.limits.rules()),
             ("", &self.solver_rules()),
             ("", &self.belief_rules()),
+            ("actuator.", &self.actuator_rules()),
         ])
+    }
+
+    /// The rules of the actuator the NMPC believes in. Its stage holds the
+    /// commands of two periods, so the delay must be shorter than one.
+    fn actuator_rules(&self) -> [Rule; 3] {
+        let a = &self.actuator;
+        let zoh_ms = self.limits.zoh_s * 1e3;
+        [
+            within(
+                "tau_ms",
+                a.tau_ms,
+                0.0,
+                model::actuator::MAX_TAU_MS,
+                "must be in [0, 1000] ms",
+            ),
+            relation(
+                "delay_ms",
+                a.delay_ms,
+                a.delay_ms >= 0.0 && a.delay_ms < zoh_ms,
+                "must be in [0, limits.zoh) ms: the NMPC holds two periods' commands per stage",
+            ),
+            relation(
+                "rate_n_per_s",
+                a.rate_n_per_s.unwrap_or(1.0),
+                a.rate_n_per_s.is_none_or(|r| r > 0.0),
+                "must be > 0 N/s (leave it out for no limit)",
+            ),
+        ]
     }
 
     /// The rules of the NMPC's horizon, cost and solver.

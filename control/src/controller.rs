@@ -426,6 +426,7 @@ impl Controller {
             activation: &self.predictor.prediction().activation,
             desired_n: self.targets.desired_n(nodes),
             applied_force_n: observation.applied_actuator_force_n,
+            last_command_n: self.last_force_n,
             steps,
         };
         match nmpc.solve_probed(&problem, probe) {

@@ -79,7 +79,7 @@ impl std::str::FromStr for ActuatorPreset {
 
 /// τ, d and R of one actuator, in the units its settings are written in.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct ActuatorParams {
     /// τ, the force-tracking time constant [ms]; 0 tracks at once.
     pub tau_ms: f64,

@@ -140,6 +140,8 @@ struct ParamFile {
     integration: IntegrationParams,
     control: serde::de::IgnoredAny,
     excitation: serde::de::IgnoredAny,
+    /// `[controller.actuator]`, which `calibrate` writes and tendond reads.
+    controller: serde::de::IgnoredAny,
 }
 
 /// A table of a parameter file parsed into `T` (a struct of its owner's

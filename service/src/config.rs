@@ -7,6 +7,7 @@ use control::{ControllerConfig, ControllerKind};
 use model::rules::{Rule, count_within, first_broken, relation, to_report, within};
 use serde::{Deserialize, Serialize};
 
+mod calibrated;
 mod spelling;
 
 pub use spelling::{
@@ -188,15 +189,9 @@ impl TendondConfig {
         base: Option<&Path>,
         file: &str,
     ) -> Result<model::Params, ConfigError> {
-        let Some(named) = &self.service.model_params else {
+        let Some(path) = self.model_params_path(base) else {
             return Ok(model::Params::default());
         };
-        let mut path = PathBuf::from(named);
-        if path.is_relative()
-            && let Some(dir) = base.and_then(Path::parent)
-        {
-            path = dir.join(path);
-        }
         let shown = path.display().to_string();
         let text = std::fs::read_to_string(&path).map_err(|source| ConfigError::Read {
             file: shown.clone(),
@@ -206,6 +201,17 @@ impl TendondConfig {
             file: file.to_owned(),
             message: e.to_string(),
         })
+    }
+
+    /// The file `service.model_params` names, relative to `base`'s folder.
+    fn model_params_path(&self, base: Option<&Path>) -> Option<PathBuf> {
+        let mut path = PathBuf::from(self.service.model_params.as_ref()?);
+        if path.is_relative()
+            && let Some(dir) = base.and_then(Path::parent)
+        {
+            path = dir.join(path);
+        }
+        Some(path)
     }
 
     /// Range checks of the service's own keys and of the controller's

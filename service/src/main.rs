@@ -206,9 +206,10 @@ fn config_error(e: &ConfigError) -> ExitCode {
 /// `--check-config FILE`: every check a start makes before real-time setup, nothing else.
 fn check_config(path: &Path) -> ExitCode {
     let file = path.display().to_string();
-    let checked = TendondConfig::load(path).and_then(|cfg| {
+    let checked = TendondConfig::load(path).and_then(|mut cfg| {
         let text = std::fs::read_to_string(path).unwrap_or_default();
         warn_deprecated(&text, &file);
+        cfg.adopt_calibrated_actuator(Some(path), &text)?;
         build_controller(Some(path), &cfg, &text, &file)
     });
     match checked {
@@ -262,6 +263,9 @@ fn load_config(cli: &Cli) -> Result<(TendondConfig, String, String), ConfigError
             "(defaults)".to_owned(),
         ),
     };
+    if let Some(from) = cfg.adopt_calibrated_actuator(cli.config.as_deref(), &text)? {
+        info!("{file}: the controller plans with the actuator of {from}'s [controller.actuator]");
+    }
     let s = &mut cfg.service;
     if let Some(v) = &cli.instance {
         s.instance = v.clone();

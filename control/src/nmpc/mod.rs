@@ -11,6 +11,7 @@
 //! Jacobians of the force form (tested against dual numbers), and solves the sparse QP whose pattern was built once per horizon
 //! length. The first guess is the previous plan shifted by one period.
 
+pub mod actuator;
 #[cfg(test)]
 mod agreement;
 mod defects;
@@ -49,7 +50,11 @@ pub struct NmpcProblem<'a> {
     pub activation: &'a [f64],
     /// At the steps·M + 1 collocation points (index 0 = now).
     pub desired_n: &'a [f64],
+    /// a_0, the actuator force the plant applies now (measured).
     pub applied_force_n: f64,
+    /// u_{−1}, the command the controller sent last: the actuator's target
+    /// until its delay has passed.
+    pub last_command_n: f64,
     pub steps: usize,
 }
 
@@ -174,7 +179,14 @@ impl Nmpc {
                 );
                 (stages, solver)
             }),
-            linearisation: Linearisation::new(model.clone(), max_steps * m, h, fine_dt_s),
+            linearisation: Linearisation::new(
+                model.clone(),
+                max_steps * m,
+                h,
+                fine_dt_s,
+                m,
+                &config.actuator,
+            ),
             guess_n: vec![0.0; max_steps],
             plan_n: vec![0.0; max_steps],
             plan_len: 0,
@@ -234,6 +246,7 @@ impl Nmpc {
             activation,
             desired_n,
             applied_force_n,
+            last_command_n: applied_force_n,
             steps,
         };
         self.solve_probed(&problem, &mut crate::phase::no_probe)
@@ -250,6 +263,7 @@ impl Nmpc {
             activation,
             desired_n,
             applied_force_n,
+            last_command_n,
             steps,
         } = problem;
         let qp_index = steps
@@ -284,6 +298,7 @@ impl Nmpc {
                     x0,
                     activation,
                     &self.guess_n[..steps],
+                    (applied_force_n, last_command_n),
                     self.collocation_per_zoh,
                 ),
             }

@@ -2,7 +2,8 @@
 //! the current control guess, with f(x̄, a, 0) and ∂f/∂x at every collocation
 //! point and at every Hermite–Simpson midpoint.
 
-use model::{ForceState, Model};
+use super::actuator::{self, StageActuator};
+use model::{ActuatorParams, ForceState, Model};
 
 /// The rollout integrates with RK4 steps no longer than this: the fibre's
 /// time constant near zero activation is about 1.5 ms, and explicit RK4 is
@@ -28,6 +29,8 @@ pub struct Linearisation {
     fine_per_interval: usize,
     fine_per_rollout_step: usize,
     fine_dt_s: f64,
+    /// The actuator the rollout steps and the defects read a(t) from.
+    actuator: StageActuator,
     /// Points i = 0..=K.
     pub nodes: Vec<PointLinearisation>,
     /// Hermite–Simpson midpoints i + ½, i = 0..K−1.
@@ -35,8 +38,16 @@ pub struct Linearisation {
 }
 
 impl Linearisation {
-    /// `fine_dt_s` is the step of the activation trajectory given to `linearise`.
-    pub fn new(model: Model, max_intervals: usize, h_s: f64, fine_dt_s: f64) -> Self {
+    /// `fine_dt_s` is the step of the activation trajectory given to
+    /// `linearise`; `collocation_per_zoh` intervals make one stage.
+    pub fn new(
+        model: Model,
+        max_intervals: usize,
+        h_s: f64,
+        fine_dt_s: f64,
+        collocation_per_zoh: usize,
+        actuator: &ActuatorParams,
+    ) -> Self {
         let fine_per_interval = (h_s / fine_dt_s).round() as usize;
         let fine_per_rollout_step = (1..=fine_per_interval)
             .rev()
@@ -45,12 +56,19 @@ impl Linearisation {
                     && *d as f64 * fine_dt_s <= MAX_ROLLOUT_STEP_S + 1e-12
             })
             .unwrap_or(1);
+        let rollout_per_stage = collocation_per_zoh * fine_per_interval / fine_per_rollout_step;
         Self {
             model,
             h_s,
             fine_per_interval,
             fine_per_rollout_step,
             fine_dt_s,
+            actuator: StageActuator::new(
+                actuator,
+                h_s * collocation_per_zoh as f64,
+                collocation_per_zoh,
+                rollout_per_stage,
+            ),
             nodes: vec![PointLinearisation::default(); max_intervals + 1],
             midpoints: vec![PointLinearisation::default(); max_intervals],
         }
@@ -61,31 +79,57 @@ impl Linearisation {
         self.fine_per_interval
     }
 
-    /// Simulates from x0 with the ZOH forces `controls_n` (M intervals each)
-    /// by RK4, and linearises at every collocation point and midpoint.
-    /// `activation` is sampled every `fine_dt_s` from now.
+    pub fn actuator(&self) -> &StageActuator {
+        &self.actuator
+    }
+
+    /// Simulates from x0 with the ZOH commands `controls_n` (M intervals
+    /// each) through the actuator, from the applied force `applied_n` and
+    /// the command `last_command_n` held before the first, by RK4, and
+    /// linearises at every collocation point and midpoint. `activation` is
+    /// sampled every `fine_dt_s` from now.
     pub fn linearise(
         &mut self,
         x0: &ForceState<f64>,
         activation: &[f64],
         controls_n: &[f64],
+        (applied_n, last_command_n): (f64, f64),
         collocation_per_zoh: usize,
     ) {
         let intervals = controls_n.len() * collocation_per_zoh;
         let m = &self.model;
         let step = self.fine_per_rollout_step;
+        let per_interval = self.fine_per_interval / step;
         let dt = step as f64 * self.fine_dt_s;
+        let ideal = self.actuator.is_ideal();
         let mut x = *x0;
+        let mut stage = [applied_n, last_command_n, 0.0];
         for i in 0..=intervals {
             let fine = i * self.fine_per_interval;
             self.nodes[i] = linearise_at(m, &x, activation[fine]);
             if i == intervals {
                 break;
             }
-            let force = controls_n[i / collocation_per_zoh];
-            for k in (fine..fine + self.fine_per_interval).step_by(step) {
+            let (j, q) = (i / collocation_per_zoh, i % collocation_per_zoh);
+            stage[2] = controls_n[j];
+            for (n, k) in (fine..fine + self.fine_per_interval)
+                .step_by(step)
+                .enumerate()
+            {
+                let force = if ideal {
+                    controls_n[j]
+                } else {
+                    actuator::force_n(&self.actuator.rollout(q * per_interval + n), stage)
+                };
                 let (a0, a1) = (activation[k], activation[k + step]);
                 x = m.force_rk4_step(&x, (a0, 0.5 * (a0 + a1), a1), force, dt);
+            }
+            if q + 1 == collocation_per_zoh {
+                stage = [
+                    actuator::force_n(&self.actuator.end(), stage),
+                    controls_n[j],
+                    0.0,
+                ];
             }
         }
         self.linearise_midpoints(activation, intervals);

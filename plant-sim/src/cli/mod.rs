@@ -1,6 +1,7 @@
 //! The `plant-sim` command line: one file per command, errors mapped to exit
 //! code 2 with a one-line message, never a panic on outside input.
 
+pub mod belief;
 pub mod device;
 pub mod person;
 pub mod plant;

@@ -1,6 +1,7 @@
 //! `plant-sim simulate`: one condition from the plant's own rest state, open
 //! loop or with a controller in the lockstep loop.
 
+use super::belief::ControllerActuatorArgs;
 use super::plant::Plant;
 use super::{CliError, PersonArgs, PlantArgs, SourceArgs};
 use crate::closed_loop::{ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop_on};
@@ -61,6 +62,8 @@ pub struct SimulateArgs {
     /// envelope chain, with `--emg-source raw`, else 0.
     #[arg(long, value_name = "MS", allow_negative_numbers = true)]
     pub controller_emg_delay_ms: Option<f64>,
+    #[command(flatten)]
+    pub controller_actuator: ControllerActuatorArgs,
     /// The NMPC's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
     #[arg(long, value_name = "SOLVER", default_value = "riccati")]
     pub qp_solver: control::QpSolver,
@@ -112,6 +115,8 @@ struct Report<'a> {
     mean_actuator_force_n: f64,
     min_actuator_force_n: f64,
     controller_mass_kg: f64,
+    /// The actuator the controller plans with (`rate_n_per_s` null where unlimited).
+    controller_actuator: model::ActuatorParams,
     excitation_belief: f64,
     triggered: bool,
     triggered_updates: u64,
@@ -188,6 +193,7 @@ fn controller_setup(args: &SimulateArgs, plant: &Plant) -> Result<ControllerSetu
     setup.config.emg_delay_ms = args
         .controller_emg_delay_ms
         .unwrap_or_else(|| plant.emg.chain_lag_ms());
+    setup.config.actuator = args.controller_actuator.params(&plant.actuator);
     setup.config.activation_source = match args.activation_source {
         ActivationArg::Observed => ActivationSource::Observed,
         ActivationArg::Believed => ActivationSource::Believed,
@@ -236,6 +242,7 @@ fn print_report(
             mean_actuator_force_n: run.summary.actuator_mean_n,
             min_actuator_force_n: run.summary.actuator_min_n,
             controller_mass_kg: setup.beliefs.body.mass_kg,
+            controller_actuator: setup.config.actuator,
             excitation_belief: args.excitation_belief,
             triggered: run.triggered,
             triggered_updates: run.triggered_updates,
