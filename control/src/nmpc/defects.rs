@@ -3,13 +3,22 @@
 
 use super::trajectory::Linearisation;
 
+/// The applied actuator force at an interval's left point, midpoint and
+/// right point (rows) as coefficients of (a_j, u_{j−1}, u_j) (columns): an
+/// ideal actuator applies the period's target u_j throughout.
+pub const IDEAL_ACTUATOR: [[f64; 3]; 3] = [[0.0, 0.0, 1.0]; 3];
+
 /// Defect and midpoint bound of interval i, linearised at the nominal trajectory:
-/// `left ξ_i + right ξ_{i+1} + input_gain·e_V u = rhs` (three rows) and
+/// `left ξ_i + right ξ_{i+1} + input (a_j, u_{j−1}, u_j) = rhs` (three rows) and
 /// `mid_left·ξ_i + mid_right·ξ_{i+1} − σ ≤ mid_rhs` (forces in units of F0).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct IntervalDefect {
     pub left: [[f64; 3]; 3],
     pub right: [[f64; 3]; 3],
+    /// Rows F, L, V of the defect, columns a_j, u_{j−1}, u_j (scaled: the
+    /// forces in units of F0). For an ideal actuator, `input_gain` at (V, u_j)
+    /// and zero elsewhere.
+    pub input: [[f64; 3]; 3],
     pub rhs: [f64; 3],
     pub mid_left: [f64; 3],
     pub mid_right: [f64; 3],
@@ -22,7 +31,8 @@ pub struct Transcription {
     pub scale: [f64; 3],
     pub h_s: f64,
     pub threshold_n: f64,
-    /// −h S_V⁻¹ B F0 with B = ∂L̈_MT/∂F_ac = −r²/m: the actuator's column in a defect.
+    /// −h S_V⁻¹ B F0 with B = ∂L̈_MT/∂F_ac = −r²/m: the (V, u_j) entry of
+    /// an ideal actuator's [`IntervalDefect::input`].
     pub input_gain: f64,
 }
 
@@ -31,8 +41,16 @@ impl Transcription {
         self.scale[0]
     }
 
-    /// Interval i of `lin`, with x_i kept as a variable (the caller moves x_0 to the right side if it wants).
-    pub fn interval(&self, lin: &Linearisation, i: usize) -> IntervalDefect {
+    /// Interval i of `lin`, with x_i kept as a variable (the caller moves x_0
+    /// to the right side if it wants). `coefficients` are the applied
+    /// actuator force's at the interval's left point, midpoint and right
+    /// point, as for [`IDEAL_ACTUATOR`].
+    pub fn interval(
+        &self,
+        lin: &Linearisation,
+        i: usize,
+        coefficients: &[[f64; 3]; 3],
+    ) -> IntervalDefect {
         let s = self.scale;
         let h = self.h_s;
         let (left, right, mid) = (&lin.nodes[i], &lin.nodes[i + 1], &lin.midpoints[i]);
@@ -73,7 +91,40 @@ impl Transcription {
             d.mid_right[c] = dmid_right[0][c] * s[c] * per_f0;
         }
         d.mid_rhs = rhs * per_f0;
+        d.input = self.input_block(&mid.jacobian, coefficients, &per_scale);
         d
+    }
+
+    /// [`IntervalDefect::input`] of the applied forces a_L, a_M, a_R with
+    /// `coefficients` (rows L, M, R) at an interval whose midpoint Jacobian is
+    /// `a_mid` (`per_scale` = S⁻¹).
+    ///
+    /// The defect x_{i+1} − x_i − h/6 (f_i + 4 f_mid + f_{i+1}) has
+    /// −h/6 B (a_L + 4 a_M + a_R) on V, and, through x_mid's h/8 (f_i −
+    /// f_{i+1}) = h/8 B (a_L − a_R) on V, −(4h/6) A_mid[:, V] h/8 B (a_L − a_R)
+    /// on every row. Scaled, S_r⁻¹ · · F0, with B F0 = −S_V input_gain / h:
+    /// input_gain (a_L + 4 a_M + a_R) / 6 on V and
+    /// h/12 S_V S_r⁻¹ A_mid[r][V] input_gain (a_L − a_R) on row r. For a_L = a_M
+    /// = a_R = u_j that is input_gain at (V, u_j), exactly: (1 + 4 + 1) / 6 = 1
+    /// and 1 − 1 = 0.
+    fn input_block(
+        &self,
+        a_mid: &[[f64; 3]; 3],
+        coefficients: &[[f64; 3]; 3],
+        per_scale: &[f64; 3],
+    ) -> [[f64; 3]; 3] {
+        let [l, m, r] = coefficients;
+        let g = self.input_gain;
+        let through_mid = self.h_s / 12.0 * g * self.scale[2];
+        block(|row, col| {
+            let difference = through_mid * a_mid[row][2] * per_scale[row] * (l[col] - r[col]);
+            let direct = if row == 2 {
+                g * ((l[col] + 4.0 * m[col] + r[col]) / 6.0)
+            } else {
+                0.0
+            };
+            direct + difference
+        })
     }
 }
 
@@ -87,4 +138,95 @@ fn block(f: impl Fn(usize, usize) -> f64) -> [[f64; 3]; 3] {
 
 fn product(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     block(|r, c| (0..3).map(|k| a[r][k] * b[k][c]).sum())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nmpc::trajectory::PointLinearisation;
+    use model::{ForceState, Model, Params};
+
+    /// x_{i+1} − x_i − h/6 (f_i + 4 f_mid + f_{i+1}) with the applied forces
+    /// `forces_n` at the left point, midpoint and right point, nonlinear.
+    fn defect(
+        model: &Model,
+        x: [[f64; 3]; 2],
+        activation: f64,
+        h: f64,
+        forces_n: [f64; 3],
+    ) -> [f64; 3] {
+        let f = |x: [f64; 3], force: f64| {
+            model
+                .force_derivative(&ForceState::from_array(x), activation, force)
+                .to_array()
+        };
+        let (left, right) = (f(x[0], forces_n[0]), f(x[1], forces_n[2]));
+        let mid_state =
+            std::array::from_fn(|r| 0.5 * (x[0][r] + x[1][r]) + h / 8.0 * (left[r] - right[r]));
+        let mid = f(mid_state, forces_n[1]);
+        std::array::from_fn(|r| x[1][r] - x[0][r] - h / 6.0 * (left[r] + 4.0 * mid[r] + right[r]))
+    }
+
+    /// The input block is the defect's derivative in (a_j, u_{j−1}, u_j)
+    /// for a varying applied force (central differences of the nonlinear
+    /// defect), and exactly `input_gain` at (V, u_j) for an ideal actuator.
+    #[test]
+    fn the_input_block_is_the_defects_derivative_in_the_applied_forces() {
+        let model = Model::new(&Params::default());
+        let (h, activation) = (0.005, 0.4);
+        let f0 = model.max_isometric_force_n();
+        let r = model.lever_ratio();
+        let tr = Transcription {
+            scale: [f0, model.optimal_fiber_length_m(), model.max_velocity_mps()],
+            h_s: h,
+            threshold_n: 3000.0,
+            input_gain: h * r * r / model.mass_kg() * f0 / model.max_velocity_mps(),
+        };
+        let x0 = model.force_state_of(&model.static_equilibrium());
+        let x1 = model.force_rk4_step(&x0, (activation, activation, activation), 300.0, h);
+        let point = |x: [f64; 3]| {
+            let (rate, jacobian) =
+                model.force_linearisation(&ForceState::from_array(x), activation);
+            PointLinearisation {
+                state: x,
+                rate,
+                jacobian,
+            }
+        };
+        let mut lin = Linearisation::new(model.clone(), 1, h, h / 4.0);
+        let x = [x0.to_array(), x1.to_array()];
+        lin.nodes[0] = point(x[0]);
+        lin.nodes[1] = point(x[1]);
+        // The nominal forces are zero, so x̄_mid is f(x, a, 0)'s.
+        let (fl, fr) = (lin.nodes[0].rate, lin.nodes[1].rate);
+        lin.midpoints[0] = point(std::array::from_fn(|c| {
+            0.5 * (x[0][c] + x[1][c]) + h / 8.0 * (fl[c] - fr[c])
+        }));
+        let coefficients = [[0.3, 0.5, 0.2], [0.1, 0.6, 0.3], [0.05, 0.15, 0.8]];
+        let d = tr.interval(&lin, 0, &coefficients);
+        let largest = d.input.iter().flatten().fold(0.0f64, |a, b| a.max(b.abs()));
+        let eps = 1e-3;
+        for col in 0..3 {
+            let at = |sign: f64| {
+                let forces = std::array::from_fn(|p| sign * eps * f0 * coefficients[p][col]);
+                defect(&model, x, activation, h, forces)
+            };
+            let (plus, minus) = (at(1.0), at(-1.0));
+            for (row, gains) in d.input.iter().enumerate() {
+                let numeric = (plus[row] - minus[row]) / (2.0 * eps) / tr.scale[row];
+                let error = (numeric - gains[col]).abs();
+                assert!(
+                    error <= 1e-6 * largest,
+                    "({row}, {col}): {} against {numeric}",
+                    gains[col]
+                );
+            }
+        }
+        // The F and L rows see the force through x_mid (A_mid[:, V] ≠ 0).
+        assert!(d.input[0][2].abs() > 1e-6 * largest && d.input[1][2].abs() > 1e-9 * largest);
+        let ideal = tr.interval(&lin, 0, &IDEAL_ACTUATOR).input;
+        let mut expected = [[0.0; 3]; 3];
+        expected[2][2] = tr.input_gain;
+        assert_eq!(ideal, expected);
+    }
 }

@@ -7,7 +7,9 @@
 //! - 3K Hermite–Simpson defects (compressed form), linearised at the nominal
 //!   trajectory x̄:
 //!   x_{i+1} − x_i − h/6 (f_i + 4 f(x_mid) + f_{i+1}) − h B F_ac,j = 0,
-//!   x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1});
+//!   x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1}), the actuator's term
+//!   the (V, u_j) entry of [`IntervalDefect::input`](super::defects::IntervalDefect::input)
+//!   for an ideal actuator (this QP has no applied-force variables a_j yet);
 //! - K bounds at the points and K at the midpoints, F_T / F0 − σ ≤ F_th / F0;
 //! - 2N actuator bounds, and σ ≥ 0.
 //!
@@ -16,7 +18,7 @@
 //! checked every 2.5 ms.
 
 use super::NmpcError;
-use super::defects::Transcription;
+use super::defects::{IDEAL_ACTUATOR, Transcription};
 use super::trajectory::Linearisation;
 use crate::ControllerConfig;
 use clarabel::algebra::CscMatrix;
@@ -58,6 +60,8 @@ struct Pattern {
     into_midpoint: Vec<[usize; 3]>,
     out_of_midpoint: Vec<[usize; 3]>,
     node_bounds: Vec<usize>,
+    /// (defect i, u_j) on the V row, i = j M + q, for i = 0..K.
+    into_input: Vec<usize>,
     /// The first entry of the input columns.
     inputs_start: usize,
 }
@@ -124,6 +128,7 @@ fn constraint_pattern(k: usize, m: usize, steps: usize) -> (Vec<usize>, Vec<usiz
         into_midpoint: vec![[0usize; 3]; k + 1],
         out_of_midpoint: vec![[0usize; 3]; k + 1],
         node_bounds: Vec::with_capacity(k),
+        into_input: Vec::with_capacity(k),
         inputs_start: 0,
     };
     colptr.push(0);
@@ -155,6 +160,7 @@ fn constraint_pattern(k: usize, m: usize, steps: usize) -> (Vec<usize>, Vec<usiz
     pat.inputs_start = rowval.len();
     for j in 0..steps {
         for i in j * m..(j + 1) * m {
+            pat.into_input.push(rowval.len());
             rowval.push(3 * i + 2);
         }
         rowval.push(rows.u_max(j));
@@ -172,25 +178,16 @@ fn constraint_pattern(k: usize, m: usize, steps: usize) -> (Vec<usize>, Vec<usiz
     (colptr, rowval, pat)
 }
 
-/// The constant entries of A: bounds, the actuator's effect, the slack.
-fn constant_values(
-    pat: &Pattern,
-    len: usize,
-    k: usize,
-    m: usize,
-    steps: usize,
-    gain: f64,
-) -> Vec<f64> {
+/// The constant entries of A: bounds, the actuator box, the slack. The
+/// actuator's effect on the defects is the solve's (`Pattern::into_input`).
+fn constant_values(pat: &Pattern, len: usize, k: usize, m: usize, steps: usize) -> Vec<f64> {
     let mut a_values = vec![0.0; len];
     for &p in &pat.node_bounds {
         a_values[p] = 1.0;
     }
     let mut p = pat.inputs_start;
     for _ in 0..steps {
-        for _ in 0..m {
-            a_values[p] = gain;
-            p += 1;
-        }
+        p += m;
         a_values[p] = 1.0;
         a_values[p + 1] = -1.0;
         p += 2;
@@ -279,14 +276,7 @@ impl HorizonQp {
         let n_vars = 3 * k + steps + 1;
 
         let (colptr, rowval, pattern) = constraint_pattern(k, m, steps);
-        let a_values = constant_values(
-            &pattern,
-            rowval.len(),
-            k,
-            m,
-            steps,
-            transcription.input_gain,
-        );
+        let a_values = constant_values(&pattern, rowval.len(), k, m, steps);
         let a = CscMatrix::new(rows.slack() + 1, n_vars, colptr, rowval, a_values.clone());
         let p_matrix = cost_hessian(k, steps, tracking_weight, &config.weights);
 
@@ -322,18 +312,9 @@ impl HorizonQp {
     }
 
     /// Changes the actuator's effect −h S_V⁻¹ B F0 (B = −r²/m depends on the
-    /// body mass) in place; the next solve uses it. Allocates nothing.
+    /// body mass); the next solve uses it. Allocates nothing.
     pub fn set_input_gain(&mut self, gain: f64) {
         self.transcription.input_gain = gain;
-        let m = self.intervals / self.steps;
-        let mut p = self.pattern.inputs_start;
-        for _ in 0..self.steps {
-            for _ in 0..m {
-                self.a_values[p] = gain;
-                p += 1;
-            }
-            p += 2;
-        }
     }
 
     /// The actuator forces of the last solution.
@@ -360,7 +341,11 @@ impl HorizonQp {
         let f0 = self.transcription.f0_n();
         let x0a = x0.to_array();
         for i in 0..k {
-            let d = self.transcription.interval(lin, i);
+            let d = self.transcription.interval(lin, i, &IDEAL_ACTUATOR);
+            // The actuator ideal, the defect reads u_j alone, on V: the QP's
+            // variables have no a_j, and u_{j−1} is not in defect i.
+            debug_assert!((0..3).all(|r| (0..3).all(|c| (r, c) == (2, 2) || d.input[r][c] == 0.0)));
+            self.a_values[self.pattern.into_input[i]] = d.input[2][2];
             for r in 0..3 {
                 let mut rhs = d.rhs[r];
                 for c in 0..3 {

@@ -1,105 +1,148 @@
 //! The NMPC's QP as a chain of stages, one per ZOH period, for the
 //! structure-exploiting solver ([`super::riccati`]).
 //!
-//! The QP has three couplings that a plain stage chain x_{j+1} = A x_j + B u_j
-//! does not: the actuator force is held over M collocation intervals, its rate
-//! w2 (u_j − u_{j−1})² links neighbouring inputs, and one slack σ is shared by
-//! every bound. Each stage is therefore one ZOH period, with
+//! The QP has four couplings that a plain stage chain x_{j+1} = A x_j + B u_j
+//! does not: the actuator's target is held over M collocation intervals, the
+//! force it applies within a period depends on the force it applied at the
+//! period's start a_j and on the previous target u_{j−1} (a lagging actuator,
+//! [`Transcription::interval`]'s coefficients), its rate w2 (u_j − u_{j−1})²
+//! links neighbouring inputs, and one slack σ is shared by every bound. Each
+//! stage is therefore one ZOH period, with
 //!
-//! - the stage state z_j = (ξ_F, ξ_L, ξ_V at point jM, u_{j−1}, σ) and input u_j;
+//! - the stage state z_j = (ξ_F, ξ_L, ξ_V at point jM, a_j, u_{j−1}, σ) and
+//!   input u_j, so y_j = (z_j, u_j) ([`ACTUATOR`], [`PREVIOUS_INPUT`],
+//!   [`SLACK`], [`INPUT`]);
 //! - the M − 1 inner points eliminated through the (implicit, 3×3) defects,
-//!   so each inner point, its tracking term and its bounds are affine in (z_j, u_j);
-//! - z_{j+1} = A_j z_j + B_j u_j + c_j with u_{j−1} ← u_j and σ ← σ;
-//! - z_0 = (ξ(x_0), F_ac,applied / F0, σ) with σ the one free entry.
+//!   so each inner point, its tracking term and its bounds are affine in
+//!   (ξ_{jM}, a_j, u_{j−1}, u_j);
+//! - z_{j+1} = A_j z_j + B_j u_j + c_j with a_{j+1} = α_j a_j + β_j u_{j−1} +
+//!   γ_j u_j, u_{j−1} ← u_j and σ ← σ;
+//! - z_0 = (ξ(x_0), F_ac,applied / F0, F_ac,applied / F0, σ) with σ the one
+//!   free entry.
+//!
+//! The actuator is ideal for now: every interval applies u_j throughout
+//! ([`IDEAL_ACTUATOR`]) and a_{j+1} = u_j ([`IDEAL_ACTUATOR_STEP`]), so the
+//! a_j and u_{j−1} coefficients of every inner point are zero and the QP is
+//! the one without a_j, solved in a wider stage.
 //!
 //! The solver's work per interior-point iteration is in products with these
 //! blocks, so their known zeros are kept out of them: the actuator box and
 //! σ ≥ 0 are [`UnitRow`]s (a diagonal entry of C_jᵀ Λ S⁻¹ C_j, not a rank-one
-//! update), a tendon-force row is stored as the four coefficients it can have
+//! update), a tendon-force row is stored as the six coefficients it can have
 //! ([`DENSE_VARIABLES`], column by column over the rows, so the solver's sums
 //! run down contiguous memory), and [`Transition`] holds only the three rows
-//! of A_j that are not the shifts u_{j−1} ← u_j and σ ← σ.
+//! of A_j for ξ and the actuator step (α_j, β_j, γ_j): its other rows are the
+//! shifts u_{j−1} ← u_j and σ ← σ.
 //!
 //! This is the same QP as Clarabel's (same variables after elimination, same
 //! constraints, same cost); the elimination is exact up to rounding.
 
-use super::defects::Transcription;
+use super::defects::{IDEAL_ACTUATOR, Transcription};
 use super::trajectory::Linearisation;
 use crate::ControllerConfig;
 use model::ForceState;
-use nalgebra::{Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
-/// Stage state size: ξ (3), u_{j−1}, σ.
-pub const NZ: usize = 5;
+/// Stage state size: ξ (3), a_j, u_{j−1}, σ.
+pub const NZ: usize = 6;
 /// Stage variables y_j = (z_j, u_j).
-pub const NY: usize = 6;
-/// Index of u_{j−1}, σ and u_j in y_j.
-pub const PREVIOUS_INPUT: usize = 3;
-pub const SLACK: usize = 4;
-pub const INPUT: usize = 5;
+pub const NY: usize = 7;
+/// Index of a_j (the actuator force applied at the stage's start, in units
+/// of F0), u_{j−1}, σ and u_j in y_j.
+pub const ACTUATOR: usize = 3;
+pub const PREVIOUS_INPUT: usize = 4;
+pub const SLACK: usize = 5;
+pub const INPUT: usize = 6;
 
-/// The variables a tendon-force row reads: ξ_F, ξ_L, ξ_V and u_j. Its σ
-/// coefficient is −1 (the bound is softened by σ) and its u_{j−1}
-/// coefficient 0 (no inner point depends on the force held over the
-/// previous period), so these four are all it stores.
-pub const DENSE_VARIABLES: [usize; 4] = [0, 1, 2, INPUT];
+/// The variables a tendon-force row reads: ξ_F, ξ_L, ξ_V, a_j, u_{j−1} and
+/// u_j. Its σ coefficient is −1 (the bound is softened by σ), so these six
+/// are all it stores.
+pub const DENSE_VARIABLES: [usize; 6] = [0, 1, 2, ACTUATOR, PREVIOUS_INPUT, INPUT];
+
+/// (α, β, γ) of a_{j+1} = α a_j + β u_{j−1} + γ u_j for an ideal actuator:
+/// it has applied u_j by the end of the period.
+pub const IDEAL_ACTUATOR_STEP: [f64; 3] = [0.0, 0.0, 1.0];
 
 pub type StageVector = SVector<f64, NY>;
 pub type StageMatrix = SMatrix<f64, NY, NY>;
 pub type StateVector = SVector<f64, NZ>;
 pub type StateMatrix = SMatrix<f64, NZ, NZ>;
-/// An inner point ξ_i as a function of y_j, whole (for the tests' references).
-#[cfg(test)]
-type PointMap = SMatrix<f64, 3, NY>;
 /// An inner point ξ_i as a function of the entries of y_j it depends on, its
-/// [`DENSE_VARIABLES`] (it depends on neither u_{j−1} nor σ).
-type DenseMap = SMatrix<f64, 3, 4>;
+/// [`DENSE_VARIABLES`] (it does not depend on σ).
+type DenseMap = SMatrix<f64, 3, 6>;
+type DenseVector = Vector6<f64>;
 
 /// The entries of y of [`DENSE_VARIABLES`].
 #[inline]
-fn dense_part(y: &StageVector) -> Vector4<f64> {
-    Vector4::new(y[0], y[1], y[2], y[INPUT])
+fn dense_part(y: &StageVector) -> DenseVector {
+    DenseVector::new(y[0], y[1], y[2], y[ACTUATOR], y[PREVIOUS_INPUT], y[INPUT])
 }
 
-/// The stage vector with `v` at [`DENSE_VARIABLES`], `slack` at σ and 0 at u_{j−1}.
+/// The stage vector with `v` at [`DENSE_VARIABLES`] and `slack` at σ.
 #[inline]
-fn stage_vector(v: &Vector4<f64>, slack: f64) -> StageVector {
-    StageVector::from([v[0], v[1], v[2], 0.0, slack, v[3]])
+fn stage_vector(v: &DenseVector, slack: f64) -> StageVector {
+    StageVector::from([v[0], v[1], v[2], v[3], v[4], slack, v[5]])
 }
 
-/// [A_j B_j]: ξ_{j+1} = Q_j y_j (+ c_j), u_j ← u_j as the next stage's
-/// u_{j−1}, σ ← σ. Only Q_j is stored; the products skip the shifts' zeros.
+/// m[(a, b)] += pair[k] over the 21 pairs a ≤ b of [`DENSE_VARIABLES`], in
+/// the order (0, 0), (0, 1), …, (0, u_j), (1, 1), …, (u_j, u_j).
+#[inline(always)]
+fn add_pairs_upper(m: &mut StageMatrix, pair: &[f64; 21]) {
+    let mut k = 0;
+    for (i, &a) in DENSE_VARIABLES.iter().enumerate() {
+        for &b in &DENSE_VARIABLES[i..] {
+            m[(a, b)] += pair[k];
+            k += 1;
+        }
+    }
+}
+
+/// [A_j B_j]: ξ_{j+1} = Q_j y_j (+ c_j), a_{j+1} = α a_j + β u_{j−1} + γ u_j,
+/// u_j ← u_j as the next stage's u_{j−1}, σ ← σ. Only Q_j and (α, β, γ) are
+/// stored; the products skip the shifts' zeros.
 #[derive(Debug, Clone, Copy)]
 pub struct Transition {
-    /// Q_j's columns of [`DENSE_VARIABLES`]: its u_{j−1} and σ columns are
-    /// zero, as for every inner point.
-    columns: [Vector3<f64>; 4],
+    /// Q_j's columns of [`DENSE_VARIABLES`]: its σ column is zero, as for
+    /// every inner point.
+    columns: [Vector3<f64>; 6],
+    /// (α, β, γ).
+    actuator: [f64; 3],
 }
 
 impl Transition {
-    /// From Q_j's columns of [`DENSE_VARIABLES`].
-    fn new(point: &DenseMap) -> Self {
+    /// From Q_j's columns of [`DENSE_VARIABLES`] and the actuator step (α, β, γ).
+    fn new(point: &DenseMap, actuator: [f64; 3]) -> Self {
         Self {
             columns: std::array::from_fn(|k| point.column(k).into_owned()),
+            actuator,
         }
     }
 
-    /// Q_j, whole.
+    /// [A_j B_j], whole.
     #[cfg(test)]
-    fn point(&self) -> PointMap {
-        let mut q = PointMap::zeros();
+    fn matrix(&self) -> SMatrix<f64, NZ, NY> {
+        let mut r = SMatrix::<f64, NZ, NY>::zeros();
         for (column, &k) in self.columns.iter().zip(&DENSE_VARIABLES) {
-            q.set_column(k, column);
+            r.fixed_view_mut::<3, 1>(0, k).copy_from(column);
         }
-        q
+        let [alpha, beta, gamma] = self.actuator;
+        r[(ACTUATOR, ACTUATOR)] = alpha;
+        r[(ACTUATOR, PREVIOUS_INPUT)] = beta;
+        r[(ACTUATOR, INPUT)] = gamma;
+        r[(PREVIOUS_INPUT, INPUT)] = 1.0;
+        r[(SLACK, SLACK)] = 1.0;
+        r
     }
 
     /// [A_j B_j] y.
     #[inline]
     pub fn apply(&self, y: &StageVector) -> StateVector {
-        let [c0, c1, c2, cu] = &self.columns;
-        let xi = c0 * y[0] + c1 * y[1] + c2 * y[2] + cu * y[INPUT];
-        StateVector::from([xi[0], xi[1], xi[2], y[INPUT], y[SLACK]])
+        let [c0, c1, c2, ca, cp, cu] = &self.columns;
+        let (ya, yp, yu) = (y[ACTUATOR], y[PREVIOUS_INPUT], y[INPUT]);
+        let xi = c0 * y[0] + c1 * y[1] + c2 * y[2] + ca * ya + cp * yp + cu * yu;
+        let [alpha, beta, gamma] = self.actuator;
+        let next = alpha * ya + beta * yp + gamma * yu;
+        StateVector::from([xi[0], xi[1], xi[2], next, yu, y[SLACK]])
     }
 
     /// [A_j B_j]ᵀ p.
@@ -110,7 +153,11 @@ impl Transition {
         for (column, &k) in self.columns.iter().zip(&DENSE_VARIABLES) {
             v[k] = column.dot(&xi);
         }
-        v[INPUT] += p[PREVIOUS_INPUT];
+        let [alpha, beta, gamma] = self.actuator;
+        let next = p[ACTUATOR];
+        v[ACTUATOR] += alpha * next;
+        v[PREVIOUS_INPUT] += beta * next;
+        v[INPUT] += gamma * next + p[PREVIOUS_INPUT];
         v[SLACK] += p[SLACK];
         v
     }
@@ -119,53 +166,78 @@ impl Transition {
     /// [`Self::add_congruence_upper`].
     #[cfg(test)]
     pub fn congruence(&self, p: &StateMatrix) -> StageMatrix {
-        let q = &self.point();
-        let mut m = q.tr_mul(&(p.fixed_view::<3, 3>(0, 0) * q));
-        let to_input = q.tr_mul(&p.fixed_view::<3, 1>(0, PREVIOUS_INPUT));
-        let to_slack = q.tr_mul(&p.fixed_view::<3, 1>(0, SLACK));
-        for k in 0..NY {
-            m[(k, INPUT)] += to_input[k];
-            m[(INPUT, k)] += to_input[k];
-            m[(k, SLACK)] += to_slack[k];
-            m[(SLACK, k)] += to_slack[k];
-        }
-        m[(INPUT, INPUT)] += p[(PREVIOUS_INPUT, PREVIOUS_INPUT)];
-        m[(INPUT, SLACK)] += p[(PREVIOUS_INPUT, SLACK)];
-        m[(SLACK, INPUT)] += p[(SLACK, PREVIOUS_INPUT)];
-        m[(SLACK, SLACK)] += p[(SLACK, SLACK)];
-        m
+        let r = self.matrix();
+        r.tr_mul(&(p * r))
     }
 
     /// m += [A_j B_j]ᵀ P [A_j B_j] for a symmetric P, on m's upper triangle
     /// only (a ≤ b): the factorisation mirrors it once per stage.
+    ///
+    /// With [A_j B_j] = [Q; E], E the rows ACTUATOR..=SLACK (the actuator
+    /// step and the shifts), this is Qᵀ P_ξξ Q + (C + Cᵀ) + Eᵀ P_EE E with
+    /// C = Qᵀ P_ξE E.
     #[inline]
     pub fn add_congruence_upper(&self, p: &StateMatrix, m: &mut StageMatrix) {
         let q = &self.columns;
-        // Qᵀ P_ξξ Q over Q's four non-zero columns (indices in DENSE_VARIABLES
+        // Qᵀ P_ξξ Q over Q's six non-zero columns (indices in DENSE_VARIABLES
         // ascend, so a ≤ b is k_a ≤ k_b).
         let p_xi = p.fixed_view::<3, 3>(0, 0);
-        let t: [Vector3<f64>; 4] = std::array::from_fn(|k| p_xi * q[k]);
+        let t: [Vector3<f64>; 6] = std::array::from_fn(|k| p_xi * q[k]);
         for (kb, &b) in DENSE_VARIABLES.iter().enumerate() {
             for (ka, &a) in DENSE_VARIABLES[..=kb].iter().enumerate() {
                 m[(a, b)] += q[ka].dot(&t[kb]);
             }
         }
-        // The shifts u_{j−1} ← u_j and σ ← σ: rows INPUT and SLACK of [A B]
-        // are unit rows, coupled to ξ through P's columns PREVIOUS_INPUT and SLACK.
+        let [alpha, beta, gamma] = self.actuator;
+        // C: row a of Qᵀ P_ξE at E's rows a_{j+1}, u_{j−1} ← u_j and σ ← σ,
+        // spread over their columns (a_j, u_{j−1}, u_j), u_j and σ.
+        let p_next = p.fixed_view::<3, 1>(0, ACTUATOR);
         let p_input = p.fixed_view::<3, 1>(0, PREVIOUS_INPUT);
         let p_slack = p.fixed_view::<3, 1>(0, SLACK);
-        for (column, &a) in q.iter().zip(&DENSE_VARIABLES) {
-            m[(a, INPUT)] += column.dot(&p_input);
+        let next: [f64; 6] = std::array::from_fn(|k| q[k].dot(&p_next));
+        let input: [f64; 6] = std::array::from_fn(|k| q[k].dot(&p_input));
+        let slack: [f64; 6] = std::array::from_fn(|k| q[k].dot(&p_slack));
+        // C's entries at (a, b) and (b, a) for a = ξ_F, ξ_L, ξ_V (b > a),
+        // then a_j, u_{j−1}, u_j, whose diagonal entries C adds twice.
+        for a in 0..3 {
+            m[(a, ACTUATOR)] += alpha * next[a];
+            m[(a, PREVIOUS_INPUT)] += beta * next[a];
+            m[(a, SLACK)] += slack[a];
+            m[(a, INPUT)] += gamma * next[a] + input[a];
         }
-        let [.., q_input] = q;
-        m[(INPUT, INPUT)] += q_input.dot(&p_input);
-        for (column, &a) in q[..3].iter().zip(&DENSE_VARIABLES) {
-            m[(a, SLACK)] += column.dot(&p_slack);
-        }
-        m[(SLACK, INPUT)] += q_input.dot(&p_slack);
-        m[(INPUT, INPUT)] += p[(PREVIOUS_INPUT, PREVIOUS_INPUT)];
-        m[(SLACK, INPUT)] += p[(PREVIOUS_INPUT, SLACK)];
-        m[(SLACK, SLACK)] += p[(SLACK, SLACK)];
+        let (ka, kp, ku) = (3, 4, 5);
+        m[(ACTUATOR, ACTUATOR)] += 2.0 * alpha * next[ka];
+        m[(ACTUATOR, PREVIOUS_INPUT)] += beta * next[ka] + alpha * next[kp];
+        m[(ACTUATOR, SLACK)] += slack[ka];
+        m[(ACTUATOR, INPUT)] += gamma * next[ka] + input[ka] + alpha * next[ku];
+        m[(PREVIOUS_INPUT, PREVIOUS_INPUT)] += 2.0 * beta * next[kp];
+        m[(PREVIOUS_INPUT, SLACK)] += slack[kp];
+        m[(PREVIOUS_INPUT, INPUT)] += gamma * next[kp] + input[kp] + beta * next[ku];
+        m[(SLACK, INPUT)] += slack[ku];
+        m[(INPUT, INPUT)] += 2.0 * (gamma * next[ku] + input[ku]);
+        // Eᵀ P_EE E, E's columns (α, 0, 0), (β, 0, 0), (0, 0, 1), (γ, 1, 0)
+        // at a_j, u_{j−1}, σ, u_j.
+        let (nn, ni, ns) = (
+            p[(ACTUATOR, ACTUATOR)],
+            p[(ACTUATOR, PREVIOUS_INPUT)],
+            p[(ACTUATOR, SLACK)],
+        );
+        let (ii, is, ss) = (
+            p[(PREVIOUS_INPUT, PREVIOUS_INPUT)],
+            p[(PREVIOUS_INPUT, SLACK)],
+            p[(SLACK, SLACK)],
+        );
+        let to_input = gamma * nn + ni;
+        m[(ACTUATOR, ACTUATOR)] += alpha * alpha * nn;
+        m[(ACTUATOR, PREVIOUS_INPUT)] += alpha * beta * nn;
+        m[(ACTUATOR, SLACK)] += alpha * ns;
+        m[(ACTUATOR, INPUT)] += alpha * to_input;
+        m[(PREVIOUS_INPUT, PREVIOUS_INPUT)] += beta * beta * nn;
+        m[(PREVIOUS_INPUT, SLACK)] += beta * ns;
+        m[(PREVIOUS_INPUT, INPUT)] += beta * to_input;
+        m[(INPUT, INPUT)] += gamma * to_input + (gamma * ni + ii);
+        m[(SLACK, INPUT)] += gamma * ns + is;
+        m[(SLACK, SLACK)] += ss;
     }
 }
 
@@ -196,7 +268,7 @@ pub struct StageQp {
     pub rows: Vec<StageVector>,
     /// dense[k][r]: row r's coefficient of y[DENSE_VARIABLES[k]], for the
     /// tendon-force rows.
-    dense: [Vec<f64>; 4],
+    dense: [Vec<f64>; 6],
     /// The unit rows' variable and sign, at their row numbers.
     pub unit_rows: Vec<UnitRow>,
     pub bounds: Vec<f64>,
@@ -228,7 +300,7 @@ impl StageQp {
             stages: 0,
             hessian: vec![StageMatrix::zeros(); max_steps],
             gradient: vec![StageVector::zeros(); max_steps],
-            transitions: vec![Transition::new(&DenseMap::zeros()); max_steps],
+            transitions: vec![Transition::new(&DenseMap::zeros(), IDEAL_ACTUATOR_STEP); max_steps],
             offset: vec![StateVector::zeros(); max_steps],
             #[cfg(test)]
             rows: vec![StageVector::zeros(); rows],
@@ -284,6 +356,7 @@ impl StageQp {
             x0a[1] / tr.scale[1],
             x0a[2] / tr.scale[2],
             applied_force_n / f0,
+            applied_force_n / f0,
             0.0,
         ]);
         let mut row = 0;
@@ -296,9 +369,9 @@ impl StageQp {
     }
 
     /// A tendon-force row c y ≤ d, which must have the shape of
-    /// [`DENSE_VARIABLES`]: c[u_{j−1}] = 0 and c[σ] = −1.
+    /// [`DENSE_VARIABLES`]: c[σ] = −1.
     fn push_row(&mut self, row: usize, c: StageVector, d: f64) -> usize {
-        debug_assert!(c[PREVIOUS_INPUT] == 0.0 && c[SLACK] == -1.0);
+        debug_assert!(c[SLACK] == -1.0);
         for (column, &k) in self.dense.iter_mut().zip(&DENSE_VARIABLES) {
             column[row] = c[k];
         }
@@ -321,10 +394,10 @@ impl StageQp {
         row + 1
     }
 
-    /// The tendon-force rows of stage j: their four coefficient columns and
+    /// The tendon-force rows of stage j: their six coefficient columns and
     /// the row range, to index a per-row vector with.
     #[inline]
-    fn dense_rows(&self, j: usize) -> ([&[f64]; 4], std::ops::Range<usize>) {
+    fn dense_rows(&self, j: usize) -> ([&[f64]; 6], std::ops::Range<usize>) {
         let rows = self.row_start[j]..self.unit_start[j];
         (std::array::from_fn(|k| &self.dense[k][rows.clone()]), rows)
     }
@@ -332,10 +405,12 @@ impl StageQp {
     /// out_r = (C_j y)_r for every row r of stage j (`out` indexed by row number).
     #[inline]
     pub fn rows_mul(&self, j: usize, y: &StageVector, out: &mut [f64]) {
-        let ([c0, c1, c2, cu], rows) = self.dense_rows(j);
-        let (y0, y1, y2, yu, sigma) = (y[0], y[1], y[2], y[INPUT], y[SLACK]);
-        for ((((o, x0), x1), x2), xu) in out[rows].iter_mut().zip(c0).zip(c1).zip(c2).zip(cu) {
-            *o = x0 * y0 + x1 * y1 + x2 * y2 + xu * yu - sigma;
+        let ([c0, c1, c2, ca, cp, cu], rows) = self.dense_rows(j);
+        let (y0, y1, y2, sigma) = (y[0], y[1], y[2], y[SLACK]);
+        let (ya, yp, yu) = (y[ACTUATOR], y[PREVIOUS_INPUT], y[INPUT]);
+        let columns = c0.iter().zip(c1).zip(c2).zip(ca).zip(cp).zip(cu);
+        for (o, (((((x0, x1), x2), xa), xp), xu)) in out[rows].iter_mut().zip(columns) {
+            *o = x0 * y0 + x1 * y1 + x2 * y2 + xa * ya + xp * yp + xu * yu - sigma;
         }
         let units = self.unit_start[j]..self.row_start[j + 1];
         for (o, u) in out[units.clone()].iter_mut().zip(&self.unit_rows[units]) {
@@ -346,19 +421,25 @@ impl StageQp {
     /// g += C_jᵀ w over the rows of stage j (`w` indexed by row number).
     #[inline]
     pub fn add_rows_tr_mul(&self, j: usize, g: &mut StageVector, w: &[f64]) {
-        let ([c0, c1, c2, cu], rows) = self.dense_rows(j);
-        let mut sum = [0.0f64; 5];
-        for ((((w, x0), x1), x2), xu) in w[rows].iter().zip(c0).zip(c1).zip(c2).zip(cu) {
+        let ([c0, c1, c2, ca, cp, cu], rows) = self.dense_rows(j);
+        let mut sum = [0.0f64; 7];
+        let columns = c0.iter().zip(c1).zip(c2).zip(ca).zip(cp).zip(cu);
+        for (w, (((((x0, x1), x2), xa), xp), xu)) in w[rows].iter().zip(columns) {
             sum[0] += w * x0;
             sum[1] += w * x1;
             sum[2] += w * x2;
-            sum[3] += w * xu;
-            sum[4] += w;
+            sum[3] += w * xa;
+            sum[4] += w * xp;
+            sum[5] += w * xu;
+            sum[6] += w;
         }
-        for (k, &a) in DENSE_VARIABLES.iter().enumerate() {
-            g[a] += sum[k];
-        }
-        g[SLACK] -= sum[4];
+        g[0] += sum[0];
+        g[1] += sum[1];
+        g[2] += sum[2];
+        g[ACTUATOR] += sum[3];
+        g[PREVIOUS_INPUT] += sum[4];
+        g[INPUT] += sum[5];
+        g[SLACK] -= sum[6];
         let units = self.unit_start[j]..self.row_start[j + 1];
         for (w, u) in w[units.clone()].iter().zip(&self.unit_rows[units]) {
             g[u.index] += u.sign * w;
@@ -369,43 +450,53 @@ impl StageQp {
     /// rows of stage j (`w` indexed by row number).
     #[inline]
     pub fn add_rows_congruence_upper(&self, j: usize, m: &mut StageMatrix, w: &[f64]) {
-        let ([c0, c1, c2, cu], rows) = self.dense_rows(j);
-        // Σ w cₐ c_b over the ten pairs of the four stored coefficients, then
+        let ([c0, c1, c2, ca, cp, cu], rows) = self.dense_rows(j);
+        // Σ w cₐ c_b over the 21 pairs of the six stored coefficients, then
         // Σ w cₐ (the σ column, coefficient −1) and Σ w (σ with itself).
-        let mut pair = [0.0f64; 10];
-        let mut single = [0.0f64; 5];
-        for ((((&w, &x0), &x1), &x2), &xu) in w[rows].iter().zip(c0).zip(c1).zip(c2).zip(cu) {
-            let (w0, w1, w2, wu) = (w * x0, w * x1, w * x2, w * xu);
+        let mut pair = [0.0f64; 21];
+        let mut single = [0.0f64; 7];
+        let columns = c0.iter().zip(c1).zip(c2).zip(ca).zip(cp).zip(cu);
+        for (&w, (((((&x0, &x1), &x2), &xa), &xp), &xu)) in w[rows].iter().zip(columns) {
+            let (w0, w1, w2, wa, wp, wu) = (w * x0, w * x1, w * x2, w * xa, w * xp, w * xu);
             pair[0] += w0 * x0;
             pair[1] += w0 * x1;
             pair[2] += w0 * x2;
-            pair[3] += w0 * xu;
-            pair[4] += w1 * x1;
-            pair[5] += w1 * x2;
-            pair[6] += w1 * xu;
-            pair[7] += w2 * x2;
-            pair[8] += w2 * xu;
-            pair[9] += wu * xu;
+            pair[3] += w0 * xa;
+            pair[4] += w0 * xp;
+            pair[5] += w0 * xu;
+            pair[6] += w1 * x1;
+            pair[7] += w1 * x2;
+            pair[8] += w1 * xa;
+            pair[9] += w1 * xp;
+            pair[10] += w1 * xu;
+            pair[11] += w2 * x2;
+            pair[12] += w2 * xa;
+            pair[13] += w2 * xp;
+            pair[14] += w2 * xu;
+            pair[15] += wa * xa;
+            pair[16] += wa * xp;
+            pair[17] += wa * xu;
+            pair[18] += wp * xp;
+            pair[19] += wp * xu;
+            pair[20] += wu * xu;
             single[0] += w0;
             single[1] += w1;
             single[2] += w2;
-            single[3] += wu;
-            single[4] += w;
+            single[3] += wa;
+            single[4] += wp;
+            single[5] += wu;
+            single[6] += w;
         }
-        let mut k = 0;
-        for (i, &a) in DENSE_VARIABLES.iter().enumerate() {
-            for &b in &DENSE_VARIABLES[i..] {
-                m[(a, b)] += pair[k];
-                k += 1;
-            }
-        }
-        // SLACK lies between ξ_V and u_j: above the diagonal it is the
-        // column of ξ's entries and the row of u_j's.
-        for (a, sum) in [0, 1, 2].into_iter().zip(single) {
-            m[(a, SLACK)] -= sum;
-        }
-        m[(SLACK, INPUT)] -= single[3];
-        m[(SLACK, SLACK)] += single[4];
+        add_pairs_upper(m, &pair);
+        // SLACK lies between u_{j−1} and u_j: above the diagonal it is the
+        // column of the entries before it and the row of u_j's.
+        m[(0, SLACK)] -= single[0];
+        m[(1, SLACK)] -= single[1];
+        m[(2, SLACK)] -= single[2];
+        m[(ACTUATOR, SLACK)] -= single[3];
+        m[(PREVIOUS_INPUT, SLACK)] -= single[4];
+        m[(SLACK, INPUT)] -= single[5];
+        m[(SLACK, SLACK)] += single[6];
         let units = self.unit_start[j]..self.row_start[j + 1];
         for (w, u) in w[units.clone()].iter().zip(&self.unit_rows[units]) {
             m[(u.index, u.index)] += w;
@@ -436,28 +527,32 @@ impl StageQp {
         let m = self.collocation_per_zoh;
         let tw = self.tracking_weight;
         // The tracking terms' Hessian and gradient over DENSE_VARIABLES.
-        let mut tracking_h = Matrix4::zeros();
-        let mut tracking_g = Vector4::zeros();
+        let mut tracking_h = Matrix6::zeros();
+        let mut tracking_g = DenseVector::zeros();
         let mut point = DenseMap::zeros();
         point.fixed_view_mut::<3, 3>(0, 0).fill_with_identity();
         let mut offset = Vector3::zeros();
         for q in 0..m {
             let i = j * m + q;
-            let d = tr.interval(lin, i);
+            let d = tr.interval(lin, i, &IDEAL_ACTUATOR);
             let left = Matrix3::from_fn(|r, c| d.left[r][c]);
             let right_inv = Matrix3::from_fn(|r, c| d.right[r][c])
                 .try_inverse()
                 .ok_or(SingularDefect)?;
-            // ξ_{i+1} = J_{i+1}⁻¹ (rhs − J_i ξ_i − g e_V u).
+            // ξ_{i+1} = J_{i+1}⁻¹ (rhs − J_i ξ_i − G (a_j, u_{j−1}, u_j)).
             let mut driven = -left * point;
-            driven[(2, 3)] -= tr.input_gain;
+            for (r, gains) in d.input.iter().enumerate() {
+                for (k, gain) in gains.iter().enumerate() {
+                    driven[(r, 3 + k)] -= gain;
+                }
+            }
             let next = right_inv * driven;
             let next_offset = right_inv * (Vector3::from(d.rhs) - left * offset);
             let (gl, gr) = (Vector3::from(d.mid_left), Vector3::from(d.mid_right));
             let mid = point.tr_mul(&gl) + next.tr_mul(&gr);
             let mid_bound = d.mid_rhs - gl.dot(&offset) - gr.dot(&next_offset);
             row = self.push_row(row, stage_vector(&mid, -1.0), mid_bound);
-            let force: Vector4<f64> = next.row(0).transpose();
+            let force: DenseVector = next.row(0).transpose();
             row = self.push_row(row, stage_vector(&force, -1.0), threshold - next_offset[0]);
             // tw (ξ_F − F_des/F0)², eq. (8)'s tracking term.
             let miss = next_offset[0] - desired_n[i + 1] * per_f0;
@@ -490,8 +585,8 @@ impl StageQp {
         }
         self.hessian[j] = h;
         self.gradient[j] = g;
-        self.transitions[j] = Transition::new(&point);
-        self.offset[j] = StateVector::from([offset[0], offset[1], offset[2], 0.0, 0.0]);
+        self.transitions[j] = Transition::new(&point, IDEAL_ACTUATOR_STEP);
+        self.offset[j] = StateVector::from([offset[0], offset[1], offset[2], 0.0, 0.0, 0.0]);
         Ok(row)
     }
 }
@@ -523,17 +618,13 @@ mod tests {
     fn the_stage_kernels_match_the_whole_rows() {
         for seed in 0..20 {
             let mut next = fill(seed * 100);
-            let transition = Transition::new(&DenseMap::from_fn(|_, _| next()));
-            let point = transition.point();
+            let step = [next(), next(), next()];
+            let transition = Transition::new(&DenseMap::from_fn(|_, _| next()), step);
+            let matrix = transition.matrix();
             let y = StageVector::from_fn(|_, _| next());
-            let xi = point * y;
-            let applied = StateVector::from([xi[0], xi[1], xi[2], y[INPUT], y[SLACK]]);
-            assert!((transition.apply(&y) - applied).amax() < 1e-13);
+            assert!((transition.apply(&y) - matrix * y).amax() < 1e-13);
             let z = StateVector::from_fn(|_, _| next());
-            let mut shifted = point.tr_mul(&z.fixed_rows::<3>(0));
-            shifted[INPUT] += z[PREVIOUS_INPUT];
-            shifted[SLACK] += z[SLACK];
-            assert!((transition.tr_mul(&z) - shifted).amax() < 1e-13);
+            assert!((transition.tr_mul(&z) - matrix.tr_mul(&z)).amax() < 1e-13);
             let half = StateMatrix::from_fn(|_, _| next());
             let p = half + half.transpose();
             let h = StageMatrix::from_fn(|_, _| next());
@@ -541,13 +632,16 @@ mod tests {
             let mut upper = h;
             transition.add_congruence_upper(&p, &mut upper);
             assert!(upper_differs(&upper, &(h + transition.congruence(&p))) < 1e-13);
+            // The ideal step: a_{j+1} = u_j.
+            let ideal = Transition::new(&DenseMap::from_fn(|_, _| next()), IDEAL_ACTUATOR_STEP);
+            let shifted = ideal.apply(&y);
+            assert!(shifted[ACTUATOR] == y[INPUT] && shifted[PREVIOUS_INPUT] == y[INPUT]);
 
             let mut qp = StageQp::new(&ControllerConfig::default(), 3000.0, 2);
             qp.row_start[0] = 0;
             let mut row = 0;
             for _ in 0..5 {
                 let mut c = StageVector::from_fn(|_, _| next());
-                c[PREVIOUS_INPUT] = 0.0;
                 c[SLACK] = -1.0;
                 row = qp.push_row(row, c, next());
             }
