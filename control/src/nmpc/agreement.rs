@@ -6,19 +6,19 @@
 use super::Nmpc;
 use super::qp::QpResult;
 use crate::{Controller, ControllerConfig, ControllerKind};
-use model::{HalfSine, Model, Params};
+use model::{Actuator, ActuatorParams, HalfSine, Model, Params};
 
 type Answer = Option<(QpResult, Vec<f64>)>;
 
 /// Both backends on the last QP `nmpc` solved: (result, plan in N) of each.
 fn solve_last_with_both(nmpc: &mut Nmpc) -> (Answer, Answer) {
-    let (x0, desired_n, applied_force_n, steps) = nmpc.last_problem.take().unwrap();
+    let (x0, desired_n, start, steps) = nmpc.last_problem.take().unwrap();
     let qp_index = steps - nmpc.min_steps;
     let structured = nmpc
-        .solve_structured(&x0, &desired_n, applied_force_n, steps, false)
+        .solve_structured(&x0, &desired_n, start, steps, false)
         .map(|r| (r, nmpc.guess_n[..steps].to_vec()));
     let clarabel = nmpc
-        .solve_clarabel(qp_index, &x0, &desired_n, applied_force_n)
+        .solve_clarabel(qp_index, &x0, &desired_n, start)
         .ok()
         .map(|r| (r, nmpc.guess_n[..steps].to_vec()));
     (structured, clarabel)
@@ -36,19 +36,36 @@ struct Differences {
     clarabel_failures: usize,
 }
 
-fn record(amplitude: f64, period_s: f64, qp_tolerance: f64, d: &mut Differences) {
+/// The loop's QPs at one condition, its plant's actuator `actuator`, which
+/// the controller knows.
+fn record(
+    (amplitude, period_s): (f64, f64),
+    actuator: &ActuatorParams,
+    qp_tolerance: f64,
+    d: &mut Differences,
+) {
     let params = Params::default();
     let plant = Model::new(&params);
     let excitation = HalfSine::new(amplitude, period_s);
     // The paper's protocol: the recorded problems do not depend on a predictor.
     let mut config = ControllerConfig::default().with_configured_sources();
     config.nmpc.qp_tolerance = qp_tolerance;
+    config.actuator = *actuator;
+    let limits = &config.limits;
+    let mut device = Actuator::new(
+        actuator,
+        plant.dt_s(),
+        limits.actuator_min_n,
+        limits.actuator_max_n,
+    )
+    .unwrap();
     let mut controller =
         Controller::new(ControllerKind::Nmpc, &config, &params, excitation).unwrap();
     let mut state = plant.static_equilibrium();
     let steps_per_zoh = (config.limits.zoh_s / plant.dt_s()).round() as usize;
     let total = (5.0 * period_s / plant.dt_s()).round() as usize;
     let mut force_n = 0.0;
+    let mut applied_n = 0.0;
     for k in 0..total {
         let t = k as f64 * plant.dt_s();
         if k % steps_per_zoh == 0 {
@@ -57,7 +74,7 @@ fn record(amplitude: f64, period_s: f64, qp_tolerance: f64, d: &mut Differences)
                 &state,
                 plant.tendon_force_of(&state),
                 excitation.at(t),
-                force_n,
+                applied_n,
             ));
             force_n = command.actuator_force_n;
             let nmpc = controller.nmpc_mut().unwrap();
@@ -82,7 +99,8 @@ fn record(amplitude: f64, period_s: f64, qp_tolerance: f64, d: &mut Differences)
                 }
             }
         }
-        state = plant.rk4_step(&state, excitation.at(t), force_n, plant.dt_s());
+        applied_n = device.step(force_n);
+        state = plant.rk4_step(&state, excitation.at(t), applied_n, plant.dt_s());
     }
 }
 
@@ -99,9 +117,10 @@ fn quantiles(name: &str, v: &mut [f64]) -> (f64, f64) {
     (q(0.5), q(1.0))
 }
 
-/// Records and compares the QPs of nine conditions solved to `qp_tolerance`;
-/// returns the largest relative cost, first-move and warm-against-cold plan differences.
-fn compare(qp_tolerance: f64) -> (f64, f64, f64) {
+/// Records and compares the QPs of nine conditions solved to `qp_tolerance`
+/// on `actuator`; returns the largest relative cost, first-move and
+/// warm-against-cold plan differences.
+fn compare(actuator: &ActuatorParams, qp_tolerance: f64) -> (f64, f64, f64) {
     let mut d = Differences {
         cost_relative: Vec::new(),
         first_force_n: Vec::new(),
@@ -114,7 +133,7 @@ fn compare(qp_tolerance: f64) -> (f64, f64, f64) {
     };
     for amplitude in [0.7, 1.0, 1.3] {
         for period_s in [0.35, 0.4, 0.5] {
-            record(amplitude, period_s, qp_tolerance, &mut d);
+            record((amplitude, period_s), actuator, qp_tolerance, &mut d);
         }
     }
     let n = d.cost_relative.len();
@@ -143,9 +162,10 @@ fn compare(qp_tolerance: f64) -> (f64, f64, f64) {
 /// newtons; solved tightly, both backends must land on the same minimiser.
 #[test]
 fn riccati_and_clarabel_agree_on_recorded_closed_loop_qps() {
-    let (cost_max, _, _) = compare(ControllerConfig::default().nmpc.qp_tolerance);
+    let ideal = ActuatorParams::IDEAL;
+    let (cost_max, _, _) = compare(&ideal, ControllerConfig::default().nmpc.qp_tolerance);
     assert!(cost_max <= 1e-2, "cost differs by {cost_max:.2e}");
-    let (cost_max, first_max, warm_max) = compare(1e-9);
+    let (cost_max, first_max, warm_max) = compare(&ideal, 1e-9);
     // Each solver stops with a gap of at most 1e-9 (1 + |J|), so two answers
     // may differ by twice that; relative to the cost floor of 1e-3 that is 2e-6.
     assert!(cost_max <= 2e-6, "cost differs by {cost_max:.2e}");
@@ -156,4 +176,24 @@ fn riccati_and_clarabel_agree_on_recorded_closed_loop_qps() {
         warm_max <= 1.0,
         "the warm-started plan differs from the cold one by {warm_max:.3} N"
     );
+}
+
+/// The same with the actuator state, its delay and its rate rows: the
+/// bowden and slow actuators of DEVICE.md, known to the controller. The lag
+/// smooths what a move does to the tendon force, so the cost is flatter in
+/// F_ac,0 than with the ideal actuator, and two answers within 1e-9 of it
+/// may part by up to 0.6 N.
+#[test]
+fn riccati_and_clarabel_agree_with_a_lagging_actuator() {
+    for preset in [model::ActuatorPreset::Bowden, model::ActuatorPreset::Slow] {
+        let (cost_max, first_max, _) = compare(&preset.params(), 1e-9);
+        assert!(
+            cost_max <= 2e-6,
+            "{preset:?}: cost differs by {cost_max:.2e}"
+        );
+        assert!(
+            first_max <= 1.0,
+            "{preset:?}: F_ac,0 differs by {first_max:.3} N"
+        );
+    }
 }

@@ -6,6 +6,7 @@ use super::trajectory::Linearisation;
 /// The applied actuator force at an interval's left point, midpoint and
 /// right point (rows) as coefficients of (a_j, u_{j−1}, u_j) (columns): an
 /// ideal actuator applies the period's target u_j throughout.
+#[cfg(test)]
 pub const IDEAL_ACTUATOR: [[f64; 3]; 3] = [[0.0, 0.0, 1.0]; 3];
 
 /// Defect and midpoint bound of interval i, linearised at the nominal trajectory:
@@ -44,7 +45,7 @@ impl Transcription {
     /// Interval i of `lin`, with x_i kept as a variable (the caller moves x_0
     /// to the right side if it wants). `coefficients` are the applied
     /// actuator force's at the interval's left point, midpoint and right
-    /// point, as for [`IDEAL_ACTUATOR`].
+    /// point ([`super::actuator::StageActuator::interval`]).
     pub fn interval(
         &self,
         lin: &Linearisation,
@@ -193,7 +194,14 @@ mod tests {
                 jacobian,
             }
         };
-        let mut lin = Linearisation::new(model.clone(), 1, h, h / 4.0);
+        let mut lin = Linearisation::new(
+            model.clone(),
+            1,
+            h,
+            h / 4.0,
+            1,
+            &model::ActuatorParams::IDEAL,
+        );
         let x = [x0.to_array(), x1.to_array()];
         lin.nodes[0] = point(x[0]);
         lin.nodes[1] = point(x[1]);

@@ -16,6 +16,7 @@ pub mod actuator;
 mod agreement;
 mod defects;
 mod qp;
+mod qp_pattern;
 pub mod riccati;
 mod stages;
 mod trajectory;
@@ -89,6 +90,11 @@ const WARM_START_FLOOR: f64 = 1e-4;
 /// bound between the collocation points").
 pub const BOUND_BACKOFF_N: f64 = 1.5;
 
+/// (a_0, u_{−1}): the applied force now and the command the actuator
+/// follows until its delay has passed. Under the ideal belief the applied
+/// force is the last command, and the measured one is taken for both.
+type ActuatorStart = (f64, f64);
+
 /// Which backend answered a QP: its solution is where the next one linearises.
 #[derive(Debug, Clone, Copy)]
 enum Backend {
@@ -118,9 +124,9 @@ pub struct Nmpc {
     plan_len: usize,
     /// Index of the plan entry that applies at the current update.
     plan_now: usize,
-    /// The last QP's data (x0, F_des, applied force, steps), for the backends' agreement test.
+    /// The last QP's data (x0, F_des, actuator start, steps), for the backends' agreement test.
     #[cfg(test)]
-    last_problem: Option<(ForceState<f64>, Vec<f64>, f64, usize)>,
+    last_problem: Option<(ForceState<f64>, Vec<f64>, ActuatorStart, usize)>,
 }
 
 impl Nmpc {
@@ -150,15 +156,26 @@ impl Nmpc {
             threshold_n: limits.threshold_n - BOUND_BACKOFF_N,
             input_gain: h * r * r / model.mass_kg() * f0 / model.max_velocity_mps(),
         };
+        let linearisation = Linearisation::new(
+            model.clone(),
+            max_steps * m,
+            h,
+            fine_dt_s,
+            m,
+            &config.actuator,
+        );
         let mut qps = Vec::new();
         for steps in min_steps..=max_steps {
-            qps.push(HorizonQp::new(transcription, config, steps).map_err(|_| {
-                ConfigError::Invalid {
-                    key: "nmpc".to_owned(),
-                    value: steps as f64,
-                    rule: "the QP solver rejected the problem setup",
-                }
-            })?);
+            let actuator = linearisation.actuator();
+            qps.push(
+                HorizonQp::new(transcription, config, actuator, steps).map_err(|_| {
+                    ConfigError::Invalid {
+                        key: "nmpc".to_owned(),
+                        value: steps as f64,
+                        rule: "the QP solver rejected the problem setup",
+                    }
+                })?,
+            );
         }
         Ok(Self {
             collocation_per_zoh: m,
@@ -179,14 +196,7 @@ impl Nmpc {
                 );
                 (stages, solver)
             }),
-            linearisation: Linearisation::new(
-                model.clone(),
-                max_steps * m,
-                h,
-                fine_dt_s,
-                m,
-                &config.actuator,
-            ),
+            linearisation,
             guess_n: vec![0.0; max_steps],
             plan_n: vec![0.0; max_steps],
             plan_len: 0,
@@ -277,6 +287,11 @@ impl Nmpc {
             return Err(NmpcError::Horizon(steps));
         }
 
+        let start = if self.linearisation.actuator().is_ideal() {
+            (applied_force_n, applied_force_n)
+        } else {
+            (applied_force_n, last_command_n)
+        };
         self.warm_start(steps);
         let mut interior_point_iterations = 0;
         let mut max_violation_n = 0.0;
@@ -298,7 +313,7 @@ impl Nmpc {
                     x0,
                     activation,
                     &self.guess_n[..steps],
-                    (applied_force_n, last_command_n),
+                    start,
                     self.collocation_per_zoh,
                 ),
             }
@@ -312,14 +327,14 @@ impl Nmpc {
             probe(UpdatePhase::QpSolve);
             // Only the structured solver's own last answer is a warm start.
             let warm = matches!(answered_by, Some(Backend::Structured));
-            let result = match self.solve_structured(x0, desired_n, applied_force_n, steps, warm) {
+            let result = match self.solve_structured(x0, desired_n, start, steps, warm) {
                 Some(result) => {
                     answered_by = Some(Backend::Structured);
                     result
                 }
                 None => {
                     qp_fallbacks += u32::from(self.structured.is_some());
-                    match self.solve_clarabel(qp_index, x0, desired_n, applied_force_n) {
+                    match self.solve_clarabel(qp_index, x0, desired_n, start) {
                         Ok(result) => {
                             answered_by = Some(Backend::Clarabel(qp_index));
                             result
@@ -336,7 +351,7 @@ impl Nmpc {
         probe(UpdatePhase::Finished);
         #[cfg(test)]
         {
-            self.last_problem = Some((*x0, desired_n.to_vec(), applied_force_n, steps));
+            self.last_problem = Some((*x0, desired_n.to_vec(), start, steps));
         }
         self.plan_n[..steps].copy_from_slice(&self.guess_n[..steps]);
         self.plan_len = steps;
@@ -395,21 +410,14 @@ impl Nmpc {
         &mut self,
         x0: &ForceState<f64>,
         desired_n: &[f64],
-        applied_force_n: f64,
+        start: ActuatorStart,
         steps: usize,
         warm: bool,
     ) -> Option<QpResult> {
         let (stages, solver) = self.structured.as_mut()?;
         let tr = &self.transcription;
         stages
-            .build(
-                tr,
-                &self.linearisation,
-                x0,
-                desired_n,
-                applied_force_n,
-                steps,
-            )
+            .build(tr, &self.linearisation, x0, desired_n, start, steps)
             .ok()?;
         let f0 = tr.f0_n();
         // Start strictly inside the actuator box, near the linearisation's controls.
@@ -448,10 +456,10 @@ impl Nmpc {
         qp_index: usize,
         x0: &ForceState<f64>,
         desired_n: &[f64],
-        applied_force_n: f64,
+        start: ActuatorStart,
     ) -> Result<QpResult, NmpcError> {
         let qp = &mut self.qps[qp_index];
-        let result = qp.solve(&self.linearisation, x0, desired_n, applied_force_n)?;
+        let result = qp.solve(&self.linearisation, x0, desired_n, start)?;
         for (g, u) in self.guess_n.iter_mut().zip(qp.actuator_forces_n()) {
             *g = crate::bounded(*u, self.actuator_min_n, self.actuator_max_n);
         }

@@ -18,7 +18,9 @@
 //! checked every 2.5 ms.
 
 use super::NmpcError;
-use super::defects::{IDEAL_ACTUATOR, Transcription};
+use super::actuator::StageActuator;
+use super::defects::Transcription;
+use super::qp_pattern::{self, NONE, Pattern, Shape};
 use super::trajectory::Linearisation;
 use crate::ControllerConfig;
 use clarabel::algebra::CscMatrix;
@@ -47,48 +49,11 @@ pub struct HorizonQp {
     a_values: Vec<f64>,
     q: Vec<f64>,
     b: Vec<f64>,
+    shape: Shape,
     pattern: Pattern,
+    /// R·max(τ, T) / F0, the rate rows' right side before a_0 and u_{−1}.
+    rate_bound: f64,
     forces_n: Vec<f64>,
-}
-
-/// Where the linearisation-dependent entries of A sit in its nzval.
-struct Pattern {
-    /// (defect i−1, ξ_i) and (defect i, ξ_i), row-major 3×3, for i = 1..=K.
-    into_point: Vec<[usize; 9]>,
-    out_of_point: Vec<[usize; 9]>,
-    /// (midpoint bound i−1, ξ_i) and (midpoint bound i, ξ_i) per component.
-    into_midpoint: Vec<[usize; 3]>,
-    out_of_midpoint: Vec<[usize; 3]>,
-    node_bounds: Vec<usize>,
-    /// (defect i, u_j) on the V row, i = j M + q, for i = 0..K.
-    into_input: Vec<usize>,
-    /// The first entry of the input columns.
-    inputs_start: usize,
-}
-
-/// Row numbers of A.
-#[derive(Clone, Copy)]
-struct Rows {
-    k: usize,
-    steps: usize,
-}
-
-impl Rows {
-    fn bound(self, i: usize) -> usize {
-        3 * self.k + (i - 1)
-    }
-    fn mid_bound(self, i: usize) -> usize {
-        4 * self.k + i
-    }
-    fn u_max(self, j: usize) -> usize {
-        5 * self.k + j
-    }
-    fn u_min(self, j: usize) -> usize {
-        5 * self.k + self.steps + j
-    }
-    fn slack(self) -> usize {
-        5 * self.k + 2 * self.steps
-    }
 }
 
 impl std::fmt::Debug for HorizonQp {
@@ -117,104 +82,18 @@ fn status_name(s: SolverStatus) -> &'static str {
     }
 }
 
-/// The sparsity pattern of A, column by column with rows ascending.
-fn constraint_pattern(k: usize, m: usize, steps: usize) -> (Vec<usize>, Vec<usize>, Pattern) {
-    let rows = Rows { k, steps };
-    let mut colptr = Vec::with_capacity(3 * k + steps + 2);
-    let mut rowval = Vec::new();
-    let mut pat = Pattern {
-        into_point: vec![[0usize; 9]; k + 1],
-        out_of_point: vec![[0usize; 9]; k + 1],
-        into_midpoint: vec![[0usize; 3]; k + 1],
-        out_of_midpoint: vec![[0usize; 3]; k + 1],
-        node_bounds: Vec::with_capacity(k),
-        into_input: Vec::with_capacity(k),
-        inputs_start: 0,
-    };
-    colptr.push(0);
-    for i in 1..=k {
-        for c in 0..3 {
-            for r in 0..3 {
-                pat.into_point[i][r * 3 + c] = rowval.len();
-                rowval.push(3 * (i - 1) + r);
-            }
-            if i < k {
-                for r in 0..3 {
-                    pat.out_of_point[i][r * 3 + c] = rowval.len();
-                    rowval.push(3 * i + r);
-                }
-            }
-            if c == 0 {
-                pat.node_bounds.push(rowval.len());
-                rowval.push(rows.bound(i));
-            }
-            pat.into_midpoint[i][c] = rowval.len();
-            rowval.push(rows.mid_bound(i - 1));
-            if i < k {
-                pat.out_of_midpoint[i][c] = rowval.len();
-                rowval.push(rows.mid_bound(i));
-            }
-            colptr.push(rowval.len());
-        }
-    }
-    pat.inputs_start = rowval.len();
-    for j in 0..steps {
-        for i in j * m..(j + 1) * m {
-            pat.into_input.push(rowval.len());
-            rowval.push(3 * i + 2);
-        }
-        rowval.push(rows.u_max(j));
-        rowval.push(rows.u_min(j));
-        colptr.push(rowval.len());
-    }
-    for i in 1..=k {
-        rowval.push(rows.bound(i));
-    }
-    for i in 0..k {
-        rowval.push(rows.mid_bound(i));
-    }
-    rowval.push(rows.slack());
-    colptr.push(rowval.len());
-    (colptr, rowval, pat)
-}
-
-/// The constant entries of A: bounds, the actuator box, the slack. The
-/// actuator's effect on the defects is the solve's (`Pattern::into_input`).
-fn constant_values(pat: &Pattern, len: usize, k: usize, m: usize, steps: usize) -> Vec<f64> {
-    let mut a_values = vec![0.0; len];
-    for &p in &pat.node_bounds {
-        a_values[p] = 1.0;
-    }
-    let mut p = pat.inputs_start;
-    for _ in 0..steps {
-        p += m;
-        a_values[p] = 1.0;
-        a_values[p + 1] = -1.0;
-        p += 2;
-    }
-    for _ in 0..2 * k {
-        a_values[p] = -1.0;
-        p += 1;
-    }
-    a_values[p] = -1.0;
-    a_values
-}
-
-/// P (upper triangle): tracking on ξ_F, w1 and w2 on the forces.
-fn cost_hessian(
-    k: usize,
-    steps: usize,
-    tracking_weight: f64,
-    w: &crate::CostWeights,
-) -> CscMatrix<f64> {
-    let n_vars = 3 * k + steps + 1;
+/// P (upper triangle): tracking on ξ_F, w1 and w2 on the forces; σ and
+/// the a_j carry no quadratic cost.
+fn cost_hessian(shape: Shape, tracking_weight: f64, w: &crate::CostWeights) -> CscMatrix<f64> {
+    let (k, steps) = (shape.k, shape.steps);
+    let n_vars = shape.variables();
     let mut p_colptr = vec![0];
     let mut p_rowval = Vec::new();
     let mut p_values = Vec::new();
     for i in 1..=k {
         for c in 0..3 {
             if c == 0 {
-                p_rowval.push(3 * (i - 1));
+                p_rowval.push(shape.state(i, 0));
                 p_values.push(2.0 * tracking_weight);
             }
             p_colptr.push(p_rowval.len());
@@ -222,15 +101,17 @@ fn cost_hessian(
     }
     for j in 0..steps {
         if j > 0 {
-            p_rowval.push(3 * k + j - 1);
+            p_rowval.push(shape.input(j - 1));
             p_values.push(-2.0 * w.actuator_rate);
         }
         let next = if j + 1 < steps { w.actuator_rate } else { 0.0 };
-        p_rowval.push(3 * k + j);
+        p_rowval.push(shape.input(j));
         p_values.push(2.0 * (w.actuator + w.actuator_rate + next));
         p_colptr.push(p_rowval.len());
     }
-    p_colptr.push(p_rowval.len());
+    while p_colptr.len() <= n_vars {
+        p_colptr.push(p_rowval.len());
+    }
     CscMatrix::new(n_vars, n_vars, p_colptr, p_rowval, p_values)
 }
 
@@ -265,40 +146,60 @@ impl HorizonQp {
     pub fn new(
         transcription: Transcription,
         config: &ControllerConfig,
+        actuator: &StageActuator,
         steps: usize,
     ) -> Result<Self, clarabel::solver::SolverError> {
         let m = config.nmpc.collocation_per_zoh;
-        let k = steps * m;
         let f0 = transcription.f0_n();
         let limits = &config.limits;
         let tracking_weight = config.weights.tracking / m as f64;
-        let rows = Rows { k, steps };
-        let n_vars = 3 * k + steps + 1;
+        let shape = Shape {
+            k: steps * m,
+            m,
+            steps,
+            actuated: !actuator.is_ideal(),
+            rate_limited: actuator.max_target_step_n().is_some(),
+        };
+        let pattern = qp_pattern::pattern(shape, actuator);
+        let mut a_values = vec![0.0; pattern.rowval.len()];
+        for &(p, value) in &pattern.constants {
+            a_values[p] = value;
+        }
+        let a = CscMatrix::new(
+            shape.rows(),
+            shape.variables(),
+            pattern.colptr.clone(),
+            pattern.rowval.clone(),
+            a_values.clone(),
+        );
+        let p_matrix = cost_hessian(shape, tracking_weight, &config.weights);
 
-        let (colptr, rowval, pattern) = constraint_pattern(k, m, steps);
-        let a_values = constant_values(&pattern, rowval.len(), k, m, steps);
-        let a = CscMatrix::new(rows.slack() + 1, n_vars, colptr, rowval, a_values.clone());
-        let p_matrix = cost_hessian(k, steps, tracking_weight, &config.weights);
-
-        let mut q = vec![0.0; n_vars];
-        q[3 * k + steps] = config.nmpc.slack_penalty_per_n * f0;
-        let mut b = vec![0.0; rows.slack() + 1];
-        for i in 1..=k {
-            b[rows.bound(i)] = transcription.threshold_n / f0;
+        let mut q = vec![0.0; shape.variables()];
+        q[shape.sigma()] = config.nmpc.slack_penalty_per_n * f0;
+        let mut b = vec![0.0; shape.rows()];
+        for i in 1..=shape.k {
+            b[shape.bound(i)] = transcription.threshold_n / f0;
         }
         // The midpoint bounds' right sides depend on the linearisation.
         for j in 0..steps {
-            b[rows.u_max(j)] = limits.actuator_max_n / f0;
-            b[rows.u_min(j)] = -limits.actuator_min_n / f0;
+            b[shape.u_max(j)] = limits.actuator_max_n / f0;
+            b[shape.u_min(j)] = -limits.actuator_min_n / f0;
+        }
+        let rate_bound = actuator.max_target_step_n().unwrap_or(0.0) / f0;
+        if shape.rate_limited {
+            for j in 0..steps {
+                b[shape.rate(j, 0)] = rate_bound;
+                b[shape.rate(j, 1)] = rate_bound;
+            }
         }
         let cones = [
-            SupportedConeT::ZeroConeT(3 * k),
-            SupportedConeT::NonnegativeConeT(2 * k + 2 * steps + 1),
+            SupportedConeT::ZeroConeT(shape.equalities()),
+            SupportedConeT::NonnegativeConeT(shape.inequalities()),
         ];
         let solver = DefaultSolver::new(&p_matrix, &q, &a, &b, &cones, solver_settings(config))?;
         Ok(Self {
             steps,
-            intervals: k,
+            intervals: shape.k,
             transcription,
             tracking_weight,
             rate_weight: config.weights.actuator_rate,
@@ -306,7 +207,9 @@ impl HorizonQp {
             a_values,
             q,
             b,
+            shape,
             pattern,
+            rate_bound,
             forces_n: vec![0.0; steps],
         })
     }
@@ -328,51 +231,26 @@ impl HorizonQp {
         std::array::from_fn(|c| x[3 * (i - 1) + c])
     }
 
-    /// Updates the defects at the linearisation, the tracking targets, and solves.
+    /// Updates the defects at the linearisation, the tracking targets and
+    /// the actuator's start (a_0, u_{−1}) [N], and solves.
     pub fn solve(
         &mut self,
         lin: &Linearisation,
         x0: &ForceState<f64>,
         desired_n: &[f64],
-        applied_force_n: f64,
+        (applied_force_n, last_command_n): (f64, f64),
     ) -> Result<QpResult, NmpcError> {
         let k = self.intervals;
-        let s = self.transcription.scale;
         let f0 = self.transcription.f0_n();
-        let x0a = x0.to_array();
+        let start = [applied_force_n / f0, last_command_n / f0];
         for i in 0..k {
-            let d = self.transcription.interval(lin, i, &IDEAL_ACTUATOR);
-            // The actuator ideal, the defect reads u_j alone, on V: the QP's
-            // variables have no a_j, and u_{j−1} is not in defect i.
-            debug_assert!((0..3).all(|r| (0..3).all(|c| (r, c) == (2, 2) || d.input[r][c] == 0.0)));
-            self.a_values[self.pattern.into_input[i]] = d.input[2][2];
-            for r in 0..3 {
-                let mut rhs = d.rhs[r];
-                for c in 0..3 {
-                    self.a_values[self.pattern.into_point[i + 1][r * 3 + c]] = d.right[r][c];
-                    if i == 0 {
-                        rhs -= d.left[r][c] * x0a[c] / s[c];
-                    } else {
-                        self.a_values[self.pattern.out_of_point[i][r * 3 + c]] = d.left[r][c];
-                    }
-                }
-                self.b[3 * i + r] = rhs;
-            }
-            let mut rhs = d.mid_rhs;
-            for c in 0..3 {
-                self.a_values[self.pattern.into_midpoint[i + 1][c]] = d.mid_right[c];
-                if i == 0 {
-                    rhs -= d.mid_left[c] * x0a[c] / s[c];
-                } else {
-                    self.a_values[self.pattern.out_of_midpoint[i][c]] = d.mid_left[c];
-                }
-            }
-            self.b[4 * k + i] = rhs;
+            self.update_interval(lin, x0, i, start);
         }
         for (i, d) in desired_n.iter().enumerate().skip(1) {
-            self.q[3 * (i - 1)] = -2.0 * self.tracking_weight * d / f0;
+            self.q[self.shape.state(i, 0)] = -2.0 * self.tracking_weight * d / f0;
         }
-        self.q[3 * k] = -2.0 * self.rate_weight * applied_force_n / f0;
+        self.q[self.shape.input(0)] = -2.0 * self.rate_weight * start[1];
+        self.update_actuator_start(lin.actuator(), start);
 
         let solver = &mut self.solver;
         let updated = solver
@@ -389,20 +267,81 @@ impl HorizonQp {
             other => return Err(NmpcError::Solver(status_name(other))),
         }
         for j in 0..self.steps {
-            self.forces_n[j] = sol.x[3 * k + j] * f0;
+            self.forces_n[j] = sol.x[self.shape.input(j)] * f0;
         }
-        let slack_n = sol.x[3 * k + self.steps] * f0;
+        let slack_n = sol.x[self.shape.sigma()] * f0;
         if !(slack_n.is_finite() && self.forces_n.iter().all(|f| f.is_finite())) {
             return Err(NmpcError::NonFinite);
         }
         let target: f64 = desired_n[1..].iter().map(|d| (d / f0).powi(2)).sum();
-        let applied = applied_force_n / f0;
         Ok(QpResult {
             iterations: sol.iterations,
             slack_n: slack_n.max(0.0),
             cost: sol.obj_val
                 + self.tracking_weight * target
-                + self.rate_weight * applied * applied,
+                + self.rate_weight * start[1] * start[1],
         })
+    }
+
+    /// Defect i and its midpoint bound at `lin`; x_0, a_0 and u_{−1}
+    /// (`start`, units of F0) are data and move to the right side.
+    fn update_interval(
+        &mut self,
+        lin: &Linearisation,
+        x0: &ForceState<f64>,
+        i: usize,
+        start: [f64; 2],
+    ) {
+        let s = self.transcription.scale;
+        let x0a = x0.to_array();
+        let (m, pat) = (self.shape.m, &self.pattern);
+        let d = self
+            .transcription
+            .interval(lin, i, &lin.actuator().interval(i % m));
+        for r in 0..3 {
+            let mut rhs = d.rhs[r];
+            for c in 0..3 {
+                self.a_values[pat.into_point[i + 1][r * 3 + c]] = d.right[r][c];
+                if i == 0 {
+                    rhs -= d.left[r][c] * x0a[c] / s[c];
+                } else {
+                    self.a_values[pat.out_of_point[i][r * 3 + c]] = d.left[r][c];
+                }
+                let p = pat.into_input[i][r][c];
+                if p != NONE {
+                    self.a_values[p] = d.input[r][c];
+                }
+            }
+            if i < m && self.shape.actuated {
+                rhs -= d.input[r][0] * start[0] + d.input[r][1] * start[1];
+            }
+            self.b[3 * i + r] = rhs;
+        }
+        let mut rhs = d.mid_rhs;
+        for c in 0..3 {
+            self.a_values[pat.into_midpoint[i + 1][c]] = d.mid_right[c];
+            if i == 0 {
+                rhs -= d.mid_left[c] * x0a[c] / s[c];
+            } else {
+                self.a_values[pat.out_of_midpoint[i][c]] = d.mid_left[c];
+            }
+        }
+        self.b[self.shape.mid_bound(i)] = rhs;
+    }
+
+    /// The first transition's and the first rate rows' right sides, which
+    /// hold a_0 and u_{−1} (`start`, units of F0).
+    fn update_actuator_start(&mut self, actuator: &StageActuator, start: [f64; 2]) {
+        let shape = self.shape;
+        if shape.actuated && shape.steps > 1 {
+            let [alpha, beta, _] = actuator.end();
+            self.b[shape.transition(0)] = alpha * start[0] + beta * start[1];
+        }
+        if shape.rate_limited {
+            let [at_a, at_previous, _] = actuator.at_step();
+            let before = at_a * start[0] + at_previous * start[1];
+            self.b[shape.rate(0, 0)] = self.rate_bound + before;
+            self.b[shape.rate(0, 1)] = self.rate_bound - before;
+        }
     }
 }

@@ -17,13 +17,16 @@
 //!   (ξ_{jM}, a_j, u_{j−1}, u_j);
 //! - z_{j+1} = A_j z_j + B_j u_j + c_j with a_{j+1} = α_j a_j + β_j u_{j−1} +
 //!   γ_j u_j, u_{j−1} ← u_j and σ ← σ;
-//! - z_0 = (ξ(x_0), F_ac,applied / F0, F_ac,applied / F0, σ) with σ the one
-//!   free entry.
+//! - z_0 = (ξ(x_0), a_0 / F0, u_{−1} / F0, σ): a_0 the measured applied
+//!   force, u_{−1} the command sent last (the measured force under the ideal
+//!   belief), σ the one free entry;
+//! - with a rate limit, two rows per stage, |u_j − a(d)| − σ ≤ R·max(τ, T)
+//!   ([`super::actuator`]), stored as tendon-force rows are.
 //!
-//! The actuator is ideal for now: every interval applies u_j throughout
-//! ([`IDEAL_ACTUATOR`]) and a_{j+1} = u_j ([`IDEAL_ACTUATOR_STEP`]), so the
-//! a_j and u_{j−1} coefficients of every inner point are zero and the QP is
-//! the one without a_j, solved in a wider stage.
+//! The actuator's coefficients come from [`StageActuator`]. The ideal one
+//! applies u_j throughout (every coefficient (0, 0, 1)) and a_{j+1} = u_j, so
+//! the a_j and u_{j−1} coefficients of every inner point are zero and the QP
+//! is the one without a_j, solved in a wider stage.
 //!
 //! The solver's work per interior-point iteration is in products with these
 //! blocks, so their known zeros are kept out of them: the actuator box and
@@ -37,7 +40,8 @@
 //! This is the same QP as Clarabel's (same variables after elimination, same
 //! constraints, same cost); the elimination is exact up to rounding.
 
-use super::defects::{IDEAL_ACTUATOR, Transcription};
+use super::actuator::StageActuator;
+use super::defects::Transcription;
 use super::trajectory::Linearisation;
 use crate::ControllerConfig;
 use model::ForceState;
@@ -295,7 +299,8 @@ impl StageQp {
     /// Storage for horizons of up to `max_steps` ZOH periods.
     pub fn new(config: &ControllerConfig, f0_n: f64, max_steps: usize) -> Self {
         let m = config.nmpc.collocation_per_zoh;
-        let rows = max_steps * (2 * m + 2) + 1;
+        // Per stage: 2M tendon-force rows, two of the rate limit, the box.
+        let rows = max_steps * (2 * m + 4) + 1;
         Self {
             stages: 0,
             hessian: vec![StageMatrix::zeros(); max_steps],
@@ -344,7 +349,7 @@ impl StageQp {
         lin: &Linearisation,
         x0: &ForceState<f64>,
         desired_n: &[f64],
-        applied_force_n: f64,
+        (applied_force_n, last_command_n): (f64, f64),
         steps: usize,
     ) -> Result<(), SingularDefect> {
         let f0 = tr.f0_n();
@@ -356,7 +361,7 @@ impl StageQp {
             x0a[1] / tr.scale[1],
             x0a[2] / tr.scale[2],
             applied_force_n / f0,
-            applied_force_n / f0,
+            last_command_n / f0,
             0.0,
         ]);
         let mut row = 0;
@@ -513,6 +518,26 @@ impl StageQp {
         }
     }
 
+    /// The actuator's rate limit, |u_j − a(d)| − σ ≤ R·max(τ, T) (module
+    /// [`super::actuator`]), as two dense rows; none when the rate is
+    /// unlimited. They share the bound's slack, so that no plan is ever
+    /// infeasible.
+    fn push_rate_rows(&mut self, actuator: &StageActuator, per_f0: f64, mut row: usize) -> usize {
+        let Some(step_n) = actuator.max_target_step_n() else {
+            return row;
+        };
+        let [at_a, at_previous, _] = actuator.at_step();
+        for sign in [1.0, -1.0] {
+            let mut c = StageVector::zeros();
+            c[INPUT] = sign;
+            c[ACTUATOR] = -sign * at_a;
+            c[PREVIOUS_INPUT] = -sign * at_previous;
+            c[SLACK] = -1.0;
+            row = self.push_row(row, c, step_n * per_f0);
+        }
+        row
+    }
+
     /// Stage j: its M intervals, cost, bounds and the map to z_{j+1}.
     fn build_stage(
         &mut self,
@@ -534,7 +559,7 @@ impl StageQp {
         let mut offset = Vector3::zeros();
         for q in 0..m {
             let i = j * m + q;
-            let d = tr.interval(lin, i, &IDEAL_ACTUATOR);
+            let d = tr.interval(lin, i, &lin.actuator().interval(q));
             let left = Matrix3::from_fn(|r, c| d.left[r][c]);
             let right_inv = Matrix3::from_fn(|r, c| d.right[r][c])
                 .try_inverse()
@@ -576,6 +601,7 @@ impl StageQp {
         h[(PREVIOUS_INPUT, PREVIOUS_INPUT)] += 2.0 * w2;
         h[(INPUT, PREVIOUS_INPUT)] -= 2.0 * w2;
         h[(PREVIOUS_INPUT, INPUT)] -= 2.0 * w2;
+        row = self.push_rate_rows(lin.actuator(), per_f0, row);
         self.unit_start[j] = row;
         row = self.push_unit_row(row, INPUT, 1.0, self.actuator_max);
         row = self.push_unit_row(row, INPUT, -1.0, -self.actuator_min);
@@ -585,7 +611,7 @@ impl StageQp {
         }
         self.hessian[j] = h;
         self.gradient[j] = g;
-        self.transitions[j] = Transition::new(&point, IDEAL_ACTUATOR_STEP);
+        self.transitions[j] = Transition::new(&point, lin.actuator().end());
         self.offset[j] = StateVector::from([offset[0], offset[1], offset[2], 0.0, 0.0, 0.0]);
         Ok(row)
     }
