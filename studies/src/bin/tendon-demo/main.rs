@@ -180,6 +180,30 @@ fn condition_of(args: &Args) -> Result<Condition, DemoError> {
     Ok(condition)
 }
 
+/// The device's actuator as tendond's `[controller.actuator]`, so that the
+/// controller is informed as `plant-sim simulate`'s is by default; none for
+/// the ideal actuator, and none (with a note) for a delay the NMPC's stage
+/// cannot hold.
+fn actuator_table(a: &model::ActuatorParams) -> String {
+    if a.is_ideal() {
+        return String::new();
+    }
+    if a.delay_ms >= control::ControlLimits::default().zoh_s * 1e3 {
+        eprintln!(
+            "tendon-demo: the actuator's {} ms delay is a period or more: tendond plans with the ideal actuator",
+            a.delay_ms
+        );
+        return String::new();
+    }
+    let rate = a
+        .rate_n_per_s
+        .map_or(String::new(), |r| format!("rate_n_per_s = {r:?}\n"));
+    format!(
+        "\n[controller.actuator]\ntau_ms = {:?}\ndelay_ms = {:?}\n{rate}",
+        a.tau_ms, a.delay_ms
+    )
+}
+
 /// tendond with the sources and the solver written to its configuration
 /// file, as a deployment would; stdout and stderr share one log file (and
 /// its offset).
@@ -196,10 +220,14 @@ fn tendond_command(
     // A deployment on raw EMG sets its envelope chain's lag; the device
     // options were checked before any process started.
     let emg_delay_ms = args.device.emg().map_or(0.0, |e| e.chain_lag_ms());
+    let actuator = args
+        .device
+        .actuator()
+        .map_or_else(|_| String::new(), |a| actuator_table(&a));
     std::fs::write(
         &config,
         format!(
-            "[controller]\nexcitation_source = \"{}\"\nmass_source = \"{}\"\nemg_delay_ms = {emg_delay_ms:?}\n\n[controller.nmpc]\nqp_solver = \"{}\"\n",
+            "[controller]\nexcitation_source = \"{}\"\nmass_source = \"{}\"\nemg_delay_ms = {emg_delay_ms:?}\n\n[controller.nmpc]\nqp_solver = \"{}\"\n{actuator}",
             args.sources.excitation_source.as_str(),
             args.sources.mass_source.as_str(),
             args.qp_solver.as_str()
