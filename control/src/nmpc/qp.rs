@@ -1,17 +1,20 @@
 //! The sparse QP of one horizon length, built once and updated in place.
 //!
 //! Variables (scaled): ξ_i = S⁻¹ x_i for the collocation points i = 1..K
-//! (x_0 is the observed state), u_j = F_ac,j / F0 for j = 0..N−1, and one
-//! slack σ ≥ 0 (in units of F0) shared by the tendon-force bounds. Rows:
+//! (x_0 is the observed state), u_j = F_ac,j / F0 for j = 0..N−1, one
+//! slack σ ≥ 0 (in units of F0) shared by the tendon-force bounds, and with
+//! a lagging actuator the applied forces a_1..a_{N−1} (a_0 is measured).
+//! Rows ([`super::qp_pattern`] lists them):
 //!
 //! - 3K Hermite–Simpson defects (compressed form), linearised at the nominal
 //!   trajectory x̄:
-//!   x_{i+1} − x_i − h/6 (f_i + 4 f(x_mid) + f_{i+1}) − h B F_ac,j = 0,
-//!   x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1}), the actuator's term
-//!   the (V, u_j) entry of [`IntervalDefect::input`](super::defects::IntervalDefect::input)
-//!   for an ideal actuator (this QP has no applied-force variables a_j yet);
+//!   x_{i+1} − x_i − h/6 (f_i + 4 f(x_mid) + f_{i+1}) = 0,
+//!   x_mid = (x_i + x_{i+1})/2 + h/8 (f_i − f_{i+1}), the applied force
+//!   entering through [`IntervalDefect::input`](super::defects::IntervalDefect::input)
+//!   (for the ideal actuator its (V, u_j) entry alone);
+//! - with a lagging actuator, the N − 1 transitions of a_j;
 //! - K bounds at the points and K at the midpoints, F_T / F0 − σ ≤ F_th / F0;
-//! - 2N actuator bounds, and σ ≥ 0.
+//! - 2N actuator bounds, σ ≥ 0 and, with a rate limit, 2N rate rows.
 //!
 //! Hermite–Simpson is fourth order and A-stable, so 5 ms intervals follow the
 //! stiff fibre as closely as the plant's 0.25 ms RK4 needs, with the bound
