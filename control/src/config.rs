@@ -272,6 +272,14 @@ pub struct ControllerConfig {
     /// [`ENVELOPE_CHAIN_LAG_MS`]. Too long a delay over-assists as surely
     /// as too short a one under-assists (docs/excitation-prediction.md).
     pub emg_delay_ms: f64,
+    /// With the `predicted` source, the controller plans for a peak this
+    /// far below the threshold [N], and triggers as much earlier: a forecast
+    /// made from the measured EMG alone misjudges a hop's peak by some tens
+    /// of newtons, most of it in the last tens of milliseconds before the
+    /// peak, when no command can take it back (docs/excitation-prediction.md,
+    /// "The prediction margin"). The other sources know the hops and plan
+    /// for the threshold itself.
+    pub prediction_margin_n: f64,
     /// What the NMPC believes of the actuator between its command and the
     /// force the plant feels (DEVICE.md): τ, d and R. The default is the
     /// ideal actuator, which applies every command at once; `calibrate`
@@ -295,6 +303,7 @@ impl Default for ControllerConfig {
             mass_source: MassSource::default(),
             excitation_predictor: ExcitationPredictorKind::default(),
             emg_delay_ms: 0.0,
+            prediction_margin_n: DEFAULT_PREDICTION_MARGIN_N,
             actuator: ActuatorParams::IDEAL,
         }
     }
@@ -327,6 +336,13 @@ pub const MAX_HORIZON_STEPS: f64 = 48.0;
 /// does not delay the envelope). A hop's excitation lives below 5 Hz, where
 /// the low-pass delays it by 38–44 ms.
 pub const ENVELOPE_CHAIN_LAG_MS: f64 = 37.5;
+/// The default `prediction_margin_n` [N]: on a varying person with raw EMG
+/// (A 0.7–1.0, T 0.35–0.8 s, three seeds) it is the smallest of 0, 10 and
+/// 20 N that keeps every hop from the third below 3000 N with the ideal
+/// actuator, for about 1 % more mean assistance (docs/excitation-prediction.md).
+pub const DEFAULT_PREDICTION_MARGIN_N: f64 = 20.0;
+/// The largest `prediction_margin_n` accepted [N].
+pub const MAX_PREDICTION_MARGIN_N: f64 = 500.0;
 /// The longest EMG delay the controller compensates: longer than any
 /// envelope chain a lab uses, and longer than the shortest horizon.
 pub const MAX_EMG_DELAY_MS: f64 = 200.0;
@@ -334,6 +350,23 @@ pub const MAX_EMG_DELAY_MS: f64 = 200.0;
 pub const MAX_PREDICTION_STEPS: f64 = 10_000.0;
 
 impl ControllerConfig {
+    /// The peak the controller plans for and triggers on: the threshold,
+    /// less `prediction_margin_n` with the `predicted` source.
+    pub fn planning_threshold_n(&self) -> f64 {
+        match self.excitation_source {
+            ExcitationSource::Predicted => self.limits.threshold_n - self.prediction_margin_n,
+            _ => self.limits.threshold_n,
+        }
+    }
+
+    /// The same settings with the threshold the controller plans for (what
+    /// the laws see; the configured threshold stays the one reported).
+    pub(crate) fn for_planning(&self) -> Self {
+        let mut planning = self.clone();
+        planning.limits.threshold_n = self.planning_threshold_n();
+        planning
+    }
+
     /// Every rule of the controller's settings, keys as written under
     /// `[controller]`; a new key is one line of this table.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -454,7 +487,7 @@ impl ControllerConfig {
     }
 
     /// The rules of the belief, the release and the predictor's step.
-    fn belief_rules(&self) -> [Rule; 5] {
+    fn belief_rules(&self) -> [Rule; 6] {
         let (l, dt) = (&self.limits, self.predictor_dt_s);
         [
             relation(
@@ -488,6 +521,13 @@ impl ControllerConfig {
                 0.0,
                 MAX_EMG_DELAY_MS,
                 "must be in [0, 200] ms",
+            ),
+            within(
+                "prediction_margin_n",
+                self.prediction_margin_n,
+                0.0,
+                MAX_PREDICTION_MARGIN_N,
+                "must be in [0, 500] N",
             ),
         ]
     }

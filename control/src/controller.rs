@@ -144,7 +144,13 @@ impl Controller {
             limits.horizon_max_s,
             limits.zoh_s,
         );
-        let law = Law::new(kind, config, &model, max_steps, predictor_dt_s)?;
+        let law = Law::new(
+            kind,
+            &config.for_planning(),
+            &model,
+            max_steps,
+            predictor_dt_s,
+        )?;
         let predictor = TendonForcePredictor::new(model, limits.horizon_max_s, predictor_dt_s);
         Ok(Self {
             config: config.clone(),
@@ -333,8 +339,10 @@ impl Controller {
         if !prediction.is_finite() {
             return self.fallback_without_state();
         }
+        self.expect_the_worst_onset(&observation);
+        let prediction = self.predictor.prediction();
         let (peak_n, peak_after_s) = (prediction.peak_n(), prediction.peak_after_s());
-        if peak_n <= self.config.limits.threshold_n - self.law.trigger_margin_n() {
+        if peak_n <= self.config.planning_threshold_n() - self.law.trigger_margin_n() {
             return self.idle(peak_n, peak_after_s);
         }
         let (base, next_error_n) = self.targets.plan(
@@ -352,6 +360,45 @@ impl Controller {
             });
         }
         self.assist_by_nmpc(&observation, base, next_error_n, probe)
+    }
+
+    /// The next hop's onset is the least certain part of a predicted
+    /// excitation, and the peak predicted moves with it both ways: an
+    /// onset expected too early can hide a peak that a later one brings
+    /// (docs/excitation-prediction.md). So the forecast becomes the one of
+    /// the expected onset and [`LATE_ONSET_FRACTIONS`] of a period later
+    /// that predicts the highest unassisted peak, and the predictor's last
+    /// prediction is that forecast's.
+    fn expect_the_worst_onset(&mut self, observation: &Measurement) {
+        let dt_s = self.predictor.prediction().dt_s;
+        let mut worst_n = self.predictor.prediction().peak_n();
+        let mut last_is_worst = true;
+        for late_fraction in LATE_ONSET_FRACTIONS {
+            if !self.belief.expected_late_onset(
+                observation.time_s,
+                dt_s,
+                late_fraction,
+                &mut self.forecast.alternative,
+            ) {
+                break;
+            }
+            let p = self
+                .predictor
+                .predict_tendon_force_from(observation, &self.forecast.alternative);
+            let peak_n = p.peak_n();
+            last_is_worst = p.is_finite() && peak_n > worst_n;
+            if last_is_worst {
+                worst_n = peak_n;
+                std::mem::swap(
+                    &mut self.forecast.excitation,
+                    &mut self.forecast.alternative,
+                );
+            }
+        }
+        if !last_is_worst {
+            self.predictor
+                .predict_tendon_force_from(observation, &self.forecast.excitation);
+        }
     }
 
     /// With `mass_source = estimated`, moves the models to the running estimate.
@@ -479,6 +526,14 @@ impl Controller {
 
 /// Changes of the mass estimate smaller than this leave the models as they are.
 const MASS_RESOLUTION_KG: f64 = 0.01;
+
+/// How much later than expected, in periods of the person's pace, the
+/// next onset may come in the forecasts the trigger weighs (the expected
+/// onset is the first). A period_cv of 0.05 puts one onset in six more
+/// than 0.05 periods late; beyond 0.1 the peak predicted rises no further
+/// on the varying person's conditions, and each hypothesis costs one more
+/// unassisted prediction, only while a next onset falls in the horizon.
+const LATE_ONSET_FRACTIONS: [f64; 2] = [0.05, 0.1];
 
 /// Finite, and inside what a person's triceps surae and the device can
 /// physically be: the ranges the protocol checks samples against.

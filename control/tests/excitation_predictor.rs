@@ -164,3 +164,50 @@ fn a_person_who_stops_is_soon_predicted_no_hop() {
         assert!(most < 0.05, "{kind:?}: {most}");
     }
 }
+
+/// Where the next hop rises through 0.05 in `forecast` (sampled at DT_S
+/// from `t0_s`), after the hop under way has fallen below 0.01; and the
+/// index of that fall.
+fn next_onset_in(forecast: &[f64], t0_s: f64) -> Option<(f64, usize)> {
+    let quiet = forecast.iter().position(|u| *u < 0.01)?;
+    forecast[quiet..]
+        .iter()
+        .position(|u| *u > 0.05)
+        .map(|i| (t0_s + (quiet + i) as f64 * DT_S, quiet))
+}
+
+#[test]
+fn a_late_onset_forecast_is_the_expected_one_moved_later() {
+    let person = PersonConfig::varying(1.0, 0.4, Variation::hard(4));
+    let mut truth = Person::new(&person).unwrap();
+    let mut predictor =
+        ExcitationPredictor::new(ExcitationPredictorKind::Template, HalfSine::new(1.0, 0.4));
+    let (mut expected, mut late) = (vec![0.0; STEPS + 1], vec![0.0; STEPS + 1]);
+    let mut compared = 0;
+    for k in 0..8000 {
+        let t = k as f64 * 1e-3;
+        predictor.observe(t, truth.measured_excitation_at(t));
+        if k % 10 != 0 || t < 1.5 {
+            continue;
+        }
+        predictor.predict(t, DT_S, &mut expected);
+        let late_s = 0.1 * predictor.period_s();
+        let inside = predictor.predict_with_late_onset(t, DT_S, &mut late, late_s);
+        let (Some((onset_s, quiet)), true) = (next_onset_in(&expected, t), inside) else {
+            continue;
+        };
+        // The hop under way is the same in both.
+        assert_eq!(expected[..quiet], late[..quiet], "at {t}");
+        if let Some((late_onset_s, _)) = next_onset_in(&late, t) {
+            assert!(
+                (late_onset_s - onset_s - late_s).abs() <= 2.0 * DT_S,
+                "at {t}: onset {onset_s} s, late {late_onset_s} s, by {late_s} s"
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared >= 6, "only {compared} forecasts had a next onset");
+    let oscillator =
+        ExcitationPredictor::new(ExcitationPredictorKind::Oscillator, HalfSine::new(1.0, 0.4));
+    assert!(!oscillator.predict_with_late_onset(0.0, DT_S, &mut late, 0.04));
+}

@@ -124,3 +124,51 @@ fn a_heavier_plant_is_found_and_held_under_the_bound() {
     assert!(error <= 0.05, "{} kg", predicted.mass_estimate_kg);
     assert_actuator_within_limits(&predicted);
 }
+
+#[test]
+fn the_prediction_margin_lowers_the_peaks_of_the_predicted_source_only() {
+    let person = varying(1.0, 0.4, 11);
+    let with_margin = |source: ExcitationSource, margin_n: f64| ControllerConfig {
+        excitation_source: source,
+        prediction_margin_n: margin_n,
+        ..ControllerConfig::default()
+    };
+    let median = |run: &PersonRun| {
+        let mut peaks: Vec<f64> = run.hop_peaks_n.iter().skip(2).copied().collect();
+        peaks.sort_by(f64::total_cmp);
+        peaks[peaks.len() / 2]
+    };
+    let none = median(&run(
+        &with_margin(ExcitationSource::Predicted, 0.0),
+        &person,
+        6.0,
+    ));
+    let fifty = median(&run(
+        &with_margin(ExcitationSource::Predicted, 50.0),
+        &person,
+        6.0,
+    ));
+    eprintln!("predicted median peak: margin 0 N {none:.1} N, 50 N {fifty:.1} N");
+    assert!(
+        fifty < none - 25.0,
+        "a 50 N margin moved the median peak from {none:.1} to {fifty:.1} N"
+    );
+    let oracle_none = run(&with_margin(ExcitationSource::Oracle, 0.0), &person, 6.0);
+    let oracle_fifty = run(&with_margin(ExcitationSource::Oracle, 50.0), &person, 6.0);
+    assert_eq!(oracle_none.hop_peaks_n, oracle_fifty.hop_peaks_n);
+    for bad in [-1.0, f64::NAN, 501.0] {
+        let err = control::Controller::new(
+            ControllerKind::Nmpc,
+            &with_margin(ExcitationSource::Predicted, bad),
+            &model::Params::default(),
+            model::HalfSine::new(1.0, 0.4),
+        )
+        .err()
+        .map(|e| e.to_string());
+        assert!(
+            err.as_deref()
+                .is_some_and(|e| e.contains("prediction_margin_n")),
+            "margin {bad}: {err:?}"
+        );
+    }
+}

@@ -16,6 +16,9 @@ pub struct Forecast<'a> {
 pub(super) struct ForecastBuffer {
     pub(super) t0_s: f64,
     pub(super) excitation: Vec<f64>,
+    /// Another hypothesis of the same span (a later onset), filled and
+    /// swapped with `excitation` when it predicts the higher peak.
+    pub(super) alternative: Vec<f64>,
 }
 
 impl ForecastBuffer {
@@ -23,6 +26,7 @@ impl ForecastBuffer {
         Self {
             t0_s: 0.0,
             excitation: vec![0.0; steps + 1],
+            alternative: vec![0.0; steps + 1],
         }
     }
 

@@ -51,7 +51,7 @@ impl Targets {
         }
         desired_force_profile(
             &self.predicted_at_nodes_n[..nodes],
-            limits.threshold_n,
+            config.planning_threshold_n(),
             config.desired,
             &mut self.desired_n[..nodes],
         );

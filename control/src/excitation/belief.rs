@@ -202,6 +202,29 @@ impl ExcitationBelief {
         }
     }
 
+    /// For the `predicted` source, fills `out` as `expected` does but with
+    /// the next hop's onset `late_fraction` of a period later than
+    /// expected; false (and `out` unspecified) where no such onset lies in
+    /// the span, or for the other sources, which know when hops begin.
+    pub fn expected_late_onset(
+        &self,
+        t0_s: f64,
+        dt_s: f64,
+        late_fraction: f64,
+        out: &mut [f64],
+    ) -> bool {
+        let Source::Predicted { predictor, .. } = &self.source else {
+            return false;
+        };
+        let late_s = late_fraction * predictor.period_s();
+        if !predictor.predict_with_late_onset(t0_s, dt_s, out, late_s) {
+            return false;
+        }
+        let scale = self.expected.excitation_belief_scale;
+        out.iter_mut().for_each(|u| *u *= scale);
+        true
+    }
+
     /// u the `oracle` or `configured` source expects at `t_s`.
     fn at(&self, t_s: f64) -> f64 {
         match &self.source {

@@ -248,4 +248,28 @@ impl ExcitationPredictor {
             Self::Oscillator(p) => p.predict(t0_s, dt_s, out),
         }
     }
+
+    /// `predict` with the next hop's onset `late_s` later than expected;
+    /// false where that changes nothing (no onset expected inside `out`'s
+    /// span, or a predictor whose phase runs on without onsets).
+    pub fn predict_with_late_onset(
+        &self,
+        t0_s: f64,
+        dt_s: f64,
+        out: &mut [f64],
+        late_s: f64,
+    ) -> bool {
+        match self {
+            Self::Template(p) => p.predict_with_late_onset(t0_s, dt_s, out, late_s),
+            Self::Oscillator(_) => false,
+        }
+    }
+
+    /// The person's typical period so far (the prior before any).
+    pub fn period_s(&self) -> f64 {
+        match self {
+            Self::Template(p) => p.period_s(),
+            Self::Oscillator(p) => p.period_s(),
+        }
+    }
 }

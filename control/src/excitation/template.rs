@@ -129,11 +129,29 @@ impl TemplatePredictor {
         (1.0 - f) * at(i) + f * at(i + 1.0)
     }
 
+    /// The person's typical period so far (the prior before any).
+    pub fn period_s(&self) -> f64 {
+        self.history.period_s()
+    }
+
     /// û(t0 + i dt) into `out`.
     pub fn predict(&self, t0_s: f64, dt_s: f64, out: &mut [f64]) {
+        self.predict_with_late_onset(t0_s, dt_s, out, 0.0);
+    }
+
+    /// `predict`, with the next onset `late_s` later than the policy
+    /// expects it; whether a next onset falls inside `out`'s span (else
+    /// the lateness changes nothing).
+    pub fn predict_with_late_onset(
+        &self,
+        t0_s: f64,
+        dt_s: f64,
+        out: &mut [f64],
+        late_s: f64,
+    ) -> bool {
         out.fill(0.0);
         let Some(onset_s) = self.onsets.last_onset_s() else {
-            return;
+            return false;
         };
         let period_s = self.history.period_s();
         let smoothed = self.onsets.smoothed();
@@ -152,7 +170,11 @@ impl TemplatePredictor {
             .policy
             .amplitude_with_margin(self.history.amplitude().max(seen));
         let next_amplitude = self.policy.amplitude_with_margin(self.history.amplitude());
-        let next = self.policy.next_onset_s(&self.history, onset_s, seen_s);
+        let next = self
+            .policy
+            .next_onset_s(&self.history, onset_s, seen_s)
+            .map(|s| s + late_s);
+        let span_end_s = t0_s + out.len() as f64 * dt_s;
         for (i, u) in out.iter_mut().enumerate() {
             let t = t0_s + i as f64 * dt_s;
             let mut value = current_amplitude * self.shape_at((t - onset_s) / period_s);
@@ -165,6 +187,7 @@ impl TemplatePredictor {
             }
             *u = value.min(1.0);
         }
+        next.is_some_and(|s| s < span_end_s)
     }
 }
 

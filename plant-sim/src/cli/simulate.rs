@@ -62,6 +62,10 @@ pub struct SimulateArgs {
     /// envelope chain, with `--emg-source raw`, else 0.
     #[arg(long, value_name = "MS", allow_negative_numbers = true)]
     pub controller_emg_delay_ms: Option<f64>,
+    /// How far below the threshold the controller plans with the predicted
+    /// source [N] (`controller.prediction_margin_n`; default 20).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub controller_prediction_margin_n: Option<f64>,
     #[command(flatten)]
     pub controller_actuator: ControllerActuatorArgs,
     /// The NMPC's QP solver: riccati (structured, Clarabel as its fallback) or clarabel.
@@ -194,6 +198,9 @@ fn controller_setup(args: &SimulateArgs, plant: &Plant) -> Result<ControllerSetu
         .controller_emg_delay_ms
         .unwrap_or_else(|| plant.emg.chain_lag_ms());
     setup.config.actuator = args.controller_actuator.params(&plant.actuator);
+    if let Some(margin_n) = args.controller_prediction_margin_n {
+        setup.config.prediction_margin_n = margin_n;
+    }
     setup.config.activation_source = match args.activation_source {
         ActivationArg::Observed => ActivationSource::Observed,
         ActivationArg::Believed => ActivationSource::Believed,

@@ -62,6 +62,11 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         .install(reproduce::person::run_study)
         .map_err(CliError::closed_loop(REFUSED))?;
     reproduce::person::prediction_figure(&args.out).map_err(figure_failed)?;
+    let device = pool
+        .install(reproduce::device::run_study)
+        .map_err(CliError::closed_loop(REFUSED))?;
+    reproduce::device::one_hop_figure(&args.out, reproduction.threshold_n)
+        .map_err(figure_failed)?;
 
     let facts = report::RunFacts {
         command: if args.grid_stride == 1 {
@@ -74,7 +79,9 @@ pub fn run(args: &ReproduceArgs) -> Result<(), CliError> {
         },
         machine: machine_description(),
     };
-    let md = report::markdown(&reproduction, &facts) + &reproduce::person::markdown(&person);
+    let md = report::markdown(&reproduction, &facts)
+        + &reproduce::person::markdown(&person)
+        + &reproduce::device::markdown(&device);
     let path = args.out.join("report.md");
     std::fs::write(&path, &md).map_err(CliError::io(&path))?;
 

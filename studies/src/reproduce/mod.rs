@@ -3,6 +3,7 @@
 //! runs (eq. 11) and the weight-belief runs (eq. 12), then the tables and
 //! figures that put our numbers beside the paper's.
 
+pub mod device;
 pub mod figures;
 pub mod person;
 pub mod report;
@@ -10,9 +11,9 @@ pub mod stats;
 
 use crate::sweep::Grid;
 use control::ControllerKind;
-use model::{Model, Params};
-use plant_sim::closed_loop::{ClosedLoopError, ClosedLoopRun, ControllerSetup, run_closed_loop};
-use plant_sim::simulate::{Condition, Timing};
+use model::{ActuatorParams, ActuatorPreset, Model, Params};
+use plant_sim::closed_loop::{ClosedLoopError, ClosedLoopRun, ControllerSetup, run_closed_loop_on};
+use plant_sim::simulate::{Condition, Simulation, Timing};
 use rayon::prelude::*;
 use std::io::{self, Write};
 
@@ -25,6 +26,8 @@ pub const WEIGHT_BELIEFS: [f64; 4] = [-0.4, -0.2, 0.2, 0.4];
 /// An actuator limit that binds on this plant (1500 N never does), so that
 /// the constrained PD's failure of the paper's Table I can show.
 pub const LOW_ACTUATOR_MAX_N: f64 = 700.0;
+/// The lagging actuators of DEVICE.md that Table I is also run on.
+pub const LAGGING_ACTUATORS: [ActuatorPreset; 2] = [ActuatorPreset::Bowden, ActuatorPreset::Slow];
 
 /// One experiment of the protocol: a controller (with a belief) over the grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +44,12 @@ pub enum Experiment {
     WeightBelief { d_w: f64, kind: ControllerKind },
     /// The reference controller with the actuator limited to [`LOW_ACTUATOR_MAX_N`].
     LowActuatorLimit(ControllerKind),
+    /// The reference NMPC on a device whose actuator is `preset`, planning
+    /// with that actuator (`informed`) or believing it ideal.
+    DeviceActuator {
+        preset: ActuatorPreset,
+        informed: bool,
+    },
 }
 
 impl Experiment {
@@ -58,6 +67,20 @@ impl Experiment {
             Experiment::LowActuatorLimit(kind) => {
                 format!("grid-{:.0}n-{}", LOW_ACTUATOR_MAX_N, kind.as_str())
             }
+            Experiment::DeviceActuator { preset, informed } => format!(
+                "grid-{}-nmpc{}",
+                preset.as_str(),
+                if *informed { "" } else { "-believing-ideal" }
+            ),
+        }
+    }
+
+    /// The device's actuator between the command and the plant, where it
+    /// is not the ideal one.
+    pub fn device_actuator(&self) -> Option<ActuatorParams> {
+        match self {
+            Experiment::DeviceActuator { preset, .. } => Some(preset.params()),
+            _ => None,
         }
     }
 
@@ -66,9 +89,9 @@ impl Experiment {
             Experiment::Grid(kind)
             | Experiment::WeightBelief { kind, .. }
             | Experiment::LowActuatorLimit(kind) => *kind,
-            Experiment::ExcitationBelief(_) | Experiment::ExcitationBeliefObservedActivation(_) => {
-                ControllerKind::Nmpc
-            }
+            Experiment::ExcitationBelief(_)
+            | Experiment::ExcitationBeliefObservedActivation(_)
+            | Experiment::DeviceActuator { .. } => ControllerKind::Nmpc,
         }
     }
 
@@ -92,6 +115,10 @@ impl Experiment {
             Experiment::LowActuatorLimit(_) => {
                 setup.config.limits.actuator_max_n = LOW_ACTUATOR_MAX_N;
             }
+            Experiment::DeviceActuator {
+                preset,
+                informed: true,
+            } => setup.config.actuator = preset.params(),
             _ => {}
         }
         setup
@@ -100,6 +127,11 @@ impl Experiment {
     /// Every experiment of the protocol, the heaviest first.
     pub fn protocol() -> Vec<Experiment> {
         let mut all = vec![Experiment::Grid(ControllerKind::Nmpc)];
+        for preset in LAGGING_ACTUATORS {
+            all.extend(
+                [true, false].map(|informed| Experiment::DeviceActuator { preset, informed }),
+            );
+        }
         all.extend(EXCITATION_BELIEFS.map(Experiment::ExcitationBelief));
         all.extend(OBSERVED_ACTIVATION_BELIEFS.map(Experiment::ExcitationBeliefObservedActivation));
         all.extend(WEIGHT_BELIEFS.map(|d_w| Experiment::WeightBelief {
@@ -198,17 +230,20 @@ pub fn run_protocol(
                 .with_mass(e.plant_mass_kg(reference.mass_kg()))
         })
         .collect();
+    let limits = control::ControlLimits::default();
     let results = jobs
         .par_iter()
         .map(|&(e, c)| {
-            let run = run_closed_loop(
-                &plants[e],
-                conditions[c],
-                timing,
-                &setups[e],
-                |_| {},
-                |_| {},
-            );
+            let simulation = Simulation::new(&plants[e], conditions[c], timing)?;
+            let simulation = match experiments[e].device_actuator() {
+                Some(actuator) => simulation.with_actuator(
+                    &actuator,
+                    limits.actuator_min_n,
+                    limits.actuator_max_n,
+                )?,
+                None => simulation,
+            };
+            let run = run_closed_loop_on(simulation, &setups[e], |_| {}, |_| {});
             done();
             run
         })

@@ -2,7 +2,9 @@
 //! they differ.
 
 use super::stats::PeakStats;
-use super::{EXCITATION_BELIEFS, Experiment, ExperimentRuns, Reproduction, WEIGHT_BELIEFS};
+use super::{
+    EXCITATION_BELIEFS, Experiment, ExperimentRuns, LAGGING_ACTUATORS, Reproduction, WEIGHT_BELIEFS,
+};
 use crate::markdown::table_header;
 use control::ControllerKind;
 use plant_sim::closed_loop::UpdateTimes;
@@ -159,6 +161,81 @@ fn low_limit_table(md: &mut String, r: &Reproduction) {
     md.push('\n');
 }
 
+/// Mean actuator force over the runs of the conditions above the threshold.
+fn mean_actuator_n(reproduction: &Reproduction, experiment: Experiment) -> f64 {
+    let (Some(runs), Some(unassisted)) = (
+        reproduction.runs(experiment),
+        reproduction.unassisted_for(experiment),
+    ) else {
+        return f64::NAN;
+    };
+    let means: Vec<f64> = runs
+        .runs
+        .iter()
+        .zip(&unassisted.runs)
+        .filter(|(_, u)| u.summary.max_peak_after_first_hop_n > reproduction.threshold_n)
+        .map(|(r, _)| r.summary.actuator_mean_n)
+        .collect();
+    means.iter().sum::<f64>() / means.len() as f64
+}
+
+/// Table I's NMPC row on the lagging actuators of DEVICE.md, the
+/// controller planning with the device's actuator or believing it ideal.
+fn device_actuator_table(md: &mut String, r: &Reproduction) {
+    md.push_str("## Table I on a lagging actuator (NMPC)\n\nThe device's actuator follows the command late, smoothed and rate-limited (DEVICE.md: `bowden` τ 20 ms, d 5 ms, R 10 kN/s; `slow` τ 30 ms, d 8 ms, R 6 kN/s). The NMPC either plans with that actuator (`[controller.actuator]` set to it) or believes it ideal. Same protocol (oracle, configured mass), same statistics; F_ac mean is the mean actuator force over the same conditions, and its ratio is to the ideal actuator's.\n\n");
+    table_header(
+        md,
+        &[
+            "device actuator",
+            "NMPC plans with",
+            "max [N]",
+            "median [N]",
+            "STD [N]",
+            "NRMSE",
+            "hops > 3000 N",
+            "F_ac mean [N]",
+            "F_ac mean / ideal's",
+        ],
+    );
+    let ideal = Experiment::Grid(ControllerKind::Nmpc);
+    let ideal_mean_n = mean_actuator_n(r, ideal);
+    let mut rows = vec![("ideal", "ideal", ideal)];
+    for preset in LAGGING_ACTUATORS {
+        rows.push((
+            preset.as_str(),
+            preset.as_str(),
+            Experiment::DeviceActuator {
+                preset,
+                informed: true,
+            },
+        ));
+        rows.push((
+            preset.as_str(),
+            "ideal",
+            Experiment::DeviceActuator {
+                preset,
+                informed: false,
+            },
+        ));
+    }
+    for (device, belief, e) in rows {
+        let above = r.runs(e).map_or(0, |runs| {
+            pooled_peaks(r, runs)
+                .iter()
+                .filter(|p| **p > r.threshold_n)
+                .count()
+        });
+        let mean_n = mean_actuator_n(r, e);
+        let _ = writeln!(
+            md,
+            "| {device} | {belief} | {} | {above} | {mean_n:.1} | {:.2} |",
+            stats_cells(table_stats(r, e)),
+            mean_n / ideal_mean_n
+        );
+    }
+    md.push('\n');
+}
+
 /// Machine and command facts printed in the report's header.
 pub struct RunFacts {
     pub command: String,
@@ -171,6 +248,7 @@ pub fn markdown(r: &Reproduction, facts: &RunFacts) -> String {
     header(&mut md, r, facts);
     table_i(&mut md, r);
     low_limit_table(&mut md, r);
+    device_actuator_table(&mut md, r);
     table_ii(&mut md, r);
     weight_belief_table(&mut md, r);
     figures(&mut md);
