@@ -339,7 +339,7 @@ pub const ENVELOPE_CHAIN_LAG_MS: f64 = 37.5;
 /// The default `prediction_margin_n` [N]: on a varying person with raw EMG
 /// (A 0.7–1.0, T 0.35–0.8 s, three seeds) it is the smallest of 0, 10 and
 /// 20 N that keeps every hop from the third below 3000 N with the ideal
-/// actuator, for about 1 % more mean assistance (docs/excitation-prediction.md).
+/// actuator, for about 2 % more mean assistance (docs/excitation-prediction.md).
 pub const DEFAULT_PREDICTION_MARGIN_N: f64 = 20.0;
 /// The largest `prediction_margin_n` accepted [N].
 pub const MAX_PREDICTION_MARGIN_N: f64 = 500.0;
