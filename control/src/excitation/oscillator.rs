@@ -123,12 +123,12 @@ impl OscillatorPredictor {
         }
     }
 
-    /// û(t0 + i dt) into `out`.
     /// The oscillator's period now.
     pub fn period_s(&self) -> f64 {
         std::f64::consts::TAU / self.omega
     }
 
+    /// û(t0 + i dt) into `out`.
     pub fn predict(&self, t0_s: f64, dt_s: f64, out: &mut [f64]) {
         out.fill(0.0);
         let Some(onset_s) = self.onsets.last_onset_s() else {
