@@ -78,10 +78,18 @@ pub enum NmpcError {
 const LINEARISATION_POINT_TOLERANCE: f64 = 1e-3;
 
 /// A QP after the first starts its interior point from the previous QP's
-/// slacks and multipliers, each lifted to at least this (units of F0): the
-/// two QPs of an update differ by one relinearisation, so the previous
-/// active set is nearly right, and μ starts near 10⁻⁴ instead of 10⁻².
-const WARM_START_FLOOR: f64 = 1e-4;
+/// slacks and multipliers, each lifted to at least this fraction of the
+/// mean complementarity s·λ the previous QP ended with: the two QPs of an
+/// update differ by one relinearisation, so the previous active set is
+/// nearly right, and μ starts a little above where the first QP stopped.
+/// A fixed floor (10⁻⁴ of F0) sat above that μ and cost the second QP one
+/// to two more iterations, most with a lagging actuator, whose rate rows
+/// are active (docs/qp-solver.md, "The structured solver").
+const WARM_START_CENTRING: f64 = 0.1;
+
+/// The least a warm-started slack or multiplier starts at (units of F0),
+/// so that none starts at zero.
+const WARM_START_MIN: f64 = 1e-9;
 
 /// The QP bounds the tendon force at F_th minus this: the bound holds at the
 /// collocation points and midpoints (every 2.5 ms), and the plant's force,
@@ -428,7 +436,9 @@ impl Nmpc {
             .solve(
                 stages,
                 |j| crate::bounded(guess[j] / f0, lo + margin, hi - margin),
-                warm.then_some(WARM_START_FLOOR),
+                warm.then_some(
+                    (WARM_START_CENTRING * solver.final_complementarity()).max(WARM_START_MIN),
+                ),
             )
             .ok()?;
         let slack_n = solver.slack() * f0;

@@ -74,6 +74,8 @@ pub struct RiccatiSolver {
     pivot: Vec<f64>,
     feedforward: Vec<f64>,
     initial_pivot: f64,
+    /// The mean complementarity s·λ the last successful solve ended with.
+    final_complementarity: f64,
 }
 
 impl RiccatiSolver {
@@ -101,6 +103,7 @@ impl RiccatiSolver {
             pivot: vec![0.0; max_steps],
             feedforward: vec![0.0; max_steps],
             initial_pivot: 0.0,
+            final_complementarity: 0.0,
         }
     }
 
@@ -112,6 +115,12 @@ impl RiccatiSolver {
     /// The input u_j of the last solution, in units of F0.
     pub fn input(&self, j: usize) -> f64 {
         self.y[j][INPUT]
+    }
+
+    /// The mean complementarity s·λ the last successful solve ended with
+    /// (units of F0); 0 before the first.
+    pub fn final_complementarity(&self) -> f64 {
+        self.final_complementarity
     }
 
     /// σ of the last solution, in units of F0.
@@ -149,6 +158,7 @@ impl RiccatiSolver {
                 && mu * rows as f64 <= self.tolerance * (1.0 + self.cost(qp).abs())
                 && self.dual_residual(qp) <= self.tolerance * scale
             {
+                self.final_complementarity = mu;
                 return Ok(RiccatiResult {
                     iterations: iteration,
                     cost: self.cost(qp),
