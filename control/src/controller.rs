@@ -372,7 +372,6 @@ impl Controller {
     fn expect_the_worst_onset(&mut self, observation: &Measurement) {
         let dt_s = self.predictor.prediction().dt_s;
         let mut worst_n = self.predictor.prediction().peak_n();
-        let mut last_is_worst = true;
         for late_fraction in LATE_ONSET_FRACTIONS {
             if !self.belief.expected_late_onset(
                 observation.time_s,
@@ -384,20 +383,16 @@ impl Controller {
             }
             let p = self
                 .predictor
-                .predict_tendon_force_from(observation, &self.forecast.alternative);
+                .predict_alternative_from(observation, &self.forecast.alternative);
             let peak_n = p.peak_n();
-            last_is_worst = p.is_finite() && peak_n > worst_n;
-            if last_is_worst {
+            if p.is_finite() && peak_n > worst_n {
                 worst_n = peak_n;
+                self.predictor.keep_alternative();
                 std::mem::swap(
                     &mut self.forecast.excitation,
                     &mut self.forecast.alternative,
                 );
             }
-        }
-        if !last_is_worst {
-            self.predictor
-                .predict_tendon_force_from(observation, &self.forecast.excitation);
         }
     }
 

@@ -78,20 +78,25 @@ impl Prediction {
 pub struct TendonForcePredictor {
     model: Model,
     prediction: Prediction,
+    /// A second buffer, for a prediction under another forecast that is
+    /// kept only if it is the worse one ([`Self::keep_alternative`]).
+    alternative: Prediction,
 }
 
 impl TendonForcePredictor {
     /// A predictor over `horizon_s` with RK4 steps of `dt_s`.
     pub fn new(model: Model, horizon_s: f64, dt_s: f64) -> Self {
         let steps = (horizon_s / dt_s).round() as usize;
+        let prediction = Prediction {
+            dt_s,
+            tendon_force_n: vec![0.0; steps + 1],
+            activation: vec![0.0; steps + 1],
+            peak_index: 0,
+        };
         Self {
             model,
-            prediction: Prediction {
-                dt_s,
-                tendon_force_n: vec![0.0; steps + 1],
-                activation: vec![0.0; steps + 1],
-                peak_index: 0,
-            },
+            alternative: prediction.clone(),
+            prediction,
         }
     }
 
@@ -112,7 +117,7 @@ impl TendonForcePredictor {
     ) -> &Prediction {
         let (t0, dt) = (observation.time_s, self.prediction.dt_s);
         let steps = self.steps();
-        self.predict_with(observation, |k| {
+        predict_with(&self.model, &mut self.prediction, observation, |k| {
             (k <= steps).then(|| excitation.at(t0 + k as f64 * dt))
         })
     }
@@ -125,7 +130,26 @@ impl TendonForcePredictor {
         observation: &Measurement,
         excitation: &[f64],
     ) -> &Prediction {
-        self.predict_with(observation, |k| excitation.get(k).copied())
+        predict_with(&self.model, &mut self.prediction, observation, |k| {
+            excitation.get(k).copied()
+        })
+    }
+
+    /// [`Self::predict_tendon_force_from`] into the second buffer: the last
+    /// prediction stays the one [`Self::prediction`] returns.
+    pub fn predict_alternative_from(
+        &mut self,
+        observation: &Measurement,
+        excitation: &[f64],
+    ) -> &Prediction {
+        predict_with(&self.model, &mut self.alternative, observation, |k| {
+            excitation.get(k).copied()
+        })
+    }
+
+    /// Makes the last alternative prediction the prediction.
+    pub fn keep_alternative(&mut self) {
+        std::mem::swap(&mut self.prediction, &mut self.alternative);
     }
 
     /// Changes the model's body mass (the running estimate).
@@ -137,51 +161,50 @@ impl TendonForcePredictor {
     pub fn steps(&self) -> usize {
         self.prediction.tendon_force_n.len() - 1
     }
+}
 
-    /// The person's excitation reaches the plant held over each of its own
-    /// steps h; a predictor step of Δt holds one value in their place. The
-    /// plant's steps start at t, t + h, …, t + Δt − h, so their mean
-    /// excitation lies (Δt − h)/(2Δt) of the way from u(t) to u(t + Δt) when
-    /// u is locally linear: holding that value instead of u(t) removes the
-    /// error of first order in Δt, which is most of a coarse step's error at
-    /// the peak.
-    fn held_excitation_weight(&self) -> f64 {
-        let dt = self.prediction.dt_s;
-        ((dt - self.model.dt_s()) / (2.0 * dt)).max(0.0)
-    }
+/// The person's excitation reaches the plant held over each of its own
+/// steps h; a predictor step of Δt holds one value in their place. The
+/// plant's steps start at t, t + h, …, t + Δt − h, so their mean
+/// excitation lies (Δt − h)/(2Δt) of the way from u(t) to u(t + Δt) when
+/// u is locally linear: holding that value instead of u(t) removes the
+/// error of first order in Δt, which is most of a coarse step's error at
+/// the peak.
+fn held_excitation_weight(m: &Model, dt_s: f64) -> f64 {
+    ((dt_s - m.dt_s()) / (2.0 * dt_s)).max(0.0)
+}
 
-    fn predict_with(
-        &mut self,
-        observation: &Measurement,
-        excitation_at_step: impl Fn(usize) -> Option<f64>,
-    ) -> &Prediction {
-        let m = &self.model;
-        let held = self.held_excitation_weight();
-        let p = &mut self.prediction;
-        let mut state = m.plant_state_of(
-            &crate::force_state(observation),
-            observation.activation.clamp(0.0, 1.0),
-        );
-        p.tendon_force_n[0] = observation.tendon_force_n.max(0.0);
-        p.activation[0] = state.activation;
-        p.peak_index = 0;
-        let mut u_next = excitation_at_step(0).unwrap_or(0.0);
-        let last = p.tendon_force_n.len() - 1;
-        for k in 1..=last {
-            let u = u_next;
-            u_next = excitation_at_step(k).unwrap_or(u);
-            // The step from state k − 1 gives F_T of that state on the way.
-            let (next, force_before) =
-                m.rk4_step_and_tendon_force(&state, u + held * (u_next - u), 0.0, p.dt_s);
-            if k >= 2 {
-                p.record_force(k - 1, force_before);
-            }
-            state = next;
-            p.activation[k] = state.activation;
+/// F_T and a from the observation, unassisted, into `p`.
+fn predict_with<'p>(
+    m: &Model,
+    p: &'p mut Prediction,
+    observation: &Measurement,
+    excitation_at_step: impl Fn(usize) -> Option<f64>,
+) -> &'p Prediction {
+    let held = held_excitation_weight(m, p.dt_s);
+    let mut state = m.plant_state_of(
+        &crate::force_state(observation),
+        observation.activation.clamp(0.0, 1.0),
+    );
+    p.tendon_force_n[0] = observation.tendon_force_n.max(0.0);
+    p.activation[0] = state.activation;
+    p.peak_index = 0;
+    let mut u_next = excitation_at_step(0).unwrap_or(0.0);
+    let last = p.tendon_force_n.len() - 1;
+    for k in 1..=last {
+        let u = u_next;
+        u_next = excitation_at_step(k).unwrap_or(u);
+        // The step from state k − 1 gives F_T of that state on the way.
+        let (next, force_before) =
+            m.rk4_step_and_tendon_force(&state, u + held * (u_next - u), 0.0, p.dt_s);
+        if k >= 2 {
+            p.record_force(k - 1, force_before);
         }
-        if last >= 1 {
-            p.record_force(last, m.tendon_force_of(&state));
-        }
-        p
+        state = next;
+        p.activation[k] = state.activation;
     }
+    if last >= 1 {
+        p.record_force(last, m.tendon_force_of(&state));
+    }
+    p
 }
