@@ -9,7 +9,8 @@
 //! # Policy when unsure
 //!
 //! An under-predicted hop overshoots the threshold; an over-predicted one
-//! costs some needless assistance. So every estimate errs high or early:
+//! costs some needless assistance. So the amplitude errs high, and the
+//! onset is bracketed rather than guessed:
 //! - the coming hop's amplitude is the largest of the last few hops' peaks
 //!   (noise on the envelope lifts it further), times 1 + `amplitude_margin`;
 //!   the hop under way is raised to what its samples so far show;
@@ -17,6 +18,13 @@
 //!   shortened by `early_fraction`; when it is late, it is expected now,
 //!   until `stop_after_periods` periods have passed without one: then the
 //!   person is taken to stand still and no hop is predicted;
+//! - an early onset is not the safe error it looks: the tendon force's peak
+//!   comes from the landing and the push-off together, and an onset
+//!   expected too early can predict a lower peak than a later one brings.
+//!   So [`ExcitationPredictor::predict_with_late_onset`] also gives the
+//!   forecast of an onset a fraction of a period later, and the controller
+//!   plans for whichever predicts the higher peak
+//!   (docs/excitation-prediction.md, "The next onset");
 //! - before any period is seen (the first hop of a start), the configured
 //!   pace and amplitude stand in; before any onset, nothing is predicted,
 //!   since a person at rest gives no sign of when they will start.
