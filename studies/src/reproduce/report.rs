@@ -7,7 +7,7 @@ use super::{
 };
 use crate::markdown::table_header;
 use control::ControllerKind;
-use plant_sim::closed_loop::UpdateTimes;
+use plant_sim::closed_loop::{ClosedLoopRun, UpdateTimes};
 use std::fmt::Write;
 
 /// Paper's Table I: (max, median, STD, NRMSE) per controller.
@@ -36,15 +36,26 @@ pub const PAPER_WEIGHT: [(f64, Option<f64>, Option<f64>); 5] = [
 
 /// Hops 2..N of the conditions whose unassisted run (same plant) exceeds the threshold.
 pub fn pooled_peaks(reproduction: &Reproduction, runs: &ExperimentRuns) -> Vec<f64> {
-    let Some(unassisted) = reproduction.unassisted_for(runs.experiment) else {
-        return Vec::new();
-    };
+    needing_assistance(reproduction, runs)
+        .flat_map(|r| r.summary.hop_peaks_n.iter().skip(1).copied())
+        .collect()
+}
+
+/// The runs of `runs` whose condition, unassisted, exceeds the threshold
+/// after its first hop: the conditions Table I pools (none without the
+/// unassisted runs).
+fn needing_assistance<'r>(
+    reproduction: &'r Reproduction,
+    runs: &'r ExperimentRuns,
+) -> impl Iterator<Item = &'r ClosedLoopRun> {
+    let unassisted = reproduction
+        .unassisted_for(runs.experiment)
+        .map_or(&[][..], |u| &u.runs[..]);
     runs.runs
         .iter()
-        .zip(&unassisted.runs)
+        .zip(unassisted)
         .filter(|(_, u)| u.summary.max_peak_after_first_hop_n > reproduction.threshold_n)
-        .flat_map(|(r, _)| r.summary.hop_peaks_n.iter().skip(1).copied())
-        .collect()
+        .map(|(r, _)| r)
 }
 
 /// Table I statistics of one experiment.
@@ -163,18 +174,11 @@ fn low_limit_table(md: &mut String, r: &Reproduction) {
 
 /// Mean actuator force over the runs of the conditions above the threshold.
 fn mean_actuator_n(reproduction: &Reproduction, experiment: Experiment) -> f64 {
-    let (Some(runs), Some(unassisted)) = (
-        reproduction.runs(experiment),
-        reproduction.unassisted_for(experiment),
-    ) else {
+    let Some(runs) = reproduction.runs(experiment) else {
         return f64::NAN;
     };
-    let means: Vec<f64> = runs
-        .runs
-        .iter()
-        .zip(&unassisted.runs)
-        .filter(|(_, u)| u.summary.max_peak_after_first_hop_n > reproduction.threshold_n)
-        .map(|(r, _)| r.summary.actuator_mean_n)
+    let means: Vec<f64> = needing_assistance(reproduction, runs)
+        .map(|r| r.summary.actuator_mean_n)
         .collect();
     means.iter().sum::<f64>() / means.len() as f64
 }
