@@ -13,7 +13,12 @@ step() { printf '\n== bridge: %s (%s)\n' "$1" "$(date +%H:%M:%S)"; }
 
 step "cargo fmt --check"
 cargo fmt --check
-step "cargo clippy --all-targets -- -D warnings"
-cargo clippy --all-targets -- -D warnings
-step "cargo test"
-cargo test
+# Under .ci/run the test build is linted (clippy-driver as the workspace
+# wrapper, TENDON_LINTS_IN_BUILD), and covers every target the crate has;
+# a separate check would compile zenoh once more.
+if [[ "${TENDON_LINTS_IN_BUILD:-}" != 1 ]]; then
+  step "cargo clippy --all-targets -- -D warnings"
+  cargo clippy --all-targets -- -D warnings
+fi
+step "cargo test --all-targets"
+cargo test --all-targets

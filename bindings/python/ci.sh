@@ -70,8 +70,13 @@ export PYO3_PYTHON="$py"
 
 step "cargo fmt --check"
 cargo fmt --check
-step "cargo clippy --all-targets -- -D warnings"
-cargo clippy --all-targets -- -D warnings
+# Under .ci/run the build below is linted (clippy-driver as the workspace
+# wrapper, TENDON_LINTS_IN_BUILD); a separate check would compile every
+# dependency once more.
+if [[ "${TENDON_LINTS_IN_BUILD:-}" != 1 ]]; then
+  step "cargo clippy --all-targets -- -D warnings"
+  cargo clippy --all-targets -- -D warnings
+fi
 
 # The lab's command, with the venv's pinned maturin (no build isolation).
 step "pip install ./bindings/python"
