@@ -525,10 +525,15 @@ const MASS_RESOLUTION_KG: f64 = 0.01;
 /// How much later than expected, in periods of the person's pace, the
 /// next onset may come in the forecasts the trigger weighs (the expected
 /// onset is the first). A period_cv of 0.05 puts one onset in six more
-/// than 0.05 periods late; beyond 0.1 the peak predicted rises no further
-/// on the varying person's conditions, and each hypothesis costs one more
+/// than 0.05 periods late and one in a hundred more than 0.15 late. Once
+/// the expected onset has passed unseen the hypotheses slide with the
+/// newest sample, and on a lagging actuator the plan needs the late one
+/// early: 0.15 instead of 0.1 brings the worst hop of the raw-EMG grid
+/// from 3054 to 3022 N on `slow` and from 3018 to 3004 N on `bowden`, at
+/// the same mean force, and more hypotheses (0.1, 0.2, 0.25, 0.3) lower
+/// no hop further (docs/excitation-prediction.md). Each costs one more
 /// unassisted prediction, only while a next onset falls in the horizon.
-const LATE_ONSET_FRACTIONS: [f64; 2] = [0.05, 0.1];
+const LATE_ONSET_FRACTIONS: [f64; 2] = [0.05, 0.15];
 
 /// Finite, and inside what a person's triceps surae and the device can
 /// physically be: the ranges the protocol checks samples against.
