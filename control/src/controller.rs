@@ -525,7 +525,7 @@ const MASS_RESOLUTION_KG: f64 = 0.01;
 /// How much later than expected, in periods of the person's pace, the
 /// next onset may come in the forecasts the trigger weighs (the expected
 /// onset is the first). A period_cv of 0.05 puts one onset in six more
-/// than 0.05 periods late and one in a hundred more than 0.15 late. Once
+/// than 0.05 periods late and one in some 700 more than 0.15 late. Once
 /// the expected onset has passed unseen the hypotheses slide with the
 /// newest sample, and on a lagging actuator the plan needs the late one
 /// early: 0.15 instead of 0.1 brings the worst hop of the raw-EMG grid
