@@ -34,11 +34,14 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-/// The two binaries under test.
+/// The two binaries under test, and the recorder beside them.
 #[derive(Debug, Clone)]
 pub struct Bins {
     pub plant: PathBuf,
     pub tendond: PathBuf,
+    /// `tendon-record`, from the same folder (built by `cargo test
+    /// --workspace` too; checked where a test uses it).
+    pub recorder: PathBuf,
 }
 
 fn target_dirs() -> Vec<PathBuf> {
@@ -64,7 +67,12 @@ pub fn bins() -> Bins {
     for dir in target_dirs() {
         let (plant, tendond) = (dir.join("plant-sim"), dir.join("tendond"));
         if plant.is_file() && tendond.is_file() {
-            return Bins { plant, tendond };
+            let recorder = dir.join("tendon-record");
+            return Bins {
+                plant,
+                tendond,
+                recorder,
+            };
         }
     }
     panic!(
@@ -174,6 +182,25 @@ impl Rig {
         let mut all = vec!["run"];
         all.extend_from_slice(args);
         self.spawn(&format!("plant-{tag}"), &self.bins.plant, &all, &extra)
+    }
+
+    /// `tendon-record` "tag" on this rig's instance, writing `out`; its JSON
+    /// summary goes to `record-<tag>.json`.
+    pub fn recorder(&self, tag: &str, out: &Path, args: &[&str]) -> Supervised {
+        assert!(
+            self.bins.recorder.is_file(),
+            "{} not found: cargo build -p recorder",
+            self.bins.recorder.display()
+        );
+        let summary = self.path(&format!("record-{tag}.json"));
+        let mut extra = self.own_flags(["--json-summary", &summary.display().to_string()]);
+        extra.extend(["--out".to_owned(), out.display().to_string()]);
+        self.spawn(&format!("record-{tag}"), &self.bins.recorder, args, &extra)
+    }
+
+    /// A recorder's JSON summary.
+    pub fn recorder_summary(&self, tag: &str) -> serde_json::Value {
+        testkit::json::read_json(&self.path(&format!("record-{tag}.json")), || self.logs())
     }
 
     /// `--instance <this rig's>` and a summary flag.

@@ -1,8 +1,9 @@
 //! How both processes open the services, so that they open them identically:
 //! publish-subscribe with one publisher, no history and safe overflow, each
-//! paired with an event service of the same name for wake-up. Commands,
-//! status and profiles have "latest value" semantics (subscriber buffer 1);
-//! the sensor service lets a subscriber queue [`SENSOR_BUFFER`] samples, so
+//! paired with an event service of the same name for wake-up. The device
+//! and the daemon read commands, status and profiles for their newest value
+//! (a subscriber buffer of one); a recorder queues them ([`MESSAGE_QUEUE`]).
+//! The sensor service lets a subscriber queue [`SENSOR_BUFFER`] samples, so
 //! that tendond (and a recorder) can read every sample in order, even the
 //! catch-up after a host stall.
 //!
@@ -40,6 +41,13 @@ pub const MAX_NODES: usize = 16;
 /// receiver's sequence check counts.
 pub const SENSOR_BUFFER: usize = 512;
 
+/// Messages a queue subscriber of the command, profile and status services
+/// may queue: 640 ms of commands at the 100 Hz decision rate, longer than
+/// the sensor queue's host stall, so that a recorder keeps every command
+/// through the same stall. The device and `tendond status` subscribe with a
+/// buffer of 1 (the newest value) and are not affected.
+pub const MESSAGE_QUEUE: usize = 64;
+
 /// The largest subscriber buffer the service of payload `T` allows: every
 /// opener of a service must ask for the same, so it is a property of the
 /// payload, decided here once.
@@ -47,7 +55,7 @@ fn subscriber_max_buffer<T: 'static>() -> usize {
     if core::any::TypeId::of::<T>() == core::any::TypeId::of::<crate::SensorSample>() {
         SENSOR_BUFFER
     } else {
-        1
+        MESSAGE_QUEUE
     }
 }
 

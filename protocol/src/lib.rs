@@ -37,8 +37,8 @@ pub mod stream;
 pub mod validate;
 
 pub use ipc::{
-    IpcConfigError, IpcOptions, LatestPublisher, LatestSubscriber, OpenError, PublishError,
-    SENSOR_BUFFER, WaitError, cleanup_dead_nodes, create_node, iceoryx2_config,
+    IpcConfigError, IpcOptions, LatestPublisher, LatestSubscriber, MESSAGE_QUEUE, OpenError,
+    PublishError, SENSOR_BUFFER, WaitError, cleanup_dead_nodes, create_node, iceoryx2_config,
     open_latest_publisher, open_latest_subscriber, open_queue_subscriber, shm_prefix,
 };
 pub use measurement::Measurement;

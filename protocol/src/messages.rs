@@ -10,6 +10,7 @@ pub const PROTOCOL_VERSION: u32 = 2;
 /// One plant sample, published by `plant-sim` every sample period.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[type_name("tendon.SensorSample.v2")]
 pub struct SensorSample {
     pub version: u32,
@@ -20,6 +21,7 @@ pub struct SensorSample {
     /// or [`timeline::DEVICE`] (a lockstep device or a replay on a timeline of
     /// its own, which the receiver must not judge by its wall clock).
     pub timeline: u8,
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub _reserved: [u8; 2],
     /// Counts every published sample of this plant session, starting at 1
     /// (a 1 after anything else means a restarted plant).
@@ -75,6 +77,7 @@ pub mod command_flags {
 /// The controller's answer to one decision-tick sample, published by `tendond`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[type_name("tendon.ActuatorCommand.v2")]
 pub struct ActuatorCommand {
     pub version: u32,
@@ -82,6 +85,7 @@ pub struct ActuatorCommand {
     pub status: u8,
     /// [`command_flags`] bits.
     pub flags: u8,
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub _reserved: [u8; 2],
     /// The `sequence` of the sample this answers.
     pub answers_sequence: u64,
@@ -117,6 +121,7 @@ pub const PROFILE_HOPS: usize = 4;
 /// 0 over the second.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[type_name("tendon.ProfileHop.v2")]
 pub struct ProfileHop {
     /// t_k, plant time.
@@ -137,6 +142,7 @@ pub struct ProfileHop {
 /// a receiver that knows them uses them rather than the half sine.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[type_name("tendon.ExcitationProfile.v2")]
 pub struct ExcitationProfile {
     pub version: u32,
@@ -198,6 +204,7 @@ impl PlantLink {
 /// The controller's health, published by `tendond` once a second.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[type_name("tendon.ServiceStatus.v2")]
 pub struct ServiceStatus {
     pub version: u32,
@@ -207,6 +214,7 @@ pub struct ServiceStatus {
     pub controller_kind: u8,
     /// The [`crate::CommandMode`] byte of the last command.
     pub last_mode: u8,
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub _reserved: u8,
     pub publish_mono_ns: u64,
     pub started_mono_ns: u64,
@@ -250,6 +258,7 @@ pub const TELEMETRY_PREDICTION_POINTS: usize = 16;
 /// the cycle's sample, command and timings, and what the controller believes.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[type_name("tendon.TelemetryRecord.v2")]
 pub struct TelemetryRecord {
     pub version: u32,

@@ -1,4 +1,5 @@
-//! Why a recording cannot be read; each names the line (1 = the header).
+//! Why a recording cannot be read; each names the line of a CSV (1 = the
+//! header) or the sensor message of an MCAP session (1 = the first).
 
 use crate::csv::MAX_SPAN_S;
 
@@ -43,6 +44,12 @@ pub enum RecordingError {
         "line {line}: more than {max_rows} rows; a recording holds at most {max_rows} (4 h at 4 kHz)"
     )]
     TooManyRows { line: usize, max_rows: usize },
+    #[error("not a readable MCAP file: {0}")]
+    Mcap(String),
+    #[error("no messages on /tendon/sensor (a session file's samples)")]
+    NoSensorMessages,
+    #[error("message {message} on /tendon/sensor: {reason}")]
+    Message { message: usize, reason: String },
 }
 
 /// A time for a message: plain when of human size, else in exponent form

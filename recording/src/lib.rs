@@ -2,20 +2,28 @@
 //! subject calibration: a recording file read into [`Row`]s of the
 //! project's measurement fields.
 //!
-//! Today's format is CSV with a header line (the column contract of
-//! docs/drivers.md; the trace of `plant-sim simulate --trace` is one). A
-//! [`Mapping`] says which column holds which [`Field`]; any other column is
-//! ignored. Every refusal is a [`RecordingError`] naming the line (1 = the
-//! header); no file content makes the reader panic.
+//! Two formats ([`read_trace`] picks by the extension):
+//! - CSV with a header line (the column contract of docs/drivers.md; the
+//!   trace of `plant-sim simulate --trace` is one);
+//! - MCAP, a [`session`] as `tendon-record` writes it: its `/tendon/sensor`
+//!   channel is read.
+//!
+//! A [`Mapping`] says which column (or message field) holds which
+//! [`Field`]; anything else is ignored. Every refusal is a
+//! [`RecordingError`] naming the line or the message; no file content makes
+//! the reader panic.
 
 #![forbid(unsafe_code)]
 
 mod csv;
 mod error;
+mod file;
 mod mapping;
+pub mod session;
 
 pub use csv::{MAX_ROWS, MAX_SPAN_S, parse, parse_at_most};
 pub use error::RecordingError;
+pub use file::{Trace, TraceError, read_trace};
 pub use mapping::{Field, Mapping};
 pub use measurement::Measurement;
 

@@ -1,4 +1,4 @@
-//! `tendon-replay --trace FILE.csv --out COMMANDS.csv`: a recorded session
+//! `tendon-replay --trace FILE.csv|FILE.mcap --out COMMANDS.csv`: a recorded session
 //! replayed through tendond as a device driver would (through the device
 //! link), writing what tendond commanded at every decision tick. Open loop:
 //! the recorded person does not react to the commands.
@@ -26,8 +26,8 @@ const WAIT_CONTROLLER: Duration = Duration::from_secs(20);
 #[derive(Debug, Parser)]
 #[command(name = "tendon-replay", version)]
 struct Cli {
-    /// The recording (CSV; see docs/drivers.md for the columns; `plant-sim simulate --trace` writes one).
-    #[arg(long, value_name = "FILE.csv")]
+    /// The recording: CSV (docs/drivers.md gives the columns; `plant-sim simulate --trace` writes one) or an MCAP session of `tendon-record` (docs/recordings.md).
+    #[arg(long, value_name = "FILE.csv|FILE.mcap")]
     trace: PathBuf,
     /// Where to write one line per decision tick.
     #[arg(long, value_name = "COMMANDS.csv")]
@@ -62,10 +62,15 @@ fn link_config() -> LinkConfig {
 
 fn run(cli: &Cli) -> Result<(), (u8, String)> {
     let input = |m: String| (EXIT_INPUT, m);
-    let text = std::fs::read_to_string(&cli.trace)
-        .map_err(|e| input(format!("{}: {e}", cli.trace.display())))?;
-    let rows =
-        recording::parse(&text).map_err(|e| input(format!("{}: {e}", cli.trace.display())))?;
+    let trace = recording::read(&cli.trace).map_err(|e| input(e.to_string()))?;
+    if let Some(session) = &trace.session {
+        eprintln!(
+            "tendon-replay: {}: {}",
+            cli.trace.display(),
+            session.describe()
+        );
+    }
+    let rows = trace.rows;
     if let Some(name) = &cli.instance {
         protocol::validate_instance(name).map_err(|e| input(format!("--instance: {e}")))?;
     }

@@ -1,7 +1,7 @@
 //! A recorded session as `tendon-replay` reads it: through the project's
-//! one recording reader (the `recording` crate), with the column contract
-//! of docs/drivers.md (`recording::Mapping::device`), then held at the
-//! device link's sample period.
+//! one recording reader (the `recording` crate: CSV or MCAP), with the
+//! column contract of docs/drivers.md (`recording::Mapping::device`), then
+//! held at the device link's sample period.
 
 pub use ::recording::{MAX_ROWS, MAX_SPAN_S, RecordingError, Row};
 use ::recording::{Mapping, Measurement};
@@ -10,6 +10,12 @@ use ::recording::{Mapping, Measurement};
 /// the trace of `plant-sim simulate --trace` is accepted as it is.
 pub fn parse(text: &str) -> Result<Vec<Row>, RecordingError> {
     ::recording::parse(text, &Mapping::device())
+}
+
+/// Reads the recording at `path`: a CSV trace, or an MCAP session (its
+/// sensor channel) of `tendon-record` or `plant-sim simulate --trace x.mcap`.
+pub fn read(path: &std::path::Path) -> Result<::recording::Trace, ::recording::TraceError> {
+    ::recording::read_trace(path, &Mapping::device())
 }
 
 /// The recording held at a fixed sample period: sample n is the last row at

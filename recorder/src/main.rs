@@ -1,0 +1,335 @@
+//! `tendon-record --instance NAME --out FILE.mcap`: records every sample,
+//! command, status, telemetry record and profile of a running instance into
+//! an MCAP file (docs/recordings.md), until `--duration-s`, SIGINT or
+//! SIGTERM.
+//!
+//! It only subscribes: nothing it does reaches tendond's control thread,
+//! whose publishers never wait for a subscriber (safe overflow). It runs at
+//! a lower priority than the daemon (`nice` 10), and it drains each queue
+//! every [`POLL`], far inside the queues' depth (512 samples, 64 commands).
+//!
+//! Exit codes: 0 the recording ended as asked (duration or signal), 1 the
+//! services could not be opened, 2 a bad command line, 3 the disk is full
+//! or a write failed, 4 the size limit (`--max-size-mb`) was reached. Every
+//! end but a write failure leaves a finished file; after a write failure,
+//! or a kill, the file reads up to its last complete chunk.
+
+mod parts;
+mod sink;
+mod subscribe;
+mod tally;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Parser;
+use iceoryx2::prelude::SignalHandlingMode;
+use protocol::{IpcOptions, PROTOCOL_VERSION, ServiceNames, create_node};
+use recording::session::WriteOptions;
+use rt::clock::monotonic_ns;
+
+use crate::parts::Part;
+use crate::subscribe::{Subscriptions, TakeError, take_each};
+use crate::tally::Tally;
+
+/// How often the queues are drained.
+const POLL: Duration = Duration::from_millis(2);
+/// How often the free space and the telemetry stream are looked at.
+const HOUSEKEEPING_NS: u64 = 250_000_000;
+/// Room kept free on the disk: two chunks and the summary. Below it the
+/// recording ends, while its file can still be finished.
+const DISK_RESERVE_BYTES: u64 = 2 * WRITE_CHUNK_BYTES + 1024 * 1024;
+const WRITE_CHUNK_BYTES: u64 = 256 * 1024;
+/// The summary section, the footer and the closing metadata, at most.
+const SUMMARY_BYTES: u64 = 256 * 1024;
+
+const EXIT_OPEN: u8 = 1;
+const EXIT_DISK: u8 = 3;
+const EXIT_SIZE_LIMIT: u8 = 4;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "tendon-record",
+    version,
+    about = "Record a running tendond instance into MCAP"
+)]
+struct Cli {
+    /// The instance to record (tendond's `--instance`).
+    #[arg(long, default_value = protocol::DEFAULT_INSTANCE)]
+    instance: String,
+    /// The file to write (with --split-s: FILE-0001.mcap, FILE-0002.mcap, … beside it).
+    #[arg(long, value_name = "FILE.mcap")]
+    out: PathBuf,
+    /// Stop after this many seconds (else at SIGINT or SIGTERM).
+    #[arg(long, value_name = "S", value_parser = positive_seconds)]
+    duration_s: Option<f64>,
+    /// End the recording (exit 4) before its files together exceed N MB (10^6 bytes).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    max_size_mb: Option<u64>,
+    /// Start a new file every S seconds (rolling files).
+    #[arg(long, value_name = "S", value_parser = positive_seconds)]
+    split_s: Option<f64>,
+    /// Write the closing counts as JSON here.
+    #[arg(long, value_name = "FILE")]
+    json_summary: Option<PathBuf>,
+}
+
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= 1e7 => Ok(v),
+        _ => Err(format!("`{s}` is not a number of seconds in (0, 1e7]")),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match record(&cli) {
+        Ok(end) => {
+            eprintln!("tendon-record: {}", end.message);
+            ExitCode::from(end.code)
+        }
+        Err((code, message)) => {
+            eprintln!("tendon-record: {message}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+/// How a recording ended.
+struct End {
+    code: u8,
+    message: String,
+}
+
+fn record(cli: &Cli) -> Result<End, (u8, String)> {
+    let names = ServiceNames::new(&cli.instance).map_err(|e| (2, format!("--instance: {e}")))?;
+    rt::signals::install(rt::signals::Handlers {
+        export_on_sigusr1: false,
+        restart_interrupted_calls: true,
+    })
+    .map_err(|e| {
+        (
+            EXIT_OPEN,
+            format!("cannot install the signal handlers: {e}"),
+        )
+    })?;
+    lower_priority();
+    let mut ipc = IpcOptions::from_env();
+    ipc.signal_handling = SignalHandlingMode::Disabled;
+    let node = create_node("tendon-record", &ipc).map_err(|e| (EXIT_OPEN, e.to_string()))?;
+    let mut subs = Subscriptions::open(&node, names)
+        .map_err(|e| (EXIT_OPEN, format!("instance `{}`: {e}", cli.instance)))?;
+
+    let started_ns = monotonic_ns();
+    let session = session_metadata(cli, started_ns);
+    let mut index = cli.split_s.map(|_| 1u32);
+    let mut part =
+        Part::create(&cli.out, index, &session, started_ns).map_err(|e| (EXIT_DISK, e))?;
+    let mut finished_bytes = 0u64;
+    let mut files = Vec::new();
+    let mut tally = Tally::default();
+    let mut next_housekeeping_ns = 0;
+    let duration_ns = cli.duration_s.map(|s| (s * 1e9) as u64);
+    let limit_bytes = cli.max_size_mb.map(|mb| mb.saturating_mul(1_000_000));
+
+    let end = loop {
+        let now = monotonic_ns();
+        if let Some(name) = rt::signals::stop_signal_name() {
+            break Ending::Asked(name.to_owned());
+        }
+        if duration_ns.is_some_and(|d| now.saturating_sub(started_ns) >= d) {
+            break Ending::Asked("--duration-s".to_owned());
+        }
+        if let Err(e) = drain(&mut subs, &mut part, &mut tally) {
+            break Ending::WriteFailed(e);
+        }
+        if now >= next_housekeeping_ns {
+            next_housekeeping_ns = now + HOUSEKEEPING_NS;
+            subs.attach_telemetry(&node);
+            subs.drain_wakeups();
+            match sink::free_bytes(&part.path) {
+                Ok(free) if free < DISK_RESERVE_BYTES => {
+                    break Ending::DiskFull(free);
+                }
+                _ => {}
+            }
+        }
+        if let Some(limit) = limit_bytes
+            && finished_bytes + part.size() + WRITE_CHUNK_BYTES + SUMMARY_BYTES > limit
+        {
+            break Ending::SizeLimit(limit);
+        }
+        if let (Some(split_s), Some(i)) = (cli.split_s, index)
+            && now.saturating_sub(part.started_ns) as f64 >= split_s * 1e9
+        {
+            index = Some(i + 1);
+            let next = Part::create(&cli.out, index, &session, now).map_err(|e| (EXIT_DISK, e))?;
+            let done = std::mem::replace(&mut part, next);
+            let path = done.path.clone();
+            finished_bytes += done.finish(tally.entries()).map_err(|e| (EXIT_DISK, e))?;
+            files.push(path);
+        }
+        std::thread::sleep(POLL);
+    };
+    conclude(cli, end, part, files, finished_bytes, &tally)
+}
+
+/// Why the loop ended.
+enum Ending {
+    Asked(String),
+    DiskFull(u64),
+    SizeLimit(u64),
+    WriteFailed(String),
+}
+
+fn conclude(
+    cli: &Cli,
+    end: Ending,
+    part: Part,
+    mut files: Vec<PathBuf>,
+    finished_bytes: u64,
+    tally: &Tally,
+) -> Result<End, (u8, String)> {
+    let (code, reason) = match &end {
+        Ending::Asked(what) => (0, format!("ended by {what}")),
+        Ending::DiskFull(free) => (
+            EXIT_DISK,
+            format!("the disk is almost full ({free} bytes free): the recording ends here"),
+        ),
+        Ending::SizeLimit(limit) => (
+            EXIT_SIZE_LIMIT,
+            format!("the size limit ({limit} bytes) is reached: the recording ends here"),
+        ),
+        Ending::WriteFailed(e) => (
+            EXIT_DISK,
+            format!("a write failed ({e}): the file reads up to its last complete chunk"),
+        ),
+    };
+    let mut summary = tally.entries();
+    summary.insert("ended".into(), reason.clone());
+    let path = part.path.clone();
+    let bytes = match end {
+        // The writer is broken: what is on disk stays as it is.
+        Ending::WriteFailed(_) => finished_bytes + part.size(),
+        _ => finished_bytes + part.finish(summary.clone()).map_err(|e| (EXIT_DISK, e))?,
+    };
+    files.push(path);
+    let counts = describe(tally);
+    if let Some(out) = &cli.json_summary {
+        let json = serde_json::json!({
+            "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+            "bytes": bytes,
+            "exit_code": code,
+            "summary": summary,
+        });
+        std::fs::write(out, format!("{json:#}\n"))
+            .map_err(|e| (EXIT_DISK, format!("{}: {e}", out.display())))?;
+    }
+    Ok(End {
+        code,
+        message: format!(
+            "{reason}; {counts}; {bytes} bytes in {} file(s)",
+            files.len()
+        ),
+    })
+}
+
+fn describe(t: &Tally) -> String {
+    let mut s = format!(
+        "{} samples ({} missing), {} commands, {} status, {} telemetry ({} missing), {} profiles",
+        t.messages[0],
+        t.sensor_gaps,
+        t.messages[1],
+        t.messages[2],
+        t.messages[3],
+        t.telemetry_gaps,
+        t.messages[4]
+    );
+    if let Some((published, recorded)) = t.command_check() {
+        s.push_str(&format!(
+            "; between its first and last status tendond published {published} commands, {recorded} recorded"
+        ));
+    }
+    s
+}
+
+/// Takes every pending message of every service into the file.
+fn drain(subs: &mut Subscriptions, part: &mut Part, tally: &mut Tally) -> Result<(), String> {
+    let w = &mut part.writer;
+    let err = |e: TakeError<recording::session::WriteError>| match e {
+        TakeError::Receive(m) => m,
+        TakeError::Sink(e) => e.to_string(),
+    };
+    take_each(&subs.sensor, |s| {
+        tally.sensor(s);
+        w.sensor(s)
+    })
+    .map_err(err)?;
+    take_each(&subs.command, |c| {
+        tally.command(c);
+        w.command(c)
+    })
+    .map_err(err)?;
+    take_each(&subs.status, |s| {
+        tally.status(s);
+        w.status(s)
+    })
+    .map_err(err)?;
+    take_each(&subs.profile, |p| {
+        tally.count(recording::session::Channel::Profile);
+        w.profile(p)
+    })
+    .map_err(err)?;
+    if let Some(t) = &subs.telemetry {
+        let mut failed = None;
+        t.drain_at_most(subscribe::MAX_PER_PASS, |r| {
+            if failed.is_none() {
+                tally.telemetry(r);
+                failed = w.telemetry(r).err();
+            }
+        })
+        .map_err(|e| format!("telemetry: {e:?}"))?;
+        if let Some(e) = failed {
+            return Err(e.to_string());
+        }
+    }
+    Ok(())
+}
+
+/// What every file of the recording says about its session.
+fn session_metadata(cli: &Cli, started_mono_ns: u64) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("instance".into(), cli.instance.clone());
+    m.insert("host".into(), hostname());
+    m.insert(
+        "recorder".into(),
+        format!("tendon-record {}", env!("CARGO_PKG_VERSION")),
+    );
+    m.insert("protocol_version".into(), PROTOCOL_VERSION.to_string());
+    m.insert("iceoryx2".into(), "0.10.0".into());
+    m.insert("started_mono_ns".into(), started_mono_ns.to_string());
+    let unix_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    m.insert("started_unix_ns".into(), unix_ns.to_string());
+    m.insert(
+        "chunk_bytes".into(),
+        WriteOptions::default().chunk_bytes.to_string(),
+    );
+    m
+}
+
+fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_owned())
+        .unwrap_or_else(|_| "unknown".to_owned())
+}
+
+/// nice 10: the recorder yields the CPU to tendond and the device.
+fn lower_priority() {
+    // SAFETY: setpriority on this process with a constant; a failure
+    // (no permission) leaves the priority as it was.
+    let _ = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 10) };
+}
