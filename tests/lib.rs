@@ -195,7 +195,16 @@ impl Rig {
         let summary = self.path(&format!("record-{tag}.json"));
         let mut extra = self.own_flags(["--json-summary", &summary.display().to_string()]);
         extra.extend(["--out".to_owned(), out.display().to_string()]);
-        self.spawn(&format!("record-{tag}"), &self.bins.recorder, args, &extra)
+        let n = self.children.load(Ordering::Relaxed);
+        let child = self.spawn(&format!("record-{tag}"), &self.bins.recorder, args, &extra);
+        // Subscribed once it says so: a plant started later is recorded
+        // from its first sample.
+        let log = self.path(&format!("record-{tag}-{n}.log"));
+        let ready = testkit::wait::until(Duration::from_secs(30), || {
+            std::fs::read_to_string(&log).is_ok_and(|t| t.contains("recording instance"))
+        });
+        assert!(ready, "tendon-record did not start:\n{}", self.logs());
+        child
     }
 
     /// A recorder's JSON summary.

@@ -3,14 +3,14 @@
 # lints of its Rust layer, then a fresh venv with the pinned test tools, the
 # package installed from this folder as a lab installs it, and pytest (the
 # envelope against SciPy, hostile use, both examples driving a real tendond
-# against tendon-replay). Nothing of the main workspace's build can be
+# against tendon-replay, a tendon-record session read with Python's mcap). Nothing of the main workspace's build can be
 # reused (PyO3's macros need other features of syn, which every derive
 # macro and so iceoryx2 depend on), so the package is built once, as a lab
 # builds it: the release profile of bindings/python/Cargo.toml, into
 # bindings/python/target.
 # Usage: bindings/python/ci.sh   (after `cargo test --workspace`, or
-#        `cargo build -p service -p tendon-replay`; TENDON_BIN_DIR, default
-#        target/debug, holds tendond and tendon-replay)
+#        `cargo build -p service -p tendon-replay -p recorder -p plant-sim`;
+#        TENDON_BIN_DIR, default target/debug, holds those binaries)
 set -euo pipefail
 cd "$(dirname "$0")"
 repo=$(realpath ../..)
@@ -52,9 +52,9 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
-for program in tendond tendon-replay; do
+for program in tendond tendon-replay tendon-record plant-sim; do
   if [[ ! -x "$TENDON_BIN_DIR/$program" ]]; then
-    echo "python: $TENDON_BIN_DIR/$program not found (cargo build -p service -p tendon-replay)" >&2
+    echo "python: $TENDON_BIN_DIR/$program not found (cargo build -p service -p tendon-replay -p recorder -p plant-sim)" >&2
     exit 1
   fi
 done

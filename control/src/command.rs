@@ -40,7 +40,7 @@ pub fn force_state(m: &Measurement) -> model::ForceState<f64> {
 }
 
 /// What happened in an update. Its byte on the wire is `protocol::CommandMode`,
-/// mapped in one place (`service::wire_mode`), so control knows nothing of
+/// mapped in one place (the `wire` crate), so control knows nothing of
 /// the protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Mode {

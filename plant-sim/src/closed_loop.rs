@@ -182,7 +182,19 @@ pub fn run_closed_loop_on(
     simulation: Simulation<'_>,
     setup: &ControllerSetup,
     observe: impl FnMut(&Sample),
+    decide: impl FnMut(&Decision),
+) -> Result<ClosedLoopRun, ClosedLoopError> {
+    run_closed_loop_measured(simulation, setup, observe, decide, |_, _| {})
+}
+
+/// [`run_closed_loop_on`], showing `measured` every sample the controller
+/// gets (what a device would publish) and whether it is a decision tick's.
+pub fn run_closed_loop_measured(
+    simulation: Simulation<'_>,
+    setup: &ControllerSetup,
+    observe: impl FnMut(&Sample),
     mut decide: impl FnMut(&Decision),
+    mut measured: impl FnMut(&control::Measurement, bool),
 ) -> Result<ClosedLoopRun, ClosedLoopError> {
     let condition = *simulation.condition();
     let mut controller = Controller::new(
@@ -207,6 +219,7 @@ pub fn run_closed_loop_on(
                 r.measured_excitation,
                 r.applied_actuator_force_n,
             );
+            measured(&observation, r.decision);
             if !r.decision {
                 controller.observe(&observation);
                 return commanded_n;

@@ -12,5 +12,6 @@ pub mod emg;
 pub mod fuzzing;
 pub mod person;
 pub mod run;
+pub mod session;
 pub mod simulate;
 pub mod trace;

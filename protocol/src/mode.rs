@@ -6,7 +6,7 @@
 //! undefined behaviour.
 
 /// The controller's mode as the wire carries it. tendond maps its
-/// controller's outcome onto it in one place (`service::wire_mode`).
+/// controller's outcome onto it in one place (the `wire` crate).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[repr(u8)]
 pub enum CommandMode {

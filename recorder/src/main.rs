@@ -122,6 +122,11 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
     let mut subs = Subscriptions::open(&node, names)
         .map_err(|e| (EXIT_OPEN, format!("instance `{}`: {e}", cli.instance)))?;
 
+    eprintln!(
+        "tendon-record: recording instance `{}` into {}",
+        cli.instance,
+        cli.out.display()
+    );
     let started_ns = monotonic_ns();
     let session = session_metadata(cli, started_ns);
     let mut index = cli.split_s.map(|_| 1u32);
@@ -238,9 +243,10 @@ fn conclude(
 
 fn describe(t: &Tally) -> String {
     let mut s = format!(
-        "{} samples ({} missing), {} commands, {} status, {} telemetry ({} missing), {} profiles",
+        "{} samples ({} missing, {} before the recording began), {} commands, {} status, {} telemetry ({} missing), {} profiles",
         t.messages[0],
         t.sensor_gaps,
+        t.sensor_before_start,
         t.messages[1],
         t.messages[2],
         t.messages[3],

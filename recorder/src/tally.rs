@@ -15,6 +15,9 @@ pub struct Tally {
     pub sensor_gaps: u64,
     /// Plant sessions seen (a new `plant_session` stamp).
     pub plant_sessions: u64,
+    /// Samples a plant session published before the recording saw its
+    /// first (that sample's `sequence` less one).
+    pub sensor_before_start: u64,
     /// Samples whose `sequence` did not rise (a restarted or faulty device).
     pub sensor_out_of_order: u64,
     last_sample: Option<(u64, u64)>,
@@ -52,7 +55,10 @@ impl Tally {
                     self.sensor_out_of_order += 1;
                 }
             }
-            _ => self.plant_sessions += 1,
+            _ => {
+                self.plant_sessions += 1;
+                self.sensor_before_start += s.sequence.saturating_sub(1);
+            }
         }
         self.last_sample = Some((s.plant_session, s.sequence));
     }
@@ -132,6 +138,10 @@ impl Tally {
             self.sensor_out_of_order.to_string(),
         );
         m.insert("plant_sessions".into(), self.plant_sessions.to_string());
+        m.insert(
+            "sensor_before_start".into(),
+            self.sensor_before_start.to_string(),
+        );
         m.insert("telemetry_gaps".into(), self.telemetry_gaps.to_string());
         m.insert(
             "telemetry_dropped_by_tendond".into(),
@@ -170,10 +180,11 @@ mod tests {
     #[test]
     fn missing_sequences_are_gaps_and_a_new_session_is_not() {
         let mut t = Tally::default();
-        for (session, seq) in [(7, 1), (7, 2), (7, 5), (9, 1), (9, 2), (9, 2)] {
+        for (session, seq) in [(7, 1), (7, 2), (7, 5), (9, 4), (9, 5), (9, 5)] {
             t.sensor(&sample(session, seq));
         }
         assert_eq!(t.sensor_gaps, 2);
+        assert_eq!(t.sensor_before_start, 3);
         assert_eq!(t.plant_sessions, 2);
         assert_eq!(t.sensor_out_of_order, 1);
         assert_eq!(t.messages[0], 6);

@@ -48,8 +48,12 @@ pub enum RecordingError {
     Mcap(String),
     #[error("no messages on /tendon/sensor (a session file's samples)")]
     NoSensorMessages,
-    #[error("message {message} on /tendon/sensor: {reason}")]
-    Message { message: usize, reason: String },
+    #[error("message {message} on {topic}: {reason}")]
+    Message {
+        topic: &'static str,
+        message: usize,
+        reason: String,
+    },
 }
 
 /// A time for a message: plain when of human size, else in exponent form

@@ -202,9 +202,15 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
             format!("{header}\n{good}\n0.002,0.1\n"),
             "line 3: 2 fields",
         ),
+        (
+            "mcap",
+            "not an MCAP file".to_owned(),
+            "not a readable MCAP file",
+        ),
     ];
     for (name, text, want) in cases {
-        let path = s.dir().join(format!("{name}.csv"));
+        let extension = if name == "mcap" { "mcap" } else { "csv" };
+        let path = s.dir().join(format!("{name}.{extension}"));
         std::fs::write(&path, text).unwrap();
         let out = s.dir().join(format!("{name}-out.csv"));
         let run = s.replay(&[
@@ -339,4 +345,49 @@ fn a_lockstep_replay_in_predicted_mode_gives_the_same_commands_every_time() {
         first, tendond_stalled,
         "a stalled tendond changed the commands"
     );
+}
+
+/// The commands of an MCAP session's command channel, in order.
+fn recorded_commands(session: &Path) -> Vec<f64> {
+    let bytes = std::fs::read(session).unwrap();
+    recording::session::read_channel(&bytes, recording::session::Channel::Command, 1 << 20)
+        .unwrap()
+        .iter()
+        .map(|(_, c)| c["actuator_force_n"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn an_offline_run_written_as_mcap_replays_to_the_commands_it_recorded() {
+    let s = Scratch::new("mcap");
+    let session = s.dir().join("assisted.mcap");
+    // A 1 and T 0.4 s are what tendond expects of a person before it has
+    // seen one (its configured half sine), as the simulation's controller
+    // is told of its condition: from then on both learn from the same
+    // measurements.
+    let person = words(
+        "simulate --amplitude 1 --period 0.4 --controller nmpc --seed 3 \
+         --amplitude-cv 0.1 --period-cv 0.05 --emg-noise 0.05 --hops 6",
+    );
+    let args = [&person[..], &["--trace", session.to_str().unwrap()]].concat();
+    assert_success(&testkit::run(plant_sim(), &args));
+    let recorded = recorded_commands(&session);
+    assert!(recorded.iter().any(|&f| f > 10.0), "an assisted run");
+
+    let replayed = replay_predicted(&s, &session, "mcap1", false, false);
+    let forces: Vec<f64> = replayed
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(5).unwrap().parse().unwrap())
+        .collect();
+    // tendond in a replay is the simulation's controller: the same
+    // measurements give the same commands, bit for bit.
+    assert_eq!(forces.len(), recorded.len());
+    for (tick, (r, f)) in recorded.iter().zip(&forces).enumerate() {
+        assert_eq!(
+            r.to_bits(),
+            f.to_bits(),
+            "tick {tick}: recorded {r}, replayed {f}"
+        );
+    }
 }

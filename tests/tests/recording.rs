@@ -48,6 +48,7 @@ fn a_realtime_session_is_recorded_whole_and_replays() {
         plant.samples_published
     );
     assert_eq!(count(&record, "sensor_gaps"), 0);
+    assert_eq!(count(&record, "sensor_before_start"), 0);
     assert_eq!(
         count(&record, "messages /tendon/command"),
         tendond["counters"]["commands_published"].as_u64().unwrap(),

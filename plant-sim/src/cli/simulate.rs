@@ -4,7 +4,10 @@
 use super::belief::ControllerActuatorArgs;
 use super::plant::Plant;
 use super::{CliError, PersonArgs, PlantArgs, SourceArgs};
-use crate::closed_loop::{ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop_on};
+use crate::closed_loop::{
+    ClosedLoopRun, ControllerSetup, UpdateTimes, run_closed_loop_measured, run_closed_loop_on,
+};
+use crate::session::OfflineSession;
 use crate::simulate::{Condition, RunSummary, Sample, Simulation};
 use crate::trace::TraceWriter;
 use clap::Args;
@@ -30,10 +33,10 @@ pub struct SimulateArgs {
     pub person: PersonArgs,
     #[command(flatten)]
     pub sources: SourceArgs,
-    /// Write the trajectory as CSV (t_s, excitation (the true u), activation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n, measured_excitation).
-    #[arg(long, value_name = "FILE.csv")]
+    /// Write the trajectory as CSV (t_s, excitation (the true u), activation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n, measured_excitation), or, to a FILE.mcap, the run as a recorded device session (its samples and commands; docs/recordings.md).
+    #[arg(long, value_name = "FILE.csv|FILE.mcap")]
     pub trace: Option<PathBuf>,
-    /// Write every K-th integration step to the trace.
+    /// Write every K-th integration step to the CSV trace (an MCAP session has every sample).
     #[arg(long, value_name = "K", default_value_t = 1)]
     pub trace_every: usize,
     /// Print one JSON object instead of the readable summary.
@@ -158,6 +161,25 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     };
     let run = match &args.trace {
         None => closed(&mut |_| {})?,
+        Some(path) if is_session_file(path) => {
+            let session =
+                std::cell::RefCell::new(OfflineSession::create(path).map_err(CliError::io(path))?);
+            let run = run_closed_loop_measured(
+                simulation.clone(),
+                &setup,
+                |_| {},
+                |d| session.borrow_mut().decision(d),
+                |m, decision| session.borrow_mut().sample(m, decision),
+            )
+            .map_err(CliError::closed_loop(
+                "the controller refused its configuration",
+            ))?;
+            session
+                .into_inner()
+                .finish()
+                .map_err(|e| CliError::io(path)(std::io::Error::other(e)))?;
+            run
+        }
         Some(path) => {
             let file = std::fs::File::create(path).map_err(CliError::io(path))?;
             let mut trace = TraceWriter::new(BufWriter::new(file), args.trace_every)
@@ -169,6 +191,12 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
     };
     print_report(args, &plant, &condition, &setup, &run);
     Ok(())
+}
+
+/// Whether `path` names an MCAP session rather than a CSV trace.
+fn is_session_file(path: &std::path::Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
 }
 
 /// The controller of the run: it believes the parameters as configured,

@@ -15,7 +15,7 @@ mod reader;
 mod schema;
 mod writer;
 
-pub use reader::{Recovered, read_sensor_rows};
+pub use reader::{Logged, Recovered, read_channel, read_sensor_rows};
 pub use schema::schema_of;
 pub use writer::{SessionWriter, WriteError, WriteOptions};
 

@@ -86,6 +86,7 @@ pub fn read_sensor_rows(
                     let message = *n as usize;
                     if rows.len() == max_rows {
                         return Err(RecordingError::Message {
+                            topic: Channel::Sensor.topic(),
                             message,
                             reason: format!("more than {max_rows} samples"),
                         });
@@ -104,6 +105,51 @@ pub fn read_sensor_rows(
     Ok((rows, recovered))
 }
 
+/// A message as read: its log time [ns] and its JSON object.
+pub type Logged = (u64, Map<String, Value>);
+
+/// Every message of `channel` in the MCAP session `bytes`, at most `max`,
+/// as its log time [ns] and its JSON object, in file order. A file cut
+/// short yields what it holds up to its last complete record.
+pub fn read_channel(
+    bytes: &[u8],
+    channel: Channel,
+    max: usize,
+) -> Result<Vec<Logged>, RecordingError> {
+    let records = mcap::read::ChunkFlattener::new(bytes).map_err(mcap_error)?;
+    let mut ids: Vec<u16> = Vec::new();
+    let mut messages = Vec::new();
+    for record in records {
+        let record = match record {
+            Ok(r) => r,
+            Err(mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc) => break,
+            Err(e) => return Err(mcap_error(e)),
+        };
+        match record {
+            mcap::records::Record::Channel(c) if c.topic == channel.topic() => ids.push(c.id),
+            mcap::records::Record::Message { header, data } if ids.contains(&header.channel_id) => {
+                let message = messages.len() + 1;
+                if message > max {
+                    return Err(RecordingError::Message {
+                        topic: channel.topic(),
+                        message,
+                        reason: format!("more than {max} messages"),
+                    });
+                }
+                let object =
+                    serde_json::from_slice(&data).map_err(|e| RecordingError::Message {
+                        topic: channel.topic(),
+                        message,
+                        reason: format!("not a JSON object: {e}"),
+                    })?;
+                messages.push((header.log_time, object));
+            }
+            _ => {}
+        }
+    }
+    Ok(messages)
+}
+
 fn mcap_error(e: mcap::McapError) -> RecordingError {
     RecordingError::Mcap(e.to_string())
 }
@@ -111,7 +157,11 @@ fn mcap_error(e: mcap::McapError) -> RecordingError {
 /// One sensor message as a row; `message` counts the channel's messages
 /// from 1.
 fn sensor_row(message: usize, data: &[u8], mapping: &Mapping) -> Result<Row, RecordingError> {
-    let bad = |reason: String| RecordingError::Message { message, reason };
+    let bad = |reason: String| RecordingError::Message {
+        topic: Channel::Sensor.topic(),
+        message,
+        reason,
+    };
     let object: Map<String, Value> =
         serde_json::from_slice(data).map_err(|e| bad(format!("not a JSON object: {e}")))?;
     let mut values = [None; FIELDS];
@@ -165,7 +215,97 @@ fn check_order(rows: &[Row], row: &Row) -> Result<(), RecordingError> {
         return Ok(());
     };
     Err(RecordingError::Message {
+        topic: Channel::Sensor.topic(),
         message: row.line,
         reason,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::{SessionWriter, WriteOptions};
+    use protocol::{ActuatorCommand, SensorSample};
+
+    /// A session of `n` samples whose floats need all 17 digits, and a
+    /// command every tenth, in chunks of `chunk_bytes`.
+    fn session(n: u64, chunk_bytes: u64) -> Vec<u8> {
+        let options = WriteOptions {
+            chunk_bytes,
+            ..WriteOptions::default()
+        };
+        let mut w = SessionWriter::new(std::io::Cursor::new(Vec::new()), "test", options).unwrap();
+        for i in 1..=n {
+            let x = i as f64;
+            w.sensor(&SensorSample {
+                sequence: i,
+                publish_mono_ns: i * 1_000_000,
+                plant_time_s: x * 1e-3,
+                tendon_force_n: 1000.0 + (x * 0.1).sin() / 3.0,
+                mtu_length_m: 0.3 + 1e-17 * x,
+                mtu_velocity_mps: -(x.sqrt()) * 1e-8,
+                activation: 1.0 / (x + 2.0),
+                excitation: 0.1 + x / 7.0e4,
+                applied_actuator_force_n: x / 3.0,
+                ..SensorSample::default()
+            })
+            .unwrap();
+            if i % 10 == 0 {
+                w.command(&ActuatorCommand {
+                    publish_mono_ns: i * 1_000_000 + 1,
+                    ..ActuatorCommand::default()
+                })
+                .unwrap();
+            }
+        }
+        w.finish().unwrap().into_inner()
+    }
+
+    #[test]
+    fn every_float_reads_back_bit_for_bit() {
+        let bytes = session(500, 64 * 1024);
+        let (rows, recovered) = read_sensor_rows(&bytes, &Mapping::device(), 1000).unwrap();
+        assert_eq!(rows.len(), 500);
+        assert_eq!(recovered.messages[Channel::Command.index()], 50);
+        assert!(recovered.truncated.is_none());
+        let x = 77.0f64;
+        let m = rows[76].measurement;
+        assert_eq!(
+            m.tendon_force_n.to_bits(),
+            (1000.0 + (x * 0.1).sin() / 3.0).to_bits()
+        );
+        assert_eq!(m.mtu_velocity_mps.to_bits(), (-(x.sqrt()) * 1e-8).to_bits());
+        assert_eq!(m.activation.to_bits(), (1.0 / (x + 2.0)).to_bits());
+        assert_eq!(rows[76].line, 77);
+    }
+
+    #[test]
+    fn a_file_cut_short_reads_up_to_its_last_complete_chunk() {
+        let bytes = session(5000, 16 * 1024);
+        for cut in [bytes.len() / 2, bytes.len() - 40] {
+            let (rows, recovered) =
+                read_sensor_rows(&bytes[..cut], &Mapping::device(), 10_000).unwrap();
+            assert!(recovered.truncated.is_some(), "cut at {cut}");
+            assert!(!rows.is_empty() && rows.len() <= 5000);
+            assert!(recovered.describe().contains("cut short"));
+        }
+    }
+
+    #[test]
+    fn bad_files_are_refused_naming_what_is_wrong() {
+        let e = read_sensor_rows(b"not an mcap file", &Mapping::device(), 10).unwrap_err();
+        assert!(e.to_string().starts_with("not a readable MCAP file"), "{e}");
+        let bytes = session(20, 1024);
+        let e = read_sensor_rows(&bytes, &Mapping::device(), 10).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "message 11 on /tendon/sensor: more than 10 samples"
+        );
+        let force = Mapping::device().with(Field::TendonForce, &["force"]);
+        let e = read_sensor_rows(&bytes, &force, 100).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "message 1 on /tendon/sensor: no field `force`"
+        );
+    }
 }
