@@ -15,6 +15,7 @@
 //! or a kill, the file reads up to its last complete chunk.
 
 mod parts;
+mod settings;
 mod sink;
 mod subscribe;
 mod tally;
@@ -27,7 +28,7 @@ use std::time::Duration;
 use clap::Parser;
 use iceoryx2::prelude::SignalHandlingMode;
 use protocol::{IpcOptions, PROTOCOL_VERSION, ServiceNames, create_node};
-use recording::session::WriteOptions;
+use recording::session::{CONFIGURATION_METADATA, Channel, WriteOptions};
 use rt::clock::monotonic_ns;
 
 use crate::parts::Part;
@@ -121,6 +122,9 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
     let node = create_node("tendon-record", &ipc).map_err(|e| (EXIT_OPEN, e.to_string()))?;
     let mut subs = Subscriptions::open(&node, names)
         .map_err(|e| (EXIT_OPEN, format!("instance `{}`: {e}", cli.instance)))?;
+    let settings = settings::Settings::spawn(cli.instance.clone(), ipc.clone())
+        .map_err(|e| (EXIT_OPEN, format!("cannot start the settings thread: {e}")))?;
+    let mut configuration: Option<BTreeMap<String, String>> = None;
 
     eprintln!(
         "tendon-record: recording instance `{}` into {}",
@@ -150,6 +154,9 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
         if let Err(e) = drain(&mut subs, &mut part, &mut tally) {
             break Ending::WriteFailed(e);
         }
+        if let Err(e) = take_settings(&settings, &mut configuration, &mut part, &mut tally) {
+            break Ending::WriteFailed(e);
+        }
         if now >= next_housekeeping_ns {
             next_housekeeping_ns = now + HOUSEKEEPING_NS;
             subs.attach_telemetry(&node);
@@ -170,7 +177,13 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
             && now.saturating_sub(part.started_ns) as f64 >= split_s * 1e9
         {
             index = Some(i + 1);
-            let next = Part::create(&cli.out, index, &session, now).map_err(|e| (EXIT_DISK, e))?;
+            let mut next =
+                Part::create(&cli.out, index, &session, now).map_err(|e| (EXIT_DISK, e))?;
+            if let Some(c) = &configuration {
+                next.writer
+                    .metadata(CONFIGURATION_METADATA, c.clone())
+                    .map_err(|e| (EXIT_DISK, e.to_string()))?;
+            }
             let done = std::mem::replace(&mut part, next);
             let path = done.path.clone();
             finished_bytes += done.finish(tally.entries()).map_err(|e| (EXIT_DISK, e))?;
@@ -243,7 +256,7 @@ fn conclude(
 
 fn describe(t: &Tally) -> String {
     let mut s = format!(
-        "{} samples ({} missing, {} before the recording began), {} commands, {} status, {} telemetry ({} missing), {} profiles",
+        "{} samples ({} missing, {} before the recording began), {} commands, {} status, {} telemetry ({} missing), {} profiles, {} live changes",
         t.messages[0],
         t.sensor_gaps,
         t.sensor_before_start,
@@ -251,7 +264,8 @@ fn describe(t: &Tally) -> String {
         t.messages[2],
         t.messages[3],
         t.telemetry_gaps,
-        t.messages[4]
+        t.messages[4],
+        t.messages[5]
     );
     if let Some((published, recorded)) = t.command_check() {
         s.push_str(&format!(
@@ -259,6 +273,40 @@ fn describe(t: &Tally) -> String {
         ));
     }
     s
+}
+
+/// Writes what the settings thread learnt: the configuration once (and
+/// kept for the files that follow), every live change on its channel.
+fn take_settings(
+    settings: &settings::Settings,
+    configuration: &mut Option<BTreeMap<String, String>>,
+    part: &mut Part,
+    tally: &mut Tally,
+) -> Result<(), String> {
+    while let Ok(learnt) = settings.learnt.try_recv() {
+        match learnt {
+            settings::Learnt::Configuration(body) => {
+                let text = |k: &str| body[k].as_str().unwrap_or_default().to_owned();
+                let mut c = BTreeMap::new();
+                c.insert("tendond".to_owned(), text("tendond"));
+                c.insert("configuration".to_owned(), text("configuration"));
+                c.insert("params".to_owned(), text("params"));
+                c.insert(
+                    "changes_applied".to_owned(),
+                    body["changes_applied"].to_string(),
+                );
+                part.writer
+                    .metadata(CONFIGURATION_METADATA, c.clone())
+                    .map_err(|e| e.to_string())?;
+                *configuration = Some(c);
+            }
+            settings::Learnt::Change(change) => {
+                tally.count(Channel::Settings);
+                part.writer.settings(&change).map_err(|e| e.to_string())?;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Takes every pending message of every service into the file.
@@ -284,7 +332,7 @@ fn drain(subs: &mut Subscriptions, part: &mut Part, tally: &mut Tally) -> Result
     })
     .map_err(err)?;
     take_each(&subs.profile, |p| {
-        tally.count(recording::session::Channel::Profile);
+        tally.count(Channel::Profile);
         w.profile(p)
     })
     .map_err(err)?;

@@ -6,6 +6,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use integration_tests::{PLANT_RT, Rig};
+use recording::session::Channel;
 use recording::{Mapping, Trace, read_trace};
 
 /// Seconds of the realtime session of the first test.
@@ -32,6 +33,21 @@ fn a_realtime_session_is_recorded_whole_and_replays() {
     let duration = SESSION_S.to_string();
     args.extend(["--duration-s", &duration]);
     let mut plant = rig.plant("p", &args);
+    // A live change halfway, recorded with the tick it applied from.
+    std::thread::sleep(Duration::from_secs(SESSION_S / 2));
+    let mut set = std::process::Command::new(&rig.bins.tendond);
+    set.args([
+        "set",
+        "--instance",
+        &rig.instance,
+        "controller.limits.threshold=2990",
+    ]);
+    let set = rig.sandbox.apply(&mut set).output().expect("tendond set");
+    assert!(
+        set.status.success(),
+        "{}",
+        String::from_utf8_lossy(&set.stderr)
+    );
     rig.expect_success(&mut plant, Duration::from_secs(SESSION_S + 60));
     // A status after the last command, then tendond's final command.
     std::thread::sleep(Duration::from_millis(1500));
@@ -59,6 +75,17 @@ fn a_realtime_session_is_recorded_whole_and_replays() {
     let trace = read(&out);
     let session = trace.session.expect("an MCAP session");
     assert!(session.truncated.is_none() && session.summary.is_some());
+    let configuration = session.configuration.expect("tendond's configuration");
+    assert!(
+        configuration["configuration"].contains("[controller"),
+        "{configuration:?}"
+    );
+    let bytes = std::fs::read(&out).unwrap();
+    let changes = recording::session::read_channel(&bytes, Channel::Settings, 10).unwrap();
+    assert_eq!(changes.len(), 1, "{changes:?}");
+    let change = &changes[0].1;
+    assert_eq!(change["settings"]["controller.limits.threshold"], 2990.0);
+    assert!(change["tick"].as_u64().is_some_and(|t| t > 0), "{change:?}");
     assert_eq!(trace.rows.len() as u64, plant.samples_published);
 
     let replay_bin = rig.bins.tendond.with_file_name("tendon-replay");

@@ -37,10 +37,28 @@ pub enum Channel {
     Telemetry,
     /// `ExcitationProfile`, the oracle of the paper's protocol (where it runs).
     Profile,
+    /// [`SettingsChange`]: a live change tendond applied (`tendond set`).
+    Settings,
 }
 
 /// How many channels a session has.
-pub const CHANNELS: usize = 5;
+pub const CHANNELS: usize = 6;
+
+/// A live change as a recorder saw it: the settings in force after it and
+/// the decision tick from which they applied.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct SettingsChange {
+    /// When the recorder learnt of it (CLOCK_MONOTONIC), at most a poll
+    /// period after it applied.
+    pub observed_mono_ns: u64,
+    /// The tick from which the change applied (null: before any tick).
+    pub tick: Option<u64>,
+    /// Changes tendond has applied since it started; a step of more than
+    /// one means changes came faster than the recorder asked.
+    pub changes_applied: u64,
+    /// Every settable key's value in force after the change.
+    pub settings: serde_json::Map<String, serde_json::Value>,
+}
 
 impl Channel {
     pub const ALL: [Channel; CHANNELS] = [
@@ -49,6 +67,7 @@ impl Channel {
         Channel::Status,
         Channel::Telemetry,
         Channel::Profile,
+        Channel::Settings,
     ];
 
     /// The MCAP topic.
@@ -59,6 +78,7 @@ impl Channel {
             Channel::Status => "/tendon/status",
             Channel::Telemetry => "/tendon/telemetry",
             Channel::Profile => "/tendon/profile",
+            Channel::Settings => "/tendon/settings",
         }
     }
 
@@ -70,6 +90,7 @@ impl Channel {
             Channel::Status => "tendon.ServiceStatus.v2",
             Channel::Telemetry => "tendon.TelemetryRecord.v2",
             Channel::Profile => "tendon.ExcitationProfile.v2",
+            Channel::Settings => "tendon.SettingsChange",
         }
     }
 
@@ -86,5 +107,8 @@ impl Channel {
 /// The metadata record that describes the session (instance, host,
 /// versions, configuration), written first.
 pub const SESSION_METADATA: &str = "tendon.session";
+/// The metadata record of tendond's configuration and parameters in force
+/// when the file began (TOML texts), and its version.
+pub const CONFIGURATION_METADATA: &str = "tendon.configuration";
 /// The metadata record that closes a file: counts, gaps, why it ended.
 pub const SUMMARY_METADATA: &str = "tendon.recording";

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use serde_json::{Map, Value};
 
-use super::{CHANNELS, Channel, SUMMARY_METADATA};
+use super::{CHANNELS, CONFIGURATION_METADATA, Channel, SUMMARY_METADATA};
 use crate::mapping::{FIELDS, Field, Mapping};
 use crate::{MAX_SPAN_S, Measurement, RecordingError, Row};
 
@@ -18,6 +18,9 @@ pub struct Recovered {
     pub messages: [u64; CHANNELS],
     /// The [`SUMMARY_METADATA`] record, if the recorder finished the file.
     pub summary: Option<BTreeMap<String, String>>,
+    /// The [`CONFIGURATION_METADATA`] record: tendond's configuration and
+    /// parameters in force when the file began, where it answered.
+    pub configuration: Option<BTreeMap<String, String>>,
     /// Why the file ends early, if it does: it was read up to its last
     /// complete record (of a live recording, its last complete chunk).
     pub truncated: Option<String>,
@@ -75,6 +78,9 @@ pub fn read_sensor_rows(
             }
             mcap::records::Record::Metadata(m) if m.name == SUMMARY_METADATA => {
                 recovered.summary = Some(m.metadata);
+            }
+            mcap::records::Record::Metadata(m) if m.name == CONFIGURATION_METADATA => {
+                recovered.configuration = Some(m.metadata);
             }
             mcap::records::Record::Message { header, data } => {
                 let Some(&channel) = channels.get(&header.channel_id) else {

@@ -7,7 +7,7 @@ use std::io::{Seek, Write};
 use protocol::{ActuatorCommand, ExcitationProfile, SensorSample, ServiceStatus, TelemetryRecord};
 use serde::Serialize;
 
-use super::{CHANNELS, Channel, MESSAGE_ENCODING, SCHEMA_ENCODING, schema_of};
+use super::{CHANNELS, Channel, MESSAGE_ENCODING, SCHEMA_ENCODING, SettingsChange, schema_of};
 
 /// How a session file is chunked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,6 +88,11 @@ impl<W: Write + Seek> SessionWriter<W> {
 
     pub fn profile(&mut self, p: &ExcitationProfile) -> Result<(), WriteError> {
         self.write(Channel::Profile, p, p.publish_mono_ns)
+    }
+
+    /// A live change, logged when the recorder saw it.
+    pub fn settings(&mut self, change: &SettingsChange) -> Result<(), WriteError> {
+        self.write(Channel::Settings, change, change.observed_mono_ns)
     }
 
     /// A metadata record (`name`, then key-value pairs).

@@ -127,6 +127,7 @@ impl Server {
             .map(|l| l.map(str::to_owned).collect());
         let result = match (request.payload().op(), lines) {
             (Some(Op::Get), Some(keys)) => self.get(&keys),
+            (Some(Op::Describe), Some(_)) => self.describe(),
             (Some(Op::Set), Some(items)) => match self.set(&items) {
                 Ok((id, next, keys)) => {
                     self.in_flight = Some(InFlight {
@@ -172,6 +173,19 @@ impl Server {
                 ))
             })
             .collect()
+    }
+
+    /// The configuration and parameters in force (the file's, with every
+    /// live change since), as TOML texts.
+    fn describe(&self) -> Result<Value, Refusal> {
+        let (configuration, params) = self.in_force.as_toml()?;
+        Ok(json!({
+            "tendond": env!("CARGO_PKG_VERSION"),
+            "configuration": configuration,
+            "params": params,
+            "last_change_tick": self.last_change_tick,
+            "changes_applied": self.changes_applied,
+        }))
     }
 
     fn get(&self, keys: &[String]) -> Result<Value, Refusal> {

@@ -17,6 +17,9 @@ pub enum Op {
     Get = 1,
     /// One atomic change: `KEY=VALUE`, one per line.
     Set = 2,
+    /// The configuration and the parameters in force, as TOML, with the
+    /// daemon's version (no lines): what a recorder keeps of a session.
+    Describe = 3,
 }
 
 /// How a request ended.
@@ -88,6 +91,7 @@ impl LiveRequest {
         match self.op {
             1 => Some(Op::Get),
             2 => Some(Op::Set),
+            3 => Some(Op::Describe),
             _ => None,
         }
     }

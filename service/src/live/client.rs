@@ -5,11 +5,12 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use iceoryx2::prelude::ipc;
 use protocol::IpcOptions;
 use serde_json::Value;
 
 use super::keys::parse_change;
-use super::messages::{LiveRequest, Op, Outcome};
+use super::messages::{LiveRequest, LiveResponse, Op, Outcome};
 use super::{LiveError, open_service};
 
 /// Exit code of a refused change or a bad command line.
@@ -32,6 +33,72 @@ pub enum RequestError {
     Malformed,
 }
 
+/// A client of one daemon's live-parameter service, held open for many
+/// requests (a monitor's polling); [`request`] opens one for a single ask.
+pub struct Client {
+    instance: String,
+    port: iceoryx2::port::client::Client<ipc::Service, LiveRequest, (), LiveResponse, ()>,
+    _service: super::Service,
+    _node: iceoryx2::prelude::Node<ipc::Service>,
+}
+
+impl Client {
+    /// Opens the service of `instance`: an error when no daemon runs it.
+    pub fn open(instance: &str, ipc: &IpcOptions) -> Result<Self, RequestError> {
+        let (service, node) = open_service(instance, ipc, false)?;
+        let port = service
+            .client_builder()
+            .create()
+            .map_err(|e| RequestError::Send(format!("{e:?}")))?;
+        Ok(Self {
+            instance: instance.to_owned(),
+            port,
+            _service: service,
+            _node: node,
+        })
+    }
+
+    /// Sends one request and waits up to `timeout` for its answer.
+    pub fn request(
+        &self,
+        op: Op,
+        lines: &[String],
+        timeout: Duration,
+    ) -> Result<(Outcome, Value), RequestError> {
+        let payload = LiveRequest::new(op, lines).ok_or(RequestError::TooLong)?;
+        let pending = self
+            .port
+            .send_copy(payload)
+            .map_err(|e| RequestError::Send(format!("{e:?}")))?;
+        let give_up = Instant::now() + timeout;
+        loop {
+            if let Some(response) = pending
+                .receive()
+                .map_err(|e| RequestError::Send(format!("{e:?}")))?
+            {
+                let outcome = response
+                    .payload()
+                    .outcome()
+                    .ok_or(RequestError::Malformed)?;
+                let json = response.payload().json().ok_or(RequestError::Malformed)?;
+                return Ok((outcome, json));
+            }
+            if pending.number_of_server_connections() == 0 {
+                return Err(RequestError::NoServer {
+                    instance: self.instance.clone(),
+                });
+            }
+            if Instant::now() >= give_up {
+                return Err(RequestError::NoAnswer {
+                    instance: self.instance.clone(),
+                    timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
 /// Sends one request and waits up to `timeout` for its answer.
 pub fn request(
     instance: &str,
@@ -40,41 +107,7 @@ pub fn request(
     lines: &[String],
     timeout: Duration,
 ) -> Result<(Outcome, Value), RequestError> {
-    let (service, _node) = open_service(instance, ipc, false)?;
-    let client = service
-        .client_builder()
-        .create()
-        .map_err(|e| RequestError::Send(format!("{e:?}")))?;
-    let payload = LiveRequest::new(op, lines).ok_or(RequestError::TooLong)?;
-    let pending = client
-        .send_copy(payload)
-        .map_err(|e| RequestError::Send(format!("{e:?}")))?;
-    let give_up = Instant::now() + timeout;
-    loop {
-        if let Some(response) = pending
-            .receive()
-            .map_err(|e| RequestError::Send(format!("{e:?}")))?
-        {
-            let outcome = response
-                .payload()
-                .outcome()
-                .ok_or(RequestError::Malformed)?;
-            let json = response.payload().json().ok_or(RequestError::Malformed)?;
-            return Ok((outcome, json));
-        }
-        if pending.number_of_server_connections() == 0 {
-            return Err(RequestError::NoServer {
-                instance: instance.to_owned(),
-            });
-        }
-        if Instant::now() >= give_up {
-            return Err(RequestError::NoAnswer {
-                instance: instance.to_owned(),
-                timeout,
-            });
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    Client::open(instance, ipc)?.request(op, lines, timeout)
 }
 
 /// `tendond set KEY=VALUE…`: one atomic change, acknowledged with its tick.

@@ -126,6 +126,15 @@ pub struct Prepared {
 }
 
 impl InForce {
+    /// The configuration and the parameters as TOML texts.
+    pub fn as_toml(&self) -> Result<(String, String), Refusal> {
+        let invalid = |e: toml::ser::Error| Refusal::Invalid(e.to_string());
+        Ok((
+            toml::to_string(&self.cfg).map_err(invalid)?,
+            toml::to_string(&self.params).map_err(invalid)?,
+        ))
+    }
+
     fn tables(&self) -> Result<(toml::Table, toml::Table), Refusal> {
         let invalid = |e: toml::ser::Error| Refusal::Invalid(e.to_string());
         Ok((
