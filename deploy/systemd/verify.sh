@@ -21,7 +21,7 @@ if ! command -v systemd-analyze >/dev/null; then
   apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq systemd >/dev/null
 fi
 
-for exe in tendond plant-sim; do
+for exe in tendond plant-sim tendon-record; do
   [ -x "$bin_dir/$exe" ] || { echo "no $bin_dir/$exe: build it first" >&2; exit 1; }
 done
 [ -x "$bridge_bin_dir/tendon-bridge" ] || { echo "no $bridge_bin_dir/tendon-bridge: run bridge/ci.sh first" >&2; exit 1; }

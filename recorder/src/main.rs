@@ -64,17 +64,21 @@ struct Cli {
     #[arg(long, value_name = "FILE.mcap")]
     out: PathBuf,
     /// Stop after this many seconds (else at SIGINT or SIGTERM).
-    #[arg(long, value_name = "S", value_parser = positive_seconds)]
+    #[arg(long, value_name = "S", value_parser = positive_seconds, allow_negative_numbers = true)]
     duration_s: Option<f64>,
     /// End the recording (exit 4) before its files together exceed N MB (10^6 bytes).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     max_size_mb: Option<u64>,
     /// Start a new file every S seconds (rolling files).
-    #[arg(long, value_name = "S", value_parser = positive_seconds)]
+    #[arg(long, value_name = "S", value_parser = positive_seconds, allow_negative_numbers = true)]
     split_s: Option<f64>,
     /// Write the closing counts as JSON here.
     #[arg(long, value_name = "FILE")]
     json_summary: Option<PathBuf>,
+    /// Replace FILE.mcap if it exists (else the recorder refuses, exit 2).
+    /// With --split-s, the numbering goes on after the files already there.
+    #[arg(long)]
+    overwrite: bool,
 }
 
 fn positive_seconds(s: &str) -> Result<f64, String> {
@@ -106,6 +110,19 @@ struct End {
 
 fn record(cli: &Cli) -> Result<End, (u8, String)> {
     let names = ServiceNames::new(&cli.instance).map_err(|e| (2, format!("--instance: {e}")))?;
+    let mut index = match cli.split_s {
+        Some(_) => Some(sink::next_part_index(&cli.out)),
+        None if cli.out.exists() && !cli.overwrite => {
+            return Err((
+                2,
+                format!(
+                    "{} exists: pass --overwrite to replace it, or another --out",
+                    cli.out.display()
+                ),
+            ));
+        }
+        None => None,
+    };
     rt::signals::install(rt::signals::Handlers {
         export_on_sigusr1: false,
         restart_interrupted_calls: true,
@@ -133,7 +150,6 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
     );
     let started_ns = monotonic_ns();
     let session = session_metadata(cli, started_ns);
-    let mut index = cli.split_s.map(|_| 1u32);
     let mut part =
         Part::create(&cli.out, index, &session, started_ns).map_err(|e| (EXIT_DISK, e))?;
     let mut finished_bytes = 0u64;
@@ -191,7 +207,7 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
         }
         std::thread::sleep(POLL);
     };
-    conclude(cli, end, part, files, finished_bytes, &tally)
+    conclude(cli, started_ns, end, part, files, finished_bytes, &tally)
 }
 
 /// Why the loop ended.
@@ -204,6 +220,7 @@ enum Ending {
 
 fn conclude(
     cli: &Cli,
+    started_ns: u64,
     end: Ending,
     part: Part,
     mut files: Vec<PathBuf>,
@@ -227,6 +244,10 @@ fn conclude(
     };
     let mut summary = tally.entries();
     summary.insert("ended".into(), reason.clone());
+    let elapsed_s = monotonic_ns().saturating_sub(started_ns) as f64 * 1e-9;
+    let cpu_s = own_cpu_s();
+    summary.insert("elapsed_s".into(), format!("{elapsed_s:.3}"));
+    summary.insert("cpu_s".into(), format!("{cpu_s:.3}"));
     let path = part.path.clone();
     let bytes = match end {
         // The writer is broken: what is on disk stays as it is.
@@ -379,6 +400,18 @@ fn hostname() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
         .map(|s| s.trim().to_owned())
         .unwrap_or_else(|_| "unknown".to_owned())
+}
+
+/// The CPU time this process has used, user and system [s].
+fn own_cpu_s() -> f64 {
+    // SAFETY: getrusage fills the zeroed struct for this process.
+    let usage = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut u);
+        u
+    };
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    s(usage.ru_utime) + s(usage.ru_stime)
 }
 
 /// nice 10: the recorder yields the CPU to tendond and the device.

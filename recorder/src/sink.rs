@@ -69,6 +69,34 @@ pub fn part_path(out: &Path, index: Option<u32>) -> PathBuf {
     out.with_file_name(format!("{stem}-{index:04}.mcap"))
 }
 
+/// The index after the highest `stem-NNNN.mcap` already beside `out` (1
+/// when there is none): a restarted recorder goes on, never over a file.
+pub fn next_part_index(out: &Path) -> u32 {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "session".to_owned());
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let prefix = format!("{stem}-");
+    let highest = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.strip_prefix(&prefix)?
+                .strip_suffix(".mcap")?
+                .parse::<u32>()
+                .ok()
+        })
+        .max()
+        .unwrap_or(0);
+    highest.saturating_add(1)
+}
+
 /// Bytes free for an unprivileged writer on the file system of `path`.
 pub fn free_bytes(path: &Path) -> std::io::Result<u64> {
     use std::os::unix::ffi::OsStrExt;
@@ -101,6 +129,24 @@ mod tests {
             part_path(out, Some(3)),
             Path::new("/data/s1/session-0003.mcap")
         );
+    }
+
+    #[test]
+    fn rolling_files_go_on_after_those_already_there() {
+        let dir = std::env::temp_dir().join(format!("tendon-record-parts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("session.mcap");
+        assert_eq!(next_part_index(&out), 1);
+        for name in [
+            "session-0001.mcap",
+            "session-0007.mcap",
+            "other-0009.mcap",
+            "session-x.mcap",
+        ] {
+            std::fs::write(dir.join(name), b"").unwrap();
+        }
+        assert_eq!(next_part_index(&out), 8);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

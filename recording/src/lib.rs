@@ -18,6 +18,8 @@
 mod csv;
 mod error;
 mod file;
+#[doc(hidden)]
+pub mod fuzzing;
 mod mapping;
 pub mod session;
 

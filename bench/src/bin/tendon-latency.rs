@@ -74,6 +74,10 @@ struct Cli {
     /// plant's core at nice 10, as the device's units place the bridge.
     #[arg(long, value_enum, value_name = "VIEW")]
     watch: Option<bench::latency::watch::WatchMode>,
+    /// Run `tendon-record` beside the measured run (not the warm-up), into
+    /// OUT/session.mcap, on the plant's core at nice 10 as its unit places it.
+    #[arg(long)]
+    record: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -486,9 +490,16 @@ fn run_service(cli: &Cli, setup: &Setup) -> Result<ServiceRun, String> {
             .watch
             .map(|mode| bench::latency::watch::start(mode, bin, instance, out, cli.plant_cpu))
             .transpose()?;
+        let recorder = cli
+            .record
+            .then(|| bench::latency::recorder::start(bin, instance, out, cli.plant_cpu))
+            .transpose()?;
         let measured = run_plant(cli, bin, instance, cli.duration_s, &summary, Some(&hgrm));
         if let Some(v) = view {
             eprintln!("{}", v.stop());
+        }
+        if let Some(r) = recorder {
+            eprintln!("{}", r.stop());
         }
         measured
     })();

@@ -5,6 +5,7 @@
 pub mod floor;
 pub mod plot;
 pub mod record;
+pub mod recorder;
 pub mod watch;
 
 /// One stage's figures in µs, the DESIGN's columns (and the mean): the

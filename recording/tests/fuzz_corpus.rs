@@ -1,0 +1,18 @@
+//! Every file of the committed `replay_session` fuzz corpus through the
+//! fuzz target's checks: the stable, deterministic part of the fuzzing.
+
+#[test]
+fn every_file_of_the_replay_session_corpus_keeps_the_invariants() {
+    let mut accepted = 0;
+    for bytes in testkit::corpus::corpus_files("replay_session") {
+        recording::fuzzing::check_session(&bytes);
+        accepted += usize::from(
+            recording::session::read_sensor_rows(&bytes, &recording::Mapping::device(), 100_000)
+                .is_ok(),
+        );
+    }
+    assert!(
+        accepted >= 1,
+        "only {accepted} accepted sessions in the corpus"
+    );
+}
