@@ -110,19 +110,7 @@ struct End {
 
 fn record(cli: &Cli) -> Result<End, (u8, String)> {
     let names = ServiceNames::new(&cli.instance).map_err(|e| (2, format!("--instance: {e}")))?;
-    let mut index = match cli.split_s {
-        Some(_) => Some(sink::next_part_index(&cli.out)),
-        None if cli.out.exists() && !cli.overwrite => {
-            return Err((
-                2,
-                format!(
-                    "{} exists: pass --overwrite to replace it, or another --out",
-                    cli.out.display()
-                ),
-            ));
-        }
-        None => None,
-    };
+    let index = first_index(cli)?;
     rt::signals::install(rt::signals::Handlers {
         export_on_sigusr1: false,
         restart_interrupted_calls: true,
@@ -141,19 +129,13 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
         .map_err(|e| (EXIT_OPEN, format!("instance `{}`: {e}", cli.instance)))?;
     let settings = settings::Settings::spawn(cli.instance.clone(), ipc.clone())
         .map_err(|e| (EXIT_OPEN, format!("cannot start the settings thread: {e}")))?;
-    let mut configuration: Option<BTreeMap<String, String>> = None;
-
     eprintln!(
         "tendon-record: recording instance `{}` into {}",
         cli.instance,
         cli.out.display()
     );
     let started_ns = monotonic_ns();
-    let session = session_metadata(cli, started_ns);
-    let mut part =
-        Part::create(&cli.out, index, &session, started_ns).map_err(|e| (EXIT_DISK, e))?;
-    let mut finished_bytes = 0u64;
-    let mut files = Vec::new();
+    let mut files = Files::start(cli, index, started_ns)?;
     let mut tally = Tally::default();
     let mut next_housekeeping_ns = 0;
     let duration_ns = cli.duration_s.map(|s| (s * 1e9) as u64);
@@ -167,47 +149,103 @@ fn record(cli: &Cli) -> Result<End, (u8, String)> {
         if duration_ns.is_some_and(|d| now.saturating_sub(started_ns) >= d) {
             break Ending::Asked("--duration-s".to_owned());
         }
-        if let Err(e) = drain(&mut subs, &mut part, &mut tally) {
-            break Ending::WriteFailed(e);
-        }
-        if let Err(e) = take_settings(&settings, &mut configuration, &mut part, &mut tally) {
+        let written = drain(&mut subs, &mut files.part, &mut tally).and_then(|()| {
+            take_settings(
+                &settings,
+                &mut files.configuration,
+                &mut files.part,
+                &mut tally,
+            )
+        });
+        if let Err(e) = written {
             break Ending::WriteFailed(e);
         }
         if now >= next_housekeeping_ns {
             next_housekeeping_ns = now + HOUSEKEEPING_NS;
             subs.attach_telemetry(&node);
             subs.drain_wakeups();
-            match sink::free_bytes(&part.path) {
-                Ok(free) if free < DISK_RESERVE_BYTES => {
-                    break Ending::DiskFull(free);
-                }
-                _ => {}
+            if let Ok(free) = sink::free_bytes(&files.part.path)
+                && free < DISK_RESERVE_BYTES
+            {
+                break Ending::DiskFull(free);
             }
         }
         if let Some(limit) = limit_bytes
-            && finished_bytes + part.size() + WRITE_CHUNK_BYTES + SUMMARY_BYTES > limit
+            && files.bytes() + WRITE_CHUNK_BYTES + SUMMARY_BYTES > limit
         {
             break Ending::SizeLimit(limit);
         }
-        if let (Some(split_s), Some(i)) = (cli.split_s, index)
-            && now.saturating_sub(part.started_ns) as f64 >= split_s * 1e9
+        if let Some(split_s) = cli.split_s
+            && now.saturating_sub(files.part.started_ns) as f64 >= split_s * 1e9
         {
-            index = Some(i + 1);
-            let mut next =
-                Part::create(&cli.out, index, &session, now).map_err(|e| (EXIT_DISK, e))?;
-            if let Some(c) = &configuration {
-                next.writer
-                    .metadata(CONFIGURATION_METADATA, c.clone())
-                    .map_err(|e| (EXIT_DISK, e.to_string()))?;
-            }
-            let done = std::mem::replace(&mut part, next);
-            let path = done.path.clone();
-            finished_bytes += done.finish(tally.entries()).map_err(|e| (EXIT_DISK, e))?;
-            files.push(path);
+            files.roll(cli, now, &tally)?;
         }
         std::thread::sleep(POLL);
     };
-    conclude(cli, started_ns, end, part, files, finished_bytes, &tally)
+    conclude(cli, started_ns, end, files, &tally)
+}
+
+/// The first file's index: `None` for one file (which must not exist
+/// unless `--overwrite`), else the one after the files already there.
+fn first_index(cli: &Cli) -> Result<Option<u32>, (u8, String)> {
+    match cli.split_s {
+        Some(_) => Ok(Some(sink::next_part_index(&cli.out))),
+        None if cli.out.exists() && !cli.overwrite => Err((
+            2,
+            format!(
+                "{} exists: pass --overwrite to replace it, or another --out",
+                cli.out.display()
+            ),
+        )),
+        None => Ok(None),
+    }
+}
+
+/// The files of the recording: the one being written and those finished.
+struct Files {
+    part: Part,
+    index: Option<u32>,
+    session: BTreeMap<String, String>,
+    configuration: Option<BTreeMap<String, String>>,
+    finished: Vec<PathBuf>,
+    finished_bytes: u64,
+}
+
+impl Files {
+    fn start(cli: &Cli, index: Option<u32>, now: u64) -> Result<Self, (u8, String)> {
+        let session = session_metadata(cli, now);
+        let part = Part::create(&cli.out, index, &session, now).map_err(|e| (EXIT_DISK, e))?;
+        Ok(Self {
+            part,
+            index,
+            session,
+            configuration: None,
+            finished: Vec::new(),
+            finished_bytes: 0,
+        })
+    }
+
+    /// Bytes of every file so far.
+    fn bytes(&self) -> u64 {
+        self.finished_bytes + self.part.size()
+    }
+
+    /// Finishes the file being written and starts the next, with the
+    /// session's metadata and tendond's configuration again.
+    fn roll(&mut self, cli: &Cli, now: u64, tally: &Tally) -> Result<(), (u8, String)> {
+        self.index = self.index.map(|i| i + 1);
+        let mut next =
+            Part::create(&cli.out, self.index, &self.session, now).map_err(|e| (EXIT_DISK, e))?;
+        if let Some(c) = &self.configuration {
+            next.writer
+                .metadata(CONFIGURATION_METADATA, c.clone())
+                .map_err(|e| (EXIT_DISK, e.to_string()))?;
+        }
+        let done = std::mem::replace(&mut self.part, next);
+        self.finished.push(done.path.clone());
+        self.finished_bytes += done.finish(tally.entries()).map_err(|e| (EXIT_DISK, e))?;
+        Ok(())
+    }
 }
 
 /// Why the loop ended.
@@ -222,11 +260,15 @@ fn conclude(
     cli: &Cli,
     started_ns: u64,
     end: Ending,
-    part: Part,
-    mut files: Vec<PathBuf>,
-    finished_bytes: u64,
+    files: Files,
     tally: &Tally,
 ) -> Result<End, (u8, String)> {
+    let Files {
+        part,
+        finished: mut files,
+        finished_bytes,
+        ..
+    } = files;
     let (code, reason) = match &end {
         Ending::Asked(what) => (0, format!("ended by {what}")),
         Ending::DiskFull(free) => (
