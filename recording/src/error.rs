@@ -44,6 +44,12 @@ pub enum RecordingError {
         "line {line}: more than {max_rows} rows; a recording holds at most {max_rows} (4 h at 4 kHz)"
     )]
     TooManyRows { line: usize, max_rows: usize },
+    #[error("line {line}: {reason}")]
+    Storage { line: usize, reason: String },
+    #[error("no column `{names}` in {files}")]
+    NoField { names: String, files: String },
+    #[error("the files share no span of time")]
+    NoOverlap,
     #[error("not a readable MCAP file: {0}")]
     Mcap(String),
     #[error("no messages on /tendon/sensor (a session file's samples)")]

@@ -20,14 +20,19 @@ mod error;
 mod file;
 #[doc(hidden)]
 pub mod fuzzing;
+pub mod join;
 mod mapping;
+mod series;
 pub mod session;
+mod sto;
 
 pub use csv::{MAX_ROWS, MAX_SPAN_S, parse, parse_at_most};
 pub use error::RecordingError;
-pub use file::{Trace, TraceError, read_trace};
+pub use file::{Trace, TraceError, read_trace, read_traces};
 pub use mapping::{Field, Mapping};
 pub use measurement::Measurement;
+pub use series::Series;
+pub use sto::parse_storage;
 
 /// One recorded sample: its fields as a [`Measurement`] (its `time_s` is
 /// the recording's time column), and the line it was read from, for the

@@ -33,6 +33,36 @@ impl Field {
         Field::CommandedActuatorForce,
     ];
 
+    /// The names `--column` knows, each with its field (`excitation` and
+    /// `actuator_force_n` as they are read today).
+    pub const NAMES: [&'static str; 10] = [
+        "t_s",
+        "measured_excitation",
+        "excitation",
+        "activation",
+        "tendon_force_n",
+        "mtu_length_m",
+        "mtu_velocity_mps",
+        "applied_actuator_force_n",
+        "actuator_force_n",
+        "commanded_actuator_force_n",
+    ];
+
+    /// The field a `--column` name stands for.
+    pub fn named(name: &str) -> Option<Field> {
+        Some(match name {
+            "t_s" => Field::Time,
+            "measured_excitation" | "excitation" => Field::Excitation,
+            "activation" => Field::Activation,
+            "tendon_force_n" => Field::TendonForce,
+            "mtu_length_m" => Field::MtuLength,
+            "mtu_velocity_mps" => Field::MtuVelocity,
+            "applied_actuator_force_n" | "actuator_force_n" => Field::ActuatorForce,
+            "commanded_actuator_force_n" => Field::CommandedActuatorForce,
+            _ => return None,
+        })
+    }
+
     /// Whether a recording may lack the field.
     pub fn optional(self) -> bool {
         matches!(self, Field::Activation | Field::CommandedActuatorForce)
@@ -81,6 +111,39 @@ impl Mapping {
     pub fn with(mut self, field: Field, names: &[&str]) -> Self {
         self.names[field.index()] = names.iter().map(|s| (*s).to_owned()).collect();
         self
+    }
+
+    /// The mapping of an OpenSim Storage file: its `time` column, the
+    /// device's names for the rest.
+    pub fn storage() -> Self {
+        Self::device().with(Field::Time, &["time"])
+    }
+
+    /// This mapping with `--column FIELD=NAME` options over it: each field
+    /// named is read from the columns its options give, in their order.
+    pub fn with_columns(mut self, options: &[String]) -> Result<Self, String> {
+        let mut given: Vec<(Field, Vec<String>)> = Vec::new();
+        for option in options {
+            let (field, name) = option
+                .split_once('=')
+                .map(|(f, n)| (f.trim(), n.trim()))
+                .filter(|(f, n)| !f.is_empty() && !n.is_empty())
+                .ok_or_else(|| format!("`{option}`: expected FIELD=NAME"))?;
+            let field = Field::named(field).ok_or_else(|| {
+                format!(
+                    "`{option}`: `{field}` is not a field; the fields are {}",
+                    Field::NAMES.join(", ")
+                )
+            })?;
+            match given.iter_mut().find(|(f, _)| *f == field) {
+                Some((_, names)) => names.push(name.to_owned()),
+                None => given.push((field, vec![name.to_owned()])),
+            }
+        }
+        for (field, names) in given {
+            self.names[field.index()] = names;
+        }
+        Ok(self)
     }
 
     /// The column names that hold `field`, in the order they are tried.

@@ -1,4 +1,4 @@
-//! `tendon-replay --trace FILE.csv|FILE.mcap --out COMMANDS.csv`: a recorded session
+//! `tendon-replay --trace FILE [--trace FILE2 …] --out COMMANDS.csv`: a recorded session
 //! replayed through tendond as a device driver would (through the device
 //! link), writing what tendond commanded at every decision tick. Open loop:
 //! the recorded person does not react to the commands.
@@ -26,9 +26,12 @@ const WAIT_CONTROLLER: Duration = Duration::from_secs(20);
 #[derive(Debug, Parser)]
 #[command(name = "tendon-replay", version)]
 struct Cli {
-    /// The recording: CSV (docs/drivers.md gives the columns; `plant-sim simulate --trace` writes one) or an MCAP session of `tendon-record` (docs/recordings.md).
-    #[arg(long, value_name = "FILE.csv|FILE.mcap")]
-    trace: PathBuf,
+    /// The recording: CSV (docs/drivers.md gives the columns; `plant-sim simulate --trace` writes one), an MCAP session of `tendon-record`, or an OpenSim Storage file (.sto, .mot). Several are joined on time (docs/recordings.md).
+    #[arg(long, value_name = "FILE", required = true)]
+    trace: Vec<PathBuf>,
+    /// Read FIELD from the file's column NAME (repeatable): t_s, measured_excitation, activation, tendon_force_n, mtu_length_m, mtu_velocity_mps, applied_actuator_force_n, commanded_actuator_force_n.
+    #[arg(long, value_name = "FIELD=NAME")]
+    column: Vec<String>,
     /// Where to write one line per decision tick.
     #[arg(long, value_name = "COMMANDS.csv")]
     out: PathBuf,
@@ -62,13 +65,10 @@ fn link_config() -> LinkConfig {
 
 fn run(cli: &Cli) -> Result<(), (u8, String)> {
     let input = |m: String| (EXIT_INPUT, m);
-    let trace = recording::read(&cli.trace).map_err(|e| input(e.to_string()))?;
+    let paths: Vec<&std::path::Path> = cli.trace.iter().map(PathBuf::as_path).collect();
+    let trace = recording::read(&paths, &cli.column).map_err(|e| input(e.to_string()))?;
     if let Some(session) = &trace.session {
-        eprintln!(
-            "tendon-replay: {}: {}",
-            cli.trace.display(),
-            session.describe()
-        );
+        eprintln!("tendon-replay: {}", session.describe());
     }
     let rows = trace.rows;
     if let Some(name) = &cli.instance {

@@ -12,10 +12,15 @@ pub fn parse(text: &str) -> Result<Vec<Row>, RecordingError> {
     ::recording::parse(text, &Mapping::device())
 }
 
-/// Reads the recording at `path`: a CSV trace, or an MCAP session (its
-/// sensor channel) of `tendon-record` or `plant-sim simulate --trace x.mcap`.
-pub fn read(path: &std::path::Path) -> Result<::recording::Trace, ::recording::TraceError> {
-    ::recording::read_trace(path, &Mapping::device())
+/// Reads the recordings at `paths` (a CSV trace, an MCAP session of
+/// `tendon-record` or `plant-sim simulate --trace x.mcap`, an OpenSim
+/// Storage file; several are joined on time), with `--column FIELD=NAME`
+/// options `columns`.
+pub fn read(
+    paths: &[&std::path::Path],
+    columns: &[String],
+) -> Result<::recording::Trace, ::recording::TraceError> {
+    ::recording::read_traces(paths, columns)
 }
 
 /// The recording held at a fixed sample period: sample n is the last row at

@@ -207,9 +207,22 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
             "not an MCAP file".to_owned(),
             "not a readable MCAP file",
         ),
+        (
+            "sto",
+            "version=1\nendheader\ntime\tF\n0\t1500\n0.001\tz\n".to_owned(),
+            "sto.sto: line 5: column `F`: `z` is not a finite number",
+        ),
+        (
+            "mot",
+            "version=1\nendheader\ntime\tF\n0\t1500\n".to_owned(),
+            "no column `measured_excitation` or `excitation` in",
+        ),
     ];
     for (name, text, want) in cases {
-        let extension = if name == "mcap" { "mcap" } else { "csv" };
+        let extension = match name {
+            "mcap" | "sto" | "mot" => name,
+            _ => "csv",
+        };
         let path = s.dir().join(format!("{name}.{extension}"));
         std::fs::write(&path, text).unwrap();
         let out = s.dir().join(format!("{name}-out.csv"));
@@ -224,6 +237,26 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
             !out.exists(),
             "{name}: nothing is written for a bad recording"
         );
+    }
+    let path = s.dir().join("columns.csv");
+    let out = s.dir().join("columns-out.csv");
+    std::fs::write(&path, format!("{header}\n{good}\n")).unwrap();
+    for (column, want) in [
+        ("force", "expected FIELD=NAME"),
+        (
+            "tendon_force=F",
+            "`tendon_force` is not a field; the fields are t_s,",
+        ),
+    ] {
+        let run = s.replay(&[
+            "--trace",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--column",
+            column,
+        ]);
+        assert_refused(&run, column, want);
     }
 }
 

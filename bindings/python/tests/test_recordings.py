@@ -2,6 +2,7 @@
 (docs/recordings.md's example), and replayed from the MCAP file and from
 the CSV the example made of it: the same commands, bit for bit."""
 
+import csv
 import json
 import signal
 import subprocess
@@ -37,10 +38,12 @@ def record_session(box: Sandbox, out, summary):
     return json.loads(summary.read_text())
 
 
-def replay(trace, out):
+def replay(trace, out, columns=()):
     box = Sandbox("rreplay")
     try:
-        done = box.run([str(program("tendon-replay")), "--trace", str(trace), "--out", str(out)])
+        options = [arg for c in columns for arg in ("--column", c)]
+        done = box.run([str(program("tendon-replay")), "--trace", str(trace), "--out", str(out)]
+                       + options)
         assert done.returncode == 0, done.stderr
     finally:
         box.clean()
@@ -78,3 +81,45 @@ def test_a_recording_reads_in_python_and_replays_as_its_csv(sandbox, tmp_path):
     from_csv = replay(csv_path, tmp_path / "commands-csv.csv")
     assert len(from_mcap.splitlines()) == SESSION_S * 100 + 1
     assert from_mcap == from_csv
+
+    # The same session as an OpenSim Storage file with a lab's own labels.
+    sto = tmp_path / "session.sto"
+    write_storage(csv_path, sto, every=1)
+    from_sto = replay(sto, tmp_path / "commands-sto.csv", STO_COLUMNS)
+    assert from_sto == from_mcap
+
+    # At 100 Hz, interpolated onto the 1 kHz clock: close to the 1 kHz file
+    # (docs/recordings.md gives the bound).
+    slow = tmp_path / "session-100hz.sto"
+    write_storage(csv_path, slow, every=10)
+    from_slow = replay(slow, tmp_path / "commands-100hz.csv", STO_COLUMNS)
+    exact, interpolated = forces(from_mcap), forces(from_slow)
+    assert len(interpolated) == len(exact)
+    errors = [a - b for a, b in zip(interpolated, exact)]
+    rms = (sum(e * e for e in errors) / len(errors)) ** 0.5
+    assert max(abs(e) for e in errors) <= 25.0 and rms <= 5.0, (max(errors), rms)
+
+
+def forces(commands: bytes):
+    return [float(row["actuator_force_n"]) for row in csv.DictReader(commands.decode().splitlines())]
+
+
+# The Storage file's labels for the CSV's columns, and the --column options
+# that read them.
+STO_LABELS = {"t_s": "time", "measured_excitation": "EMG_soleus_env",
+              "activation": "soleus_activation", "tendon_force_n": "achilles_force",
+              "mtu_length_m": "soleus_mtu_length", "mtu_velocity_mps": "soleus_mtu_speed",
+              "applied_actuator_force_n": "exo_force"}
+STO_COLUMNS = [f"{field}={label}" for field, label in STO_LABELS.items() if field != "t_s"]
+
+
+def write_storage(csv_path, sto, every):
+    """The CSV's rows (every `every`-th) as an OpenSim Storage file, version 1."""
+    with open(csv_path) as f:
+        rows = list(csv.DictReader(f))[::every]
+    with open(sto, "w") as out:
+        out.write(f"session\nversion=1\nnRows={len(rows)}\nnColumns={len(STO_LABELS)}\n"
+                  "inDegrees=no\nendheader\n")
+        out.write("\t".join(STO_LABELS.values()) + "\n")
+        for row in rows:
+            out.write("\t".join(row[field] for field in STO_LABELS) + "\n")
