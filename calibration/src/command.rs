@@ -14,9 +14,12 @@ use std::time::Instant;
 
 #[derive(Debug, Clone, Args)]
 pub struct CalibrateArgs {
-    /// The recorded session, in the trace format of `simulate --trace` (t_s, excitation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n; other columns are ignored).
-    #[arg(long, value_name = "FILE.csv")]
-    pub trace: PathBuf,
+    /// The recorded session: the trace of `simulate --trace` (t_s, excitation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n; other columns are ignored), an MCAP session, or an OpenSim Storage file; several are joined on time (docs/recordings.md).
+    #[arg(long, value_name = "FILE", required = true)]
+    pub trace: Vec<PathBuf>,
+    /// Read FIELD from the file's column NAME (repeatable; docs/recordings.md).
+    #[arg(long, value_name = "FIELD=NAME")]
+    pub column: Vec<String>,
     /// Start values and every parameter the fit holds (TOML, the shape of deploy/params.toml; defaults to the reference set).
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
@@ -45,6 +48,8 @@ pub enum CommandError {
         path: String,
         source: std::io::Error,
     },
+    #[error(transparent)]
+    Read(#[from] recording::TraceError),
     #[error("{trace}: {source}")]
     Calibration {
         trace: String,
@@ -98,14 +103,19 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CommandError> {
         }
         None => Params::default(),
     };
-    let text = std::fs::read_to_string(&args.trace).map_err(CommandError::io(&args.trace))?;
-    let trace = args.trace.display().to_string();
+    let paths: Vec<&std::path::Path> = args.trace.iter().map(PathBuf::as_path).collect();
+    let read = recording::read_traces_with(&paths, &crate::trace::mapping(), &args.column)?;
+    let trace = paths
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(" + ");
     let in_trace = |source| CommandError::Calibration {
         trace: trace.clone(),
         source,
     };
     let began = Instant::now();
-    let recording = Recording::parse(&text).map_err(|e| in_trace(e.into()))?;
+    let recording = Recording::of_rows(&read.rows).map_err(|e| in_trace(e.into()))?;
     let calibration =
         calibrate(&recording, &start, args.max_iterations.into()).map_err(in_trace)?;
     let elapsed_s = began.elapsed().as_secs_f64();

@@ -47,12 +47,26 @@ pub enum TraceError {
 }
 
 /// Reads the recordings at `paths`, joined on time when there are several,
-/// with `--column FIELD=NAME` options `columns` over each format's names.
+/// with `--column FIELD=NAME` options `columns` over each format's names
+/// (the device's, [`Mapping::device`]).
 pub fn read_traces(paths: &[&Path], columns: &[String]) -> Result<Trace, TraceError> {
-    let device = Mapping::device()
+    read_traces_with(paths, &Mapping::device(), columns)
+}
+
+/// [`read_traces`] with `base` for the names of a CSV or MCAP file (a
+/// Storage file's time is its `time` column).
+pub fn read_traces_with(
+    paths: &[&Path],
+    base: &Mapping,
+    columns: &[String],
+) -> Result<Trace, TraceError> {
+    let device = base
+        .clone()
         .with_columns(columns)
         .map_err(TraceError::Column)?;
-    let storage = Mapping::storage()
+    let storage = base
+        .clone()
+        .with(Field::Time, &["time"])
         .with_columns(columns)
         .map_err(TraceError::Column)?;
     if let [path] = paths

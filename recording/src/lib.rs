@@ -28,7 +28,7 @@ mod sto;
 
 pub use csv::{MAX_ROWS, MAX_SPAN_S, parse, parse_at_most};
 pub use error::RecordingError;
-pub use file::{Trace, TraceError, read_trace, read_traces};
+pub use file::{Trace, TraceError, read_trace, read_traces, read_traces_with};
 pub use mapping::{Field, Mapping};
 pub use measurement::Measurement;
 pub use series::Series;

@@ -1,5 +1,6 @@
 //! The `tendon-study` binary as a user runs it: outputs, files, and refusals.
 
+use clap::Parser;
 use std::process::Output;
 use testkit::{Scratch, stderr};
 
@@ -88,4 +89,70 @@ fn validate_model_writes_the_report_and_the_figure() {
     assert!(md.contains("| rest"), "{md}");
     let png = std::fs::read(dir.dir().join("out/validation.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
+}
+
+/// An offline session of `hops` hops as MCAP, written by the simulator's
+/// own writer (`plant-sim simulate --trace x.mcap`).
+fn offline_session(s: &Scratch, name: &str) -> String {
+    let path = s.path(name);
+    let args = plant_sim::cli::Cli::try_parse_from([
+        "plant-sim",
+        "simulate",
+        "--amplitude",
+        "1",
+        "--period",
+        "0.4",
+        "--hops",
+        "2",
+        "--controller",
+        "nmpc",
+        "--trace",
+        &path,
+    ])
+    .unwrap();
+    plant_sim::cli::run(args).unwrap();
+    path
+}
+
+#[test]
+fn a_session_is_plotted_from_mcap_with_every_panel_and_from_csv_with_its_columns() {
+    let s = Scratch::new("tendon-study", "plot");
+    let session = offline_session(&s, "run.mcap");
+    let png = s.path("run.png");
+    let o = tendon_study(&["plot", "--trace", &session, "--out", &png]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(4 panels, 800 samples)"));
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+
+    let csv = s.path("run.csv");
+    std::fs::write(
+        &csv,
+        "t_s,excitation,tendon_force_n,mtu_length_m,mtu_velocity_mps,actuator_force_n\n\
+         0,0,1000,0.36,0,0\n0.001,0.1,1010,0.36,0.01,0\n0.002,0.2,1030,0.361,0.02,5\n",
+    )
+    .unwrap();
+    let o = tendon_study(&["plot", "--trace", &csv, "--out", &s.path("csv.png")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(3 panels, 3 samples)"));
+
+    for (args, mentions) in [
+        (
+            vec!["plot", "--trace", &png, "--out", &s.path("x.png")],
+            "unknown recording format",
+        ),
+        (
+            vec![
+                "plot",
+                "--trace",
+                &csv,
+                "--out",
+                &s.path("x.png"),
+                "--threshold-n",
+                "nan",
+            ],
+            "threshold-n",
+        ),
+    ] {
+        testkit::assert_refused(&tendon_study(&args), mentions, mentions);
+    }
 }

@@ -12,6 +12,7 @@
 //! size.
 
 mod reader;
+mod records;
 mod schema;
 mod writer;
 

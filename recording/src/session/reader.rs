@@ -55,7 +55,7 @@ pub fn read_sensor_rows(
     mapping: &Mapping,
     max_rows: usize,
 ) -> Result<(Vec<Row>, Recovered), RecordingError> {
-    let records = mcap::read::ChunkFlattener::new(bytes).map_err(mcap_error)?;
+    let records = super::records::Records::new(bytes);
     let mut channels: BTreeMap<u16, Channel> = BTreeMap::new();
     let mut recovered = Recovered::default();
     let mut rows: Vec<Row> = Vec::new();
@@ -122,7 +122,7 @@ pub fn read_channel(
     channel: Channel,
     max: usize,
 ) -> Result<Vec<Logged>, RecordingError> {
-    let records = mcap::read::ChunkFlattener::new(bytes).map_err(mcap_error)?;
+    let records = super::records::Records::new(bytes);
     let mut ids: Vec<u16> = Vec::new();
     let mut messages = Vec::new();
     for record in records {

@@ -3,6 +3,7 @@
 
 mod parallel;
 mod reproduce;
+mod session_plot;
 mod sweep;
 mod validate;
 
@@ -30,6 +31,8 @@ pub enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Fit a subject's body mass, lever ratio, F0, tendon slack length and tendon stiffness to a recorded session; report confidence intervals and write a parameter file (exit 3 when a fit does not converge).
     Calibrate(calibration::CalibrateArgs),
+    /// Draw the figure of a recorded session (any file the recording reader reads): tendon force and threshold, commanded and applied actuator force, measured and predicted excitation, mode, misses.
+    Plot(session_plot::PlotArgs),
 }
 
 /// Everything a study can fail with: what the plant's commands fail with
@@ -42,6 +45,8 @@ pub enum CliError {
     Plot(#[from] crate::plot::PlotError),
     #[error(transparent)]
     Calibrate(#[from] calibration::CommandError),
+    #[error(transparent)]
+    Recording(#[from] recording::TraceError),
 }
 
 impl From<plant_sim::simulate::ConditionError> for CliError {
@@ -85,6 +90,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::ValidateModel(args) => validate::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
         Command::Calibrate(args) => Ok(calibration::command::run(&args)?),
+        Command::Plot(args) => session_plot::run(&args),
     }
 }
 
@@ -99,7 +105,7 @@ pub fn main() -> ExitCode {
             ExitCode::from(match &e {
                 CliError::Plant(p) => p.exit_code(),
                 CliError::Calibrate(c) => c.exit_code(),
-                CliError::Plot(_) => 2,
+                CliError::Plot(_) | CliError::Recording(_) => 2,
             })
         }
     }
