@@ -64,15 +64,30 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
             source,
         })?;
     }
-    let rows = &trace.rows;
-    let t = |r: &recording::Row| r.measurement.time_s;
-    let series = |label: &str, points: Vec<(f64, f64)>, colour: usize, style: Style| Series {
+    let threshold_n = recorded.threshold_n.unwrap_or(args.threshold_n);
+    let figure = figure_of(&trace.rows, &recorded, threshold_n);
+    panels(&args.out, &figure, 1400, 300)?;
+    println!(
+        "plot: {} ({} panels, {} samples)",
+        args.out.display(),
+        figure.len(),
+        trace.rows.len()
+    );
+    Ok(())
+}
+
+fn series(label: &str, points: Vec<(f64, f64)>, colour: usize, style: Style) -> Series {
+    Series {
         label: label.to_owned(),
         points,
         colour: PALETTE[colour],
         style,
-    };
-    let threshold_n = recorded.threshold_n.unwrap_or(args.threshold_n);
+    }
+}
+
+/// The panels of `rows` and what the session file recorded beside them.
+fn figure_of(rows: &[recording::Row], recorded: &Recorded, threshold_n: f64) -> Vec<Panel> {
+    let t = |r: &recording::Row| r.measurement.time_s;
     let force: Vec<(f64, f64)> = rows
         .iter()
         .map(|r| (t(r), r.measurement.tendon_force_n))
@@ -135,14 +150,7 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
             .push(series("mode", recorded.mode.clone(), 2, Style::Line));
         figure.push(mode);
     }
-    panels(&args.out, &figure, 1400, 300)?;
-    println!(
-        "plot: {} ({} panels, {} samples)",
-        args.out.display(),
-        figure.len(),
-        rows.len()
-    );
-    Ok(())
+    figure
 }
 
 fn is_mcap(path: &Path) -> bool {
