@@ -311,7 +311,7 @@ fn conclude(
     Ok(End {
         code,
         message: format!(
-            "{reason}; {counts}; {bytes} bytes in {} file(s)",
+            "{reason}; {counts}; {bytes} bytes in {} file(s); {cpu_s:.2} s of CPU in {elapsed_s:.1} s",
             files.len()
         ),
     })
