@@ -28,17 +28,7 @@ pub fn check_session(bytes: &[u8]) {
     }
     for r in &rows {
         let m = &r.measurement;
-        for v in [
-            m.time_s,
-            m.tendon_force_n,
-            m.mtu_length_m,
-            m.mtu_velocity_mps,
-            m.activation,
-            m.excitation,
-            m.applied_actuator_force_n,
-        ] {
-            assert!(v.is_finite());
-        }
+        assert!(m.is_finite());
         assert!(m.time_s - first_s <= MAX_SPAN_S);
     }
     let _ = recovered.describe();

@@ -21,17 +21,7 @@ pub fn check_recording(text: &str) {
     assert!(!rows.is_empty());
     for r in &rows {
         let m = &r.measurement;
-        for v in [
-            m.time_s,
-            m.tendon_force_n,
-            m.mtu_length_m,
-            m.mtu_velocity_mps,
-            m.activation,
-            m.excitation,
-            m.applied_actuator_force_n,
-        ] {
-            assert!(v.is_finite(), "{r:?}");
-        }
+        assert!(m.is_finite(), "{r:?}");
     }
     assert!(
         rows.windows(2)
