@@ -12,7 +12,7 @@
 //! services could not be opened, 2 a bad command line, 3 the disk is full
 //! or a write failed, 4 the size limit (`--max-size-mb`) was reached. Every
 //! end but a write failure leaves a finished file; after a write failure,
-//! or a kill, the file reads up to its last complete chunk.
+//! or a kill, the file reads up to its last complete record.
 
 mod parts;
 mod settings;
@@ -281,7 +281,7 @@ fn conclude(
         ),
         Ending::WriteFailed(e) => (
             EXIT_DISK,
-            format!("a write failed ({e}): the file reads up to its last complete chunk"),
+            format!("a write failed ({e}): the file reads up to its last complete record"),
         ),
     };
     let mut summary = tally.entries();

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use crate::join::{Source, join};
 use crate::series::Series;
-use crate::session::{Recovered, read_sensor_rows};
+use crate::session::{Recovered, read_sensor_rows_from};
 use crate::sto::parse_storage;
 use crate::{Field, MAX_ROWS, Mapping, RecordingError, Row, parse};
 
@@ -177,8 +177,9 @@ pub fn read_trace(path: &Path, mapping: &Mapping) -> Result<Trace, TraceError> {
         .unwrap_or_default();
     match extension.as_str() {
         "mcap" => {
-            let bytes = std::fs::read(path).map_err(io)?;
-            let (rows, recovered) = read_sensor_rows(&bytes, mapping, MAX_ROWS).map_err(content)?;
+            let file = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?);
+            let (rows, recovered) =
+                read_sensor_rows_from(file, mapping, MAX_ROWS).map_err(content)?;
             Ok(Trace {
                 rows,
                 session: Some(recovered),

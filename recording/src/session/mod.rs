@@ -16,7 +16,9 @@ mod records;
 mod schema;
 mod writer;
 
-pub use reader::{Logged, Recovered, read_channel, read_sensor_rows};
+pub use reader::{
+    Logged, Recovered, read_channel, read_channel_from, read_sensor_rows, read_sensor_rows_from,
+};
 pub use schema::schema_of;
 pub use writer::{SessionWriter, WriteError, WriteOptions};
 

@@ -22,7 +22,7 @@ pub struct Recovered {
     /// parameters in force when the file began, where it answered.
     pub configuration: Option<BTreeMap<String, String>>,
     /// Why the file ends early, if it does: it was read up to its last
-    /// complete record (of a live recording, its last complete chunk).
+    /// complete record, inside the chunk it was writing included.
     pub truncated: Option<String>,
 }
 
@@ -37,7 +37,7 @@ impl Recovered {
             .collect();
         let end = match &self.truncated {
             Some(why) => {
-                format!("; the file is cut short ({why}): recovered up to its last complete chunk")
+                format!("; the file is cut short ({why}): read up to its last complete record")
             }
             None => String::new(),
         };
@@ -55,7 +55,16 @@ pub fn read_sensor_rows(
     mapping: &Mapping,
     max_rows: usize,
 ) -> Result<(Vec<Row>, Recovered), RecordingError> {
-    let records = super::records::Records::new(bytes);
+    read_sensor_rows_from(bytes, mapping, max_rows)
+}
+
+/// [`read_sensor_rows`] from a reader (a file, read as the records need it).
+pub fn read_sensor_rows_from(
+    source: impl std::io::Read,
+    mapping: &Mapping,
+    max_rows: usize,
+) -> Result<(Vec<Row>, Recovered), RecordingError> {
+    let records = super::records::Records::new(source);
     let mut channels: BTreeMap<u16, Channel> = BTreeMap::new();
     let mut recovered = Recovered::default();
     let mut rows: Vec<Row> = Vec::new();
@@ -122,7 +131,16 @@ pub fn read_channel(
     channel: Channel,
     max: usize,
 ) -> Result<Vec<Logged>, RecordingError> {
-    let records = super::records::Records::new(bytes);
+    read_channel_from(bytes, channel, max)
+}
+
+/// [`read_channel`] from a reader (a file, read as the records need it).
+pub fn read_channel_from(
+    source: impl std::io::Read,
+    channel: Channel,
+    max: usize,
+) -> Result<Vec<Logged>, RecordingError> {
+    let records = super::records::Records::new(source);
     let mut ids: Vec<u16> = Vec::new();
     let mut messages = Vec::new();
     for record in records {

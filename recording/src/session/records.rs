@@ -1,7 +1,10 @@
 //! The records of an MCAP file, those inside chunks included, read with a
 //! bound on every record: mcap's sans-io reader refuses a record longer
 //! than [`MAX_RECORD_BYTES`] before it buffers it, so no length a file
-//! claims can make the reader allocate beyond the bound.
+//! claims can make the reader allocate beyond the bound. The file is read
+//! as the reader asks for it, never whole.
+
+use std::io::Read;
 
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -10,16 +13,16 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 /// telemetry record is some 1.5 kB of JSON) or metadata record.
 pub const MAX_RECORD_BYTES: usize = 16 * 1024 * 1024;
 
-/// Every record of `buf` in file order, chunks opened.
-pub struct Records<'a> {
-    buf: &'a [u8],
+/// Every record of `source` in file order, chunks opened.
+pub struct Records<R: Read> {
+    source: R,
     reader: LinearReader,
 }
 
-impl<'a> Records<'a> {
-    pub fn new(buf: &'a [u8]) -> Self {
+impl<R: Read> Records<R> {
+    pub fn new(source: R) -> Self {
         Self {
-            buf,
+            source,
             reader: LinearReader::new_with_options(
                 LinearReaderOptions::default()
                     .with_emit_chunks(false)
@@ -29,17 +32,19 @@ impl<'a> Records<'a> {
     }
 }
 
-impl Iterator for Records<'_> {
+impl<R: Read> Iterator for Records<R> {
     type Item = mcap::McapResult<Record<'static>>;
 
     fn next(&mut self) -> Option<Self::Item> {
         while let Some(event) = self.reader.next_event() {
             match event {
                 Ok(LinearReadEvent::ReadRequest(need)) => {
-                    let n = need.min(self.buf.len());
-                    self.reader.insert(n).copy_from_slice(&self.buf[..n]);
-                    self.reader.notify_read(n);
-                    self.buf = &self.buf[n..];
+                    // The hint is bounded by the record limit.
+                    let buf = self.reader.insert(need);
+                    match read_up_to(&mut self.source, buf) {
+                        Ok(n) => self.reader.notify_read(n),
+                        Err(e) => return Some(Err(mcap::McapError::Io(e))),
+                    }
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
                     return Some(mcap::parse_record(opcode, data).map(Record::into_owned));
@@ -49,4 +54,19 @@ impl Iterator for Records<'_> {
         }
         None
     }
+}
+
+/// Fills as much of `buf` as `source` has, retrying interrupted reads;
+/// fewer bytes than asked only at the end of the file.
+fn read_up_to(source: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut filled = 0;
+    while filled < buf.len() {
+        match source.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
 }

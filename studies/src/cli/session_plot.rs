@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use figure::plot::{PALETTE, Panel, Series, Style, panels};
-use recording::session::{Channel, Logged, read_channel};
+use recording::session::{Channel, Logged, read_channel_from};
 
 use super::CliError;
 
@@ -58,11 +58,7 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
     let trace = recording::read_traces(&paths, &args.column)?;
     let mut recorded = Recorded::default();
     for path in paths.iter().filter(|p| is_mcap(p)) {
-        let bytes = std::fs::read(path).map_err(CliError::io(path))?;
-        recorded = recorded_of(&bytes).map_err(|source| recording::TraceError::Content {
-            path: path.display().to_string(),
-            source,
-        })?;
+        recorded = recorded_of(path)?;
     }
     let threshold_n = recorded.threshold_n.unwrap_or(args.threshold_n);
     let figure = figure_of(&trace.rows, &recorded, threshold_n);
@@ -166,17 +162,26 @@ fn force_at(force: &[(f64, f64)], t_s: f64) -> f64 {
     force.get(i).map_or(f64::NAN, |p| p.1)
 }
 
-/// The commands, modes, predictions and misses of an MCAP session, each at
-/// the plant time of the sample it answered.
-fn recorded_of(bytes: &[u8]) -> Result<Recorded, recording::RecordingError> {
+/// The commands, modes, predictions and misses of the MCAP session at
+/// `path`, each at the plant time of the sample it answered.
+fn recorded_of(path: &Path) -> Result<Recorded, CliError> {
+    let read = |channel| -> Result<Vec<Logged>, CliError> {
+        let file = std::fs::File::open(path).map_err(CliError::io(path))?;
+        read_channel_from(std::io::BufReader::new(file), channel, MAX_MESSAGES).map_err(|source| {
+            CliError::Recording(recording::TraceError::Content {
+                path: path.display().to_string(),
+                source,
+            })
+        })
+    };
     let number = |m: &Logged, k: &str| m.1.get(k).and_then(serde_json::Value::as_f64);
-    let sensor = read_channel(bytes, Channel::Sensor, MAX_MESSAGES)?;
+    let sensor = read(Channel::Sensor)?;
     let plant_time: HashMap<u64, f64> = sensor
         .iter()
         .filter_map(|m| Some((m.1.get("sequence")?.as_u64()?, number(m, "plant_time_s")?)))
         .collect();
     let mut r = Recorded::default();
-    for c in read_channel(bytes, Channel::Command, MAX_MESSAGES)? {
+    for c in read(Channel::Command)? {
         let seq =
             c.1.get("answers_sequence")
                 .and_then(serde_json::Value::as_u64);
@@ -190,7 +195,7 @@ fn recorded_of(bytes: &[u8]) -> Result<Recorded, recording::RecordingError> {
             r.mode.push((t, m));
         }
     }
-    for rec in read_channel(bytes, Channel::Telemetry, MAX_MESSAGES)? {
+    for rec in read(Channel::Telemetry)? {
         let o = &rec.1;
         let sample_t = o
             .get("sample")
