@@ -116,16 +116,20 @@ fn every_end_of_a_recording_leaves_a_file_the_readers_open() {
     let mut kill = rig.recorder("kill", &files[1], &[]);
     let mut limit = rig.recorder("limit", &files[2], &["--max-size-mb", "1"]);
     let mut full = rig.recorder("full", &files[3], &[]);
+    let rolling = rig.path("rolling.mcap");
+    let mut split = rig.recorder("split", &rolling, &["--split-s", "1.5"]);
     let mut args = PLANT_RT.to_vec();
     args.extend(["--duration-s", "12"]);
     let mut plant = rig.plant("p", &args);
 
-    std::thread::sleep(Duration::from_secs(3));
+    std::thread::sleep(Duration::from_secs(4));
+    split.signal(libc::SIGTERM).unwrap();
     term.signal(libc::SIGTERM).unwrap();
     kill.signal(libc::SIGKILL).unwrap();
     let limit_end = limit.wait_timeout(Duration::from_secs(30));
     let full_end = full.wait_timeout(Duration::from_secs(30));
     rig.expect_success(&mut term, Duration::from_secs(5));
+    rig.expect_success(&mut split, Duration::from_secs(5));
     rig.expect_success(&mut plant, Duration::from_secs(60));
     rig.stop_ok(&mut tendond);
     let _ = kill.wait_timeout(Duration::from_secs(5));
@@ -145,6 +149,30 @@ fn every_end_of_a_recording_leaves_a_file_the_readers_open() {
     let size = std::fs::metadata(&files[2]).unwrap().len();
     assert!(size <= 1_000_000, "{size} bytes over a 1 MB limit");
     assert!(read(&files[2]).session.unwrap().truncated.is_none());
+
+    // Rolling files: each finished, each with tendond's configuration, and
+    // together every sample the recorder counted.
+    let parts: Vec<std::path::PathBuf> = (1..=9)
+        .map(|i| rig.path(&format!("rolling-{i:04}.mcap")))
+        .filter(|p| p.exists())
+        .collect();
+    assert!(parts.len() >= 3, "{parts:?}");
+    let mut samples = 0;
+    for part in &parts {
+        let session = read(part).session.unwrap();
+        assert!(
+            session.truncated.is_none() && session.summary.is_some(),
+            "{part:?}"
+        );
+        assert!(session.configuration.is_some(), "{part:?}");
+        samples += session.messages[0];
+    }
+    let split_summary = rig.recorder_summary("split");
+    assert_eq!(samples, count(&split_summary, "messages /tendon/sensor"));
+    assert_eq!(
+        split_summary["files"].as_array().map(Vec::len),
+        Some(parts.len())
+    );
 
     assert_eq!(full_end.and_then(|s| s.code()), Some(3), "{}", rig.logs());
     let full_file = read(&files[3]).session.unwrap();
