@@ -3,7 +3,8 @@
 # lints of its Rust layer, then a fresh venv with the pinned test tools, the
 # package installed from this folder as a lab installs it, and pytest (the
 # envelope against SciPy, hostile use, both examples driving a real tendond
-# against tendon-replay, a tendon-record session read with Python's mcap). Nothing of the main workspace's build can be
+# against tendon-replay, a tendon-record session read with Python's mcap, a
+# C3D file written by ezc3d and read back). Nothing of the main workspace's build can be
 # reused (PyO3's macros need other features of syn, which every derive
 # macro and so iceoryx2 depend on), so the package is built once, as a lab
 # builds it: the release profile of bindings/python/Cargo.toml, into

@@ -14,12 +14,18 @@ use std::time::Instant;
 
 #[derive(Debug, Clone, Args)]
 pub struct CalibrateArgs {
-    /// The recorded session: the trace of `simulate --trace` (t_s, excitation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n; other columns are ignored), an MCAP session, or an OpenSim Storage file; several are joined on time (docs/recordings.md).
+    /// The recorded session: the trace of `simulate --trace` (t_s, excitation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n; other columns are ignored), an MCAP session, an OpenSim Storage file, or a C3D file; several are joined on time (docs/recordings.md).
     #[arg(long, value_name = "FILE", required = true)]
     pub trace: Vec<PathBuf>,
     /// Read FIELD from the file's column NAME (repeatable; docs/recordings.md).
     #[arg(long, value_name = "FIELD=NAME")]
     pub column: Vec<String>,
+    /// Make the measured excitation from this raw EMG channel (a C3D analog label; another file's column is read in mV) with the device's envelope chain, DEVICE.md's defaults; needs --mvc-mv.
+    #[arg(long, value_name = "NAME")]
+    pub emg_column: Option<String>,
+    /// The subject's MVC envelope [mV] that normalises --emg-column.
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    pub mvc_mv: Option<f64>,
     /// Start values and every parameter the fit holds (TOML, the shape of deploy/params.toml; defaults to the reference set).
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
@@ -104,7 +110,10 @@ pub fn run(args: &CalibrateArgs) -> Result<(), CommandError> {
         None => Params::default(),
     };
     let paths: Vec<&std::path::Path> = args.trace.iter().map(PathBuf::as_path).collect();
-    let read = recording::read_traces_with(&paths, &crate::trace::mapping(), &args.column)?;
+    let emg = recording::EmgColumn::from_options(args.emg_column.as_deref(), args.mvc_mv)
+        .map_err(recording::TraceError::EmgOptions)?;
+    let read =
+        recording::read_recordings(&paths, &crate::trace::mapping(), &args.column, emg.as_ref())?;
     let trace = paths
         .iter()
         .map(|p| p.display().to_string())

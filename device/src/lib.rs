@@ -37,7 +37,9 @@ pub mod check;
 pub mod config_check;
 pub mod core;
 pub mod counters;
-pub mod emg;
+/// The raw EMG envelope chain (DEVICE.md), a crate of its own so that the
+/// recording reader runs it without this crate's IPC.
+pub use emg_envelope as emg;
 pub mod gate;
 pub mod link;
 pub mod watchdog;

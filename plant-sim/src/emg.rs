@@ -144,6 +144,16 @@ impl EmgChannel {
         })
     }
 
+    /// Every raw sample up to `until_s` that this channel, from its state
+    /// now, would deliver on `person`, handed to `sink` (s_j, raw_j); none
+    /// for an envelope channel. Leaves the channel as it is.
+    pub fn raw_through(&self, person: &Person, until_s: f64, sink: impl FnMut(f64, f64)) {
+        if let Self::Raw { amplifier, .. } = self {
+            let mut amplifier = amplifier.clone();
+            amplifier.run_through(&mut person.clone(), until_s, sink);
+        }
+    }
+
     /// The sample's excitation at the plant's current time: the envelope of
     /// the newest raw sample at or before it in raw mode. Once per sample.
     #[inline]

@@ -352,6 +352,17 @@ impl<'m> Simulation<'m> {
     }
 
     /// The plant at the run's first step.
+    /// Every raw EMG sample (s_j [s], raw_j [mV]) the device's amplifier
+    /// delivers over a run, in order: the same amplifier on the same person
+    /// from the same seed as [`Simulation::run`]'s, so the very samples its
+    /// envelope chain filtered. None unless the EMG source is raw.
+    pub fn raw_emg(&self, sink: impl FnMut(f64, f64)) {
+        let last_sample =
+            (self.total_steps.saturating_sub(1) / self.steps_per_sample) * self.steps_per_sample;
+        let until_s = last_sample as f64 * self.timing.dt_s;
+        self.emg.raw_through(&self.person, until_s, sink);
+    }
+
     fn plant(&self) -> HoppingPlant<'m> {
         let plant = HoppingPlant::new(
             self.model,

@@ -313,3 +313,51 @@ fn the_ideal_actuator_applies_every_command_and_an_envelope_has_no_raw_emg() {
     );
     assert!(column(&text, "raw_emg_mv").iter().all(|v| v == "nan"));
 }
+
+#[test]
+fn the_raw_emg_trace_holds_every_2_khz_sample_the_chain_filtered() {
+    let dir = Scratch::new("plant-sim-cli", "raw-emg");
+    let (trace, raw) = (dir.path("trace.csv"), dir.path("raw.csv"));
+    let o = simulate_reference(
+        &[
+            &words("--hops 2 --controller pd --emg-source raw --trace-every 4 --trace")[..],
+            &[&trace, "--raw-emg-trace", &raw],
+        ]
+        .concat(),
+    );
+    assert_success(&o);
+    let raw_text = std::fs::read_to_string(&raw).unwrap();
+    let trace_text = std::fs::read_to_string(&trace).unwrap();
+    let numbers = |text: &str, name: &str| -> Vec<f64> {
+        column(text, name)
+            .iter()
+            .map(|v| v.parse().unwrap())
+            .collect()
+    };
+    let (raw_t, raw_mv) = (numbers(&raw_text, "t_s"), numbers(&raw_text, "raw_emg_mv"));
+    let sample_t = numbers(&trace_text, "t_s");
+    // 2 kHz over the run's 0.8 s: one raw sample more than twice the
+    // samples, less the half step after the last.
+    assert_eq!(raw_t.len(), 2 * sample_t.len() - 1);
+    assert!(
+        raw_t
+            .iter()
+            .enumerate()
+            .all(|(j, &t)| (t - j as f64 / 2000.0).abs() < 1e-9)
+    );
+    // The trace's raw_emg_mv is the newest raw sample at each sensor
+    // sample: every even one, to the trace's 6 decimals.
+    for (n, held) in numbers(&trace_text, "raw_emg_mv").iter().enumerate() {
+        assert!(
+            (held - raw_mv[2 * n]).abs() <= 5e-7,
+            "{n}: {held} vs {}",
+            raw_mv[2 * n]
+        );
+    }
+    let refused = simulate_reference(&[&words("--hops 2 --raw-emg-trace")[..], &[&raw]].concat());
+    assert_refused(
+        &refused,
+        "--raw-emg-trace without raw EMG",
+        "needs --emg-source raw",
+    );
+}

@@ -9,6 +9,26 @@ use crate::{Measurement, RecordingError, Row};
 /// samples (4 h at the 1 kHz device link is 14.4 million), a fit's work.
 pub const MAX_SPAN_S: f64 = 4.0 * 3600.0;
 
+/// Why a time cannot follow the rows before it; each format words it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum OutOfOrder {
+    GoesBack,
+    SpanTooLong,
+}
+
+/// The one order rule of every reader: `t_s` after the row at
+/// `previous_s`, and at most [`MAX_SPAN_S`] after the first at `first_s`
+/// (a span that overflows to infinity is beyond the bound too).
+pub(crate) fn check_time(t_s: f64, first_s: f64, previous_s: f64) -> Result<(), OutOfOrder> {
+    if t_s < previous_s {
+        Err(OutOfOrder::GoesBack)
+    } else if t_s - first_s > MAX_SPAN_S {
+        Err(OutOfOrder::SpanTooLong)
+    } else {
+        Ok(())
+    }
+}
+
 /// The most rows a recording may hold: `MAX_SPAN_S` at 4 kHz, the rate of
 /// `plant-sim simulate --trace`, the fastest recording of this format.
 pub const MAX_ROWS: usize = 4 * 3600 * 4000 + 1;
@@ -123,18 +143,20 @@ pub fn parse_at_most(
         }
         let row = columns.row(line, text)?;
         if let (Some(first), Some(prev)) = (rows.first(), rows.last()) {
-            let (t_s, previous_s) = (row.measurement.time_s, prev.measurement.time_s);
-            if t_s < previous_s {
-                return Err(RecordingError::TimeGoesBack {
-                    line,
-                    t_s,
-                    previous_s,
-                });
-            }
-            // A span that overflows to infinity is beyond the bound too.
-            let first_s = first.measurement.time_s;
-            if t_s - first_s > MAX_SPAN_S {
-                return Err(RecordingError::SpanTooLong { line, t_s, first_s });
+            let t_s = row.measurement.time_s;
+            let (first_s, previous_s) = (first.measurement.time_s, prev.measurement.time_s);
+            match check_time(t_s, first_s, previous_s) {
+                Ok(()) => {}
+                Err(OutOfOrder::GoesBack) => {
+                    return Err(RecordingError::TimeGoesBack {
+                        line,
+                        t_s,
+                        previous_s,
+                    });
+                }
+                Err(OutOfOrder::SpanTooLong) => {
+                    return Err(RecordingError::SpanTooLong { line, t_s, first_s });
+                }
             }
         }
         rows.push(row);

@@ -52,6 +52,17 @@ pub enum RecordingError {
     NoOverlap,
     #[error("not a readable MCAP file: {0}")]
     Mcap(String),
+    #[error("column `{column}` of {file} is in `{unit}`, which is no unit of {field}")]
+    Unit {
+        column: String,
+        file: String,
+        unit: String,
+        field: &'static str,
+    },
+    #[error("--emg-column: {0}")]
+    Emg(String),
+    #[error("not a readable C3D file: {0}")]
+    C3d(String),
     #[error("no messages on /tendon/sensor (a session file's samples)")]
     NoSensorMessages,
     #[error("message {message} on {topic}: {reason}")]

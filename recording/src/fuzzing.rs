@@ -33,3 +33,23 @@ pub fn check_session(bytes: &[u8]) {
     }
     let _ = recovered.describe();
 }
+
+/// The C3D reader on `bytes` (the layout check, then `c3dio`), then the
+/// promises of an accepted file: a table with rows within the bound, each
+/// row as wide as its labels, and time never going back.
+pub fn check_c3d(bytes: &[u8]) {
+    let Ok(tables) = crate::parse_c3d(bytes, MAX_ROWS) else {
+        return;
+    };
+    assert!(tables.analog.is_some() || tables.points.is_some());
+    for series in [&tables.analog, &tables.points].into_iter().flatten() {
+        assert!(series.rows() >= 1 && series.rows() <= MAX_ROWS);
+        assert!(series.time().windows(2).all(|p| p[1] >= p[0]));
+        for name in &series.names {
+            assert_eq!(series.column(name).map(<[f64]>::len), Some(series.rows()));
+        }
+    }
+    if let Some(analog) = &tables.analog {
+        assert_eq!(tables.analog_units.len() + 1, analog.names.len());
+    }
+}

@@ -23,18 +23,28 @@ pub struct Source {
     pub name: String,
     pub series: Series,
     pub mapping: Mapping,
+    /// The unit of each column, where the file says (a C3D file's analog
+    /// channels, its markers in m); empty where it does not.
+    pub units: Vec<String>,
 }
 
 /// Where a field is read from: the source, its column, and how.
 struct Reading<'a> {
     time: &'a [f64],
     values: &'a [f64],
+    /// The field's unit per unit of the column (1 but for a C3D channel in
+    /// kN, mm, ...).
+    scale: f64,
     /// The row of `t_0` when the source sits on the clock.
     on_clock_from: Option<usize>,
 }
 
 impl Reading<'_> {
     fn at(&self, n: usize, t: f64, cursor: &mut usize) -> f64 {
+        self.unscaled_at(n, t, cursor) * self.scale
+    }
+
+    fn unscaled_at(&self, n: usize, t: f64, cursor: &mut usize) -> f64 {
         if let Some(first) = self.on_clock_from {
             return self.values[first + n];
         }
@@ -52,18 +62,7 @@ impl Reading<'_> {
 
 /// Joins `sources` into rows on the 1 kHz clock.
 pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
-    let found: Vec<Option<(usize, &[f64])>> = Field::ALL
-        .iter()
-        .map(|&field| {
-            sources.iter().enumerate().find_map(|(i, s)| {
-                let names = s.mapping.names(field);
-                names
-                    .iter()
-                    .find_map(|n| s.series.column(n))
-                    .map(|c| (i, c))
-            })
-        })
-        .collect();
+    let (found, scales) = find_fields(sources)?;
     let derive_velocity =
         found[Field::MtuVelocity as usize].is_none() && found[Field::MtuLength as usize].is_some();
     for (field, f) in Field::ALL.iter().zip(&found) {
@@ -101,12 +100,14 @@ pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
     }
     let readings: Vec<Option<Reading>> = found
         .iter()
-        .map(|f| {
+        .zip(scales)
+        .map(|(f, scale)| {
             f.map(|(i, values)| {
                 let time = sources[i].series.time();
                 Reading {
                     time,
                     values,
+                    scale,
                     on_clock_from: on_clock(time, start, samples),
                 }
             })
@@ -126,6 +127,36 @@ pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
         differentiate_length(&mut rows);
     }
     Ok(rows)
+}
+
+/// For each field, the source it is read from and the column's values.
+type Found<'a> = Vec<Option<(usize, &'a [f64])>>;
+
+/// Where each field is read, and the field's unit per unit of its column.
+fn find_fields(sources: &[Source]) -> Result<(Found<'_>, [f64; FIELDS]), RecordingError> {
+    let mut found = Vec::with_capacity(FIELDS);
+    let mut scales = [1.0; FIELDS];
+    for &field in &Field::ALL {
+        let hit = sources.iter().enumerate().find_map(|(i, s)| {
+            s.mapping.names(field).iter().find_map(|n| {
+                let k = s.series.names.iter().position(|c| c == n)?;
+                Some((i, k, s.series.column(n)?))
+            })
+        });
+        if let Some((i, k, _)) = hit
+            && field != Field::Time
+        {
+            let unit = sources[i].units.get(k).map_or("", String::as_str);
+            scales[field as usize] = field.per_unit(unit).ok_or_else(|| RecordingError::Unit {
+                column: sources[i].series.names[k].clone(),
+                file: sources[i].name.clone(),
+                unit: unit.to_owned(),
+                field: field.name(),
+            })?;
+        }
+        found.push(hit.map(|(i, _, c)| (i, c)));
+    }
+    Ok((found, scales))
 }
 
 /// The row of `start` if `time` sits on the 1 kHz clock from there for
@@ -230,6 +261,7 @@ mod tests {
             name: "fast.sto".into(),
             series: storage(&fast, "time L F u"),
             mapping: m.clone(),
+            units: Vec::new(),
         }])
         .unwrap();
         assert_eq!(rows.len(), 50);
@@ -242,6 +274,7 @@ mod tests {
             name: "slow.sto".into(),
             series: storage(&slow, "time L F u"),
             mapping: m,
+            units: Vec::new(),
         }])
         .unwrap();
         assert_eq!(rows.len(), 51);
@@ -261,11 +294,13 @@ mod tests {
         let sources = [
             Source {
                 name: "lengths.sto".into(),
+                units: Vec::new(),
                 series: storage(&lengths, "time soleus_L x y"),
                 mapping: mapping(&["mtu_length_m=soleus_L"]),
             },
             Source {
                 name: "forces.sto".into(),
+                units: Vec::new(),
                 series: storage(&forces, "time F u Fa"),
                 mapping: mapping(&[
                     "tendon_force_n=F",

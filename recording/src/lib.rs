@@ -15,7 +15,10 @@
 
 #![forbid(unsafe_code)]
 
+pub mod c3d;
+mod c3d_check;
 mod csv;
+pub mod emg;
 mod error;
 mod file;
 #[doc(hidden)]
@@ -26,9 +29,12 @@ mod series;
 pub mod session;
 mod sto;
 
+pub use c3d::{C3dTables, parse_c3d};
+pub use c3d_check::{MAX_C3D_BYTES, check_layout};
 pub use csv::{MAX_ROWS, MAX_SPAN_S, parse, parse_at_most};
+pub use emg::EmgColumn;
 pub use error::RecordingError;
-pub use file::{Trace, TraceError, read_trace, read_traces, read_traces_with};
+pub use file::{Trace, TraceError, read_recordings, read_trace, read_traces, read_traces_with};
 pub use mapping::{Field, Mapping};
 pub use measurement::Measurement;
 pub use series::Series;

@@ -63,6 +63,51 @@ impl Field {
         })
     }
 
+    /// The field's name as `--column` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Field::Time => "t_s",
+            Field::Excitation => "measured_excitation",
+            Field::Activation => "activation",
+            Field::TendonForce => "tendon_force_n",
+            Field::MtuLength => "mtu_length_m",
+            Field::MtuVelocity => "mtu_velocity_mps",
+            Field::ActuatorForce => "applied_actuator_force_n",
+            Field::CommandedActuatorForce => "commanded_actuator_force_n",
+        }
+    }
+
+    /// The field's unit per one of `unit`, the unit a file gives its column
+    /// (a C3D channel's `ANALOG:UNITS`); an empty unit is the field's own.
+    /// None where the two are not the same quantity.
+    pub fn per_unit(self, unit: &str) -> Option<f64> {
+        let unit = unit.trim();
+        if unit.is_empty() {
+            return Some(1.0);
+        }
+        match self {
+            Field::Time => None,
+            Field::Excitation | Field::Activation => matches!(unit, "1" | "-").then_some(1.0),
+            Field::TendonForce | Field::ActuatorForce | Field::CommandedActuatorForce => match unit
+            {
+                "N" => Some(1.0),
+                "kN" => Some(1e3),
+                _ => None,
+            },
+            Field::MtuLength => match unit {
+                "m" => Some(1.0),
+                "cm" => Some(1e-2),
+                "mm" => Some(1e-3),
+                _ => None,
+            },
+            Field::MtuVelocity => match unit {
+                "m/s" => Some(1.0),
+                "mm/s" => Some(1e-3),
+                _ => None,
+            },
+        }
+    }
+
     /// Whether a recording may lack the field.
     pub fn optional(self) -> bool {
         matches!(self, Field::Activation | Field::CommandedActuatorForce)

@@ -2,6 +2,7 @@
 //! what the readers of OpenSim and other lab files produce, and what
 //! [`crate::join`] puts on the 1 kHz sample clock.
 
+use crate::csv::{OutOfOrder, check_time};
 use crate::{MAX_SPAN_S, RecordingError};
 
 /// Named columns of f64 over a time column, each row from a line (or frame)
@@ -65,16 +66,22 @@ impl Series {
     pub fn push(&mut self, line: usize, row: &[f64]) -> Result<(), RecordingError> {
         let bad = |reason: String| RecordingError::Storage { line, reason };
         let t = row[self.time];
-        if let Some(&previous) = self.columns[self.time].last() {
-            if t < previous {
-                return Err(bad(format!(
-                    "time {t} s goes back (the row before is at {previous} s)"
-                )));
-            }
-            if t - self.columns[self.time][0] > MAX_SPAN_S {
-                return Err(bad(format!(
-                    "time {t} s is more than {MAX_SPAN_S} s (4 h) after the first row"
-                )));
+        if let (Some(&first), Some(&previous)) = (
+            self.columns[self.time].first(),
+            self.columns[self.time].last(),
+        ) {
+            match check_time(t, first, previous) {
+                Ok(()) => {}
+                Err(OutOfOrder::GoesBack) => {
+                    return Err(bad(format!(
+                        "time {t} s goes back (the row before is at {previous} s)"
+                    )));
+                }
+                Err(OutOfOrder::SpanTooLong) => {
+                    return Err(bad(format!(
+                        "time {t} s is more than {MAX_SPAN_S} s (4 h) after the first row"
+                    )));
+                }
             }
         }
         for (column, v) in self.columns.iter_mut().zip(row) {
@@ -97,6 +104,11 @@ impl Series {
 
     pub fn rows(&self) -> usize {
         self.lines.len()
+    }
+
+    /// The index of the time column in [`Series::names`].
+    pub fn time_column(&self) -> usize {
+        self.time
     }
 
     pub fn time(&self) -> &[f64] {

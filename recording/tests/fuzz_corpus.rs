@@ -16,3 +16,16 @@ fn every_file_of_the_replay_session_corpus_keeps_the_invariants() {
         "only {accepted} accepted sessions in the corpus"
     );
 }
+
+#[test]
+fn every_file_of_the_read_c3d_corpus_keeps_the_invariants() {
+    let mut accepted = 0;
+    for bytes in testkit::corpus::corpus_files("read_c3d") {
+        recording::fuzzing::check_c3d(&bytes);
+        accepted += usize::from(recording::parse_c3d(&bytes, 100_000).is_ok());
+    }
+    assert!(
+        accepted >= 3,
+        "only {accepted} accepted C3D files in the corpus"
+    );
+}

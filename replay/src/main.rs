@@ -26,12 +26,18 @@ const WAIT_CONTROLLER: Duration = Duration::from_secs(20);
 #[derive(Debug, Parser)]
 #[command(name = "tendon-replay", version)]
 struct Cli {
-    /// The recording: CSV (docs/drivers.md gives the columns; `plant-sim simulate --trace` writes one), an MCAP session of `tendon-record`, or an OpenSim Storage file (.sto, .mot). Several are joined on time (docs/recordings.md).
+    /// The recording: CSV (docs/drivers.md gives the columns; `plant-sim simulate --trace` writes one), an MCAP session of `tendon-record`, an OpenSim Storage file (.sto, .mot), or a C3D file (.c3d). Several are joined on time (docs/recordings.md).
     #[arg(long, value_name = "FILE", required = true)]
     trace: Vec<PathBuf>,
     /// Read FIELD from the file's column NAME (repeatable): t_s, measured_excitation, activation, tendon_force_n, mtu_length_m, mtu_velocity_mps, applied_actuator_force_n, commanded_actuator_force_n.
     #[arg(long, value_name = "FIELD=NAME")]
     column: Vec<String>,
+    /// Make the measured excitation from this raw EMG channel (a C3D analog label; another file's column is read in mV) with the device's envelope chain, DEVICE.md's defaults; needs --mvc-mv.
+    #[arg(long, value_name = "NAME")]
+    emg_column: Option<String>,
+    /// The subject's MVC envelope [mV] that normalises --emg-column.
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    mvc_mv: Option<f64>,
     /// Where to write one line per decision tick.
     #[arg(long, value_name = "COMMANDS.csv")]
     out: PathBuf,
@@ -66,7 +72,10 @@ fn link_config() -> LinkConfig {
 fn run(cli: &Cli) -> Result<(), (u8, String)> {
     let input = |m: String| (EXIT_INPUT, m);
     let paths: Vec<&std::path::Path> = cli.trace.iter().map(PathBuf::as_path).collect();
-    let trace = recording::read(&paths, &cli.column).map_err(|e| input(e.to_string()))?;
+    let emg = ::recording::EmgColumn::from_options(cli.emg_column.as_deref(), cli.mvc_mv)
+        .map_err(input)?;
+    let trace =
+        recording::read(&paths, &cli.column, emg.as_ref()).map_err(|e| input(e.to_string()))?;
     if let Some(session) = &trace.session {
         eprintln!("tendon-replay: {}", session.describe());
     }

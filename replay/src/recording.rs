@@ -1,5 +1,5 @@
 //! A recorded session as `tendon-replay` reads it: through the project's
-//! one recording reader (the `recording` crate: CSV or MCAP), with the
+//! one recording reader (the `recording` crate: CSV, MCAP, OpenSim Storage, C3D), with the
 //! column contract of docs/drivers.md (`recording::Mapping::device`), then
 //! held at the device link's sample period.
 
@@ -14,13 +14,15 @@ pub fn parse(text: &str) -> Result<Vec<Row>, RecordingError> {
 
 /// Reads the recordings at `paths` (a CSV trace, an MCAP session of
 /// `tendon-record` or `plant-sim simulate --trace x.mcap`, an OpenSim
-/// Storage file; several are joined on time), with `--column FIELD=NAME`
-/// options `columns`.
+/// Storage file, a C3D file; several are joined on time), with `--column
+/// FIELD=NAME` options `columns`, and the excitation made from the raw EMG
+/// channel `emg` where given.
 pub fn read(
     paths: &[&std::path::Path],
     columns: &[String],
+    emg: Option<&::recording::EmgColumn>,
 ) -> Result<::recording::Trace, ::recording::TraceError> {
-    ::recording::read_traces(paths, columns)
+    ::recording::read_recordings(paths, &Mapping::device(), columns, emg)
 }
 
 /// The recording held at a fixed sample period: sample n is the last row at

@@ -217,10 +217,15 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
             "version=1\nendheader\ntime\tF\n0\t1500\n".to_owned(),
             "no column `measured_excitation` or `excitation` in",
         ),
+        (
+            "c3d",
+            "not a C3D file, far too short to be one".to_owned(),
+            "c3d.c3d: not a readable C3D file: no header and parameter block",
+        ),
     ];
     for (name, text, want) in cases {
         let extension = match name {
-            "mcap" | "sto" | "mot" => name,
+            "mcap" | "sto" | "mot" | "c3d" => name,
             _ => "csv",
         };
         let path = s.dir().join(format!("{name}.{extension}"));
@@ -257,6 +262,35 @@ fn malformed_recordings_are_refused_with_exit_2_and_their_line() {
             column,
         ]);
         assert_refused(&run, column, want);
+    }
+    for (options, want) in [
+        (
+            &["--emg-column", "EMG"][..],
+            "--emg-column needs --mvc-mv V",
+        ),
+        (&["--mvc-mv", "0.5"][..], "--mvc-mv needs --emg-column NAME"),
+        (
+            &["--emg-column", "EMG", "--mvc-mv", "-1"][..],
+            "--mvc-mv -1: must be finite and > 0",
+        ),
+        (
+            &["--emg-column", "emg", "--mvc-mv", "0.5"][..],
+            "--emg-column: no EMG channel `emg`",
+        ),
+    ] {
+        let run = s.replay(
+            &[
+                &[
+                    "--trace",
+                    path.to_str().unwrap(),
+                    "--out",
+                    out.to_str().unwrap(),
+                ][..],
+                options,
+            ]
+            .concat(),
+        );
+        assert_refused(&run, want, want);
     }
 }
 

@@ -38,10 +38,10 @@ def record_session(box: Sandbox, out, summary):
     return json.loads(summary.read_text())
 
 
-def replay(trace, out, columns=()):
+def replay(trace, out, columns=(), extra=()):
     box = Sandbox("rreplay")
     try:
-        options = [arg for c in columns for arg in ("--column", c)]
+        options = [arg for c in columns for arg in ("--column", c)] + list(extra)
         done = box.run([str(program("tendon-replay")), "--trace", str(trace), "--out", str(out)]
                        + options)
         assert done.returncode == 0, done.stderr

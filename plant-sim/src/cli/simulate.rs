@@ -36,6 +36,9 @@ pub struct SimulateArgs {
     /// Write the trajectory as CSV (t_s, excitation (the true u), activation, tendon_force_n, mtu_length_m, mtu_velocity_mps, actuator_force_n, measured_excitation), or, to a FILE.mcap, the run as a recorded device session (its samples and commands; docs/recordings.md).
     #[arg(long, value_name = "FILE.csv|FILE.mcap")]
     pub trace: Option<PathBuf>,
+    /// With --emg-source raw: write every raw EMG sample the amplifier delivered, at its own 2 kHz, as CSV (t_s, raw_emg_mv): the samples the envelope chain made measured_excitation from.
+    #[arg(long, value_name = "FILE.csv")]
+    pub raw_emg_trace: Option<PathBuf>,
     /// Write every K-th integration step to the CSV trace (an MCAP session has every sample).
     #[arg(long, value_name = "K", default_value_t = 1)]
     pub trace_every: usize,
@@ -144,6 +147,15 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             rule: "must be at least 1",
         });
     }
+    if let Some(path) = &args.raw_emg_trace
+        && plant.emg.source != crate::emg::EmgSource::Raw
+    {
+        return Err(CliError::Argument {
+            option: "raw-emg-trace",
+            value: path.display().to_string(),
+            rule: "needs --emg-source raw (an envelope source has no raw EMG)",
+        });
+    }
     let condition = Condition::new(args.amplitude, args.period, args.hops)
         .with_variation(args.person.variation());
     let setup = controller_setup(args, &plant)?;
@@ -189,8 +201,27 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             run
         }
     };
+    if let Some(path) = &args.raw_emg_trace {
+        write_raw_emg(path, &simulation).map_err(CliError::io(path))?;
+    }
     print_report(args, &plant, &condition, &setup, &run);
     Ok(())
+}
+
+/// The run's raw EMG at its own rate, one line per sample.
+fn write_raw_emg(path: &std::path::Path, simulation: &Simulation) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut out = BufWriter::new(std::fs::File::create(path)?);
+    writeln!(out, "t_s,raw_emg_mv")?;
+    let mut result = Ok(());
+    simulation.raw_emg(|t_s, raw_mv| {
+        if result.is_ok() {
+            // The shortest text that reads back to the same f64.
+            result = writeln!(out, "{t_s:.6},{raw_mv:e}");
+        }
+    });
+    result?;
+    out.flush()
 }
 
 /// Whether `path` names an MCAP session rather than a CSV trace.

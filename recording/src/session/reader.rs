@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use serde_json::{Map, Value};
 
 use super::{CHANNELS, CONFIGURATION_METADATA, Channel, SUMMARY_METADATA};
+use crate::csv::{OutOfOrder, check_time};
 use crate::mapping::{FIELDS, Field, Mapping};
 use crate::{MAX_SPAN_S, Measurement, RecordingError, Row};
 
@@ -228,15 +229,15 @@ fn check_order(rows: &[Row], row: &Row) -> Result<(), RecordingError> {
         return Ok(());
     };
     let t_s = row.measurement.time_s;
-    let reason = if t_s < prev.measurement.time_s {
-        format!(
-            "time {t_s} s goes back (the message before is at {} s)",
-            prev.measurement.time_s
-        )
-    } else if t_s - first.measurement.time_s > MAX_SPAN_S {
-        format!("time {t_s} s is more than {MAX_SPAN_S} s (4 h) after the first sample")
-    } else {
-        return Ok(());
+    let previous_s = prev.measurement.time_s;
+    let reason = match check_time(t_s, first.measurement.time_s, previous_s) {
+        Ok(()) => return Ok(()),
+        Err(OutOfOrder::GoesBack) => {
+            format!("time {t_s} s goes back (the message before is at {previous_s} s)")
+        }
+        Err(OutOfOrder::SpanTooLong) => {
+            format!("time {t_s} s is more than {MAX_SPAN_S} s (4 h) after the first sample")
+        }
     };
     Err(RecordingError::Message {
         topic: Channel::Sensor.topic(),

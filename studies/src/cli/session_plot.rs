@@ -28,6 +28,12 @@ pub struct PlotArgs {
     /// Read FIELD from the file's column NAME (repeatable).
     #[arg(long, value_name = "FIELD=NAME")]
     pub column: Vec<String>,
+    /// Make the measured excitation from this raw EMG channel (a C3D analog label; another file's column is read in mV) with the device's envelope chain, DEVICE.md's defaults; needs --mvc-mv.
+    #[arg(long, value_name = "NAME")]
+    pub emg_column: Option<String>,
+    /// The subject's MVC envelope [mV] that normalises --emg-column.
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    pub mvc_mv: Option<f64>,
     /// The figure (PNG).
     #[arg(long, value_name = "FIG.png")]
     pub out: PathBuf,
@@ -55,7 +61,14 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
         ));
     }
     let paths: Vec<&Path> = args.trace.iter().map(PathBuf::as_path).collect();
-    let trace = recording::read_traces(&paths, &args.column)?;
+    let emg = recording::EmgColumn::from_options(args.emg_column.as_deref(), args.mvc_mv)
+        .map_err(recording::TraceError::EmgOptions)?;
+    let trace = recording::read_recordings(
+        &paths,
+        &recording::Mapping::device(),
+        &args.column,
+        emg.as_ref(),
+    )?;
     let mut recorded = Recorded::default();
     for path in paths.iter().filter(|p| is_mcap(p)) {
         recorded = recorded_of(path)?;
@@ -222,8 +235,7 @@ fn recorded_of(path: &Path) -> Result<Recorded, CliError> {
             let i =
                 ((PREDICTION_AHEAD_S / dt).round() as usize).min(points.len().saturating_sub(1));
             if let Some(u) = points.get(i).and_then(|v| v.as_f64()) {
-                // The controller's time is the sample's plant time.
-                r.predicted.push((t + (t0 - t) + i as f64 * dt, u));
+                r.predicted.push((t0 + i as f64 * dt, u));
             }
         }
     }

@@ -342,5 +342,4 @@ impl Envelope {
 }
 
 #[cfg(test)]
-#[path = "emg_tests.rs"]
 mod tests;

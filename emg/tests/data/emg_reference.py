@@ -2,7 +2,7 @@
 spec DEVICE.md's amplifier makes it (2 kHz, gain 1 mV, floor 0.01 mV, hops
 of 0.4 s), and SciPy's envelope of it. Run with SciPy installed:
 
-    python3 device/tests/data/emg_reference.py > device/tests/data/emg-2khz.csv
+    python3 emg/tests/data/emg_reference.py > emg/tests/data/emg-2khz.csv
 """
 import numpy as np
 from scipy import signal
