@@ -16,9 +16,11 @@
 //!   `TRIAL:ACTUAL_START_FIELD`/`ACTUAL_END_FIELD`, where present, agree
 //!   with the header and the data.
 
-/// The largest C3D file read [bytes]: an hour of 32 analog channels at
-/// 4 kHz in float32 is 1.8 GB.
-pub const MAX_C3D_BYTES: usize = 2 << 30;
+/// The largest C3D file read [bytes]: an hour of 16 analog channels at
+/// 4 kHz in float32 is 0.9 GB. Reading one takes about six times its size
+/// (the file, the parser's copy of its data and its f64 tables, and the
+/// reader's), so this bounds a read near 6 GiB.
+pub const MAX_C3D_BYTES: usize = 1 << 30;
 /// Markers a frame may hold (the parser keeps a marker's byte offset in a
 /// u16: 16 bytes each).
 pub const MAX_MARKERS: u16 = 4095;

@@ -59,6 +59,17 @@ pub enum RecordingError {
         unit: String,
         field: &'static str,
     },
+    #[error(
+        "{file}: row {row}: column `{column}` ({field}) is not a finite number at t = {} s",
+        seconds(*.t_s)
+    )]
+    NotFinite {
+        file: String,
+        row: usize,
+        column: String,
+        field: &'static str,
+        t_s: f64,
+    },
     #[error("--emg-column: {0}")]
     Emg(String),
     #[error("not a readable C3D file: {0}")]

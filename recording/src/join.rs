@@ -30,6 +30,8 @@ pub struct Source {
 
 /// Where a field is read from: the source, its column, and how.
 struct Reading<'a> {
+    source: &'a Source,
+    column: usize,
     time: &'a [f64],
     values: &'a [f64],
     /// The field's unit per unit of the column (1 but for a C3D channel in
@@ -42,6 +44,20 @@ struct Reading<'a> {
 impl Reading<'_> {
     fn at(&self, n: usize, t: f64, cursor: &mut usize) -> f64 {
         self.unscaled_at(n, t, cursor) * self.scale
+    }
+
+    /// The refusal of a value that is not a finite number at sample `n`:
+    /// the file, its row (a text file's line, a C3D file's frame or
+    /// sample) at or before `t`, and the column.
+    fn not_finite(&self, n: usize, t: f64, cursor: usize, field: Field) -> RecordingError {
+        let row = self.on_clock_from.map_or(cursor, |first| first + n);
+        RecordingError::NotFinite {
+            file: self.source.name.clone(),
+            row: self.source.series.line(row),
+            column: self.source.series.names[self.column].clone(),
+            field: field.name(),
+            t_s: t,
+        }
     }
 
     fn unscaled_at(&self, n: usize, t: f64, cursor: &mut usize) -> f64 {
@@ -79,7 +95,7 @@ pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
             });
         }
     }
-    let used: Vec<usize> = found.iter().flatten().map(|(i, _)| *i).collect();
+    let used: Vec<usize> = found.iter().flatten().map(|(i, _, _)| *i).collect();
     let start = used
         .iter()
         .map(|&i| sources[i].series.time()[0])
@@ -102,9 +118,11 @@ pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
         .iter()
         .zip(scales)
         .map(|(f, scale)| {
-            f.map(|(i, values)| {
+            f.map(|(i, k, values)| {
                 let time = sources[i].series.time();
                 Reading {
+                    source: &sources[i],
+                    column: k,
                     time,
                     values,
                     scale,
@@ -119,7 +137,11 @@ pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
     for n in 0..samples {
         let t = start + n as f64 * SAMPLE_PERIOD_S;
         for (k, r) in readings.iter().enumerate() {
-            values[k] = r.as_ref().map_or(f64::NAN, |r| r.at(n, t, &mut cursors[k]));
+            let Some(r) = r else { continue };
+            values[k] = r.at(n, t, &mut cursors[k]);
+            if !values[k].is_finite() {
+                return Err(r.not_finite(n, t, cursors[k], Field::ALL[k]));
+            }
         }
         rows.push(row(n, t, &values, &found));
     }
@@ -129,8 +151,9 @@ pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
     Ok(rows)
 }
 
-/// For each field, the source it is read from and the column's values.
-type Found<'a> = Vec<Option<(usize, &'a [f64])>>;
+/// For each field, the source it is read from, the column's index there,
+/// and its values.
+type Found<'a> = Vec<Option<(usize, usize, &'a [f64])>>;
 
 /// Where each field is read, and the field's unit per unit of its column.
 fn find_fields(sources: &[Source]) -> Result<(Found<'_>, [f64; FIELDS]), RecordingError> {
@@ -154,7 +177,7 @@ fn find_fields(sources: &[Source]) -> Result<(Found<'_>, [f64; FIELDS]), Recordi
                 field: field.name(),
             })?;
         }
-        found.push(hit.map(|(i, _, c)| (i, c)));
+        found.push(hit);
     }
     Ok((found, scales))
 }
@@ -170,7 +193,7 @@ fn on_clock(time: &[f64], start: f64, samples: usize) -> Option<usize> {
         .then_some(first)
 }
 
-fn row(n: usize, t: f64, v: &[f64; FIELDS], found: &[Option<(usize, &[f64])>]) -> Row {
+fn row(n: usize, t: f64, v: &[f64; FIELDS], found: &Found) -> Row {
     let get = |f: Field| v[f as usize];
     let excitation = get(Field::Excitation);
     Row {

@@ -120,3 +120,28 @@ fn a_channel_in_another_quantity_s_unit_or_a_missing_emg_channel_is_refused() {
     );
     assert!(e.contains("EMG channel `FORCE` is in `N`"), "{e}");
 }
+
+#[test]
+fn a_value_that_is_no_number_is_refused_with_its_file_frame_and_column() {
+    // Frame 3's HEEL z: the data starts at block 4, frames are 32 bytes
+    // (a float32 marker of 16 bytes, then 2 × 2 float32 samples).
+    let mut bytes = std::fs::read(small()).unwrap();
+    let z = 1536 + 2 * 32 + 8;
+    bytes[z..z + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let dir = std::env::temp_dir().join(format!("recording-c3d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("lost.c3d");
+    std::fs::write(&path, bytes).unwrap();
+    let emg = EmgColumn {
+        name: "EMG_SOL".to_owned(),
+        mvc_mv: 0.8,
+    };
+    let e = read_recordings(&[&path], &Mapping::device(), &options(&COLUMNS), Some(&emg))
+        .unwrap_err()
+        .to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        e.contains("lost.c3d (points): row 3: column `HEEL_z` (mtu_length_m) is not a finite number at t = 0.002 s"),
+        "{e}"
+    );
+}
