@@ -13,7 +13,7 @@ if ! [[ "$minutes" =~ ^[0-9]+$ ]] || [ "$minutes" -lt 1 ]; then
     exit 2
 fi
 cd "$(dirname "$0")"
-targets=(tendond_config model_params protocol_messages replay_recording replay_session calibrate_trace read_c3d)
+targets=(tendond_config model_params protocol_messages replay_recording replay_session calibrate_trace read_c3d read_storage)
 # Safe Rust only: no sanitizer, so that the executions go to the checks.
 fuzz=(cargo +nightly fuzz)
 flags=(-s none)

@@ -50,6 +50,11 @@ pub enum RecordingError {
     NoField { names: String, files: String },
     #[error("the files share no span of time")]
     NoOverlap,
+    #[error(
+        "time {} s is beyond ±1e9 s, where the 1 kHz clock cannot be counted",
+        seconds(*.t_s)
+    )]
+    ClockOutOfRange { t_s: f64 },
     #[error("not a readable MCAP file: {0}")]
     Mcap(String),
     #[error("column `{column}` of {file} is in `{unit}`, which is no unit of {field}")]

@@ -53,3 +53,53 @@ pub fn check_c3d(bytes: &[u8]) {
         assert_eq!(tables.analog_units.len() + 1, analog.names.len());
     }
 }
+
+/// The Storage reader on `text`, then the join of what it accepted, with
+/// every field read from one of its columns: an accepted file has at
+/// least one row within the bound, finite values, time never going back;
+/// its join is refused with a reason or yields finite rows on the 1 kHz
+/// clock within the bound.
+pub fn check_storage(text: &str) {
+    let Ok(series) = crate::parse_storage(text, MAX_ROWS) else {
+        return;
+    };
+    assert!(series.rows() >= 1 && series.rows() <= MAX_ROWS);
+    assert!(series.time().windows(2).all(|p| p[1] >= p[0]));
+    for name in &series.names {
+        let column = series.column(name).expect("a named column");
+        assert!(column.iter().all(|v| v.is_finite()));
+    }
+    let others: Vec<String> = (0..series.names.len())
+        .filter(|&k| k != series.time_column())
+        .map(|k| series.names[k].clone())
+        .collect();
+    if others.is_empty() {
+        return;
+    }
+    let columns: Vec<String> = crate::Field::NAMES[1..]
+        .iter()
+        .zip(others.iter().cycle())
+        .map(|(field, name)| format!("{field}={name}"))
+        .collect();
+    let Ok(mapping) = Mapping::storage().with_columns(&columns) else {
+        return;
+    };
+    let source = crate::join::Source {
+        name: "fuzz.sto".to_owned(),
+        series,
+        mapping,
+        units: Vec::new(),
+    };
+    // A span of 4 h at 1 kHz is 14.4 M rows: bounded, but too slow for a
+    // fuzzer; the join's own bound is what is checked here.
+    if source.series.time().last().unwrap_or(&0.0) - source.series.time()[0] > 60.0 {
+        return;
+    }
+    if let Ok(rows) = crate::join::join(std::slice::from_ref(&source)) {
+        assert!(!rows.is_empty() && rows.len() <= crate::MAX_ROWS);
+        for pair in rows.windows(2) {
+            assert!(pair[1].measurement.time_s > pair[0].measurement.time_s);
+        }
+        assert!(rows.iter().all(|r| r.measurement.is_finite()));
+    }
+}

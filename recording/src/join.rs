@@ -15,6 +15,8 @@ use crate::{MAX_ROWS, Measurement, RecordingError, Row};
 
 /// The device link's sample period [s].
 pub const SAMPLE_PERIOD_S: f64 = 1e-3;
+/// The largest time a joined recording may start or end at [s].
+pub const MAX_CLOCK_S: f64 = 1e9;
 /// How far a row's time may sit from the clock and still be read as it is.
 const ON_CLOCK_S: f64 = 1e-9;
 
@@ -106,6 +108,11 @@ pub fn join(sources: &[Source]) -> Result<Vec<Row>, RecordingError> {
         .fold(f64::INFINITY, f64::min);
     if start.is_nan() || end.is_nan() || end < start {
         return Err(RecordingError::NoOverlap);
+    }
+    // Beyond this, f64 cannot count the clock's milliseconds exactly
+    // enough (its step there is 0.1 µs).
+    if let Some(&t_s) = [start, end].iter().find(|t| t.abs() > MAX_CLOCK_S) {
+        return Err(RecordingError::ClockOutOfRange { t_s });
     }
     let samples = ((end - start) / SAMPLE_PERIOD_S + 1e-9).floor() as usize + 1;
     if samples > MAX_ROWS {
@@ -342,5 +349,26 @@ mod tests {
             e,
             "no column `measured_excitation` or `excitation` in lengths.sto"
         );
+    }
+
+    #[test]
+    fn a_clock_beyond_a_billion_seconds_is_refused() {
+        let far = storage(
+            &[[1e12, 0.3, 1000.0, 0.1], [1e12 + 1.0, 0.3, 1000.0, 0.1]],
+            "time L F u",
+        );
+        let e = join(&[Source {
+            name: "far.sto".into(),
+            series: far,
+            mapping: mapping(&[
+                "mtu_length_m=L",
+                "tendon_force_n=F",
+                "measured_excitation=u",
+                "applied_actuator_force_n=F",
+            ]),
+            units: Vec::new(),
+        }])
+        .unwrap_err();
+        assert_eq!(e, RecordingError::ClockOutOfRange { t_s: 1e12 });
     }
 }

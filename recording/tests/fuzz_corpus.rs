@@ -29,3 +29,19 @@ fn every_file_of_the_read_c3d_corpus_keeps_the_invariants() {
         "only {accepted} accepted C3D files in the corpus"
     );
 }
+
+#[test]
+fn every_file_of_the_read_storage_corpus_keeps_the_invariants() {
+    let mut accepted = 0;
+    for bytes in testkit::corpus::corpus_files("read_storage") {
+        let Ok(text) = std::str::from_utf8(&bytes) else {
+            continue;
+        };
+        recording::fuzzing::check_storage(text);
+        accepted += usize::from(recording::parse_storage(text, 100_000).is_ok());
+    }
+    assert!(
+        accepted >= 3,
+        "only {accepted} accepted Storage files in the corpus"
+    );
+}
