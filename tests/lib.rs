@@ -28,6 +28,10 @@ pub const PLANT_RT: [&str; 6] = ["--pacing", "realtime", "--cpu", "0", "--rt-pri
 #[path = "src/watchdog.rs"]
 mod watchdog;
 
+/// safety/hazards.toml: parsed, checked against the workspace, rendered.
+#[path = "src/safety/mod.rs"]
+pub mod safety;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
