@@ -89,7 +89,9 @@ step "pytest"
 t=$(date +%s)
 cd "$work"  # the installed package, not the source folder, is imported
 set +e
-"$py" -m pytest -p no:cacheprovider -ra "$repo/bindings/python/tests" &
+# -rA: a line per test and its result, which the traceability matrix of
+# .ci/run reads.
+"$py" -m pytest -p no:cacheprovider -rA "$repo/bindings/python/tests" &
 pytest_pid=$!
 pytest_id=$(printf '%x' "$pytest_pid")
 wait "$pytest_pid"

@@ -77,11 +77,13 @@ pub struct LoopOutcome {
 /// The force actually published: inside the actuator limits and never NaN.
 #[inline]
 pub fn final_clamp(force_n: f64, min_n: f64, max_n: f64) -> (f64, bool) {
-    let safe = 0.0f64.clamp(min_n, max_n);
+    // control::bounded, not f64::clamp: the limits are checked before they
+    // get here, but a clamp that can panic has no place on this thread.
+    let safe = control::bounded(0.0, min_n, max_n);
     if !force_n.is_finite() {
         return (safe, true);
     }
-    let clamped = force_n.clamp(min_n, max_n);
+    let clamped = control::bounded(force_n, min_n, max_n);
     (clamped, clamped != force_n)
 }
 
@@ -743,6 +745,10 @@ mod tests {
         assert_eq!(final_clamp(f64::INFINITY, 0.0, 1500.0), (0.0, true));
         // Zero assistance when zero is outside the limits is the nearest limit.
         assert_eq!(final_clamp(f64::NAN, 10.0, 1500.0), (10.0, true));
+        // Limits in the wrong order or not numbers give a finite force and
+        // no panic.
+        assert!(final_clamp(500.0, 1500.0, 0.0).0.is_finite());
+        assert!(final_clamp(500.0, f64::NAN, f64::NAN).0.is_finite());
     }
 
     #[test]

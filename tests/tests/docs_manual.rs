@@ -21,10 +21,11 @@ const SKIPPED_FOLDERS: [&str; 7] = [
 ];
 
 /// The longest a page may be, in lines.
-const PAGE_LIMITS: [(&str, usize); 3] = [
+const PAGE_LIMITS: [(&str, usize); 4] = [
     ("README.md", 150),
     ("docs/performance.md", 300),
     ("docs/architecture.md", 150),
+    ("docs/safety.md", 400),
 ];
 
 /// The phrases that speak of one machine instead of the software, each as
