@@ -67,6 +67,7 @@ gcc "${cflags[@]}" bindings/c/examples/replay.c "${pc[@]}" -o "$scratch/bin/repl
 gcc "${cflags[@]}" bindings/c/examples/fake_bus.c "${pc[@]}" -lm -o "$scratch/bin/fake_bus"
 gcc "${cflags[@]}" bindings/c/tests/hostile.c "${pc[@]}" -pthread -lm -o "$scratch/bin/hostile"
 gcc "${cflags[@]}" bindings/c/tests/same_commands.c -o "$scratch/bin/same_commands"
+gcc "${cflags[@]}" bindings/c/tests/slew.c "${pc[@]}" -lm -o "$scratch/bin/slew"
 g++ -std=c++17 -O2 -Wall -Wextra -Werror bindings/cpp/examples/replay.cpp "${pc[@]}" -o "$scratch/bin/replay_cpp"
 # The same test against the static library: nothing of Rust needed at run time.
 read -r -a pc_static <<<"$(pkg-config --cflags tendon_device)"
@@ -107,5 +108,20 @@ step "fake_bus (paced at 1 kHz, raw EMG through the envelope) for 2 s against te
 "$bin_dir/tendond" --instance "bind-bus-$$" --no-realtime --cpu -1 >"$scratch/tendond-bus.log" 2>&1 &
 pids+=("$!")
 "$scratch/bin/fake_bus" "bind-bus-$$" 2
+
+# A controller that steps to 1500 N at once: tendon-probe, named tendond so
+# that the link's publisher policy admits it.
+step "slew limit: a step to 1500 N at 20000 and at 5000 N/s"
+cp "$bin_dir/tendon-probe" "$scratch/bin/tendond"
+for rate in 20000 5000; do
+  instance="bind-slew-$rate-$$"
+  "$scratch/bin/tendond" publish-command --node-name tendond --instance "$instance" \
+    --answer --force-n 1500 --hold-s 30 &
+  probe=$!
+  pids+=("$probe")
+  "$scratch/bin/slew" "$instance" "$rate"
+  kill -TERM "$probe"
+  wait "$probe" || true
+done
 
 step "passed"

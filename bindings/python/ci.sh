@@ -53,9 +53,9 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
-for program in tendond tendon-replay tendon-record plant-sim; do
+for program in tendond tendon-replay tendon-record plant-sim tendon-probe; do
   if [[ ! -x "$TENDON_BIN_DIR/$program" ]]; then
-    echo "python: $TENDON_BIN_DIR/$program not found (cargo build -p service -p tendon-replay -p recorder -p plant-sim)" >&2
+    echo "python: $TENDON_BIN_DIR/$program not found (cargo build -p service -p tendon-replay -p recorder -p plant-sim -p integration-tests)" >&2
     exit 1
   fi
 done

@@ -26,7 +26,8 @@ const fn broken(field: &'static str, rule: &'static str) -> Result<(), LinkConfi
 
 impl LinkConfig {
     /// Periods and counts positive, every span at most
-    /// [`MAX_CONFIG_SPAN_NS`], the actuator limits finite and ordered. The
+    /// [`MAX_CONFIG_SPAN_NS`], the actuator limits finite and ordered, the
+    /// slew limit a positive rate or infinite. The
     /// first broken rule, in declaration order, is named.
     pub fn check(&self) -> Result<(), LinkConfigError> {
         let l = &self.command_limits;
@@ -63,6 +64,10 @@ impl LinkConfig {
         if l.max_age_ns > MAX_CONFIG_SPAN_NS || l.max_future_ns > MAX_CONFIG_SPAN_NS {
             return broken("command_limits.max_age_ns", "ages must be at most 60 s");
         }
+        // +inf is "off"; anything else must be a rate.
+        if self.slew_limit_n_per_s.is_nan() || self.slew_limit_n_per_s <= 0.0 {
+            return broken("slew_limit_n_per_s", "must be > 0 N/s (infinity: no limit)");
+        }
         Ok(())
     }
 }
@@ -74,12 +79,31 @@ mod tests {
     #[test]
     fn the_default_config_passes() {
         assert_eq!(LinkConfig::default().check(), Ok(()));
+        let unlimited = LinkConfig {
+            slew_limit_n_per_s: f64::INFINITY,
+            ..LinkConfig::default()
+        };
+        assert_eq!(unlimited.check(), Ok(()));
     }
 
     #[test]
     fn each_broken_rule_names_its_field() {
         let d = LinkConfig::default();
-        let cases: [(LinkConfig, &str); 6] = [
+        let cases: [(LinkConfig, &str); 8] = [
+            (
+                LinkConfig {
+                    slew_limit_n_per_s: 0.0,
+                    ..d
+                },
+                "slew_limit_n_per_s",
+            ),
+            (
+                LinkConfig {
+                    slew_limit_n_per_s: f64::NAN,
+                    ..d
+                },
+                "slew_limit_n_per_s",
+            ),
             (
                 LinkConfig {
                     sample_period_ns: 0,

@@ -8,6 +8,7 @@
 
 use crate::counters::reject_index;
 pub use crate::counters::{LinkCounters, REJECT_REASONS};
+use crate::slew::SlewLimiter;
 use crate::watchdog::{Event, Resolution, Tick, WatchConfig, Watchdog};
 use protocol::{
     ActuatorCommand, CommandError, CommandLimits, PROTOCOL_VERSION, SensorSample, command_flags,
@@ -27,7 +28,15 @@ pub struct LinkConfig {
     pub ramp_ns: u64,
     /// What a command may say (actuator limits, age).
     pub command_limits: CommandLimits,
+    /// How fast the force handed to the actuator may grow away from zero
+    /// [N/s]; a fall is never limited ([`crate::slew`]). `f64::INFINITY`
+    /// turns the limit off.
+    pub slew_limit_n_per_s: f64,
 }
+
+/// The default growth limit [N/s]: the actuator's whole default range
+/// (1500 N) in no less than 30 ms, three decision ticks. docs/safety.md (H-01) gives the reasons.
+pub const DEFAULT_SLEW_LIMIT_N_PER_S: f64 = 50_000.0;
 
 impl Default for LinkConfig {
     fn default() -> Self {
@@ -37,6 +46,7 @@ impl Default for LinkConfig {
             lost_after_misses: 3,
             ramp_ns: 50_000_000,
             command_limits: CommandLimits::default(),
+            slew_limit_n_per_s: DEFAULT_SLEW_LIMIT_N_PER_S,
         }
     }
 }
@@ -151,6 +161,7 @@ fn record(queue: &mut EventQueue, counters: &mut LinkCounters, e: Event) {
     match e {
         Event::Lost { .. } => counters.controller_lost_events += 1,
         Event::Regained { .. } => counters.controller_resumed_events += 1,
+        Event::SlewLimited { .. } => counters.slew_limit_events += 1,
         _ => {}
     }
     if !queue.push(e) {
@@ -172,6 +183,8 @@ pub struct DeviceCore {
     /// The samples run on the device's own timeline (lockstep): they say so,
     /// and commands are not judged by their age on the wall clock.
     device_timeline: bool,
+    /// The growth limit between the watchdog's force and the actuator.
+    slew: SlewLimiter,
 }
 
 impl DeviceCore {
@@ -186,6 +199,7 @@ impl DeviceCore {
             stamped: 0,
             newest_sent_seq: 0,
             device_timeline: false,
+            slew: SlewLimiter::new(config.slew_limit_n_per_s),
         }
     }
 
@@ -411,11 +425,27 @@ impl DeviceCore {
     }
 
     /// F_ac to apply from `device_ns` on: the held command, the ramp to zero
-    /// while the controller is lost, zero before any controller.
+    /// while the controller is lost, zero before any controller; its growth
+    /// away from zero limited to `slew_limit_n_per_s`.
     pub fn force_n(&mut self, device_ns: u64, wall_ns: u64) -> f64 {
         let (events, counters) = (&mut self.events, &mut self.counters);
-        self.watchdog
-            .applied_force_n(device_ns, wall_ns, &mut |e| record(events, counters, e))
+        let target_n = self
+            .watchdog
+            .applied_force_n(device_ns, wall_ns, &mut |e| record(events, counters, e));
+        let was_limited = self.slew.limited();
+        let handed_n = self.slew.limit(target_n, device_ns);
+        if self.slew.limited() {
+            self.counters.slew_limited_samples += 1;
+            if !was_limited {
+                let e = Event::SlewLimited {
+                    commanded_n: target_n,
+                    plant_ns: device_ns,
+                    wall_ns,
+                };
+                record(&mut self.events, &mut self.counters, e);
+            }
+        }
+        handed_n
     }
 }
 

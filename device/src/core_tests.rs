@@ -16,9 +16,18 @@ struct Bench {
 }
 
 impl Bench {
+    /// The watchdog's own decisions: without the slew limit, which the
+    /// tests at the end take on.
     fn new() -> Self {
+        Self::with(LinkConfig {
+            slew_limit_n_per_s: f64::INFINITY,
+            ..LinkConfig::default()
+        })
+    }
+
+    fn with(config: LinkConfig) -> Self {
         Self {
-            core: DeviceCore::new(LinkConfig::default(), 42),
+            core: DeviceCore::new(config, 42),
             now_ns: 0,
             events: Vec::new(),
         }
@@ -380,4 +389,47 @@ fn the_catch_up_answer_of_a_later_sample_of_the_tick_answers_it() {
             answered_tick: true
         }
     );
+}
+
+#[test]
+fn a_step_from_0_to_1500_n_reaches_the_actuator_at_the_slew_limit() {
+    let mut b = Bench::with(LinkConfig::default());
+    let rate = LinkConfig::default().slew_limit_n_per_s;
+    let s = b.sample().0;
+    let cmd = b.command_for(&s, 1500.0);
+    assert!(matches!(b.receive(&cmd), CommandOutcome::Accepted { .. }));
+    let mut handed = Vec::new();
+    for _ in 0..9 {
+        handed.push(b.sample().1);
+    }
+    // Each sample at most rate × 1 ms more than the one before.
+    let step_n = rate * 1e-3;
+    let mut before = 0.0;
+    for f in &handed {
+        assert!(f - before <= step_n + 1e-9, "{handed:?}");
+        before = *f;
+    }
+    assert!(handed[8] < 1500.0 && handed[8] > 0.0, "{handed:?}");
+    assert_eq!(b.core.counters().slew_limit_events, 1);
+    assert!(b.core.counters().slew_limited_samples >= 9);
+    assert!(
+        b.events
+            .iter()
+            .any(|e| matches!(e, Event::SlewLimited { commanded_n, .. } if *commanded_n == 1500.0))
+    );
+}
+
+#[test]
+fn under_the_slew_limit_zero_still_comes_at_once() {
+    let mut b = Bench::with(LinkConfig::default());
+    for _ in 0..2 {
+        b.answered_tick(1500.0);
+    }
+    let grown = b.samples(0).max(b.core.force_n(b.now_ns, b.wall()));
+    assert!(grown > 500.0 && grown < 1500.0, "{grown}");
+    // A refused command: zero at once, the slew limit notwithstanding.
+    let (s, _) = b.sample();
+    let cmd = b.command_for(&s, f64::NAN);
+    assert!(matches!(b.receive(&cmd), CommandOutcome::Refused(_)));
+    assert_eq!(b.sample().1, 0.0);
 }

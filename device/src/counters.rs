@@ -78,11 +78,15 @@ pub struct LinkCounters {
     pub controller_resumed_events: u64,
     /// Events the caller did not collect before the queue filled.
     pub events_dropped: u64,
+    /// Samples whose force the slew limit held below the one asked for.
+    pub slew_limited_samples: u64,
+    /// Episodes of the slew limit (each began with an `Event::SlewLimited`).
+    pub slew_limit_events: u64,
 }
 
 /// How many plain counts [`LinkCounters::counts`] names: every field but the
 /// by-reason arrays and the force extremes.
-pub const PLAIN_COUNTS: usize = 18;
+pub const PLAIN_COUNTS: usize = 20;
 
 impl LinkCounters {
     /// Each plain count by its field name, in declaration order. The
@@ -113,6 +117,8 @@ impl LinkCounters {
             controller_lost_events,
             controller_resumed_events,
             events_dropped,
+            slew_limited_samples,
+            slew_limit_events,
         } = *self;
         [
             ("samples_published", samples_published),
@@ -133,6 +139,8 @@ impl LinkCounters {
             ("controller_lost_events", controller_lost_events),
             ("controller_resumed_events", controller_resumed_events),
             ("events_dropped", events_dropped),
+            ("slew_limited_samples", slew_limited_samples),
+            ("slew_limit_events", slew_limit_events),
         ]
     }
 }

@@ -42,15 +42,17 @@ pub mod counters;
 pub use emg_envelope as emg;
 pub mod gate;
 pub mod link;
+pub mod slew;
 pub mod watchdog;
 
 pub use crate::core::{
-    CommandOutcome, DeviceCore, Ignored, LinkConfig, LinkCounters, LinkStatus, Measurement,
-    REJECT_REASONS,
+    CommandOutcome, DEFAULT_SLEW_LIMIT_N_PER_S, DeviceCore, Ignored, LinkConfig, LinkCounters,
+    LinkStatus, Measurement, REJECT_REASONS,
 };
 pub use check::{CheckMeasurement, MeasurementError};
 pub use config_check::{LinkConfigError, MAX_CONFIG_SPAN_NS};
 pub use emg::{Envelope, EnvelopeError, EnvelopeSettings};
 pub use gate::{PUBLISHER_REFUSAL_REASONS, PublisherGate, Refusal, Verdict};
 pub use link::{DeviceLink, TickStamp};
+pub use slew::SlewLimiter;
 pub use watchdog::{Event, Miss, Resolution, Tick, WatchConfig, Watchdog};

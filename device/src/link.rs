@@ -44,7 +44,8 @@ pub struct DeviceLink {
 }
 
 impl DeviceLink {
-    /// Opens the link of `instance` as node `node_name`. The session is the
+    /// Opens the link of `instance` as node `node_name`, once `config`
+    /// passes [`LinkConfig::check`]. The session is the
     /// opening time, so a controller sees a restarted device as new.
     /// Commands are taken only from a publisher that
     /// [`PublisherPolicy::controller`] admits (tendond of this uid); see
@@ -55,6 +56,10 @@ impl DeviceLink {
         ipc: &IpcOptions,
         config: LinkConfig,
     ) -> Result<Self, OpenError> {
+        // The rule every binding applies, before anything is opened.
+        config
+            .check()
+            .map_err(|e| OpenError::LinkConfig(e.to_string()))?;
         let names = ServiceNames::new(instance)?;
         let policy =
             PublisherPolicy::controller().map_err(|e| OpenError::Identity(e.to_string()))?;

@@ -88,6 +88,13 @@ pub enum Event {
         plant_ns: u64,
         wall_ns: u64,
     },
+    /// The force asked for grows faster than the slew limit: the actuator
+    /// is handed less, from now until it catches up (once per episode).
+    SlewLimited {
+        commanded_n: f64,
+        plant_ns: u64,
+        wall_ns: u64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

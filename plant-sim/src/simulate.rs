@@ -224,6 +224,9 @@ pub struct Simulation<'m> {
     actuator: Actuator,
     /// The device's EMG channel, before the first sample.
     emg: EmgChannel,
+    /// The device link's slew limit [N/s] on the force it hands the
+    /// actuator, judged at every sample as the link does.
+    slew_limit_n_per_s: f64,
 }
 
 impl<'m> Simulation<'m> {
@@ -260,6 +263,7 @@ impl<'m> Simulation<'m> {
             start: None,
             actuator: Actuator::ideal(),
             emg: EmgChannel::Envelope,
+            slew_limit_n_per_s: device::DEFAULT_SLEW_LIMIT_N_PER_S,
         })
     }
 
@@ -284,6 +288,13 @@ impl<'m> Simulation<'m> {
 
     /// The same run with the device's EMG channel `settings` (the default
     /// reports PERSON.md's envelope m(t)).
+    /// The device link's slew limit (default the device library's;
+    /// `f64::INFINITY` is none).
+    pub fn with_slew_limit(mut self, rate_n_per_s: f64) -> Self {
+        self.slew_limit_n_per_s = rate_n_per_s;
+        self
+    }
+
     pub fn with_emg(mut self, settings: &EmgSettings) -> Result<Self, ConditionError> {
         self.emg = EmgChannel::new(settings, &self.person)?;
         Ok(self)
@@ -318,6 +329,8 @@ impl<'m> Simulation<'m> {
         let mut emg = self.emg.clone();
         let first_step = plant.step_index() as usize;
         let mut actuator_force_n = 0.0;
+        let mut handed_n = 0.0;
+        let mut slew = device::SlewLimiter::new(self.slew_limit_n_per_s);
         let mut rejected_commands = 0;
         let mut failure = None;
         for k in first_step..self.total_steps {
@@ -329,7 +342,7 @@ impl<'m> Simulation<'m> {
                     state: plant.state(),
                     outputs: plant.outputs(),
                     measured_excitation,
-                    applied_actuator_force_n: plant.applied_force_n(actuator_force_n),
+                    applied_actuator_force_n: plant.applied_force_n(handed_n),
                     decision,
                 });
                 if decision {
@@ -340,8 +353,11 @@ impl<'m> Simulation<'m> {
                         0.0
                     };
                 }
+                // What the link hands the actuator for this sample.
+                let sample_ns = (plant.time_s() * 1e9).round() as u64;
+                handed_n = slew.limit(actuator_force_n, sample_ns);
             }
-            if !plant.step(actuator_force_n, &mut observe) {
+            if !plant.step(handed_n, &mut observe) {
                 failure = Some(Failure {
                     first_non_finite_s: plant.time_s(),
                 });
@@ -351,7 +367,6 @@ impl<'m> Simulation<'m> {
         self.summary(&plant, rejected_commands, failure)
     }
 
-    /// The plant at the run's first step.
     /// Every raw EMG sample (s_j [s], raw_j [mV]) the device's amplifier
     /// delivers over a run, in order: the same amplifier on the same person
     /// from the same seed as [`Simulation::run`]'s, so the very samples its
@@ -363,6 +378,7 @@ impl<'m> Simulation<'m> {
         self.emg.raw_through(&self.person, until_s, sink);
     }
 
+    /// The plant at the run's first step.
     fn plant(&self) -> HoppingPlant<'m> {
         let plant = HoppingPlant::new(
             self.model,
@@ -446,7 +462,10 @@ mod tests {
     #[test]
     fn the_hook_is_called_every_zoh_with_the_state_at_that_tick() {
         let model = Model::new(&Params::default());
-        let sim = Simulation::new(&model, Condition::new(0.5, 0.3, 2), timing()).unwrap();
+        // Commands as they are: without the device link's slew limit.
+        let sim = Simulation::new(&model, Condition::new(0.5, 0.3, 2), timing())
+            .unwrap()
+            .with_slew_limit(f64::INFINITY);
         let mut ticks = Vec::new();
         let mut applied = Vec::new();
         let run = sim.run(

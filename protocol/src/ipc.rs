@@ -131,6 +131,9 @@ pub enum OpenError {
     Name(#[from] InstanceNameError),
     #[error("cannot read this process's identity for the publisher policy: {0}")]
     Identity(String),
+    /// The device's LinkConfig breaks a rule (device::LinkConfig::check).
+    #[error("link configuration: {0}")]
+    LinkConfig(String),
     #[error("`{0}` is not a valid node name")]
     NodeName(String),
     #[error("cannot create the iceoryx2 node: {0:?}")]

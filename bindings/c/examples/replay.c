@@ -170,7 +170,12 @@ int main(int argc, char **argv) {
     }
     tendon_device *device = NULL;
     int status;
-    if (tendon_device_open("replay-c", argv[1], NULL, &device) != TENDON_OK)
+    /* A replay drives no actuator: without the slew limit, force_at gives
+     * tendond's command as it came, which tendon-replay writes too. */
+    tendon_device_config config;
+    tendon_device_config_default(&config);
+    config.slew_limit_n_per_s = INFINITY;
+    if (tendon_device_open("replay-c", argv[1], &config, &device) != TENDON_OK)
         status = fail("open");
     else if (wait_for_controller(device) != 0)
         status = 1;

@@ -18,7 +18,9 @@
 #include <stdint.h>
 
 // Version of `tendon_device_config` this library reads.
-#define TENDON_DEVICE_CONFIG_VERSION 1
+// 2: `slew_limit_n_per_s` added (a caller of version 1 is refused at
+// open, so it never reads the longer tendon_counters either).
+#define TENDON_DEVICE_CONFIG_VERSION 2
 
 // Version of `tendon_emg_settings` this library reads.
 #define TENDON_EMG_SETTINGS_VERSION 1
@@ -67,6 +69,10 @@ typedef enum tendon_event_kind {
   TENDON_EVENT_REACHED_ZERO = 2,
   // Fresh commands again after a loss (`seq`, `plant_ns`, `wall_ns`).
   TENDON_EVENT_REGAINED = 3,
+  // The force asked for grows faster than the slew limit: less is
+  // handed until it catches up (`force_n` the force asked for,
+  // `plant_ns`, `wall_ns`).
+  TENDON_EVENT_SLEW_LIMITED = 4,
 } tendon_event_kind;
 
 // Which of device::LinkStatus's variants.
@@ -115,6 +121,9 @@ typedef struct tendon_device_config {
   // Time for the actuator to ramp from the held force to zero once lost [ns].
   uint64_t ramp_ns;
   struct tendon_command_limits command_limits;
+  // How fast the force handed to the actuator may grow away from zero
+  // [N/s] (20000; a fall is never limited); INFINITY turns it off.
+  double slew_limit_n_per_s;
 } tendon_device_config;
 
 // What the sensors report at one instant. C's `tendon_measurement` is this
@@ -196,6 +205,10 @@ typedef struct tendon_counters {
   uint64_t controller_resumed_events;
   // Events the caller did not collect before the queue filled.
   uint64_t events_dropped;
+  // Samples whose force the slew limit held below the one asked for.
+  uint64_t slew_limited_samples;
+  // Episodes of the slew limit (each began with TENDON_EVENT_SLEW_LIMITED).
+  uint64_t slew_limit_events;
 } tendon_counters;
 
 // The device's view of its controller (device::LinkStatus).

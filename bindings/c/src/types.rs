@@ -63,7 +63,9 @@ macro_rules! mirror {
 }
 
 /// Version of `tendon_device_config` this library reads.
-pub const TENDON_DEVICE_CONFIG_VERSION: u32 = 1;
+/// 2: `slew_limit_n_per_s` added (a caller of version 1 is refused at
+/// open, so it never reads the longer tendon_counters either).
+pub const TENDON_DEVICE_CONFIG_VERSION: u32 = 2;
 /// Version of `tendon_emg_settings` this library reads.
 pub const TENDON_EMG_SETTINGS_VERSION: u32 = 1;
 /// Entries of `tendon_counters::rejected_by_reason` (see tendon_reject_reason_name).
@@ -113,6 +115,9 @@ pub struct tendon_device_config {
     /// Time for the actuator to ramp from the held force to zero once lost [ns].
     pub ramp_ns: u64,
     pub command_limits: tendon_command_limits,
+    /// How fast the force handed to the actuator may grow away from zero
+    /// [N/s] (50000; a fall is never limited); INFINITY turns it off.
+    pub slew_limit_n_per_s: f64,
 }
 
 mirror!(LinkConfig <=> versioned tendon_device_config {
@@ -121,6 +126,7 @@ mirror!(LinkConfig <=> versioned tendon_device_config {
     lost_after_misses,
     ramp_ns,
     command_limits: tendon_command_limits::from, CommandLimits::from,
+    slew_limit_n_per_s,
 });
 
 impl tendon_device_config {
@@ -166,6 +172,10 @@ pub struct tendon_counters {
     pub controller_resumed_events: u64,
     /// Events the caller did not collect before the queue filled.
     pub events_dropped: u64,
+    /// Samples whose force the slew limit held below the one asked for.
+    pub slew_limited_samples: u64,
+    /// Episodes of the slew limit (each began with TENDON_EVENT_SLEW_LIMITED).
+    pub slew_limit_events: u64,
 }
 
 /// C has no Option: NaN stands for "none yet".
@@ -196,6 +206,8 @@ mirror!(LinkCounters => tendon_counters {
     controller_lost_events,
     controller_resumed_events,
     events_dropped,
+    slew_limited_samples,
+    slew_limit_events,
 });
 
 /// Which of device::LinkStatus's variants.
@@ -244,6 +256,10 @@ pub enum tendon_event_kind {
     TENDON_EVENT_REACHED_ZERO = 2,
     /// Fresh commands again after a loss (`seq`, `plant_ns`, `wall_ns`).
     TENDON_EVENT_REGAINED = 3,
+    /// The force asked for grows faster than the slew limit: less is
+    /// handed until it catches up (`force_n` the force asked for,
+    /// `plant_ns`, `wall_ns`).
+    TENDON_EVENT_SLEW_LIMITED = 4,
 }
 
 /// What changed in the device's view of its controller (device::Event).
@@ -310,6 +326,17 @@ impl From<Event> for tendon_event {
             } => Self {
                 kind: TENDON_EVENT_REGAINED,
                 seq,
+                plant_ns,
+                wall_ns,
+                ..none
+            },
+            Event::SlewLimited {
+                commanded_n,
+                plant_ns,
+                wall_ns,
+            } => Self {
+                kind: TENDON_EVENT_SLEW_LIMITED,
+                force_n: commanded_n,
                 plant_ns,
                 wall_ns,
                 ..none

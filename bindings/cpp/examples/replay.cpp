@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -127,7 +128,11 @@ int main(int argc, char **argv) {
     if (argc == 4) file.open(argv[3]);
     std::ostream &out = argc == 4 ? file : std::cout;
     try {
-        tendon::Device device("replay-cpp", argv[1]);
+        // A replay drives no actuator: without the slew limit, force_at
+        // gives tendond's command as it came, which tendon-replay writes too.
+        tendon_device_config config = tendon::default_config();
+        config.slew_limit_n_per_s = std::numeric_limits<double>::infinity();
+        tendon::Device device("replay-cpp", argv[1], config);
         // Wait up to 20 s for tendond, so that no sample goes unseen.
         for (int i = 0; !device.controller_present(); ++i) {
             if (i == 1000) throw std::runtime_error("no tendond on the instance after 20 s");

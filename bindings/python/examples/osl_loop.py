@@ -16,6 +16,7 @@ force asked for every millisecond.
 """
 
 import argparse
+import math
 import os
 import sys
 
@@ -187,7 +188,11 @@ def main() -> None:
 
     rows = read_recording(args.trace) if args.trace else None
     actuator = AnkleExoActuator(moment_arm_m=args.moment_arm_m)
-    with tendon_device.DeviceLink("osl-loop", args.instance) as link, actuator:
+    # Replaying a recording, the commands are compared with tendon-replay's:
+    # without the slew limit force_at gives them as they came. Live, the
+    # device's default limit holds.
+    config = tendon_device.LinkConfig(slew_limit_n_per_s=math.inf) if rows else None
+    with tendon_device.DeviceLink("osl-loop", args.instance, config) as link, actuator:
         wait_for_controller(link)
         if rows is not None:
             with open(args.out, "w") as out:

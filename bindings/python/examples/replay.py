@@ -13,6 +13,7 @@ this script give the same commands, bit for bit.
 
 import argparse
 import csv
+import math
 import os
 import sys
 import time
@@ -106,7 +107,10 @@ def main():
     args = parser.parse_args()
 
     rows = read_recording(args.trace)
-    with tendon_device.DeviceLink("replay-py", args.instance) as link:
+    # A replay drives no actuator: without the slew limit, force_at gives
+    # tendond's command as it came, which tendon-replay writes too.
+    config = tendon_device.LinkConfig(slew_limit_n_per_s=math.inf)
+    with tendon_device.DeviceLink("replay-py", args.instance, config) as link:
         wait_for_controller(link)
         with open(args.out, "w") as out:
             replay(link, rows, out)

@@ -63,6 +63,18 @@ fn force_in(name: &str, v: Option<&Bound<'_, PyAny>>, default: f64) -> PyResult<
     }
 }
 
+/// The slew limit [N/s]: a number > 0, `math.inf` for none.
+fn rate_in(v: Option<&Bound<'_, PyAny>>, default: f64) -> PyResult<f64> {
+    let Some(v) = v else { return Ok(default) };
+    match v.extract::<f64>() {
+        Ok(r) if r > 0.0 => Ok(r),
+        _ => Err(PyValueError::new_err(format!(
+            "`slew_limit_n_per_s` must be a rate > 0 N/s (math.inf: no limit), got {}",
+            shown(v)
+        ))),
+    }
+}
+
 /// A `device::LinkConfig` field path as this class's keyword names it
 /// (the command limits are flattened).
 fn python_name(field: &'static str) -> &'static str {
@@ -79,11 +91,13 @@ fn python_name(field: &'static str) -> &'static str {
 impl PyLinkConfig {
     /// Every argument defaults to `device::LinkConfig::default()` (1 kHz,
     /// a tick every 10 samples, lost after 3 misses, a 50 ms ramp, the
-    /// reference actuator limits 0 … 1500 N, commands at most 20 ms old).
+    /// reference actuator limits 0 … 1500 N, commands at most 20 ms old, a
+    /// slew limit of 50 000 N/s; `math.inf` turns it off).
     #[new]
     #[pyo3(signature = (*, sample_period_ns=None, samples_per_tick=None, lost_after_misses=None,
                         ramp_ns=None, actuator_min_n=None, actuator_max_n=None,
-                        command_max_age_ns=None, command_max_future_ns=None))]
+                        command_max_age_ns=None, command_max_future_ns=None,
+                        slew_limit_n_per_s=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         sample_period_ns: Option<&Bound<'_, PyAny>>,
@@ -94,6 +108,7 @@ impl PyLinkConfig {
         actuator_max_n: Option<&Bound<'_, PyAny>>,
         command_max_age_ns: Option<&Bound<'_, PyAny>>,
         command_max_future_ns: Option<&Bound<'_, PyAny>>,
+        slew_limit_n_per_s: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let d = LinkConfig::default();
         let dl = d.command_limits;
@@ -140,6 +155,7 @@ impl PyLinkConfig {
                     10 * SECOND_NS,
                 )?,
             },
+            slew_limit_n_per_s: rate_in(slew_limit_n_per_s, d.slew_limit_n_per_s)?,
         };
         inner
             .check()
@@ -179,6 +195,10 @@ impl PyLinkConfig {
     fn command_max_future_ns(&self) -> u64 {
         self.inner.command_limits.max_future_ns
     }
+    #[getter]
+    fn slew_limit_n_per_s(&self) -> f64 {
+        self.inner.slew_limit_n_per_s
+    }
     /// The hold period, which is also each tick's deadline after t_k [ns].
     #[getter]
     fn zoh_ns(&self) -> u64 {
@@ -191,7 +211,7 @@ impl PyLinkConfig {
         format!(
             "LinkConfig(sample_period_ns={}, samples_per_tick={}, lost_after_misses={}, ramp_ns={}, \
              actuator_min_n={:?}, actuator_max_n={:?}, command_max_age_ns={}, \
-             command_max_future_ns={})",
+             command_max_future_ns={}, slew_limit_n_per_s={:?})",
             c.sample_period_ns,
             c.samples_per_tick,
             c.lost_after_misses,
@@ -199,7 +219,8 @@ impl PyLinkConfig {
             l.actuator_min_n,
             l.actuator_max_n,
             l.max_age_ns,
-            l.max_future_ns
+            l.max_future_ns,
+            c.slew_limit_n_per_s
         )
     }
 }

@@ -110,6 +110,11 @@ pub fn event<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
             plant_ns,
             wall_ns,
         } => fields!(py, kind: "regained", seq, plant_ns, wall_ns),
+        Event::SlewLimited {
+            commanded_n,
+            plant_ns,
+            wall_ns,
+        } => fields!(py, kind: "slew_limited", commanded_n, plant_ns, wall_ns),
     })
 }
 

@@ -39,6 +39,11 @@ pub struct DeviceArgs {
     /// [mV] (raw mode; default gain · √(2/π), a calibrated MVC).
     #[arg(long, value_name = "MV", allow_negative_numbers = true)]
     pub emg_mvc_mv: Option<f64>,
+    /// The device link's slew limit [N/s]: how fast the force it hands the
+    /// actuator may grow away from zero (a fall is never limited), or off.
+    /// Default: the device library's, 50000.
+    #[arg(long, value_name = "N_PER_S|off", allow_negative_numbers = true)]
+    pub slew_limit_n_per_s: Option<String>,
 }
 
 impl DeviceArgs {
@@ -52,6 +57,22 @@ impl DeviceArgs {
         let settings = EmgSettings::with_amplifier(self.emg_source, amplifier, self.emg_mvc_mv);
         settings.check()?;
         Ok(settings)
+    }
+
+    /// The slew limit in force [N/s]: the device library's default, the
+    /// option's rate, or `f64::INFINITY` for `off`.
+    pub fn slew_limit_n_per_s(&self) -> Result<f64, PlantError> {
+        let Some(text) = self.slew_limit_n_per_s.as_deref() else {
+            return Ok(device::DEFAULT_SLEW_LIMIT_N_PER_S);
+        };
+        if text.trim().eq_ignore_ascii_case("off") {
+            return Ok(f64::INFINITY);
+        }
+        text.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|r| r.is_finite() && *r > 0.0)
+            .ok_or_else(|| PlantError::SlewLimit(text.to_owned()))
     }
 
     /// The preset with the options that override its τ, d and R.
@@ -89,6 +110,9 @@ impl DeviceArgs {
             if let Some(v) = value {
                 out.extend([format!("--{flag}"), v.to_string()]);
             }
+        }
+        if let Some(slew) = &self.slew_limit_n_per_s {
+            out.extend(["--slew-limit-n-per-s".to_owned(), slew.clone()]);
         }
         out
     }

@@ -24,6 +24,8 @@ pub enum PlantError {
     Actuator { source: ActuatorError },
     #[error("--emg-*: {0}")]
     Emg(#[from] EmgError),
+    #[error("--slew-limit-n-per-s = {0}: must be a rate > 0 N/s, or off")]
+    SlewLimit(String),
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -60,6 +62,8 @@ pub struct Plant {
     pub actuator_preset: ActuatorPreset,
     /// The device's EMG channel.
     pub emg: EmgSettings,
+    /// The device link's slew limit [N/s] (`f64::INFINITY`: off).
+    pub slew_limit_n_per_s: f64,
 }
 
 /// The actuator as a report shows it: the preset named and the τ, d and R
@@ -118,6 +122,7 @@ impl PlantArgs {
         timing.steps_per_zoh()?;
         let actuator = self.device.actuator()?;
         let emg = self.device.emg()?;
+        let slew_limit_n_per_s = self.device.slew_limit_n_per_s()?;
         Ok(Plant {
             params,
             limits,
@@ -126,6 +131,7 @@ impl PlantArgs {
             actuator,
             actuator_preset: self.device.actuator,
             emg,
+            slew_limit_n_per_s,
         })
     }
 }

@@ -110,6 +110,8 @@ struct Report<'a> {
     excitation_prediction_rmse: Option<f64>,
     person: crate::person::Variation,
     actuator: super::plant::ActuatorReport,
+    /// The device link's slew limit [N/s]; null when off.
+    slew_limit_n_per_s: Option<f64>,
     /// The device's EMG channel (DEVICE.md).
     emg: crate::emg::EmgReport,
     max_peak_n: f64,
@@ -165,7 +167,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), CliError> {
             plant.limits.actuator_min_n,
             plant.limits.actuator_max_n,
         )?
-        .with_emg(&plant.emg)?;
+        .with_emg(&plant.emg)?
+        .with_slew_limit(plant.slew_limit_n_per_s);
     let closed = |observe: &mut dyn FnMut(&Sample)| {
         run_closed_loop_on(simulation.clone(), &setup, observe, |_| {}).map_err(
             CliError::closed_loop("the controller refused its configuration"),
@@ -294,6 +297,7 @@ fn print_report(
             excitation_prediction_rmse: run.excitation_prediction_rmse,
             person: condition.variation,
             actuator: plant.actuator_report(),
+            slew_limit_n_per_s: Some(plant.slew_limit_n_per_s).filter(|r| r.is_finite()),
             emg: plant.emg.report(),
             max_peak_n: run.summary.max_peak_n,
             max_peak_after_first_hop_n: run.summary.max_peak_after_first_hop_n,

@@ -242,6 +242,7 @@ impl RunArgs {
             command_limits: self.command_limits(&plant.limits),
             actuator: plant.actuator,
             emg: plant.emg,
+            slew_limit_n_per_s: plant.slew_limit_n_per_s,
             cpu: self.cpu,
             fifo_priority: if realtime { self.rt_priority } else { None },
             record_trace: self.trace.is_some(),

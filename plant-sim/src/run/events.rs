@@ -56,6 +56,8 @@ impl EventLog {
     pub fn push(&self, event: &Event, start_ns: u64) {
         let s = |ns: u64| (ns.saturating_sub(start_ns) as f64 / 1e9).to_bits();
         let fields = match *event {
+            // Once a hop or so: counted by the link, not logged.
+            Event::SlewLimited { .. } => return,
             Event::FirstCommand { seq, .. } => [0, seq, 0, 0],
             Event::Lost {
                 first_missed,
@@ -163,7 +165,7 @@ impl EventSink {
                         Some(ms(plant_ns, ep.first_missed_tick_mono_ns));
                 }
             }
-            Event::FirstCommand { .. } => {}
+            Event::FirstCommand { .. } | Event::SlewLimited { .. } => {}
         }
     }
 }

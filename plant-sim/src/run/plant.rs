@@ -170,12 +170,14 @@ mod tests {
             zoh_s: 0.010,
         };
         let (min_n, max_n) = (0.0, 1500.0);
+        // The plant core has no device link: neither has the simulation.
         let sim = Simulation::new(&model, condition, timing)
             .unwrap()
             .with_actuator(actuator, min_n, max_n)
             .unwrap()
             .with_emg(emg)
-            .unwrap();
+            .unwrap()
+            .with_slew_limit(f64::INFINITY);
         // A command that depends on the state and on the measured force,
         // so that any difference shows.
         let policy = |s: &PlantState, applied_n: f64| {

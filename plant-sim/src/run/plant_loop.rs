@@ -80,6 +80,8 @@ pub struct LoopPlan {
     pub actuator: ActuatorParams,
     /// The device's EMG channel.
     pub emg: crate::emg::EmgSettings,
+    /// The device link's slew limit [N/s] (`f64::INFINITY`: off).
+    pub slew_limit_n_per_s: f64,
     /// The CPU the plant thread is pinned to, if any.
     pub cpu: Option<usize>,
     /// SCHED_FIFO priority of the plant thread, if it runs at one.
@@ -97,6 +99,7 @@ impl LoopPlan {
             lost_after_misses: self.watch.lost_after_misses,
             ramp_ns: self.watch.ramp_ns,
             command_limits: self.command_limits,
+            slew_limit_n_per_s: self.slew_limit_n_per_s,
         }
     }
 }

@@ -45,6 +45,7 @@ class LinkConfig:
         actuator_max_n: float = 1500.0,
         command_max_age_ns: int = 20_000_000,
         command_max_future_ns: int = 1_000_000,
+        slew_limit_n_per_s: float = 50_000.0,
     ) -> None: ...
     @property
     def sample_period_ns(self) -> int: ...
@@ -62,6 +63,9 @@ class LinkConfig:
     def command_max_age_ns(self) -> int: ...
     @property
     def command_max_future_ns(self) -> int: ...
+    @property
+    def slew_limit_n_per_s(self) -> float:
+        """How fast the force handed to the actuator may grow [N/s] (inf: no limit)."""
     @property
     def zoh_ns(self) -> int:
         """The hold period, also each tick's deadline after t_k [ns]."""
@@ -109,7 +113,13 @@ class RegainedEvent(TypedDict):
     plant_ns: int
     wall_ns: int
 
-Event = Union[FirstCommandEvent, LostEvent, ReachedZeroEvent, RegainedEvent]
+class SlewLimitedEvent(TypedDict):
+    kind: Literal["slew_limited"]
+    commanded_n: float
+    plant_ns: int
+    wall_ns: int
+
+Event = Union[FirstCommandEvent, LostEvent, ReachedZeroEvent, RegainedEvent, SlewLimitedEvent]
 
 class Events(Iterator[Event]):
     def __iter__(self) -> "Events": ...
