@@ -122,7 +122,7 @@ typedef struct tendon_device_config {
   uint64_t ramp_ns;
   struct tendon_command_limits command_limits;
   // How fast the force handed to the actuator may grow away from zero
-  // [N/s] (20000; a fall is never limited); INFINITY turns it off.
+  // [N/s] (50000; a fall is never limited); INFINITY turns it off.
   double slew_limit_n_per_s;
 } tendon_device_config;
 
