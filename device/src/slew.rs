@@ -25,6 +25,9 @@ pub struct SlewLimiter {
     /// The force handed at the newest time, and that time.
     newest: (f64, u64),
     limited: bool,
+    /// Whether it was asked yet: the first ask starts from zero force at
+    /// its own time, whenever that is on the device's clock.
+    started: bool,
 }
 
 impl SlewLimiter {
@@ -36,6 +39,7 @@ impl SlewLimiter {
             base: (0.0, 0),
             newest: (0.0, 0),
             limited: false,
+            started: false,
         }
     }
 
@@ -52,6 +56,11 @@ impl SlewLimiter {
     /// A target that is not a number gives zero.
     pub fn limit(&mut self, target_n: f64, device_ns: u64) -> f64 {
         let target_n = if target_n.is_finite() { target_n } else { 0.0 };
+        if !self.started {
+            self.started = true;
+            self.base = (0.0, device_ns);
+            self.newest = (0.0, device_ns);
+        }
         if device_ns > self.newest.1 {
             self.base = self.newest;
         }
@@ -105,6 +114,16 @@ mod tests {
         // Zero at once.
         assert_eq!(s.limit(0.0, 201 * MS), 0.0);
         assert!(!s.limited());
+    }
+
+    #[test]
+    fn the_first_ask_starts_from_zero_at_its_own_time() {
+        // A live link's clock is CLOCK_MONOTONIC, far from zero: a command
+        // that arrived before the first ask still starts from zero.
+        let mut s = SlewLimiter::new(10_000.0);
+        let t0 = 5_000_000 * MS;
+        assert_eq!(s.limit(1500.0, t0), 0.0);
+        assert!((s.limit(1500.0, t0 + MS) - 10.0).abs() < 1e-9);
     }
 
     #[test]
