@@ -200,7 +200,10 @@ unsafe fn link_config(
 
 fn open_failure(function: &str, instance: &str, e: OpenError) -> Failure {
     let code = match e {
-        OpenError::Config(_) | OpenError::Name(_) | OpenError::NodeName(_) => TENDON_E_ARGUMENT,
+        OpenError::Config(_)
+        | OpenError::Name(_)
+        | OpenError::NodeName(_)
+        | OpenError::LinkConfig(_) => TENDON_E_ARGUMENT,
         _ => TENDON_E_IPC,
     };
     fail(function, code, format_args!("instance `{instance}`: {e}"))

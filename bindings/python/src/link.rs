@@ -38,9 +38,10 @@ pub struct PyDeviceLink {
 
 fn open_error(e: OpenError) -> PyErr {
     match e {
-        OpenError::Config(_) | OpenError::Name(_) | OpenError::NodeName(_) => {
-            PyValueError::new_err(e.to_string())
-        }
+        OpenError::Config(_)
+        | OpenError::Name(_)
+        | OpenError::NodeName(_)
+        | OpenError::LinkConfig(_) => PyValueError::new_err(e.to_string()),
         other => IpcError::new_err(other.to_string()),
     }
 }
