@@ -35,7 +35,8 @@ pub struct LinkConfig {
 }
 
 /// The default growth limit [N/s]: the actuator's whole default range
-/// (1500 N) in no less than 30 ms, three decision ticks. docs/safety.md (H-01) gives the reasons.
+/// (1500 N) in no less than 30 ms, three decision ticks. docs/safety.md
+/// (H-01) and docs/drivers.md give the reasons.
 pub const DEFAULT_SLEW_LIMIT_N_PER_S: f64 = 50_000.0;
 
 impl Default for LinkConfig {

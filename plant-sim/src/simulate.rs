@@ -286,8 +286,6 @@ impl<'m> Simulation<'m> {
         Ok(self)
     }
 
-    /// The same run with the device's EMG channel `settings` (the default
-    /// reports PERSON.md's envelope m(t)).
     /// The device link's slew limit (default the device library's;
     /// `f64::INFINITY` is none).
     pub fn with_slew_limit(mut self, rate_n_per_s: f64) -> Self {
@@ -295,6 +293,8 @@ impl<'m> Simulation<'m> {
         self
     }
 
+    /// The same run with the device's EMG channel `settings` (the default
+    /// reports PERSON.md's envelope m(t)).
     pub fn with_emg(mut self, settings: &EmgSettings) -> Result<Self, ConditionError> {
         self.emg = EmgChannel::new(settings, &self.person)?;
         Ok(self)
