@@ -302,10 +302,7 @@ pub fn read_trace(path: &Path, mapping: &Mapping) -> Result<Trace, TraceError> {
         path: name.clone(),
         source,
     };
-    let extension = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let extension = extension(path);
     match extension.as_str() {
         "mcap" => {
             let file = std::io::BufReader::new(std::fs::File::open(path).map_err(io)?);
